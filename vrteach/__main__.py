@@ -1,0 +1,7 @@
+"""``python -m vrteach`` runs the command line."""
+
+import sys
+
+from vrteach.cli.main import main
+
+sys.exit(main())

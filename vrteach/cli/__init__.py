@@ -1,0 +1,1 @@
+"""The ``vrteach`` command line: one module per group of subcommands."""

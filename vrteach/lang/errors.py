@@ -1,0 +1,113 @@
+"""The one exception tree of vrteach.
+
+``VrteachError`` is the root. ``UserError`` and its children describe a
+mistake in something a person wrote or asked for; they carry a ``Span`` and
+render like a compiler's diagnostic::
+
+    rules.vrl:3:5: unclosed '(': no ')' closes it before the end of the input
+        (defrule move_to_pole
+        ^
+
+``InternalError`` is the other branch: it means vrteach itself is wrong.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from vrteach.lang.span import Span
+
+
+class VrteachError(Exception):
+    """Root of every exception vrteach raises on purpose."""
+
+    def render(self) -> str:
+        """The message as a user should see it."""
+        return str(self)
+
+
+class UserError(VrteachError):
+    """A mistake in input, with where it is and what to do about it.
+
+    ``code`` is a stable identifier (``read/unclosed``, ``eval/unbound`` …)
+    that documentation and tests refer to; ``hint`` says what to do;
+    ``context`` lists enclosing places as ``(description, span)`` pairs,
+    innermost first.
+    """
+
+    kind = "error"
+
+    def __init__(
+        self,
+        message: str,
+        span: Span | None = None,
+        *,
+        code: str = "error",
+        hint: str | None = None,
+        context: Sequence[tuple[str, Span | None]] = (),
+    ) -> None:
+        super().__init__(message)
+        self.message = message
+        self.span = span
+        self.code = code
+        self.hint = hint
+        self.context: list[tuple[str, Span | None]] = list(context)
+
+    def __str__(self) -> str:
+        if self.span is None:
+            return self.message
+        return f"{self.span.location()}: {self.message}"
+
+    def with_context(self, description: str, span: Span | None) -> UserError:
+        """Add an enclosing place (outermost last) and return ``self``."""
+        self.context.append((description, span))
+        return self
+
+    def render(self) -> str:
+        """``file:line:col: message``, the line with a caret, then context and hint."""
+        lines = [str(self)]
+        if self.span is not None:
+            excerpt = self.span.excerpt()
+            if excerpt:
+                lines.append(excerpt)
+        for description, span in self.context:
+            where = f" at {span.location()}" if span is not None else ""
+            lines.append(f"  in {description}{where}")
+        if self.hint:
+            lines.append(f"hint: {self.hint}")
+        return "\n".join(lines)
+
+    def to_json(self) -> dict[str, object]:
+        """The error as a JSON-ready mapping (for ``--json`` output)."""
+        return {
+            "error": self.code,
+            "message": self.message,
+            "span": self.span.to_json() if self.span is not None else None,
+            "hint": self.hint,
+            "context": [
+                {"in": d, "span": s.to_json() if s is not None else None} for d, s in self.context
+            ],
+        }
+
+
+class ReadError(UserError):
+    """Text that cannot be read into forms."""
+
+
+class PrintError(UserError):
+    """A form that has no readable text (a NaN float, a symbol that reads as a number)."""
+
+
+class EvalError(UserError):
+    """An expression that cannot be evaluated."""
+
+
+class LimitError(EvalError):
+    """A configured bound (depth, steps, output size) was reached."""
+
+
+class InternalError(VrteachError):
+    """vrteach broke one of its own invariants: this is a bug, please report it."""
+
+    def __str__(self) -> str:
+        return f"internal error (this is a bug in vrteach, please report it): {self.args[0]}"

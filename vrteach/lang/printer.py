@@ -1,0 +1,120 @@
+"""The printer: forms to text that reads back to equal forms.
+
+``to_text`` writes one line; ``pretty`` breaks long lists over lines with a
+Lisp-style hanging indent (head and first argument on the first line).
+Floats are printed with ``repr`` (the shortest text that reads back to the
+same double), so ``read(to_text(f)) == f`` holds for every finite float.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from vrteach.lang.errors import PrintError
+from vrteach.lang.forms import (
+    Bool,
+    Float,
+    Form,
+    Int,
+    List,
+    Nil,
+    SegVar,
+    Send,
+    Str,
+    Symbol,
+    Var,
+)
+
+_SYMBOL = re.compile(r"[A-Za-z_+\-*/<>=!%&^~.|][A-Za-z0-9_+\-*/<>=!%&^~.|:?]*\Z")
+_NUMBERISH = re.compile(r"[+-]?\.?[0-9]")
+_VAR_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
+_RESERVED = frozenset({"true", "false", "nil"})
+_STRING_ESCAPES = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
+
+
+def format_float(value: float) -> str:
+    """The shortest text that reads back to ``value`` as a float."""
+    if not math.isfinite(value):
+        raise PrintError(f"{value!r} has no readable text", code="print/not-finite")
+    text = repr(value)
+    if "e" in text and "." not in text.split("e")[0]:
+        return text  # 1e-05 reads as a float already
+    return text
+
+
+def _atom(form: Form) -> str:
+    if isinstance(form, Symbol):
+        name = form.name
+        if not _SYMBOL.match(name) or _NUMBERISH.match(name) or name in _RESERVED:
+            raise PrintError(f"symbol {name!r} has no readable text", form.span, code="print/symbol")
+        return name
+    if isinstance(form, Var):
+        if not _VAR_NAME.match(form.name):
+            raise PrintError(f"variable name {form.name!r} is not readable", form.span, code="print/var")
+        return "?" + form.name
+    if isinstance(form, SegVar):
+        if not _VAR_NAME.match(form.name):
+            raise PrintError(f"variable name {form.name!r} is not readable", form.span, code="print/var")
+        return "$?" + form.name
+    if isinstance(form, Bool):
+        return "true" if form.value else "false"
+    if isinstance(form, Nil):
+        return "nil"
+    if isinstance(form, Int):
+        return str(form.value)
+    if isinstance(form, Float):
+        return format_float(form.value)
+    if isinstance(form, Str):
+        return '"' + "".join(_STRING_ESCAPES.get(c, c) for c in form.value) + '"'
+    raise PrintError(f"not a form: {form!r}", code="print/not-a-form")
+
+
+def to_text(form: Form) -> str:
+    """The form on one line."""
+    if isinstance(form, List):
+        return "(" + " ".join(to_text(item) for item in form.items) + ")"
+    if isinstance(form, Send):
+        parts = [form.receiver, form.message, *form.args]
+        return "[" + " ".join(to_text(item) for item in parts) + "]"
+    return _atom(form)
+
+
+def pretty(form: Form, width: int = 80, indent: int = 0) -> str:
+    """The form broken over lines so that no line is longer than ``width`` where possible."""
+    flat = to_text(form)
+    if len(flat) + indent <= width or not isinstance(form, (List, Send)):
+        return flat
+    if isinstance(form, List):
+        items: list[Form] = list(form.items)
+        open_, close = "(", ")"
+    else:
+        items = [form.receiver, form.message, *form.args]
+        open_, close = "[", "]"
+    if not items:
+        return flat
+    head = pretty(items[0], width, indent + 1)
+    rest = items[1:]
+    if not rest:
+        return open_ + head + close
+    # Hang the arguments under the first argument when the head is a short
+    # symbol (as (defrule name …) reads best), else under the head.
+    if isinstance(items[0], Symbol) and "\n" not in head and len(head) <= 12:
+        first = pretty(rest[0], width, indent + len(head) + 2)
+        lines = [open_ + head + " " + first]
+        pad = indent + 1 + 1
+        for item in rest[1:]:
+            lines.append(" " * pad + pretty(item, width, pad))
+    else:
+        lines = [open_ + head]
+        pad = indent + 1
+        for item in rest:
+            lines.append(" " * pad + pretty(item, width, pad))
+    return "\n".join(lines) + close
+
+
+def to_texts(forms: list[Form], *, pretty_width: int | None = 80) -> str:
+    """Several forms, one (or one pretty block) per line, ending in a newline."""
+    if pretty_width is None:
+        return "".join(to_text(f) + "\n" for f in forms)
+    return "".join(pretty(f, pretty_width) + "\n" for f in forms)

@@ -1,0 +1,484 @@
+"""The reader: text to forms, with exact spans and compiler-grade errors.
+
+The grammar (``grammar/vrteach.lark``) is the one definition of the syntax and
+is loaded once by lark. Two parsers read it:
+
+* :func:`read_source_lark` — lark's LALR parser with positions, building forms
+  inline while it parses (no tree). It is the reference.
+* :func:`read_source` — the default, a single-pass scanner whose token
+  patterns are taken from lark's compiled terminals and whose tree building
+  is a bracket stack. The grammar is a plain s-expression grammar, so this is
+  exactly the LALR automaton specialised by hand; it reads about four times
+  as fast as lark's pure-Python LALR loop (which tops out below 0.35 MB/s
+  here). The test-suite checks that both give identical forms, spans and
+  errors on generated and mangled texts.
+
+Lark's exceptions never leave this module: on any failure the text is
+scanned again by :func:`_diagnose`, which names the first real problem (an
+unclosed bracket at its *opening* position, a stray or mismatched closer, a
+bad token, an unterminated string, an empty send) as a :class:`ReadError`.
+"""
+
+from __future__ import annotations
+
+import gc
+import re
+import threading
+from collections.abc import Iterator
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from lark import Lark, Token, Transformer, UnexpectedInput
+
+from vrteach.lang.errors import InternalError, ReadError
+from vrteach.lang.forms import (
+    Bool,
+    Float,
+    Form,
+    Int,
+    List,
+    Nil,
+    SegVar,
+    Send,
+    Str,
+    Symbol,
+    Var,
+)
+from vrteach.lang.span import Source, Span, span_of_offsets
+from vrteach.resources import grammar_path
+
+_INT = re.compile(r"[+-]?[0-9]+\Z")
+_FLOAT = re.compile(r"[+-]?(?:[0-9]+\.[0-9]*(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?|[0-9]+[eE][+-]?[0-9]+)\Z")
+_VAR_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
+_ESCAPES = {"n": "\n", "t": "\t", "r": "\r", '"': '"', "\\": "\\"}
+_LITERALS: dict[str, type[Bool] | type[Nil]] = {"true": Bool, "false": Bool, "nil": Nil}
+_CLOSER = {"(": ")", "[": "]"}
+
+
+def _span(source: Source, token: Token) -> Span:
+    return Span(source, token.start_pos or 0, token.end_pos or 0)
+
+
+class _Builder(Transformer[Token, Any]):
+    """Builds forms while lark parses; one instance per read call (holds the source)."""
+
+    def __init__(self, source: Source) -> None:
+        super().__init__()
+        self.source = source
+
+    def start(self, items: list[Form]) -> list[Form]:
+        return items
+
+    def list(self, items: list[Any]) -> List:
+        span = Span(self.source, items[0].start_pos, items[-1].end_pos)
+        return List(tuple(items[1:-1]), span)
+
+    def send(self, items: list[Any]) -> Send:
+        span = Span(self.source, items[0].start_pos, items[-1].end_pos)
+        body: list[Form] = items[1:-1]
+        if len(body) < 2:
+            what = "an empty send '[]'" if not body else "a send with no message"
+            raise ReadError(
+                f"{what}: a send is [receiver message argument…]",
+                span,
+                code="read/empty-send",
+                hint="write the receiver and the message, e.g. [?A position-get]",
+            )
+        return Send(body[0], body[1], tuple(body[2:]), span)
+
+    def number(self, items: list[Token]) -> Int | Float:
+        return _number(str(items[0]), _span(self.source, items[0]))
+
+    def variable(self, items: list[Token]) -> Var | SegVar:
+        return _variable(str(items[0]), _span(self.source, items[0]))
+
+    def string(self, items: list[Token]) -> Str:
+        return _string(str(items[0]), _span(self.source, items[0]))
+
+    def symbol(self, items: list[Token]) -> Form:
+        return _symbol(str(items[0]), _span(self.source, items[0]))
+
+
+def _number(text: str, span: Span) -> Int | Float:
+    if _INT.match(text):
+        return Int(int(text), span)
+    if _FLOAT.match(text):
+        return Float(float(text), span)
+    raise ReadError(
+        f"bad number {text!r}",
+        span,
+        code="read/bad-number",
+        hint="numbers look like 12, -3, 0.5, 1e-3; a symbol cannot start with a digit",
+    )
+
+
+def _variable(text: str, span: Span) -> Var | SegVar:
+    segment = text.startswith("$")
+    name = text[2:] if segment else text[1:]
+    if not segment and _VAR_NAME.match(name):
+        return Var(name, span)
+    if segment and text.startswith("$?") and _VAR_NAME.match(name):
+        return SegVar(name, span)
+    raise ReadError(
+        f"bad variable {text!r}",
+        span,
+        code="read/bad-variable",
+        hint="a variable is ?x or $?rest: '?' (or '$?') then a letter or '_', "
+        "then letters, digits, '_' or '-'",
+    )
+
+
+def _string(token: str, span: Span) -> Str:
+    raw = token[1:-1]
+    if "\\" not in raw:
+        return Str(raw, span)
+    out: list[str] = []
+    i = 0
+    while i < len(raw):
+        ch = raw[i]
+        if ch == "\\":
+            nxt = raw[i + 1]
+            if nxt not in _ESCAPES:
+                at = span.start + 1 + i
+                raise ReadError(
+                    f"unknown escape '\\{nxt}' in a string",
+                    Span(span.source, at, at + 2),
+                    code="read/bad-escape",
+                    hint='the escapes are \\n \\t \\r \\" and \\\\',
+                )
+            out.append(_ESCAPES[nxt])
+            i += 2
+        else:
+            out.append(ch)
+            i += 1
+    return Str("".join(out), span)
+
+
+def _symbol(text: str, span: Span) -> Form:
+    literal = _LITERALS.get(text)
+    if literal is Nil:
+        return Nil(span)
+    if literal is Bool:
+        return Bool(text == "true", span)
+    return Symbol(text, span)
+
+
+_NO_SOURCE = Source("<none>", "")
+_BUILDER = _Builder(_NO_SOURCE)
+_LOCK = threading.Lock()
+
+
+@cache
+def _parser() -> Lark:
+    # Forms are built inline while parsing (no tree): lark calls the builder's
+    # methods as rules reduce. The builder holds the current source, so reads
+    # are serialised by _LOCK.
+    return Lark(
+        grammar_path().read_text(encoding="utf-8"),
+        parser="lalr",
+        lexer="contextual",
+        transformer=_BUILDER,
+        propagate_positions=False,
+        maybe_placeholders=False,
+    )
+
+
+def read(text: str, name: str = "<string>") -> list[Form]:
+    """Read every form in ``text``; ``name`` is the file name errors show."""
+    source = Source(name, text)
+    return read_source(source)
+
+
+def read_source_lark(source: Source) -> list[Form]:
+    """Read a :class:`Source` with lark's LALR parser (the reference reader)."""
+    parser = _parser()
+    with _LOCK:
+        _BUILDER.source = source
+        try:
+            forms: list[Form] = parser.parse(source.text)
+        except ReadError:
+            raise
+        except UnexpectedInput as exc:
+            raise _diagnose(source, getattr(exc, "pos_in_stream", None)) from None
+        finally:
+            _BUILDER.source = _NO_SOURCE
+    return forms
+
+
+@cache
+def _scanner() -> re.Pattern[str]:
+    """The token scanner, built from lark's compiled terminals.
+
+    Each match is the whitespace before one token and the token, in one of
+    the numbered groups below; a word is classified by the grammar's own
+    NUMBER, VARIABLE and SYMBOL patterns (followed by a delimiter), so the
+    grammar file stays the one definition and the classifying runs in C.
+    """
+    terminals = {t.name: t.pattern.to_regexp() for t in _parser().terminals}
+    for name in ("STRING", "SYMBOL", "NUMBER", "VARIABLE", "COMMENT"):
+        if name not in terminals:
+            raise InternalError(f"grammar lacks the terminal {name}")
+    end = r"(?=[\s()\[\];\"]|\Z)"
+    return re.compile(
+        r"[ \t\f\r\n]*(?:"
+        rf"({terminals['NUMBER']}){end}"  # 1 number: before symbols, which may start with - or .
+        r"|(\()|(\))|(\[)|(\])"  # 2-5 brackets
+        rf"|({terminals['SYMBOL']}){end}"  # 6 symbol
+        rf"|({terminals['VARIABLE']}){end}"  # 7 variable
+        rf"|({terminals['STRING']})"  # 8 string
+        rf"|({terminals['COMMENT']})"  # 9 comment
+        r"|(\S))",  # 10 anything else: diagnosed
+        re.DOTALL,
+    )
+
+
+def read_source(source: Source) -> list[Form]:
+    """Read every form of a :class:`Source` (the fast scanner; see the module doc)."""
+    # Forms are acyclic, so the cyclic garbage collector has nothing to find
+    # while they are built; pausing it halves the time of a large read.
+    paused = gc.isenabled()
+    if paused:
+        gc.disable()
+    try:
+        return _scan(source)
+    finally:
+        if paused:
+            gc.enable()
+
+
+def _scan(source: Source) -> list[Form]:
+    text = source.text
+    top: list[Form] = []
+    items = top
+    # Each open bracket pushes (items of the parent, bracket, offset).
+    stack: list[tuple[list[Form], int, int]] = []
+    literals = _LITERALS
+    # tuple.__new__ skips the named tuple's Python-level __new__: a span per
+    # token is the reader's largest fixed cost.
+    new_span = tuple.__new__
+    try:
+        for match in _scanner().finditer(text):
+            group = match.lastindex
+            if group == 6:
+                value = match.group(6)
+                span = new_span(Span, (source, *match.span(6)))
+                if value in literals:
+                    items.append(_symbol(value, span))
+                else:
+                    items.append(Symbol(value, span))
+            elif group == 2 or group == 4:
+                stack.append((items, group, match.start(group)))
+                items = []
+            elif group == 3 or group == 5:
+                end = match.end(group)
+                if not stack:
+                    raise _diagnose(source, end - 1)
+                parent, opener, open_at = stack.pop()
+                if group == 3 and opener == 2:
+                    form: Form = List(tuple(items), new_span(Span, (source, open_at, end)))
+                elif group == 5 and opener == 4 and len(items) >= 2:
+                    span = new_span(Span, (source, open_at, end))
+                    form = Send(items[0], items[1], tuple(items[2:]), span)
+                else:
+                    raise _diagnose(source, end - 1)
+                items = parent
+                items.append(form)
+            elif group == 1:
+                span = new_span(Span, (source, *match.span(1)))
+                items.append(_number(match.group(1), span))
+            elif group == 7:
+                span = new_span(Span, (source, *match.span(7)))
+                items.append(_variable(match.group(7), span))
+            elif group == 8:
+                span = new_span(Span, (source, *match.span(8)))
+                items.append(_string(match.group(8), span))
+            elif group != 9:
+                raise _diagnose(source, match.start(group or 0))
+    except ReadError as exc:
+        # Report the first problem in the text, which may precede this one
+        # (e.g. a bad token inside a bracket that is never closed).
+        first = _diagnose(source, None)
+        raise (first if first.code != "read/syntax" else exc) from None
+    if stack:
+        raise _diagnose(source, len(text))
+    return top
+
+
+def read_one(text: str, name: str = "<string>") -> Form:
+    """Read exactly one form (a REPL line, a command-line expression)."""
+    forms = read(text, name)
+    if len(forms) != 1:
+        source = Source(name, text)
+        if not forms:
+            raise ReadError(
+                "expected one form, found nothing",
+                span_of_offsets(source, 0, len(text)),
+                code="read/expected-one",
+            )
+        extra = forms[1].span
+        raise ReadError(
+            f"expected one form, found {len(forms)}",
+            extra,
+            code="read/expected-one",
+            hint="wrap several commands in a list, or give them one at a time",
+        )
+    return forms[0]
+
+
+def read_file(path: str | Path) -> list[Form]:
+    """Read a source file (UTF-8)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ReadError(f"{p}: no such file", code="read/no-file") from None
+    except UnicodeDecodeError as exc:
+        source = Source(str(p), "")
+        raise ReadError(
+            f"{p}: not UTF-8 text (byte {exc.start}: {exc.reason})",
+            None,
+            code="read/not-utf8",
+        ) from None
+    except OSError as exc:
+        raise ReadError(f"{p}: cannot read: {exc.strerror}", code="read/no-file") from None
+    return read_source(Source(str(p), text))
+
+
+# --- diagnosis -------------------------------------------------------------
+
+_TOKEN = re.compile(
+    r"""(?P<ws>[ \t\f\r\n]+)
+      |(?P<comment>;[^\n]*)
+      |(?P<open>[(\[])
+      |(?P<close>[)\]])
+      |(?P<string>"(?:[^"\\\n]|\\.)*")
+      |(?P<badstring>")
+      |(?P<word>[^\s()\[\];"]+)
+    """,
+    re.VERBOSE,
+)
+_SYMBOL = re.compile(r"[A-Za-z_+\-*/<>=!%&^~.|][A-Za-z0-9_+\-*/<>=!%&^~.|:?]*\Z")
+
+
+def _tokens(text: str) -> Iterator[re.Match[str]]:
+    pos = 0
+    while pos < len(text):
+        match = _TOKEN.match(text, pos)
+        if match is None:  # pragma: no cover - the pattern matches any character
+            return
+        yield match
+        pos = match.end()
+
+
+def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
+    """Find the first real problem in a text lark refused."""
+    text = source.text
+    stack: list[tuple[str, int, int]] = []  # (bracket, offset, items so far)
+    for match in _tokens(text):
+        kind = match.lastgroup
+        start, end = match.start(), match.end()
+        if kind in ("ws", "comment"):
+            continue
+        if kind == "open":
+            if stack:
+                stack[-1] = (stack[-1][0], stack[-1][1], stack[-1][2] + 1)
+            stack.append((match.group(), start, 0))
+            continue
+        if kind == "close":
+            closer = match.group()
+            if not stack:
+                return ReadError(
+                    f"stray '{closer}': nothing is open here",
+                    span_of_offsets(source, start, end),
+                    code="read/stray-close",
+                    hint="delete it, or add the opening bracket it was meant to close",
+                )
+            opener, open_at, count = stack.pop()
+            if _CLOSER[opener] != closer:
+                open_line, open_col = source.position(open_at)
+                return ReadError(
+                    f"mismatched '{closer}': the '{opener}' opened at line {open_line}, "
+                    f"column {open_col} needs '{_CLOSER[opener]}'",
+                    span_of_offsets(source, start, end),
+                    code="read/mismatched",
+                    context=[(f"the '{opener}' opened here", span_of_offsets(source, open_at, open_at + 1))],
+                )
+            if opener == "[" and count < 2:
+                what = "an empty send '[]'" if count == 0 else "a send with no message"
+                return ReadError(
+                    f"{what}: a send is [receiver message argument…]",
+                    span_of_offsets(source, open_at, end),
+                    code="read/empty-send",
+                    hint="write the receiver and the message, e.g. [?A position-get]",
+                )
+            continue
+        if stack:
+            stack[-1] = (stack[-1][0], stack[-1][1], stack[-1][2] + 1)
+        if kind == "badstring":
+            return ReadError(
+                "unterminated string: no closing '\"' on this line",
+                span_of_offsets(source, start, end),
+                code="read/unterminated-string",
+                hint='close the string on the same line; write a newline as \\n',
+            )
+        if kind == "string":
+            continue
+        word = match.group()
+        err = _bad_word(source, word, start, end)
+        if err is not None:
+            return err
+    if stack:
+        opener, open_at, _ = stack[-1]
+        return ReadError(
+            f"unclosed '{opener}': no '{_CLOSER[opener]}' closes it before the end of the input",
+            span_of_offsets(source, open_at, open_at + 1),
+            code="read/unclosed",
+            hint=f"add '{_CLOSER[opener]}' where the form ends",
+        )
+    pos = hint_pos if hint_pos is not None else 0
+    return ReadError(
+        "cannot read this text",
+        span_of_offsets(source, pos, pos + 1),
+        code="read/syntax",
+    )
+
+
+def _bad_word(source: Source, word: str, start: int, end: int) -> ReadError | None:
+    span = span_of_offsets(source, start, end)
+    first = word[0]
+    if first in "?$":
+        name = word[2:] if word.startswith("$?") else word[1:]
+        if word.startswith("$") and not word.startswith("$?") or not _VAR_NAME.match(name):
+            return ReadError(
+                f"bad variable {word!r}",
+                span,
+                code="read/bad-variable",
+                hint="a variable is ?x or $?rest: '?' (or '$?') then a letter or '_', "
+                "then letters, digits, '_' or '-'",
+            )
+        return None
+    if first.isdigit() or (len(word) > 1 and first in "+-." and (word[1].isdigit() or word[1] == ".")):
+        if _INT.match(word) or _FLOAT.match(word):
+            return None
+        if first in "+-." and not (word[1].isdigit() or (word[1] == "." and word[2:3].isdigit())):
+            pass
+        else:
+            return ReadError(
+                f"bad number {word!r}",
+                span,
+                code="read/bad-number",
+                hint="numbers look like 12, -3, 0.5, 1e-3; a symbol cannot start with a digit",
+            )
+    if _SYMBOL.match(word):
+        return None
+    for i, ch in enumerate(word):
+        if not _SYMBOL.match("a" + ch):
+            at = start + i
+            return ReadError(
+                f"unexpected character {ch!r}",
+                span_of_offsets(source, at, at + 1),
+                code="read/bad-character",
+                hint="symbols use letters, digits and _ + - * / < > = ! % & ^ ~ . | : ?",
+            )
+    return None
