@@ -1,0 +1,1 @@
+"""The rule engine: defrule/defprimitive compiler, matcher, rewriting, programs, checks."""

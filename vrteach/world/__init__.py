@@ -1,0 +1,1 @@
+"""The world: part classes and message dispatch, layouts, scenes and geometry."""
