@@ -21,6 +21,8 @@ from vrteach.lang.errors import InternalError, UserError, VrteachError
 COMMAND_MODULES = (
     "vrteach.cli.lang_commands",
     "vrteach.cli.rules_commands",
+    "vrteach.cli.check_commands",
+    "vrteach.cli.repl_commands",
     "vrteach.cli.teach_commands",
     "vrteach.cli.task_commands",
     "vrteach.cli.robot_commands",
