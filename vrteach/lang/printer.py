@@ -47,15 +47,21 @@ def _atom(form: Form) -> str:
     if isinstance(form, Symbol):
         name = form.name
         if not _SYMBOL.match(name) or _NUMBERISH.match(name) or name in _RESERVED:
-            raise PrintError(f"symbol {name!r} has no readable text", form.span, code="print/symbol")
+            raise PrintError(
+                f"symbol {name!r} has no readable text", form.span, code="print/symbol"
+            )
         return name
     if isinstance(form, Var):
         if not _VAR_NAME.match(form.name):
-            raise PrintError(f"variable name {form.name!r} is not readable", form.span, code="print/var")
+            raise PrintError(
+                f"variable name {form.name!r} is not readable", form.span, code="print/var"
+            )
         return "?" + form.name
     if isinstance(form, SegVar):
         if not _VAR_NAME.match(form.name):
-            raise PrintError(f"variable name {form.name!r} is not readable", form.span, code="print/var")
+            raise PrintError(
+                f"variable name {form.name!r} is not readable", form.span, code="print/var"
+            )
         return "$?" + form.name
     if isinstance(form, Bool):
         return "true" if form.value else "false"

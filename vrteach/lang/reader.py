@@ -24,10 +24,10 @@ from __future__ import annotations
 import gc
 import re
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from lark import Lark, Token, Transformer, UnexpectedInput
 
@@ -49,7 +49,9 @@ from vrteach.lang.span import Source, Span, span_of_offsets
 from vrteach.resources import grammar_path
 
 _INT = re.compile(r"[+-]?[0-9]+\Z")
-_FLOAT = re.compile(r"[+-]?(?:[0-9]+\.[0-9]*(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?|[0-9]+[eE][+-]?[0-9]+)\Z")
+_FLOAT = re.compile(
+    r"[+-]?(?:[0-9]+\.[0-9]*(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?|[0-9]+[eE][+-]?[0-9]+)\Z"
+)
 _VAR_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
 _ESCAPES = {"n": "\n", "t": "\t", "r": "\r", '"': '"', "\\": "\\"}
 _LITERALS: dict[str, type[Bool] | type[Nil]] = {"true": Bool, "false": Bool, "nil": Nil}
@@ -70,13 +72,13 @@ class _Builder(Transformer[Token, Any]):
     def start(self, items: list[Form]) -> list[Form]:
         return items
 
-    def list(self, items: list[Any]) -> List:
+    def list(self, items: Sequence[Any]) -> List:
         span = Span(self.source, items[0].start_pos, items[-1].end_pos)
         return List(tuple(items[1:-1]), span)
 
-    def send(self, items: list[Any]) -> Send:
+    def send(self, items: Sequence[Any]) -> Send:
         span = Span(self.source, items[0].start_pos, items[-1].end_pos)
-        body: list[Form] = items[1:-1]
+        body: Sequence[Form] = items[1:-1]
         if len(body) < 2:
             what = "an empty send '[]'" if not body else "a send with no message"
             raise ReadError(
@@ -87,16 +89,16 @@ class _Builder(Transformer[Token, Any]):
             )
         return Send(body[0], body[1], tuple(body[2:]), span)
 
-    def number(self, items: list[Token]) -> Int | Float:
+    def number(self, items: Sequence[Token]) -> Int | Float:
         return _number(str(items[0]), _span(self.source, items[0]))
 
-    def variable(self, items: list[Token]) -> Var | SegVar:
+    def variable(self, items: Sequence[Token]) -> Var | SegVar:
         return _variable(str(items[0]), _span(self.source, items[0]))
 
-    def string(self, items: list[Token]) -> Str:
+    def string(self, items: Sequence[Token]) -> Str:
         return _string(str(items[0]), _span(self.source, items[0]))
 
-    def symbol(self, items: list[Token]) -> Form:
+    def symbol(self, items: Sequence[Token]) -> Form:
         return _symbol(str(items[0]), _span(self.source, items[0]))
 
 
@@ -196,7 +198,7 @@ def read_source_lark(source: Source) -> list[Form]:
     with _LOCK:
         _BUILDER.source = source
         try:
-            forms: list[Form] = parser.parse(source.text)
+            forms = cast("list[Form]", parser.parse(source.text))
         except ReadError:
             raise
         except UnexpectedInput as exc:
@@ -334,7 +336,6 @@ def read_file(path: str | Path) -> list[Form]:
     except FileNotFoundError:
         raise ReadError(f"{p}: no such file", code="read/no-file") from None
     except UnicodeDecodeError as exc:
-        source = Source(str(p), "")
         raise ReadError(
             f"{p}: not UTF-8 text (byte {exc.start}: {exc.reason})",
             None,
@@ -402,7 +403,12 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
                     f"column {open_col} needs '{_CLOSER[opener]}'",
                     span_of_offsets(source, start, end),
                     code="read/mismatched",
-                    context=[(f"the '{opener}' opened here", span_of_offsets(source, open_at, open_at + 1))],
+                    context=[
+                        (
+                            f"the '{opener}' opened here",
+                            span_of_offsets(source, open_at, open_at + 1),
+                        )
+                    ],
                 )
             if opener == "[" and count < 2:
                 what = "an empty send '[]'" if count == 0 else "a send with no message"
@@ -420,7 +426,7 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
                 "unterminated string: no closing '\"' on this line",
                 span_of_offsets(source, start, end),
                 code="read/unterminated-string",
-                hint='close the string on the same line; write a newline as \\n',
+                hint="close the string on the same line; write a newline as \\n",
             )
         if kind == "string":
             continue
@@ -449,7 +455,7 @@ def _bad_word(source: Source, word: str, start: int, end: int) -> ReadError | No
     first = word[0]
     if first in "?$":
         name = word[2:] if word.startswith("$?") else word[1:]
-        if word.startswith("$") and not word.startswith("$?") or not _VAR_NAME.match(name):
+        if (word.startswith("$") and not word.startswith("$?")) or not _VAR_NAME.match(name):
             return ReadError(
                 f"bad variable {word!r}",
                 span,
@@ -458,7 +464,9 @@ def _bad_word(source: Source, word: str, start: int, end: int) -> ReadError | No
                 "then letters, digits, '_' or '-'",
             )
         return None
-    if first.isdigit() or (len(word) > 1 and first in "+-." and (word[1].isdigit() or word[1] == ".")):
+    if first.isdigit() or (
+        len(word) > 1 and first in "+-." and (word[1].isdigit() or word[1] == ".")
+    ):
         if _INT.match(word) or _FLOAT.match(word):
             return None
         if first in "+-." and not (word[1].isdigit() or (word[1] == "." and word[2:3].isdigit())):

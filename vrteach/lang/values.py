@@ -1,0 +1,206 @@
+"""Run-time values of the expression language and how they print.
+
+A :data:`Value` is one of
+
+==========================  ===================================================
+Python type                 DSL meaning
+==========================  ===================================================
+``int``                     integer (bounded to ±2**63 by the arithmetic)
+``float``                   finite float
+``str``                     string
+``bool``                    ``true`` / ``false``
+``None``                    ``nil``
+:class:`~forms.Symbol`      a bare word used as data (a colour, a kind)
+``numpy.ndarray``           a *vector*: 1-D, float64, read-only
+``tuple``                   a *list* of values
+:class:`Receiver`           an object that answers message sends
+==========================  ===================================================
+
+Only ``false`` and ``nil`` are false; every other value (``0``, ``""``,
+``()``) is true.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Protocol, TypeAlias, runtime_checkable
+
+import numpy as np
+
+from vrteach.lang.errors import PrintError
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Str, Symbol
+from vrteach.lang.printer import to_text
+
+if TYPE_CHECKING:
+    from vrteach.lang.evaluator import Call
+
+
+@runtime_checkable
+class Receiver(Protocol):
+    """Anything that answers message sends ``[obj message args…]``.
+
+    The evaluator calls :meth:`vrteach_send` only with a message listed by
+    :meth:`vrteach_messages`; everything else is an ``eval/unknown-message``
+    error. This is the *only* way a DSL expression reaches a Python object.
+    """
+
+    def vrteach_messages(self) -> Sequence[str]:
+        """The message names understood, as lower-case keys."""
+        ...
+
+    def vrteach_send(self, message: str, args: Sequence[Value], call: Call) -> Value:
+        """Answer ``message`` (a lower-case key) with evaluated ``args``."""
+        ...
+
+
+Value: TypeAlias = (
+    int | float | str | bool | Symbol | np.ndarray | tuple["Value", ...] | Receiver | None
+)
+
+Vector: TypeAlias = np.ndarray
+"""A vector value: a read-only 1-D float64 array."""
+
+# Types that are certainly not receivers: checked before the protocol test,
+# which is slow.
+_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, np.ndarray, tuple})
+
+_receiver_types: dict[type, bool] = {}
+
+
+def is_receiver(value: object) -> bool:
+    """Whether ``value`` implements the :class:`Receiver` protocol."""
+    kind = type(value)
+    if kind in _PLAIN:
+        return False
+    known = _receiver_types.get(kind)
+    if known is None:
+        known = _receiver_types[kind] = isinstance(value, Receiver)
+    return known
+
+
+def vector(items: Sequence[float] | np.ndarray) -> Vector:
+    """A read-only float64 vector with ``items``."""
+    array = np.array(items, dtype=np.float64)
+    array.flags.writeable = False
+    return array
+
+
+def truthy(value: Value) -> bool:
+    """The DSL's truth: only ``false`` and ``nil`` are false."""
+    return value is not None and value is not False
+
+
+def type_name(value: object) -> str:
+    """The DSL name of a value's type, with its article (``"an integer"``)."""
+    kind = type(value)
+    if kind is bool:
+        return "a boolean"
+    if kind is int:
+        return "an integer"
+    if kind is float:
+        return "a float"
+    if kind is str:
+        return "a string"
+    if value is None:
+        return "nil"
+    if kind is Symbol:
+        return "a symbol"
+    if kind is np.ndarray:
+        return "a vector"
+    if kind is tuple:
+        return "a list"
+    if is_receiver(value):
+        return f"a {kind.__name__} object"
+    return f"a Python {kind.__name__}"
+
+
+def describe(value: object, limit: int = 40) -> str:
+    """``type_name`` and the printed value, shortened: ``a string ("a")``."""
+    if value is None:
+        return "nil"
+    text = format_value(value)  # type: ignore[arg-type]  # a Python object prints too
+    if len(text) > limit:
+        text = text[: limit - 1] + "…"
+    return f"{type_name(value)} ({text})"
+
+
+def _format_float(value: float) -> str:
+    return repr(value)  # 'inf' and 'nan' only come from receivers; they print, never read
+
+
+def format_value(value: Value) -> str:
+    """The value as deterministic text.
+
+    Numbers, strings, booleans, ``nil`` and symbols print as they are written;
+    floats as ``repr``; a vector as ``(vec 1.0 2.0)``; a list as ``(a b c)``;
+    a receiver as ``#<...>`` with its own ``repr`` when its class defines one.
+    """
+    if value is None:
+        return "nil"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return _format_float(value)
+    if isinstance(value, (str, Symbol)):
+        return to_text(value_to_form(value))
+    if isinstance(value, np.ndarray):
+        items = " ".join(_format_float(float(x)) for x in value.tolist())
+        return f"(vec {items})" if items else "(vec)"
+    if isinstance(value, tuple):
+        return "(" + " ".join(format_value(v) for v in value) + ")"
+    if type(value).__repr__ is not object.__repr__:
+        return f"#<{value!r}>"
+    return f"#<{type(value).__name__}>"
+
+
+def value_to_form(value: Value) -> Form:
+    """A form that prints as the value (spans: none, except a symbol keeps its own).
+
+    A vector becomes ``(vec x y …)``, a list ``(a b …)``. Receivers and
+    non-finite floats have no form: :class:`PrintError`.
+    """
+    if value is None:
+        return Nil()
+    if isinstance(value, bool):
+        return Bool(value)
+    if isinstance(value, int):
+        return Int(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise PrintError(f"{value!r} has no readable text", code="print/not-finite")
+        return Float(value)
+    if isinstance(value, str):
+        return Str(value)
+    if isinstance(value, Symbol):
+        return value
+    if isinstance(value, np.ndarray):
+        return List((Symbol("vec"), *(value_to_form(float(x)) for x in value.tolist())))
+    if isinstance(value, tuple):
+        return List(tuple(value_to_form(v) for v in value))
+    raise PrintError(
+        f"{type_name(value)} has no form: only data values can be written as text",
+        code="print/receiver",
+    )
+
+
+def values_equal(a: Value, b: Value) -> bool:
+    """The DSL's ``=``: numbers by value (``1`` = ``1.0``), symbols by key, vectors
+    and lists item by item, receivers by identity; values of other types differ."""
+    if isinstance(a, bool) or isinstance(b, bool):
+        return a is b
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return a == b
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, Symbol) and isinstance(b, Symbol):
+        return a.key == b.key
+    if isinstance(a, np.ndarray) and isinstance(b, np.ndarray):
+        return a.shape == b.shape and bool(np.array_equal(a, b))
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(values_equal(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, str) or a is None:
+        return a == b
+    return a is b
