@@ -421,7 +421,7 @@ class Evaluator:
         )
 
 
-def _add_context(exc: UserError, form: List | Send) -> None:
+def _add_context(exc: UserError, form: Form) -> None:
     """Record an enclosing form on an error, innermost first, at most ``_MAX_CONTEXT``."""
     context = exc.context
     if not context and exc.span is form.span:
