@@ -1,0 +1,181 @@
+"""The geometric scene: carrying, settling, nearness, collisions and feedback."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from vrteach.world.geometry import Box, box_distance, box_penetration, overlap_area
+from vrteach.world.layout import read_layouts
+from vrteach.world.scene import TABLE, Scene, SceneConfig, SceneError, SupportKind
+
+LAYOUTS = {
+    lay.name: lay
+    for lay in read_layouts(
+        """
+(deflayout peg (table (size 600 400)) (gripper (position 0 250 200) (opening 60))
+  (part peg green (position -100 250 0) (size 20 20 60))
+  (part hole red (position 100 250 0) (size 60 60 30) (bore 22)))
+(deflayout rings (table (size 600 400))
+  (part pole green (position 0 300 0) (size 20 20 120))
+  (part ring blue (position -120 250 0) (size 50 50 10) (inner 24))
+  (part ring red (position 120 250 0) (size 50 50 10) (inner 24)))
+(deflayout blocks (table (size 600 400))
+  (part block red (position -30 300 0) (size 40 40 40))
+  (part block green (position 30 300 0) (size 40 40 40))
+  (part block yellow (position 0 220 0) (size 100 40 30)))
+"""
+    )
+}
+
+
+def carry(scene: Scene, part: str, to: tuple[float, float, float]) -> None:
+    st = scene.part(part)
+    scene.move_gripper((st.position[0], st.position[1], st.top - 10.0))
+    scene.grasp(part)
+    scene.move_gripper(to)
+
+
+def test_grasped_part_moves_and_turns_with_the_gripper() -> None:
+    scene = Scene.from_layout(LAYOUTS["peg"])
+    scene.move_gripper((-100.0, 250.0, 50.0))
+    assert scene.graspable() == ("peg", "green")
+    assert scene.grasp() == ("peg", "green")
+    assert scene.part("peg green").held and scene.part("peg green").support == ()
+    scene.move_gripper((0.0, 300.0, 150.0), yaw=90.0)
+    st = scene.part("PEG Green")
+    assert st.position == pytest.approx((0.0, 300.0, 100.0))
+    assert st.yaw == pytest.approx(90.0)
+    assert scene.gripper.opening == pytest.approx(20.0)
+
+
+def test_peg_released_over_the_bore_goes_in() -> None:
+    scene = Scene.from_layout(LAYOUTS["peg"])
+    carry(scene, "peg green", (104.0, 247.0, 130.0))  # 5 mm off the bore axis
+    s = scene.release()
+    assert s.kind is SupportKind.INTO and s.targets == (("hole", "red"),)
+    st = scene.part("peg green")
+    assert st.position == pytest.approx((100.0, 250.0, 6.0))  # bore floor = 0.2 * 30
+    assert st.inserted_in == ("hole", "red") and not st.held
+    assert scene.collisions() == []  # a peg in its bore is no collision
+
+
+def test_peg_released_beside_the_bore_lands_on_the_hole_block() -> None:
+    scene = Scene.from_layout(LAYOUTS["peg"])
+    carry(scene, "peg green", (120.0, 250.0, 100.0))
+    s = scene.release()
+    assert s.kind is SupportKind.PARTS and s.resting_on == (("hole", "red"),)
+    assert scene.part("peg green").position[2] == pytest.approx(30.0)
+
+
+def test_second_ring_lands_on_the_first_around_the_pole() -> None:
+    scene = Scene.from_layout(LAYOUTS["rings"])
+    carry(scene, "ring blue", (2.0, 301.0, 150.0))
+    s1 = scene.release()
+    assert s1.kind is SupportKind.AROUND and s1.targets == (("pole", "green"),)
+    assert s1.resting_on == (TABLE,) and s1.position == pytest.approx((0.0, 300.0, 0.0))
+    carry(scene, "ring red", (-3.0, 298.0, 150.0))
+    s2 = scene.release()
+    assert s2.kind is SupportKind.AROUND and s2.resting_on == (("ring", "blue"),)
+    assert s2.position == pytest.approx((0.0, 300.0, 10.0))
+    assert scene.collisions() == []
+
+
+def test_block_across_two_blocks_rests_on_both() -> None:
+    scene = Scene.from_layout(LAYOUTS["blocks"])
+    carry(scene, "block yellow", (0.0, 300.0, 80.0))
+    assert scene.below() == (("block", "red"), ("block", "green"))
+    s = scene.release()
+    assert s.kind is SupportKind.PARTS
+    assert s.targets == (("block", "red"), ("block", "green"))
+    assert scene.part("block yellow").position[2] == pytest.approx(40.0)
+    assert scene.part("block yellow").support == (("block", "red"), ("block", "green"))
+
+
+def test_release_in_open_space_settles_on_the_table() -> None:
+    scene = Scene.from_layout(LAYOUTS["blocks"])
+    carry(scene, "block red", (-200.0, 150.0, 90.0))
+    s = scene.release()
+    assert (s.kind, s.resting_on, s.position) == (
+        SupportKind.TABLE,
+        (TABLE,),
+        pytest.approx((-200.0, 150.0, 0.0)),
+    )
+    assert s.to_json()["resting_on"] == ["table"]
+
+
+def test_near_is_configurable_and_ordered() -> None:
+    scene = Scene.from_layout(LAYOUTS["peg"])
+    assert scene.near((-100.0, 250.0, 80.0)) == [("peg", "green")]  # 20 mm above its top
+    assert scene.near((-100.0, 250.0, 80.0), distance=10.0) == []
+    scene.config.near_distance = 300.0
+    assert scene.near((0.0, 250.0, 0.0)) == [("hole", "red"), ("peg", "green")]
+
+
+def test_collision_marks_gripper_or_held_part_white_and_the_other_grey() -> None:
+    scene = Scene.from_layout(LAYOUTS["peg"])
+    scene.move_gripper((90.0, 250.0, 20.0))  # the right finger inside the hole block
+    assert [(c.a, c.b) for c in scene.collisions()] == [("gripper", "hole red")]
+    assert scene.feedback() == {"gripper": "white", "hole red": "grey"}
+    scene.move_gripper((-100.0, 250.0, 50.0))
+    scene.grasp()
+    scene.move_gripper((80.0, 250.0, 40.0))  # the peg ploughs into the hole block
+    assert ("peg green", "hole red") in [(c.a, c.b) for c in scene.collisions()]
+    assert scene.feedback()["peg green"] == "white"
+    assert scene.feedback()["hole red"] == "grey"
+
+
+def test_contacts_include_parts_on_parts() -> None:
+    scene = Scene.from_layout(LAYOUTS["blocks"])
+    carry(scene, "block yellow", (0.0, 300.0, 80.0))
+    scene.release()
+    scene.move_gripper((0.0, 100.0, 200.0))
+    assert ("block red", "block yellow") in scene.contacts()
+    assert ("block red", "table") in scene.contacts()
+    assert scene.collisions() == []
+
+
+def test_errors_name_the_problem() -> None:
+    scene = Scene.from_layout(LAYOUTS["peg"])
+    with pytest.raises(SceneError, match="holds nothing"):
+        scene.release()
+    with pytest.raises(SceneError, match=r"no part 'peg blue' \(it has: peg green, hole red\)"):
+        scene.grasp("peg blue")
+    with pytest.raises(SceneError, match="no part between the fingers"):
+        scene.grasp()
+    scene.grasp("peg green")
+    with pytest.raises(SceneError, match="already holds 'peg green'"):
+        scene.grasp("hole red")
+
+
+def test_copy_is_independent_and_json_is_deterministic() -> None:
+    scene = Scene.from_layout(LAYOUTS["peg"], SceneConfig(near_distance=12.0))
+    twin = scene.copy()
+    carry(scene, "peg green", (0.0, 200.0, 100.0))
+    assert twin.part("peg green").position == (-100.0, 250.0, 0.0)
+    assert twin.holding is None and twin.config.near_distance == 12.0
+    data = scene.to_json()
+    assert json.dumps(data) == json.dumps(scene.copy().to_json())
+    assert data["gripper"]["holding"] == "peg green"
+    assert data["parts"][0] == {
+        "part": "peg green",
+        "position": [0.0, 200.0, 50.0],
+        "yaw": 0.0,
+        "size": [20.0, 20.0, 60.0],
+        "held": True,
+        "support": [],
+        "inserted_in": None,
+        "around": None,
+    }
+
+
+def test_geometry_of_turned_boxes() -> None:
+    a = Box(0.0, 0.0, 0.0, 10.0, 20.0, 20.0)
+    b = Box(20.0, 0.0, 0.0, 10.0, 20.0, 20.0, yaw=45.0)
+    assert overlap_area(a, a) == pytest.approx(400.0)
+    # The diamond's left corner reaches x = 20 - 14.14: a triangle of the square overlaps.
+    assert overlap_area(a, b) == pytest.approx((10.0 - (20.0 - 200**0.5)) ** 2)
+    assert box_penetration(a, b) > 0
+    c = Box(40.0, 0.0, 20.0, 30.0, 20.0, 20.0)
+    assert box_distance(a, c) == pytest.approx((20.0**2 + 10.0**2) ** 0.5)
