@@ -379,6 +379,8 @@ def _ne(a: Value, b: Value) -> Value:
     "<", rest=NUMBER, min_args=2, syntax="(< number number…)", doc="true when increasing."
 )
 def _lt(*args: int | float) -> Value:
+    if len(args) == 2:
+        return args[0] < args[1]
     return all(a < b for a, b in pairwise(args))
 
 
@@ -386,6 +388,8 @@ def _lt(*args: int | float) -> Value:
     "<=", rest=NUMBER, min_args=2, syntax="(<= number number…)", doc="true when not decreasing."
 )
 def _le(*args: int | float) -> Value:
+    if len(args) == 2:
+        return args[0] <= args[1]
     return all(a <= b for a, b in pairwise(args))
 
 
@@ -393,6 +397,8 @@ def _le(*args: int | float) -> Value:
     ">", rest=NUMBER, min_args=2, syntax="(> number number…)", doc="true when decreasing."
 )
 def _gt(*args: int | float) -> Value:
+    if len(args) == 2:
+        return args[0] > args[1]
     return all(a > b for a, b in pairwise(args))
 
 
@@ -400,6 +406,8 @@ def _gt(*args: int | float) -> Value:
     ">=", rest=NUMBER, min_args=2, syntax="(>= number number…)", doc="true when not increasing."
 )
 def _ge(*args: int | float) -> Value:
+    if len(args) == 2:
+        return args[0] >= args[1]
     return all(a >= b for a, b in pairwise(args))
 
 

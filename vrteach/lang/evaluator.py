@@ -26,6 +26,8 @@ import difflib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from vrteach.lang import builtins as _builtins  # noqa: F401 - fills the core registry
 from vrteach.lang import specials as _specials  # noqa: F401 - fills the core registry
 from vrteach.lang.errors import EvalError, InternalError, LimitError, UserError
@@ -53,6 +55,7 @@ from vrteach.lang.values import (
     is_receiver,
     truthy,
     value_to_form,
+    vector,
 )
 
 __all__ = [
@@ -209,8 +212,11 @@ class Evaluator:
 
     def eval(self, form: Form, env: Environment) -> Value:
         """The value of ``form`` in ``env``."""
-        self.steps += 1
-        if self.steps > self._max_steps:
+        # The hot path of the rule engine's guards: one type dispatch, atoms
+        # of a call's arguments inline, no allocation besides the argument list.
+        steps = self.steps + 1
+        self.steps = steps
+        if steps > self._max_steps:
             raise self._too_many_steps(form)
         kind = type(form)
         if kind is Var or kind is SegVar:
@@ -222,6 +228,57 @@ class Evaluator:
                     return found[name]
                 scope = scope.parent
             raise self._unbound(form, env)  # type: ignore[arg-type]
+        if kind is List:
+            if self.depth >= self._max_depth:
+                raise self._too_deep(form)
+            self.depth += 1
+            try:
+                items = form.items  # type: ignore[union-attr]
+                if not items:
+                    return ()
+                head = items[0]
+                if type(head) is not Symbol:
+                    raise self._not_callable(head)
+                name = head.name
+                builtin = self._builtins.get(name)
+                if builtin is None:
+                    special = self._specials.get(name)
+                    if special is None:
+                        key = name.lower()
+                        builtin = self._builtins.get(key)
+                        if builtin is None:
+                            special = self._specials.get(key)
+                            if special is None:
+                                raise self._unknown_function(head)
+                    if special is not None:
+                        count = len(items) - 1
+                        if count < special.min_args or count > special.max_count:
+                            raise self._arity(
+                                special.name,
+                                special.min_args,
+                                special.max_args,
+                                count,
+                                form,  # type: ignore[arg-type]
+                                special.syntax,
+                            )
+                        return special.fn(self, form, env)  # type: ignore[arg-type]
+                args: list[Value] = []
+                append = args.append
+                for item in items[1:]:
+                    sub = type(item)
+                    if sub is Int or sub is Float or sub is Str or sub is Bool:
+                        self.steps += 1
+                        append(item.value)  # type: ignore[union-attr]
+                    else:
+                        append(self.eval(item, env))
+                return self.apply(builtin, args, form)  # type: ignore[arg-type]
+            except UserError as exc:
+                _add_context(exc, form)
+                raise
+            except RecursionError:
+                raise self._too_deep(form) from None
+            finally:
+                self.depth -= 1
         if kind is Int or kind is Float or kind is Str or kind is Bool:
             return form.value  # type: ignore[union-attr]
         if kind is Symbol:
@@ -235,13 +292,11 @@ class Evaluator:
             return self._constants.get(key, form)  # type: ignore[arg-type]  # form is a Symbol
         if kind is Nil:
             return None
-        if kind is List or kind is Send:
+        if kind is Send:
             if self.depth >= self._max_depth:
                 raise self._too_deep(form)
             self.depth += 1
             try:
-                if kind is List:
-                    return self._eval_list(form, env)  # type: ignore[arg-type]
                 return self._eval_send(form, env)  # type: ignore[arg-type]
             except UserError as exc:
                 _add_context(exc, form)
@@ -252,50 +307,33 @@ class Evaluator:
                 self.depth -= 1
         raise InternalError(f"cannot evaluate {form!r}: not a form")
 
-    def _eval_list(self, form: List, env: Environment) -> Value:
-        items = form.items
-        if not items:
-            return ()
-        head = items[0]
-        if type(head) is not Symbol:
-            raise EvalError(
-                f"cannot call {describe_form_value(head)}: the head of a list to evaluate "
-                "must name a function",
-                head.span,
-                code="eval/not-callable",
-                hint="to build a list value write (list …)",
-            )
-        name = head.name
-        special = self._specials.get(name)
-        if special is None:
-            builtin = self._builtins.get(name)
-            if builtin is None:
-                key = name.lower()
-                special = self._specials.get(key)
-                if special is None:
-                    builtin = self._builtins.get(key)
-                    if builtin is None:
-                        raise self._unknown_function(head)
-        if special is not None:
-            count = len(items) - 1
-            if count < special.min_args or (
-                special.max_args is not None and count > special.max_args
-            ):
-                raise self._arity(
-                    special.name, special.min_args, special.max_args, count, form, special.syntax
-                )
-            return special.fn(self, form, env)
-        assert builtin is not None
-        args = [self.eval(item, env) for item in items[1:]]
-        return self.apply(builtin, args, form)
-
     def apply(self, builtin: Builtin, args: list[Value], form: List) -> Value:
         """Call ``builtin`` with evaluated ``args`` after checking its declared shape."""
         count = len(args)
-        if count < builtin.min_args or (builtin.max_args is not None and count > builtin.max_args):
+        if count < builtin.min_args or count > builtin.max_count:
             raise self._arity(
                 builtin.name, builtin.min_args, builtin.max_args, count, form, builtin.syntax
             )
+        uniform = builtin.uniform
+        if uniform is not None:
+            for value in args:
+                if type(value) not in uniform:
+                    self._check_types(builtin, args, form)
+        elif not builtin.unchecked:
+            self._check_types(builtin, args, form)
+        try:
+            return builtin.fn(*args)
+        except Fail as fail:
+            span = _arg_span(form, fail.arg) if fail.arg is not None else form.span
+            message = fail.message if fail.bare else f"'{builtin.name}': {fail.message}"
+            raise EvalError(message, span, code=fail.code, hint=fail.hint) from None
+        except OverflowError:
+            raise EvalError(
+                f"'{builtin.name}': a number is too large", form.span, code="eval/overflow"
+            ) from None
+
+    @staticmethod
+    def _check_types(builtin: Builtin, args: list[Value], form: List) -> None:
         types = builtin.types
         fixed = len(types)
         rest = builtin.rest
@@ -309,16 +347,6 @@ class Evaluator:
                     code="eval/type",
                     hint=f"write {builtin.syntax}",
                 )
-        try:
-            return builtin.fn(*args)
-        except Fail as fail:
-            span = _arg_span(form, fail.arg) if fail.arg is not None else form.span
-            message = fail.message if fail.bare else f"'{builtin.name}': {fail.message}"
-            raise EvalError(message, span, code=fail.code, hint=fail.hint) from None
-        except OverflowError:
-            raise EvalError(
-                f"'{builtin.name}': a number is too large", form.span, code="eval/overflow"
-            ) from None
 
     def _eval_send(self, form: Send, env: Environment) -> Value:
         receiver = self.eval(form.receiver, env)
@@ -359,11 +387,26 @@ class Evaluator:
             raise InternalError(
                 f"{type(receiver).__name__} failed to answer '{key}': {type(exc).__name__}: {exc}"
             ) from exc
-        if type(result) in _VALUE_TYPES or is_receiver(result):
+        kind = type(result)
+        if kind in _VALUE_TYPES:
+            return result
+        if kind is np.ndarray and _is_vector(result):  # type: ignore[arg-type]
+            return result
+        if is_receiver(result):
             return result
         return _normalise(result, receiver, key)
 
     # --- errors --------------------------------------------------------------
+
+    @staticmethod
+    def _not_callable(head: Form) -> EvalError:
+        return EvalError(
+            f"cannot call {describe_form_value(head)}: the head of a list to evaluate "
+            "must name a function",
+            head.span,
+            code="eval/not-callable",
+            hint="to build a list value write (list …)",
+        )
 
     def _too_many_steps(self, form: Form) -> LimitError:
         return LimitError(
@@ -454,12 +497,15 @@ def describe_form_value(form: Form) -> str:
     return kind if kind == "nil" else f"{kind} ({_describe_form(form)})"
 
 
+_F64 = np.dtype(np.float64)
+
+
+def _is_vector(array: np.ndarray) -> bool:
+    return array.ndim == 1 and array.dtype == _F64 and not array.flags.writeable
+
+
 def _normalise(result: object, receiver: object, key: str) -> Value:
     """Accept numpy scalars and vectors from receivers; anything else is a bug there."""
-    import numpy as np
-
-    from vrteach.lang.values import vector
-
     if isinstance(result, np.ndarray) and result.ndim == 1:
         if result.dtype == np.float64 and not result.flags.writeable:
             return result

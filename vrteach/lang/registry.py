@@ -84,6 +84,14 @@ class Special:
     syntax: str
     doc: str
 
+    @property
+    def max_count(self) -> int:
+        """``max_args``, or a count no call reaches."""
+        return _UNBOUNDED if self.max_args is None else self.max_args
+
+
+_UNBOUNDED = 1 << 62
+
 
 @dataclass(frozen=True, slots=True)
 class Builtin:
@@ -99,6 +107,9 @@ class Builtin:
     doc: str
     declared: tuple[ArgType, ...]
     declared_rest: ArgType | None
+    max_count: int  # max_args, or a count no call reaches: one comparison in the hot path
+    uniform: frozenset[type] | None  # when every argument has this one type
+    unchecked: bool  # when no argument is checked
 
     def arg_type(self, index: int) -> ArgType | None:
         """The declared type of argument ``index`` (0-based), ``None`` past the last."""
@@ -189,11 +200,28 @@ class Registry:
         # The evaluator skips the check where the type is None.
         checks = tuple(None if t is ANY else t for t in args)
         rest_check = None if rest is ANY else rest
+        every = {*checks, rest_check} if rest is not None else set(checks)
+        uniform = None
+        if len(every) == 1 and None not in every:
+            uniform = next(iter(every)).types  # type: ignore[union-attr]
+        unchecked = every <= {None}
 
         def register(fn: BuiltinFn) -> BuiltinFn:
             key = self._check_free(name)
             self.builtins[key] = Builtin(
-                name, fn, low, high, checks, rest_check, syntax, doc, args, rest
+                name,
+                fn,
+                low,
+                high,
+                checks,
+                rest_check,
+                syntax,
+                doc,
+                args,
+                rest,
+                _UNBOUNDED if high is None else high,
+                uniform,
+                unchecked,
             )
             return fn
 
