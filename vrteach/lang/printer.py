@@ -124,3 +124,40 @@ def to_texts(forms: list[Form], *, pretty_width: int | None = 80) -> str:
     if pretty_width is None:
         return "".join(to_text(f) + "\n" for f in forms)
     return "".join(pretty(f, pretty_width) + "\n" for f in forms)
+
+
+def to_json(form: Form) -> dict[str, object]:
+    """The form as a JSON-ready mapping with its span (``vrteach read --json``).
+
+    Every node has ``type`` and ``span`` (``null`` for forms built in code);
+    atoms add ``name`` or ``value``, lists ``items``, sends ``receiver``,
+    ``message`` and ``args``.
+    """
+    span = form.span.to_json() if form.span is not None else None
+    if isinstance(form, List):
+        return {"type": "list", "span": span, "items": [to_json(item) for item in form.items]}
+    if isinstance(form, Send):
+        return {
+            "type": "send",
+            "span": span,
+            "receiver": to_json(form.receiver),
+            "message": to_json(form.message),
+            "args": [to_json(arg) for arg in form.args],
+        }
+    if isinstance(form, Symbol):
+        return {"type": "symbol", "span": span, "name": form.name}
+    if isinstance(form, Var):
+        return {"type": "variable", "span": span, "name": form.name}
+    if isinstance(form, SegVar):
+        return {"type": "segment-variable", "span": span, "name": form.name}
+    if isinstance(form, Nil):
+        return {"type": "nil", "span": span}
+    if isinstance(form, Bool):
+        return {"type": "boolean", "span": span, "value": form.value}
+    if isinstance(form, Int):
+        return {"type": "integer", "span": span, "value": form.value}
+    if isinstance(form, Float):
+        return {"type": "float", "span": span, "value": form.value}
+    if isinstance(form, Str):
+        return {"type": "string", "span": span, "value": form.value}
+    raise PrintError(f"not a form: {form!r}", code="print/not-a-form")
