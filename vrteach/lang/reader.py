@@ -376,11 +376,24 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
     """Find the first real problem in a text lark refused."""
     text = source.text
     stack: list[tuple[str, int, int]] = []  # (bracket, offset, items so far)
+    # The first bracket still open when a later line starts at or left of
+    # its column: where an indenting author most likely forgot the closer.
+    suspect: tuple[int, int] | None = None  # (offset of the bracket, line that exposed it)
+    last_line = 0
     for match in _tokens(text):
         kind = match.lastgroup
         start, end = match.start(), match.end()
         if kind in ("ws", "comment"):
             continue
+        if suspect is None and stack:
+            line, column = source.position(start)
+            if line != last_line:
+                last_line = line
+                for _, open_at, _ in reversed(stack):
+                    open_line, open_column = source.position(open_at)
+                    if open_line < line and open_column >= column:
+                        suspect = (open_at, line)
+                        break
         if kind == "open":
             if stack:
                 stack[-1] = (stack[-1][0], stack[-1][1], stack[-1][2] + 1)
@@ -436,11 +449,33 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
             return err
     if stack:
         opener, open_at, _ = stack[-1]
+        hint = f"add '{_CLOSER[opener]}' where the form ends"
+        context: list[tuple[str, Span | None]] = []
+        if suspect is not None and suspect[0] == open_at:
+            hint = (
+                f"add '{_CLOSER[opener]}' where the form ends: probably before line "
+                f"{suspect[1]}, which starts at or left of its column"
+            )
+        elif suspect is not None and suspect[0] > open_at:
+            at, line = suspect
+            bracket = text[at]
+            at_line, at_column = source.position(at)
+            hint = (
+                f"the '{bracket}' at line {at_line}, column {at_column} may be the one left "
+                f"open: line {line} starts at or left of its column but is inside it"
+            )
+            context.append(
+                (
+                    f"the '{bracket}' that may lack its '{_CLOSER[bracket]}'",
+                    span_of_offsets(source, at, at + 1),
+                )
+            )
         return ReadError(
             f"unclosed '{opener}': no '{_CLOSER[opener]}' closes it before the end of the input",
             span_of_offsets(source, open_at, open_at + 1),
             code="read/unclosed",
-            hint=f"add '{_CLOSER[opener]}' where the form ends",
+            hint=hint,
+            context=context,
         )
     pos = hint_pos if hint_pos is not None else 0
     return ReadError(
