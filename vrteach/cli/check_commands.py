@@ -1,0 +1,40 @@
+"""``vrteach check``: the static check of rule files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``vrteach check``."""
+    parser = sub.add_parser(
+        "check",
+        help="report what is wrong with rule files before running them",
+        description="Read and compile rule files and report unexpandable heads, unbound "
+        "variables, unknown messages, rules that can never be chosen and rewriting cycles. "
+        "Exit status 1 when there is an error, 0 when there are only warnings.",
+    )
+    parser.add_argument(
+        "files",
+        nargs="*",
+        metavar="FILE",
+        help="rule files checked together as one ruleset (default: the shipped rulesets)",
+    )
+    parser.add_argument(
+        "--with-default",
+        action="store_true",
+        help="check the files on top of the shipped rulesets (their rules, classes and "
+        "primitives count, their findings are not reported)",
+    )
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.set_defaults(handler=_check)
+
+
+def _check(args: argparse.Namespace) -> int:
+    # Imported here so that `vrteach --help` does not load the rule engine.
+    from vrteach.rules.check import check_files
+
+    report = check_files(args.files, with_default=args.with_default)
+    sys.stdout.write(report.dumps() if args.json else report.render())
+    return report.exit_status

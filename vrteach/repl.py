@@ -1,0 +1,477 @@
+"""The interactive rule shell, ``vrteach repl``.
+
+Type a task-level command; the REPL expands it over the session's world and
+prints the derivation tree (which rule rewrote what) and the RV-M1 program.
+The world follows the commands, so ``(pick_up ring blue)`` then
+``(put ring blue on pole green)`` in two entries works as in a rule file::
+
+    vrteach> (pick_up peg green)
+    (pick_up peg green)  ← pick_up  assembly.vrl:12:1
+    ├─ (move_to peg green)  ← move_to  assembly.vrl:20:1
+    │  └─ MP -130.0,220.0,90.0,-90.0,0.0
+    …
+    ; vrteach program/1
+    MP -130.0,220.0,90.0,-90.0,0.0
+    …
+
+Input is read until its brackets balance (a ``read/unclosed`` error from the
+reader means "read another line", as Python's console treats an
+incomplete statement). Lines starting with ``:`` are REPL commands — see
+:data:`META_COMMANDS` or type ``:help``. An error is printed the way the
+CLI prints it and never ends the session.
+
+The console is :class:`code.InteractiveConsole` (as hy's REPL is): history
+and tab completion come from :mod:`readline` when it is available and the
+input is a terminal. History is kept in ``$VRTEACH_HISTORY`` (default
+``~/.vrteach_history``; set it empty to keep none).
+"""
+
+from __future__ import annotations
+
+import code
+import contextlib
+import glob
+import os
+import re
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+from vrteach.lang.errors import InternalError, ReadError, UserError, VrteachError
+from vrteach.lang.forms import Form
+from vrteach.lang.reader import read
+
+PROMPT = "vrteach> "
+"""The prompt for a new entry."""
+MORE_PROMPT = "   ...> "
+"""The prompt while an entry's brackets are still open."""
+
+HISTORY_ENV = "VRTEACH_HISTORY"
+"""Environment variable naming the history file (empty: no history)."""
+
+# ---------------------------------------------------------------------------
+# Completion
+
+WORD_DELIMITERS = " \t\n()[]"
+"""Characters that end a word for completion (symbols contain ``-``, ``_``, ``:``)."""
+
+_TOKEN = re.compile(r"[()\[\]]|[^\s()\[\]]+")
+
+
+@dataclass(frozen=True)
+class Vocabulary:
+    """The words the REPL can offer, taken from the ruleset and the world."""
+
+    heads: tuple[str, ...] = ()
+    """Command heads that a rule expands or a primitive declares (``pick_up``, ``MP``)."""
+    parts: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Part kinds in the world, each with its colours (``{"peg": ("green",)}``)."""
+    rules: tuple[str, ...] = ()
+    """Rule names (for ``:explain`` and ``:rules``)."""
+    keywords: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Per head, the literal words of its patterns (``put`` → ``on``, ``into``, ``and``…)."""
+    messages: tuple[str, ...] = ()
+    """Message names the part classes answer (completed as a send's second word)."""
+    meta: tuple[str, ...] = ()
+    """The REPL's ``:commands``."""
+    meta_arguments: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Fixed argument words of ``:commands`` (``:trace`` → ``on``, ``off``)."""
+
+
+def _matching(word: str, candidates: Iterable[str]) -> list[str]:
+    """Candidates starting with ``word`` (case-insensitive), sorted, in the word's case."""
+    low = word.lower()
+    upper = bool(word) and word.isupper()
+    out: set[str] = set()
+    for c in candidates:
+        if c.lower().startswith(low):
+            out.add(c.upper() if upper else c)
+    return sorted(out)
+
+
+def _paths(word: str) -> list[str]:
+    """File names starting with ``word``; folders end in ``/``."""
+    out = []
+    for path in sorted(glob.glob(glob.escape(os.path.expanduser(word)) + "*")):
+        out.append(path + "/" if os.path.isdir(path) else path)
+    return out
+
+
+def completions(before: str, word: str, vocab: Vocabulary) -> list[str]:
+    """The completions of ``word``, given the text ``before`` it on the line.
+
+    * at the start of a line, ``:``… completes the REPL's commands;
+    * after a ``:command``, its argument (rule names, ``on``/``off``, files);
+    * right after ``(``, command heads;
+    * after a part kind, that kind's colours in the world;
+    * elsewhere in a command, part kinds and the pattern words of its head;
+    * as the second word of ``[receiver message]``, message names.
+
+    A word typed in upper case (``PE``) completes in upper case (``PEG``), the
+    paper's notation.
+    """
+    stripped = before.lstrip()
+    if not stripped:
+        if word.startswith(":"):
+            return _matching(word, vocab.meta)
+    elif stripped.startswith(":"):
+        command = stripped.split()[0].lower()
+        if command == ":load":
+            return _paths(word)
+        fixed = vocab.meta_arguments.get(command)
+        if fixed is not None:
+            return _matching(word, fixed)
+        if command in (":explain", ":rules"):
+            return _matching(word, vocab.rules)
+        return []
+    # The innermost open bracket and the words written inside it so far.
+    stack: list[tuple[str, list[str]]] = [("", [])]
+    for tok in _TOKEN.findall(before):
+        if tok in ("(", "["):
+            stack.append((tok, []))
+        elif tok in (")", "]"):
+            if len(stack) > 1:
+                stack.pop()
+            stack[-1][1].append(tok)
+        else:
+            stack[-1][1].append(tok)
+    bracket, words = stack[-1]
+    if bracket == "[":
+        return _matching(word, vocab.messages) if len(words) == 1 else []
+    if not words:
+        return _matching(word, vocab.heads)
+    if words[-1].lower() in vocab.parts:
+        return _matching(word, vocab.parts[words[-1].lower()])
+    return _matching(word, [*vocab.parts, *vocab.keywords.get(words[0].lower(), ())])
+
+
+class ReadlineCompleter:
+    """``readline`` glue: ``complete(text, state)`` over :func:`completions`.
+
+    ``vocabulary`` is called when a completion starts, so the words follow
+    the session as rules are loaded and the world changes; ``line`` returns
+    the line buffer and the index where the word being completed begins.
+    """
+
+    def __init__(
+        self, vocabulary: Callable[[], Vocabulary], line: Callable[[], tuple[str, int]]
+    ) -> None:
+        self._vocabulary = vocabulary
+        self._line = line
+        self._matches: list[str] = []
+
+    def complete(self, text: str, state: int) -> str | None:
+        """The ``state``-th completion of ``text`` (``None`` when there are no more)."""
+        if state == 0:
+            buffer, begin = self._line()
+            try:
+                self._matches = completions(buffer[:begin], text, self._vocabulary())
+            except Exception:  # a failing completer would silently break the terminal
+                self._matches = []
+        return self._matches[state] if state < len(self._matches) else None
+
+
+# ---------------------------------------------------------------------------
+# Meta-commands
+
+
+class ReplError(UserError):
+    """A REPL command used wrongly (unknown ``:command``, bad argument)."""
+
+
+@dataclass(frozen=True)
+class MetaCommand:
+    """A ``:command``: its usage line, help text and handler."""
+
+    name: str
+    usage: str
+    doc: str
+    handler: Callable[[Repl, list[str]], None]
+    arguments: tuple[str, ...] = ()
+    """Fixed argument words offered by completion."""
+
+
+META_COMMANDS: dict[str, MetaCommand] = {}
+"""Every ``:command`` by name, in ``:help`` order; the table ``:help`` prints."""
+
+
+def _meta(
+    name: str, usage: str, doc: str, arguments: tuple[str, ...] = ()
+) -> Callable[[Callable[[Repl, list[str]], None]], Callable[[Repl, list[str]], None]]:
+    def register(fn: Callable[[Repl, list[str]], None]) -> Callable[[Repl, list[str]], None]:
+        META_COMMANDS[name] = MetaCommand(name, usage, doc, fn, arguments)
+        return fn
+
+    return register
+
+
+def help_text() -> str:
+    """The ``:help`` text."""
+    width = max(len(c.usage) for c in META_COMMANDS.values())
+    lines = [
+        "Type a task-level command such as (pick_up peg green); input continues until its",
+        "brackets balance. The world follows the commands you enter.",
+        "",
+    ]
+    lines += [f"  {c.usage.ljust(width)}  {c.doc}" for c in META_COMMANDS.values()]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------
+# The console
+
+
+class Repl(code.InteractiveConsole):
+    """The vrteach console: forms in, derivations and programs out.
+
+    ``session`` does the work (expansion, listings); this class reads
+    entries, dispatches ``:commands`` and makes sure nothing but ``:quit``
+    or end of input ends the loop. Results go to ``stdout``, rendered
+    errors to ``stderr``.
+    """
+
+    def __init__(
+        self,
+        session: SessionLike,
+        *,
+        stdout: TextIO | None = None,
+        stderr: TextIO | None = None,
+    ) -> None:
+        super().__init__(filename="<repl>")
+        self.session = session
+        self.stdout = stdout if stdout is not None else sys.stdout
+        self.stderr = stderr if stderr is not None else sys.stderr
+        self.entries = 0
+        self.done = False
+
+    # code.InteractiveConsole calls write() for its own messages; they are errors.
+    def write(self, data: str) -> None:
+        """Write to the error stream."""
+        self.stderr.write(data)
+        self.stderr.flush()
+
+    def say(self, text: str) -> None:
+        """Write a result (a newline is added)."""
+        self.stdout.write(text.rstrip("\n") + "\n")
+        self.stdout.flush()
+
+    def error(self, error: BaseException) -> None:
+        """Print an error rendered as the CLI does."""
+        if isinstance(error, UserError):
+            text = error.render()
+        elif isinstance(error, VrteachError):
+            text = f"error: {error.render()}"
+        else:
+            text = str(InternalError(f"{type(error).__name__}: {error}"))
+        self.write(text.rstrip("\n") + "\n")
+
+    def runsource(self, source: str, filename: str = "<repl>", symbol: str = "single") -> bool:
+        """Handle one entry; ``True`` when more lines are needed to finish it."""
+        text = source.strip()
+        if not text:
+            return False
+        try:
+            if text.startswith(":"):
+                self.run_meta(text)
+                return False
+            self.entries += 1
+            name = f"<repl-{self.entries}>"
+            try:
+                forms = read(source, name)
+            except ReadError as exc:
+                if exc.code == "read/unclosed":
+                    self.entries -= 1  # the same entry continues
+                    return True
+                raise
+            if forms:
+                self.say(self.session.enter(forms))
+        except KeyboardInterrupt:
+            self.write("interrupted\n")
+        except Exception as exc:  # an error never ends the session
+            self.error(exc)
+        return False
+
+    def run_meta(self, text: str) -> None:
+        """Run a ``:command`` line."""
+        name, *args = text.split()
+        command = META_COMMANDS.get(name.lower())
+        if command is None:
+            names = ", ".join(META_COMMANDS)
+            raise ReplError(
+                f"unknown REPL command {name!r}",
+                code="repl/unknown-command",
+                hint=f"the commands are {names}",
+            )
+        command.handler(self, args)
+
+    def interact(self, banner: str | None = None, exitmsg: str | None = None) -> None:
+        """Read entries until ``:quit`` or end of input; Ctrl-C drops the current entry."""
+        if banner:
+            self.say(banner)
+        more = False
+        while not self.done:
+            try:
+                line = self.raw_input(MORE_PROMPT if more else PROMPT)
+            except EOFError:
+                self.stdout.write("\n")
+                break
+            except KeyboardInterrupt:
+                self.write("\nKeyboardInterrupt\n")
+                self.resetbuffer()
+                more = False
+                continue
+            more = bool(self.push(line))
+        if exitmsg:
+            self.say(exitmsg)
+
+    def vocabulary(self) -> Vocabulary:
+        """The session's words plus the REPL's commands, for completion."""
+        vocab = self.session.vocabulary()
+        return Vocabulary(
+            heads=vocab.heads,
+            parts=vocab.parts,
+            rules=vocab.rules,
+            keywords=vocab.keywords,
+            messages=vocab.messages,
+            meta=tuple(META_COMMANDS),
+            meta_arguments={c.name: c.arguments for c in META_COMMANDS.values() if c.arguments},
+        )
+
+
+class SessionLike:
+    """What the console needs from a session (see :class:`vrteach.repl.Session`)."""
+
+    def enter(self, forms: Sequence[Form]) -> str:
+        """Expand commands over the current world; the text to show."""
+        raise NotImplementedError
+
+    def vocabulary(self) -> Vocabulary:
+        """The words for completion."""
+        raise NotImplementedError
+
+    def rules_text(self, prefix: str | None) -> str:
+        """The ``:rules`` listing."""
+        raise NotImplementedError
+
+    def explain_text(self, name: str | None) -> str:
+        """The ``:explain`` text (the last derivation, or a rule)."""
+        raise NotImplementedError
+
+    def world_text(self, reset: bool) -> str:
+        """The ``:world`` text (after a reset when asked)."""
+        raise NotImplementedError
+
+    def load(self, path: str) -> str:
+        """Load a rule or layout file; a one-line confirmation."""
+        raise NotImplementedError
+
+    def set_trace(self, on: bool) -> None:
+        """Show every step's bindings (``on``) or just the tree (``off``)."""
+        raise NotImplementedError
+
+
+def _one_optional(args: list[str], usage: str) -> str | None:
+    if len(args) > 1:
+        raise ReplError(f"too many arguments; usage: {usage}", code="repl/usage")
+    return args[0] if args else None
+
+
+@_meta(":rules", ":rules [PREFIX]", "list the rules (those whose name starts with PREFIX)")
+def _rules(repl: Repl, args: list[str]) -> None:
+    repl.say(repl.session.rules_text(_one_optional(args, ":rules [PREFIX]")))
+
+
+@_meta(":explain", ":explain [RULE]", "the last derivation with bindings, or a rule's text")
+def _explain(repl: Repl, args: list[str]) -> None:
+    repl.say(repl.session.explain_text(_one_optional(args, ":explain [RULE]")))
+
+
+@_meta(":world", ":world [reset]", "show the world now (reset: back to the start)", ("reset",))
+def _world(repl: Repl, args: list[str]) -> None:
+    arg = _one_optional(args, ":world [reset]")
+    if arg is not None and arg.lower() != "reset":
+        raise ReplError(f"':world' takes 'reset' or nothing, not {arg!r}", code="repl/usage")
+    repl.say(repl.session.world_text(arg is not None))
+
+
+@_meta(":load", ":load FILE", "load a rule file (defrule, defclass…) or a layout (deflayout)")
+def _load(repl: Repl, args: list[str]) -> None:
+    if len(args) != 1:
+        raise ReplError("usage: :load FILE", code="repl/usage")
+    repl.say(repl.session.load(args[0]))
+
+
+@_meta(":trace", ":trace on|off", "show each rewriting step's bindings", ("on", "off"))
+def _trace(repl: Repl, args: list[str]) -> None:
+    if len(args) != 1 or args[0].lower() not in ("on", "off"):
+        raise ReplError("usage: :trace on|off", code="repl/usage")
+    on = args[0].lower() == "on"
+    repl.session.set_trace(on)
+    repl.say(f"trace {'on' if on else 'off'}")
+
+
+@_meta(":help", ":help", "this text")
+def _help(repl: Repl, args: list[str]) -> None:
+    repl.say(help_text())
+
+
+@_meta(":quit", ":quit", "leave the REPL (so does end of input, Ctrl-D)")
+def _quit(repl: Repl, args: list[str]) -> None:
+    repl.done = True
+
+
+# ---------------------------------------------------------------------------
+# readline
+
+
+def history_path() -> Path | None:
+    """The history file: ``$VRTEACH_HISTORY``, else ``~/.vrteach_history``; ``None`` if empty."""
+    value = os.environ.get(HISTORY_ENV)
+    if value is None:
+        return Path.home() / ".vrteach_history"
+    return Path(value) if value else None
+
+
+def _setup_readline(repl: Repl) -> Callable[[], None]:
+    """Install completion and history when readline is usable; return the clean-up."""
+    try:
+        import readline
+    except ImportError:  # not on every platform; the REPL works without it
+        return lambda: None
+    completer = ReadlineCompleter(
+        repl.vocabulary, lambda: (readline.get_line_buffer(), readline.get_begidx())
+    )
+    readline.set_completer(completer.complete)
+    readline.set_completer_delims(WORD_DELIMITERS)
+    if "libedit" in (readline.__doc__ or ""):
+        readline.parse_and_bind("bind ^I rl_complete")
+    else:
+        readline.parse_and_bind("tab: complete")
+    path = history_path()
+    if path is not None:
+        with contextlib.suppress(OSError):  # no history yet
+            readline.read_history_file(path)
+
+    def finish() -> None:
+        readline.set_completer(None)
+        if path is not None:
+            try:
+                readline.set_history_length(1000)
+                readline.write_history_file(path)
+            except OSError:
+                pass  # an unwritable history must not turn leaving into an error
+
+    return finish
+
+
+def run(session: SessionLike, *, banner: str | None = None) -> int:
+    """Run the REPL on the process's terminal (or pipes) until the user leaves; 0."""
+    repl = Repl(session)
+    finish = _setup_readline(repl) if sys.stdin.isatty() else (lambda: None)
+    try:
+        repl.interact(banner)
+    finally:
+        finish()
+    return 0
