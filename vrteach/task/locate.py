@@ -1,0 +1,566 @@
+"""Finding the parts in a camera image: the Locator plug point and its default, HSV + geometry.
+
+The default locator (``"hsv"``) classifies every pixel by colour with one
+look-up table (:class:`~vrteach.task.palette.Palette`), takes the connected
+blobs of each expected colour, and turns each blob into a footprint on the
+table with the camera calibration.
+
+Height correction
+-----------------
+A part seen at an angle shows its top and the side faces towards the
+camera, so its blob is the silhouette of a box, not its footprint. Mapped
+through the plane of the part's *top*, the silhouette is the footprint
+stretched towards the camera's foot point; mapped through the plane of its
+*bottom*, the footprint stretched away from it. For any convex upright
+prism the footprint is exactly the intersection of the two (the support
+function of the footprint is the smaller of the two in every direction), so
+the locator intersects the silhouette's two mappings and measures that
+polygon: centre, size (``minAreaRect``) and yaw. Mapping the centroid
+through the table plane instead would be off by centimetres for a tall part.
+
+The top's height comes from the depth image when one is given (the top
+face's camera-z values back-projected into the table frame), else from the
+expected parts' description (their layout sizes).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from itertools import permutations
+from typing import Any, Protocol, runtime_checkable
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from vrteach.task.calibration import Calibration, FloatArray
+from vrteach.task.errors import LocateError, TaskError
+from vrteach.task.palette import Palette, default_palette
+from vrteach.world.layout import Layout, PartSpec
+
+Image = npt.NDArray[np.uint8]
+Depth = npt.NDArray[np.uint16]
+
+
+@dataclass(frozen=True, slots=True)
+class Blob:
+    """One connected region of a colour: its pixel statistics and silhouette hull."""
+
+    color: str
+    area: int
+    bbox: tuple[int, int, int, int]
+    """x, y, width, height in pixels."""
+    centroid: tuple[float, float]
+    hull: FloatArray
+    """The silhouette's convex hull in pixels (through the boundary pixels' centres)."""
+
+
+@dataclass(frozen=True, slots=True)
+class PartReport:
+    """What the locator found for one expected part."""
+
+    part: PartSpec
+    """The located part (task layout geometry), or the expected one when not found."""
+    found: bool
+    pixel: tuple[float, float] | None = None
+    area_px: int = 0
+    height_from: str = "description"
+    """Where the height came from: ``"depth"`` or ``"description"``."""
+    footprint: FloatArray | None = field(default=None, compare=False)
+    """The footprint polygon on the table, ``(N, 2)`` mm."""
+    problem: str | None = None
+
+    def to_json(self) -> dict[str, object]:
+        """The report as a JSON-ready mapping."""
+        p = self.part
+        return {
+            "part": p.name,
+            "found": self.found,
+            "position": [round(v, 2) for v in p.position],
+            "size": [round(v, 2) for v in p.size],
+            "yaw": round(p.yaw, 2),
+            "pixel": None if self.pixel is None else [round(v, 2) for v in self.pixel],
+            "area_px": self.area_px,
+            "height_from": self.height_from,
+            "problem": self.problem,
+        }
+
+
+class Location:
+    """The result of locating: the task layout, one report per part and a debug overlay."""
+
+    def __init__(
+        self,
+        layout: Layout,
+        reports: Sequence[PartReport],
+        draw: Callable[[], Image],
+        robot_layout: Layout | None = None,
+    ) -> None:
+        self.layout = layout
+        self.reports = list(reports)
+        self._draw = draw
+
+    @cached_property
+    def overlay(self) -> Image:
+        """The image with masks, blobs, footprints and labels drawn on it (BGR)."""
+        return self._draw()
+
+    def to_json(self) -> dict[str, object]:
+        """Every part's report and the located layout's text."""
+        return {
+            "layout": self.layout.name,
+            "parts": [r.to_json() for r in self.reports],
+            "layout_text": self.layout.to_text(),
+        }
+
+    def __str__(self) -> str:
+        lines = [f"located {len(self.reports)} parts of {self.layout.name!r}:"]
+        for r in self.reports:
+            p = r.part
+            x, y, z = p.position
+            lines.append(
+                f"  {p.name:<14} at ({x:7.1f}, {y:7.1f}, {z:5.1f}) mm  "
+                f"size {p.size[0]:.1f} x {p.size[1]:.1f} x {p.size[2]:.1f}  "
+                f"yaw {p.yaw:6.1f}  height from {r.height_from}"
+            )
+        return "\n".join(lines)
+
+
+@runtime_checkable
+class Locator(Protocol):
+    """Finds the expected parts in a colour (and optional depth) image."""
+
+    name: str
+
+    def locate(
+        self,
+        image: Image,
+        calibration: Calibration,
+        expected: Layout | Iterable[PartSpec],
+        depth: Depth | None = None,
+    ) -> Location:
+        """The located parts; :class:`LocateError` (with an overlay) when any is missing."""
+        ...
+
+
+LOCATORS: dict[str, Callable[..., Locator]] = {}
+"""Locator factories by name; ``register_locator`` adds one."""
+
+
+def register_locator(name: str, factory: Callable[..., Locator]) -> None:
+    """Make a locator selectable by ``name`` (``--locator NAME``)."""
+    LOCATORS[name] = factory
+
+
+def get_locator(name: str = "hsv", **options: Any) -> Locator:
+    """A new locator of the registered kind ``name``."""
+    try:
+        factory = LOCATORS[name]
+    except KeyError:
+        raise TaskError(
+            f"no locator called {name!r} (known: {', '.join(sorted(LOCATORS))})",
+            code="locate/unknown-locator",
+        ) from None
+    return factory(**options)
+
+
+def _expected_parts(expected: Layout | Iterable[PartSpec]) -> tuple[str, list[PartSpec], Layout]:
+    if isinstance(expected, Layout):
+        return expected.name, list(expected.parts), expected
+    parts = list(expected)
+    return "located", parts, Layout("located", tuple(parts))
+
+
+class HsvLocator:
+    """The default locator: HSV colour classes, connected blobs, two-plane footprint."""
+
+    name = "hsv"
+
+    def __init__(
+        self,
+        palette: Palette | None = None,
+        *,
+        min_area: int = 60,
+        noise_area: int = 12,
+        blur: bool = True,
+    ) -> None:
+        self.palette = palette or default_palette()
+        self.min_area = min_area
+        """Blobs smaller than this (pixels) are too small to measure."""
+        self.noise_area = noise_area
+        """Blobs smaller than this are sensor noise and ignored."""
+        self.blur = blur
+
+    def locate(
+        self,
+        image: Image,
+        calibration: Calibration,
+        expected: Layout | Iterable[PartSpec],
+        depth: Depth | None = None,
+    ) -> Location:
+        """Locate every expected part; raise :class:`LocateError` listing every problem."""
+
+        _name, parts, base = _expected_parts(expected)
+        image = _check_image(image, calibration, depth)
+        problems: list[tuple[str, str]] = []  # (code, text)
+        for p in parts:
+            if p.color not in self.palette:
+                problems.append(
+                    (
+                        "locate/unknown-color",
+                        f"part '{p.name}': colour {p.color!r} is not in the palette "
+                        f"(it has: {', '.join(self.palette.names)})",
+                    )
+                )
+        seen: set[tuple[str, str]] = set()
+        for p in parts:
+            if p.key in seen:
+                problems.append(("locate/duplicate", f"part '{p.name}' is expected twice"))
+            seen.add(p.key)
+        src = cv2.GaussianBlur(image, (3, 3), 0) if self.blur else image
+        hsv = cv2.cvtColor(src, cv2.COLOR_BGR2HSV)
+        classes = self.palette.classify(hsv)
+        by_color: dict[str, list[PartSpec]] = {}
+        for p in parts:
+            if p.color in self.palette:
+                by_color.setdefault(p.color, []).append(p)
+
+        reports: dict[tuple[str, str], PartReport] = {}
+        all_blobs: list[Blob] = []
+        small_blobs: list[Blob] = []
+        extra_blobs: list[Blob] = []
+        found = self._all_blobs(classes) if by_color else {}
+        for color, wanted in by_color.items():
+            blobs = [b for b in found.get(color, []) if b.area >= self.min_area]
+            small = [b for b in found.get(color, []) if b.area < self.min_area]
+            all_blobs.extend(blobs)
+            small_blobs.extend(small)
+            if len(blobs) > len(wanted):
+                extra_blobs.extend(blobs[len(wanted) :])
+                where = ", ".join(f"({b.centroid[0]:.0f}, {b.centroid[1]:.0f})" for b in blobs)
+                for p in wanted:
+                    problems.append(
+                        (
+                            "locate/two-blobs",
+                            f"part '{p.name}': {len(blobs)} {color} blobs for "
+                            f"{len(wanted)} {color} part{'s' if len(wanted) > 1 else ''} "
+                            f"(blobs at pixels {where})",
+                        )
+                    )
+                continue
+            assigned = self._assign(wanted, blobs, calibration)
+            for p in wanted:
+                blob = assigned.get(p.key)
+                if blob is None:
+                    if small:
+                        b = small[0]
+                        problems.append(
+                            (
+                                "locate/too-small",
+                                f"part '{p.name}': the {color} blob at pixel "
+                                f"({b.centroid[0]:.0f}, {b.centroid[1]:.0f}) is too small "
+                                f"({b.area} px < {self.min_area} px); is the part hidden "
+                                "or out of view?",
+                            )
+                        )
+                        small = small[1:]
+                    else:
+                        problems.append(
+                            ("locate/not-found", f"part '{p.name}' not found: no {color} blob")
+                        )
+                    continue
+                reports[p.key] = self._measure(p, blob, classes, calibration, depth)
+
+        def draw() -> Image:
+            return _overlay(
+                image,
+                classes,
+                self.palette,
+                list(reports.values()),
+                all_blobs,
+                small_blobs,
+                extra_blobs,
+                calibration,
+                [t for _, t in problems],
+            )
+
+        if problems:
+            codes = [c for c, _ in problems]
+            lines = [t for _, t in problems]
+            n_bad = len({t.split("'")[1] for t in lines if "'" in t}) or len(lines)
+            message = f"cannot locate {n_bad} of {len(parts)} parts: " + "; ".join(lines)
+            raise LocateError(
+                message,
+                code=codes[0],
+                hint="look at the debug overlay (masks, blobs, labels): --overlay OUT.png",
+                overlay=draw(),
+                problems=lines,
+            )
+        ordered = [reports[p.key] for p in parts]
+        layout = base.with_parts(r.part for r in ordered)
+        return Location(layout, ordered, draw)
+
+    # -- steps ------------------------------------------------------------------------------
+
+    def _all_blobs(self, classes: Image) -> dict[str, list[Blob]]:
+
+        # One contour pass over "any colour" finds the regions; each colour's blobs are then
+        # traced inside its region only, so touching parts of different colours stay apart.
+        coloured = cv2.threshold(classes, 0, 255, cv2.THRESH_BINARY)[1]
+        regions, _ = cv2.findContours(coloured, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        names = self.palette.names
+        out: dict[str, list[Blob]] = {}
+        for region in regions:
+            x, y, w, h = cv2.boundingRect(region)
+            if w * h < self.noise_area:
+                continue
+            roi = classes[y : y + h, x : x + w]
+            counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
+            for idx in np.nonzero(counts[1:] >= self.noise_area)[0]:
+                mask = cv2.compare(roi, int(idx) + 1, cv2.CMP_EQ)
+                contours, _ = cv2.findContours(
+                    mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x, y)
+                )
+                for c in contours:
+                    blob = self._blob(names[idx], c)
+                    if blob is not None:
+                        out.setdefault(blob.color, []).append(blob)
+        for blobs in out.values():
+            blobs.sort(key=lambda b: -b.area)
+        return out
+
+    def _blob(self, color: str, contour: npt.NDArray[np.int32]) -> Blob | None:
+
+        # A blob's pixel count is its contour's area plus half its perimeter (the contour
+        # runs through the boundary pixels' centres).
+        area = round(cv2.contourArea(contour) + cv2.arcLength(contour, True) / 2.0 + 1.0)
+        if area < self.noise_area:
+            return None
+        x, y, w, h = (int(v) for v in cv2.boundingRect(contour))
+        m = cv2.moments(contour)
+        if m["m00"] > 0:
+            centroid = (m["m10"] / m["m00"], m["m01"] / m["m00"])
+        else:
+            centroid = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
+        hull = cv2.convexHull(contour).reshape(-1, 2).astype(np.float64)
+        return Blob(color, area, (x, y, w, h), centroid, hull)
+
+    def _assign(
+        self, wanted: list[PartSpec], blobs: list[Blob], calibration: Calibration
+    ) -> dict[tuple[str, str], Blob]:
+        if len(wanted) == 1:
+            return {wanted[0].key: blobs[0]} if blobs else {}
+
+        # Several parts of one colour: match blob areas to the areas their sizes predict.
+        def predicted(p: PartSpec) -> float:
+            w, d, h = p.size
+            x, y, z = p.position
+            scale = 1.0 / calibration.mm_per_pixel((x, y, z + h)) ** 2
+            return (w * d + (w + d) * h * 0.5) * scale
+
+        best: tuple[float, tuple[int, ...]] | None = None
+        idx = list(range(len(blobs)))
+        for perm in permutations(idx, min(len(blobs), len(wanted))):
+            cost = sum(
+                abs(math.log(blobs[j].area / max(predicted(wanted[i]), 1.0)))
+                for i, j in enumerate(perm)
+            )
+            if best is None or cost < best[0]:
+                best = (cost, perm)
+        if best is None:
+            return {}
+        return {wanted[i].key: blobs[j] for i, j in enumerate(best[1])}
+
+    def _measure(
+        self,
+        p: PartSpec,
+        blob: Blob,
+        classes: Image,
+        calibration: Calibration,
+        depth: Depth | None,
+    ) -> PartReport:
+
+        bottom = p.position[2]
+        height = p.size[2]
+        source = "description"
+        if depth is not None:
+            measured = _top_from_depth(
+                blob, classes, self.palette.index(blob.color), depth, calibration
+            )
+            if measured is not None and measured > bottom + 1.0:
+                height = measured - bottom
+                source = "depth"
+        hull = blob.hull.reshape(-1, 1, 2)
+        top_poly = cv2.convexHull(calibration.map_to_plane(hull, bottom + height))
+        bottom_poly = cv2.convexHull(calibration.map_to_plane(hull, bottom))
+        area, inter = cv2.intersectConvexConvex(top_poly, bottom_poly)
+        if inter is None or area <= 0:
+            inter = top_poly
+        poly = inter.reshape(-1, 2)
+        (cx, cy), (w, d), angle = cv2.minAreaRect(poly)
+        m = cv2.moments(poly)
+        centre = (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else (cx, cy)
+        yaw, w, d = _yaw(float(angle), float(w), float(d), p.size)
+        part = PartSpec(
+            p.kind,
+            p.color,
+            (round(float(centre[0]), 3), round(float(centre[1]), 3), bottom),
+            (round(w, 3), round(d, 3), round(float(height), 3)),
+            round(yaw, 3),
+            p.attrs,
+            span=p.span,
+        )
+        return PartReport(part, True, blob.centroid, blob.area, source, poly.astype(np.float64))
+
+
+def _check_image(image: Any, calibration: Calibration, depth: Depth | None) -> Image:
+    if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
+        raise LocateError(
+            "the camera image must be a colour (3-channel) image", code="locate/image"
+        )
+    if image.dtype != np.uint8:
+        raise LocateError("the camera image must be 8-bit", code="locate/image")
+    h, w = image.shape[:2]
+    if (w, h) != calibration.image_size:
+        raise LocateError(
+            f"the image is {w}x{h} but the calibration is for "
+            f"{calibration.image_size[0]}x{calibration.image_size[1]}",
+            code="locate/image-size",
+        )
+    if depth is not None and (depth.shape[:2] != (h, w) or depth.ndim != 2):
+        raise LocateError(
+            f"the depth image is {depth.shape[1] if depth.ndim > 1 else '?'}x{depth.shape[0]} "
+            f"but the colour image is {w}x{h}; register them first",
+            code="locate/depth-size",
+        )
+    return image
+
+
+def _top_from_depth(
+    blob: Blob, classes: Image, index: int, depth: Depth, calibration: Calibration
+) -> float | None:
+
+    x, y, w, h = blob.bbox
+    inside = np.zeros((h, w), np.uint8)
+    hull = np.rint(blob.hull - (x, y)).astype(np.int32).reshape(-1, 1, 2)
+    cv2.fillConvexPoly(inside, hull, 1)
+    roi = (classes[y : y + h, x : x + w] == index) & (inside > 0)
+    d = depth[y : y + h, x : x + w]
+    ok = roi & (d > 0)
+    if np.count_nonzero(ok) < 5:
+        return None
+    # Table z of a pixel is linear in its depth: z = Cz + dz(u, v) * depth.
+    dz = calibration.ray_z_map()[y : y + h, x : x + w]
+    z = np.sort(calibration.centre[2] + dz[ok] * d[ok].astype(np.float64))
+    # The top face is the highest flat patch: the median of what lies near the top.
+    hi = z[int(0.97 * (len(z) - 1))]
+    return float(np.median(z[z >= hi - 4.0]))
+
+
+def _yaw(
+    angle: float, w: float, d: float, described: tuple[float, float, float]
+) -> tuple[float, float, float]:
+    # minAreaRect's angle is that of its first side (length w); a box's yaw is only known
+    # modulo 180°, and modulo 90° when its footprint is square.
+    yaw = angle
+    dw, dd = described[0], described[1]
+    elongated = max(dw, dd) > 1.2 * min(dw, dd)
+    if elongated:
+        if (w >= d) != (dw >= dd):
+            yaw += 90.0
+            w, d = d, w
+        yaw = (yaw + 90.0) % 180.0 - 90.0
+    else:
+        while yaw > 45.0:
+            yaw -= 90.0
+            w, d = d, w
+        while yaw <= -45.0:
+            yaw += 90.0
+            w, d = d, w
+    if abs(yaw) < 1e-9:
+        yaw = 0.0
+    return yaw, w, d
+
+
+def _overlay(
+    image: Image,
+    classes: Image,
+    palette: Palette,
+    reports: list[PartReport],
+    blobs: list[Blob],
+    small: list[Blob],
+    extra: list[Blob],
+    calibration: Calibration,
+    problems: list[str],
+) -> Image:
+
+    out = (image.astype(np.uint16) * 3 // 5).astype(np.uint8)
+    for i, color in enumerate(palette, start=1):
+        sel = classes == i
+        if sel.any():
+            tint = np.array(color.display, np.uint16)
+            out[sel] = ((out[sel].astype(np.uint16) + tint) // 2).astype(np.uint8)
+    for b in blobs:
+        pts = np.rint(b.hull).astype(np.int32).reshape(-1, 1, 2)
+        colour = (0, 0, 255) if b in extra else (255, 255, 255)
+        cv2.polylines(out, [pts], True, colour, 1, cv2.LINE_AA)
+    for r in reports:
+        if r.footprint is None:
+            continue
+        top = r.part.top
+        for z in (r.part.position[2], top):
+            fp = np.column_stack([r.footprint, np.full(len(r.footprint), z)])
+            uv = calibration.project(fp)
+            cv2.polylines(
+                out,
+                [np.rint(uv).astype(np.int32).reshape(-1, 1, 2)],
+                True,
+                (0, 255, 255),
+                1,
+                cv2.LINE_AA,
+            )
+        u, v = (round(c) for c in calibration.project([(*r.part.position[:2], top)])[0])
+        cv2.drawMarker(out, (u, v), (255, 255, 255), cv2.MARKER_CROSS, 8, 1)
+        x, y = r.part.position[:2]
+        _label(out, f"{r.part.name} ({x:.0f},{y:.0f})", (u + 6, v - 6), (255, 255, 255))
+    for b in extra:
+        _label(
+            out,
+            f"extra {b.color} blob",
+            (int(b.centroid[0]) + 6, int(b.centroid[1]) + 12),
+            (0, 0, 255),
+        )
+    for b in small:
+        x, y, w, h = b.bbox
+        cv2.rectangle(out, (x - 2, y - 2), (x + w + 1, y + h + 1), (0, 0, 255), 1)
+        _label(out, f"{b.color} {b.area}px: too small", (x + w + 4, y + h // 2), (0, 0, 255))
+    for k, text in enumerate(problems[:8]):
+        _label(out, text[:100], (6, 16 + 14 * k), (0, 0, 255), scale=0.38)
+    return out
+
+
+def _label(
+    img: Image, text: str, org: tuple[int, int], colour: tuple[int, int, int], scale: float = 0.4
+) -> None:
+
+    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA)
+    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
+
+
+register_locator("hsv", HsvLocator)
+
+
+def locate(
+    image: Image,
+    calibration: Calibration,
+    expected_parts: Layout | Iterable[PartSpec],
+    depth: Depth | None = None,
+    palette: Palette | None = None,
+    locator: str = "hsv",
+) -> Location:
+    """Locate the expected parts (kinds, colours, heights) in ``image`` with ``calibration``."""
+    options: dict[str, Any] = {} if palette is None else {"palette": palette}
+    return get_locator(locator, **options).locate(image, calibration, expected_parts, depth)
