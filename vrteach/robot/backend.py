@@ -1,0 +1,257 @@
+"""Robot backends chosen by URL, like pyserial's ``serial_for_url``.
+
+========================  ==========================================================
+``movemaster:///dev/X``   a real RV-M1 on serial port ``/dev/X``
+                          (``?baudrate=9600&bytesize=7&parity=E&stopbits=2&rtscts=0``)
+``movemaster+sim://``     the simulated controller on a real pseudo-terminal, driven
+                          through the same serial code as the real arm
+``sim://``                the simulated controller in-process (no serial line)
+========================  ==========================================================
+
+Query-string options and keyword options are merged (keywords win). Every
+backend takes ``timeout``, ``motion_timeout`` and ``er_retries``; the simulated
+ones also ``time_scale`` (0 = no waiting), ``layout`` (a :class:`Layout` or a
+layout file), ``tool_length``, ``stiffness``, and — in code — ``controller``
+(an existing :class:`Controller`, to keep its state across connections) and
+``faults``. :func:`register_backend` adds a scheme.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import replace
+from typing import Any
+from urllib.parse import parse_qsl, unquote, urlsplit
+
+from vrteach.robot.commands import Command
+from vrteach.robot.errors import BackendError
+from vrteach.robot.kinematics import Pose
+from vrteach.robot.link import Exchange, LineSettings, Link, LoopTransport, SerialTransport
+from vrteach.robot.movemaster.ptyserver import PtyServer
+from vrteach.robot.movemaster.simulator import Controller, Fault, SimConfig
+from vrteach.robot.sensor import ForceSensor, Reading, SimulatedSensor
+from vrteach.world.layout import Layout, load_layout
+
+
+class Robot:
+    """A connected arm: the protocol link, an optional force-torque sensor, and for the
+    simulated backends the controller (its scene and logs)."""
+
+    def __init__(
+        self,
+        url: str,
+        link: Link,
+        *,
+        sensor: ForceSensor | None = None,
+        controller: Controller | None = None,
+        server: PtyServer | None = None,
+        settings: LineSettings | None = None,
+    ) -> None:
+        self.url = url
+        self.link = link
+        self.sensor = sensor
+        self.controller = controller
+        self.server = server
+        self.settings = settings
+
+    @property
+    def simulated(self) -> bool:
+        """Whether the arm is the simulated controller."""
+        return self.controller is not None
+
+    def execute(self, command: Command, *, timeout: float | None = None) -> Exchange:
+        """Send one command and read ``ER`` (see :meth:`Link.exchange`)."""
+        return self.link.exchange(command, timeout=timeout)
+
+    def where(self) -> Pose:
+        """The current pose by ``WH``."""
+        return self.link.where()
+
+    def read_force(self) -> Reading | None:
+        """A force-torque reading, or ``None`` without a sensor."""
+        return self.sensor.read() if self.sensor is not None else None
+
+    def scene_json(self) -> dict[str, Any] | None:
+        """The simulated parts' state (``None`` for a real arm or no layout)."""
+        return self.controller.scene_json() if self.controller is not None else None
+
+    def close(self) -> None:
+        """Close the link (and stop a pseudo-terminal server)."""
+        self.link.close()
+        if self.server is not None:
+            self.server.stop()
+
+    def __enter__(self) -> Robot:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+Factory = Callable[[str, dict[str, Any]], Robot]
+_BACKENDS: dict[str, Factory] = {}
+
+_TYPES: dict[str, Callable[[str], Any]] = {
+    "baudrate": int,
+    "bytesize": int,
+    "parity": str.upper,
+    "stopbits": float,
+    "rtscts": lambda v: v.lower() in ("1", "true", "yes", "on"),
+    "xonxoff": lambda v: v.lower() in ("1", "true", "yes", "on"),
+    "timeout": float,
+    "motion_timeout": float,
+    "er_retries": int,
+    "time_scale": float,
+    "tool_length": float,
+    "stiffness": float,
+    "layout": str,
+}
+LINK_OPTIONS = ("timeout", "motion_timeout", "er_retries")
+LINE_OPTIONS = ("baudrate", "bytesize", "parity", "stopbits", "rtscts", "xonxoff")
+SIM_OPTIONS = ("time_scale", "layout", "tool_length", "stiffness", "controller", "faults", "config")
+
+
+def register_backend(scheme: str, factory: Factory) -> None:
+    """Make ``open_robot`` open URLs of ``scheme`` with ``factory(url, options)``."""
+    _BACKENDS[scheme.lower()] = factory
+
+
+def backends() -> list[str]:
+    """The registered URL schemes, sorted."""
+    return sorted(_BACKENDS)
+
+
+def open_robot(url: str, **options: Any) -> Robot:
+    """Connect to the robot named by ``url`` (see the module documentation)."""
+    parts = urlsplit(url)
+    scheme = parts.scheme.lower()
+    factory = _BACKENDS.get(scheme)
+    if factory is None:
+        raise BackendError(
+            f"unknown robot URL scheme {scheme or url!r}",
+            code="robot/scheme",
+            hint="use movemaster:///dev/ttyUSB0, movemaster+sim:// or sim://",
+        )
+    merged: dict[str, Any] = {}
+    for key, value in parse_qsl(parts.query, keep_blank_values=True):
+        convert = _TYPES.get(key)
+        if convert is None:
+            raise BackendError(
+                f"unknown option {key!r} in robot URL {url!r}",
+                code="robot/option",
+                hint="options: " + ", ".join(sorted(_TYPES)),
+            )
+        try:
+            merged[key] = convert(value)
+        except ValueError:
+            raise BackendError(
+                f"option {key}={value!r} in robot URL {url!r} is not a valid value",
+                code="robot/option",
+            ) from None
+    merged.update(options)
+    return factory(url, merged)
+
+
+def _pick(options: Mapping[str, Any], names: tuple[str, ...]) -> dict[str, Any]:
+    return {k: options[k] for k in names if k in options}
+
+
+def _check(scheme: str, options: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
+    extra = sorted(set(options) - set(allowed))
+    if extra:
+        raise BackendError(
+            f"{scheme}:// does not take option{'s' if len(extra) > 1 else ''} {', '.join(extra)}",
+            code="robot/option",
+            hint="it takes: " + ", ".join(sorted(allowed)),
+        )
+
+
+def _settings(options: Mapping[str, Any]) -> LineSettings:
+    settings = LineSettings(**_pick(options, LINE_OPTIONS))
+    if settings.bytesize not in (5, 6, 7, 8) or settings.parity not in ("N", "E", "O", "M", "S"):
+        raise BackendError(
+            f"bad line settings {settings.bytesize}{settings.parity}{settings.stopbits:g}",
+            code="robot/option",
+        )
+    return settings
+
+
+def _controller(options: Mapping[str, Any]) -> Controller:
+    existing = options.get("controller")
+    if existing is not None:
+        if not isinstance(existing, Controller):
+            raise BackendError("option controller must be a Controller", code="robot/option")
+        if "time_scale" in options:
+            existing.config = replace(existing.config, time_scale=float(options["time_scale"]))
+        return existing
+    config: SimConfig = options.get("config") or SimConfig()
+    if "time_scale" in options:
+        config = replace(config, time_scale=float(options["time_scale"]))
+    if "tool_length" in options:
+        config = replace(config, arm=config.arm.with_tool(float(options["tool_length"])))
+    layout = options.get("layout")
+    if isinstance(layout, str):
+        layout = load_layout(layout)
+    if layout is not None and not isinstance(layout, Layout):
+        raise BackendError("option layout must be a Layout or a layout file", code="robot/option")
+    faults: list[Fault] = list(options.get("faults") or [])
+    return Controller(layout, config, faults)
+
+
+def _sensor(controller: Controller, options: Mapping[str, Any]) -> SimulatedSensor:
+    return SimulatedSensor(controller, stiffness=float(options.get("stiffness", 5.0)))
+
+
+def _open_serial(url: str, options: dict[str, Any]) -> Robot:
+    _check("movemaster", options, LINK_OPTIONS + LINE_OPTIONS)
+    parts = urlsplit(url)
+    port = unquote(parts.netloc + parts.path)
+    if not port:
+        raise BackendError(
+            f"robot URL {url!r} names no serial port",
+            code="robot/option",
+            hint="movemaster:///dev/ttyUSB0",
+        )
+    settings = _settings(options)
+    transport = SerialTransport(port, settings)
+    return Robot(url, Link(transport, **_pick(options, LINK_OPTIONS)), settings=settings)
+
+
+def _open_pty_sim(url: str, options: dict[str, Any]) -> Robot:
+    _check("movemaster+sim", options, LINK_OPTIONS + LINE_OPTIONS + SIM_OPTIONS)
+    controller = _controller(options)
+    server = PtyServer(controller).start()
+    settings = _settings(options)
+    try:
+        transport = SerialTransport(server.path, settings)
+    except BaseException:
+        server.stop()
+        raise
+    link = Link(transport, **_pick(options, LINK_OPTIONS))
+    return Robot(
+        url,
+        link,
+        sensor=_sensor(controller, options),
+        controller=controller,
+        server=server,
+        settings=settings,
+    )
+
+
+def _open_sim(url: str, options: dict[str, Any]) -> Robot:
+    _check("sim", options, LINK_OPTIONS + SIM_OPTIONS)
+    controller = _controller(options)
+    link = Link(LoopTransport(controller), **_pick(options, LINK_OPTIONS))
+    return Robot(url, link, sensor=_sensor(controller, options), controller=controller)
+
+
+register_backend("movemaster", _open_serial)
+register_backend("movemaster+sim", _open_pty_sim)
+register_backend("sim", _open_sim)
+
+
+def where_and_execute(robot: Robot, text: str) -> Exchange:
+    """Parse ``text`` and execute it (a convenience for the console)."""
+    from vrteach.robot.commands import parse_command
+
+    return robot.execute(parse_command(text))

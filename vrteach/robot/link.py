@@ -1,0 +1,345 @@
+"""The RV-M1 serial protocol on the host side: line transport, ER sync, errors.
+
+Two layers, as in pyserial's ``serial.threaded``:
+
+* a *transport* moves lines: :class:`SerialTransport` opens a port with
+  pyserial (9600 baud, 7 data bits, even parity, 2 stop bits by default) and
+  a reader thread splits what arrives into lines, so replies are waited for,
+  never polled; :class:`LoopTransport` hands lines straight to an in-process
+  simulated controller.
+* :class:`Link` speaks the protocol: it sends ``CMD args`` + CR, reads the one
+  reply line of a query, then sends ``ER`` — the sync point, whose reply only
+  comes once the arm has finished — and raises :class:`ControllerError` for
+  Error Mode I (1, hardware) and II (2, command or position), naming the command.
+
+A garbled ``ER`` reply is asked again (``ER`` is harmless to repeat) up to
+``er_retries`` times; a timeout or a dead port is a :class:`LinkError` and the
+link is closed, because a late reply could otherwise be taken for the next one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import queue
+import threading
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import serial
+
+from vrteach.robot.commands import Command, parse_error_state, parse_pose
+from vrteach.robot.errors import ControllerError, LinkError, ReplyError
+from vrteach.robot.kinematics import Pose
+from vrteach.robot.movemaster.simulator import Controller
+
+log = logging.getLogger("vrteach.robot")
+
+
+@dataclass(frozen=True, slots=True)
+class LineSettings:
+    """Serial line settings; the RV-M1's defaults (its DIP switches can choose others)."""
+
+    baudrate: int = 9600
+    bytesize: int = 7
+    parity: str = "E"
+    stopbits: float = 2
+    rtscts: bool = False
+    """Hardware flow control: the arm drops RTS while busy. Off by default because the
+    ER sync point already waits for the motion; turn it on at a real arm if it needs it."""
+    xonxoff: bool = False
+
+    def chars_per_second(self) -> float:
+        """Characters per second on the wire (start bit + data + parity + stop bits)."""
+        bits = 1 + self.bytesize + (0 if self.parity == "N" else 1) + self.stopbits
+        return self.baudrate / bits
+
+
+class Transport(Protocol):
+    """Moves text lines to and from the controller."""
+
+    def send(self, line: str) -> None:
+        """Write one line (the transport adds the CR)."""
+
+    def receive(self, timeout: float) -> str:
+        """The next received line without its terminator; LinkError on timeout or failure."""
+
+    def discard(self) -> None:
+        """Drop any received lines not yet read."""
+
+    def close(self) -> None:
+        """Release the port."""
+
+
+_CLOSED = object()
+
+
+class SerialTransport:
+    """A pyserial port with a reader thread that turns bytes into lines."""
+
+    def __init__(self, port: str, settings: LineSettings = LineSettings()) -> None:
+        self.port_name = port
+        self.settings = settings
+        try:
+            # Every setting is given here, once: changing one later reconfigures the port,
+            # which a pseudo-terminal may refuse (see movemaster.ptyserver).
+            self._port: Any = serial.serial_for_url(
+                port,
+                baudrate=settings.baudrate,
+                bytesize=settings.bytesize,
+                parity=settings.parity,
+                stopbits=settings.stopbits,
+                rtscts=settings.rtscts,
+                xonxoff=settings.xonxoff,
+                timeout=0.05,
+                write_timeout=5.0,
+            )
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise LinkError(
+                f"cannot open serial port {port!r}: {exc}",
+                code="robot/port",
+                hint="check the device path, its permissions (the dialout group) and the cable",
+            ) from None
+        self._lines: queue.Queue[object] = queue.Queue()
+        self._failure: str | None = None
+        self._stop = threading.Event()
+        self._reader = threading.Thread(target=self._read, name="rv-m1-reader", daemon=True)
+        self._reader.start()
+        self.bytes_written = 0
+
+    def _read(self) -> None:
+        buffer = b""
+        while not self._stop.is_set():
+            try:
+                chunk = self._port.read(self._port.in_waiting or 1)
+            except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+                if not self._stop.is_set():
+                    self._failure = f"the serial port failed: {exc}"
+                    self._lines.put(_CLOSED)
+                return
+            if not chunk:
+                continue
+            buffer += chunk
+            while b"\n" in buffer:
+                line, buffer = buffer.split(b"\n", 1)
+                self._lines.put(line.rstrip(b"\r").decode("ascii", "replace"))
+
+    def send(self, line: str) -> None:
+        """Write ``line`` + CR."""
+        if self._failure is not None:
+            raise LinkError(self._failure, code="robot/link-cut")
+        data = line.encode("ascii") + b"\r"
+        try:
+            self._port.write(data)
+            self._port.flush()
+        except (serial.SerialException, OSError) as exc:
+            raise LinkError(
+                f"cannot write to {self.port_name!r}: {exc}", code="robot/link-cut"
+            ) from None
+        self.bytes_written += len(data)
+
+    def receive(self, timeout: float) -> str:
+        """The next line; LinkError after ``timeout`` seconds or when the port died."""
+        try:
+            item = self._lines.get(timeout=timeout)
+        except queue.Empty:
+            raise LinkError(f"no reply within {timeout:g} s", code="robot/timeout") from None
+        if item is _CLOSED:
+            self._lines.put(_CLOSED)
+            raise LinkError(self._failure or "the serial port closed", code="robot/link-cut")
+        assert isinstance(item, str)
+        return item
+
+    def discard(self) -> None:
+        """Drop unread lines (and whatever pyserial buffered)."""
+        with contextlib.suppress(serial.SerialException, OSError):
+            self._port.reset_input_buffer()
+        while True:
+            try:
+                item = self._lines.get_nowait()
+            except queue.Empty:
+                return
+            if item is _CLOSED:
+                self._lines.put(_CLOSED)
+                return
+
+    def close(self) -> None:
+        """Stop the reader and close the port."""
+        self._stop.set()
+        with contextlib.suppress(serial.SerialException, OSError):
+            self._port.close()
+        self._reader.join(timeout=1.0)
+
+
+class LoopTransport:
+    """Lines straight to an in-process :class:`Controller` (the ``sim://`` backend)."""
+
+    def __init__(self, controller: Controller) -> None:
+        self.controller = controller
+        self._replies: list[str] = []
+        self._closed = False
+        self.bytes_written = 0
+
+    def send(self, line: str) -> None:
+        """Hand the line to the controller; keep its reply, if any."""
+        if self._closed:
+            raise LinkError("the simulated link is closed", code="robot/link-cut")
+        self.bytes_written += len(line) + 1
+        response = self.controller.handle(line)
+        if response.cut:
+            self._closed = True
+            raise LinkError("the simulated link was cut", code="robot/link-cut")
+        if response.reply is not None:
+            self._replies.append(response.reply)
+
+    def receive(self, timeout: float) -> str:
+        """The oldest reply not yet read."""
+        if self._replies:
+            return self._replies.pop(0)
+        if self._closed:
+            raise LinkError("the simulated link was cut", code="robot/link-cut")
+        raise LinkError(f"no reply within {timeout:g} s", code="robot/timeout")
+
+    def discard(self) -> None:
+        """Forget unread replies."""
+        self._replies.clear()
+
+    def close(self) -> None:
+        """Nothing to release."""
+        self._closed = True
+
+
+@dataclass(frozen=True, slots=True)
+class Exchange:
+    """One command's round trip: its reply line (queries) and the ER digit read after it."""
+
+    command: str
+    reply: str | None
+    error: int
+
+
+ERROR_TEXT = {
+    1: "Error Mode I (hardware error)",
+    2: "Error Mode II (command or position error)",
+}
+
+
+class Link:
+    """The RV-M1 protocol over a transport: command, optional reply, ``ER``."""
+
+    def __init__(
+        self,
+        transport: Transport,
+        *,
+        timeout: float = 2.0,
+        motion_timeout: float = 60.0,
+        er_retries: int = 2,
+    ) -> None:
+        self.transport = transport
+        self.timeout = timeout
+        self.motion_timeout = motion_timeout
+        self.er_retries = er_retries
+        self.closed = False
+        self._flushed = False
+
+    def _fail(self, exc: LinkError, command: str) -> LinkError:
+        self.close()
+        return LinkError(
+            f"{exc.message} (after {command!r})",
+            command=command,
+            code=exc.code,
+            hint="the command may or may not have run; `vrteach run --resume JOURNAL` "
+            "checks the pose with WH and continues",
+        )
+
+    def _send(self, text: str) -> None:
+        if self.closed:
+            raise LinkError("the link is closed", command=text, code="robot/link-cut")
+        if not self._flushed:
+            # A leading CR ends any partial line the controller may hold.
+            self.transport.send("")
+            self._flushed = True
+        self.transport.send(text)
+
+    def raw(self, text: str, *, reply: bool, timeout: float | None = None) -> str | None:
+        """Send one line; read one reply line when ``reply``. No ER, no checks (the console)."""
+        try:
+            self._send(text)
+            return self.transport.receive(timeout or self.timeout) if reply else None
+        except LinkError as exc:
+            raise self._fail(exc, text) from None
+
+    def exchange(self, command: Command, *, timeout: float | None = None) -> Exchange:
+        """Send ``command``, read its reply if it is a query, then ``ER``.
+
+        Raises :class:`ControllerError` when ``ER`` is not 0 and :class:`LinkError`
+        on a timeout, a dead port or replies that stay garbled.
+        """
+        text = command.text()
+        wait = (
+            timeout
+            if timeout is not None
+            else (self.motion_timeout if command.spec.reply is None else self.timeout)
+        )
+        try:
+            self._send(text)
+            reply: str | None = None
+            if command.spec.reply is not None and command.line is None:
+                reply = self.transport.receive(self.timeout)
+                if command.spec.reply == "pose":
+                    try:
+                        parse_pose(reply, command.name)
+                    except ReplyError as exc:
+                        self.close()
+                        raise LinkError(
+                            f"{exc.message} (after {text!r})", command=text, code="robot/bad-reply"
+                        ) from None
+            error = self._error_state(text, wait)
+        except LinkError as exc:
+            if exc.command is not None:
+                raise
+            raise self._fail(exc, text) from None
+        if error:
+            hint = (
+                "send RS to reset Error Mode II (the run stops; resume continues after RS)"
+                if error == 2
+                else "a hardware fault (servo, encoder, emergency stop, cable): fix it and "
+                "power-cycle the controller, then resume"
+            )
+            raise ControllerError(
+                f"{ERROR_TEXT[error]} after {text!r}", mode=error, command=text, hint=hint
+            )
+        return Exchange(text, reply, error)
+
+    def _error_state(self, text: str, wait: float) -> int:
+        self._send("ER")
+        line = self.transport.receive(wait)
+        for attempt in range(self.er_retries + 1):
+            try:
+                return parse_error_state(line)
+            except ReplyError as exc:
+                if attempt == self.er_retries:
+                    self.close()
+                    raise LinkError(
+                        f"{exc.message} (after {text!r})",
+                        command=text,
+                        code="robot/bad-reply",
+                        hint="check the line settings (baud rate, 7E2) and the cable",
+                    ) from None
+                log.warning("garbled ER reply %r after %r; asking again", line, text)
+                self.transport.discard()
+                self._send("ER")
+                line = self.transport.receive(self.timeout)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def where(self) -> Pose:
+        """The current pose, by ``WH``."""
+        exchange = self.exchange(Command("WH"))
+        assert exchange.reply is not None
+        return parse_pose(exchange.reply, "WH")
+
+    def close(self) -> None:
+        """Close the transport (idempotent)."""
+        if not self.closed:
+            self.closed = True
+            self.transport.close()
