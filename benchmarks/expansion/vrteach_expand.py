@@ -1,0 +1,57 @@
+"""The expansion as a vrteach ruleset, run by vrteach's rule engine.
+
+``rules.vrl`` (next to this module) holds the part classes, primitives and
+rules; the world is a :class:`~vrteach.world.layout.Layout` of the workload's
+parts. ``load`` reads the command texts into forms; ``expand`` runs
+:meth:`vrteach.rules.Engine.expand` over them and reads the program's
+primitives back as command lines. The firing count is the engine's own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from vrteach.lang.forms import Form
+from vrteach.lang.reader import read
+from vrteach.rules import Engine, ExpansionLimits, Ruleset, load_ruleset
+from vrteach.world.layout import Layout, PartSpec
+from vrteach.world.state import World
+
+from benchmarks.expansion.workload import Part
+
+RULES = Path(__file__).with_name("rules.vrl")
+"""The benchmark's ruleset file."""
+
+
+def ruleset() -> Ruleset:
+    """The benchmark's compiled ruleset."""
+    return load_ruleset(RULES)
+
+
+def layout(parts: Sequence[Part]) -> Layout:
+    """The workload's parts as a layout (a part's depth is its width)."""
+    specs = tuple(
+        PartSpec(p.kind, p.color, (p.x, p.y, p.z), (p.width, p.width, p.height)) for p in parts
+    )
+    return Layout("expansion-benchmark", specs, table_size=(1200.0, 1200.0))
+
+
+class VrteachExpansion:
+    """An engine with the benchmark's rules and the workload's world."""
+
+    def __init__(self, parts: Sequence[Part], rules: Ruleset | None = None) -> None:
+        self.rules = rules if rules is not None else ruleset()
+        self.world = World.from_layout(layout(parts), self.rules)
+        # The benchmark expands every command in one call; the per-command bounds stay default.
+        self.engine = Engine(self.rules, ExpansionLimits())
+        self.commands: list[Form] = []
+
+    def load(self, commands: Sequence[str]) -> None:
+        """Read the command texts into forms."""
+        self.commands = read("\n".join(commands), "<workload>")
+
+    def expand(self) -> tuple[list[str], int]:
+        """Expand every command; the primitive lines in program order and the firing count."""
+        expansion = self.engine.expand(self.commands, self.world)
+        return [p.command() for p in expansion.program.primitives], expansion.firings

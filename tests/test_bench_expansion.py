@@ -1,0 +1,99 @@
+"""The expansion benchmark's three implementations agree byte for byte on a tiny workload."""
+
+from __future__ import annotations
+
+import hashlib
+
+import pytest
+
+from benchmarks.expansion import reference
+from benchmarks.expansion.bench import OutputMismatch, Timing, check_same
+from benchmarks.expansion.workload import generate, to_json, workload
+
+M = 50
+
+# The first three commands of the M=50 workload and their primitives, checked by hand
+# against the semantics (e.g. hole c4: grasp z = 250.0 + 0.5 * 77.5 = 288.75 -> "288.8").
+FIRST_COMMANDS = (
+    "(pick_up hole c4)",
+    "(insert peg c7 into hole c96)",
+    "(put ring c11 on hole c48)",
+)
+FIRST_LINES = [
+    "MP 292.3,-74.8,338.8,-90.0,45.0",
+    "MS 292.3,-74.8,288.8,-90.0,45.0",
+    "GC",
+    "MS 292.3,-74.8,338.8,-90.0,45.0",
+    "MP 182.6,434.8,92.2,-90.0,45.0",
+    "MT 0.0,0.0,-10.0",
+    "MS 182.6,434.8,55.2,-90.0,0.0",
+    "GO",
+    "MS 182.6,434.8,69.0,-90.0,45.0",
+    "MP 405.7,187.5,361.9,-90.0,45.0",
+]
+# sha256 of the anchor generator's output for --seed 1 --commands 50 --parts 200.
+WORKLOAD_SHA256 = "504653b8a5c6cc3471cd581a8fa62e260c901eef1ce370c5952aa894735c93b4"
+OUTPUT_SHA256 = "1bb633ac175a9c10db0911babdb2b660e68c4d648f65c4b7ded63d19e4d87366"
+
+
+def _text(lines: list[str]) -> str:
+    return "".join(line + "\n" for line in lines)
+
+
+def _expected_firings(commands: tuple[str, ...]) -> int:
+    return sum(5 if c.startswith("(insert") else 4 for c in commands)
+
+
+@pytest.fixture(scope="module")
+def expected() -> tuple[str, int]:
+    wl = workload(M)
+    lines, firings = reference.expand(wl.parts, wl.commands)
+    return _text(lines), firings
+
+
+def test_workload_is_the_anchor_generators() -> None:
+    text = to_json(generate(1, M, 200))
+    assert hashlib.sha256(text.encode()).hexdigest() == WORKLOAD_SHA256
+    assert workload(M).commands[:3] == FIRST_COMMANDS
+
+
+def test_workload_needs_every_kind() -> None:
+    with pytest.raises(ValueError, match=r"--parts must be >= 5"):
+        generate(1, 10, 4)
+
+
+def test_reference_output(expected: tuple[str, int]) -> None:
+    text, firings = expected
+    assert text.splitlines()[: len(FIRST_LINES)] == FIRST_LINES
+    assert hashlib.sha256(text.encode()).hexdigest() == OUTPUT_SHA256
+    assert firings == _expected_firings(workload(M).commands) == 207
+
+
+def test_vrteach_matches_reference(expected: tuple[str, int]) -> None:
+    from benchmarks.expansion.vrteach_expand import VrteachExpansion
+
+    wl = workload(M)
+    runner = VrteachExpansion(wl.parts)
+    runner.load(wl.commands)
+    lines, firings = runner.expand()
+    assert (_text(lines), firings) == expected
+
+
+def test_clips_matches_reference(expected: tuple[str, int]) -> None:
+    pytest.importorskip("clips")
+    from benchmarks.expansion.clips_expand import ClipsExpansion
+
+    wl = workload(M)
+    runner = ClipsExpansion(wl.parts)
+    runner.load(wl.commands)
+    lines, firings = runner.expand()
+    assert (_text(lines), firings) == expected
+
+
+def test_check_same_names_the_first_differing_line() -> None:
+    a = Timing("plain loop", 1, 4, 1.0, 1.0, "GC\nGO\n", {})
+    b = Timing("vrteach", 1, 4, 1.0, 1.0, "GC\nMT\n", {})
+    with pytest.raises(OutputMismatch, match=r"line 2: plain loop 'GO', vrteach 'MT'"):
+        check_same([a, b])
+    with pytest.raises(OutputMismatch, match=r"vrteach fired 5 rules, plain loop 4"):
+        check_same([a, Timing("vrteach", 1, 5, 1.0, 1.0, "GC\nGO\n", {})])
