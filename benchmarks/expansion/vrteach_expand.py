@@ -12,13 +12,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from benchmarks.expansion.workload import Part
 from vrteach.lang.forms import Form
 from vrteach.lang.reader import read
 from vrteach.rules import Engine, ExpansionLimits, Ruleset, load_ruleset
 from vrteach.world.layout import Layout, PartSpec
 from vrteach.world.state import World
-
-from benchmarks.expansion.workload import Part
 
 RULES = Path(__file__).with_name("rules.vrl")
 """The benchmark's ruleset file."""
