@@ -1,0 +1,722 @@
+"""``vrteach check``: what is wrong with a ruleset, found before anything runs.
+
+The check reads and compiles rule files the way the engine does
+(:func:`~vrteach.rules.compiler.compile_forms`) and then inspects the
+compiled rules, templates, patterns and part classes. Every
+:class:`~vrteach.rules.check_report.Finding` has a span and a stable code:
+
+==============================  ========  ==========================================
+code                            severity  finding
+==============================  ========  ==========================================
+``read/…``                      error     the file cannot be read (the reader's code)
+``rule/…``, ``part/…``          error     a form cannot be compiled (the compiler's
+                                          code); the form is left out and the rest
+                                          is still checked
+``check/unexpandable-head``     error     an ``into`` command whose head no rule
+                                          rewrites and no primitive declares
+``check/no-matching-rule``      error     an ``into`` command that no pattern of its
+                                          head can match (wrong arity, literal words)
+``check/primitive-args``        error     a primitive with constant arguments that
+                                          break its declaration (count, type, range)
+``check/unbound-variable``      error     a variable used in ``where``/``into``/
+                                          ``effect`` (or a method) that nothing binds
+``check/unknown-function``      error     ``(f …)`` in an expression where ``f`` is
+                                          no special form or builtin
+``check/unknown-message``       error     ``[?A msg]`` where no class ``?A`` can be
+                                          (the pattern's class and its subclasses),
+                                          or ``self``/``super`` can be, answers ``msg``
+``check/partial-message``       warning   ``[?A msg]`` answered by some of those
+                                          classes only
+``check/shadowed-rule``         warning   a rule that can never be chosen: a rule
+                                          tried before it, with no guard, matches
+                                          every command it matches
+``check/cycle``                 error     a cycle of heads that rewrites forever
+                                          once entered (no guard, no segment)
+``check/recursion``             warning   a cycle of heads that a guard or a
+                                          shrinking segment may end
+==============================  ========  ==========================================
+
+Layout attributes (``(bore 22)`` in a ``deflayout``) answer messages too, but
+only for parts whose layout gives them; the check knows classes, not layouts,
+so declare such a message as a slot with a default to make it known.
+
+Two assumptions keep the warnings quiet where they would be wrong:
+a ``where`` clause made only of ``setq`` assignments is taken to succeed
+(the values are positions and such, never ``nil``); and subsumption of
+patterns (:mod:`vrteach.rules.check_subsume`) is proven element by element,
+so a reported shadowed rule really is shadowed.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from vrteach.lang.errors import ReadError, UserError
+from vrteach.lang.forms import Form, List, SegVar, Send, Symbol, Var
+from vrteach.lang.reader import read, read_file
+from vrteach.lang.registry import CORE
+from vrteach.lang.span import Span
+from vrteach.lang.values import values_equal
+from vrteach.resources import shipped_rulesets
+from vrteach.rules import templates as tpl
+from vrteach.rules.check_report import Finding, Report, Severity
+from vrteach.rules.check_subsume import subsumes
+from vrteach.rules.compiler import Rule, Ruleset, compile_forms
+from vrteach.rules.patterns import (
+    LIT,
+    PART,
+    PART_SAME,
+    SAME,
+    SEG,
+    SEG_SAME,
+    SUB,
+    VAL,
+    VAR,
+    Element,
+    Pattern,
+)
+from vrteach.rules.primitives import ArgProblem
+from vrteach.world.parts import ClassRegistry, PartClass
+
+__all__ = [
+    "CheckInput",
+    "check_files",
+    "check_ruleset",
+    "check_sources",
+    "could_match",
+]
+
+ERROR = Severity.ERROR
+WARNING = Severity.WARNING
+
+
+@dataclass(frozen=True, slots=True)
+class CheckInput:
+    """One source to check: a name and its text (``text=None``: read the file ``name``)."""
+
+    name: str
+    text: str | None = None
+    report: bool = True
+    """Whether findings located in this source are reported (context sources: no)."""
+
+
+# --- entry points --------------------------------------------------------------------
+
+
+def check_files(paths: Sequence[str | Path], *, with_default: bool = False) -> Report:
+    """Check rule files together as one ruleset (no paths: the shipped rulesets).
+
+    With ``with_default`` the shipped rulesets are loaded first as context:
+    their rules, classes and primitives count, their own findings are not
+    reported.
+    """
+    inputs: list[CheckInput] = []
+    if with_default or not paths:
+        inputs += [CheckInput(str(p), report=not paths) for p in shipped_rulesets()]
+    inputs += [CheckInput(str(p)) for p in paths]
+    return check_sources(inputs)
+
+
+def check_sources(inputs: Sequence[CheckInput | tuple[str, str]]) -> Report:
+    """Check sources given as :class:`CheckInput` or ``(name, text)`` pairs, in load order."""
+    items = [CheckInput(*i) if isinstance(i, tuple) else i for i in inputs]
+    findings: list[Finding] = []
+    forms: list[Form] = []
+    for item in items:
+        try:
+            if item.text is None:
+                forms += read_file(item.name)
+            else:
+                forms += read(item.text, item.name)
+        except ReadError as exc:
+            findings.append(Finding.from_error(exc))
+    ruleset, compile_findings = compile_collecting(forms, [i.name for i in items])
+    findings += compile_findings
+    if ruleset is not None:
+        findings += check_ruleset(ruleset)
+    shown = {i.name for i in items if i.report}
+    kept = [f for f in findings if _concerns(f, shown)]
+    return Report.of(kept, [i.name for i in items if i.report])
+
+
+def _concerns(finding: Finding, shown: set[str]) -> bool:
+    """Report a finding located in a reported file, or one whose context reaches one."""
+    spans = [finding.span, *(s for _, s in finding.context)]
+    files = {s.file for s in spans if s is not None}
+    return not files or bool(files & shown)
+
+
+def compile_collecting(
+    forms: Sequence[Form], sources: Sequence[str] = ()
+) -> tuple[Ruleset | None, list[Finding]]:
+    """Compile ``forms``, leaving out each form the compiler rejects; the ruleset and why.
+
+    The compiler stops at its first error; the checker reports it, drops
+    the top-level form it is in and compiles again, so one bad rule does not
+    hide the problems of the others. ``None`` when an error is in no form.
+    """
+    remaining = list(forms)
+    findings: list[Finding] = []
+    while True:
+        try:
+            return compile_forms(remaining, sources=sources), findings
+        except UserError as exc:
+            findings.append(Finding.from_error(exc))
+            culprit = _enclosing(remaining, exc.span)
+            if culprit is None:
+                return None, findings
+            remaining = [f for f in remaining if f is not culprit]
+
+
+def _enclosing(forms: Sequence[Form], span: Span | None) -> Form | None:
+    if span is None:
+        return None
+    for form in forms:
+        s = form.span
+        if s is not None and s.source is span.source and s.start <= span.start < s.end:
+            return form
+    return None
+
+
+def check_ruleset(ruleset: Ruleset) -> list[Finding]:
+    """Every semantic finding about a compiled ruleset, in no particular order."""
+    findings: list[Finding] = []
+    findings += _heads(ruleset)
+    for rule in ruleset.rules:
+        findings += _rule_variables(rule, ruleset.classes)
+    for cdef in ruleset.class_defs:
+        findings += _method_variables(cdef.name, cdef.methods, ruleset.classes)
+    findings += _shadowed(ruleset)
+    findings += _cycles(ruleset)
+    return findings
+
+
+# --- heads -----------------------------------------------------------------------------
+
+
+def _rule_context(rule: Rule) -> tuple[tuple[str, Span | None], ...]:
+    return ((f"rule {rule.name}", rule.span),)
+
+
+def _heads(rs: Ruleset) -> Iterator[Finding]:
+    known = rs.heads()
+    for rule in rs.rules:
+        for t in rule.into:
+            if t.primitive is not None:
+                yield from _primitive_args(rule, t)
+                continue
+            rules = rs.rules_for(t.key)
+            if not rules:
+                close = difflib.get_close_matches(t.key, known, n=1)
+                hint = (
+                    f"did you mean '{close[0]}'?"
+                    if close
+                    else "define a rule whose pattern starts with it, or declare it with "
+                    "defprimitive (check together with the file that does)"
+                )
+                yield Finding(
+                    "check/unexpandable-head",
+                    ERROR,
+                    f"nothing expands '{t.head.name}': no rule rewrites it and no primitive "
+                    "declares it",
+                    t.head.span,
+                    hint,
+                    _rule_context(rule),
+                )
+                continue
+            if not any(could_match(r.pattern, t, rs.classes) for r in rules):
+                shown = "; ".join(_pattern_text(r) for r in rules[:3])
+                more = f" (and {len(rules) - 3} more)" if len(rules) > 3 else ""
+                yield Finding(
+                    "check/no-matching-rule",
+                    ERROR,
+                    f"no rule for '{t.head.name}' can match this command",
+                    t.span,
+                    f"the patterns are {shown}{more}",
+                    _rule_context(rule),
+                )
+
+
+def _pattern_text(rule: Rule) -> str:
+    span = rule.pattern.span
+    text = span.text() if span is not None else rule.pattern.head
+    return f"{' '.join(text.split())} ({rule.name})"
+
+
+def _primitive_args(rule: Rule, t: tpl.Template) -> Iterator[Finding]:
+    """Check a primitive whose arguments are all constants against its declaration."""
+    if t.primitive is None or t.constant is None:
+        return
+    try:
+        t.primitive.build(list(t.constant[1:]))
+    except ArgProblem as problem:
+        yield Finding(
+            "check/primitive-args",
+            ERROR,
+            problem.message,
+            t.span,
+            f"{t.primitive.name} takes "
+            + (", ".join(p.describe() for p in t.primitive.params) or "no arguments"),
+            _rule_context(rule),
+        )
+
+
+def could_match(pattern: Pattern, template: tpl.Template, classes: ClassRegistry) -> bool:
+    """Whether some instance of ``template`` may match ``pattern`` (``False`` only when it cannot).
+
+    Values unknown before the rule fires (variables, sends, spliced
+    segments) may be anything; literal words, numbers and nested lists must
+    fit, and the number of elements must too.
+    """
+    if pattern.head != template.key:
+        return False
+    return _fits(pattern.elements, 0, template.args, 0, classes)
+
+
+def _fits(
+    els: tuple[Element, ...],
+    i: int,
+    args: tuple[tuple[int, object], ...],
+    j: int,
+    classes: ClassRegistry,
+) -> bool:
+    if j < len(args) and args[j][0] == tpl.SEG:
+        return True  # a spliced segment may be any number of anything
+    if i == len(els):
+        return j == len(args)
+    e = els[i]
+    if e.op in (SEG, SEG_SAME):
+        return any(_fits(els, i + 1, args, k, classes) for k in range(j, len(args) + 1))
+    if j == len(args):
+        return False
+    kind, payload = args[j]
+    if e.op in (PART, PART_SAME):
+        # A part reference is a part object (one value) or kind colour (two symbols).
+        if kind == tpl.NEST or (kind == tpl.CONST and not isinstance(payload, Symbol)):
+            return False
+        if kind == tpl.CONST and isinstance(payload, Symbol):
+            cls = classes.get(payload.key)
+            if cls is not None and not cls.is_a(str(e.value)):
+                return False
+        return _fits(els, i + 1, args, j + 1, classes) or _fits(els, i + 1, args, j + 2, classes)
+    if not _fits_one(e, kind, payload, classes):
+        return False
+    return _fits(els, i + 1, args, j + 1, classes)
+
+
+def _fits_one(e: Element, kind: int, payload: object, classes: ClassRegistry) -> bool:
+    if kind in (tpl.VAR, tpl.SEND):
+        return True
+    if e.op in (VAR, SAME):
+        return True
+    if e.op == LIT:
+        return kind == tpl.CONST and isinstance(payload, Symbol) and payload.key == e.value
+    if e.op == VAL:
+        if kind != tpl.CONST or isinstance(payload, Symbol):
+            return False
+        return values_equal(payload, e.value)  # type: ignore[arg-type]
+    if e.op == SUB:
+        if kind != tpl.NEST or not isinstance(e.value, Pattern):
+            return False
+        return _fits(e.value.elements, 0, payload, 0, classes)  # type: ignore[arg-type]
+    return True
+
+
+# --- variables, functions and messages ------------------------------------------------
+
+
+def _part_classes(elements: Iterable[Element]) -> dict[str, str]:
+    """Pattern variables bound to parts, with the class word that binds them."""
+    out: dict[str, str] = {}
+    for e in elements:
+        if e.op == PART and e.var is not None:
+            out[e.var] = str(e.value)
+        elif e.op == SUB and isinstance(e.value, Pattern):
+            out.update(_part_classes(e.value.elements))
+    return out
+
+
+class _Walker:
+    """Walks expressions with the scopes the evaluator would have, collecting findings."""
+
+    def __init__(
+        self,
+        classes: ClassRegistry,
+        receivers: dict[str, list[PartClass]],
+        context: tuple[tuple[str, Span | None], ...],
+        hint_names: Sequence[str],
+    ) -> None:
+        self.classes = classes
+        self.receivers = receivers
+        self.context = context
+        self.hint_names = list(hint_names)
+        self.findings: list[Finding] = []
+        self.reported: set[str] = set()
+        self.functions = set(CORE.names())
+
+    def use(self, form: Var | SegVar, scopes: list[set[str]]) -> None:
+        name = form.name
+        if any(name in s for s in scopes) or name in self.reported:
+            return
+        self.reported.add(name)
+        prefix = "$?" if type(form) is SegVar else "?"
+        known = sorted({n for s in scopes for n in s} | set(self.hint_names))
+        close = [n for n in known if n.lower() == name.lower()] or difflib.get_close_matches(
+            name, known, n=1
+        )
+        hint = (
+            f"did you mean {prefix}{close[0]}? (variables are case-sensitive)"
+            if close
+            else f"bind {prefix}{name} in the pattern, or with setq in the where clause"
+        )
+        self.findings.append(
+            Finding(
+                "check/unbound-variable",
+                ERROR,
+                f"{prefix}{name} is used but never bound",
+                form.span,
+                hint,
+                self.context,
+            )
+        )
+
+    def walk(self, form: Form, scopes: list[set[str]]) -> None:
+        if isinstance(form, (Var, SegVar)):
+            self.use(form, scopes)
+        elif isinstance(form, Send):
+            self.send(form, scopes)
+        elif isinstance(form, List):
+            self.call(form, scopes)
+
+    def call(self, form: List, scopes: list[set[str]]) -> None:
+        items = form.items
+        if not items:
+            return
+        head = items[0]
+        key = head.key if isinstance(head, Symbol) else None
+        if key == "setq":
+            for k in range(1, len(items), 2):
+                if k + 1 < len(items):
+                    self.walk(items[k + 1], scopes)
+                self.bind(items[k], scopes, assign=True)
+            return
+        if key == "let" and len(items) >= 2 and type(items[1]) is List:
+            scope: set[str] = set()
+            inner = [*scopes, scope]
+            for binding in items[1].items:
+                if type(binding) is List and len(binding.items) == 2:
+                    self.walk(binding.items[1], inner)
+                    self.bind(binding.items[0], inner, assign=False)
+            for body in items[2:]:
+                self.walk(body, inner)
+            return
+        if key == "cond":
+            for clause in items[1:]:
+                if type(clause) is List:
+                    for x in clause.items:
+                        self.walk(x, scopes)
+                else:
+                    self.walk(clause, scopes)
+            return
+        if isinstance(head, Symbol) and head.key not in self.functions:
+            key = head.key
+            close = difflib.get_close_matches(key, sorted(self.functions), n=1)
+            self.findings.append(
+                Finding(
+                    "check/unknown-function",
+                    ERROR,
+                    f"'{head.name}' is not a special form or builtin",
+                    head.span,
+                    f"did you mean '{close[0]}'?" if close else "see docs/language.md",
+                    self.context,
+                )
+            )
+        for item in items if key is None else items[1:]:
+            self.walk(item, scopes)
+
+    def bind(self, target: Form, scopes: list[set[str]], *, assign: bool) -> None:
+        if type(target) is Var:
+            name = target.name
+        elif type(target) is Symbol:
+            name = target.key
+        else:
+            return
+        if assign:
+            # setq assigns in the nearest scope that binds the name, else the current one.
+            for scope in reversed(scopes):
+                if name in scope:
+                    return
+        scopes[-1].add(name)
+        self.receivers.pop(name, None)  # rebound: no longer known to be a part of a class
+
+    def send(self, form: Send, scopes: list[set[str]]) -> None:
+        self.walk(form.receiver, scopes)
+        for arg in form.args:
+            self.walk(arg, scopes)
+        message = form.message
+        if type(message) is not Symbol:
+            self.walk(message, scopes)
+            return
+        receiver = form.receiver
+        if type(receiver) is Var:
+            who = f"?{receiver.name}"
+            candidates = self.receivers.get(receiver.name)
+        elif type(receiver) is Symbol and receiver.key in ("self", "super"):
+            who = receiver.key
+            candidates = self.receivers.get(who)
+        else:
+            return
+        if not candidates:
+            return
+        key = message.key
+        answering = [c for c in candidates if key in c.messages]
+        names = ", ".join(c.name for c in candidates)
+        if not answering:
+            known = sorted(set().union(*(c.messages for c in candidates)))
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = (
+                f"did you mean '{close[0]}'?"
+                if close
+                else f"define the method (or a slot) in class {candidates[0].name}"
+            )
+            self.findings.append(
+                Finding(
+                    "check/unknown-message",
+                    ERROR,
+                    (
+                        f"{who} is a {names}, which does not answer '{message.name}'"
+                        if len(candidates) == 1
+                        else f"{who} is a {candidates[0].name} or a subclass ({names}); none "
+                        f"of them answers '{message.name}'"
+                    ),
+                    message.span,
+                    hint,
+                    self.context,
+                )
+            )
+        elif len(answering) < len(candidates):
+            missing = ", ".join(c.name for c in candidates if c not in answering)
+            self.findings.append(
+                Finding(
+                    "check/partial-message",
+                    WARNING,
+                    f"'{message.name}' is answered by "
+                    f"{', '.join(c.name for c in answering)} but not by {missing}, "
+                    f"which {who} can also be",
+                    message.span,
+                    f"define '{key}' in class {candidates[0].name}, or narrow the pattern's "
+                    "class word",
+                    self.context,
+                )
+            )
+
+
+def _rule_variables(rule: Rule, classes: ClassRegistry) -> list[Finding]:
+    receivers = {
+        var: classes.subclasses(cls) for var, cls in _part_classes(rule.pattern.elements).items()
+    }
+    top = set(rule.pattern.variables)
+    walker = _Walker(classes, receivers, _rule_context(rule), rule.pattern.variables)
+    scopes = [top]
+    for expr in rule.where:
+        walker.walk(expr, scopes)
+    for t in rule.into:
+        for item in t.form.items[1:]:
+            walker.walk(item, scopes)
+    for effect in rule.effects:
+        form = effect.form
+        if type(form) is List:
+            for item in form.items[1:]:
+                walker.walk(item, scopes)
+    return walker.findings
+
+
+def _method_variables(
+    class_name: str, methods: Sequence[object], classes: ClassRegistry
+) -> list[Finding]:
+    findings: list[Finding] = []
+    cls = classes.get(class_name)
+    if cls is None:
+        return findings
+    for method in methods:
+        params = tuple(getattr(method, "params", ()))
+        body = tuple(getattr(method, "body", ()))
+        span = getattr(method, "span", None)
+        receivers: dict[str, list[PartClass]] = {"self": classes.subclasses(cls.name)}
+        if cls.parent is not None:
+            receivers["super"] = [cls.parent]
+        context = ((f"method {getattr(method, 'name', '?')} of class {cls.name}", span),)
+        walker = _Walker(classes, receivers, context, params)
+        scopes = [{"self", "super", *params}]
+        for form in body:
+            walker.walk(form, scopes)
+        findings += walker.findings
+    return findings
+
+
+# --- shadowed rules ----------------------------------------------------------------------
+
+
+def _unconditional(rule: Rule) -> bool:
+    """No guard can make the rule fail to apply (assignments are assumed to succeed)."""
+    return all(type(e) is List and e.head_key == "setq" for e in rule.where)
+
+
+def _shadowed(rs: Ruleset) -> Iterator[Finding]:
+    for head in sorted(rs.index):
+        rules = rs.index[head]
+        for k, later in enumerate(rules):
+            for earlier in rules[:k]:
+                if _unconditional(earlier) and subsumes(earlier.pattern, later.pattern, rs.classes):
+                    yield Finding(
+                        "check/shadowed-rule",
+                        WARNING,
+                        f"rule {later.name} can never be chosen: rule {earlier.name} is tried "
+                        "first and matches every command it matches",
+                        later.pattern.span,
+                        "make this pattern more specific, give the other rule a where guard, "
+                        "or delete one of them (rules are tried most specific first, then in "
+                        "file order)",
+                        (
+                            (f"rule {later.name}", later.span),
+                            (f"rule {earlier.name}, which shadows it", earlier.pattern.span),
+                        ),
+                    )
+                    break
+
+
+# --- cycles --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class _Edge:
+    rule: Rule
+    template: tpl.Template
+    target: str
+
+
+def _edges(rs: Ruleset) -> dict[str, list[_Edge]]:
+    graph: dict[str, list[_Edge]] = {}
+    for rule in rs.rules:
+        out = graph.setdefault(rule.head, [])
+        for t in rule.into:
+            if t.primitive is None and t.key in rs.index:
+                out.append(_Edge(rule, t, t.key))
+    return graph
+
+
+def _components(graph: dict[str, list[_Edge]]) -> list[list[str]]:
+    """Strongly connected components (Tarjan), iteratively, in a deterministic order."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    on_stack: set[str] = set()
+    stack: list[str] = []
+    out: list[list[str]] = []
+    counter = 0
+    for root in graph:
+        if root in index:
+            continue
+        work: list[tuple[str, int]] = [(root, 0)]
+        while work:
+            node, pos = work.pop()
+            if pos == 0:
+                index[node] = low[node] = counter
+                counter += 1
+                stack.append(node)
+                on_stack.add(node)
+            edges = graph.get(node, [])
+            if pos < len(edges):
+                work.append((node, pos + 1))
+                nxt = edges[pos].target
+                if nxt not in index:
+                    work.append((nxt, 0))
+                elif nxt in on_stack:
+                    low[node] = min(low[node], index[nxt])
+                continue
+            if low[node] == index[node]:
+                comp: list[str] = []
+                while True:
+                    top = stack.pop()
+                    on_stack.discard(top)
+                    comp.append(top)
+                    if top == node:
+                        break
+                out.append(comp)
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[node])
+    return out
+
+
+def _cycle_path(start: str, members: set[str], graph: dict[str, list[_Edge]]) -> list[_Edge]:
+    """The shortest cycle through ``start`` inside its component (edges in rule order)."""
+    previous: dict[str, _Edge] = {}
+    frontier = [start]
+    seen = {start}
+    while frontier:
+        nxt: list[str] = []
+        for node in frontier:
+            for edge in graph.get(node, []):
+                if edge.target not in members:
+                    continue
+                if edge.target == start:
+                    path = [edge]
+                    while node != start:
+                        back = previous[node]
+                        path.append(back)
+                        node = back.rule.head
+                    return path[::-1]
+                if edge.target not in seen:
+                    seen.add(edge.target)
+                    previous[edge.target] = edge
+                    nxt.append(edge.target)
+        frontier = nxt
+    return []
+
+
+def _cycles(rs: Ruleset) -> Iterator[Finding]:
+    graph = _edges(rs)
+    first_rule = {head: min(r.index for r in rules) for head, rules in rs.index.items()}
+    for comp in _components(graph):
+        members = set(comp)
+        start = min(comp, key=lambda h: first_rule.get(h, 0))
+        if len(comp) == 1 and not any(e.target == start for e in graph.get(start, [])):
+            continue
+        path = _cycle_path(start, members, graph)
+        if not path:
+            continue
+        heads = [path[0].rule.head, *(e.target for e in path)]
+        certain = all(
+            not edge.rule.where
+            and not any(e.op in (SEG, SEG_SAME) for e in edge.rule.pattern.elements)
+            and could_match(path[(k + 1) % len(path)].rule.pattern, edge.template, rs.classes)
+            for k, edge in enumerate(path)
+        )
+        arrow = " → ".join(heads)
+        context = tuple(
+            (f"rule {e.rule.name} ({e.rule.head} → {e.target})", e.template.span) for e in path
+        )
+        if certain:
+            yield Finding(
+                "check/cycle",
+                ERROR,
+                f"rewriting cycle: {arrow}; a command that enters it never reaches primitives",
+                path[0].template.span,
+                "break the cycle: rewrite one of these commands into primitives, or guard the "
+                "recursion with a where clause",
+                context,
+            )
+        else:
+            yield Finding(
+                "check/recursion",
+                WARNING,
+                f"recursive rules: {arrow}; expansion ends only if a guard or a shrinking "
+                "segment stops it",
+                path[0].template.span,
+                "make sure a base rule matches before the recursion runs away (the engine "
+                "reports a cycle at run time if it does)",
+                context,
+            )
