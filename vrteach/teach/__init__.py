@@ -1,0 +1,15 @@
+"""The teaching environment: glove streams, recognisers, task automata, the scripted
+operator and storyboards (phases 1 and 2 of vrteach)."""
+
+from vrteach.teach.glove import GloveStream, read_glove
+from vrteach.teach.session import CASES, Recognition, demonstrate, load_case, recognise
+
+__all__ = [
+    "CASES",
+    "GloveStream",
+    "Recognition",
+    "demonstrate",
+    "load_case",
+    "read_glove",
+    "recognise",
+]

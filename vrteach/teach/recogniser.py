@@ -1,0 +1,520 @@
+"""Hand-shape recognisers: glove samples → Σ events ``close``, ``open``, ``moving``.
+
+A recogniser is task-independent. It turns a glove stream into a time-ordered
+list of :class:`Event`\\ s over the alphabet Σ = {close, open, moving} (the
+paper's a1, a2, a3). Every event carries its time, its sample index and the
+hand's pose then (mean over a short window, which cancels most tremor):
+
+* ``close`` when the hand closes, ``open`` when it opens (the hand is taken to
+  be open at the start of a stream);
+* ``moving`` when the hand starts moving, and again when it comes to rest, so
+  that whoever consumes Σ sees the pose at both ends of every movement.
+
+Two recognisers are registered by name (:func:`get_recogniser`):
+
+``threshold`` (default)
+    Per-user calibration (open and closed reference hands, from the stream
+    header or a calibration recording) maps the ten angles to a closure
+    0 (open) … 1 (fist); a hysteresis band (close above ``close_at``, open
+    below ``open_at``) and a minimum dwell reject tremor, noise and short
+    blips. ``moving`` comes from the hand's speed over a short window, with
+    its own hysteresis band and dwell.
+
+``centroid``
+    Each sample's ten angles are assigned to the nearer of the two calibrated
+    hands (Euclidean), with the same dwell and the same ``moving`` detector.
+
+Each has a batch form (vectorised with numpy: :meth:`Recogniser.recognise`)
+and a streaming form (:meth:`Recogniser.online`, one sample at a time) that
+produce identical events; the streaming form holds back an event until no
+event with an earlier onset can still be confirmed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vrteach.teach.errors import TeachError
+from vrteach.teach.glove import DEFAULT_CALIBRATION, Calibration, GloveHeader, GloveStream
+
+Array = NDArray[np.float64]
+
+
+class Sigma(StrEnum):
+    """The recogniser's alphabet Σ."""
+
+    CLOSE = "close"
+    """The hand closed (the paper's a1)."""
+    OPEN = "open"
+    """The hand opened (a2)."""
+    MOVING = "moving"
+    """The hand started moving, or came to rest after moving (a3)."""
+
+    @property
+    def paper_name(self) -> str:
+        """``a1``, ``a2`` or ``a3``."""
+        return {"close": "a1", "open": "a2", "moving": "a3"}[self.value]
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """One Σ event: symbol, onset time and sample index, the hand's pose then."""
+
+    symbol: Sigma
+    t: float
+    index: int
+    pos: tuple[float, float, float]
+    yaw: float
+    detail: str = ""
+    """``"start"`` / ``"stop"`` for ``moving``; empty otherwise."""
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready mapping."""
+        out: dict[str, Any] = {
+            "symbol": str(self.symbol),
+            "paper": self.symbol.paper_name,
+            "t": round(self.t, 4),
+            "index": self.index,
+            "pos": [round(v, 2) + 0.0 for v in self.pos],
+            "yaw": round(self.yaw, 2) + 0.0,
+        }
+        if self.detail:
+            out["detail"] = self.detail
+        return out
+
+
+class OnlineRecogniser(Protocol):
+    """A recogniser fed one sample at a time."""
+
+    def push(
+        self, t: float, pos: Sequence[float], rot: Sequence[float], fingers: Sequence[float]
+    ) -> list[Event]:
+        """Feed one sample; return the events that became final."""
+        ...
+
+    def finish(self) -> list[Event]:
+        """The stream ended: return the events still held back."""
+        ...
+
+
+class Recogniser(Protocol):
+    """A task-independent hand-shape recogniser (see the module documentation)."""
+
+    @property
+    def name(self) -> str:
+        """The registered name."""
+        ...
+
+    def recognise(self, stream: GloveStream) -> list[Event]:
+        """Every event of a whole stream, in time order."""
+        ...
+
+    def online(self, header: GloveHeader) -> OnlineRecogniser:
+        """A streaming recogniser for a stream with this header."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class MotionParams:
+    """The ``moving`` detector: speed over a window, hysteresis band, dwell."""
+
+    start_speed: float = 60.0
+    """mm/s above which the hand is moving."""
+    stop_speed: float = 30.0
+    """mm/s below which it is at rest."""
+    dwell: float = 0.1
+    """s a change must last to count."""
+    window: float = 0.1
+    """s over which speed is measured (displacement / time)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ThresholdParams:
+    """The default recogniser's parameters."""
+
+    close_at: float = 0.6
+    """Closure (0 open … 1 fist) above which the hand is closed."""
+    open_at: float = 0.35
+    """Closure below which it is open again."""
+    dwell: float = 0.08
+    """s a hand-shape change must last to count."""
+    pose_window: float = 0.1
+    """s of samples averaged for an event's pose."""
+    motion: MotionParams = field(default_factory=MotionParams)
+
+
+# --- shared pieces --------------------------------------------------------------------
+
+
+def _samples(seconds: float, rate: float) -> int:
+    return max(1, round(seconds * rate))
+
+
+def _closure_weights(cal: Calibration) -> tuple[Array, Array]:
+    o = np.array(cal.open, dtype=np.float64)
+    span = np.array(cal.closed, dtype=np.float64) - o
+    # A sensor the calibration cannot tell apart (open == closed) gets no say.
+    w = np.where(np.abs(span) > 1e-6, 1.0 / np.where(np.abs(span) > 1e-6, span, 1.0), 0.0)
+    w = w / max(float(np.count_nonzero(w)), 1.0)
+    return o, w
+
+
+def closure(fingers: Array, cal: Calibration) -> Array:
+    """Per-sample closure: 0 for the calibrated open hand, 1 for the fist (mean over sensors)."""
+    o, w = _closure_weights(cal)
+    f = np.asarray(fingers, dtype=np.float64)
+    # Column by column, left to right: the streaming form sums in the same order,
+    # so both forms agree to the last bit.
+    out = (f[:, 0] - o[0]) * w[0]
+    for j in range(1, 10):
+        out = out + (f[:, j] - o[j]) * w[j]
+    result: Array = out
+    return result
+
+
+def hysteresis(high: NDArray[np.bool_], low: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """On after a sample in ``high``, off after one in ``low``; off at the start."""
+    idx = np.arange(high.shape[0])
+    last_on = np.maximum.accumulate(np.where(high, idx, -1)) if high.size else idx
+    last_off = np.maximum.accumulate(np.where(low, idx, -1)) if low.size else idx
+    out: NDArray[np.bool_] = last_on > last_off
+    return out
+
+
+def dwell_changes(state: NDArray[np.bool_], t: Array, dwell: float) -> list[tuple[int, bool]]:
+    """The confirmed changes of a boolean state (off at the start): ``(onset index, new
+    state)`` for every run that differs from the confirmed state and lasts ``dwell``."""
+    n = state.shape[0]
+    if n == 0:
+        return []
+    edges = np.flatnonzero(state[1:] != state[:-1]) + 1
+    starts = np.concatenate(([0], edges))
+    ends = np.concatenate((edges, [n]))
+    out: list[tuple[int, bool]] = []
+    confirmed = False
+    for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
+        value = bool(state[s])
+        if value != confirmed and t[e - 1] - t[s] >= dwell:
+            out.append((s, value))
+            confirmed = value
+    return out
+
+
+def hand_speed(t: Array, pos: Array, k: int) -> Array:
+    """mm/s: displacement from ``k`` samples back (the first sample for early ones)."""
+    n = t.shape[0]
+    j = np.maximum(np.arange(n) - k, 0)
+    dx = pos[:, 0] - pos[j, 0]
+    dy = pos[:, 1] - pos[j, 1]
+    dz = pos[:, 2] - pos[j, 2]
+    dt = t - t[j]
+    dist = np.sqrt(dx * dx + dy * dy + dz * dz)
+    out: Array = np.where(dt > 0, dist / np.where(dt > 0, dt, 1.0), 0.0)
+    return out
+
+
+def _yaw(rot: Array) -> Array:
+    w, x, y, z = rot[:, 0], rot[:, 1], rot[:, 2], rot[:, 3]
+    out: Array = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return out
+
+
+def _pose(pos: Array, yaw: Array, i: int, k: int) -> tuple[tuple[float, float, float], float]:
+    lo = max(0, i - k + 1)
+    p = pos[lo : i + 1].mean(axis=0)
+    a = yaw[lo : i + 1]
+    mean_yaw = math.degrees(math.atan2(float(np.sin(a).mean()), float(np.cos(a).mean())))
+    return (float(p[0]), float(p[1]), float(p[2])), mean_yaw
+
+
+_PRIORITY = {"stop": 0, "": 1, "start": 2}
+
+
+def _sort(events: list[Event]) -> list[Event]:
+    return sorted(events, key=lambda e: (e.index, _PRIORITY[e.detail]))
+
+
+def _events(
+    stream: GloveStream,
+    hand_closed: NDArray[np.bool_],
+    dwell: float,
+    pose_window: float,
+    motion: MotionParams,
+) -> list[Event]:
+    rate = stream.header.rate_hz
+    t = stream.t
+    yaw = _yaw(stream.rot)
+    kp = _samples(pose_window, rate)
+    out: list[Event] = []
+    for i, closed in dwell_changes(hand_closed, t, dwell):
+        pos, y = _pose(stream.pos, yaw, i, kp)
+        out.append(Event(Sigma.CLOSE if closed else Sigma.OPEN, float(t[i]), i, pos, y))
+    speed = hand_speed(t, stream.pos, _samples(motion.window, rate))
+    moving = hysteresis(speed > motion.start_speed, speed < motion.stop_speed)
+    for i, started in dwell_changes(moving, t, motion.dwell):
+        pos, y = _pose(stream.pos, yaw, i, kp)
+        out.append(Event(Sigma.MOVING, float(t[i]), i, pos, y, "start" if started else "stop"))
+    return _sort(out)
+
+
+class _Dwell:
+    """Streaming form of :func:`dwell_changes` over a raw boolean state."""
+
+    __slots__ = ("candidate", "confirmed", "dwell", "onset_t")
+
+    def __init__(self, dwell: float) -> None:
+        self.dwell = dwell
+        self.confirmed = False
+        self.candidate: int | None = None
+        self.onset_t = 0.0
+
+    def push(self, i: int, t: float, raw: bool) -> int | None:
+        """Feed sample ``i``; the onset index of a change confirmed now, else ``None``."""
+        if raw == self.confirmed:
+            self.candidate = None
+            return None
+        if self.candidate is None:
+            self.candidate, self.onset_t = i, t
+        if t - self.onset_t >= self.dwell:
+            onset = self.candidate
+            self.confirmed, self.candidate = raw, None
+            return onset
+        return None
+
+
+class _Online:
+    """The streaming recogniser shared by both registered kinds."""
+
+    def __init__(
+        self,
+        header: GloveHeader,
+        classify: Callable[[Sequence[float], bool], bool],
+        dwell: float,
+        pose_window: float,
+        motion: MotionParams,
+    ) -> None:
+        rate = header.rate_hz
+        self.classify = classify
+        self.motion = motion
+        self.hand = _Dwell(dwell)
+        self.move = _Dwell(motion.dwell)
+        self.k = _samples(motion.window, rate)
+        self.kp = _samples(pose_window, rate)
+        self.base: deque[tuple[float, float, float, float]] = deque(maxlen=self.k + 1)
+        # (index, t, x, y, z, yaw) of the samples an event's pose may still need:
+        # trimmed to the pose window before the earliest pending onset.
+        self.poses: deque[tuple[int, float, float, float, float, float]] = deque()
+        self.index = -1
+        self.raw_closed = False
+        self.raw_moving = False
+        self.held: list[Event] = []
+
+    def _event(self, symbol: Sigma, onset: int, detail: str = "") -> Event:
+        rows = [r for r in self.poses if onset - self.kp < r[0] <= onset]
+        p = np.array([[r[2], r[3], r[4]] for r in rows], dtype=np.float64).mean(axis=0)
+        a = np.array([r[5] for r in rows], dtype=np.float64)
+        y = math.degrees(math.atan2(float(np.sin(a).mean()), float(np.cos(a).mean())))
+        t = next(r[1] for r in rows if r[0] == onset)
+        return Event(symbol, t, onset, (float(p[0]), float(p[1]), float(p[2])), y, detail)
+
+    def push(
+        self, t: float, pos: Sequence[float], rot: Sequence[float], fingers: Sequence[float]
+    ) -> list[Event]:
+        """Feed one sample; return the events that became final."""
+        self.index += 1
+        i = self.index
+        x, y, z = float(pos[0]), float(pos[1]), float(pos[2])
+        w, qx, qy, qz = (float(v) for v in rot)
+        yaw = math.atan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        self.poses.append((i, t, x, y, z, yaw))
+        # Speed against k samples back, exactly as hand_speed computes it.
+        self.base.append((t, x, y, z))
+        bt, bx, by, bz = self.base[0]
+        dt = t - bt
+        dx, dy, dz = x - bx, y - by, z - bz
+        speed = math.sqrt(dx * dx + dy * dy + dz * dz) / dt if dt > 0 else 0.0
+        m = self.motion
+        if speed > m.start_speed:
+            self.raw_moving = True
+        elif speed < m.stop_speed:
+            self.raw_moving = False
+        self.raw_closed = self.classify(fingers, self.raw_closed)
+        onset = self.hand.push(i, t, self.raw_closed)
+        if onset is not None:
+            symbol = Sigma.CLOSE if self.hand.confirmed else Sigma.OPEN
+            self.held.append(self._event(symbol, onset))
+        onset = self.move.push(i, t, self.raw_moving)
+        if onset is not None:
+            detail = "start" if self.move.confirmed else "stop"
+            self.held.append(self._event(Sigma.MOVING, onset, detail))
+        keep_from = min(self._pending() or [i]) - self.kp
+        while self.poses and self.poses[0][0] <= keep_from:
+            self.poses.popleft()
+        if not self.held:
+            return []
+        return self._release(final=False)
+
+    def _pending(self) -> list[int]:
+        return [d.candidate for d in (self.hand, self.move) if d.candidate is not None]
+
+    def _release(self, final: bool) -> list[Event]:
+        pending = self._pending()
+        self.held = _sort(self.held)
+        if final or not pending:
+            out, self.held = self.held, []
+            return out
+        limit = min(pending)
+        out = [e for e in self.held if e.index < limit]
+        self.held = [e for e in self.held if e.index >= limit]
+        return out
+
+    def finish(self) -> list[Event]:
+        """The stream ended: return the events still held back."""
+        return self._release(final=True)
+
+
+# --- the two recognisers --------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class ThresholdRecogniser:
+    """Calibrated closure threshold with hysteresis and dwell; ``moving`` from speed."""
+
+    params: ThresholdParams = field(default_factory=ThresholdParams)
+    calibration: Calibration | None = None
+    """Overrides the stream header's calibration (e.g. from a calibration recording)."""
+    name: str = "threshold"
+
+    def _cal(self, header: GloveHeader) -> Calibration:
+        return self.calibration or header.calibration or _default_cal()
+
+    def closed(self, stream: GloveStream) -> NDArray[np.bool_]:
+        """The raw (hysteresis, no dwell) closed state per sample."""
+        c = closure(stream.fingers, self._cal(stream.header))
+        return hysteresis(c > self.params.close_at, c < self.params.open_at)
+
+    def recognise(self, stream: GloveStream) -> list[Event]:
+        """Every event of a whole stream, in time order."""
+        p = self.params
+        return _events(stream, self.closed(stream), p.dwell, p.pose_window, p.motion)
+
+    def online(self, header: GloveHeader) -> OnlineRecogniser:
+        """A streaming form giving the same events as :meth:`recognise`."""
+        o, w = _closure_weights(self._cal(header))
+        ow = list(zip(o.tolist(), w.tolist(), strict=True))
+        hi, lo = self.params.close_at, self.params.open_at
+
+        def classify(fingers: Sequence[float], previous: bool) -> bool:
+            c = (float(fingers[0]) - ow[0][0]) * ow[0][1]
+            for j in range(1, 10):
+                c = c + (float(fingers[j]) - ow[j][0]) * ow[j][1]
+            if c > hi:
+                return True
+            if c < lo:
+                return False
+            return previous
+
+        p = self.params
+        return _Online(header, classify, p.dwell, p.pose_window, p.motion)
+
+
+@dataclass(frozen=True, slots=True)
+class CentroidRecogniser:
+    """Nearest of the two calibrated hands over the ten angles; dwell; ``moving`` from speed."""
+
+    dwell: float = 0.08
+    pose_window: float = 0.1
+    motion: MotionParams = field(default_factory=MotionParams)
+    calibration: Calibration | None = None
+    name: str = "centroid"
+
+    def _cal(self, header: GloveHeader) -> Calibration:
+        return self.calibration or header.calibration or _default_cal()
+
+    def recognise(self, stream: GloveStream) -> list[Event]:
+        """Every event of a whole stream, in time order."""
+        cal = self._cal(stream.header)
+        f = stream.fingers
+        d_open = _sq_dist(f, np.array(cal.open))
+        d_closed = _sq_dist(f, np.array(cal.closed))
+        closed = d_closed < d_open
+        return _events(stream, closed, self.dwell, self.pose_window, self.motion)
+
+    def online(self, header: GloveHeader) -> OnlineRecogniser:
+        """A streaming form giving the same events as :meth:`recognise`."""
+        cal = self._cal(header)
+        o, c = list(cal.open), list(cal.closed)
+
+        def classify(fingers: Sequence[float], previous: bool) -> bool:
+            do = (float(fingers[0]) - o[0]) ** 2
+            dc = (float(fingers[0]) - c[0]) ** 2
+            for j in range(1, 10):
+                do = do + (float(fingers[j]) - o[j]) ** 2
+                dc = dc + (float(fingers[j]) - c[j]) ** 2
+            return dc < do
+
+        return _Online(header, classify, self.dwell, self.pose_window, self.motion)
+
+
+def _sq_dist(f: Array, centre: Array) -> Array:
+    out = (f[:, 0] - centre[0]) ** 2
+    for j in range(1, 10):
+        out = out + (f[:, j] - centre[j]) ** 2
+    result: Array = out
+    return result
+
+
+def _default_cal() -> Calibration:
+    return DEFAULT_CALIBRATION
+
+
+# --- registry ---------------------------------------------------------------------------
+
+RecogniserFactory = Callable[..., Recogniser]
+
+_REGISTRY: dict[str, RecogniserFactory] = {
+    "threshold": ThresholdRecogniser,
+    "centroid": CentroidRecogniser,
+}
+
+
+def register_recogniser(name: str, factory: RecogniserFactory) -> None:
+    """Make a recogniser selectable by ``name`` (``--recogniser NAME``)."""
+    key = name.lower()
+    if key in _REGISTRY:
+        raise TeachError(f"a recogniser named {name!r} is already registered", code="teach/dup")
+    _REGISTRY[key] = factory
+
+
+def recogniser_names() -> list[str]:
+    """The registered names, default first."""
+    return list(_REGISTRY)
+
+
+def get_recogniser(name: str = "threshold", **options: Any) -> Recogniser:
+    """A recogniser by registered name, built with ``options``."""
+    factory = _REGISTRY.get(name.lower())
+    if factory is None:
+        raise TeachError(
+            f"unknown recogniser {name!r}",
+            code="teach/unknown-recogniser",
+            hint="known recognisers: " + ", ".join(_REGISTRY),
+        )
+    return factory(**options)
+
+
+def with_calibration(recogniser: Recogniser, calibration: Calibration) -> Recogniser:
+    """The same recogniser using ``calibration`` instead of the stream header's."""
+    if isinstance(recogniser, (ThresholdRecogniser, CentroidRecogniser)):
+        return replace(recogniser, calibration=calibration)
+    raise TeachError(
+        f"recogniser {recogniser.name!r} does not take a calibration", code="teach/calibration"
+    )

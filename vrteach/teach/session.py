@@ -1,0 +1,178 @@
+"""The teaching environment's simple API: demonstrate a task, recognise a demonstration.
+
+::
+
+    from vrteach.teach import demonstrate, recognise, load_case
+
+    stream = demonstrate("rings-on-pole", seed=3)        # a scripted glove stream
+    result = recognise(stream, load_case("rings-on-pole").layout)
+    result.commands      # [(pick_up RING BLUE), (put RING BLUE on POLE GREEN), …]
+    result.storyboard("rings.png")
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from vrteach.lang.forms import Form, List
+from vrteach.lang.printer import to_text
+from vrteach.resources import ruleset_path
+from vrteach.teach.automaton import Automaton, Emission, Runner, Step, get_automaton
+from vrteach.teach.errors import AutomatonError, TeachError
+from vrteach.teach.glove import GloveStream
+from vrteach.teach.operator import OperatorParams, Script, load_script, simulate
+from vrteach.teach.recogniser import Event, Recogniser, get_recogniser
+from vrteach.world.layout import Layout, load_layout
+from vrteach.world.scene import Scene, SceneConfig
+
+CASES = ("peg-in-hole", "rings-on-pole", "block-on-blocks", "bridge")
+"""The shipped demonstrations: the paper's three experiments and its replanning example."""
+
+
+@dataclass(frozen=True, slots=True)
+class Case:
+    """A shipped demonstration: its teaching layout and the operator's script."""
+
+    name: str
+    layout: Layout
+    script: Script
+    path: Path
+
+
+def case_path(name: str) -> Path:
+    """The shipped file of a case (``rulesets/layouts/<case>-teach.vrl``)."""
+    if name.lower() not in CASES:
+        raise TeachError(
+            f"unknown demonstration case {name!r}",
+            code="teach/unknown-case",
+            hint="cases: " + ", ".join(CASES),
+        )
+    return ruleset_path(f"layouts/{name.lower()}-teach.vrl")
+
+
+def load_case(name: str) -> Case:
+    """A shipped case: layout and script."""
+    path = case_path(name)
+    return Case(name.lower(), load_layout(path), load_script(path), path)
+
+
+def demonstrate(
+    case_or_script: str | Script | Sequence[Form] | Path,
+    layout: Layout | None = None,
+    seed: int = 0,
+    params: OperatorParams | None = None,
+) -> GloveStream:
+    """A glove stream of the scripted operator performing a case or a script.
+
+    ``case_or_script`` is a case name (:data:`CASES`), a :class:`Script`, a list of
+    command forms or the path of a script file; ``layout`` defaults to the case's.
+    """
+    script: Script | Sequence[Form]
+    if isinstance(case_or_script, str) and case_or_script.lower() in CASES:
+        case = load_case(case_or_script)
+        script = case.script
+        layout = layout or case.layout
+    elif isinstance(case_or_script, (str, Path)):
+        script = load_script(case_or_script)
+        if layout is None:
+            layout = load_layout(case_or_script)
+    else:
+        script = case_or_script
+    if layout is None:
+        raise TeachError("demonstrate: which layout?", code="teach/no-layout")
+    return simulate(script, layout, seed, params)
+
+
+@dataclass(slots=True)
+class Recognition:
+    """What a demonstration was recognised as."""
+
+    commands: list[List]
+    """The task-level commands, in order."""
+    events: list[Event]
+    steps: list[Step]
+    emissions: list[Emission]
+    final_state: str
+    complete: bool
+    """Whether the automaton ended in a final state."""
+    ended_at: float
+    automaton: Automaton
+    layout: Layout
+    stream: GloveStream
+    recogniser: str
+
+    def texts(self) -> list[str]:
+        """The commands as text lines."""
+        return [to_text(c) for c in self.commands]
+
+    @property
+    def problem(self) -> str | None:
+        """Why the run is incomplete (time and state), or ``None``."""
+        if self.complete:
+            return None
+        finals = ", ".join(self.automaton.final)
+        return (
+            f"the demonstration ends at t = {self.ended_at:.2f} s in state {self.final_state} "
+            f"({self.automaton.describe(self.final_state)}), not in a final state ({finals})"
+        )
+
+    def storyboard(self, path: str | Path, **options: Any) -> Path:
+        """Write the storyboard PNG (see :mod:`vrteach.teach.storyboard`); its path."""
+        from vrteach.teach.storyboard import write_storyboard  # cv2 loads only when needed
+
+        return write_storyboard(self, path, **options)
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready report."""
+        return {
+            "layout": self.layout.name,
+            "automaton": self.automaton.name,
+            "recogniser": self.recogniser,
+            "samples": len(self.stream),
+            "commands": self.texts(),
+            "complete": self.complete,
+            "final_state": self.final_state,
+            "ended_at": round(self.ended_at, 4),
+            "problem": self.problem,
+            "events": [e.to_json() for e in self.events],
+            "steps": [s.to_json() for s in self.steps],
+        }
+
+
+def recognise(
+    stream: GloveStream,
+    layout: Layout,
+    automaton: str | Path | Automaton = "pick-and-place",
+    recogniser: str | Recogniser = "threshold",
+    *,
+    strict: bool = False,
+    scene_config: SceneConfig | None = None,
+) -> Recognition:
+    """Recognise a demonstration: Σ events from the recogniser, commands from the automaton
+    running over a scene of ``layout`` that follows the hand. With ``strict`` a run that
+    ends outside a final state raises :class:`AutomatonError` naming the time and state."""
+    rec = get_recogniser(recogniser) if isinstance(recogniser, str) else recogniser
+    machine = get_automaton(automaton)
+    events = rec.recognise(stream)
+    runner = Runner(machine, Scene.from_layout(layout, scene_config))
+    commands = runner.feed_all(events)
+    ended = float(stream.t[-1]) if len(stream) else 0.0
+    result = Recognition(
+        commands,
+        events,
+        runner.steps,
+        runner.emissions,
+        runner.state,
+        runner.complete,
+        ended,
+        machine,
+        layout,
+        stream,
+        rec.name,
+    )
+    if strict and result.problem is not None:
+        raise AutomatonError(result.problem, code="automaton/incomplete")
+    return result
