@@ -1,0 +1,503 @@
+"""Running a program on a robot: check first, guard the motions, journal every command.
+
+:func:`run_program` is the entry point (the CLI's ``vrteach run`` and the
+pipeline use it):
+
+1. the whole program is checked (:func:`~vrteach.robot.check.check_program`)
+   before anything is opened or sent; a violation rejects it, listing them all;
+2. each primitive becomes RV-M1 commands. A *guarded* primitive (one with
+   ``mode`` ranges) moves in steps of ``guard_step`` mm (``MP`` to each
+   intermediate pose) with a force-torque reading after each; a reading out of
+   range stops it, backs off to where the motion started and reports the
+   command, the axis, the value and the range;
+3. every command is journaled (:mod:`vrteach.robot.journal`) before it is sent
+   and again after its ``ER``; on a cut link, an error mode or Ctrl-C the run
+   stops, the journal says what is known;
+4. with ``resume=JOURNAL`` the run resets the error state (``RS``), reads the pose
+   with ``WH``, decides whether an unconfirmed motion ran (the pose says so),
+   re-nests and restores settings, positions and the pose after a power cycle
+   (``WH`` reads all zeros), and continues from the first unconfirmed command.
+   A confirmed command is never sent again; a guarded primitive that did not
+   finish is planned again from the pose the arm is at.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlsplit
+
+from vrteach.robot.backend import Robot, open_robot
+from vrteach.robot.check import CheckConfig, check_program, is_straight_pose, straight, to_commands
+from vrteach.robot.commands import Command, Kind, make_command, parse_command, parse_pose
+from vrteach.robot.errors import (
+    ControllerError,
+    ForceLimitError,
+    InterruptedRun,
+    JournalError,
+    LinkError,
+    ProgramRejected,
+    RobotError,
+)
+from vrteach.robot.journal import Journal, JournalData, read_journal
+from vrteach.robot.kinematics import Pose, format_pose
+from vrteach.robot.model import Tracker
+from vrteach.rules.program import Primitive, Program, program_from_json, programs_equal
+from vrteach.world.layout import Layout
+
+Progress = Callable[[int, int, str], None]
+"""``progress(done, total, text)``: called before each primitive and at the end."""
+
+
+@dataclass(frozen=True, slots=True)
+class RunConfig:
+    """How a program is run."""
+
+    check: CheckConfig = field(default_factory=CheckConfig)
+    guard_step: float = 2.0
+    """mm between force-torque readings on a guarded motion."""
+    backoff: bool = True
+    """Retreat to the start of a guarded motion when its guard trips."""
+    pose_tolerance: float = 0.5
+    """mm / degrees within which a WH pose matches an expected one."""
+    renest: bool = False
+    """On resume, re-nest (NT) and restore even when WH does not read all zeros."""
+
+
+@dataclass
+class RunResult:
+    """What a run did: the journal, the commands of this run, where things ended."""
+
+    journal: Path | None
+    completed: bool
+    records: list[dict[str, Any]]
+    final_pose: Pose | None
+    scene: dict[str, Any] | None
+    error: RobotError | None = None
+    executed: list[str] | None = None
+    """The simulated controller's own log of executed commands (simulated backends)."""
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready summary."""
+        return {
+            "journal": str(self.journal) if self.journal is not None else None,
+            "completed": self.completed,
+            "commands": self.records,
+            "final_pose": list(self.final_pose) if self.final_pose is not None else None,
+            "scene": self.scene,
+            "error": self.error.to_json() if self.error is not None else None,
+        }
+
+
+class _MemoryJournal(Journal):
+    def __init__(self) -> None:
+        self.path = Path("<memory>")
+        self.lines: list[dict[str, Any]] = []
+
+    def write(self, record: dict[str, Any]) -> None:
+        self.lines.append(record)
+
+    def close(self) -> None:
+        pass
+
+
+def _close(a: Pose, b: Pose, tol: float) -> bool:
+    return all(abs(x - y) <= tol for x, y in zip(a, b, strict=True))
+
+
+class Executor:
+    """Runs one program on one connected robot, writing one journal."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        program: Program,
+        journal: Journal,
+        *,
+        config: RunConfig | None = None,
+        progress: Progress | None = None,
+    ) -> None:
+        self.robot = robot
+        self.program = program
+        self.journal = journal
+        self.config = config or RunConfig()
+        self.progress = progress
+        self.tracker = Tracker()
+        self.seq = 0
+        self.run_number = 1
+        self.records: dict[int, dict[str, Any]] = {}
+        self._skip: set[tuple[int, int]] = set()
+        self._attempt: dict[int, int] = {}
+        self._last_command = ""
+
+    # --- journaled exchanges ------------------------------------------------------------
+
+    def _write(self, record: dict[str, Any]) -> None:
+        self.journal.write(record)
+        seq = record.get("seq")
+        if isinstance(seq, int):
+            self.records.setdefault(seq, {}).update(record)
+
+    def _send(self, command: Command, role: str, index: int | None, step: int = 0) -> int:
+        self.seq += 1
+        seq = self.seq
+        text = command.text()
+        self._last_command = text
+        self._write(
+            {
+                "seq": seq,
+                "run": self.run_number,
+                "index": index,
+                "step": step,
+                "attempt": self._attempt.get(index, 0) if index is not None else 0,
+                "role": role,
+                "command": text,
+                "state": "sent",
+            }
+        )
+        try:
+            exchange = self.robot.execute(command)
+        except ControllerError as exc:
+            self._write({"seq": seq, "state": "failed", "error": exc.mode, "message": exc.message})
+            raise
+        except LinkError as exc:
+            self._write({"seq": seq, "state": "unknown", "error": None, "message": exc.message})
+            raise
+        except KeyboardInterrupt:
+            self._write({"seq": seq, "state": "unknown", "error": None, "message": "interrupted"})
+            raise
+        if command.name == "WH" and exchange.reply is not None:
+            pose: Pose | None = parse_pose(exchange.reply)
+        else:
+            self.tracker.apply(command)
+            pose = self.tracker.pose
+        done: dict[str, Any] = {
+            "seq": seq,
+            "state": "done",
+            "reply": exchange.reply,
+            "error": exchange.error,
+            "pose": [round(v, 2) + 0.0 for v in pose] if pose is not None else None,
+        }
+        self._write(done)
+        if command.kind is Kind.MOTION and self.tracker.pose is None:
+            self.tracker.pose = self._where()
+        return seq
+
+    def _where(self, role: str = "query") -> Pose | None:
+        seq = self._send(Command("WH"), role, None)
+        reply = self.records[seq].get("reply")
+        pose = parse_pose(str(reply))
+        return None if all(v == 0.0 for v in pose) else pose
+
+    # --- the run ----------------------------------------------------------------------------
+
+    def run(self, resume: JournalData | None = None) -> RunResult:
+        """Run (or resume) the program; raises the :class:`RobotError` that stopped it."""
+        start_index = 0
+        if resume is not None:
+            self.run_number = resume.runs() + 1
+        self.journal.write({"event": "start", "run": self.run_number, "resume": resume is not None})
+        try:
+            if resume is not None:
+                start_index = self._recover(resume)
+            else:
+                self.tracker.pose = self._where()
+            total = len(self.program)
+            for index in range(start_index, total):
+                primitive = self.program[index]
+                if self.progress is not None:
+                    self.progress(index, total, primitive.command())
+                self._primitive(index, primitive)
+                self.journal.write({"index": index, "state": "complete"})
+            if self.progress is not None:
+                self.progress(total, total, "done")
+            self.journal.write({"event": "finished", "run": self.run_number})
+        except RobotError as exc:
+            self.journal.write(
+                {
+                    "event": "stopped",
+                    "run": self.run_number,
+                    "code": exc.code,
+                    "message": exc.message,
+                }
+            )
+            raise
+        except KeyboardInterrupt:
+            self.journal.write(
+                {
+                    "event": "stopped",
+                    "run": self.run_number,
+                    "code": "robot/interrupted",
+                    "message": "interrupted",
+                }
+            )
+            raise InterruptedRun(
+                f"interrupted after {self._last_command!r}; the journal is intact",
+                code="robot/interrupted",
+                hint=f"resume with --resume {self.journal.path}",
+            ) from None
+        return self.result(completed=True)
+
+    def result(self, *, completed: bool, error: RobotError | None = None) -> RunResult:
+        """The run's :class:`RunResult` so far."""
+        controller = self.robot.controller
+        return RunResult(
+            None if isinstance(self.journal, _MemoryJournal) else self.journal.path,
+            completed,
+            [self.records[k] for k in sorted(self.records)],
+            self.tracker.pose,
+            self.robot.scene_json(),
+            error,
+            list(controller.executed) if controller is not None else None,
+        )
+
+    def _primitive(self, index: int, primitive: Primitive) -> None:
+        guarded = primitive.mode is not None and bool(primitive.mode.ranges)
+        if guarded:
+            target = self._guarded_target(primitive)
+            if target is not None:
+                self._guarded(index, primitive, target)
+                return
+        for step, command in enumerate(to_commands(primitive, self.config.check)):
+            if (index, step) in self._skip:
+                continue
+            self._send(command, "program", index, step)
+            if guarded:
+                self._check_guard(index, primitive, None, step)
+
+    def _guarded_target(self, primitive: Primitive) -> Pose | None:
+        if is_straight_pose(primitive) or primitive.name.upper() == "MP":
+            return Pose(*(float(a) for a in primitive.args))
+        try:
+            command = make_command(primitive.name, list(primitive.args))
+        except RobotError:
+            return None
+        return self.tracker.target(command) if command.kind is Kind.MOTION else None
+
+    def _guarded(self, index: int, primitive: Primitive, target: Pose) -> None:
+        start = self.tracker.pose or self._where()
+        if start is None:
+            raise RobotError(
+                f"{primitive.command()}: a guarded motion needs a known start pose; send NT first",
+                primitive.span,
+                code="robot/no-pose",
+            )
+        if _close(start, target, 0.05):
+            return
+        path = [p.rounded() for p in straight(start, target, self.config.guard_step)]
+        for step, pose in enumerate(path):
+            self._send(make_command("MP", list(pose)), "program", index, step)
+            self._check_guard(index, primitive, start, step)
+
+    def _check_guard(self, index: int, primitive: Primitive, start: Pose | None, step: int) -> None:
+        reading = self.robot.read_force()
+        assert primitive.mode is not None
+        if reading is None:
+            return
+        self._write({"seq": self.seq, "reading": reading})
+        found = primitive.mode.violation(reading)
+        if found is None:
+            return
+        axis, value, rng = found
+        self.journal.write(
+            {
+                "event": "guard",
+                "index": index,
+                "seq": self.seq,
+                "axis": axis,
+                "value": value,
+                "range": [rng.low, rng.high],
+            }
+        )
+        unit = "N" if axis.startswith("f") else "N·m"
+        where = format_pose(self.tracker.pose) if self.tracker.pose is not None else "?"
+        message = (
+            f"force-torque guard tripped during {primitive.command()!r}: {axis} = {value:g} {unit} "
+            f"is outside {rng.low:g}..{rng.high:g} (step {step + 1}, at {where})"
+        )
+        if start is not None and self.config.backoff:
+            self._attempt[index] = self._attempt.get(index, 0) + 1
+            self._send(make_command("MP", list(start.rounded())), "backoff", index, step)
+            message += f"; backed off to {format_pose(start)}"
+        origin = f" [from {primitive.origin}]" if primitive.origin else ""
+        raise ForceLimitError(
+            message + origin,
+            primitive.span,
+            command=primitive.command(),
+            axis=axis,
+            value=value,
+            low=rng.low,
+            high=rng.high,
+            hint="check the part's position (a misaligned insertion pushes back), then resume",
+        )
+
+    # --- resume -------------------------------------------------------------------------------
+
+    def _recover(self, data: JournalData) -> int:
+        commands = data.commands()
+        self.seq = max((c["seq"] for c in commands), default=0)
+        complete = {r["index"] for r in data.records if r.get("state") == "complete"}
+        start_index = next(
+            (i for i in range(len(self.program)) if i not in complete), len(self.program)
+        )
+        pending: dict[str, Any] | None = None
+        for c in commands:
+            index = c.get("index")
+            if isinstance(index, int):
+                self._attempt[index] = max(self._attempt.get(index, 0), int(c.get("attempt", 0)))
+            if c["state"] == "done":
+                if c["role"] != "query":
+                    self.tracker.apply(parse_command(c["command"]))
+                if c.get("pose") is not None:
+                    self.tracker.pose = Pose(*c["pose"])
+                same_attempt = c.get("attempt", 0) == self._attempt.get(index, 0)
+                if c["role"] == "program" and index == start_index and same_attempt:
+                    self._skip.add((index, int(c["step"])))
+            elif c["state"] in ("sent", "unknown"):
+                pending = c
+        if self.program and start_index < len(self.program):
+            primitive = self.program[start_index]
+            if primitive.mode is not None and primitive.mode.ranges:
+                # A guarded motion is planned again from wherever the arm is.
+                self._attempt[start_index] = self._attempt.get(start_index, 0) + 1
+                self._skip.clear()
+        before = self.tracker.pose
+        self._send(Command("RS"), "recover", None)
+        now = self._where()
+        tol = self.config.pose_tolerance
+        if pending is not None and pending["role"] != "query":
+            command = parse_command(pending["command"])
+            after = self.tracker.target(command) if command.kind is Kind.MOTION else None
+            if (
+                after is not None
+                and now is not None
+                and _close(now, after, tol)
+                and not (
+                    before is not None
+                    and _close(now, before, tol)
+                    and not _close(after, before, tol)
+                )
+            ):
+                self.tracker.apply(command)
+                self.tracker.pose = after
+                self._write(
+                    {
+                        "seq": pending["seq"],
+                        "state": "done",
+                        "error": 0,
+                        "confirmed": "WH",
+                        "pose": [round(v, 2) + 0.0 for v in after],
+                    }
+                )
+                if pending["role"] == "program" and pending["index"] == start_index:
+                    self._skip.add((start_index, int(pending["step"])))
+                before = after
+        if now is None or (before is not None and not _close(now, before, tol)):
+            if now is None or self.config.renest:
+                self._renest(before)
+            else:
+                raise JournalError(
+                    f"the arm is at {format_pose(now)} but the journal left it at "
+                    f"{format_pose(before) if before else '?'}; nothing was sent",
+                    code="robot/pose-mismatch",
+                    hint="move the arm back, or resume with --renest to nest and restore",
+                )
+        elif now is not None:
+            self.tracker.pose = now
+        return start_index
+
+    def _renest(self, before: Pose | None) -> None:
+        settings = dict(self.tracker.settings)
+        positions = dict(self.tracker.positions)
+        self._send(Command("NT"), "recover", None)
+        for name in ("TL", "SP", "GP"):
+            if name in settings:
+                self._send(settings[name], "restore", None)
+        for number in sorted(positions):
+            self._send(make_command("PD", [number, *positions[number].rounded()]), "restore", None)
+        if before is not None:
+            self._send(make_command("MP", list(before.rounded())), "restore", None)
+
+
+def _simulated(url: str) -> bool:
+    scheme = urlsplit(url).scheme.lower()
+    return scheme == "sim" or scheme.endswith("+sim")
+
+
+def plan_program(program: Program, config: CheckConfig | None = None) -> list[str]:
+    """The RV-M1 commands of the unguarded primitives, guarded ones as one line each
+    (``--dry-run`` output)."""
+    config = config or CheckConfig()
+    out = []
+    for primitive in program:
+        if primitive.mode is not None and primitive.mode.ranges:
+            out.append(f"{primitive.command()}  ; guarded ({primitive.mode.to_text()}): MP steps")
+        else:
+            out.extend(c.text() for c in to_commands(primitive, config))
+    return out
+
+
+def run_program(
+    program: Program,
+    url: str,
+    *,
+    layout: Layout | None = None,
+    journal: str | Path | None = None,
+    resume: str | Path | None = None,
+    dry_run: bool = False,
+    progress: Progress | None = None,
+    config: RunConfig | None = None,
+    **options: Any,
+) -> RunResult:
+    """Check ``program``, then run it on the robot at ``url`` (or resume it).
+
+    ``layout`` drives the simulated parts on a simulated backend and the clearance
+    check. ``journal`` is the journal file to write (kept in memory when ``None``);
+    ``resume`` a journal to continue (it is appended to). Raises :class:`RobotError`
+    subclasses when the run stops; the exception's ``result`` attribute then holds
+    the :class:`RunResult` so far.
+    """
+    config = config or RunConfig()
+    data: JournalData | None = None
+    if resume is not None:
+        data = read_journal(resume)
+        recorded = program_from_json(data.header.get("program", {}))
+        if not programs_equal(recorded.primitives, program.primitives):
+            raise JournalError(
+                f"{resume}: the journal belongs to another program", code="robot/journal-program"
+            )
+    simulated = _simulated(url)
+    violations = check_program(
+        program, layout=layout, has_sensor=simulated or "sensor" in options, config=config.check
+    )
+    if violations:
+        raise ProgramRejected(violations)
+    if dry_run:
+        records = [
+            {"command": text, "state": "planned"} for text in plan_program(program, config.check)
+        ]
+        return RunResult(None, False, records, None, None)
+    if layout is not None and simulated and "controller" not in options:
+        options["layout"] = layout
+    target: Journal
+    if data is not None and resume is not None:
+        target = Journal(resume)
+    elif journal is not None:
+        target = Journal(journal, {"program": program.to_json(), "url": url})
+    else:
+        target = _MemoryJournal()
+    robot = open_robot(url, **options)
+    executor = Executor(robot, program, target, config=config, progress=progress)
+    try:
+        return executor.run(resume=data)
+    except RobotError as exc:
+        exc.result = executor.result(completed=False, error=exc)  # type: ignore[attr-defined]
+        raise
+    finally:
+        robot.close()
+        target.close()
+
+
+__all__ = ["Executor", "RunConfig", "RunResult", "plan_program", "run_program"]
