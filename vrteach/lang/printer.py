@@ -103,12 +103,14 @@ def pretty(form: Form, width: int = 80, indent: int = 0) -> str:
     rest = items[1:]
     if not rest:
         return open_ + head + close
-    # Hang the arguments under the first argument when the head is a short
-    # symbol (as (defrule name …) reads best), else under the head.
+    # A short symbol head keeps its first argument on its line; the rest
+    # line up under that argument, except in definitions ((defrule name …),
+    # (defclass …)), whose body is indented by two as Lisp does.
     if isinstance(items[0], Symbol) and "\n" not in head and len(head) <= 12:
         first = pretty(rest[0], width, indent + len(head) + 2)
         lines = [open_ + head + " " + first]
-        pad = indent + 1 + 1
+        body = items[0].key.startswith("def")
+        pad = indent + 2 if body else indent + len(head) + 2
         for item in rest[1:]:
             lines.append(" " * pad + pretty(item, width, pad))
     else:

@@ -230,7 +230,7 @@ def _scanner() -> re.Pattern[str]:
         rf"|({terminals['VARIABLE']}){end}"  # 7 variable
         rf"|({terminals['STRING']})"  # 8 string
         rf"|({terminals['COMMENT']})"  # 9 comment
-        r"|(\S))",  # 10 anything else: diagnosed
+        r"|([^ \t\f\r\n]))",  # 10 anything else (odd whitespace such as NBSP too)
         re.DOTALL,
     )
 
@@ -356,8 +356,9 @@ _TOKEN = re.compile(
       |(?P<string>"(?:[^"\\\n]|\\.)*")
       |(?P<badstring>")
       |(?P<word>[^\s()\[\];"]+)
+      |(?P<other>.)
     """,
-    re.VERBOSE,
+    re.VERBOSE | re.DOTALL,
 )
 _SYMBOL = re.compile(r"[A-Za-z_+\-*/<>=!%&^~.|][A-Za-z0-9_+\-*/<>=!%&^~.|:?]*\Z")
 
@@ -434,6 +435,8 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
             continue
         if stack:
             stack[-1] = (stack[-1][0], stack[-1][1], stack[-1][2] + 1)
+        if kind == "other":
+            return _bad_character(source, match.group(), start)
         if kind == "badstring":
             return ReadError(
                 "unterminated string: no closing '\"' on this line",
@@ -442,6 +445,10 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
                 hint="close the string on the same line; write a newline as \\n",
             )
         if kind == "string":
+            try:
+                _string(match.group(), Span(source, start, end))
+            except ReadError as escape:
+                return escape
             continue
         word = match.group()
         err = _bad_word(source, word, start, end)
@@ -517,11 +524,21 @@ def _bad_word(source: Source, word: str, start: int, end: int) -> ReadError | No
         return None
     for i, ch in enumerate(word):
         if not _SYMBOL.match("a" + ch):
-            at = start + i
-            return ReadError(
-                f"unexpected character {ch!r}",
-                span_of_offsets(source, at, at + 1),
-                code="read/bad-character",
-                hint="symbols use letters, digits and _ + - * / < > = ! % & ^ ~ . | : ?",
-            )
+            return _bad_character(source, ch, start + i)
     return None
+
+
+def _bad_character(source: Source, char: str, at: int) -> ReadError:
+    if char.isspace() or not char.isprintable():
+        hint = (
+            f"an invisible character (U+{ord(char):04X}) is here; replace it by a plain space "
+            "or delete it"
+        )
+    else:
+        hint = "symbols use letters, digits and _ + - * / < > = ! % & ^ ~ . | : ?"
+    return ReadError(
+        f"unexpected character {char!r}",
+        span_of_offsets(source, at, at + 1),
+        code="read/bad-character",
+        hint=hint,
+    )
