@@ -206,8 +206,11 @@ class Calibration:
     @property
     def projection(self) -> FloatArray:
         """The 3×4 projection matrix ``K [R | t]``."""
-        out: FloatArray = self.camera_matrix @ np.column_stack([self.rotation, self.translation])
-        return out
+        cached = self._cache.get("projection")
+        if cached is None:
+            cached = self.camera_matrix @ np.column_stack([self.rotation, self.translation])
+            self._cache["projection"] = cached
+        return cached
 
     @property
     def centre(self) -> FloatArray:
@@ -226,7 +229,8 @@ class Calibration:
     def plane_homography(self, z: float) -> FloatArray:
         """The 3×3 map from table ``(x, y, 1)`` on the plane at height ``z`` to pixels."""
         p = self.projection
-        out: FloatArray = np.column_stack([p[:, 0], p[:, 1], p[:, 2] * z + p[:, 3]])
+        out = p[:, [0, 1, 3]].copy()
+        out[:, 2] += p[:, 2] * z
         return out
 
     def to_plane(self, pixels: Any, z: float) -> FloatArray:
@@ -240,7 +244,7 @@ class Calibration:
     def map_to_plane(self, pixels: npt.NDArray[Any], z: float) -> npt.NDArray[np.float32]:
         """Like :meth:`to_plane` for an OpenCV point array ``(N, 1, 2)``, as float32 (fast)."""
 
-        h_inv = np.linalg.inv(self.plane_homography(z))
+        h_inv = cv2.invert(self.plane_homography(z))[1]
         out: npt.NDArray[np.float32] = cv2.perspectiveTransform(
             np.ascontiguousarray(pixels, dtype=np.float32).reshape(-1, 1, 2), h_inv
         )

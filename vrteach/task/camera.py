@@ -321,3 +321,84 @@ def _draw_box(
 def truth_json(layout: Layout) -> list[dict[str, Any]]:
     """The ground-truth parts of a rendered layout as JSON-ready mappings."""
     return [_part_json(p) for p in layout.parts]
+
+
+KINDS: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {
+    "block": ((30.0, 60.0), (25.0, 50.0)),
+    "peg": ((16.0, 24.0), (40.0, 70.0)),
+    "pole": ((16.0, 24.0), (90.0, 130.0)),
+    "ring": ((40.0, 60.0), (8.0, 14.0)),
+    "hole": ((50.0, 70.0), (25.0, 35.0)),
+}
+"""Random part sizes: (footprint side range, height range) in mm, per kind."""
+
+
+def random_camera(rng: np.random.Generator) -> CameraSpec:
+    """An ordinary cell camera: 700–900 mm above the table, looking down at 20–40° off vertical."""
+    height = float(rng.uniform(700.0, 900.0))
+    tilt = math.radians(rng.uniform(20.0, 40.0))
+    target_y = float(rng.uniform(250.0, 290.0))
+    back = height * math.tan(tilt)
+    side = float(rng.uniform(-80.0, 80.0))
+    dist = math.hypot(height, back)
+    return CameraSpec(
+        focal=float(dist * 0.72),
+        position=(side, target_y - back, height),
+        target=(side * 0.3, target_y, 0.0),
+    )
+
+
+def random_layout(
+    rng: np.random.Generator,
+    n_parts: int,
+    camera: CameraSpec | None = None,
+    *,
+    colors: tuple[str, ...] = ("red", "orange", "yellow", "green", "cyan", "blue", "purple"),
+    name: str = "random-cell",
+) -> Layout:
+    """``n_parts`` parts of random kinds, sizes and yaws standing apart on the table.
+
+    Parts are kept apart in the image as well (no part hides another), so every
+    one can be located; names are unique (kind, colour) pairs.
+    """
+    cam = camera or CameraSpec()
+    calib = cam.calibration()
+    pairs = [(k, c) for c in colors for k in KINDS]
+    order = rng.permutation(len(pairs))
+    parts: list[PartSpec] = []
+    boxes: list[tuple[float, float, float, float]] = []
+    used_colors: dict[str, int] = {}
+    for idx in order:
+        if len(parts) == n_parts:
+            break
+        kind, color = pairs[int(idx)]
+        if used_colors.get(color, 0) >= 2:
+            continue
+        (side_lo, side_hi), (h_lo, h_hi) = KINDS[kind]
+        for _ in range(200):
+            w = float(rng.uniform(side_lo, side_hi))
+            d = w if kind in ("peg", "pole", "ring") else float(rng.uniform(side_lo, side_hi))
+            h = float(rng.uniform(h_lo, h_hi))
+            x = float(rng.uniform(-250.0, 250.0))
+            y = float(rng.uniform(120.0, 380.0))
+            yaw = float(rng.uniform(-40.0, 40.0))
+            p = PartSpec(
+                kind,
+                color,
+                (round(x, 1), round(y, 1), 0.0),
+                (round(w, 1), round(d, 1), round(h, 1)),
+                round(yaw, 1),
+            )
+            uv = calib.project(box_corners(p))
+            box = (uv[:, 0].min() - 6, uv[:, 1].min() - 6, uv[:, 0].max() + 6, uv[:, 1].max() + 6)
+            inside = (
+                box[0] > 2 and box[1] > 2 and box[2] < cam.width - 2 and box[3] < cam.height - 2
+            )
+            if inside and all(
+                box[2] < b[0] or b[2] < box[0] or box[3] < b[1] or b[3] < box[1] for b in boxes
+            ):
+                parts.append(p)
+                boxes.append(box)
+                used_colors[color] = used_colors.get(color, 0) + 1
+                break
+    return Layout(name, tuple(parts))

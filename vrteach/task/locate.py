@@ -220,6 +220,7 @@ class HsvLocator:
             if p.key in seen:
                 problems.append(("locate/duplicate", f"part '{p.name}' is expected twice"))
             seen.add(p.key)
+        self._tops: dict[tuple[str, tuple[int, int, int, int]], float | None] = {}
         src = cv2.GaussianBlur(image, (3, 3), 0) if self.blur else image
         hsv = cv2.cvtColor(src, cv2.COLOR_BGR2HSV)
         classes = self.palette.classify(hsv)
@@ -251,10 +252,10 @@ class HsvLocator:
                         )
                     )
                 continue
-            assigned = self._assign(wanted, blobs, calibration)
+            assigned = self._assign(wanted, blobs, classes, calibration, depth)
             for p in wanted:
-                blob = assigned.get(p.key)
-                if blob is None:
+                report = assigned.get(p.key)
+                if report is None:
                     if small:
                         b = small[0]
                         problems.append(
@@ -272,7 +273,7 @@ class HsvLocator:
                             ("locate/not-found", f"part '{p.name}' not found: no {color} blob")
                         )
                     continue
-                reports[p.key] = self._measure(p, blob, classes, calibration, depth)
+                reports[p.key] = report
 
         def draw() -> Image:
             return _overlay(
@@ -349,30 +350,49 @@ class HsvLocator:
         return Blob(color, area, (x, y, w, h), centroid, hull)
 
     def _assign(
-        self, wanted: list[PartSpec], blobs: list[Blob], calibration: Calibration
-    ) -> dict[tuple[str, str], Blob]:
+        self,
+        wanted: list[PartSpec],
+        blobs: list[Blob],
+        classes: Image,
+        calibration: Calibration,
+        depth: Depth | None,
+    ) -> dict[tuple[str, str], PartReport]:
         if len(wanted) == 1:
-            return {wanted[0].key: blobs[0]} if blobs else {}
+            if not blobs:
+                return {}
+            return {wanted[0].key: self._measure(wanted[0], blobs[0], classes, calibration, depth)}
+        # Several parts of one colour: measure every blob as every part and keep the pairing
+        # whose footprints (and depth heights) best match the described sizes.
+        trial = {
+            (i, j): self._measure(p, b, classes, calibration, depth)
+            for i, p in enumerate(wanted)
+            for j, b in enumerate(blobs)
+        }
 
-        # Several parts of one colour: match blob areas to the areas their sizes predict.
-        def predicted(p: PartSpec) -> float:
-            w, d, h = p.size
-            x, y, z = p.position
-            scale = 1.0 / calibration.mm_per_pixel((x, y, z + h)) ** 2
-            return (w * d + (w + d) * h * 0.5) * scale
+        def cost(i: int, j: int) -> float:
+            p, r = wanted[i], trial[i, j]
+            want = sorted(p.size[:2])
+            got = sorted(max(v, 1e-3) for v in r.part.size[:2])
+            c = sum(abs(math.log(g / w)) for g, w in zip(got, want, strict=True))
+            return c + abs(math.log(max(r.part.size[2], 1e-3) / p.size[2]))
 
         best: tuple[float, tuple[int, ...]] | None = None
-        idx = list(range(len(blobs)))
-        for perm in permutations(idx, min(len(blobs), len(wanted))):
-            cost = sum(
-                abs(math.log(blobs[j].area / max(predicted(wanted[i]), 1.0)))
-                for i, j in enumerate(perm)
-            )
-            if best is None or cost < best[0]:
-                best = (cost, perm)
+        for perm in permutations(range(len(blobs)), min(len(blobs), len(wanted))):
+            total = sum(cost(i, j) for i, j in enumerate(perm))
+            if best is None or total < best[0]:
+                best = (total, perm)
         if best is None:
             return {}
-        return {wanted[i].key: blobs[j] for i, j in enumerate(best[1])}
+        return {wanted[i].key: trial[i, j] for i, j in enumerate(best[1])}
+
+    def _depth_top(
+        self, blob: Blob, classes: Image, depth: Depth, calibration: Calibration
+    ) -> float | None:
+        key = (blob.color, blob.bbox)
+        if key not in self._tops:
+            index = self.palette.index(blob.color)
+            self._tops[key] = _top_from_depth(blob, classes, index, depth, calibration)
+        return self._tops[key]
 
     def _measure(
         self,
@@ -454,9 +474,11 @@ def _top_from_depth(
         return None
     # Table z of a pixel is linear in its depth: z = Cz + dz(u, v) * depth.
     dz = calibration.ray_z_map()[y : y + h, x : x + w]
-    z = np.sort(calibration.centre[2] + dz[ok] * d[ok].astype(np.float64))
-    # The top face is the highest flat patch: the median of what lies near the top.
-    hi = z[int(0.97 * (len(z) - 1))]
+    z = calibration.centre[2] + dz[ok] * d[ok].astype(np.float64)
+    # The top face is the highest flat patch: the median of what lies near the top
+    # (the 97th percentile, not the maximum, so that a few noisy readings do not count).
+    k = int(0.97 * (len(z) - 1))
+    hi = float(np.partition(z, k)[k])
     return float(np.median(z[z >= hi - 4.0]))
 
 
