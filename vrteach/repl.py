@@ -40,8 +40,17 @@ from pathlib import Path
 from typing import TextIO
 
 from vrteach.lang.errors import InternalError, ReadError, UserError, VrteachError
-from vrteach.lang.forms import Form
-from vrteach.lang.reader import read
+from vrteach.lang.forms import Form, List
+from vrteach.lang.reader import read, read_file
+from vrteach.resources import ruleset_path
+from vrteach.rules import DEFAULT_RULESETS, default_ruleset, load_ruleset
+from vrteach.rules.compiler import Ruleset
+from vrteach.rules.derivation import Derivation
+from vrteach.rules.engine import Engine, Expansion, ExpansionLimits
+from vrteach.rules.patterns import LIT, SUB, Element, Pattern
+from vrteach.rules.program import Primitive
+from vrteach.world.layout import Layout, layout_from_form, load_layout, read_layouts
+from vrteach.world.state import World
 
 PROMPT = "vrteach> "
 """The prompt for a new entry."""
@@ -420,6 +429,250 @@ def _help(repl: Repl, args: list[str]) -> None:
 @_meta(":quit", ":quit", "leave the REPL (so does end of input, Ctrl-D)")
 def _quit(repl: Repl, args: list[str]) -> None:
     repl.done = True
+
+
+# ---------------------------------------------------------------------------
+# The session: a ruleset, a world that follows the commands, the last expansion
+
+WORKBENCH = """\
+(deflayout workbench
+  (table (size 600 400))
+  (part peg green (position -130 220 0) (size 20 20 60))
+  (part hole red (position -60 220 0) (size 60 60 30) (bore 22))
+  (part pole green (position 20 220 0) (size 20 20 120))
+  (part ring blue (position 90 220 0) (size 50 50 10) (inner 24))
+  (part ring yellow (position 145 220 0) (size 50 50 10) (inner 24))
+  (part block yellow (position -60 300 0) (size 100 40 30))
+  (part block red (position 70 350 0) (size 40 40 40))
+  (part block green (position 130 350 0) (size 40 40 40)))
+"""
+"""The world of a REPL started without ``--world``: one of each kind, in the RV-M1's reach."""
+
+
+class Session(SessionLike):
+    """A REPL session: rule sources, the ruleset, the layout and the world now.
+
+    Each entry is expanded over the current world; when it succeeds, the
+    world becomes the expansion's final world (when it fails, nothing
+    changes). ``:world reset`` goes back to the layout.
+    """
+
+    def __init__(
+        self,
+        rule_sources: Sequence[str | Path] | None,
+        layout: Layout,
+        *,
+        limits: ExpansionLimits | None = None,
+    ) -> None:
+        self.rule_sources: list[str] | None = (
+            [str(s) for s in rule_sources] if rule_sources is not None else None
+        )
+        self.limits = limits
+        self.layout = layout
+        self.trace = False
+        self.last: Expansion | None = None
+        self.ruleset = self._compile()
+        self.engine = Engine(self.ruleset, limits)
+        self.world = World.from_layout(layout, self.ruleset)
+
+    @classmethod
+    def open(
+        cls,
+        rules: Sequence[str | Path] | None = None,
+        world: str | Path | None = None,
+        *,
+        layout_name: str | None = None,
+    ) -> Session:
+        """A session on rule files (default: the shipped rulesets) and a layout file."""
+        if world is None:
+            layout = read_layouts(WORKBENCH, "<workbench>")[0]
+        else:
+            layout = load_layout(world, layout_name)
+        return cls(rules, layout)
+
+    def _compile(self) -> Ruleset:
+        if self.rule_sources is None:
+            return default_ruleset()
+        return load_ruleset(*self.rule_sources)
+
+    def banner(self) -> str:
+        """The greeting: what is loaded and how to get help."""
+        where = (
+            "the shipped rulesets" if self.rule_sources is None else ", ".join(self.rule_sources)
+        )
+        parts = len([p for p in self.world if p.color])
+        return (
+            f"vrteach repl: {len(self.ruleset)} rules from {where}; world {self.layout.name} "
+            f"({parts} parts). :help for help, :quit to leave."
+        )
+
+    # --- entries -------------------------------------------------------------------
+
+    def enter(self, forms: Sequence[Form]) -> str:
+        """Expand the commands of one entry over the current world; the tree and the program."""
+        expansion = self.engine.expand(list(forms), self.world)
+        self.world = expansion.world
+        self.last = expansion
+        blocks = [tree_text(d, bindings=self.trace) for d in expansion.derivations]
+        blocks.append(expansion.program.to_text())
+        return "".join(blocks)
+
+    def set_trace(self, on: bool) -> None:
+        """Show bindings in the trees of the following entries (``on``) or not."""
+        self.trace = on
+
+    # --- listings ------------------------------------------------------------------
+
+    def rules_text(self, prefix: str | None) -> str:
+        """The rules by head, in choice order: name, pattern, location."""
+        rows: list[tuple[str, str, str]] = []
+        for head in sorted(self.ruleset.index):
+            for rule in self.ruleset.index[head]:
+                if prefix is None or rule.name.lower().startswith(prefix.lower()):
+                    span = rule.pattern.span
+                    text = " ".join(span.text().split()) if span is not None else head
+                    rows.append((rule.name, text, rule.location))
+        if not rows:
+            return f"no rule name starts with {prefix!r}" if prefix else "no rules"
+        w1 = max(len(r[0]) for r in rows)
+        w2 = max(len(r[1]) for r in rows)
+        return "\n".join(f"{a.ljust(w1)}  {b.ljust(w2)}  {c}" for a, b, c in rows)
+
+    def explain_text(self, name: str | None) -> str:
+        """The last entry's derivations with bindings, or the text of rule ``name``."""
+        if name is None:
+            if self.last is None:
+                return "nothing to explain yet: enter a command first"
+            return "".join(tree_text(d, bindings=True) for d in self.last.derivations).rstrip()
+        rule = self.ruleset.rule(name)
+        rivals = self.ruleset.rules_for(rule.head)
+        order = rivals.index(rule) + 1
+        lines = [
+            f"rule {rule.name} at {rule.location}, rewriting '{rule.head}' "
+            f"(tried {_ordinal(order)} of {len(rivals)})"
+        ]
+        if rule.doc:
+            lines.append(f"  {rule.doc}")
+        if rule.span is not None:
+            lines.append(rule.span.text())
+        return "\n".join(lines)
+
+    def world_text(self, reset: bool) -> str:
+        """The world now (after going back to the layout when ``reset``)."""
+        if reset:
+            self.world = World.from_layout(self.layout, self.ruleset)
+        return self.world.to_text().rstrip()
+
+    def load(self, path: str) -> str:
+        """Load a rule file (added to the rules, replacing an earlier load of it) or a layout."""
+        forms = read_file(path)
+        layouts = [f for f in forms if isinstance(f, List) and f.head_key == "deflayout"]
+        defs = [
+            f
+            for f in forms
+            if isinstance(f, List) and f.head_key in ("defrule", "defclass", "defprimitive")
+        ]
+        messages = []
+        if defs:
+            before = list(self.rule_sources) if self.rule_sources is not None else None
+            sources = [str(s) for s in (before if before is not None else _default_sources())]
+            sources = [s for s in sources if Path(s).resolve() != Path(path).resolve()]
+            self.rule_sources = [*sources, str(path)]
+            try:
+                self.ruleset = self._compile()
+            except Exception:
+                self.rule_sources = before  # a bad file leaves the session as it was
+                raise
+            self.engine = Engine(self.ruleset, self.limits)
+            n = len(defs)
+            messages.append(f"loaded {n} definition{'s' if n != 1 else ''} from {path}")
+        if layouts:
+            self.layout = layout_from_form(layouts[0])
+            messages.append(f"world {self.layout.name} from {path}")
+        if not messages:
+            raise ReplError(
+                f"{path}: no defrule, defclass, defprimitive or deflayout here",
+                code="repl/nothing-to-load",
+            )
+        self.world = World.from_layout(self.layout, self.ruleset)
+        self.last = None
+        return "; ".join(messages) + " (world reset)"
+
+    def vocabulary(self) -> Vocabulary:
+        """Heads, parts, rule names, pattern words and messages for completion."""
+        rs = self.ruleset
+        heads = sorted({*rs.index, *(p.name for p in rs.primitives.values())})
+        heads = [h for h in heads if h.lower() not in rs.primitives or h.isupper()]
+        parts: dict[str, list[str]] = {}
+        for p in self.world:
+            if p.color:
+                parts.setdefault(p.kind, []).append(p.color)
+        keywords: dict[str, set[str]] = {}
+        for rule in rs.rules:
+            keywords.setdefault(rule.head, set()).update(_literals(rule.pattern.elements))
+        messages: set[str] = set()
+        for cls in rs.classes.classes.values():
+            messages |= cls.messages
+        return Vocabulary(
+            heads=tuple(heads),
+            parts={k: tuple(v) for k, v in parts.items()},
+            rules=tuple(r.name for r in rs.rules),
+            keywords={k: tuple(sorted(v)) for k, v in keywords.items()},
+            messages=tuple(sorted(messages)),
+        )
+
+
+def _default_sources() -> list[str]:
+    return [str(ruleset_path(n)) for n in DEFAULT_RULESETS]
+
+
+def _literals(elements: Iterable[Element]) -> set[str]:
+    out: set[str] = set()
+    for e in elements:
+        if e.op == LIT:
+            out.add(str(e.value))
+        elif e.op == SUB and isinstance(e.value, Pattern):
+            out |= _literals(e.value.elements)
+    return out
+
+
+def _ordinal(n: int) -> str:
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
+def tree_text(node: Derivation, *, bindings: bool = False) -> str:
+    """A derivation as a tree drawn with ``├─``/``└─``: command, rule, location, primitives.
+
+    With ``bindings`` each rule line also shows what the pattern and the
+    ``where`` clause bound.
+    """
+    lines: list[str] = []
+
+    def label(d: Derivation) -> str:
+        text = d.command_text()
+        if d.rule is not None:
+            text += f"  <= {d.rule.name}  {d.rule.location}"
+            if bindings:
+                shown = d.bindings_text()
+                if shown:
+                    text += f"  {shown}"
+        return text
+
+    def visit(d: Derivation, prefix: str) -> None:
+        children = d.children
+        for k, child in enumerate(children):
+            last = k == len(children) - 1
+            branch = "└─ " if last else "├─ "
+            if isinstance(child, Primitive):
+                lines.append(prefix + branch + child.to_line())
+            else:
+                lines.append(prefix + branch + label(child))
+                visit(child, prefix + ("   " if last else "│  "))
+
+    lines.append(label(node))
+    visit(node, "")
+    return "\n".join(lines) + "\n"
 
 
 # ---------------------------------------------------------------------------

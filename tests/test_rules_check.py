@@ -1,0 +1,291 @@
+"""``vrteach check``: each planted problem found with its exact span and id; shipped rules clean."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from vrteach.lang.reader import read
+from vrteach.rules import load_ruleset
+from vrteach.rules.check import CheckInput, check_files, check_sources, could_match
+from vrteach.rules.check_report import Finding, Report, Severity
+from vrteach.rules.check_subsume import subsumes
+
+DATA = Path(__file__).parent / "data" / "check"
+BASE = DATA / "base.vrl"
+
+
+def run_check(*names: str) -> Report:
+    return check_files([str(BASE), *(str(DATA / n) for n in names)])
+
+
+def where(f: Finding) -> tuple[str, str, int, int, int, int]:
+    """(code, file name, line, column, end line, end column) of a finding."""
+    s = f.span
+    assert s is not None
+    return (f.code, Path(s.file).name, s.line, s.column, s.end_line, s.end_column)
+
+
+def test_clean_file_has_no_findings() -> None:
+    report = run_check("clean.vrl")
+    assert report.findings == ()
+    assert report.exit_status == 0
+    assert report.render() == "no problems in 2 files\n"
+
+
+def test_planted_cycle() -> None:
+    report = run_check("cycle.vrl")
+    assert [where(f) for f in report.findings] == [("check/cycle", "cycle.vrl", 3, 9, 3, 22)]
+    (f,) = report.findings
+    assert f.severity is Severity.ERROR
+    assert f.message == (
+        "rewriting cycle: move_to → approach → move_to; "
+        "a command that enters it never reaches primitives"
+    )
+    assert [(d, s.line, s.column) for d, s in f.context if s is not None] == [
+        ("rule move_to (move_to → approach)", 3, 9),
+        ("rule approach (approach → move_to)", 7, 14),
+    ]
+    assert report.exit_status == 1
+
+
+def test_planted_unexpandable_head_renders_with_a_caret() -> None:
+    report = run_check("unexpandable.vrl")
+    assert [where(f) for f in report.findings] == [
+        ("check/unexpandable-head", "unexpandable.vrl", 4, 10, 4, 17)
+    ]
+    name = str(DATA / "unexpandable.vrl")
+    assert report.findings[0].render() == (
+        f"{name}:4:10: error: nothing expands 'aproach': no rule rewrites it and no primitive "
+        "declares it [check/unexpandable-head]\n"
+        "            (aproach ?A)\n"
+        "             ^~~~~~~\n"
+        f"  in rule pick_up at {name}:1:1\n"
+        "hint: define a rule whose pattern starts with it, or declare it with defprimitive "
+        "(check together with the file that does)"
+    )
+
+
+def test_planted_unbound_variable_suggests_the_case_slip() -> None:
+    report = run_check("unbound.vrl")
+    assert [where(f) for f in report.findings] == [
+        ("check/unbound-variable", "unbound.vrl", 4, 13, 4, 15)
+    ]
+    f = report.findings[0]
+    assert f.message == "?x is used but never bound"
+    assert f.hint == "did you mean ?X? (variables are case-sensitive)"
+
+
+def test_planted_unknown_message() -> None:
+    report = run_check("message.vrl")
+    assert [where(f) for f in report.findings] == [
+        ("check/unknown-message", "message.vrl", 3, 17, 3, 29)
+    ]
+    f = report.findings[0]
+    assert f.message == "?A is a pole, which does not answer 'position-get'"
+    assert f.hint == "did you mean 'position'?"
+
+
+def test_planted_shadowed_rule_is_a_warning() -> None:
+    report = run_check("shadowed.vrl")
+    assert [where(f) for f in report.findings] == [
+        ("check/shadowed-rule", "shadowed.vrl", 10, 12, 10, 29)
+    ]
+    f = report.findings[0]
+    assert f.severity is Severity.WARNING
+    assert f.message == (
+        "rule move_twice can never be chosen: rule move_any is tried first and matches "
+        "every command it matches"
+    )
+    # move_again (ring ⊂ part) is more specific, so it is tried before move_any: not shadowed.
+    assert report.exit_status == 0
+
+
+def test_compile_errors_do_not_hide_the_other_rules() -> None:
+    report = run_check("broken.vrl")
+    assert [where(f) for f in report.findings] == [
+        ("rule/syntax", "broken.vrl", 1, 1, 2, 31),
+        ("check/unexpandable-head", "broken.vrl", 6, 10, 6, 20),
+        ("rule/duplicate", "broken.vrl", 8, 1, 10, 15),
+    ]
+
+
+def test_read_errors_keep_the_readers_code() -> None:
+    report = run_check("unreadable.vrl")
+    assert [where(f) for f in report.findings] == [("read/unclosed", "unreadable.vrl", 2, 3, 2, 4)]
+
+
+def test_recursion_arity_constant_arguments_and_functions() -> None:
+    report = run_check("recursion.vrl")
+    assert [(where(f), f.severity.value) for f in report.findings] == [
+        (("check/recursion", "recursion.vrl", 7, 14, 7, 28), "warning"),
+        (("check/primitive-args", "recursion.vrl", 11, 22, 11, 29), "error"),
+        (("check/no-matching-rule", "recursion.vrl", 11, 30, 11, 48), "error"),
+        (("check/unknown-function", "recursion.vrl", 15, 30, 15, 34), "error"),
+    ]
+    by_code = {f.code: f for f in report.findings}
+    assert by_code["check/primitive-args"].message == "SP argument speed = 12 is out of range 0..9"
+    assert by_code["check/no-matching-rule"].hint == (
+        "the patterns are (move_to part ?A) in rule move_to"
+    )
+
+
+def test_messages_sent_to_self_and_inherited_methods() -> None:
+    text = """
+    (defclass part (object) (method top-point () (v+ [self position] [self lift])))
+    (defclass peg (part) (slots (lift 5)))
+    (defrule r (pattern (go peg ?A)) (into (go2 [?A top-point])))
+    (defrule s (pattern (go2 ?P)) (into))
+    """
+    report = check_sources([("t.vrl", text)])
+    # `lift` is a slot of peg only: a part that is not a peg cannot answer it.
+    assert [(f.code, f.span.line if f.span else 0) for f in report.findings] == [
+        ("check/partial-message", 2)
+    ]
+    assert report.findings[0].message == (
+        "'lift' is answered by peg but not by part, which self can also be"
+    )
+
+
+def test_setq_binds_for_later_expressions_and_let_is_scoped() -> None:
+    text = """
+    (defrule r (pattern (go ?A))
+      (where (setq ?B (+ ?A 1)) (let ((?C 2)) (+ ?C ?B)) (> ?C 0))
+      (into (go2 ?B ?D)))
+    (defrule s (pattern (go2 $?x)) (into))
+    """
+    report = check_sources([("t.vrl", text)])
+    assert [(f.code, f.message) for f in report.findings] == [
+        ("check/unbound-variable", "?C is used but never bound"),
+        ("check/unbound-variable", "?D is used but never bound"),
+    ]
+
+
+def test_with_default_reports_only_the_users_files(tmp_path: Path) -> None:
+    user = tmp_path / "mine.vrl"
+    user.write_text("(defrule lift (pattern (lift part ?A)) (into (GO) (GC) (nowhere)))\n")
+    report = check_files([user], with_default=True)
+    assert report.files == (str(user),)
+    assert [(f.code, Path(f.location()).name) for f in report.findings] == [
+        ("check/unexpandable-head", "mine.vrl:1:52")
+    ]
+
+
+def test_shipped_rulesets_check_clean() -> None:
+    report = check_files([])
+    names = {Path(f).name for f in report.files}
+    assert {"parts.vrl", "movemaster.vrl", "assembly.vrl"} <= names
+    assert report.render().endswith(f"no problems in {len(report.files)} files\n"), report.render()
+
+
+# --- the building blocks -------------------------------------------------------------
+
+
+CLASSES = """
+(defclass part (object)) (defclass pole (part)) (defclass ring (part))
+(defprimitive GO)
+"""
+
+
+def _rules(*patterns: str) -> list[object]:
+    text = CLASSES + "".join(
+        f"(defrule r{k} (pattern {p}) (into (GO)))" for k, p in enumerate(patterns)
+    )
+    return list(load_ruleset(("t.vrl", text)).rules)
+
+
+@pytest.mark.parametrize(
+    ("general", "specific", "expected"),
+    [
+        ("(a part ?A)", "(a pole ?B)", True),
+        ("(a pole ?A)", "(a part ?B)", False),
+        ("(a ?X)", "(a pole ?B)", False),  # a reference may be two words
+        ("(a $?X)", "(a pole ?B on ring ?C)", True),
+        ("(a ?X ?X)", "(a ?Y ?Z)", False),
+        ("(a ?X ?X)", "(a ?Y ?Y)", True),
+        ("(a ?X on ?Y)", "(a 1 on (x y))", True),
+        ("(a ?X on ?Y)", "(a 1 onto 2)", False),
+        ("(a $?X b)", "(a c d b)", True),
+        ("(a (?X $?Y))", "(a (1 2 3))", True),
+        ("(a ?X)", "(a $?Y)", False),
+    ],
+)
+def test_subsumption(general: str, specific: str, expected: bool) -> None:
+    g, s = _rules(general, specific)
+    rs = load_ruleset(("t.vrl", CLASSES))
+    assert subsumes(g.pattern, s.pattern, rs.classes) is expected  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(
+    ("pattern", "command", "expected"),
+    [
+        ("(m part ?A)", "(m ?A)", True),
+        ("(m part ?A)", "(m pole red)", True),
+        ("(m ring ?A)", "(m pole red)", False),  # pole is a class that is not a ring
+        ("(m part ?A)", "(m 12)", False),
+        ("(m part ?A on ?B)", "(m ?A ?B on 1)", True),
+        ("(m ?A on ?B)", "(m 1 into 2)", False),
+        ("(m ?A)", "(m $?rest)", True),
+        ("(m ?A)", "(m 1 2)", False),
+        ("(m 3)", "(m 3.0)", True),
+        ("(m (?x ?y))", "(m (1 2 3))", False),
+    ],
+)
+def test_could_match(pattern: str, command: str, expected: bool) -> None:
+    text = CLASSES + f"(defrule p (pattern {pattern}) (into (GO)))"
+    text += f"(defrule q (pattern (q)) (into {command}))"
+    rs = load_ruleset(("t.vrl", text))
+    rule = rs.rule("p")
+    template = rs.rule("q").into[0]
+    assert could_match(rule.pattern, template, rs.classes) is expected
+
+
+def test_report_json_and_order_are_deterministic() -> None:
+    a = check_sources([CheckInput("t.vrl", "(defrule r (pattern (a)) (into (b) (c)))")])
+    b = check_sources([("t.vrl", "(defrule r (pattern (a)) (into (b) (c)))")])
+    assert a.dumps() == b.dumps()
+    data = json.loads(a.dumps())
+    assert data["format"] == "vrteach-check/1"
+    assert [f["message"] for f in data["findings"]] == [
+        "nothing expands 'b': no rule rewrites it and no primitive declares it",
+        "nothing expands 'c': no rule rewrites it and no primitive declares it",
+    ]
+    assert data["findings"][0]["span"] == {
+        "file": "t.vrl",
+        "line": 1,
+        "column": 33,
+        "end_line": 1,
+        "end_column": 34,
+    }
+    assert read("(x)")  # the reader is usable alongside
+
+
+# --- the command ------------------------------------------------------------------------
+
+
+def vrteach(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "vrteach", *args], capture_output=True, text=True, check=False
+    )
+
+
+def test_command_exit_status_and_output() -> None:
+    ok = vrteach("check", str(BASE), str(DATA / "clean.vrl"))
+    assert (ok.returncode, ok.stdout, ok.stderr) == (0, "no problems in 2 files\n", "")
+    warn = vrteach("check", str(BASE), str(DATA / "shadowed.vrl"))
+    assert warn.returncode == 0
+    assert warn.stdout.splitlines()[0] == (
+        f"{DATA / 'shadowed.vrl'}:10:12: warning: rule move_twice can never be chosen: rule "
+        "move_any is tried first and matches every command it matches [check/shadowed-rule]"
+    )
+    assert warn.stdout.endswith("\n1 warning in 2 files\n")
+    bad = vrteach("check", "--json", str(BASE), str(DATA / "cycle.vrl"))
+    assert bad.returncode == 1
+    data = json.loads(bad.stdout)
+    assert (data["errors"], data["warnings"]) == (1, 0)
+    assert data["findings"][0]["code"] == "check/cycle"
+    assert data["findings"][0]["span"]["line"] == 3
