@@ -352,7 +352,9 @@ class Executor:
                     self.tracker.apply(parse_command(c["command"]))
                 if c.get("pose") is not None:
                     self.tracker.pose = Pose(*c["pose"])
-                same_attempt = c.get("attempt", 0) == self._attempt.get(index, 0)
+                same_attempt = isinstance(index, int) and c.get("attempt", 0) == self._attempt.get(
+                    index, 0
+                )
                 if c["role"] == "program" and index == start_index and same_attempt:
                     self._skip.add((index, int(c["step"])))
             elif c["state"] in ("sent", "unknown"):

@@ -93,6 +93,12 @@ class JournalData:
         """The commands the controller confirmed, in order (all roles)."""
         return [c["command"] for c in self.commands() if c["state"] == "done"]
 
+    def confirmed_executed(self) -> list[str]:
+        """The confirmed commands a controller carries out (queries left out), in order."""
+        return [
+            c["command"] for c in self.commands() if c["state"] == "done" and c["role"] != "query"
+        ]
+
     def runs(self) -> int:
         """How many runs (the first and each resume) the journal holds."""
         return sum(1 for r in self.records if r.get("event") == "start")

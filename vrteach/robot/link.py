@@ -114,7 +114,8 @@ class SerialTransport:
                 chunk = self._port.read(self._port.in_waiting or 1)
             except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
                 if not self._stop.is_set():
-                    self._failure = f"the serial port failed: {exc}"
+                    log.info("serial read failed: %s", exc)
+                    self._failure = "the serial link was cut (the port stopped answering)"
                     self._lines.put(_CLOSED)
                 return
             if not chunk:
@@ -133,8 +134,9 @@ class SerialTransport:
             self._port.write(data)
             self._port.flush()
         except (serial.SerialException, OSError) as exc:
+            log.info("serial write failed: %s", exc)
             raise LinkError(
-                f"cannot write to {self.port_name!r}: {exc}", code="robot/link-cut"
+                "the serial link was cut (the port refused a write)", code="robot/link-cut"
             ) from None
         self.bytes_written += len(data)
 
