@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
-from vrteach.repl import Vocabulary, completions
+import io
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from vrteach.repl import Repl, Session, Vocabulary, completions
 
 VOCAB = Vocabulary(
     heads=("pick_up", "put", "move_to", "MP", "MS", "GC", "GO"),
@@ -66,11 +74,207 @@ def test_repl_commands_and_their_arguments() -> None:
     assert completions(":help ", "", VOCAB) == []
 
 
-def test_load_completes_file_names(tmp_path: object) -> None:
-    from pathlib import Path
-
-    base = Path(str(tmp_path))
+def test_load_completes_file_names(tmp_path: Path) -> None:
+    base = tmp_path
     (base / "rules.vrl").write_text("")
     (base / "sub").mkdir()
     assert completions(":load ", str(base) + "/r", VOCAB) == [str(base / "rules.vrl")]
     assert completions(":load ", str(base) + "/s", VOCAB) == [str(base / "sub") + "/"]
+
+
+# --- the console, driven as a user would -----------------------------------------------
+
+
+DATA = Path(__file__).parent / "data" / "repl"
+RULES = str(DATA / "rules.vrl")
+WORLD = str(DATA / "world.vrl")
+
+
+def repl_run(stdin: str, *args: str) -> subprocess.CompletedProcess[str]:
+    """Run ``vrteach repl`` on piped input, stderr merged into stdout (the order a user sees)."""
+    env = {**os.environ, "VRTEACH_HISTORY": ""}
+    return subprocess.run(
+        [sys.executable, "-m", "vrteach", "repl", "--rules", RULES, "--world", WORLD, *args],
+        input=stdin,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+        timeout=120,
+        check=False,
+    )
+
+
+def test_multi_line_entry_error_and_commands_in_one_session() -> None:
+    done = repl_run(
+        "(pick_up ring blue)\n"
+        "(put ring blue\n"
+        "   on pole green)\n"
+        "(bogus)\n"
+        ":world\n"
+        ":quit\n"
+        "(never read)\n"
+    )
+    assert done.returncode == 0
+    assert done.stdout == (
+        f"vrteach repl: 3 rules from {RULES}; world little (2 parts). "
+        ":help for help, :quit to leave.\n"
+        f"vrteach> (pick_up ring blue)  <= pick_up  {RULES}:16:1\n"
+        "├─ GO\n"
+        f"├─ (move_to ring blue)  <= move_to_part  {RULES}:11:1\n"
+        "│  └─ MP -100.0,240.0,50.0\n"
+        "└─ GC\n"
+        "; vrteach program/1\n"
+        "GO\n"
+        "MP -100.0,240.0,50.0\n"
+        "GC\n"
+        # the second entry spans two lines: the continuation prompt, then the result
+        f"vrteach>    ...> (put ring blue on pole green)  <= put_ring_on_pole  {RULES}:21:1\n"
+        f"├─ (move_to pole green)  <= move_to_part  {RULES}:11:1\n"
+        "│  └─ MP 0.0,300.0,50.0\n"
+        "└─ GO\n"
+        "; vrteach program/1\n"
+        "MP 0.0,300.0,50.0\n"
+        "GO\n"
+        "vrteach> <repl-3>:1:1: no rule matches (bogus)\n"
+        "    (bogus)\n"
+        "    ^~~~~~~\n"
+        "hint: no rule rewrites 'bogus' and no primitive is called that\n"
+        "vrteach> world little: holding nothing\n"
+        "  pole green (pole) at 0.0 300.0 0.0\n"
+        "  ring blue (ring) at 0.0 300.0 120.0 on pole green\n"
+        "vrteach> "
+    )
+
+
+def test_trace_explain_rules_and_load() -> None:
+    done = repl_run(
+        ":trace on\n"
+        "(move_to pole green)\n"
+        ":explain\n"
+        ":explain move_to_part\n"
+        ":trace off\n"
+        ":rules pick\n"
+        f":load {DATA / 'more.vrl'}\n"
+        "(wave)\n"
+    )
+    out = done.stdout.split("vrteach> ")
+    assert out[1] == "trace on\n"
+    assert out[2].splitlines()[0] == (
+        f"(move_to pole green)  <= move_to_part  {RULES}:11:1  "
+        "?A=pole green ?X=(vec 0.0 300.0 50.0)"
+    )
+    assert out[3] == (
+        f"(move_to pole green)  <= move_to_part  {RULES}:11:1  "
+        "?A=pole green ?X=(vec 0.0 300.0 50.0)\n"
+        "└─ MP 0.0,300.0,50.0\n"
+    )
+    assert out[4].splitlines()[0] == (
+        f"rule move_to_part at {RULES}:11:1, rewriting 'move_to' (tried 1st of 1)"
+    )
+    assert out[4].splitlines()[1] == "(defrule move_to_part"
+    assert out[5] == "trace off\n"
+    assert out[6] == f"pick_up  (pick_up part ?A)  {RULES}:16:1\n"
+    assert out[7] == f"loaded 1 definition from {DATA / 'more.vrl'} (world reset)\n"
+    assert out[8].startswith(f"(wave)  <= wave  {DATA / 'more.vrl'}:1:1\n├─ GO\n└─ GC\n")
+    assert done.returncode == 0
+
+
+def test_errors_in_commands_are_rendered_and_the_session_goes_on() -> None:
+    done = repl_run(
+        ":nope\n"
+        ":trace maybe\n"
+        ":explain no_such_rule\n"
+        f":load {DATA / 'missing.vrl'}\n"
+        "(pick_up ring blue))\n"
+        "(pick_up ring blue)\n"
+    )
+    lines = done.stdout.splitlines()
+    assert lines[1] == "vrteach> unknown REPL command ':nope'"
+    assert (
+        lines[2] == "hint: the commands are :rules, :explain, :world, :load, :trace, :help, :quit"
+    )
+    assert lines[3] == "vrteach> usage: :trace on|off"
+    assert lines[4] == "vrteach> no rule named 'no_such_rule'"
+    assert lines[5] == f"vrteach> {DATA / 'missing.vrl'}: no such file"
+    assert lines[6] == "vrteach> <repl-1>:1:20: stray ')': nothing is open here"
+    # the stray bracket's entry changed nothing; the next one still works
+    assert "vrteach> (pick_up ring blue)  <= pick_up" in done.stdout
+    assert done.stdout.endswith("GC\nvrteach> \n")
+    assert done.returncode == 0
+
+
+def test_help_lists_every_command() -> None:
+    console = Repl(Session.open([RULES], WORLD), stdout=io.StringIO(), stderr=io.StringIO())
+    console.push(":help")
+    text = console.stdout.getvalue()  # type: ignore[attr-defined]
+    for name in (":rules", ":explain", ":world", ":load", ":trace", ":help", ":quit"):
+        assert f"\n  {name}" in text
+
+
+def test_an_unclosed_entry_waits_for_more_lines() -> None:
+    out, err = io.StringIO(), io.StringIO()
+    console = Repl(Session.open([RULES], WORLD), stdout=out, stderr=err)
+    assert console.push("(pick_up") is True
+    assert console.push("  ring") is True
+    assert console.push("  blue)") is False
+    assert "MP -100.0,240.0,50.0" in out.getvalue()
+    assert err.getvalue() == ""
+    # a failed entry leaves the world as it was: the ring is still held
+    assert console.push("(put ring blue on pole purple)") is False
+    assert "no part 'pole purple'" in err.getvalue() or "pole purple" in err.getvalue()
+    assert console.session.world.held is not None  # type: ignore[attr-defined]
+
+
+def test_session_vocabulary_feeds_completion() -> None:
+    session = Session.open([RULES], WORLD)
+    console = Repl(session, stdout=io.StringIO(), stderr=io.StringIO())
+    vocab = console.vocabulary()
+    assert completions("(", "", vocab) == ["GC", "GO", "MP", "move_to", "pick_up", "put"]
+    assert completions("(put ring blue ", "o", vocab) == ["on"]
+    assert completions("(put ring blue on pole ", "", vocab) == ["green"]
+    assert completions(":explain ", "p", vocab) == ["pick_up", "put_ring_on_pole"]
+    assert completions("(x [?A ", "ab", vocab) == ["above"]
+
+
+def test_a_terminal_session_completes_and_keeps_history(tmp_path: Path) -> None:
+    pty = pytest.importorskip("pty")
+    import select
+
+    history = tmp_path / "history"
+    env = {**os.environ, "VRTEACH_HISTORY": str(history), "TERM": "dumb"}
+    pid, fd = pty.fork()
+    if pid == 0:  # pragma: no cover - the child process
+        os.execve(
+            sys.executable,
+            [sys.executable, "-m", "vrteach", "repl", "--rules", RULES, "--world", WORLD],
+            env,
+        )
+    seen = b""
+
+    def read_until(marker: bytes) -> bytes:
+        nonlocal seen
+        while marker not in seen:
+            ready, _, _ = select.select([fd], [], [], 60)
+            if not ready:
+                raise AssertionError(f"no {marker!r} in {seen!r}")
+            try:
+                chunk = os.read(fd, 4096)
+            except OSError:
+                break
+            if not chunk:
+                break
+            seen += chunk
+        found, seen = seen.partition(marker)[0::2]
+        return found
+
+    read_until(b"vrteach> ")
+    os.write(fd, b"(pick_up ri\t")
+    read_until(b"ring")  # the completion is echoed
+    os.write(fd, b" bl\t)\r")
+    shown = read_until(b"vrteach> ")
+    assert b"MP -100.0,240.0,50.0" in shown
+    os.write(fd, b":quit\r")
+    os.waitpid(pid, 0)
+    os.close(fd)
+    assert history.read_text().splitlines()[-2:] == ["(pick_up ring blue)", ":quit"]
