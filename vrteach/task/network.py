@@ -164,12 +164,7 @@ def _operation(index: int, part: Key, items: list[Form], put: List, pick: List) 
             code="plan/bad-command",
         )
     rest = items[4:]
-    if (
-        rel.key == "on"
-        and rest
-        and isinstance(rest[0], Symbol)
-        and rest[0].key == "table"
-    ):
+    if rel.key == "on" and rest and isinstance(rest[0], Symbol) and rest[0].key == "table":
         nums = rest[2:]
         if (
             len(rest) != 4
@@ -422,8 +417,9 @@ def build_network(
     for op in ops:
         before = current[op.part]
         old = versions[before]
-        spec, guides = _placed(op, old.spec, {k: versions[current[k]] for k in op.targets},
-                               versions, current, grid)
+        spec, guides = _placed(
+            op, old.spec, {k: versions[current[k]] for k in op.targets}, versions, current, grid
+        )
         versions[before] = _ended(old, op.index)
         new_index = len(versions)
         new = Version(op.part, spec, op.index, None, guides, _box(spec))
@@ -437,8 +433,10 @@ def build_network(
             w = versions[j]
             if w.part == op.part or j == before:
                 continue
-            if _alive(w, op.index) and abs(w.box[5] - new.box[4]) <= EPS and _overlap_xy(
-                w.box, new.box, 1.0
+            if (
+                _alive(w, op.index)
+                and abs(w.box[5] - new.box[4]) <= EPS
+                and _overlap_xy(w.box, new.box, 1.0)
             ):
                 rest.add(j)
         net.supports[op.index] = tuple(sorted(rest))
@@ -490,8 +488,9 @@ def _placed(
         # A ring slides down the pole onto whatever is already threaded on it.
         pole = tvs[0].spec
         z = pole.position[2]
-        for i in grid.query(pole.position[0] - 1, pole.position[1] - 1, pole.position[0] + 1,
-                            pole.position[1] + 1):
+        for i in grid.query(
+            pole.position[0] - 1, pole.position[1] - 1, pole.position[0] + 1, pole.position[1] + 1
+        ):
             v = versions[i]
             if current.get(v.part) == i and pole.key in v.guides:
                 z = max(z, v.spec.top)
@@ -505,13 +504,16 @@ def _placed(
 def _add(net: Network, a: int, b: int, kind: str, parts: tuple[Key, Key], reason: str) -> None:
     if a == b:
         return
-    if (a, b) not in net.edges:
+    old = net.edges.get((a, b))
+    # One edge per pair; the most telling reason wins (support explains more than access).
+    if old is None or _RANK[kind] < _RANK[old.kind]:
         net.edges[(a, b)] = Edge(a, b, kind, parts, reason)
 
 
-def _corridor(
-    v: Version, clearance: float
-) -> tuple[float, float, float, float, float]:
+_RANK = {"support": 0, "sequence": 1, "access": 2}
+
+
+def _corridor(v: Version, clearance: float) -> tuple[float, float, float, float, float]:
     x0, y0, x1, y1, z0, _ = v.box
     return (x0 - clearance, y0 - clearance, x1 + clearance, y1 + clearance, z0 + EPS)
 
@@ -521,9 +523,7 @@ def _in_corridor(w: Version, cor: tuple[float, float, float, float, float]) -> b
     return x0 < cor[2] and cor[0] < x1 and y0 < cor[3] and cor[1] < y1 and z1 > cor[4]
 
 
-def blockers(
-    net: Network, v: Version, grid: _Grid | None = None
-) -> list[int]:
+def blockers(net: Network, v: Version, grid: _Grid | None = None) -> list[int]:
     """Versions of other parts inside the vertical approach corridor of pose ``v``."""
     cor = _corridor(v, net.robot.clearance)
     if grid is None:
@@ -559,7 +559,14 @@ def _pushable(net: Network, v: Version, blocker: Version, grid: _Grid) -> bool:
             if w.part == v.part:
                 continue
             wx0, wy0, wx1, wy1, wz0, wz1 = w.box
-            if wx0 < sx1 and sx0 < wx1 and wy0 < sy1 and sy0 < wy1 and wz1 > z0 + EPS and wz0 < z1 - EPS:
+            if (
+                wx0 < sx1
+                and sx0 < wx1
+                and wy0 < sy1
+                and sy0 < wy1
+                and wz1 > z0 + EPS
+                and wz0 < z1 - EPS
+            ):
                 free = False
                 break
         if free:
@@ -584,18 +591,36 @@ def _add_edges(net: Network, grid: _Grid) -> None:
     for op in net.operations:
         i = op.index
         if op.part in last_op:
-            _add(net, last_op[op.part], i, "sequence", (op.part, op.part),
-                 f"both operations move {part_label(op.part)}")
+            _add(
+                net,
+                last_op[op.part],
+                i,
+                "sequence",
+                (op.part, op.part),
+                f"both operations move {part_label(op.part)}",
+            )
         last_op[op.part] = i
         for j in net.supports[i]:
             w = vs[j]
             if w.created is not None:
-                _add(net, w.created, i, "support", (op.part, w.part),
-                     f"{part_label(op.part)} is put on {part_label(w.part)}, "
-                     "which must be in place first")
+                _add(
+                    net,
+                    w.created,
+                    i,
+                    "support",
+                    (op.part, w.part),
+                    f"{part_label(op.part)} is put on {part_label(w.part)}, "
+                    "which must be in place first",
+                )
             if w.removed is not None:
-                _add(net, i, w.removed, "support", (op.part, w.part),
-                     f"{part_label(w.part)} must stay in place under {part_label(op.part)}")
+                _add(
+                    net,
+                    i,
+                    w.removed,
+                    "support",
+                    (op.part, w.part),
+                    f"{part_label(w.part)} must stay in place under {part_label(op.part)}",
+                )
         for what, v in (("grasp", vs[net.start[i]]), ("placement", vs[net.result[i]])):
             for j in blockers(net, v, grid):
                 w = vs[j]
@@ -626,12 +651,24 @@ def _access_edge(net: Network, op: Operation, what: str, w: Version) -> None:
         use_before = before_ok
     if use_before:
         assert w.created is not None
-        _add(net, i, w.created, "access", (op.part, w.part),
-             f"once {other} is in place it blocks {approach}")
+        _add(
+            net,
+            i,
+            w.created,
+            "access",
+            (op.part, w.part),
+            f"once {other} is in place it blocks {approach}",
+        )
     else:
         assert w.removed is not None
-        _add(net, w.removed, i, "access", (op.part, w.part),
-             f"{other} stands in {approach} until it is moved")
+        _add(
+            net,
+            w.removed,
+            i,
+            "access",
+            (op.part, w.part),
+            f"{other} stands in {approach} until it is moved",
+        )
 
 
 def simulate(net: Network, order: Sequence[int]) -> list[Violation]:
@@ -648,23 +685,44 @@ def simulate(net: Network, order: Sequence[int]) -> list[Violation]:
         seen.add(i)
         start, result = net.start[i], net.result[i]
         if start not in alive:
-            out.append(Violation(step, i, "sequence", (op.part,),
-                                 f"{op.name}: {part_label(op.part)} is not where it is expected"))
+            out.append(
+                Violation(
+                    step,
+                    i,
+                    "sequence",
+                    (op.part,),
+                    f"{op.name}: {part_label(op.part)} is not where it is expected",
+                )
+            )
         for j in net.supports[i]:
             if j not in alive:
-                out.append(Violation(step, i, "support", (op.part, vs[j].part),
-                                     f"{op.name}: {part_label(vs[j].part)} is not in place "
-                                     f"to hold {part_label(op.part)}"))
+                out.append(
+                    Violation(
+                        step,
+                        i,
+                        "support",
+                        (op.part, vs[j].part),
+                        f"{op.name}: {part_label(vs[j].part)} is not in place "
+                        f"to hold {part_label(op.part)}",
+                    )
+                )
         for what, v in (("grasp", vs[start]), ("placement", vs[result])):
             for j in blockers(net, v, _full_grid(net)):
                 if j not in alive:
                     continue
                 if what == "placement" and _pushable(net, v, vs[j], _full_grid(net)):
                     continue
-                out.append(Violation(step, i, "access", (op.part, vs[j].part),
-                                     f"{op.name}: {part_label(vs[j].part)} blocks the "
-                                     f"{net.robot.name} approach for the {what} of "
-                                     f"{part_label(op.part)}"))
+                out.append(
+                    Violation(
+                        step,
+                        i,
+                        "access",
+                        (op.part, vs[j].part),
+                        f"{op.name}: {part_label(vs[j].part)} blocks the "
+                        f"{net.robot.name} approach for the {what} of "
+                        f"{part_label(op.part)}",
+                    )
+                )
         alive.discard(start)
         alive.add(result)
     if len(seen) != len(net.operations):

@@ -83,9 +83,7 @@ class Plan:
             "planned_order": [f"op{i + 1}" for i in self.planned_order],
             "unchanged": self.unchanged,
             "changes": [c.to_json() for c in self.changes],
-            "moved": [
-                {"op": f"op{i + 1}", "from": a + 1, "to": b + 1} for i, a, b in self.moved
-            ],
+            "moved": [{"op": f"op{i + 1}", "from": a + 1, "to": b + 1} for i, a, b in self.moved],
             "commands": [to_text(c) for c in self.commands],
             "network": self.network.to_json(),
         }
