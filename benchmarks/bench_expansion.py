@@ -6,12 +6,16 @@ primitives. All three implementations run in this process on the same
 workload; their primitive texts must be byte-identical before a figure is
 reported.
 
-    python -m benchmarks.bench_expansion [--quick] [--sizes 10000 100000]
+    python -m benchmarks.bench_expansion [--quick] [--sizes 10000 100000] [--repeat N]
+    python -m benchmarks.bench_expansion --profile 10000   # cProfile of vrteach's expand
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
+import pstats
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -22,6 +26,8 @@ from benchmarks.expansion.workload import workload
 
 SIZES = (10_000, 100_000)
 QUICK_SIZES = (2_000,)
+REPEAT = 2
+QUICK_REPEAT = 3
 
 ANCHOR_LOOP = "765–819k firings/s"
 ANCHOR_CLIPS = "61–66k firings/s"
@@ -101,7 +107,7 @@ def rows(results: dict[int, list[Timing]]) -> list[dict[str, Any]]:
 
 def run(quick: bool = False) -> list[dict[str, Any]]:
     """Measure at M = 10k and 100k commands (quick: 2k) and return the rows."""
-    results, _ = measure_sizes(QUICK_SIZES if quick else SIZES, 1 if quick else 3)
+    results, _ = measure_sizes(QUICK_SIZES if quick else SIZES, QUICK_REPEAT if quick else REPEAT)
     return rows(results)
 
 
@@ -131,15 +137,36 @@ def table(results: dict[int, list[Timing]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def profile(m: int, top: int = 25) -> str:
+    """cProfile's top entries (by own time) of one vrteach ``expand`` of M commands."""
+    from benchmarks.expansion.vrteach_expand import VrteachExpansion
+
+    wl = workload(m)
+    runner = VrteachExpansion(wl.parts)
+    runner.load(wl.commands)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    _, firings = runner.expand()
+    profiler.disable()
+    out = io.StringIO()
+    out.write(f"vrteach expand, M={m}, {firings} firings\n")
+    pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(top)
+    return out.getvalue()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print the firings/s table."""
+    """Print the firings/s table (or, with ``--profile M``, a profile of vrteach's expand)."""
     ap = argparse.ArgumentParser(description="Rule firings per second, three implementations.")
     ap.add_argument("--quick", action="store_true", help=f"M = {QUICK_SIZES[0]} only")
     ap.add_argument("--sizes", type=int, nargs="*", help="command counts M")
     ap.add_argument("--repeat", type=int, default=None, help="repetitions (best counts)")
+    ap.add_argument("--profile", type=int, metavar="M", help="profile vrteach's expand instead")
     a = ap.parse_args(argv)
+    if a.profile:
+        print(profile(a.profile))
+        return 0
     sizes = a.sizes or (QUICK_SIZES if a.quick else SIZES)
-    repeat = a.repeat or (1 if a.quick else 3)
+    repeat = a.repeat or (QUICK_REPEAT if a.quick else REPEAT)
     results, missing = measure_sizes(sizes, repeat)
     print(table(results))
     print(
