@@ -243,7 +243,7 @@ def _heads(rs: Ruleset) -> Iterator[Finding]:
 def _pattern_text(rule: Rule) -> str:
     span = rule.pattern.span
     text = span.text() if span is not None else rule.pattern.head
-    return f"{' '.join(text.split())} ({rule.name})"
+    return f"{' '.join(text.split())} in rule {rule.name}"
 
 
 def _primitive_args(rule: Rule, t: tpl.Template) -> Iterator[Finding]:
