@@ -35,6 +35,19 @@ from vrteach.robot.movemaster.simulator import Controller
 
 log = logging.getLogger("vrteach.robot")
 
+try:  # termios errors (tcdrain on a dead pty) are not OSErrors; Windows has no termios
+    import termios
+
+    _PORT_ERRORS: tuple[type[BaseException], ...] = (
+        serial.SerialException,
+        OSError,
+        termios.error,
+    )
+except ImportError:  # pragma: no cover
+    _PORT_ERRORS = (serial.SerialException, OSError)
+# pyserial's read on a port closed under it can also raise these.
+_READ_ERRORS: tuple[type[BaseException], ...] = (*_PORT_ERRORS, TypeError, AttributeError)
+
 
 @dataclass(frozen=True, slots=True)
 class LineSettings:
@@ -112,7 +125,7 @@ class SerialTransport:
         while not self._stop.is_set():
             try:
                 chunk = self._port.read(self._port.in_waiting or 1)
-            except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+            except _READ_ERRORS as exc:
                 if not self._stop.is_set():
                     log.info("serial read failed: %s", exc)
                     self._failure = "the serial link was cut (the port stopped answering)"
@@ -133,7 +146,7 @@ class SerialTransport:
         try:
             self._port.write(data)
             self._port.flush()
-        except (serial.SerialException, OSError) as exc:
+        except _PORT_ERRORS as exc:
             log.info("serial write failed: %s", exc)
             raise LinkError(
                 "the serial link was cut (the port refused a write)", code="robot/link-cut"
@@ -154,7 +167,7 @@ class SerialTransport:
 
     def discard(self) -> None:
         """Drop unread lines (and whatever pyserial buffered)."""
-        with contextlib.suppress(serial.SerialException, OSError):
+        with contextlib.suppress(*_PORT_ERRORS):
             self._port.reset_input_buffer()
         while True:
             try:
@@ -168,7 +181,7 @@ class SerialTransport:
     def close(self) -> None:
         """Stop the reader and close the port."""
         self._stop.set()
-        with contextlib.suppress(serial.SerialException, OSError):
+        with contextlib.suppress(*_PORT_ERRORS):
             self._port.close()
         self._reader.join(timeout=1.0)
 

@@ -1,0 +1,253 @@
+"""Fault tests against the simulated controller over a real pseudo-terminal.
+
+Each fault stops the run with a clear error and an intact journal, and a
+resume from that journal finishes the program. The controller's own log of
+executed commands is the oracle: it must equal the journal's confirmed
+commands (nothing ran that the journal does not know of, nothing twice), and
+the program's commands must be confirmed exactly once each.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import pytest
+from robot_cases import PEG_LAYOUT, PEG_PROGRAM, part
+
+from vrteach.robot.errors import (
+    ControllerError,
+    ForceLimitError,
+    InterruptedRun,
+    LinkError,
+    RobotError,
+)
+from vrteach.robot.executor import RunResult, run_program
+from vrteach.robot.journal import JournalData, read_journal
+from vrteach.robot.movemaster.simulator import Controller, Fault, FaultKind, SimConfig
+
+URL = "movemaster+sim://"
+GUARDED = 8  # index of the guarded descent into the hole
+
+
+def _controller(*faults: Fault) -> Controller:
+    return Controller(PEG_LAYOUT, SimConfig(time_scale=0.0), faults)
+
+
+def _run(controller: Controller, journal: Path, **options: Any) -> RunResult:
+    return run_program(
+        PEG_PROGRAM, URL, layout=PEG_LAYOUT, journal=journal, controller=controller, **options
+    )
+
+
+def _resume(controller: Controller, journal: Path, **options: Any) -> RunResult:
+    return run_program(
+        PEG_PROGRAM, URL, layout=PEG_LAYOUT, resume=journal, controller=controller, **options
+    )
+
+
+def _program_commands(data: JournalData) -> list[str]:
+    return [
+        c["command"] for c in data.commands() if c["state"] == "done" and c["role"] == "program"
+    ]
+
+
+@pytest.fixture(scope="module")
+def reference() -> list[str]:
+    """The program's commands in a fault-free run."""
+    controller = _controller()
+    result = run_program(PEG_PROGRAM, URL, layout=PEG_LAYOUT, controller=controller)
+    assert result.completed
+    return [r["command"] for r in result.records if r["role"] == "program"]
+
+
+def _finished(controller: Controller, journal: Path, reference: list[str]) -> JournalData:
+    data = read_journal(journal)
+    assert data.notes == []
+    assert controller.executed == data.confirmed_executed()
+    assert _program_commands(data) == reference
+    assert data.records[-1] == {"event": "finished", "run": 2}
+    scene = controller.scene_json()
+    assert scene is not None
+    assert part(scene, "peg green")["inserted_in"] == "hole red"
+    return data
+
+
+def _stopped(journal: Path, code: str) -> JournalData:
+    data = read_journal(journal)
+    assert data.notes == []
+    last = data.records[-1]
+    assert last["event"] == "stopped" and last["code"] == code
+    return data
+
+
+def test_link_cut_mid_program(tmp_path: Path, reference: list[str]) -> None:
+    journal = tmp_path / "run.jsonl"
+    controller = _controller(Fault(FaultKind.CUT, at=10))
+    with pytest.raises(LinkError) as info:
+        _run(controller, journal)
+    assert info.value.code == "robot/link-cut"
+    assert re.fullmatch(
+        r"the serial link was cut \(.*\) \(after 'MP 100\.0,300\.0,100\.0,-90\.0,0\.0'\)",
+        info.value.message,
+    )
+    data = _stopped(journal, "robot/link-cut")
+    last = data.commands()[-1]
+    assert (last["command"], last["state"]) == ("MP 100.0,300.0,100.0,-90.0,0.0", "unknown")
+    assert "MP 100.0,300.0,100.0,-90.0,0.0" not in controller.executed
+    _resume(controller, journal)
+    _finished(controller, journal, reference)
+
+
+def test_garbled_reply_is_asked_again(tmp_path: Path, reference: list[str]) -> None:
+    controller = _controller(Fault(FaultKind.GARBAGE, at=4, count=1))
+    result = run_program(PEG_PROGRAM, URL, layout=PEG_LAYOUT, controller=controller)
+    assert result.completed
+    assert [r["command"] for r in result.records if r["role"] == "program"] == reference
+    # One ER more than commands and queries: the garbled one was asked again.
+    ers = controller.received.count("ER")
+    assert ers == len(controller.received) - ers + 1
+
+
+def test_garbage_replies_stop_then_resume(tmp_path: Path, reference: list[str]) -> None:
+    journal = tmp_path / "run.jsonl"
+    controller = _controller(Fault(FaultKind.GARBAGE, at=4, count=3))
+    with pytest.raises(LinkError) as info:
+        _run(controller, journal)
+    assert info.value.message == (
+        "ER reply must be one digit 0, 1 or 2, got '\\x15#?\\x7f' "
+        "(after 'MP 0.0,300.0,100.0,-90.0,0.0')"
+    )
+    assert info.value.code == "robot/bad-reply"
+    _stopped(journal, "robot/bad-reply")
+    # It did run: the resume sees the pose with WH and does not send it again.
+    assert controller.executed[-1] == "MP 0.0,300.0,100.0,-90.0,0.0"
+    _resume(controller, journal)
+    data = _finished(controller, journal, reference)
+    assert any(c.get("confirmed") == "WH" for c in data.commands())
+
+
+def test_late_reply_times_out_then_resume(tmp_path: Path, reference: list[str]) -> None:
+    journal = tmp_path / "run.jsonl"
+    controller = _controller(Fault(FaultKind.LATE, at=6, delay=1.0))
+    with pytest.raises(LinkError) as info:
+        _run(controller, journal, motion_timeout=0.3)
+    assert info.value.message == "no reply within 0.3 s (after 'MS 629,10')"
+    assert info.value.code == "robot/timeout"
+    _stopped(journal, "robot/timeout")
+    _resume(controller, journal)
+    _finished(controller, journal, reference)
+
+
+def test_error_mode_2_mid_program(tmp_path: Path, reference: list[str]) -> None:
+    journal = tmp_path / "run.jsonl"
+    controller = _controller(Fault(FaultKind.ERROR, at=7))
+    with pytest.raises(ControllerError) as info:
+        _run(controller, journal)
+    assert info.value.render() == (
+        "Error Mode II (command or position error) after 'GC'\n"
+        "hint: send RS to reset Error Mode II (the run stops; resume continues after RS)"
+    )
+    assert (info.value.mode, info.value.command) == (2, "GC")
+    data = _stopped(journal, "robot/error-mode-2")
+    assert data.commands()[-1]["state"] == "failed"
+    assert "GC" not in controller.executed
+    _resume(controller, journal)
+    data = _finished(controller, journal, reference)
+    assert [c["command"] for c in data.commands() if c["role"] == "recover"] == ["RS"]
+
+
+def test_force_torque_violation(tmp_path: Path, reference: list[str]) -> None:
+    journal = tmp_path / "run.jsonl"
+    controller = _controller()
+    scene = controller.physics.scene if controller.physics else None
+    assert scene is not None
+    hole = scene.parts[("hole", "red")]
+    # The real hole stands 15 mm off the layout: the peg lands on the rim.
+    scene.parts[("hole", "red")] = replace(hole, position=(115.0, 300.0, 0.0))
+    with pytest.raises(ForceLimitError) as info:
+        _run(controller, journal)
+    err = info.value
+    assert err.message == (
+        "force-torque guard tripped during 'MS 100.0,300.0,52.0,-90.0,0.0': fz = -30 N is "
+        "outside -20..2 (step 18, at (100.0, 300.0, 64.0, -90.0, 0.0)); "
+        "backed off to (100.0, 300.0, 100.0, -90.0, 0.0)"
+    )
+    assert (err.axis, err.value, err.low, err.high) == ("fz", -30.0, -20.0, 2.0)
+    assert err.span is not None and err.span.line == 10
+    data = _stopped(journal, "robot/force-limit")
+    guard = next(r for r in data.records if r.get("event") == "guard")
+    assert guard["axis"] == "fz" and guard["index"] == GUARDED
+    assert data.commands()[-1]["role"] == "backoff"
+    lateral = data.commands()[-2]["reading"]
+    assert lateral["fx"] != 0.0  # the rim pushes the peg sideways too
+    # The operator puts the hole where the layout says; the resume tries the descent again.
+    scene.parts[("hole", "red")] = hole
+    _resume(controller, journal)
+    data = read_journal(journal)
+    assert controller.executed == data.confirmed_executed()
+    confirmed = [c for c in data.commands() if c["state"] == "done" and c["role"] == "program"]
+    steps = re.compile(r"MP 100\.0,300\.0,(?!100\.0)")  # the guarded descent's steps
+    others = [c["command"] for c in confirmed if c["index"] != GUARDED]
+    assert others == [c for c in reference if not steps.match(c)]
+    # The first attempt got 18 steps down, the retry went all the way from the backed-off pose.
+    first = [c["command"] for c in confirmed if c["index"] == GUARDED and c["attempt"] == 0]
+    retry = [c["command"] for c in confirmed if c["index"] == GUARDED and c["attempt"] == 2]
+    assert len(first) == 18
+    assert retry == [c for c in reference if steps.match(c)]
+    assert part(controller.scene_json() or {}, "peg green")["inserted_in"] == "hole red"
+
+
+def test_power_cycle_mid_run(tmp_path: Path, reference: list[str]) -> None:
+    journal = tmp_path / "run.jsonl"
+    controller = _controller(Fault(FaultKind.POWER, at=12))
+    with pytest.raises(ControllerError) as info:
+        _run(controller, journal)
+    assert info.value.message == (
+        "Error Mode II (command or position error) after 'MP 100.0,300.0,96.0,-90.0,0.0'"
+    )
+    assert controller.power_cycles == 1
+    assert controller.errors[-1][2].endswith(
+        "before NT: the controller does not know where the arm is"
+    )
+    _stopped(journal, "robot/error-mode-2")
+    _resume(controller, journal)
+    data = _finished(controller, journal, reference)
+    restore = [c["command"] for c in data.commands() if c["role"] in ("recover", "restore")]
+    assert restore == [
+        "RS",
+        "NT",
+        "SP 5",
+        "PD 629,0.0,300.0,100.0,-90.0,0.0",
+        "MP 100.0,300.0,98.0,-90.0,0.0",
+    ]
+
+
+def test_interrupt_then_resume(tmp_path: Path, reference: list[str]) -> None:
+    journal = tmp_path / "run.jsonl"
+    controller = _controller()
+
+    def stop_at_five(done: int, total: int, text: str) -> None:
+        if done == 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(InterruptedRun) as info:
+        _run(controller, journal, progress=stop_at_five)
+    assert info.value.message == "interrupted after 'MS 629,10'; the journal is intact"
+    assert info.value.hint == f"resume with --resume {journal}"
+    _stopped(journal, "robot/interrupted")
+    _resume(controller, journal)
+    _finished(controller, journal, reference)
+
+
+def test_resume_refuses_another_program(tmp_path: Path) -> None:
+    journal = tmp_path / "run.jsonl"
+    controller = _controller(Fault(FaultKind.ERROR, at=3))
+    with pytest.raises(RobotError):
+        _run(controller, journal)
+    other = replace(PEG_PROGRAM, primitives=PEG_PROGRAM.primitives[:-1])
+    with pytest.raises(RobotError) as info:
+        run_program(other, URL, resume=journal, controller=controller)
+    assert info.value.message == f"{journal}: the journal belongs to another program"
