@@ -305,6 +305,11 @@ def _tanr(radians: int | float) -> Value:
     return _float(math.tan(_to_float(radians, 0)))
 
 
+# The inverses are exact at the same angles.
+_ASIN_EXACT = {0.0: 0.0, 0.5: 30.0, -0.5: -30.0, 1.0: 90.0, -1.0: -90.0}
+_ATAN_EXACT = {0.0: 0.0, 1.0: 45.0, -1.0: -45.0}
+
+
 def _unit_interval(value: int | float, name: str) -> float:
     if not -1 <= value <= 1:
         raise Fail(f"{name} is defined from -1 to 1", code="eval/domain", arg=0)
@@ -315,14 +320,16 @@ def _unit_interval(value: int | float, name: str) -> float:
     "asin", args=(NUMBER,), syntax="(asin x)", doc="The arc sine in degrees (x from -1 to 1)."
 )
 def _asin(value: int | float) -> Value:
-    return math.degrees(math.asin(_unit_interval(value, "asin")))
+    x = _unit_interval(value, "asin")
+    return _ASIN_EXACT.get(x, math.degrees(math.asin(x)))
 
 
 @CORE.builtin(
     "acos", args=(NUMBER,), syntax="(acos x)", doc="The arc cosine in degrees (x from -1 to 1)."
 )
 def _acos(value: int | float) -> Value:
-    return math.degrees(math.acos(_unit_interval(value, "acos")))
+    x = _unit_interval(value, "acos")
+    return 90.0 - _ASIN_EXACT[x] if x in _ASIN_EXACT else math.degrees(math.acos(x))
 
 
 @CORE.builtin(
@@ -334,7 +341,8 @@ def _acos(value: int | float) -> Value:
 )
 def _atan(value: int | float, x: int | float | None = None) -> Value:
     if x is None:
-        return math.degrees(math.atan(_to_float(value, 0)))
+        tangent = _to_float(value, 0)
+        return _ATAN_EXACT.get(tangent, math.degrees(math.atan(tangent)))
     return _atan2(value, x)
 
 
