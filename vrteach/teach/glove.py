@@ -359,11 +359,12 @@ class Validator:
             )
             return None
         p = vectors["pos"]
+        if abs(norm - 1.0) > 1e-4:
+            # Within rounding of unit length the written values are kept, so that
+            # reading and writing a stream round-trips exactly.
+            rot = (rot[0] / norm, rot[1] / norm, rot[2] / norm, rot[3] / norm)
         return Sample(
-            float(t),
-            (p[0], p[1], p[2]),
-            (rot[0] / norm, rot[1] / norm, rot[2] / norm, rot[3] / norm),
-            vectors["fingers"],
+            float(t), (p[0], p[1], p[2]), (rot[0], rot[1], rot[2], rot[3]), vectors["fingers"]
         )
 
 

@@ -1,0 +1,166 @@
+"""Recognisers: Σ events from glove samples, batch and streaming alike."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vrteach.teach.errors import TeachError
+from vrteach.teach.glove import Calibration, GloveHeader, GloveStream, make_stream
+from vrteach.teach.recogniser import (
+    CentroidRecogniser,
+    Event,
+    Recogniser,
+    Sigma,
+    ThresholdRecogniser,
+    get_recogniser,
+    recogniser_names,
+    register_recogniser,
+    with_calibration,
+)
+from vrteach.teach.session import demonstrate
+
+CAL = Calibration((10.0,) * 10, (70.0,) * 10)
+RATE = 100.0
+
+
+def synthetic(
+    closure: list[tuple[float, float]], moves: list[tuple[float, float]] | None = None
+) -> GloveStream:
+    """A 100 Hz stream: closure given as (until t, level), x position as (until t, x)."""
+    n = int(max(t for t, _ in closure) * RATE)
+    t = np.arange(n) / RATE
+    c = np.zeros(n)
+    start = 0.0
+    for until, level in closure:
+        c[(t >= start) & (t < until)] = level
+        start = until
+    x = np.zeros(n)
+    start, x0 = 0.0, 0.0
+    for until, x1 in moves or []:
+        sel = (t >= start) & (t < until)
+        x[sel] = x0 + (x1 - x0) * (t[sel] - start) / (until - start)
+        x[t >= until] = x1
+        start, x0 = until, x1
+    pos = np.stack([x, np.full(n, 250.0), np.full(n, 100.0)], axis=1)
+    rot = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    fingers = 10.0 + c[:, None] * 60.0 * np.ones((n, 10))
+    return make_stream(t, pos, rot, fingers, GloveHeader(RATE, "synthetic", CAL))
+
+
+def summary(events: list[Event]) -> list[tuple[str, str, float]]:
+    return [(str(e.symbol), e.detail, round(e.t, 2)) for e in events]
+
+
+def test_close_and_open_with_onset_times_and_poses() -> None:
+    stream = synthetic([(1.0, 0.0), (2.0, 0.9), (3.0, 0.0)], [(0.5, 0.0), (0.9, 40.0)])
+    events = ThresholdRecogniser().recognise(stream)
+    # 100 mm/s from t = 0.5 to 0.9: over the 0.1 s speed window it passes 60 mm/s
+    # at 0.56 and falls below 30 mm/s at 0.98.
+    assert summary(events) == [
+        ("moving", "start", 0.56),
+        ("moving", "stop", 0.98),
+        ("close", "", 1.0),
+        ("open", "", 2.0),
+    ]
+    close = events[2]
+    assert close.index == 100 and close.pos == pytest.approx((40.0, 250.0, 100.0))
+    assert close.symbol.paper_name == "a1" and Sigma.OPEN.paper_name == "a2"
+    assert Sigma.MOVING.paper_name == "a3"
+
+
+def test_hysteresis_ignores_a_grip_that_relaxes_between_the_bands() -> None:
+    # 0.45 is between open_at (0.35) and close_at (0.6): still closed.
+    stream = synthetic([(1.0, 0.0), (2.0, 0.9), (2.5, 0.45), (3.0, 0.9), (4.0, 0.0)])
+    assert summary(ThresholdRecogniser().recognise(stream)) == [
+        ("close", "", 1.0),
+        ("open", "", 3.0),
+    ]
+
+
+def test_minimum_dwell_rejects_short_blips() -> None:
+    # 50 ms open blip < 80 ms dwell; a 100 ms one counts.
+    stream = synthetic([(1.0, 0.0), (2.0, 0.9), (2.05, 0.0), (3.0, 0.9), (3.1, 0.0), (4.0, 0.9)])
+    assert summary(ThresholdRecogniser().recognise(stream)) == [
+        ("close", "", 1.0),
+        ("open", "", 3.0),
+        ("close", "", 3.1),
+    ]
+
+
+def test_calibration_decides_what_closed_means() -> None:
+    stream = synthetic([(1.0, 0.0), (2.0, 0.5), (3.0, 0.0)])  # fingers at 40° mid-way
+    assert ThresholdRecogniser().recognise(stream) == []
+    tight = with_calibration(ThresholdRecogniser(), Calibration((10.0,) * 10, (50.0,) * 10))
+    assert summary(tight.recognise(stream)) == [("close", "", 1.0), ("open", "", 2.0)]
+
+
+def test_centroid_recogniser_classifies_by_nearest_calibrated_hand() -> None:
+    # At 0.4 of the way the hand is nearer the open reference: the centroid
+    # recogniser opens there, the threshold one (in its band) stays closed.
+    stream = synthetic([(1.0, 0.0), (2.0, 0.7), (2.5, 0.4), (3.0, 0.0)])
+    assert summary(CentroidRecogniser().recognise(stream)) == [
+        ("close", "", 1.0),
+        ("open", "", 2.0),
+    ]
+    assert summary(ThresholdRecogniser().recognise(stream)) == [
+        ("close", "", 1.0),
+        ("open", "", 2.5),
+    ]
+
+
+def test_registry_by_name() -> None:
+    assert recogniser_names()[:2] == ["threshold", "centroid"]
+    assert isinstance(get_recogniser("CENTROID"), CentroidRecogniser)
+    with pytest.raises(TeachError, match="unknown recogniser 'fuzzy'") as info:
+        get_recogniser("fuzzy")
+    assert info.value.hint == "known recognisers: threshold, centroid"
+    with pytest.raises(TeachError, match="already registered"):
+        register_recogniser("threshold", ThresholdRecogniser)
+
+
+def online_events(rec: Recogniser, stream: GloveStream) -> list[Event]:
+    online = rec.online(stream.header)
+    out: list[Event] = []
+    for i in range(len(stream)):
+        out.extend(online.push(float(stream.t[i]), stream.pos[i], stream.rot[i], stream.fingers[i]))
+    return out + online.finish()
+
+
+@pytest.mark.parametrize("name", ["threshold", "centroid"])
+@pytest.mark.parametrize("case", ["peg-in-hole", "bridge"])
+def test_streaming_gives_exactly_the_batch_events(name: str, case: str) -> None:
+    stream = demonstrate(case, seed=5)
+    rec = get_recogniser(name)
+    batch = rec.recognise(stream)
+    assert len(batch) > 10
+    assert online_events(rec, stream) == batch
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    levels=st.lists(
+        st.tuples(st.floats(0.02, 0.4), st.sampled_from([0.0, 0.3, 0.45, 0.7, 0.95])),
+        min_size=1,
+        max_size=12,
+    ),
+    noise=st.floats(0.0, 4.0),
+    seed=st.integers(0, 2**16),
+)
+def test_streaming_equals_batch_on_random_streams(
+    levels: list[tuple[float, float]], noise: float, seed: int
+) -> None:
+    rng = np.random.default_rng(seed)
+    plan, t = [], 0.0
+    for duration, level in levels:
+        t += duration
+        plan.append((t, level))
+    plan.append((t + 0.3, 0.0))
+    moves = [(min(0.3 + 0.2 * i, t), float(rng.uniform(-50, 50))) for i in range(3)]
+    stream = synthetic(plan, sorted(set(moves)))
+    stream.fingers += rng.normal(0, noise, stream.fingers.shape)
+    stream.pos += rng.normal(0, noise, stream.pos.shape)
+    for rec in (ThresholdRecogniser(), CentroidRecogniser()):
+        assert online_events(rec, stream) == rec.recognise(stream)
