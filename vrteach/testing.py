@@ -133,16 +133,14 @@ def part_specs(
     return PartSpec(kind, color, (cell[0] + dx, cell[1] + dy, 0.0), (w, w, h), 0.0, attrs)
 
 
-@st.composite
 def layouts(
-    draw: st.DrawFn,
     kinds: Sequence[str] = tuple(KIND_SHAPES),
     *,
     colors: Sequence[str] = DEFAULT_COLORS,
     min_parts: int = 1,
     max_parts: int = 6,
     name: str = "generated",
-) -> Layout:
+) -> st.SearchStrategy[Layout]:
     """Layouts of ``min_parts``…``max_parts`` parts on the table, none overlapping.
 
     Kinds are drawn from ``kinds`` (each must be in :data:`KIND_SHAPES`),
@@ -153,10 +151,24 @@ def layouts(
     unknown = [k for k in kinds if k not in KIND_SHAPES]
     if unknown:
         raise ValueError(f"no generated shape for kinds {unknown}; known: {sorted(KIND_SHAPES)}")
-    max_parts = min(max_parts, len(_CELLS), len(kinds) * len(colors))
+    most = min(max_parts, len(_CELLS), len(kinds) * len(colors))
+    if not 0 <= min_parts <= most:
+        raise ValueError(f"min_parts={min_parts} must be between 0 and {most}")
+    return _layouts(tuple(kinds), tuple(colors), min_parts, most, name)
+
+
+@st.composite
+def _layouts(
+    draw: st.DrawFn,
+    kinds: tuple[str, ...],
+    colors: tuple[str, ...],
+    min_parts: int,
+    max_parts: int,
+    name: str,
+) -> Layout:
     names = draw(
         st.lists(
-            st.tuples(st.sampled_from(list(kinds)), st.sampled_from(list(colors))),
+            st.tuples(st.sampled_from(kinds), st.sampled_from(colors)),
             min_size=min_parts,
             max_size=max_parts,
             unique=True,
