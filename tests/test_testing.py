@@ -1,4 +1,4 @@
-"""vrteach.testing: its strategies, its properties, and the project's own rules checked with them."""
+"""vrteach.testing: its strategies and properties, and the project's own rules checked with them."""
 
 from __future__ import annotations
 
@@ -124,9 +124,9 @@ def test_properties_catch_cycles_undeclared_primitives_and_ranges() -> None:
     with pytest.raises(AssertionError, match=r"^command 2 \(ZZ 1\) is not a declared primitive"):
         assert_only_declared_primitives(looping, Program((Primitive("GO"), Primitive("ZZ", (1,)))))
     movemaster = small()
-    with pytest.raises(AssertionError, match="MP argument x = 2000.0 is out of range"):
+    with pytest.raises(AssertionError, match=r"MP argument x = 2000\.0 is out of range"):
         assert_primitives_in_range(movemaster, Program((Primitive("MP", (2000.0, 0.0, 0.0)),)))
-    with pytest.raises(AssertionError, match="not at MP's resolution 0.1"):
+    with pytest.raises(AssertionError, match=r"not at MP's resolution 0\.1"):
         assert_primitives_in_range(movemaster, Program((Primitive("MP", (1.25, 0.0, 0.0)),)))
 
 
