@@ -95,8 +95,7 @@ def pretty(form: Form, width: int = 80, indent: int = 0) -> str:
         items: list[Form] = list(form.items)
         open_, close = "(", ")"
     else:
-        items = [form.receiver, form.message, *form.args]
-        open_, close = "[", "]"
+        return _pretty_send(form, width, indent)
     if not items:
         return flat
     head = pretty(items[0], width, indent + 1)
@@ -119,6 +118,35 @@ def pretty(form: Form, width: int = 80, indent: int = 0) -> str:
         for item in rest:
             lines.append(" " * pad + pretty(item, width, pad))
     return "\n".join(lines) + close
+
+
+def _pretty_send(form: Send, width: int, indent: int) -> str:
+    """``[receiver message`` stay together; the arguments line up after them."""
+    receiver = pretty(form.receiver, width, indent + 1)
+    if "\n" in receiver:
+        head = receiver
+        message_at = indent + 1
+        message = pretty(form.message, width, message_at)
+        lines = ["[" + head, " " * message_at + message]
+    else:
+        message_at = indent + 1 + len(receiver) + 1
+        message = pretty(form.message, width, message_at)
+        lines = ["[" + receiver + " " + message]
+    if form.args:
+        if "\n" in lines[-1]:
+            pad = indent + 1
+        else:
+            pad = message_at + len(message) + 1
+            if pad + max(len(to_text(arg)) for arg in form.args) > width:
+                pad = indent + 2
+            else:
+                lines[-1] += " " + pretty(form.args[0], width, pad)
+                for arg in form.args[1:]:
+                    lines.append(" " * pad + pretty(arg, width, pad))
+                return "\n".join(lines) + "]"
+        for arg in form.args:
+            lines.append(" " * pad + pretty(arg, width, pad))
+    return "\n".join(lines) + "]"
 
 
 def to_texts(forms: list[Form], *, pretty_width: int | None = 80) -> str:
