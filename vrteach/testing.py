@@ -271,7 +271,9 @@ def accepts(ruleset: Ruleset, command: Form, world: World) -> bool:
             continue
         env = Environment(bindings)
         try:
-            if all(evaluator.eval(e, env) not in (None, False) for e in rule.where):
+            # Only false and nil fail a guard (as in the engine); a vector is true.
+            values = (evaluator.eval(e, env) for e in rule.where)
+            if all(v is not None and v is not False for v in values):
                 return True
         except UserError:
             return True

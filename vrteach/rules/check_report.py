@@ -72,7 +72,8 @@ class Finding:
 
     def render(self) -> str:
         """``file:line:col: severity: message [code]``, the line with a caret, context, hint."""
-        lines = [f"{self.location()}: {self.severity.value}: {self.message} [{self.code}]"]
+        where = f"{self.span.location()}: " if self.span is not None else ""
+        lines = [f"{where}{self.severity.value}: {self.message} [{self.code}]"]
         if self.span is not None:
             excerpt = self.span.excerpt()
             if excerpt:
