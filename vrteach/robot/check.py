@@ -181,6 +181,7 @@ def check_program(
         _Clearance(layout, config.tolerance) if layout is not None and config.clearance else None
     )
     violations: list[str] = []
+    dirty = False
     for index, primitive in enumerate(program):
         here = where(index, primitive)
         try:
@@ -215,7 +216,11 @@ def check_program(
                             break
                 if clearance is not None and problem is None:
                     allow = clearance.contact_names(_next_hand(program, index))
-                    path = list(straight(start, target, config.path_step)) if start else [target]
+                    # After a violation the arm's model is inside something: check only the
+                    # next target, so one mistake is reported once.
+                    clean = start is not None and not dirty
+                    path = list(straight(start, target, config.path_step)) if clean else [target]
+                    dirty = False
                     for i, pose in enumerate(path):
                         if guarded:
                             break
@@ -223,6 +228,7 @@ def check_program(
                         if found:
                             at = "at the target" if i == len(path) - 1 else "on the way"
                             violations.append(f"{here}: {found[0]} {at}")
+                            dirty = True
                             break
                     clearance.physics.move(target)
             for c in commands:
