@@ -218,8 +218,9 @@ def check_program(
                     allow = clearance.contact_names(_next_hand(program, index))
                     # After a violation the arm's model is inside something: check only the
                     # next target, so one mistake is reported once.
-                    clean = start is not None and not dirty
-                    path = list(straight(start, target, config.path_step)) if clean else [target]
+                    path = [target]
+                    if start is not None and not dirty:
+                        path = list(straight(start, target, config.path_step))
                     dirty = False
                     for i, pose in enumerate(path):
                         if guarded:
