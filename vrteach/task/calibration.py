@@ -148,6 +148,15 @@ class Calibration:
         cx, cy = (size[0] - 1) / 2.0, (size[1] - 1) / 2.0
         shift = np.array([[1.0, 0.0, -cx], [0.0, 1.0, -cy], [0.0, 0.0, 1.0]])
         g = shift @ h
+        # Looking (almost) straight down, the homography carries no perspective and the
+        # focal length is unobservable: refuse rather than return a wild guess.
+        if math.hypot(g[2, 0], g[2, 1]) * 500.0 < 0.02 * abs(g[2, 2]):
+            raise CalibrationError(
+                "calibration: cannot recover the focal length from table points alone "
+                "(is the camera looking straight down?)",
+                code="calibration/degenerate",
+                hint="give 6 or more reference points at two heights, or the camera matrix",
+            )
         a = np.array(
             [
                 g[0, 0] * g[0, 1] + g[1, 0] * g[1, 1],

@@ -75,7 +75,7 @@ class Plan:
 
     def to_json(self) -> dict[str, object]:
         """The plan as a JSON-ready mapping."""
-        from vrteach.lang.printer import to_text  # noqa: PLC0415
+        from vrteach.lang.printer import to_text
 
         return {
             "robot_model": self.network.robot.name,

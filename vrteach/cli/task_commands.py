@@ -1,0 +1,231 @@
+"""``vrteach render-cell``, ``vrteach locate`` and ``vrteach plan``: the task environment."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from vrteach.lang.forms import Form, List
+from vrteach.lang.reader import read_file
+from vrteach.task.calibration import Calibration
+from vrteach.task.camera import CameraSpec, render_cell
+from vrteach.task.errors import LocateError, TaskError
+from vrteach.task.locate import LOCATORS, get_locator
+from vrteach.task.network import ROBOT_MODELS
+from vrteach.task.palette import Palette
+from vrteach.task.plan import replan
+from vrteach.world.layout import Layout, load_layout
+
+
+class TaskCliError(TaskError):
+    """A task command's file or argument that cannot be used."""
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``render-cell``, ``locate`` and ``plan``."""
+    render = sub.add_parser(
+        "render-cell",
+        help="render a task layout as a synthetic camera image",
+        description="Render LAYOUT as the cell camera sees it (640x480 by default, ~850 mm "
+        "above the table, tilted), with seeded lighting, shadows and noise; optionally a "
+        "16-bit depth PNG in mm and the camera's calibration file.",
+    )
+    render.add_argument("layout", metavar="LAYOUT", help="a .vrl file with a deflayout")
+    render.add_argument("--name", help="which deflayout, when the file has several")
+    render.add_argument("-o", "--output", required=True, metavar="PNG", help="colour image out")
+    render.add_argument("--depth", metavar="PNG", help="also write the depth image (mm, 16 bit)")
+    render.add_argument("--seed", type=int, default=0, help="lighting and noise seed (default 0)")
+    render.add_argument("--calibration-out", metavar="JSON", help="write the calibration file")
+    render.add_argument("--json", action="store_true", help="print the ground truth as JSON")
+    render.set_defaults(handler=_render)
+
+    loc = sub.add_parser(
+        "locate",
+        help="find the parts of a layout in a camera image",
+        description="Locate the parts listed by --parts (kinds, colours, heights) in IMG "
+        "and print the task layout: positions corrected for each part's height, footprint "
+        "sizes and yaw. On failure the debug overlay shows masks, blobs and labels.",
+    )
+    loc.add_argument("image", metavar="IMG", help="8-bit colour PNG")
+    loc.add_argument("--calibration", required=True, metavar="JSON", help="calibration file")
+    loc.add_argument("--parts", required=True, metavar="LAYOUT", help="the expected parts (.vrl)")
+    loc.add_argument("--name", help="which deflayout in --parts, when it has several")
+    loc.add_argument("--depth", metavar="PNG", help="16-bit depth image in mm")
+    loc.add_argument("--palette", metavar="JSON", help="colour palette (default: built in)")
+    loc.add_argument("--locator", default="hsv", choices=sorted(LOCATORS), help="locator")
+    loc.add_argument("--overlay", metavar="PNG", help="write the debug overlay (also on errors)")
+    loc.add_argument("--layout-out", metavar="VRL", help="write the located layout as deflayout")
+    loc.add_argument("--json", action="store_true", help="print the reports as JSON")
+    loc.set_defaults(handler=_locate)
+
+    plan = sub.add_parser(
+        "plan",
+        help="check and replan the order of task-level commands",
+        description="Build the precedence network of the operations in COMMANDS over the "
+        "task layout, keep the operator's order where the robot can follow it, change it "
+        "where it cannot, and explain every change. COMMANDS holds (pick_up …) and (put …) "
+        "forms, or a (defscript …) of them.",
+    )
+    plan.add_argument("commands", metavar="COMMANDS", help="file of command forms")
+    plan.add_argument("--layout", required=True, metavar="TASK", help="task layout (.vrl)")
+    plan.add_argument("--name", help="which deflayout in --layout, when it has several")
+    plan.add_argument(
+        "--teach",
+        metavar="TEACH",
+        help="teaching layout: bind the commands to the task layout first",
+    )
+    plan.add_argument(
+        "--robot-model", default="rv-m1", choices=sorted(ROBOT_MODELS), help="robot model"
+    )
+    plan.add_argument("--graph", metavar="OUT", help="draw the network: OUT.png or OUT.dot")
+    plan.add_argument("--json", action="store_true", help="print the plan as JSON")
+    plan.set_defaults(handler=_plan)
+
+
+def _atomic_write(path: str, data: bytes) -> None:
+    target = Path(path)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent or Path("."), prefix=f".{target.name}.")
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise TaskCliError(
+            f"{path}: cannot write: {exc.strerror or exc}", code="cli/write"
+        ) from None
+
+
+def _write_png(path: str, image: npt.NDArray[np.generic]) -> None:
+    ok, buf = cv2.imencode(".png", image)
+    if not ok:
+        raise TaskCliError(f"{path}: cannot encode the image as PNG", code="cli/write")
+    _atomic_write(path, buf.tobytes())
+
+
+def _read_image(path: str, depth: bool = False) -> npt.NDArray[np.generic]:
+    if not Path(path).is_file():
+        raise TaskCliError(f"{path}: no such file", code="cli/no-file")
+    flag = cv2.IMREAD_UNCHANGED if depth else cv2.IMREAD_COLOR
+    img = cv2.imread(path, flag)
+    if img is None:
+        raise TaskCliError(f"{path}: not an image OpenCV can read", code="cli/bad-image")
+    if depth and (img.dtype != np.uint16 or img.ndim != 2):
+        raise TaskCliError(
+            f"{path}: a depth image must be a single-channel 16-bit PNG (mm)",
+            code="cli/bad-depth",
+        )
+    return np.asarray(img)
+
+
+def _load_layout(path: str, name: str | None) -> Layout:
+    if not Path(path).is_file():
+        raise TaskCliError(f"{path}: no such file", code="cli/no-file")
+    return load_layout(path, name)
+
+
+def _render(args: argparse.Namespace) -> int:
+    layout = _load_layout(args.layout, args.name)
+    rendered = render_cell(layout, CameraSpec(), seed=args.seed, depth=bool(args.depth))
+    _write_png(args.output, rendered.image)
+    if args.depth and rendered.depth is not None:
+        _write_png(args.depth, rendered.depth)
+    if args.calibration_out:
+        text = json.dumps(rendered.calibration.to_json(), indent=2) + "\n"
+        _atomic_write(args.calibration_out, text.encode())
+    if args.json:
+        print(json.dumps(rendered.to_json(), indent=2))
+    else:
+        print(rendered)
+        written = [args.output, *(p for p in (args.depth, args.calibration_out) if p)]
+        print("wrote " + ", ".join(written))
+    return 0
+
+
+def _locate(args: argparse.Namespace) -> int:
+    calib = Calibration.load(args.calibration)
+    parts = _load_layout(args.parts, args.name)
+    image = np.asarray(_read_image(args.image), np.uint8)
+    depth = np.asarray(_read_image(args.depth, depth=True), np.uint16) if args.depth else None
+    options = {"palette": Palette.load(args.palette)} if args.palette else {}
+    locator = get_locator(args.locator, **options)
+    try:
+        location = locator.locate(image, calib, parts, depth)
+    except LocateError as exc:
+        if args.overlay and exc.overlay is not None:
+            _write_png(args.overlay, exc.overlay)
+            exc.hint = f"the debug overlay (masks, blobs, labels) is in {args.overlay}"
+        raise
+    if args.overlay:
+        _write_png(args.overlay, location.overlay)
+    if args.layout_out:
+        _atomic_write(args.layout_out, location.layout.to_text().encode())
+    if args.json:
+        print(json.dumps(location.to_json(), indent=2))
+    else:
+        print(location)
+    return 0
+
+
+def _commands(path: str) -> list[Form]:
+    if not Path(path).is_file():
+        raise TaskCliError(f"{path}: no such file", code="cli/no-file")
+    out: list[Form] = []
+    for form in read_file(path):
+        if isinstance(form, List) and form.head_key == "defscript":
+            out.extend(
+                f
+                for f in form.items[2:]
+                if isinstance(f, List) and f.head_key in ("pick_up", "put")
+            )
+        elif isinstance(form, List) and form.head_key in ("deflayout",):
+            continue
+        else:
+            out.append(form)
+    return out
+
+
+def _plan(args: argparse.Namespace) -> int:
+    layout = _load_layout(args.layout, args.name)
+    commands = _commands(args.commands)
+    binding = None
+    if args.teach:
+        from vrteach.task.bind import bind
+
+        teach = _load_layout(args.teach, None)
+        binding = bind(commands, teach, layout)
+        commands, layout = binding.commands, binding.layout
+    plan = replan(commands, layout, args.robot_model)
+    if args.graph:
+        from vrteach.task.graph import draw, to_dot
+
+        if args.graph.endswith(".dot"):
+            _atomic_write(args.graph, to_dot(plan).encode())
+        elif args.graph.endswith(".png"):
+            _write_png(args.graph, draw(plan))
+        else:
+            raise TaskCliError(
+                f"--graph {args.graph}: the file name must end in .png or .dot",
+                code="cli/graph-format",
+            )
+    if args.json:
+        data = plan.to_json()
+        if binding is not None:
+            data["binding"] = binding.to_json()
+        print(json.dumps(data, indent=2))
+    else:
+        if binding is not None:
+            print(binding)
+        print(plan)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit("run as: vrteach render-cell|locate|plan …")
