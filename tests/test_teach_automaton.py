@@ -92,10 +92,10 @@ def test_a_stream_that_ends_holding_a_part_is_reported_with_time_and_state() -> 
     assert partial.texts() == ["(pick_up PEG GREEN)"]
     assert not partial.complete
     t_end = float(short.t[-1])
+    held = {"q2": "holding a part in open space", "q3": "holding a part near objects"}
     expected = (
         f"the demonstration ends at t = {t_end:.2f} s in state {partial.final_state} "
-        f"({'holding a part in open space' if partial.final_state == 'q2' else 'holding a part near objects'}), "
-        "not in a final state (q0, q1)"
+        f"({held[partial.final_state]}), not in a final state (q0, q1)"
     )
     assert partial.problem == expected
     with pytest.raises(AutomatonError) as info:
