@@ -1,0 +1,532 @@
+"""Compiling rule files: ``defrule``, ``defprimitive`` and ``defclass`` into a :class:`Ruleset`.
+
+A ruleset is built from sources in order (files or texts). Classes are
+defined first (a class may come after its children in the text), then
+primitives, then rules, whose patterns need the class names to tell class
+words (``pole ?A``) from literal words.
+
+``defrule``::
+
+    (defrule NAME ["doc"]
+      (pattern (head element…))          ; required, one
+      (where expression…)                ; optional: guards and setq
+      (into (child …) …)                 ; required (may be empty: (into))
+      (mode (fz -20 2) (tz -1 1))        ; optional; (mode) = unguarded
+      (effect (hold ?A) …))              ; optional
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vrteach.lang.errors import UserError
+from vrteach.lang.evaluator import Environment, Evaluator, Limits
+from vrteach.lang.forms import Float, Form, Int, List, Send, Str, Symbol, Var
+from vrteach.lang.reader import read, read_file
+from vrteach.lang.span import Span
+from vrteach.lang.values import Value
+from vrteach.rules.effects import Effect, compile_effect
+from vrteach.rules.errors import RuleError, RuleSyntaxError
+from vrteach.rules.patterns import Pattern, compile_pattern
+from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
+from vrteach.rules.program import AXES, Mode
+from vrteach.rules.templates import Template, compile_template
+from vrteach.world.parts import ClassRegistry, DslMethod, PartError
+
+__all__ = ["ClassDef", "Rule", "Ruleset", "Source", "load_ruleset"]
+
+CLAUSES = ("pattern", "where", "into", "mode", "effect")
+
+# Top-level forms of other components that may share a file with rules.
+_FOREIGN = frozenset({"deflayout", "defautomaton"})
+
+Source = str | Path | tuple[str, str]
+"""A rule source: a file path, a text (anything containing '('), or a (name, text) pair."""
+
+
+@dataclass(slots=True)
+class Rule:
+    """A compiled ``defrule``: everything a checker or the engine needs, with spans."""
+
+    name: str
+    pattern: Pattern
+    into: tuple[Template, ...]
+    where: tuple[Form, ...] = ()
+    mode: Mode | None = None
+    has_mode: bool = False
+    effects: tuple[Effect, ...] = ()
+    doc: str = ""
+    index: int = 0
+    span: Span | None = None
+    form: Form | None = field(default=None, repr=False)
+    clause_spans: dict[str, Span | None] = field(default_factory=dict, repr=False)
+
+    @property
+    def head(self) -> str:
+        """The lower-case head the rule rewrites."""
+        return self.pattern.head
+
+    @property
+    def location(self) -> str:
+        """``file:line:col`` of the rule text."""
+        return self.span.location() if self.span is not None else "<unknown>"
+
+    def sort_key(self) -> tuple[int, int, int, int]:
+        """Rule choice order: fewer segments, more literals, deeper classes, then file order."""
+        segments, literals, depth = self.pattern.specificity
+        return (segments, -literals, -depth, self.index)
+
+
+@dataclass(frozen=True, slots=True)
+class ClassDef:
+    """Where a DSL class was defined (for tools): name, parent, span and method spans."""
+
+    name: str
+    parent: str
+    span: Span | None
+    methods: tuple[DslMethod, ...]
+
+
+class Ruleset:
+    """Compiled rules, primitives and part classes, indexed for the engine.
+
+    ``rules`` is in file order; ``index[head]`` lists a head's rules in choice
+    order (see :meth:`Rule.sort_key`).
+    """
+
+    def __init__(
+        self,
+        rules: Sequence[Rule],
+        primitives: dict[str, PrimitiveSpec],
+        classes: ClassRegistry,
+        *,
+        sources: Sequence[str] = (),
+        class_defs: Sequence[ClassDef] = (),
+    ) -> None:
+        self.rules: tuple[Rule, ...] = tuple(rules)
+        self.primitives = primitives
+        self.classes = classes
+        self.sources: tuple[str, ...] = tuple(sources)
+        self.class_defs: tuple[ClassDef, ...] = tuple(class_defs)
+        self.by_name: dict[str, Rule] = {r.name.lower(): r for r in self.rules}
+        index: dict[str, list[Rule]] = {}
+        for rule in self.rules:
+            rule.pattern.compute_specificity(classes)
+            index.setdefault(rule.head, []).append(rule)
+        self.index: dict[str, tuple[Rule, ...]] = {
+            head: tuple(sorted(rs, key=Rule.sort_key)) for head, rs in index.items()
+        }
+        for rule in self.rules:
+            for template in rule.into:
+                template.primitive = primitives.get(template.key)
+
+    def rules_for(self, head: str) -> tuple[Rule, ...]:
+        """The rules rewriting ``head`` (case-insensitive), in choice order."""
+        return self.index.get(head.lower(), ())
+
+    def rule(self, name: str) -> Rule:
+        """The rule called ``name``; :class:`RuleError` when absent."""
+        found = self.by_name.get(name.lower())
+        if found is None:
+            close = difflib.get_close_matches(name.lower(), list(self.by_name), n=1)
+            raise RuleError(
+                f"no rule named '{name}'",
+                code="rule/no-rule",
+                hint=f"did you mean '{close[0]}'?" if close else None,
+            )
+        return found
+
+    def heads(self) -> list[str]:
+        """Every head a rule rewrites or a primitive names, sorted."""
+        return sorted(set(self.index) | set(self.primitives))
+
+    def __len__(self) -> int:
+        return len(self.rules)
+
+
+# --- reading sources ------------------------------------------------------------------
+
+
+def _read_source(source: Source, number: int) -> tuple[str, list[Form]]:
+    if isinstance(source, tuple):
+        name, text = source
+        return name, read(text, name)
+    if isinstance(source, Path) or ("(" not in source and "\n" not in source):
+        path = Path(source)
+        try:
+            return str(path), read_file(path)
+        except OSError as exc:
+            raise RuleError(
+                f"cannot read rule file {str(path)!r}: {exc.strerror or exc}",
+                code="rule/file",
+            ) from None
+    name = f"<rules {number}>"
+    return name, read(source, name)
+
+
+def _syntax(message: str, span: Span | None, hint: str | None = None) -> RuleSyntaxError:
+    return RuleSyntaxError(message, span, code="rule/syntax", hint=hint)
+
+
+def load_ruleset(
+    *sources: Source | Iterable[Source],
+    classes: Iterable[type] = (),
+    registry: ClassRegistry | None = None,
+) -> Ruleset:
+    """Compile rule files or texts into a :class:`Ruleset`.
+
+    ``sources`` are paths, texts or ``(name, text)`` pairs (lists of them are
+    flattened). ``classes`` are Python part classes (see
+    :meth:`~vrteach.world.parts.ClassRegistry.register_python`) registered
+    after the DSL classes and before the rules are compiled, so their names
+    are class words in patterns.
+    """
+    flat: list[Source] = []
+    for s in sources:
+        if isinstance(s, (str, Path, tuple)):
+            flat.append(s)
+        else:
+            flat.extend(s)
+    forms: list[Form] = []
+    names: list[str] = []
+    for number, source in enumerate(flat, start=1):
+        name, read_forms = _read_source(source, number)
+        names.append(name)
+        forms.extend(read_forms)
+    return compile_forms(forms, classes=classes, registry=registry, sources=names)
+
+
+def compile_forms(
+    forms: Sequence[Form],
+    *,
+    classes: Iterable[type] = (),
+    registry: ClassRegistry | None = None,
+    sources: Sequence[str] = (),
+) -> Ruleset:
+    """Compile already-read top-level forms (see :func:`load_ruleset`)."""
+    class_forms: list[List] = []
+    prim_forms: list[List] = []
+    rule_forms: list[List] = []
+    for form in forms:
+        head = form.head_key if type(form) is List else None  # type: ignore[union-attr]
+        if head == "defclass":
+            class_forms.append(form)  # type: ignore[arg-type]
+        elif head == "defprimitive":
+            prim_forms.append(form)  # type: ignore[arg-type]
+        elif head == "defrule":
+            rule_forms.append(form)  # type: ignore[arg-type]
+        elif head in _FOREIGN:
+            continue
+        else:
+            raise _syntax(
+                "a rule file holds defrule, defprimitive and defclass forms",
+                form.span,
+                hint="is this form meant to be inside a rule?",
+            )
+    registry = registry.copy() if registry is not None else ClassRegistry()
+    class_defs = _define_classes(class_forms, registry)
+    for pyclass in classes:
+        registry.register_python(pyclass)
+    primitives: dict[str, PrimitiveSpec] = {}
+    for form in prim_forms:
+        spec = compile_defprimitive(form)
+        if spec.key in primitives:
+            raise RuleError(
+                f"primitive {spec.name} is declared twice",
+                form.span,
+                code="rule/duplicate",
+                context=[("its first declaration", primitives[spec.key].span)],
+            )
+        primitives[spec.key] = spec
+    rules: list[Rule] = []
+    seen: dict[str, Rule] = {}
+    for index, form in enumerate(rule_forms):
+        rule = compile_defrule(form, registry, index)
+        if rule.name.lower() in seen:
+            raise RuleError(
+                f"rule {rule.name} is defined twice",
+                form.span,
+                code="rule/duplicate",
+                context=[("its first definition", seen[rule.name.lower()].span)],
+                hint="give each rule its own name",
+            )
+        if rule.head in primitives:
+            raise _syntax(
+                f"rule {rule.name} rewrites {primitives[rule.head].name}, which is a primitive",
+                rule.pattern.span,
+                hint="primitives are final: rewriting stops at them",
+            )
+        seen[rule.name.lower()] = rule
+        rules.append(rule)
+    return Ruleset(rules, primitives, registry, sources=sources, class_defs=class_defs)
+
+
+# --- defrule ---------------------------------------------------------------------------
+
+
+def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
+    """Compile one ``defrule`` form."""
+    items = form.items
+    if len(items) < 2 or type(items[1]) is not Symbol:
+        raise _syntax(
+            "defrule needs a name: (defrule NAME (pattern …) (into …))",
+            form.span,
+        )
+    name = items[1].name  # type: ignore[union-attr]
+    rest = list(items[2:])
+    doc = ""
+    if rest and type(rest[0]) is Str:
+        doc = rest.pop(0).value  # type: ignore[union-attr]
+    clauses: dict[str, List] = {}
+    for clause in rest:
+        if type(clause) is not List or not clause.items or type(clause.items[0]) is not Symbol:  # type: ignore[union-attr]
+            raise _syntax(
+                f"rule {name}: expected a clause (pattern …), (where …), (into …), (mode …) "
+                "or (effect …)",
+                clause.span,
+            )
+        key = clause.items[0].key  # type: ignore[union-attr]
+        if key not in CLAUSES:
+            close = difflib.get_close_matches(key, CLAUSES, n=1)
+            raise _syntax(
+                f"rule {name}: unknown clause '{clause.items[0].name}'",  # type: ignore[union-attr]
+                clause.items[0].span,  # type: ignore[union-attr]
+                hint=f"did you mean '{close[0]}'?"
+                if close
+                else "the clauses are pattern, where, into, mode and effect",
+            )
+        if key in clauses:
+            raise _syntax(f"rule {name}: more than one '{key}' clause", clause.span)
+        clauses[key] = clause  # type: ignore[assignment]
+    if "pattern" not in clauses:
+        raise _syntax(f"rule {name} has no pattern clause", form.span, "add (pattern (head …))")
+    if "into" not in clauses:
+        raise _syntax(f"rule {name} has no into clause", form.span, "add (into (command …) …)")
+    pattern_clause = clauses["pattern"]
+    if len(pattern_clause.items) != 2:
+        raise _syntax(
+            f"rule {name}: the pattern clause holds exactly one command template",
+            pattern_clause.span,
+            "e.g. (pattern (move_to pole ?A))",
+        )
+    pattern = compile_pattern(pattern_clause.items[1], classes, name)
+    into = tuple(compile_template(f, name) for f in clauses["into"].items[1:])
+    where = tuple(clauses["where"].items[1:]) if "where" in clauses else ()
+    for expr in where:
+        _check_where(expr, name)
+    mode: Mode | None = None
+    has_mode = "mode" in clauses
+    if has_mode:
+        mode = _compile_mode(clauses["mode"], name)
+    effects = tuple(compile_effect(f, name) for f in clauses.get("effect", List(())).items[1:])
+    return Rule(
+        name,
+        pattern,
+        into,
+        where,
+        mode,
+        has_mode,
+        effects,
+        doc,
+        index,
+        form.span,
+        form,
+        {k: c.span for k, c in clauses.items()},
+    )
+
+
+def _check_where(form: Form, rule: str) -> None:
+    """Reject what can never be an expression (a bare segment variable is fine)."""
+    if type(form) is List and not form.items:  # type: ignore[union-attr]
+        raise _syntax(f"rule {rule}: an empty list is not a where expression", form.span)
+
+
+def _compile_mode(clause: List, rule: str) -> Mode | None:
+    ranges: dict[str, tuple[float, float]] = {}
+    for item in clause.items[1:]:
+        ok = (
+            type(item) is List
+            and len(item.items) == 3  # type: ignore[union-attr]
+            and type(item.items[0]) is Symbol  # type: ignore[union-attr]
+            and all(type(v) in (Int, Float) for v in item.items[1:])  # type: ignore[union-attr]
+        )
+        if not ok:
+            raise _syntax(
+                f"rule {rule}: a mode range is (axis low high), e.g. (fz -20 2)",
+                item.span,
+                f"the axes are {' '.join(AXES)}",
+            )
+        axis = item.items[0].key  # type: ignore[union-attr]
+        if axis not in AXES:
+            raise _syntax(
+                f"rule {rule}: unknown force-torque axis '{item.items[0].name}'",  # type: ignore[union-attr]
+                item.items[0].span,  # type: ignore[union-attr]
+                f"the axes are {' '.join(AXES)}",
+            )
+        if axis in ranges:
+            raise _syntax(f"rule {rule}: axis {axis} appears twice in mode", item.span)
+        low, high = (float(v.value) for v in item.items[1:])  # type: ignore[union-attr]
+        if low > high:
+            raise _syntax(f"rule {rule}: mode range for {axis} has low > high", item.span)
+        ranges[axis] = (low, high)
+    return Mode.of(ranges, rule=rule) if ranges else None
+
+
+# --- defclass ----------------------------------------------------------------------------
+
+_CLASS_HINT = (
+    'write (defclass NAME (PARENT) ["doc"] (slots (name default) …) '
+    "(method NAME (param …) body…) …)"
+)
+
+
+def _define_classes(forms: list[List], registry: ClassRegistry) -> list[ClassDef]:
+    """Define DSL classes, parents before children whatever the text order."""
+    pending = [_parse_defclass(f) for f in forms]
+    defs: list[ClassDef] = []
+    while pending:
+        progress = False
+        waiting: list[_ClassForm] = []
+        for c in pending:
+            if c.parent.lower() in registry:
+                registry.define(
+                    c.name,
+                    c.parent,
+                    c.slots,
+                    c.methods,
+                    span=c.span,
+                    doc=c.doc,
+                )
+                defs.append(ClassDef(c.name, c.parent, c.span, tuple(c.methods)))
+                progress = True
+            else:
+                waiting.append(c)
+        if not progress:
+            first = waiting[0]
+            names = {c.name.lower() for c in waiting}
+            what = (
+                "the classes form a cycle of parents"
+                if first.parent.lower() in names
+                else f"its parent class '{first.parent}' is not defined"
+            )
+            raise PartError(
+                f"part class '{first.name}': {what}",
+                first.span,
+                code="part/no-parent",
+                hint="derive from 'part' or 'object', or define the parent class",
+            )
+        pending = waiting
+    return defs
+
+
+@dataclass
+class _ClassForm:
+    name: str
+    parent: str
+    slots: dict[str, Value]
+    methods: list[DslMethod]
+    span: Span | None
+    doc: str
+
+
+def _parse_defclass(form: List) -> _ClassForm:
+    items = form.items
+    if len(items) < 3 or type(items[1]) is not Symbol or type(items[2]) is not List:
+        raise PartError("malformed defclass", form.span, code="rule/syntax", hint=_CLASS_HINT)
+    name = items[1].name  # type: ignore[union-attr]
+    parents = items[2].items  # type: ignore[union-attr]
+    if len(parents) > 1 or any(type(p) is not Symbol for p in parents):
+        raise PartError(
+            f"defclass {name}: one parent class (single inheritance), e.g. (part)",
+            items[2].span,
+            code="rule/syntax",
+        )
+    parent = parents[0].name if parents else "object"  # type: ignore[union-attr]
+    rest = list(items[3:])
+    doc = ""
+    if rest and type(rest[0]) is Str:
+        doc = rest.pop(0).value  # type: ignore[union-attr]
+    slots: dict[str, Value] = {}
+    methods: list[DslMethod] = []
+    evaluator = Evaluator(Limits(max_steps=10_000))
+    for clause in rest:
+        key = clause.head_key if type(clause) is List else None  # type: ignore[union-attr]
+        if key == "slots":
+            for slot in clause.items[1:]:  # type: ignore[union-attr]
+                if type(slot) is not List or not slot.items or type(slot.items[0]) is not Symbol:  # type: ignore[union-attr]
+                    raise PartError(
+                        f"defclass {name}: a slot is (name default)",
+                        slot.span,
+                        code="rule/syntax",
+                    )
+                slot_name = slot.items[0].key  # type: ignore[union-attr]
+                if len(slot.items) > 2:  # type: ignore[union-attr]
+                    raise PartError(
+                        f"defclass {name}: slot '{slot_name}' has one default value",
+                        slot.span,
+                        code="rule/syntax",
+                    )
+                default: Value = None
+                if len(slot.items) == 2:  # type: ignore[union-attr]
+                    try:
+                        default = evaluator.eval(slot.items[1], Environment())  # type: ignore[union-attr]
+                    except UserError as exc:
+                        exc.with_context(f"the default of slot '{slot_name}' of {name}", slot.span)
+                        raise
+                slots[slot_name] = default
+        elif key == "method":
+            methods.append(_parse_method(clause, name))  # type: ignore[arg-type]
+        else:
+            raise PartError(
+                f"defclass {name}: expected (slots …) or (method …)",
+                clause.span,
+                code="rule/syntax",
+                hint=_CLASS_HINT,
+            )
+    return _ClassForm(name, parent, slots, methods, form.span, doc)
+
+
+def _parse_method(clause: List, owner: str) -> DslMethod:
+    items = clause.items
+    if len(items) < 3 or type(items[1]) is not Symbol or type(items[2]) is not List:
+        raise PartError(
+            f"defclass {owner}: a method is (method NAME (param …) body…)",
+            clause.span,
+            code="rule/syntax",
+        )
+    params: list[str] = []
+    for p in items[2].items:  # type: ignore[union-attr]
+        if type(p) is Symbol:
+            params.append(p.key)  # type: ignore[union-attr]
+        elif type(p) is Var:
+            params.append(p.name)  # type: ignore[union-attr]
+        else:
+            raise PartError(
+                f"defclass {owner}: a method parameter is a symbol or a ?variable",
+                p.span,
+                code="rule/syntax",
+            )
+    body = list(items[3:])
+    doc = ""
+    if len(body) > 1 and type(body[0]) is Str:
+        doc = body.pop(0).value  # type: ignore[union-attr]
+    if not body:
+        raise PartError(
+            f"defclass {owner}: method '{items[1].name}' has no body",  # type: ignore[union-attr]
+            clause.span,
+            code="rule/syntax",
+        )
+    for form in body:
+        if type(form) is Send and type(form.receiver) is Symbol and form.receiver.key == "super":  # type: ignore[union-attr]
+            continue
+    return DslMethod(
+        items[1].key,  # type: ignore[union-attr]
+        owner.lower(),
+        tuple(params),
+        tuple(body),
+        clause.span,
+        doc,
+    )

@@ -1,0 +1,544 @@
+"""The rewriting engine: task-level commands to RV-M1 primitives over a world.
+
+:meth:`Engine.expand` interprets commands in order. Each command is
+rewritten depth-first, left to right: the first rule (in choice order, see
+:meth:`~vrteach.rules.compiler.Rule.sort_key`) whose pattern matches and
+whose ``where`` expressions are all true replaces it by its ``into``
+commands; a command whose head is a declared primitive becomes a
+:class:`~vrteach.rules.program.Primitive`. A rule's ``effect`` changes the
+world after its children are expanded, so command *i* sees the world left
+by commands *0…i-1*.
+
+Bounds (:class:`ExpansionLimits`, per task-level command): nesting depth,
+rule firings and primitives produced. A command that comes back to itself is
+reported as a cycle with its path instead of hitting the depth bound.
+"""
+
+from __future__ import annotations
+
+import difflib
+import gc
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from vrteach.lang.errors import UserError
+from vrteach.lang.evaluator import Environment, Evaluator, Limits
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Str, Symbol
+from vrteach.lang.printer import to_text
+from vrteach.lang.reader import read
+from vrteach.lang.span import Span
+from vrteach.lang.values import Value
+from vrteach.rules.compiler import Rule, Ruleset
+from vrteach.rules.derivation import Derivation
+from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
+from vrteach.rules.patterns import items_text
+from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
+from vrteach.rules.program import Mode, Primitive, Program
+from vrteach.rules.templates import Template
+from vrteach.world.state import World
+
+__all__ = ["Engine", "Expansion", "ExpansionLimits", "command_items"]
+
+Command = Form | str | tuple[Value, ...]
+
+
+@dataclass(frozen=True)
+class ExpansionLimits:
+    """Bounds per task-level command, and the evaluator's limits for ``where`` clauses."""
+
+    max_depth: int = 64
+    max_steps: int = 10_000
+    max_output: int = 10_000
+    eval: Limits = field(default_factory=Limits)
+
+    def __post_init__(self) -> None:
+        for name in ("max_depth", "max_steps", "max_output"):
+            value = getattr(self, name)
+            if type(value) is not int or value < 1:
+                raise RuleError(
+                    f"ExpansionLimits.{name} must be a positive integer, not {value!r}",
+                    code="rule/bad-limit",
+                )
+
+
+# Internal records, materialised lazily (an object per firing costs more than the firing).
+# A node is a list [items, rule, bindings, source, children, parent]; a primitive
+# record is a tuple (spec, args, mode, rule, span, number).
+ITEMS, RULE, BINDINGS, SOURCE, CHILDREN, PARENT = range(6)
+_TOP = (Symbol("<top>"),)
+Node = list[Any]
+Record = tuple[Any, ...]
+
+
+class Expansion:
+    """The result of :meth:`Engine.expand`: the program, one derivation per command, the world.
+
+    ``program`` and ``derivations`` are built on first use; :meth:`lines`
+    formats the commands directly (the fast way to get the program text).
+    """
+
+    def __init__(self, records: list[Record], roots: list[Node], world: World, firings: int):
+        self._records = records
+        self._roots = roots
+        self.world = world
+        self.firings = firings
+        self._program: Program | None = None
+        self._derivations: list[Derivation] | None = None
+
+    @property
+    def program(self) -> Program:
+        """The primitives in order (floats rounded to each primitive's resolution)."""
+        if self._program is None:
+            self._program = Program(tuple(_materialise(r) for r in self._records))
+        return self._program
+
+    @property
+    def derivations(self) -> list[Derivation]:
+        """One derivation tree per task-level command."""
+        if self._derivations is None:
+            prims = iter(self.program.primitives)
+            self._derivations = [_derivation(n, None, prims) for n in self._roots]
+        return self._derivations
+
+    def lines(self) -> list[str]:
+        """The command text of every primitive (``MP 1.0,2.0,3.0,-90.0,0.0``), without modes."""
+        return [r[0].format_args(r[1]) for r in self._records]
+
+    def __len__(self) -> int:
+        return len(self._records)
+
+    def explain(self) -> str:
+        """Every derivation tree as text."""
+        return "".join(d.to_text() for d in self.derivations)
+
+    def to_json(self) -> dict[str, Any]:
+        """Program, derivations and final world as JSON-ready mappings."""
+        return {
+            "format": "vrteach-expansion/1",
+            "program": self.program.to_json(),
+            "derivations": [d.to_json() for d in self.derivations],
+            "world": self.world.to_json(),
+            "firings": self.firings,
+        }
+
+
+def _materialise(record: Record) -> Primitive:
+    spec, args, mode, rule, span, number = record
+    step = spec.resolution
+    if step:
+        args = tuple(
+            (round(a, 1) if step == 0.1 else round(a / step) * step) if type(a) is float else a
+            for a in args
+        )
+    origin = f"{number}:{rule.name if rule is not None else spec.name}"
+    return Primitive(spec.name, args, mode, origin, span)
+
+
+def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive]) -> Derivation:
+    out = Derivation(node[ITEMS], node[RULE], node[BINDINGS], parent, node[SOURCE])
+    children = out.children
+    for child in node[CHILDREN]:
+        if type(child) is tuple:
+            children.append(next(prims))
+        else:
+            children.append(_derivation(child, out, prims))
+    return out
+
+
+def command_items(
+    command: Command, name: str = "<command>"
+) -> tuple[tuple[Value, ...], Span | None]:
+    """A command (form, text or items) as items, head first, and its span."""
+    if isinstance(command, tuple):
+        return command, None
+    if isinstance(command, str):
+        forms = read(command, name)
+        if len(forms) != 1:
+            raise RuleError(f"expected one command, got {len(forms)}", code="rule/bad-command")
+        command = forms[0]
+    if type(command) is not List or not command.items or type(command.items[0]) is not Symbol:  # type: ignore[union-attr]
+        raise RuleError(
+            "a command is a list whose head is a symbol, e.g. (pick_up peg green)",
+            command.span,
+            code="rule/bad-command",
+        )
+    return _form_items(command), command.span  # type: ignore[arg-type]
+
+
+def _form_items(form: List) -> tuple[Value, ...]:
+    out: list[Value] = []
+    for item in form.items:
+        kind = type(item)
+        if kind is Symbol or kind is Str:
+            out.append(item if kind is Symbol else item.value)  # type: ignore[union-attr]
+        elif kind is Int or kind is Float or kind is Bool:
+            out.append(item.value)  # type: ignore[union-attr]
+        elif kind is Nil:
+            out.append(None)
+        elif kind is List:
+            out.append(_form_items(item))  # type: ignore[arg-type]
+        else:
+            raise RuleError(
+                f"a command holds symbols, numbers, strings and lists, not {to_text(item)}",
+                item.span,
+                code="rule/bad-command",
+                hint="variables and sends belong in rules, not in commands",
+            )
+    return tuple(out)
+
+
+class Engine:
+    """Expands task-level commands with a :class:`Ruleset`; reusable, not thread-safe."""
+
+    def __init__(self, ruleset: Ruleset, limits: ExpansionLimits | None = None) -> None:
+        self.ruleset = ruleset
+        self.limits = limits if limits is not None else ExpansionLimits()
+        self.evaluator = Evaluator(self.limits.eval)
+        # Per head: (min length, max length, matcher, rule) in choice order.
+        self._index: dict[str, tuple[tuple[int, int, Any, Rule], ...]] = {
+            head: tuple((r.pattern.min_len, r.pattern.max_len, r.pattern.matcher, r) for r in rules)
+            for head, rules in ruleset.index.items()
+        }
+        self._primitives = ruleset.primitives
+        self._max_depth = self.limits.max_depth
+        self._max_steps = self.limits.max_steps
+        self._max_output = self.limits.max_output
+        self._world: World | None = None
+        self._out: list[Record] = []
+        self._steps = 0
+        self._start = 0
+        self._number = 0
+        self._top_span: Span | None = None
+
+    # --- public --------------------------------------------------------------------
+
+    def expand(
+        self, commands: Iterable[Command], world: World, *, in_place: bool = False
+    ) -> Expansion:
+        """Expand ``commands`` in order over a copy of ``world`` (``world`` itself if ``in_place``)."""
+        if not in_place:
+            world = world.copy()
+        self._world = world
+        out: list[Record] = []
+        self._out = out
+        roots: list[Node] = []
+        firings = 0
+        # The records live until the expansion is dropped; letting the cyclic
+        # collector walk them again and again would cost more than the rewriting.
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            for number, command in enumerate(commands, start=1):
+                roots.append(self._expand_top(command, number))
+                firings += self._steps
+        finally:
+            if enabled:
+                gc.enable()
+        return Expansion(out, roots, world, firings)
+
+    def expand_one(self, command: Command, world: World, number: int = 1) -> Expansion:
+        """Expand one command, changing ``world`` in place."""
+        self._world = world
+        out: list[Record] = []
+        self._out = out
+        root = self._expand_top(command, number)
+        return Expansion(out, [root], world, self._steps)
+
+    # --- the rewriting loop --------------------------------------------------------
+
+    def _expand_top(self, command: Command, number: int) -> Node:
+        items, span = command_items(command)
+        self._steps = 0
+        self._start = len(self._out)
+        self._number = number
+        self._top_span = span
+        self.evaluator.reset()
+        holder: Node = [_TOP, None, {}, None, [], None]
+        head = items[0]
+        self._expand(items, head.name.lower(), 0, None, holder, span)  # type: ignore[union-attr]
+        node = holder[CHILDREN][0]
+        if type(node) is tuple:  # the command is a primitive itself
+            node = [items, None, {}, span, [node], None]
+        else:
+            node[PARENT] = None
+        return node  # type: ignore[no-any-return]
+
+    def _expand(
+        self,
+        items: tuple[Value, ...],
+        key: str,
+        depth: int,
+        mode: Mode | None,
+        parent: Node,
+        source: Span | None,
+    ) -> None:
+        rules = self._index.get(key)
+        world = self._world
+        n = len(items)
+        chosen: Rule | None = None
+        bindings: dict[str, Value] | None = None
+        if rules is not None:
+            for low, high, match, rule in rules:
+                if n < low or n > high:
+                    continue
+                bindings = match(items, world)
+                if bindings is None:
+                    continue
+                if rule.where:
+                    bindings = self._where(rule, bindings, items, parent, source)
+                    if bindings is None:
+                        continue
+                chosen = rule
+                break
+        if chosen is None:
+            spec = self._primitives.get(key)
+            if spec is not None:
+                parent[CHILDREN].append(
+                    self._primitive(spec, items[1:], mode, None, items, parent, source)
+                )
+                return
+            raise self._no_match(items, parent, source)
+        steps = self._steps = self._steps + 1
+        if steps > self._max_steps:
+            raise self._limit("steps", items, parent, source)
+        if depth >= self._max_depth:
+            raise self._too_deep(items, chosen, parent, source)
+        if chosen.has_mode:
+            mode = chosen.mode
+        children: list[Any] = []
+        node: Node = [items, chosen, bindings, source, children, parent]
+        parent[CHILDREN].append(node)
+        evaluator = self.evaluator
+        name = chosen.name
+        out = self._out
+        template: Template | None = None
+        try:
+            for template in chosen.into:
+                spec = template.primitive
+                if spec is not None:
+                    args = spec.check(template.primitive_values(bindings, evaluator, name))  # type: ignore[arg-type]
+                    if len(out) - self._start >= self._max_output:
+                        raise self._limit("output", items, node, template.span)
+                    record = (spec, args, mode, chosen, template.span, self._number)
+                    out.append(record)
+                    children.append(record)
+                else:
+                    self._expand(
+                        template.instantiate(bindings, evaluator, name),  # type: ignore[arg-type]
+                        template.key,
+                        depth + 1,
+                        mode,
+                        node,
+                        template.span,
+                    )
+        except ArgProblem as problem:
+            raise self._bad_primitive(problem, template.primitive, chosen, node, template.span)  # type: ignore[union-attr,arg-type]
+        except ExpansionLimitError:
+            raise
+        except UserError as exc:
+            if exc.context or template is None or exc.code.startswith("rule/no-match"):
+                raise
+            raise self._in_rule(exc, node, template) from None
+        if chosen.effects:
+            for effect in chosen.effects:
+                try:
+                    effect.apply(world, bindings, name)  # type: ignore[arg-type]
+                except UserError as exc:
+                    raise self._chain(exc, node) from None
+
+    def _bad_primitive(
+        self,
+        problem: ArgProblem,
+        spec: PrimitiveSpec,
+        rule: Rule | None,
+        node: Node,
+        span: Span | None,
+    ) -> PrimitiveError:
+        who = f"rule {rule.name}" if rule is not None else "the command"
+        error = PrimitiveError(
+            f"{who} produced an invalid {spec.name}: {problem.message}",
+            span,
+            code=problem.code,
+            hint=f"{spec.name} takes "
+            + (", ".join(p.describe() for p in spec.params) or "no arguments"),
+        )
+        self._chain(error, node)
+        return error
+
+    def _primitive(
+        self,
+        spec: PrimitiveSpec,
+        values: Sequence[Value],
+        mode: Mode | None,
+        rule: Rule | None,
+        command: tuple[Value, ...],
+        node: Node,
+        span: Span | None,
+    ) -> Record:
+        """A primitive record for a command that is itself a primitive."""
+        try:
+            args = spec.check(values)
+        except ArgProblem as problem:
+            raise self._bad_primitive(problem, spec, rule, node, span) from None
+        out = self._out
+        if len(out) - self._start >= self._max_output:
+            raise self._limit("output", command, node, span)
+        record = (spec, args, mode, rule, span, self._number)
+        out.append(record)
+        return record
+
+    def _where(
+        self,
+        rule: Rule,
+        bindings: dict[str, Value],
+        items: tuple[Value, ...],
+        parent: Node,
+        source: Span | None,
+    ) -> dict[str, Value] | None:
+        env = Environment(bindings)
+        evaluator = self.evaluator
+        try:
+            for expr in rule.where:
+                value = evaluator.eval(expr, env)
+                if value is None or value is False:
+                    return None
+        except UserError as exc:
+            exc.with_context(
+                f"the where clause of rule {rule.name}", rule.clause_spans.get("where")
+            )
+            exc.with_context(f"matching {items_text(items)}", source)
+            raise self._chain(exc, parent) from None
+        return env.vars
+
+    # --- errors ----------------------------------------------------------------------
+
+    def _chain(self, exc: UserError, node: Node | None) -> UserError:
+        """Add the enclosing expansions (innermost first) to an error's context."""
+        while node is not None and node[RULE] is not None:
+            exc.with_context(
+                f"expanding {items_text(node[ITEMS])} by rule {node[RULE].name}", node[SOURCE]
+            )
+            node = node[PARENT]
+        return exc
+
+    def _in_rule(self, exc: UserError, node: Node, template: Template) -> UserError:
+        if exc.span is None:
+            exc.span = template.span
+        return self._chain(exc, node)
+
+    def _no_match(self, items: tuple[Value, ...], parent: Node, source: Span | None) -> NoRuleError:
+        text = items_text(items)
+        head = items[0]
+        key = head.name.lower() if type(head) is Symbol else ""  # type: ignore[union-attr]
+        candidates = self.ruleset.index.get(key, ())
+        reasons: list[tuple[Rule, str, int]] = []
+        for rule in candidates:
+            reason, matched = rule.pattern.explain(items, self._world)  # type: ignore[arg-type]
+            if not reason:
+                reason = self._where_reason(rule, items)
+                matched = len(items)
+            reasons.append((rule, reason, matched))
+        context: list[tuple[str, Span | None]] = [
+            (f"candidate rule {r.name}: {why}", r.span) for r, why, _ in reasons
+        ]
+        if reasons:
+            best = max(reasons, key=lambda t: t[2])  # the first in choice order among ties
+            hint = f"the closest rule is {best[0].name} ({best[0].location}): {best[1]}"
+        else:
+            close = difflib.get_close_matches(key, self.ruleset.heads(), n=1)
+            hint = (
+                f"did you mean '{close[0]}'?"
+                if close
+                else f"no rule rewrites '{key}' and no primitive is called that"
+            )
+        error = NoRuleError(
+            f"no rule matches {text}", source, code="rule/no-match", hint=hint, context=context
+        )
+        error.candidates = [(r.name, why) for r, why, _ in reasons]
+        self._chain(error, parent)
+        return error
+
+    def _where_reason(self, rule: Rule, items: tuple[Value, ...]) -> str:
+        bindings = rule.pattern.match(items, self._world)  # type: ignore[arg-type]
+        if bindings is None:
+            return "the pattern does not match"
+        env = Environment(bindings)
+        for number, expr in enumerate(rule.where, start=1):
+            try:
+                value = self.evaluator.eval(expr, env)
+            except UserError as exc:
+                return f"its where expression {number} fails: {exc.message}"
+            if value is None or value is False:
+                return f"its where expression {number} {_short(expr)} is false"
+        return "it matches"
+
+    def _limit(
+        self, what: str, items: tuple[Value, ...], node: Node, span: Span | None
+    ) -> ExpansionLimitError:
+        if what == "steps":
+            message = (
+                f"expanding one command took more than {self._max_steps} rule firings "
+                "(ExpansionLimits.max_steps)"
+            )
+        else:
+            message = (
+                f"one command produced more than {self._max_output} primitives "
+                "(ExpansionLimits.max_output)"
+            )
+        error = ExpansionLimitError(
+            message,
+            self._top_span or span,
+            code=f"rule/{what}",
+            hint="rules that keep producing commands stop here; if the work is meant to be "
+            "this large, raise the limit",
+        )
+        self._chain(error, node)
+        return error
+
+    def _too_deep(
+        self, items: tuple[Value, ...], rule: Rule, parent: Node, source: Span | None
+    ) -> ExpansionLimitError:
+        path: list[Node] = []
+        node: Node | None = parent
+        while node is not None and node[RULE] is not None:
+            path.append(node)
+            node = node[PARENT]
+        path.reverse()
+        texts = [items_text(n[ITEMS]) for n in path]
+        current = items_text(items)
+        if current in texts:
+            start = len(texts) - 1 - texts[::-1].index(current)
+            loop = path[start:]
+            heads = [_head(n[ITEMS]) for n in loop] + [_head(items)]
+            return ExpansionLimitError(
+                f"rewriting cycle: {' → '.join(heads)}",
+                loop[0][SOURCE] if loop[0][SOURCE] is not None else source,
+                code="rule/cycle",
+                hint=f"{current} is rewritten back into itself; "
+                "change one of these rules so that the cycle ends",
+                context=[
+                    (f"{items_text(n[ITEMS])} by rule {n[RULE].name}", n[RULE].span) for n in loop
+                ],
+            )
+        names = [n[RULE].name for n in path[-6:]] + [rule.name]
+        return ExpansionLimitError(
+            f"expansion nested deeper than {self._max_depth} levels (ExpansionLimits.max_depth)",
+            source,
+            code="rule/depth",
+            hint=f"the last rules were {' → '.join(names)}; if this nesting is meant, "
+            "raise the limit",
+        )
+
+
+def _head(items: tuple[Value, ...]) -> str:
+    head = items[0]
+    return head.name if type(head) is Symbol else str(head)  # type: ignore[union-attr]
+
+
+def _short(form: Form) -> str:
+    try:
+        text = to_text(form)
+    except UserError:
+        return "(…)"
+    return text if len(text) <= 40 else text[:39] + "…"

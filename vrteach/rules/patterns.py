@@ -1,0 +1,434 @@
+"""Patterns: compiled once into a flat tuple of match operations.
+
+A pattern is a command template ``(head element…)``. Each element compiles
+to one operation:
+
+==================  ==========================================================
+element             matches
+==================  ==========================================================
+``on``              a symbol with the same key (case-insensitive)
+``12``, ``"s"``     an equal number (``1`` = ``1.0``), string, boolean or nil
+``?X``              any one element; a second ``?X`` must equal the first
+``$?X``             zero or more elements (shortest first), bound as a list
+``pole ?A``         a part of class ``pole`` or a subclass: a part object, or
+                    a kind-then-colour reference ``pole red`` (two words), or a
+                    one-word part (``TABLE``); ``?A`` is bound to the part object
+``(…)``             a list element, matched by the sub-pattern
+==================  ==========================================================
+
+A word is a *class word* when a part class of that name exists when the
+ruleset is compiled and the next element is a ``?`` variable.
+
+Matching a command ``items`` (a tuple whose first item is the head symbol)
+returns a ``dict`` of bindings or ``None``; the fast path (no segment, no
+sub-list) is a single loop with no allocation besides the bindings.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from vrteach.lang.forms import (
+    Bool,
+    Float,
+    Form,
+    Int,
+    List,
+    Nil,
+    SegVar,
+    Send,
+    Str,
+    Symbol,
+    Var,
+)
+from vrteach.lang.values import Value, format_value, values_equal
+from vrteach.rules.errors import RuleSyntaxError
+from vrteach.world.parts import ClassRegistry, Part
+
+if TYPE_CHECKING:
+    from vrteach.lang.span import Span
+    from vrteach.world.state import World
+
+__all__ = ["Pattern", "compile_pattern", "item_text", "items_text"]
+
+LIT, VAL, VAR, SAME, PART, PART_SAME, SEG, SEG_SAME, SUB = range(9)
+
+Op = tuple[int, object, object]
+
+
+@dataclass(frozen=True, slots=True)
+class Element:
+    """One compiled element, kept for tools (the checker) and explanations."""
+
+    op: int
+    value: object  # key (LIT), value (VAL), class key (PART), sub-pattern (SUB)
+    var: str | None
+    span: Span | None
+
+
+class Pattern:
+    """A compiled pattern: head key, operations, arity bounds and specificity."""
+
+    __slots__ = (
+        "elements",
+        "form",
+        "has_class_slots",
+        "head",
+        "matcher",
+        "max_len",
+        "min_len",
+        "ops",
+        "simple",
+        "span",
+        "specificity",
+        "variables",
+    )
+
+    def __init__(self, head: str, elements: tuple[Element, ...], form: Form) -> None:
+        self.head = head
+        self.form = form
+        self.span = form.span
+        self.elements = elements
+        self.ops: tuple[Op, ...] = tuple((e.op, e.value, e.var) for e in elements)
+        self.simple = all(e.op not in (SEG, SEG_SAME, SUB) for e in elements)
+        lo = hi = 1
+        unbounded = False
+        for e in elements:
+            if e.op in (SEG, SEG_SAME):
+                unbounded = True
+            elif e.op in (PART, PART_SAME):
+                lo += 1
+                hi += 2
+            else:
+                lo += 1
+                hi += 1
+        self.min_len = lo
+        self.max_len = 1 << 30 if unbounded else hi
+        self.has_class_slots = any(e.op in (PART, PART_SAME) for e in elements)
+        seen: list[str] = []
+        for e in elements:
+            if e.var is not None and e.var not in seen:
+                seen.append(e.var)
+            if e.op == SUB:
+                for v in e.value.variables:  # type: ignore[attr-defined]
+                    if v not in seen:
+                        seen.append(v)
+        self.variables: tuple[str, ...] = tuple(seen)
+        self.specificity: tuple[int, int, int] = (0, 0, 0)
+        self.matcher = self._make_matcher()
+
+    def _make_matcher(self) -> Callable[[tuple[Value, ...], World], dict[str, Value] | None]:
+        """The engine's matcher: like :meth:`match`, for commands whose length is in bounds."""
+        if not self.simple:
+            return self.match
+        names = tuple(str(var) for op, _, var in self.ops if op == VAR)
+        if len(names) == len(self.ops):  # only distinct ?X: the length check is the match
+            if len(names) == 1:
+                name = names[0]
+                return lambda items, world: {name: items[1]}
+            return lambda items, world: dict(zip(names, items[1:], strict=False))
+        return self._match_simple
+
+    def compute_specificity(self, classes: ClassRegistry) -> tuple[int, int, int]:
+        """``(segments, literals, class depth)`` — see docs/rules.md, "Rule choice"."""
+        segments = literals = depth = 0
+        for e in self.elements:
+            if e.op in (SEG, SEG_SAME):
+                segments += 1
+            elif e.op in (LIT, VAL):
+                literals += 1
+            elif e.op in (PART, PART_SAME):
+                cls = classes.get(str(e.value))
+                depth += cls.depth if cls is not None else 0
+            elif e.op == SUB:
+                s, lit, d = e.value.compute_specificity(classes)  # type: ignore[attr-defined]
+                segments += s
+                literals += lit
+                depth += d
+        self.specificity = (segments, literals, depth)
+        return self.specificity
+
+    # --- matching ----------------------------------------------------------------
+
+    def match(self, items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
+        """The bindings when ``items`` (head first) match, else ``None``."""
+        if self.simple:
+            return self._match_simple(items, world)
+        bindings: dict[str, Value] = {}
+        if _match_general(self.ops, 0, items, 1, bindings, world):
+            return bindings
+        return None
+
+    def _match_simple(self, items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
+        bindings: dict[str, Value] = {}
+        n = len(items)
+        i = 1
+        for op, value, var in self.ops:
+            if i >= n:
+                return None
+            x = items[i]
+            if op == VAR:
+                bindings[var] = x  # type: ignore[index]
+                i += 1
+            elif op == LIT:
+                if type(x) is not Symbol or x.name.lower() != value:
+                    return None
+                i += 1
+            elif op == PART or op == PART_SAME:
+                part, i = _part_at(items, i, n, world)
+                if part is None or value not in part.cls.ancestors:
+                    return None
+                if op == PART:
+                    bindings[var] = part  # type: ignore[index]
+                elif bindings[var] is not part:  # type: ignore[index]
+                    return None
+            elif op == SAME:
+                if not values_equal(bindings[var], x):  # type: ignore[index,arg-type]
+                    return None
+                i += 1
+            else:  # VAL
+                if not values_equal(value, x):  # type: ignore[arg-type]
+                    return None
+                i += 1
+        return bindings if i == n else None
+
+    # --- explaining a failure -----------------------------------------------------
+
+    def explain(self, items: tuple[Value, ...], world: World) -> tuple[str, int]:
+        """Why ``items`` do not match: a reason and how many elements did match."""
+        if not self.simple:
+            if len(items) < self.min_len:
+                return (
+                    f"the pattern needs at least {self.min_len - 1} element"
+                    f"{'s' if self.min_len != 2 else ''} after the head, "
+                    f"the command has {len(items) - 1}",
+                    0,
+                )
+            return ("the elements do not fit the pattern's segments and sub-lists", 0)
+        n = len(items)
+        i = 1
+        bindings: dict[str, Value] = {}
+        matched = 0
+        for op, value, var in self.ops:
+            if i >= n:
+                return (
+                    f"the command ends where the pattern wants {_want(op, value, var)}",
+                    matched,
+                )
+            x = items[i]
+            if op == VAR:
+                bindings[var] = x  # type: ignore[index]
+                i += 1
+            elif op == LIT:
+                if type(x) is not Symbol or x.name.lower() != value:
+                    return (f"{item_text(x)} where the pattern has '{value}'", matched)
+                i += 1
+            elif op in (PART, PART_SAME):
+                part, j = _part_at(items, i, n, world)
+                if part is None:
+                    return (_no_part(items, i, n, value), matched)  # type: ignore[arg-type]
+                if value not in part.cls.ancestors:
+                    return (
+                        f"{part.name} is a {part.cls.name}, the pattern wants a {value}",
+                        matched,
+                    )
+                if op == PART_SAME and bindings.get(var) is not part:  # type: ignore[arg-type]
+                    return (f"{part.name} is not the same part as ?{var}", matched)
+                bindings[var] = part  # type: ignore[index]
+                i = j
+            elif op == SAME:
+                if not values_equal(bindings[var], x):  # type: ignore[index,arg-type]
+                    return (f"{item_text(x)} differs from ?{var}", matched)
+                i += 1
+            elif not values_equal(value, x):  # type: ignore[arg-type]
+                return (f"{item_text(x)} where the pattern has {format_value(value)}", matched)  # type: ignore[arg-type]
+            else:
+                i += 1
+            matched += 1
+        if i < n:
+            extra = " ".join(item_text(x) for x in items[i:])
+            return (f"the command has more elements than the pattern: {extra}", matched)
+        return ("", matched)
+
+
+def _want(op: int, value: object, var: object) -> str:
+    if op == LIT:
+        return f"'{value}'"
+    if op in (PART, PART_SAME):
+        return f"a {value}"
+    if op in (VAR, SAME):
+        return f"?{var}"
+    return format_value(value)  # type: ignore[arg-type]
+
+
+def _no_part(items: tuple[Value, ...], i: int, n: int, cls: str) -> str:
+    x = items[i]
+    if type(x) is Symbol and i + 1 < n and type(items[i + 1]) is Symbol:
+        name = f"{x.name} {items[i + 1].name}".lower()  # type: ignore[union-attr]
+        return f"no part '{name}' in the world (the pattern wants a {cls})"
+    return f"{item_text(x)} does not name a part (the pattern wants a {cls})"
+
+
+def _part_at(items: tuple[Value, ...], i: int, n: int, world: World) -> tuple[Part | None, int]:
+    """The part referred to at ``items[i]`` and the index after the reference."""
+    x = items[i]
+    kind = type(x)
+    if kind is Part:
+        return x, i + 1  # type: ignore[return-value]
+    if kind is Symbol:
+        key = x.name.lower()  # type: ignore[union-attr]
+        if i + 1 < n:
+            y = items[i + 1]
+            if type(y) is Symbol:
+                found = world.lookup(key, y.name.lower())  # type: ignore[union-attr]
+                if found is not None:
+                    return found, i + 2
+        return world.lookup_single(key), i + 1
+    return None, i + 1
+
+
+def _match_general(
+    ops: tuple[Op, ...],
+    k: int,
+    items: tuple[Value, ...],
+    i: int,
+    bindings: dict[str, Value],
+    world: World,
+) -> bool:
+    """Backtracking match of ``ops[k:]`` against ``items[i:]`` (segments shortest first)."""
+    n = len(items)
+    while k < len(ops):
+        op, value, var = ops[k]
+        if op == SEG or op == SEG_SAME:
+            if op == SEG_SAME:
+                seg = bindings[var]  # type: ignore[index]
+                m = len(seg)  # type: ignore[arg-type]
+                if i + m > n or not values_equal(tuple(items[i : i + m]), seg):
+                    return False
+                i += m
+                k += 1
+                continue
+            for j in range(i, n + 1):
+                trial = dict(bindings)
+                trial[var] = tuple(items[i:j])  # type: ignore[index]
+                if _match_general(ops, k + 1, items, j, trial, world):
+                    bindings.clear()
+                    bindings.update(trial)
+                    return True
+            return False
+        if i >= n:
+            return False
+        x = items[i]
+        if op == VAR:
+            bindings[var] = x  # type: ignore[index]
+            i += 1
+        elif op == LIT:
+            if type(x) is not Symbol or x.name.lower() != value:
+                return False
+            i += 1
+        elif op == PART or op == PART_SAME:
+            part, i = _part_at(items, i, n, world)
+            if part is None or value not in part.cls.ancestors:
+                return False
+            if op == PART:
+                bindings[var] = part  # type: ignore[index]
+            elif bindings[var] is not part:  # type: ignore[index]
+                return False
+        elif op == SAME:
+            if not values_equal(bindings[var], x):  # type: ignore[index,arg-type]
+                return False
+            i += 1
+        elif op == SUB:
+            if type(x) is not tuple:
+                return False
+            sub: Pattern = value  # type: ignore[assignment]
+            if not _match_general(sub.ops, 0, (None, *x), 1, bindings, world):
+                return False
+            i += 1
+        else:
+            if not values_equal(value, x):  # type: ignore[arg-type]
+                return False
+            i += 1
+        k += 1
+    return i == n
+
+
+# --- compiling --------------------------------------------------------------------
+
+
+def compile_pattern(form: Form, classes: ClassRegistry, rule: str) -> Pattern:
+    """Compile a pattern form ``(head element…)``; class words are looked up in ``classes``."""
+    if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:  # type: ignore[union-attr]
+        raise RuleSyntaxError(
+            f"rule {rule}: a pattern is a command template (head element…) whose head is a symbol",
+            form.span,
+            code="rule/syntax",
+            hint="e.g. (pattern (move_to pole ?A))",
+        )
+    head = form.items[0].name.lower()  # type: ignore[union-attr]
+    seen: set[str] = set()
+    return Pattern(head, _elements(form.items[1:], classes, rule, seen), form)  # type: ignore[union-attr]
+
+
+def _elements(
+    items: tuple[Form, ...], classes: ClassRegistry, rule: str, seen: set[str]
+) -> tuple[Element, ...]:
+    out: list[Element] = []
+    k = 0
+    while k < len(items):
+        item = items[k]
+        kind = type(item)
+        if kind is Symbol:
+            nxt = items[k + 1] if k + 1 < len(items) else None
+            key = item.name.lower()  # type: ignore[union-attr]
+            if type(nxt) is Var and key in classes:
+                name = nxt.name  # type: ignore[union-attr]
+                op = PART_SAME if name in seen else PART
+                seen.add(name)
+                span = item.span.to(nxt.span) if item.span and nxt.span else item.span  # type: ignore[union-attr]
+                out.append(Element(op, key, name, span))
+                k += 2
+                continue
+            out.append(Element(LIT, key, None, item.span))
+        elif kind is Var:
+            name = item.name  # type: ignore[union-attr]
+            out.append(Element(SAME if name in seen else VAR, None, name, item.span))
+            seen.add(name)
+        elif kind is SegVar:
+            name = item.name  # type: ignore[union-attr]
+            out.append(Element(SEG_SAME if name in seen else SEG, None, name, item.span))
+            seen.add(name)
+        elif kind in (Int, Float, Str, Bool):
+            out.append(Element(VAL, item.value, None, item.span))  # type: ignore[union-attr]
+        elif kind is Nil:
+            out.append(Element(VAL, None, None, item.span))
+        elif kind is List:
+            sub = Pattern("", _elements(item.items, classes, rule, seen), item)  # type: ignore[union-attr]
+            out.append(Element(SUB, sub, None, item.span))
+        elif kind is Send:
+            raise RuleSyntaxError(
+                f"rule {rule}: a pattern cannot contain a message send",
+                item.span,
+                code="rule/syntax",
+                hint="compute values in the where clause instead",
+            )
+        k += 1
+    return tuple(out)
+
+
+def item_text(value: Value) -> str:
+    """A command element as text: a part as ``pole red``, a symbol as written."""
+    if type(value) is Part:
+        return value.name  # type: ignore[union-attr]
+    if type(value) is Symbol:
+        return value.name  # type: ignore[union-attr]
+    if type(value) is tuple:
+        return "(" + " ".join(item_text(v) for v in value) + ")"  # type: ignore[union-attr]
+    return format_value(value)
+
+
+def items_text(items: tuple[Value, ...]) -> str:
+    """A whole command as text: ``(move_to pole red)``."""
+    return "(" + " ".join(item_text(v) for v in items) + ")"

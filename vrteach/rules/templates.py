@@ -1,0 +1,295 @@
+"""``into`` templates: the commands a rule produces, compiled once.
+
+A template is ``(head argument…)``. Arguments:
+
+==================  ==========================================================
+argument            becomes
+==================  ==========================================================
+``on``, ``12``      itself (a symbol, number, string, boolean or nil)
+``?X``              the value bound to ``X`` (a part object stays an object)
+``$?X``             the elements of the list bound to ``X``, spliced in
+``[?A msg …]``      the answer of the send, evaluated when the rule fires
+``(…)``             a list of the instantiated arguments
+==================  ==========================================================
+
+When the head is a declared primitive, vectors and lists among the values
+are spliced into its arguments: ``(MP ?X)`` with ``?X`` a 5-vector is
+``MP x,y,z,pitch,roll``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from operator import itemgetter
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from vrteach.lang.evaluator import Call, Environment, Evaluator
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
+from vrteach.lang.span import Span
+from vrteach.lang.values import Value
+from vrteach.rules.errors import RuleError, RuleSyntaxError
+from vrteach.world.parts import Part
+
+if TYPE_CHECKING:
+    from vrteach.rules.primitives import PrimitiveSpec
+
+__all__ = ["Template", "compile_template"]
+
+CONST, VAR, SEG, SEND, NEST = range(5)
+
+_EMPTY_ENV = Environment()
+
+
+class Template:
+    """One compiled child command of an ``into`` clause."""
+
+    __slots__ = (
+        "_getter",
+        "_plan",
+        "_single",
+        "args",
+        "constant",
+        "form",
+        "head",
+        "key",
+        "primitive",
+        "span",
+        "variables",
+    )
+
+    def __init__(self, head: Symbol, args: tuple[tuple[int, object], ...], form: List) -> None:
+        self.head = head
+        self.key = head.name.lower()
+        self.args = args
+        self.form = form
+        self.span: Span | None = form.span
+        self.primitive: PrimitiveSpec | None = None
+        self.constant: tuple[Value, ...] | None = (
+            (head, *(a[1] for a in args)) if all(a[0] == CONST for a in args) else None  # type: ignore[misc]
+        )
+        names: list[str] = []
+        _collect_vars(args, names)
+        self.variables = tuple(names)
+        # Fast paths for the common shapes: (head ?x) and (head ?x ?y …).
+        only_vars = bool(args) and all(a[0] == VAR for a in args)
+        arg_names = [a[1][0] for a in args] if only_vars else []  # type: ignore[index]
+        self._single: str | None = arg_names[0] if len(arg_names) == 1 else None
+        simple = all(a[0] in (VAR, CONST) for a in args)
+        self._plan: tuple[tuple[bool, object], ...] | None = (
+            tuple((a[0] == VAR, a[1][0] if a[0] == VAR else a[1]) for a in args)  # type: ignore[index]
+            if simple
+            else None
+        )
+        self._getter: Callable[[dict[str, Value]], tuple[Value, ...]] | None = (
+            itemgetter(*arg_names) if len(arg_names) > 1 else None
+        )
+
+    def instantiate(
+        self, bindings: dict[str, Value], evaluator: Evaluator, rule: str
+    ) -> tuple[Value, ...]:
+        """The child command: head first, then the argument values."""
+        if self.constant is not None:
+            return self.constant
+        try:
+            if self._single is not None:
+                return (self.head, bindings[self._single])
+            if self._getter is not None:
+                return (self.head, *self._getter(bindings))
+        except KeyError:
+            pass  # the general path names the unbound variable
+        return (self.head, *_values(self.args, bindings, evaluator, rule))
+
+    def primitive_values(
+        self, bindings: dict[str, Value], evaluator: Evaluator, rule: str
+    ) -> list[Value]:
+        """The argument values with vectors and lists spliced in (for a primitive head)."""
+        if self._single is not None and self._single in bindings:
+            value = bindings[self._single]
+            if type(value) is np.ndarray:
+                return value.tolist()  # type: ignore[no-any-return]
+            if type(value) is tuple:
+                return list(value)
+            return [value]
+        if self.constant is not None:
+            return list(self.constant[1:])
+        out: list[Value] = []
+        plan = self._plan
+        if plan is not None:
+            ndarray = np.ndarray
+            for is_var, payload in plan:
+                if is_var:
+                    try:
+                        value = bindings[payload]  # type: ignore[index]
+                    except KeyError:
+                        break  # the general path names the unbound variable
+                    kind = type(value)
+                    if kind is ndarray:
+                        out.extend(value.tolist())  # type: ignore[union-attr]
+                    elif kind is tuple:
+                        out.extend(value)  # type: ignore[arg-type]
+                    else:
+                        out.append(value)
+                else:
+                    out.append(payload)  # type: ignore[arg-type]
+            else:
+                return out
+            out = []
+        for value in _values(self.args, bindings, evaluator, rule):
+            kind = type(value)
+            if kind is np.ndarray:
+                out.extend(value.tolist())  # type: ignore[union-attr]
+            elif kind is tuple:
+                out.extend(value)  # type: ignore[arg-type]
+            else:
+                out.append(value)
+        return out
+
+
+def _collect_vars(args: tuple[tuple[int, object], ...], names: list[str]) -> None:
+    for kind, payload in args:
+        if kind in (VAR, SEG):
+            name = payload[0]  # type: ignore[index]
+            if name not in names:
+                names.append(name)
+        elif kind == NEST:
+            _collect_vars(payload, names)  # type: ignore[arg-type]
+        elif kind == SEND:
+            _send_vars(payload[0], names)  # type: ignore[index]
+
+
+def _send_vars(form: Form, names: list[str]) -> None:
+    kind = type(form)
+    if kind is Var or kind is SegVar:
+        if form.name not in names:  # type: ignore[union-attr]
+            names.append(form.name)  # type: ignore[union-attr]
+    elif kind is List:
+        for item in form.items:  # type: ignore[union-attr]
+            _send_vars(item, names)
+    elif kind is Send:
+        _send_vars(form.receiver, names)  # type: ignore[union-attr]
+        for item in form.args:  # type: ignore[union-attr]
+            _send_vars(item, names)
+
+
+def _unbound(name: str, prefix: str, span: Span | None, rule: str) -> RuleError:
+    return RuleError(
+        f"rule {rule}: {prefix}{name} has no value",
+        span,
+        code="rule/unbound",
+        hint=f"bind {prefix}{name} in the pattern, or with setq in the where clause",
+    )
+
+
+def _values(
+    args: tuple[tuple[int, object], ...],
+    bindings: dict[str, Value],
+    evaluator: Evaluator,
+    rule: str,
+) -> list[Value]:
+    out: list[Value] = []
+    for kind, payload in args:
+        if kind == VAR:
+            name, span = payload  # type: ignore[misc]
+            try:
+                out.append(bindings[name])
+            except KeyError:
+                raise _unbound(name, "?", span, rule) from None
+        elif kind == CONST:
+            out.append(payload)  # type: ignore[arg-type]
+        elif kind == SEG:
+            name, span = payload  # type: ignore[misc]
+            try:
+                seg = bindings[name]
+            except KeyError:
+                raise _unbound(name, "$?", span, rule) from None
+            if type(seg) is tuple:
+                out.extend(seg)
+            else:
+                out.append(seg)
+        elif kind == SEND:
+            form, fast = payload  # type: ignore[misc]
+            out.append(
+                fast(bindings, evaluator) if fast is not None else _eval(form, bindings, evaluator)
+            )
+        else:
+            out.append(tuple(_values(payload, bindings, evaluator, rule)))  # type: ignore[arg-type]
+    return out
+
+
+def _eval(form: Send, bindings: dict[str, Value], evaluator: Evaluator) -> Value:
+    return evaluator.eval(form, Environment(bindings))
+
+
+FastSend = Callable[[dict[str, Value], Evaluator], Value]
+
+
+def _fast_send(form: Send) -> FastSend | None:
+    """A direct dispatch for ``[?A message ?x 12 …]`` on a part; ``None`` for other shapes.
+
+    Anything unusual (the receiver is not a part, the message is unknown)
+    falls back to the evaluator, so errors read exactly the same.
+    """
+    if type(form.receiver) is not Var or type(form.message) is not Symbol:
+        return None
+    getters: list[tuple[bool, object]] = []
+    for arg in form.args:
+        if type(arg) is Var:
+            getters.append((True, arg.name))  # type: ignore[union-attr]
+        elif type(arg) in (Int, Float, Str, Bool):
+            getters.append((False, arg.value))  # type: ignore[union-attr]
+        else:
+            return None
+    receiver = form.receiver.name
+    key = form.message.name.lower()
+
+    def send(bindings: dict[str, Value], evaluator: Evaluator) -> Value:
+        target = bindings.get(receiver)
+        if type(target) is not Part or key not in target._messages:  # type: ignore[union-attr]
+            return _eval(form, bindings, evaluator)
+        values: list[Value] = []
+        for is_var, item in getters:
+            if is_var:
+                if item not in bindings:
+                    return _eval(form, bindings, evaluator)
+                values.append(bindings[item])  # type: ignore[index]
+            else:
+                values.append(item)  # type: ignore[arg-type]
+        evaluator.steps += 1
+        return target.vrteach_send(key, values, Call(evaluator, _EMPTY_ENV, form))  # type: ignore[union-attr]
+
+    return send
+
+
+def _compile_args(items: tuple[Form, ...], rule: str) -> tuple[tuple[int, object], ...]:
+    out: list[tuple[int, object]] = []
+    for item in items:
+        kind = type(item)
+        if kind is Var:
+            out.append((VAR, (item.name, item.span)))  # type: ignore[union-attr]
+        elif kind is SegVar:
+            out.append((SEG, (item.name, item.span)))  # type: ignore[union-attr]
+        elif kind is Symbol:
+            out.append((CONST, item))
+        elif kind in (Int, Float, Str, Bool):
+            out.append((CONST, item.value))  # type: ignore[union-attr]
+        elif kind is Nil:
+            out.append((CONST, None))
+        elif kind is Send:
+            out.append((SEND, (item, _fast_send(item))))  # type: ignore[arg-type]
+        elif kind is List:
+            out.append((NEST, _compile_args(item.items, rule)))  # type: ignore[union-attr]
+    return tuple(out)
+
+
+def compile_template(form: Form, rule: str) -> Template:
+    """Compile one child command of an ``into`` clause."""
+    if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:  # type: ignore[union-attr]
+        raise RuleSyntaxError(
+            f"rule {rule}: each command in 'into' is a list (head argument…) with a symbol head",
+            form.span,
+            code="rule/syntax",
+            hint="e.g. (into (MP ?X) (GC))",
+        )
+    return Template(form.items[0], _compile_args(form.items[1:], rule), form)  # type: ignore[union-attr,arg-type]
