@@ -101,7 +101,9 @@ def _wrap(text: str, limit: int) -> list[str]:
     return lines
 
 
-class _Painter:
+class FramePainter:
+    """Draws frames of one layout; maps table-frame mm to a frame's pixels."""
+
     def __init__(self, scene: Scene, geo: FrameGeometry) -> None:
         self.scene = scene
         self.geo = geo
@@ -113,6 +115,7 @@ class _Painter:
         self.height = self.top_h + self.side_h + geo.text_height
 
     def top_px(self, x: float, y: float) -> tuple[int, int]:
+        """The top view's pixel ``(column, row)`` of table point ``(x, y)``."""
         g = self.geo
         return (
             round(g.margin + (x + self.table_w / 2) * self.s),
@@ -120,6 +123,7 @@ class _Painter:
         )
 
     def side_px(self, x: float, z: float) -> tuple[int, int]:
+        """The side view's pixel ``(column, row)`` of ``(x, z)``."""
         g = self.geo
         return (
             round(g.margin + (x + self.table_w / 2) * self.s),
@@ -127,6 +131,7 @@ class _Painter:
         )
 
     def paint(self, frame: Frame) -> Image:
+        """One frame as a BGR image."""
         g = self.geo
         img = np.empty((self.height, g.width, 3), dtype=np.uint8)
         img[:] = BACKGROUND
@@ -207,7 +212,7 @@ def render(
     geo = geometry or FrameGeometry()
     if not shown:
         raise TeachError("a storyboard needs at least one frame", code="teach/storyboard")
-    painter = _Painter(shown[0].scene, geo)
+    painter = FramePainter(shown[0].scene, geo)
     tiles = [painter.paint(f) for f in shown]
     cols = min(per_row, len(tiles))
     rows = math.ceil(len(tiles) / cols)
@@ -223,7 +228,7 @@ def render(
 
 def frame_size(result: Recognition, geometry: FrameGeometry | None = None) -> tuple[int, int]:
     """``(width, height)`` in pixels of one frame of this recognition's storyboard."""
-    painter = _Painter(Scene.from_layout(result.layout), geometry or FrameGeometry())
+    painter = FramePainter(Scene.from_layout(result.layout), geometry or FrameGeometry())
     return painter.geo.width, painter.height
 
 
