@@ -1,0 +1,183 @@
+"""Robot backend: host-side overhead per command against the RV-M1's line time.
+
+    python -m benchmarks.bench_robot [--quick]
+
+A program of unguarded moves, hand and setting commands runs on the
+simulated controller over a real pseudo-terminal (``movemaster+sim://``,
+``time_scale=0``, so the arm never makes the host wait). The host's CPU time
+— the executor's thread (formatting, validation, model, journal JSON,
+parsing) plus the serial reader thread — is measured with per-thread CPU
+clocks, so the simulated controller's own thread does not count. It is
+compared with the time the same bytes take on the wire at 9600 baud 7E2
+(11 bits a character, 872.7 characters/s): each command's text and CR, the
+``ER`` and CR after it, and the reply lines with CR LF. The journal's
+``fsync`` is wall time (I/O), reported on its own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from vrteach.robot.backend import Robot, open_robot
+from vrteach.robot.check import check_program
+from vrteach.robot.executor import Executor
+from vrteach.robot.journal import Journal
+from vrteach.robot.link import LineSettings, SerialTransport
+from vrteach.rules.program import Program, parse_program
+
+TARGET = 0.02
+
+
+def _program(cycles: int) -> Program:
+    lines = ["; vrteach program/1", "NT", "SP 9", "TL 150.0"]
+    for i in range(cycles):
+        x = float(-100 + (i * 37) % 200)
+        y = float(260 + (i * 53) % 120)
+        lines += [
+            f"MP {x:.1f},{y:.1f},120.0,-90.0,0.0",
+            f"MS {x:.1f},{y:.1f},40.0,-90.0,0.0",
+            "GC",
+            f"MS {x:.1f},{y:.1f},120.0,-90.0,0.0",
+            "GO",
+        ]
+    return parse_program("\n".join(lines) + "\n", "bench.prog")
+
+
+def _thread_cpu(ident: int | None) -> float:
+    if ident is None:
+        return 0.0
+    return time.clock_gettime(time.pthread_getcpuclockid(ident))
+
+
+def _measure(cycles: int) -> dict[str, float]:
+    program = _program(cycles)
+    t0 = time.perf_counter()
+    assert check_program(program) == []
+    check_time = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        journal = Journal(Path(tmp) / "bench.jsonl", {"program": program.to_json()})
+        fsync_wall = 0.0
+        write = journal.write
+
+        def timed(record: dict[str, Any]) -> None:
+            nonlocal fsync_wall
+            start = time.perf_counter()
+            write(record)
+            fsync_wall += time.perf_counter() - start
+
+        journal.write = timed  # type: ignore[method-assign]
+        robot: Robot = open_robot("movemaster+sim://", time_scale=0.0)
+        transport = robot.link.transport
+        assert isinstance(transport, SerialTransport)
+        reader = transport._reader.ident
+        main = threading.get_ident()
+        cpu0 = _thread_cpu(main) + _thread_cpu(reader)
+        wall0 = time.perf_counter()
+        result = Executor(robot, program, journal).run()
+        wall = time.perf_counter() - wall0
+        cpu = _thread_cpu(main) + _thread_cpu(reader) - cpu0
+        controller = robot.controller
+        assert controller is not None
+        robot.close()
+        journal.close()
+    records = result.records
+    commands = len(records)
+    wire = 0
+    for r in records:
+        wire += len(r["command"]) + 1 + len("ER") + 1 + len("0\r\n")
+        if r.get("reply") is not None:
+            wire += len(r["reply"]) + 2
+    line_time = wire / LineSettings().chars_per_second()
+    return {
+        "commands": commands,
+        "line_time": line_time / commands,
+        "host_cpu": cpu / commands,
+        "fsync_wall": fsync_wall / (2 * commands),
+        "wall": wall / commands,
+        "check": check_time / len(program),
+    }
+
+
+def run(quick: bool = False) -> list[dict[str, Any]]:
+    """Rows for ``benchmarks/run.py``: per-command line time, host CPU, their ratio."""
+    best: dict[str, float] | None = None
+    for _ in range(1 if quick else 3):
+        m = _measure(20 if quick else 100)
+        if best is None or m["host_cpu"] < best["host_cpu"]:
+            best = m
+    assert best is not None
+    ratio = best["host_cpu"] / best["line_time"]
+    name = "robot: host overhead per command (movemaster+sim over a pty, time_scale=0)"
+    return [
+        {
+            "benchmark": name,
+            "figure": "line time per command at 9600 baud 7E2",
+            "value": best["line_time"] * 1e3,
+            "unit": "ms",
+            "anchor": "872.7 chars/s (9600 / 11 bits)",
+            "target": None,
+        },
+        {
+            "benchmark": name,
+            "figure": "host CPU per command (format, check, journal, parse, reader thread)",
+            "value": best["host_cpu"] * 1e3,
+            "unit": "ms",
+            "anchor": None,
+            "target": None,
+        },
+        {
+            "benchmark": name,
+            "figure": "host CPU / line time",
+            "value": ratio * 100.0,
+            "unit": "%",
+            "anchor": None,
+            "target": f"<= {TARGET * 100:g} %",
+        },
+        {
+            "benchmark": name,
+            "figure": "journal write + fsync per record (wall)",
+            "value": best["fsync_wall"] * 1e3,
+            "unit": "ms",
+            "anchor": None,
+            "target": None,
+        },
+        {
+            "benchmark": name,
+            "figure": "wall time per command with the simulated arm not moving",
+            "value": best["wall"] * 1e3,
+            "unit": "ms",
+            "anchor": None,
+            "target": None,
+        },
+        {
+            "benchmark": name,
+            "figure": "whole-program check per primitive (no layout)",
+            "value": best["check"] * 1e3,
+            "unit": "ms",
+            "anchor": None,
+            "target": None,
+        },
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the rows as a markdown table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args(argv)
+    rows = run(quick=args.quick)
+    print("| figure | value | unit | target |")
+    print("|---|---|---|---|")
+    for row in rows:
+        print(f"| {row['figure']} | {row['value']:.3f} | {row['unit']} | {row['target'] or ''} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
