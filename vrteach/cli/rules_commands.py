@@ -1,0 +1,132 @@
+"""``vrteach expand``: task-level commands to an RV-M1 program, from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from vrteach.lang.errors import UserError
+from vrteach.lang.forms import Form
+from vrteach.lang.reader import read, read_file
+from vrteach.rules import (
+    BASE_RULESETS,
+    DEFAULT_RULESETS,
+    Engine,
+    ExpansionLimits,
+    Ruleset,
+    load_ruleset,
+    shipped_sources,
+)
+from vrteach.world.layout import Layout, load_layout
+from vrteach.world.state import World
+
+
+class ExpandError(UserError):
+    """A ``vrteach expand`` argument that cannot be used."""
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``vrteach expand``."""
+    expand = sub.add_parser(
+        "expand",
+        help="expand task-level commands into an RV-M1 program",
+        description="Expand task-level commands (pick_up PEG GREEN, put … on …) with the rule "
+        "files into MOVEMASTER RV-M1 primitives, interpreting them in order over the world "
+        f"of a layout. By default the shipped rules are used ({', '.join(DEFAULT_RULESETS)}); "
+        f"--rules FILE… replaces {DEFAULT_RULESETS[-1]} (the part classes and primitives of "
+        f"{' and '.join(BASE_RULESETS)} stay unless --bare is given).",
+    )
+    expand.add_argument(
+        "source",
+        metavar="COMMAND|FILE",
+        help="a command such as '(pick_up peg green)', or a file of commands ('-': stdin)",
+    )
+    expand.add_argument(
+        "--rules", nargs="+", action="extend", default=[], metavar="FILE", help="rule files"
+    )
+    expand.add_argument(
+        "--bare",
+        action="store_true",
+        help=f"do not load {' and '.join(BASE_RULESETS)} before the --rules files",
+    )
+    expand.add_argument(
+        "--world", metavar="LAYOUT_FILE", help="a deflayout file (default: an empty table)"
+    )
+    expand.add_argument("--layout", metavar="NAME", help="which layout of the file to use")
+    expand.add_argument(
+        "--explain", action="store_true", help="print the derivation tree before the program"
+    )
+    expand.add_argument(
+        "--json", action="store_true", help="print program, derivations and final world as JSON"
+    )
+    defaults = ExpansionLimits()
+    expand.add_argument(
+        "--max-depth",
+        type=int,
+        default=defaults.max_depth,
+        help=f"nesting depth limit (default {defaults.max_depth})",
+    )
+    expand.add_argument(
+        "--max-steps",
+        type=int,
+        default=defaults.max_steps,
+        help=f"rule firings per command (default {defaults.max_steps})",
+    )
+    expand.add_argument(
+        "--max-output",
+        type=int,
+        default=defaults.max_output,
+        help=f"primitives per command (default {defaults.max_output})",
+    )
+    expand.set_defaults(handler=_expand)
+
+
+def build_ruleset(rules: list[str], *, bare: bool = False) -> Ruleset:
+    """The ruleset ``vrteach expand`` uses for ``--rules`` (and ``--bare``)."""
+    if not rules:
+        if bare:
+            raise ExpandError("--bare needs --rules FILE…", code="cli/no-rules")
+        return load_ruleset(*shipped_sources(DEFAULT_RULESETS))
+    base = [] if bare else shipped_sources(BASE_RULESETS)
+    return load_ruleset(*base, *(Path(r) for r in rules))
+
+
+def _commands(source: str) -> list[Form]:
+    if source.lstrip().startswith("("):
+        return read(source, "<command>")
+    if source == "-":
+        return read(sys.stdin.read(), "<stdin>")
+    path = Path(source)
+    if not path.is_file():
+        raise ExpandError(
+            f"{source!r} is neither a command (it does not start with '(') nor a file",
+            code="cli/no-file",
+        )
+    return read_file(path)
+
+
+def _layout(args: argparse.Namespace) -> Layout:
+    if args.world is None:
+        if args.layout is not None:
+            raise ExpandError("--layout needs --world LAYOUT_FILE", code="cli/no-world")
+        return Layout("empty", ())
+    return load_layout(args.world, args.layout)
+
+
+def _expand(args: argparse.Namespace) -> int:
+    limits = ExpansionLimits(
+        max_depth=args.max_depth, max_steps=args.max_steps, max_output=args.max_output
+    )
+    ruleset = build_ruleset(args.rules, bare=args.bare)
+    world = World.from_layout(_layout(args), ruleset)
+    commands = _commands(args.source)
+    expansion = Engine(ruleset, limits).expand(commands, world)
+    if args.json:
+        sys.stdout.write(json.dumps(expansion.to_json(), indent=2, sort_keys=True) + "\n")
+        return 0
+    if args.explain:
+        sys.stdout.write(expansion.explain())
+    sys.stdout.write(expansion.program.to_text())
+    return 0
