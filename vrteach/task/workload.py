@@ -4,9 +4,11 @@ A task is a number of *structures* on a grid of sites — towers of blocks,
 bridges (two piers, a lintel across them, sometimes a block pushed under
 the lintel), rings onto a standing pole, a peg into a standing hole — built
 from parts that start in a supply area in front. The operator's order
-interleaves the structures at random and, with ``shuffle``, swaps some
-neighbouring operations, so replanning has something to do. Every task is
-feasible for a vertical-approach robot in some order.
+interleaves the structures at random, each built the way a person builds it
+in the virtual workspace — bottom up, and the block under a bridge's lintel
+slid in *after* the lintel (with probability ``under``), which a
+vertical-approach robot cannot do, so replanning has something to do. Every
+task is feasible for such a robot in some order.
 """
 
 from __future__ import annotations
@@ -90,7 +92,7 @@ def _into(p: PartSpec, q: PartSpec) -> List:
     return List(tuple(_sym("put", p.kind, p.color, "into", q.kind, q.color)))
 
 
-def random_workload(seed: int, n_ops: int, *, shuffle: float = 0.1) -> Workload:
+def random_workload(seed: int, n_ops: int, *, under: float = 0.6) -> Workload:
     """A feasible random task of about ``n_ops`` operations (exactly ``n_ops`` when ≥ 4)."""
     rng = np.random.default_rng(seed)
     b = _Builder(rng)
@@ -117,7 +119,7 @@ def random_workload(seed: int, n_ops: int, *, shuffle: float = 0.1) -> Workload:
             lintel = b.supply("beam", (160.0, 40.0, 30.0))
             ops += [[_pick(a), _on_table(a, sx - 60, sy)], [_pick(c), _on_table(c, sx + 60, sy)]]
             ops.append([_pick(lintel), _on(lintel, a, c)])
-            if remaining >= 4 and rng.random() < 0.6:
+            if remaining >= 4 and rng.random() < under:
                 d = b.supply("block", (40.0, 40.0, 40.0))
                 ops.append([_pick(d), _on_table(d, sx, sy)])  # under the lintel, taught last
         elif kind == 2:
@@ -140,9 +142,6 @@ def random_workload(seed: int, n_ops: int, *, shuffle: float = 0.1) -> Workload:
         order.append(queues[k].pop(0))
         if not queues[k]:
             queues.pop(k)
-    for i in range(len(order) - 1):
-        if rng.random() < shuffle:
-            order[i], order[i + 1] = order[i + 1], order[i]
     commands: list[Form] = [f for pair in order for f in pair]
     layout = Layout("random-stacking", tuple(b.parts), table_size=(7000.0, 7000.0))
     return Workload(layout, commands)
