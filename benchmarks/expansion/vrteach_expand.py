@@ -3,8 +3,9 @@
 ``rules.vrl`` (next to this module) holds the part classes, primitives and
 rules; the world is a :class:`~vrteach.world.layout.Layout` of the workload's
 parts. ``load`` reads the command texts into forms; ``expand`` runs
-:meth:`vrteach.rules.Engine.expand` over them and reads the program's
-primitives back as command lines. The firing count is the engine's own.
+:meth:`vrteach.rules.Engine.expand` over them and reads the primitives back
+as command lines (:meth:`~vrteach.rules.Expansion.lines`, the engine's own
+way to the program text). The firing count is the engine's own.
 """
 
 from __future__ import annotations
@@ -53,4 +54,4 @@ class VrteachExpansion:
     def expand(self) -> tuple[list[str], int]:
         """Expand every command; the primitive lines in program order and the firing count."""
         expansion = self.engine.expand(self.commands, self.world)
-        return [p.command() for p in expansion.program.primitives], expansion.firings
+        return expansion.lines(), expansion.firings
