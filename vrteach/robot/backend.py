@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import replace
-from typing import Any
+from typing import Any, Protocol
 from urllib.parse import parse_qsl, unquote, urlsplit
 
 from vrteach.robot.commands import Command
@@ -31,6 +31,29 @@ from vrteach.robot.movemaster.ptyserver import PtyServer
 from vrteach.robot.movemaster.simulator import Controller, Fault, SimConfig
 from vrteach.robot.sensor import ForceSensor, Reading, SimulatedSensor
 from vrteach.world.layout import Layout, load_layout
+
+
+class Backend(Protocol):
+    """What the executor needs from a connected robot (:class:`Robot` is the one in use;
+    a plug-in backend may return another object of this shape from its factory)."""
+
+    url: str
+    sensor: ForceSensor | None
+
+    def execute(self, command: Command, *, timeout: float | None = None) -> Exchange:
+        """Send one command and read its reply and ``ER``."""
+
+    def where(self) -> Pose:
+        """The current pose by ``WH``."""
+
+    def read_force(self) -> Reading | None:
+        """A force-torque reading, or ``None`` without a sensor."""
+
+    def scene_json(self) -> dict[str, Any] | None:
+        """The simulated parts' state, or ``None``."""
+
+    def close(self) -> None:
+        """Release the connection."""
 
 
 class Robot:
@@ -248,10 +271,3 @@ def _open_sim(url: str, options: dict[str, Any]) -> Robot:
 register_backend("movemaster", _open_serial)
 register_backend("movemaster+sim", _open_pty_sim)
 register_backend("sim", _open_sim)
-
-
-def where_and_execute(robot: Robot, text: str) -> Exchange:
-    """Parse ``text`` and execute it (a convenience for the console)."""
-    from vrteach.robot.commands import parse_command
-
-    return robot.execute(parse_command(text))
