@@ -1,0 +1,162 @@
+"""``vrteach recognise`` and ``vrteach simulate-demo``: the teaching environment."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from vrteach.teach.automaton import automaton_names
+from vrteach.teach.errors import AutomatonError, TeachError
+from vrteach.teach.glove import Limits, read_glove
+from vrteach.teach.operator import OperatorParams, Script, load_script, simulate
+from vrteach.teach.recogniser import recogniser_names
+from vrteach.teach.session import CASES, load_case, recognise
+from vrteach.world.layout import Layout, LayoutError, load_layout
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``vrteach recognise`` and ``vrteach simulate-demo``."""
+    rec = sub.add_parser(
+        "recognise",
+        help="recognise a glove demonstration as task-level commands",
+        description="Read a vrteach-glove/1 stream, classify hand shapes into close/open/"
+        "moving events and run the task automaton over the teaching layout; print the "
+        "recognised commands, one per line. Exits 1 when the stream is malformed or ends "
+        "outside a final state of the automaton.",
+    )
+    rec.add_argument("demo", metavar="DEMO.glove.jsonl", help="the glove stream")
+    rec.add_argument(
+        "--layout",
+        required=True,
+        metavar="FILE",
+        help=f"the teaching layout: a .vrl file or a shipped case ({', '.join(CASES)})",
+    )
+    rec.add_argument("--layout-name", metavar="NAME", help="which layout, when FILE has several")
+    rec.add_argument(
+        "--automaton",
+        default="pick-and-place",
+        metavar="NAME",
+        help=f"task automaton: {', '.join(automaton_names())} or a .vrl file "
+        "(default pick-and-place)",
+    )
+    rec.add_argument(
+        "--recogniser",
+        default="threshold",
+        choices=recogniser_names(),
+        help="hand-shape recogniser (default threshold)",
+    )
+    rec.add_argument("--storyboard", metavar="OUT.png", help="also write the storyboard PNG")
+    rec.add_argument("--json", action="store_true", help="print a JSON report")
+    rec.add_argument(
+        "--drop-bad-lines",
+        action="store_true",
+        help="drop malformed sample lines (and count them) instead of stopping at the first",
+    )
+    rec.add_argument(
+        "--max-gap",
+        type=float,
+        default=Limits().max_gap,
+        metavar="S",
+        help=f"longest allowed gap between samples in seconds (default {Limits().max_gap})",
+    )
+    rec.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="exit 0 even when the stream ends outside a final state",
+    )
+    rec.set_defaults(handler=_recognise)
+
+    sim = sub.add_parser(
+        "simulate-demo",
+        help="generate a glove stream of a scripted operator performing a task",
+        description="Perform a task script (a (defscript …) form or a file of commands, or a "
+        "shipped case name) over a teaching layout and write the glove stream the scripted "
+        "operator produces: minimum-jerk reaches, grasp profiles, tremor and sensor noise, "
+        "hesitations and re-grasps, all drawn from --seed.",
+    )
+    sim.add_argument(
+        "script", metavar="SCRIPT", help=f"a script file or a case ({', '.join(CASES)})"
+    )
+    sim.add_argument(
+        "--layout", metavar="FILE", help="the teaching layout (default: the one in SCRIPT)"
+    )
+    sim.add_argument("--layout-name", metavar="NAME", help="which layout, when FILE has several")
+    sim.add_argument("-o", "--output", required=True, metavar="DEMO.glove.jsonl")
+    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    defaults = OperatorParams()
+    sim.add_argument(
+        "--noise", type=float, default=defaults.noise_mm, metavar="MM", help="position noise σ"
+    )
+    sim.add_argument(
+        "--tremor", type=float, default=defaults.tremor_mm, metavar="MM", help="tremor amplitude"
+    )
+    sim.add_argument("--speed", type=float, default=defaults.speed, help="speed factor")
+    sim.add_argument("--rate", type=float, default=defaults.rate_hz, metavar="HZ")
+    sim.set_defaults(handler=_simulate)
+
+
+def _layout(spec: str, name: str | None) -> Layout:
+    if spec.lower() in CASES and not Path(spec).exists():
+        return load_case(spec).layout
+    return load_layout(spec, name)
+
+
+def _script_layout(path: str, name: str | None, script: Script) -> Layout:
+    if name is None:
+        try:
+            return load_layout(path)
+        except LayoutError as exc:
+            if exc.code != "layout/ambiguous" or script.layout is None:
+                raise
+            name = script.layout
+    return load_layout(path, name)
+
+
+def _recognise(args: argparse.Namespace) -> int:
+    layout = _layout(args.layout, args.layout_name)
+    stream = read_glove(
+        args.demo,
+        policy="drop" if args.drop_bad_lines else "raise",
+        limits=Limits(max_gap=args.max_gap),
+    )
+    if len(stream) == 0:
+        raise TeachError(f"{args.demo}: the stream has no samples", code="teach/empty")
+    result = recognise(stream, layout, args.automaton, args.recogniser)
+    if args.storyboard:
+        result.storyboard(args.storyboard)
+    if args.json:
+        report = result.to_json()
+        report["dropped"] = stream.dropped
+        report["issues"] = [i.to_json() for i in stream.issues]
+        print(json.dumps(report, indent=2))
+    else:
+        for line in result.texts():
+            print(line)
+        if stream.dropped:
+            print(f"note: dropped {stream.dropped} malformed line(s)", file=sys.stderr)
+    if result.problem is not None and not args.allow_incomplete:
+        raise AutomatonError(f"{args.demo}: {result.problem}", code="automaton/incomplete")
+    return 0
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    script: Script
+    if args.script.lower() in CASES and not Path(args.script).exists():
+        case = load_case(args.script)
+        script = case.script
+        layout = _layout(args.layout, args.layout_name) if args.layout else case.layout
+    else:
+        script = load_script(args.script)
+        layout = _script_layout(args.layout or args.script, args.layout_name, script)
+    params = OperatorParams(
+        rate_hz=args.rate, noise_mm=args.noise, tremor_mm=args.tremor, speed=args.speed
+    )
+    stream = simulate(script, layout, args.seed, params)
+    stream.write(args.output)
+    print(
+        f"wrote {len(stream)} samples ({stream.duration:.2f} s at {args.rate:g} Hz) of "
+        f"{script.name} over {layout.name} to {args.output}"
+    )
+    return 0
