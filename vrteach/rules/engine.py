@@ -443,7 +443,10 @@ class Engine:
             (f"candidate rule {r.name}: {why}", r.span) for r, why, _ in reasons
         ]
         if reasons:
-            best = max(reasons, key=lambda t: t[2])  # the first in choice order among ties
+            # Most elements matched, then the length that fits best, then choice order.
+            best = min(
+                reasons, key=lambda t: (-t[2], _length_gap(t[0], len(items)), reasons.index(t))
+            )
             hint = f"the closest rule is {best[0].name} ({best[0].location}): {best[1]}"
         else:
             close = difflib.get_close_matches(key, self.ruleset.heads(), n=1)
@@ -529,6 +532,12 @@ class Engine:
             hint=f"the last rules were {' → '.join(names)}; if this nesting is meant, "
             "raise the limit",
         )
+
+
+def _length_gap(rule: Rule, n: int) -> int:
+    # Commands name parts with two words, so a pattern's longest form is its usual one.
+    low, high = rule.pattern.min_len, rule.pattern.max_len
+    return low - n if n < low else abs(high - n) if high < 1 << 30 else 0
 
 
 def _head(items: tuple[Value, ...]) -> str:

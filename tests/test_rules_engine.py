@@ -1,0 +1,371 @@
+"""The rewriting engine: rule choice, splicing, derivations, modes, effects, limits and errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from rules_cases import expand, world
+
+from vrteach.lang.errors import UserError
+from vrteach.lang.forms import Float, List, Symbol
+from vrteach.lang.reader import read
+from vrteach.resources import ruleset_path
+from vrteach.rules import (
+    Engine,
+    ExpansionLimitError,
+    ExpansionLimits,
+    NoRuleError,
+    PrimitiveError,
+    RuleError,
+    load_ruleset,
+)
+from vrteach.rules.program import Mode
+from vrteach.world.layout import read_layouts
+from vrteach.world.state import World, WorldError
+
+PRIMS = ("movemaster.vrl", ruleset_path("movemaster.vrl").read_text())
+CLASSES = (
+    "classes.vrl",
+    "(defclass part (object)) (defclass peg (part)) (defclass pole (part))"
+    " (defclass ring (part))",
+)
+LAYOUT = read_layouts(
+    "(deflayout t (part peg green (position 10 200 0) (size 20 20 60))"
+    " (part pole red (position -20 300 0) (size 20 20 120))"
+    " (part ring blue (position 0 250 0) (size 50 50 10)))"
+)[0]
+
+
+def make(text: str, name: str = "test.vrl") -> tuple[Engine, World]:
+    rs = load_ruleset(CLASSES, PRIMS, (name, text))
+    return Engine(rs), World.from_layout(LAYOUT, rs)
+
+
+def run(text: str, *commands: str) -> list[str]:
+    engine, w = make(text)
+    return [p.to_line() for p in engine.expand(commands, w).program]
+
+
+def error(text: str, *commands: str, limits: ExpansionLimits | None = None) -> UserError:
+    rs = load_ruleset(CLASSES, PRIMS, ("test.vrl", text))
+    engine = Engine(rs, limits)
+    with pytest.raises(UserError) as info:
+        engine.expand([read(c, "<cmd>")[0] for c in commands], World.from_layout(LAYOUT, rs))
+    return info.value
+
+
+# --- matching, choice and splicing ---------------------------------------------------
+
+
+def test_class_word_binds_the_part_object_and_splices_a_vector() -> None:
+    rules = "(defrule m (pattern (move_to pole ?A)) (where (setq ?X [?A position])) (into (DW ?X)))"
+    assert run(rules, "(move_to pole red)") == ["DW -20.0,300.0,0.0"]
+
+
+def test_class_word_matches_subclasses_but_not_other_classes() -> None:
+    rules = "(defrule m (pattern (visit part ?A)) (into (DW [?A position])))"
+    assert run(rules, "(visit peg green)", "(visit POLE RED)") == ["DW 10.0,200.0,0.0", "DW -20.0,300.0,0.0"]
+    err = error("(defrule m (pattern (visit pole ?A)) (into (GO)))", "(visit peg green)")
+    assert err.context[0][0] == "candidate rule m: peg green is a peg, the pattern wants a pole"
+
+
+def test_most_specific_rule_first_then_file_order() -> None:
+    rules = """
+    (defrule any (pattern (visit part ?A)) (into (TI 1)))
+    (defrule pole (pattern (visit pole ?A)) (into (TI 2)))
+    (defrule seg (pattern (visit $?rest)) (into (TI 3)))
+    (defrule lit (pattern (visit pole red)) (into (TI 4)))
+    (defrule any2 (pattern (visit part ?A)) (into (TI 5)))
+    """
+    assert run(rules, "(visit pole red)", "(visit peg green)", "(visit 1 2 3)") == ["TI 4", "TI 1", "TI 3"]
+    engine, _ = make(rules)
+    assert [r.name for r in engine.ruleset.rules_for("visit")] == ["lit", "pole", "any", "any2", "seg"]
+
+
+def test_where_guard_false_falls_through_to_the_next_rule() -> None:
+    rules = """
+    (defrule big (pattern (wait ?n)) (where (> ?n 100)) (into (TI 255)))
+    (defrule small (pattern (wait ?n)) (into (TI ?n)))
+    """
+    assert run(rules, "(wait 500)", "(wait 7)") == ["TI 255", "TI 7"]
+
+
+def test_segment_variables_match_and_splice() -> None:
+    rules = """
+    (defrule seq (pattern (seq ?first $?rest)) (into (TI ?first) (seq $?rest)))
+    (defrule done (pattern (seq)) (into))
+    (defrule mid (pattern (around $?a x $?b)) (into (seq $?b $?a)))
+    """
+    assert run(rules, "(seq 1 2 3)") == ["TI 1", "TI 2", "TI 3"]
+    assert run(rules, "(around 1 2 x 3)") == ["TI 3", "TI 1", "TI 2"]
+
+
+def test_repeated_variable_must_be_equal() -> None:
+    rules = """
+    (defrule same (pattern (pair ?x ?x)) (into (TI 1)))
+    (defrule diff (pattern (pair ?x ?y)) (into (TI 2)))
+    """
+    assert run(rules, "(pair 3 3)", "(pair 3 3.0)", "(pair 3 4)") == ["TI 1", "TI 1", "TI 2"]
+
+
+def test_literals_match_case_insensitively_and_keep_spelling() -> None:
+    rules = "(defrule t (pattern (put part ?A ON TABLE at ?x ?y)) (into (DW ?x ?y 0.0)))"
+    assert run(rules, "(PUT peg green on table AT 1.25 2)") == ["DW 1.2,2.0,0.0"]
+
+
+def test_one_word_part_table_is_a_part() -> None:
+    rules = """
+    (defclass table (part))
+    (defrule t (pattern (on table ?T)) (into (DW 0.0 0.0 [?T top])))
+    """
+    assert run(rules, "(on TABLE)") == ["DW 0.0,0.0,0.0"]
+
+
+def test_send_in_into_and_numbers_rounded_half_even_to_resolution() -> None:
+    rules = """
+    (defrule a (pattern (a ?x)) (into (DW ?x [?x-part width] 0.0)))
+    (defrule r (pattern (r)) (into (DW 0.25 0.35 -0.04)))
+    """
+    assert run(rules, "(r)") == ["DW 0.2,0.3,-0.0"]
+
+
+def test_command_that_is_a_primitive_is_checked_too() -> None:
+    assert run("", "(GO)", "(sp 5 h)") == ["GO", "SP 5,H"]
+    err = error("", "(SP 10)")
+    assert str(err) == (
+        "<cmd>:1:1: the command produced an invalid SP: SP argument speed = 10 is out of range 0..9"
+    )
+
+
+# --- derivations -----------------------------------------------------------------------
+
+
+TREE_RULES = """
+(defrule top (pattern (top part ?A)) (into (mid ?A) (GC)))
+(defrule mid (pattern (mid part ?A)) (into (DW [?A position])))
+"""
+
+
+def test_derivation_tree_text_and_json() -> None:
+    engine, w = make(TREE_RULES)
+    exp = engine.expand(["(top peg green)"], w)
+    assert exp.explain() == (
+        "(top peg green)  <= top  ?A=peg green  test.vrl:2:1\n"
+        "  (mid peg green)  <= mid  ?A=peg green  test.vrl:3:1\n"
+        "    DW 10.0,200.0,0.0\n"
+        "  GC\n"
+    )
+    tree = exp.derivations[0].to_json()
+    assert tree["rule"] == "top"
+    assert tree["span"] == {"file": "test.vrl", "line": 2, "column": 1, "end_line": 2, "end_column": 59}
+    assert tree["children"][0]["bindings"] == {"A": "peg green"}
+    assert tree["children"][1] == {"primitive": "GC", "mode": None}
+    json.dumps(exp.to_json())  # everything is JSON-ready
+
+
+def test_primitives_carry_origin_and_rule_span() -> None:
+    engine, w = make(TREE_RULES)
+    program = engine.expand(["(top peg green)", "(top pole red)"], w).program
+    assert [p.origin for p in program] == ["1:mid", "1:top", "2:mid", "2:top"]
+    assert program[0].span is not None and program[0].span.location() == "test.vrl:3:44"
+
+
+def test_commands_as_forms_text_or_items() -> None:
+    engine, w = make(TREE_RULES)
+    form = List((Symbol("top"), Symbol("PEG"), Symbol("GREEN")))
+    texts = [engine.expand([c], w).program.to_text() for c in (form, "(top peg green)")]
+    assert texts[0] == texts[1]
+
+
+# --- modes -----------------------------------------------------------------------------
+
+
+MODE_RULES = """
+(defrule outer (pattern (outer)) (into (inner) (free) (DW 1.0 0.0 0.0)) (mode (fz -20 2) (tz -1 1)))
+(defrule inner (pattern (inner)) (into (DW 0.0 0.0 -5.0)))
+(defrule free (pattern (free)) (into (GO)) (mode))
+(defrule own (pattern (own)) (into (outer) (DW 0.0 0.0 1.0)) (mode (fx -5 5)))
+"""
+
+
+def test_mode_is_inherited_and_overridden() -> None:
+    guard = "  @mode fz=-20.0..2.0 tz=-1.0..1.0"
+    assert run(MODE_RULES, "(outer)") == ["DW 0.0,0.0,-5.0" + guard, "GO", "DW 1.0,0.0,0.0" + guard]
+    assert run(MODE_RULES, "(own)")[-1] == "DW 0.0,0.0,1.0  @mode fx=-5.0..5.0"
+    engine, w = make(MODE_RULES)
+    first = engine.expand(["(outer)"], w).program[0]
+    assert first.mode == Mode.of({"fz": (-20.0, 2.0), "tz": (-1.0, 1.0)})
+    assert first.mode is not None and first.mode.rule == "outer"
+
+
+# --- effects ---------------------------------------------------------------------------
+
+
+EFFECT_RULES = """
+(defrule pick (pattern (pick part ?A)) (into (GC)) (effect (hold ?A)))
+(defrule put (pattern (put part ?A on part ?B)) (into (GO)) (effect (rest ?A on ?B)))
+(defrule where (pattern (where part ?A)) (into (DW [?A position])))
+"""
+
+
+def test_effects_update_the_world_for_the_next_command() -> None:
+    out = run(EFFECT_RULES, "(pick ring blue)", "(put ring blue on pole red)", "(where ring blue)")
+    assert out == ["GC", "GO", "DW -20.0,300.0,120.0"]
+
+
+def test_expand_copies_the_world_unless_in_place() -> None:
+    engine, w = make(EFFECT_RULES)
+    exp = engine.expand(["(pick ring blue)"], w)
+    assert w.held is None and exp.world.held is exp.world.part("ring", "blue")
+    engine.expand(["(pick ring blue)"], w, in_place=True)
+    assert w.held is w.part("ring", "blue")
+
+
+def test_effect_error_names_the_effect_and_the_expansion() -> None:
+    err = error(EFFECT_RULES, "(put ring blue on pole red)")
+    assert isinstance(err, WorldError) and err.code == "world/not-held"
+    assert err.render() == (
+        "test.vrl:3:69: cannot put ring blue: nothing is held\n"
+        "    (defrule put (pattern (put part ?A on part ?B)) (into (GO)) (effect (rest ?A on ?B)))\n"
+        "                                                                        ^~~~~~~~~~~~~~~\n"
+        "  in expanding (put ring blue on pole red) by rule put at <cmd>:1:1\n"
+        "hint: pick up ring blue first"
+    )
+
+
+# --- errors ----------------------------------------------------------------------------
+
+
+def test_no_rule_matches_lists_candidates_and_suggests_the_closest() -> None:
+    rules = """
+    (defrule to_pole (pattern (put ring ?A on pole ?B)) (into (GO)))
+    (defrule to_part (pattern (put part ?A on part ?B)) (into (GO)))
+    """
+    err = error(rules, "(put ring blue on pole purple)")
+    assert isinstance(err, NoRuleError)
+    assert err.code == "rule/no-match"
+    assert err.render() == (
+        "<cmd>:1:1: no rule matches (put ring blue on pole purple)\n"
+        "    (put ring blue on pole purple)\n"
+        "    ^~~~~~~~~~~~~~~~~~~~~~~~~~~~~~\n"
+        "  in candidate rule to_pole: no part 'pole purple' in the world (the pattern wants a"
+        " pole) at test.vrl:2:5\n"
+        "  in candidate rule to_part: no part 'pole purple' in the world (the pattern wants a"
+        " part) at test.vrl:3:5\n"
+        "hint: the closest rule is to_pole (test.vrl:2:5): no part 'pole purple' in the world"
+        " (the pattern wants a pole)"
+    )
+    assert err.candidates == [  # type: ignore[attr-defined]
+        ("to_pole", "no part 'pole purple' in the world (the pattern wants a pole)"),
+        ("to_part", "no part 'pole purple' in the world (the pattern wants a part)"),
+    ]
+
+
+def test_no_rule_inside_an_expansion_points_at_the_into_template() -> None:
+    err = error("(defrule a (pattern (a)) (into (approch)))\n(defrule b (pattern (approach)) (into))", "(a)")
+    assert err.render() == (
+        "test.vrl:1:32: no rule matches (approch)\n"
+        "    (defrule a (pattern (a)) (into (approch)))\n"
+        "                                   ^~~~~~~~~\n"
+        "  in expanding (a) by rule a at <cmd>:1:1\n"
+        "hint: did you mean 'approach'?"
+    )
+
+
+def test_where_guard_reason_in_no_match() -> None:
+    err = error("(defrule w (pattern (w ?x)) (where (> ?x 10)) (into (GO)))", "(w 5)")
+    assert err.context[0][0] == "candidate rule w: its where expression 1 (> ?x 10) is false"
+
+
+def test_primitive_out_of_range_names_rule_command_argument_and_range() -> None:
+    err = error("(defrule far (pattern (far ?x)) (into (MP ?x 0.0 0.0 -90.0 0.0)))", "(far 1000.06)")
+    assert isinstance(err, PrimitiveError) and err.code == "rule/primitive-range"
+    assert err.render() == (
+        "test.vrl:1:39: rule far produced an invalid MP: MP argument x = 1000.1 is out of range"
+        " -1000..1000 mm\n"
+        "    (defrule far (pattern (far ?x)) (into (MP ?x 0.0 0.0 -90.0 0.0)))\n"
+        "                                          ^~~~~~~~~~~~~~~~~~~~~~~~~\n"
+        "  in expanding (far 1000.06) by rule far at <cmd>:1:1\n"
+        "hint: MP takes x (mm, -1000..1000), y (mm, -1000..1000), z (mm, -1000..1000), pitch"
+        " (deg, -90..90), roll (deg, -180..180)"
+    )
+    # 1000.04 rounds to 1000.0, which is in range.
+    assert run("(defrule far (pattern (far ?x)) (into (DW ?x 0.0 0.0)))", "(far 1000.04)") == [
+        "DW 1000.0,0.0,0.0"
+    ]
+
+
+@pytest.mark.parametrize(
+    ("into", "code", "message"),
+    [
+        ("(MP 1.0 2.0)", "rule/primitive-arity", "MP takes 5 arguments (MP x,y,z,pitch,roll), got 2"),
+        ('(DW "a" 0.0 0.0)', "rule/primitive-type", 'DW argument dx must be a number, not a string ("a")'),
+        ("(SP 5 X)", "rule/primitive-type", "SP argument accel must be one of H, L, not a symbol (X)"),
+        ("(SP 2.5)", "rule/primitive-type", "SP argument speed must be an integer, not a float (2.5)"),
+        ("(DW [?p-less width] 0.0 0.0)", "eval/unbound", "unbound variable ?p-less"),
+    ],
+)
+def test_primitive_argument_errors(into: str, code: str, message: str) -> None:
+    err = error(f"(defrule p (pattern (p)) (into {into}))", "(p)")
+    assert err.code == code
+    assert message in err.message
+
+
+def test_unbound_variable_in_into() -> None:
+    err = error("(defrule u (pattern (u)) (into (goto ?nope)))", "(u)")
+    assert str(err) == "test.vrl:1:38: rule u: ?nope has no value"
+    assert err.code == "rule/unbound"
+
+
+def test_cycle_is_reported_with_its_path() -> None:
+    rules = """
+    (defrule move_to (pattern (move_to part ?A)) (into (approach ?A)))
+    (defrule approach (pattern (approach part ?A)) (into (move_to ?A)))
+    """
+    err = error(rules, "(move_to peg green)")
+    assert isinstance(err, ExpansionLimitError) and err.code == "rule/cycle"
+    assert str(err) == "test.vrl:3:58: rewriting cycle: move_to → approach → move_to"
+    assert [c[0] for c in err.context] == [
+        "(move_to peg green) by rule move_to",
+        "(approach peg green) by rule approach",
+    ]
+
+
+def test_depth_steps_and_output_limits() -> None:
+    deep = "(defrule grow (pattern (grow $?n)) (into (grow 1 $?n)))"
+    err = error(deep, "(grow)", limits=ExpansionLimits(max_depth=5))
+    assert err.code == "rule/depth"
+    assert str(err) == "test.vrl:1:42: expansion nested deeper than 5 levels (ExpansionLimits.max_depth)"
+    wide = "(defrule w (pattern (w ?n)) (where (> ?n 0)) (into (w (- ?n 1)) (w (- ?n 1)) (GO)))"
+    wide += "\n(defrule w0 (pattern (w 0)) (into))"
+    err = error(wide.replace("(- ?n 1)", "0"), "(w 1)", limits=ExpansionLimits(max_steps=2))
+    assert err.code == "rule/steps"
+    assert "more than 2 rule firings" in err.message
+    err = error("(defrule o (pattern (o)) (into (GO) (GO) (GO)))", "(o)", limits=ExpansionLimits(max_output=2))
+    assert err.code == "rule/output"
+    assert str(err) == "<cmd>:1:1: one command produced more than 2 primitives (ExpansionLimits.max_output)"
+
+
+def test_bad_commands() -> None:
+    engine, w = make("")
+    with pytest.raises(RuleError, match="a command is a list whose head is a symbol"):
+        engine.expand([Float(1.0)], w)
+    with pytest.raises(RuleError, match="a command holds symbols, numbers, strings and lists, not [?]x"):
+        engine.expand(["(goto ?x)"], w)
+
+
+def test_limits_must_be_positive() -> None:
+    with pytest.raises(RuleError, match="max_depth must be a positive integer"):
+        ExpansionLimits(max_depth=0)
+
+
+def test_lines_fast_path_equals_program_text() -> None:
+    exp = expand("(pick_up peg green) (put peg green into hole red)")
+    assert exp.lines() == [p.command() for p in exp.program]
+    assert len(exp) == len(exp.program)
+    assert exp.firings == 9  # pick_up: 1 + 5 subtasks; put_into_hole, place, release
+
+
+def test_world_of_shipped_rules() -> None:
+    assert world().part("pole", "green").cls.name == "pole"
