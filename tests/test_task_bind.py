@@ -7,25 +7,28 @@ import pytest
 from vrteach.lang.forms import Form, List
 from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read, read_file
+from vrteach.resources import data_dir
 from vrteach.task import BindError, bind, locate, render_cell, replan
 from vrteach.world.layout import Layout, PartSpec, load_layout, read_layouts
+
+LAYOUTS = data_dir("rulesets") / "layouts"
 
 CASES = ["peg-in-hole", "rings-on-pole", "block-on-blocks", "bridge"]
 
 
 def _script(case: str) -> list[Form]:
-    forms = read_file(f"rulesets/layouts/{case}-teach.vrl")
+    forms = read_file(LAYOUTS / f"{case}-teach.vrl")
     script = next(f for f in forms if isinstance(f, List) and f.head_key == "defscript")
     return [f for f in script.items[2:] if isinstance(f, List) and f.head_key in ("pick_up", "put")]
 
 
 def _teach(case: str) -> Layout:
-    return load_layout(f"rulesets/layouts/{case}-teach.vrl", f"{case}-teach")
+    return load_layout(LAYOUTS / f"{case}-teach.vrl", f"{case}-teach")
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_each_case_binds_to_its_located_task_cell(case: str) -> None:
-    task = load_layout(f"rulesets/layouts/{case}-task.vrl")
+    task = load_layout(LAYOUTS / f"{case}-task.vrl")
     rendered = render_cell(task, seed=7)
     located = locate(rendered.image, rendered.calibration, task, depth=rendered.depth).layout
     binding = bind(_script(case), _teach(case), located)
@@ -42,7 +45,7 @@ def test_each_case_binds_to_its_located_task_cell(case: str) -> None:
 
 
 def test_bridge_placements_are_carried_over() -> None:
-    task = load_layout("rulesets/layouts/bridge-task.vrl")
+    task = load_layout(LAYOUTS / "bridge-task.vrl")
     binding = bind(_script("bridge"), _teach("bridge"), task)
     assert [p.describe() for p in binding.placements] == [
         "op1: BLOCK BLUE taught at (-60.0, 300.0) goes to (-60.0, 300.0) at the same table "

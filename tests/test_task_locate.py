@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
+from vrteach.resources import data_dir
 from vrteach.task import (
     CameraSpec,
     LocateError,
@@ -15,9 +18,11 @@ from vrteach.task import (
     locate,
     render_cell,
 )
-from vrteach.task.camera import random_camera, random_layout
+from vrteach.task.camera import Rendered, random_camera, random_layout
 from vrteach.task.palette import ColorRange
 from vrteach.world.layout import Layout, PartSpec, load_layout, read_layouts
+
+LAYOUTS = data_dir("rulesets") / "layouts"
 
 CASES = ["peg-in-hole", "rings-on-pole", "block-on-blocks", "bridge"]
 
@@ -38,7 +43,7 @@ def _errors(found: Layout, truth: Layout) -> list[float]:
 
 
 def test_render_is_deterministic_per_seed() -> None:
-    lay = load_layout("rulesets/layouts/bridge-task.vrl")
+    lay = load_layout(LAYOUTS / "bridge-task.vrl")
     a, b, c = render_cell(lay, seed=4), render_cell(lay, seed=4), render_cell(lay, seed=5)
     assert a.image.shape == (480, 640, 3) and a.image.dtype == np.uint8
     assert a.depth is not None and a.depth.dtype == np.uint16
@@ -48,7 +53,7 @@ def test_render_is_deterministic_per_seed() -> None:
 
 
 def test_depth_is_camera_z_in_mm() -> None:
-    lay = load_layout("rulesets/layouts/bridge-task.vrl")
+    lay = load_layout(LAYOUTS / "bridge-task.vrl")
     r = render_cell(lay, seed=1)
     top = lay.part("block", "green")
     u, v = np.rint(r.calibration.project([(top.position[0], top.position[1], top.top)])[0])
@@ -60,7 +65,7 @@ def test_depth_is_camera_z_in_mm() -> None:
 @pytest.mark.parametrize("case", CASES)
 @pytest.mark.parametrize("with_depth", [False, True])
 def test_case_cells_are_located_within_target(case: str, with_depth: bool) -> None:
-    lay = load_layout(f"rulesets/layouts/{case}-task.vrl")
+    lay = load_layout(LAYOUTS / f"{case}-task.vrl")
     for seed in (1, 2):
         r = render_cell(lay, seed=seed)
         loc = locate(r.image, r.calibration, lay, depth=r.depth if with_depth else None)
@@ -74,16 +79,23 @@ def test_case_cells_are_located_within_target(case: str, with_depth: bool) -> No
         assert {r.height_from for r in loc.reports} == {"depth" if with_depth else "description"}
 
 
-@pytest.mark.parametrize("with_depth", [False, True])
-def test_random_cells_meet_the_accuracy_targets(with_depth: bool) -> None:
+@functools.cache
+def _random_cells() -> list[tuple[Layout, Rendered]]:
     # Ordinary cell geometry: 700-900 mm up, 20-40° off vertical, 4-12 parts of
     # different kinds, heights (8-130 mm), sizes and yaws, two of a colour at times.
-    errors: list[float] = []
+    out = []
     for seed in range(12):
         rng = np.random.default_rng(seed)
         cam = random_camera(rng)
         lay = random_layout(rng, int(rng.integers(4, 13)), cam)
-        r = render_cell(lay, cam, seed=seed)
+        out.append((lay, render_cell(lay, cam, seed=seed)))
+    return out
+
+
+@pytest.mark.parametrize("with_depth", [False, True])
+def test_random_cells_meet_the_accuracy_targets(with_depth: bool) -> None:
+    errors: list[float] = []
+    for lay, r in _random_cells():
         loc = locate(r.image, r.calibration, lay, depth=r.depth if with_depth else None)
         errors += _errors(loc.layout, lay)
     assert len(errors) > 80
@@ -93,7 +105,7 @@ def test_random_cells_meet_the_accuracy_targets(with_depth: bool) -> None:
 
 def test_height_correction_matters() -> None:
     # The same cell through the table plane only (every part "0 mm high") is far off.
-    lay = load_layout("rulesets/layouts/rings-on-pole-task.vrl")
+    lay = load_layout(LAYOUTS / "rings-on-pole-task.vrl")
     r = render_cell(lay, seed=3)
     flat = lay.with_parts(p.moved(p.position) for p in lay.parts)
     flat = flat.with_parts(
@@ -106,7 +118,7 @@ def test_height_correction_matters() -> None:
 
 
 def test_depth_measures_heights_the_description_gets_wrong() -> None:
-    lay = load_layout("rulesets/layouts/peg-in-hole-task.vrl")
+    lay = load_layout(LAYOUTS / "peg-in-hole-task.vrl")
     r = render_cell(lay, seed=2)
     guess = lay.with_parts(
         PartSpec(p.kind, p.color, p.position, (p.size[0], p.size[1], p.size[2] + 25.0))
@@ -129,7 +141,7 @@ def test_yaw_and_footprint() -> None:
 
 
 def test_location_report_and_json() -> None:
-    lay = load_layout("rulesets/layouts/peg-in-hole-task.vrl")
+    lay = load_layout(LAYOUTS / "peg-in-hole-task.vrl")
     r = render_cell(lay, seed=1)
     loc = locate(r.image, r.calibration, lay, depth=r.depth)
     text = str(loc).splitlines()
@@ -194,7 +206,7 @@ def test_two_parts_of_one_colour_are_told_apart_by_size() -> None:
 
 
 def test_image_size_must_match_calibration() -> None:
-    lay = load_layout("rulesets/layouts/peg-in-hole-task.vrl")
+    lay = load_layout(LAYOUTS / "peg-in-hole-task.vrl")
     r = render_cell(lay, CameraSpec(width=320, height=240, focal=380.0), seed=0)
     with pytest.raises(LocateError) as err:
         locate(r.image, CameraSpec().calibration(), lay)
@@ -213,7 +225,7 @@ def test_palette_json_and_checks() -> None:
 
 
 def test_custom_palette_is_used() -> None:
-    lay = load_layout("rulesets/layouts/peg-in-hole-task.vrl")
+    lay = load_layout(LAYOUTS / "peg-in-hole-task.vrl")
     r = render_cell(lay, seed=0)
     pal = Palette([ColorRange("green", ((35, 80),)), ColorRange("red", ((0, 6), (172, 179)))])
     assert len(locate(r.image, r.calibration, lay, palette=pal).reports) == 2

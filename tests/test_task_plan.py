@@ -12,11 +12,14 @@ from hypothesis import strategies as st
 from vrteach.lang.forms import Form
 from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read
+from vrteach.resources import data_dir
 from vrteach.task import PlanError, build_network, operations, replan, simulate
 from vrteach.task.workload import random_workload
 from vrteach.world.layout import load_layout, read_layouts
 
-BRIDGE = load_layout("rulesets/layouts/bridge-task.vrl")
+LAYOUTS = data_dir("rulesets") / "layouts"
+
+BRIDGE = load_layout(LAYOUTS / "bridge-task.vrl")
 BRIDGE_COMMANDS = read(
     """(pick_up BLOCK BLUE) (put BLOCK BLUE on TABLE at -60.0 300.0)
        (pick_up BLOCK RED) (put BLOCK RED on TABLE at 60.0 300.0)
@@ -67,7 +70,7 @@ def test_a_robot_that_can_push_keeps_the_operators_order() -> None:
 
 
 def test_rings_stack_on_the_pole_in_the_taught_order() -> None:
-    lay = load_layout("rulesets/layouts/rings-on-pole-task.vrl")
+    lay = load_layout(LAYOUTS / "rings-on-pole-task.vrl")
     cmds = read(
         "(pick_up RING BLUE) (put RING BLUE on POLE GREEN) "
         "(pick_up RING RED) (put RING RED on POLE GREEN)"
@@ -84,7 +87,7 @@ def test_rings_stack_on_the_pole_in_the_taught_order() -> None:
 def test_peg_into_hole_and_block_on_blocks_are_kept() -> None:
     peg = replan(
         read("(pick_up PEG GREEN) (put PEG GREEN into HOLE RED)"),
-        load_layout("rulesets/layouts/peg-in-hole-task.vrl"),
+        load_layout(LAYOUTS / "peg-in-hole-task.vrl"),
     )
     assert peg.unchanged
     assert peg.network.versions[peg.network.result[0]].spec.position == pytest.approx(
@@ -92,7 +95,7 @@ def test_peg_into_hole_and_block_on_blocks_are_kept() -> None:
     )
     blocks = replan(
         read("(pick_up BLOCK YELLOW) (put BLOCK YELLOW on BLOCK RED and BLOCK GREEN)"),
-        load_layout("rulesets/layouts/block-on-blocks-task.vrl"),
+        load_layout(LAYOUTS / "block-on-blocks-task.vrl"),
     )
     assert blocks.unchanged
 
