@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import os
 import pstats
 import sys
 from collections.abc import Sequence
@@ -167,11 +168,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     sizes = a.sizes or (QUICK_SIZES if a.quick else SIZES)
     repeat = a.repeat or (QUICK_REPEAT if a.quick else REPEAT)
+    load_before = os.getloadavg()[0]
     results, missing = measure_sizes(sizes, repeat)
     print(table(results))
     print(
         "expand = run to quiescence + read the primitives back as lines in key order; "
-        f"best of {repeat}; outputs checked byte-identical."
+        f"best of {repeat}; outputs checked byte-identical; load average "
+        f"{load_before:.2f} before, {os.getloadavg()[0]:.2f} after."
     )
     for reason in missing:
         print(f"not measured: {reason}", file=sys.stderr)
