@@ -40,6 +40,8 @@ def _check(text: str) -> None:
     fast = _outcome(read_source, text)
     lark = _outcome(read_source_lark, text)
     assert fast == lark
+    # The catch-all means the diagnosis missed a kind of mistake.
+    assert fast[1] != "read/syntax"
 
 
 @_SETTINGS
@@ -59,6 +61,12 @@ def test_near_miss_texts(text: str) -> None:
 @_SETTINGS
 @given(st.text(alphabet=st.sampled_from('()[] ?$"\\;\n.-+1aZ#e_'), max_size=30))
 def test_texts_of_the_syntax_characters(text: str) -> None:
+    _check(text)
+
+
+@_SETTINGS
+@given(st.sampled_from(["", "(", "[a", ":", ":?=", "a:", "?", "$?", "\xa0", '"', "\\"]))
+def test_single_tokens(text: str) -> None:
     _check(text)
 
 

@@ -525,16 +525,17 @@ def _bad_word(source: Source, word: str, start: int, end: int) -> ReadError | No
     for i, ch in enumerate(word):
         if not _SYMBOL.match("a" + ch):
             return _bad_character(source, ch, start + i)
-    return None
+    # Every character may continue a symbol, so the first cannot start one (':').
+    return _bad_character(source, first, start, f"a symbol cannot start with {first!r}")
 
 
-def _bad_character(source: Source, char: str, at: int) -> ReadError:
-    if char.isspace() or not char.isprintable():
+def _bad_character(source: Source, char: str, at: int, hint: str | None = None) -> ReadError:
+    if hint is None and (char.isspace() or not char.isprintable()):
         hint = (
             f"an invisible character (U+{ord(char):04X}) is here; replace it by a plain space "
             "or delete it"
         )
-    else:
+    elif hint is None:
         hint = "symbols use letters, digits and _ + - * / < > = ! % & ^ ~ . | : ?"
     return ReadError(
         f"unexpected character {char!r}",
