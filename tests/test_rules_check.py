@@ -171,7 +171,7 @@ def test_with_default_reports_only_the_users_files(tmp_path: Path) -> None:
     report = check_files([user], with_default=True)
     assert report.files == (str(user),)
     assert [(f.code, Path(f.location()).name) for f in report.findings] == [
-        ("check/unexpandable-head", "mine.vrl:1:52")
+        ("check/unexpandable-head", "mine.vrl:1:57")
     ]
 
 

@@ -180,7 +180,7 @@ class WorldFollowsCommands(RuleBasedStateMachine):
     def start(self, data: st.DataObject) -> None:
         layout = data.draw(layouts(min_parts=2, max_parts=5))
         self.world = World.from_layout(layout, rules())
-        self.on = {p.name: {"table"} for p in layout}
+        self.on = {p.name: set() for p in layout}  # standing on the table as laid out
 
     @precondition(lambda self: self.world is not None)
     @rule(data=st.data())

@@ -86,6 +86,7 @@ __all__ = [
     "check_files",
     "check_ruleset",
     "check_sources",
+    "compile_collecting",
     "could_match",
 ]
 
@@ -677,6 +678,34 @@ def _cycle_path(start: str, members: set[str], graph: dict[str, list[_Edge]]) ->
     return []
 
 
+def _fixed(elements: Iterable[Element]) -> int:
+    """How many elements a pattern has besides its segments."""
+    return sum(1 for e in elements if e.op not in (SEG, SEG_SAME))
+
+
+def _forever(edge: _Edge, following: Rule, rs: Ruleset) -> bool:
+    """Whether this step of a cycle always happens: nothing can stop it or choose another way.
+
+    It may stop when the rule has a guard, when it recurses on a shorter
+    segment (fewer fixed elements in the command it produces than in its
+    pattern), when the next rule may not match the command, or when a rule
+    tried before the next one may match it instead (a base case).
+    """
+    rule, template = edge.rule, edge.template
+    if not _unconditional(rule):
+        return False
+    elements = rule.pattern.elements
+    if any(e.op in (SEG, SEG_SAME) for e in elements):
+        fixed_args = sum(1 for kind, _ in template.args if kind != tpl.SEG)
+        if fixed_args < _fixed(elements):
+            return False
+    if not could_match(following.pattern, template, rs.classes):
+        return False
+    rivals = rs.rules_for(following.head)
+    earlier = rivals[: rivals.index(following)]
+    return not any(could_match(r.pattern, template, rs.classes) for r in earlier)
+
+
 def _cycles(rs: Ruleset) -> Iterator[Finding]:
     graph = _edges(rs)
     first_rule = {head: min(r.index for r in rules) for head, rules in rs.index.items()}
@@ -690,10 +719,7 @@ def _cycles(rs: Ruleset) -> Iterator[Finding]:
             continue
         heads = [path[0].rule.head, *(e.target for e in path)]
         certain = all(
-            not edge.rule.where
-            and not any(e.op in (SEG, SEG_SAME) for e in edge.rule.pattern.elements)
-            and could_match(path[(k + 1) % len(path)].rule.pattern, edge.template, rs.classes)
-            for k, edge in enumerate(path)
+            _forever(edge, path[(k + 1) % len(path)].rule, rs) for k, edge in enumerate(path)
         )
         arrow = " → ".join(heads)
         context = tuple(
