@@ -1,0 +1,114 @@
+"""The world model: look-up, effects (hold, release, rest, insert), copies and output."""
+
+from __future__ import annotations
+
+import pytest
+from rules_cases import world
+
+from vrteach.lang.values import vector
+from vrteach.world.state import WorldError
+
+
+def test_lookup_by_kind_and_colour_and_the_table() -> None:
+    w = world()
+    assert w.lookup("peg", "green") is w.part("PEG", "Green")
+    assert w.lookup("peg", "purple") is None
+    assert w.lookup_single("table") is w.table
+    assert w.table.cls.name == "table" and w.table.send("top") == 0.0
+    with pytest.raises(WorldError, match="the world has no part 'peg purple'"):
+        w.part("peg", "purple")
+
+
+def test_hold_and_rest_on_one_part() -> None:
+    w = world()
+    ring, pole = w.part("ring", "blue"), w.part("pole", "green")
+    w.hold(ring)
+    assert w.held is ring and ring.send("held?") is True
+    w.rest(ring, [pole])
+    assert w.held is None
+    assert ring.position == (0.0, 300.0, 0.0)  # the pole's rest-position: its stack top
+    assert ring.supports == (pole,)
+    assert w.resting_on(pole) == (ring,)
+
+
+def test_rest_on_two_parts_takes_the_midpoint_and_the_highest_top() -> None:
+    w = world()
+    c, a, b = w.part("block", "yellow"), w.part("block", "red"), w.part("block", "green")
+    w.hold(c)
+    w.rest(c, [a, b])
+    assert c.position == (0.0, 350.0, 40.0)
+    assert c.supports == (a, b)
+
+
+def test_rest_at_an_explicit_point_and_insert() -> None:
+    w = world()
+    peg, hole = w.part("peg", "green"), w.part("hole", "red")
+    w.hold(peg)
+    w.insert(peg, hole)
+    assert peg.position == (-100.0, 300.0, 6.0)
+    assert peg.inserted_in is hole and w.inserted_into(hole) == (peg,)
+    w.hold(peg)
+    assert peg.inserted_in is None and peg.supports == ()
+    w.rest(peg, [w.table], vector([1.0, 2.0, 0.0]))
+    assert peg.position == (1.0, 2.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("action", "code", "text"),
+    [
+        ("hold-two", "world/already-holding", "cannot pick up peg green: the gripper already holds ring blue"),
+        ("rest-unheld", "world/not-held", "cannot put peg green: nothing is held"),
+        ("hold-table", "world/not-movable", "the table cannot be picked up"),
+        ("rest-self", "world/self-support", "peg green cannot rest on itself"),
+        ("bad-point", "world/point", "the effect's 'at' point must be a vector (x y z), not an integer (3)"),
+    ],
+)
+def test_effect_errors(action: str, code: str, text: str) -> None:
+    w = world()
+    peg, ring = w.part("peg", "green"), w.part("ring", "blue")
+    with pytest.raises(WorldError) as info:
+        if action == "hold-two":
+            w.hold(ring)
+            w.hold(peg)
+        elif action == "rest-unheld":
+            w.rest(peg, [ring])
+        elif action == "hold-table":
+            w.hold(w.table)
+        elif action == "rest-self":
+            w.hold(peg)
+            w.rest(peg, [peg])
+        else:
+            w.hold(peg)
+            w.rest(peg, [ring], 3)
+    assert info.value.code == code
+    assert info.value.message == text
+
+
+def test_copy_is_independent_and_keeps_relations() -> None:
+    w = world()
+    ring, pole = w.part("ring", "blue"), w.part("pole", "green")
+    w.hold(ring)
+    w.rest(ring, [pole])
+    other = w.copy()
+    other_ring = other.part("ring", "blue")
+    assert other_ring is not ring and other_ring.supports == (other.part("pole", "green"),)
+    other.hold(other_ring)
+    assert w.held is None and ring.supports == (pole,)
+    with pytest.raises(WorldError, match="belongs to another world"):
+        other.hold(ring)
+
+
+def test_text_and_json() -> None:
+    w = world()
+    w.hold(w.part("peg", "green"))
+    w.insert(w.part("peg", "green"), w.part("hole", "red"))
+    assert "  peg green (peg) at -100.0 300.0 6.0 in hole red\n" in w.to_text()
+    data = w.to_json()
+    assert data["held"] is None
+    assert data["parts"][0] == {
+        "name": "peg green",
+        "class": "peg",
+        "position": [-100.0, 300.0, 6.0],
+        "on": ["hole red"],
+        "in": "hole red",
+    }
