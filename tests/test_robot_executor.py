@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from robot_cases import CASES, PEG_LAYOUT, PEG_PROGRAM
 
-from vrteach.robot.check import check_program
+from vrteach.robot.check import CheckConfig, check_program
 from vrteach.robot.errors import JournalError, ProgramRejected
 from vrteach.robot.executor import plan_program, run_program
 from vrteach.robot.journal import read_journal
@@ -153,3 +153,42 @@ def test_truncated_last_line_is_tolerated(tmp_path: Path) -> None:
     assert info.value.message == (
         f"{journal}: not a vrteach robot journal (expected a 'vrteach-robot-journal/1' header)"
     )
+
+
+def test_gc_that_grasps_nothing_and_the_roll_frame() -> None:
+    layout, _ = CASES["blocks"]
+    program = parse_program(
+        """; vrteach program/1
+NT
+GO
+MP 0.0,370.0,80.0,-90.0,0.0
+MS 0.0,370.0,15.0,-90.0,0.0
+GC
+MS 0.0,370.0,100.0,-90.0,0.0
+""",
+        "roll.prog",
+    )
+    # Roll 0 leaves the fingers along the bridge's 160 mm: they cannot close on it.
+    assert check_program(program, layout=layout) == [
+        "line 5: MS 0.0,370.0,15.0,-90.0,0.0: the gripper would cut 5.7 mm into block yellow "
+        "on the way",
+        "line 6: GC: block yellow is 160.0 mm across the fingers, which open 60.0 mm "
+        "(turn the roll?)",
+    ]
+    off_axis = parse_program(
+        """; vrteach program/1
+NT
+GO
+MP 100.0,280.0,60.0,-90.0,0.0
+MS 100.0,280.0,5.0,-90.0,0.0
+GC
+""",
+        "ring.prog",
+    )
+    rings, _ = CASES["rings"]
+    # Off the y axis the fingers turn with the waist (roll relative to the arm plane)...
+    assert check_program(off_axis, layout=rings) == [
+        "line 6: GC: ring blue is 63.9 mm across the fingers, which open 60.0 mm (turn the roll?)"
+    ]
+    # ...unless the controller holds the roll in the base frame.
+    assert check_program(off_axis, layout=rings, config=CheckConfig(roll_frame="table")) == []

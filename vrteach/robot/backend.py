@@ -27,6 +27,7 @@ from vrteach.robot.commands import Command
 from vrteach.robot.errors import BackendError
 from vrteach.robot.kinematics import Pose
 from vrteach.robot.link import Exchange, LineSettings, Link, LoopTransport, SerialTransport
+from vrteach.robot.movemaster.physics import ROLL_FRAMES
 from vrteach.robot.movemaster.ptyserver import PtyServer
 from vrteach.robot.movemaster.simulator import Controller, Fault, SimConfig
 from vrteach.robot.sensor import ForceSensor, Reading, SimulatedSensor
@@ -128,10 +129,20 @@ _TYPES: dict[str, Callable[[str], Any]] = {
     "tool_length": float,
     "stiffness": float,
     "layout": str,
+    "roll": str,
 }
 LINK_OPTIONS = ("timeout", "motion_timeout", "er_retries")
 LINE_OPTIONS = ("baudrate", "bytesize", "parity", "stopbits", "rtscts", "xonxoff")
-SIM_OPTIONS = ("time_scale", "layout", "tool_length", "stiffness", "controller", "faults", "config")
+SIM_OPTIONS = (
+    "roll",
+    "time_scale",
+    "layout",
+    "tool_length",
+    "stiffness",
+    "controller",
+    "faults",
+    "config",
+)
 
 
 def register_backend(scheme: str, factory: Factory) -> None:
@@ -210,6 +221,13 @@ def _controller(options: Mapping[str, Any]) -> Controller:
     config: SimConfig = options.get("config") or SimConfig()
     if "time_scale" in options:
         config = replace(config, time_scale=float(options["time_scale"]))
+    if "roll" in options:
+        if options["roll"] not in ROLL_FRAMES:
+            raise BackendError(
+                f"option roll must be one of {', '.join(ROLL_FRAMES)}, got {options['roll']!r}",
+                code="robot/option",
+            )
+        config = replace(config, roll_frame=options["roll"])
     if "tool_length" in options:
         config = replace(config, arm=config.arm.with_tool(float(options["tool_length"])))
     layout = options.get("layout")

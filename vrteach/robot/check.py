@@ -45,6 +45,8 @@ class CheckConfig:
     scratch_position: int = 629
     """The position a straight program motion (``MS x,y,z,p,r``) is defined in."""
     require_sensor: bool = True
+    roll_frame: str = "arm"
+    """How the clearance model turns the fingers (see :func:`.physics.gripper_yaw`)."""
 
 
 def where(index: int, primitive: Primitive) -> str:
@@ -86,18 +88,18 @@ def straight(start: Pose, end: Pose, step: float) -> Iterator[Pose]:
 
 
 class _Clearance:
-    def __init__(self, layout: Layout, tolerance: float) -> None:
-        self.physics = Physics(layout)
+    def __init__(self, layout: Layout, tolerance: float, roll_frame: str) -> None:
+        self.physics = Physics(layout, roll_frame)
         self.scene: Scene = self.physics.scene
         self.tolerance = tolerance
 
-    def problems(self, pose: Pose, allow: set[str]) -> list[str]:
+    def problems(self, pose: Pose, allow: set[tuple[str, str]]) -> list[str]:
         self.physics.move(pose)
         out = []
         held = self.scene.holding
         held_name = self.scene.parts[held].name if held else None
         for c in self.scene.collisions():
-            if c.depth <= self.tolerance or c.b in allow or c.a in allow:
+            if c.depth <= self.tolerance or (c.a, c.b) in allow:
                 continue
             if held_name is not None and c.a == held_name and self._fits(held_name, c.b):
                 continue
@@ -121,17 +123,38 @@ class _Clearance:
         pole = max(o.spec.size[0], o.spec.size[1])
         return bool(inner and pole < inner[0] and dist <= (inner[0] - pole) / 2.0 + 0.5)
 
-    def contact_names(self, next_hand: str | None) -> set[str]:
+    def contacts(self, next_hand: str | None, target: Pose) -> set[tuple[str, str]]:
+        """The (mover, part) contacts intended at ``target``: the fingers at the part the
+        next GC grasps there, the held part on what the next GO puts it on."""
+        self.physics.move(target)
+        out: set[tuple[str, str]] = set()
         if next_hand == "GC":
             found = self.scene.graspable()
-            return {self.scene.parts[found].name} if found else set()
-        if next_hand == "GO" and self.scene.holding is not None:
+            if found:
+                out.add(("gripper", self.scene.parts[found].name))
+        elif next_hand == "GO" and self.scene.holding is not None:
+            held = self.scene.parts[self.scene.holding].name
             support = self.scene.predict_release()
-            keys = set(support.resting_on) | set(support.targets)
             if support.kind is SupportKind.TABLE:
-                return {"table"}
-            return {self.scene.parts[k].name for k in keys if k in self.scene.parts}
-        return set()
+                out.add((held, "table"))
+            for k in set(support.resting_on) | set(support.targets):
+                if k in self.scene.parts:
+                    out.add((held, self.scene.parts[k].name))
+        return out
+
+    def grasp_problem(self) -> str | None:
+        """Why a GC here would close on nothing, or None when it grasps a part."""
+        if self.scene.holding is not None or self.scene.graspable() is not None:
+            return None
+        near = self.scene.near(self.scene.gripper.position, self.scene.config.grasp_distance)
+        if near:
+            st = self.scene.parts[near[0]]
+            across = self.scene._extent(st)
+            return (
+                f"{st.name} is {across:.1f} mm across the fingers, which open "
+                f"{self.scene.gripper.spec.opening:.1f} mm (turn the roll?)"
+            )
+        return "no part between the fingers to grasp"
 
     def hand(self, name: str) -> None:
         if name == "GC":
@@ -178,7 +201,9 @@ def check_program(
     config = config or CheckConfig()
     model = tracker.copy() if tracker is not None else Tracker()
     clearance = (
-        _Clearance(layout, config.tolerance) if layout is not None and config.clearance else None
+        _Clearance(layout, config.tolerance, config.roll_frame)
+        if layout is not None and config.clearance
+        else None
     )
     violations: list[str] = []
     dirty = False
@@ -215,7 +240,7 @@ def check_program(
                             )
                             break
                 if clearance is not None and problem is None:
-                    allow = clearance.contact_names(_next_hand(program, index))
+                    allow = clearance.contacts(_next_hand(program, index), target)
                     # After a violation the arm's model is inside something: check only the
                     # next target, so one mistake is reported once.
                     path = [target]
@@ -238,5 +263,10 @@ def check_program(
             for c in commands:
                 model.apply(c)
             if clearance is not None and final.name in ("GC", "GO"):
+                if final.name == "GC":
+                    problem = clearance.grasp_problem()
+                    if problem is not None:
+                        violations.append(f"{here}: {problem}")
+                        dirty = True  # the fingers stay around the part: report that once
                 clearance.hand(final.name)
     return violations

@@ -24,14 +24,21 @@ pipeline use it):
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlsplit
+from urllib.parse import parse_qsl, urlsplit
 
 from vrteach.robot.backend import Robot, open_robot
 from vrteach.robot.check import CheckConfig, check_program, is_straight_pose, straight, to_commands
-from vrteach.robot.commands import Command, Kind, make_command, parse_command, parse_pose
+from vrteach.robot.commands import (
+    Command,
+    Kind,
+    make_command,
+    parse_command,
+    parse_pose,
+    specs,
+)
 from vrteach.robot.errors import (
     ControllerError,
     ForceLimitError,
@@ -44,6 +51,7 @@ from vrteach.robot.errors import (
 from vrteach.robot.journal import Journal, JournalData, read_journal
 from vrteach.robot.kinematics import Pose, format_pose
 from vrteach.robot.model import Tracker
+from vrteach.robot.movemaster.simulator import Controller
 from vrteach.rules.program import Primitive, Program, program_from_json, programs_equal
 from vrteach.world.layout import Layout
 
@@ -64,6 +72,9 @@ class RunConfig:
     """mm / degrees within which a WH pose matches an expected one."""
     renest: bool = False
     """On resume, re-nest (NT) and restore even when WH does not read all zeros."""
+    nest: bool = True
+    """Send NT first when the controller is not nested (WH reads all zeros) and the
+    program's first motion is not NT."""
 
 
 @dataclass
@@ -204,6 +215,10 @@ class Executor:
                 start_index = self._recover(resume)
             else:
                 self.tracker.pose = self._where()
+                if self.tracker.pose is None and self.config.nest and not self._nests_first():
+                    # WH reads all zeros: the controller has not been nested since power-on,
+                    # and the program's first motion is not NT.
+                    self._send(Command("NT"), "prepare", None)
             total = len(self.program)
             for index in range(start_index, total):
                 primitive = self.program[index]
@@ -239,6 +254,17 @@ class Executor:
                 hint=f"resume with --resume {self.journal.path}",
             ) from None
         return self.result(completed=True)
+
+    def _nests_first(self) -> bool:
+        """Whether the program nests before it moves (or never moves)."""
+        for primitive in self.program:
+            name = primitive.name.upper()
+            if name == "NT":
+                return True
+            spec = specs().get(name)
+            if spec is not None and spec.kind is Kind.MOTION:
+                return False
+        return True  # no motion at all: nothing needs the nest
 
     def result(self, *, completed: bool, error: RobotError | None = None) -> RunResult:
         """The run's :class:`RunResult` so far."""
@@ -428,6 +454,14 @@ def _simulated(url: str) -> bool:
     return scheme == "sim" or scheme.endswith("+sim")
 
 
+def _roll_frame(url: str, options: dict[str, Any]) -> str:
+    controller = options.get("controller")
+    if isinstance(controller, Controller):
+        return controller.config.roll_frame
+    query = dict(parse_qsl(urlsplit(url).query))
+    return str(options.get("roll", query.get("roll", "arm")))
+
+
 def plan_program(program: Program, config: CheckConfig | None = None) -> list[str]:
     """The RV-M1 commands of the unguarded primitives, guarded ones as one line each
     (``--dry-run`` output)."""
@@ -471,8 +505,12 @@ def run_program(
                 f"{resume}: the journal belongs to another program", code="robot/journal-program"
             )
     simulated = _simulated(url)
+    check = config.check
+    if simulated:
+        # The clearance model turns the fingers the way the simulated controller will.
+        check = replace(check, roll_frame=_roll_frame(url, options))
     violations = check_program(
-        program, layout=layout, has_sensor=simulated or "sensor" in options, config=config.check
+        program, layout=layout, has_sensor=simulated or "sensor" in options, config=check
     )
     if violations:
         raise ProgramRejected(violations)

@@ -18,9 +18,18 @@ from vrteach.robot.kinematics import Pose
 from vrteach.world.layout import Layout
 from vrteach.world.scene import Scene, Support, part_name
 
+ROLL_FRAMES = ("arm", "table")
 
-def gripper_yaw(pose: Pose, base_yaw: float = 0.0) -> float:
-    """The fingers' yaw in the table frame for a pose (degrees)."""
+
+def gripper_yaw(pose: Pose, base_yaw: float = 0.0, roll_frame: str = "arm") -> float:
+    """The fingers' yaw in the table frame for a pose (degrees).
+
+    ``roll_frame="arm"`` (the RV-M1, as far as the project knows): the roll is relative to
+    the arm's vertical plane, so the fingers turn with the waist. ``"table"``: the roll is
+    the fingers' heading in the robot base frame (a controller that compensates the waist).
+    """
+    if roll_frame == "table":
+        return pose.r + base_yaw
     waist = math.degrees(math.atan2(pose.x, pose.y)) if math.hypot(pose.x, pose.y) > 1e-9 else 0.0
     return pose.r - waist + base_yaw
 
@@ -28,8 +37,9 @@ def gripper_yaw(pose: Pose, base_yaw: float = 0.0) -> float:
 class Physics:
     """The scene driven by the arm: move, grasp, release, and a JSON snapshot."""
 
-    def __init__(self, layout: Layout) -> None:
+    def __init__(self, layout: Layout, roll_frame: str = "arm") -> None:
         self.layout = layout
+        self.roll_frame = roll_frame
         self.scene = Scene.from_layout(layout)
         self.events: list[str] = []
 
@@ -39,7 +49,9 @@ class Physics:
 
     def move(self, pose: Pose) -> None:
         """Put the gripper at ``pose`` (a held part moves with it)."""
-        self.scene.move_gripper(self.tip(pose), gripper_yaw(pose, self.layout.robot_base[3]))
+        self.scene.move_gripper(
+            self.tip(pose), gripper_yaw(pose, self.layout.robot_base[3], self.roll_frame)
+        )
 
     def close_hand(self) -> str | None:
         """Close the fingers: grasp the part between them, if any; its name."""

@@ -99,6 +99,9 @@ class SimConfig:
     """[U] maximum straight-line speed in mm/s at ``SP 9``."""
     default_speed: int = 4
     """[U] the speed after power-on."""
+    roll_frame: str = "arm"
+    """[U] ``"arm"``: ``r`` is relative to the arm plane (the fingers turn with the waist);
+    ``"table"``: ``r`` is the fingers' heading in the base frame."""
     keep_memory: bool = False
     """Whether positions and program lines survive a power cycle ([U] battery backup)."""
 
@@ -138,7 +141,7 @@ class Controller:
     ) -> None:
         self.config = config or SimConfig()
         self.layout = layout
-        self.physics = Physics(layout) if layout is not None else None
+        self.physics = Physics(layout, self.config.roll_frame) if layout is not None else None
         self.faults: list[Fault] = list(faults)
         self.lock = threading.RLock()
         self.received: list[str] = []
