@@ -66,7 +66,7 @@ class Calibration:
     translation: FloatArray
     image_size: tuple[int, int]
     """(width, height) in pixels."""
-    _cache: dict[str, FloatArray] = field(
+    _cache: dict[str, npt.NDArray[Any]] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
 
@@ -266,15 +266,15 @@ class Calibration:
         out: FloatArray = cam @ self.rotation
         return out
 
-    def ray_z_map(self) -> FloatArray:
-        """Per pixel, the table-z component of its ray (camera-z = 1); cached."""
+    def ray_z_map(self) -> npt.NDArray[np.float32]:
+        """Per pixel, the table-z component of its ray (camera-z = 1), float32; cached."""
         cached = self._cache.get("ray_z")
         if cached is None:
             w, h = self.image_size
             m = self.rotation.T @ np.linalg.inv(self.camera_matrix)
             u = np.arange(w, dtype=np.float64)[None, :]
             v = np.arange(h, dtype=np.float64)[:, None]
-            cached = m[2, 0] * u + m[2, 1] * v + m[2, 2]
+            cached = (m[2, 0] * u + m[2, 1] * v + m[2, 2]).astype(np.float32)
             self._cache["ray_z"] = cached
         return cached
 

@@ -402,14 +402,11 @@ class HsvLocator:
         calibration: Calibration,
         depth: Depth | None,
     ) -> PartReport:
-
         bottom = p.position[2]
         height = p.size[2]
         source = "description"
         if depth is not None:
-            measured = _top_from_depth(
-                blob, classes, self.palette.index(blob.color), depth, calibration
-            )
+            measured = self._depth_top(blob, classes, depth, calibration)
             if measured is not None and measured > bottom + 1.0:
                 height = measured - bottom
                 source = "depth"
@@ -462,22 +459,18 @@ def _check_image(image: Any, calibration: Calibration, depth: Depth | None) -> I
 def _top_from_depth(
     blob: Blob, classes: Image, index: int, depth: Depth, calibration: Calibration
 ) -> float | None:
-
     x, y, w, h = blob.bbox
-    inside = np.zeros((h, w), np.uint8)
-    hull = np.rint(blob.hull - (x, y)).astype(np.int32).reshape(-1, 1, 2)
-    cv2.fillConvexPoly(inside, hull, 1)
-    roi = (classes[y : y + h, x : x + w] == index) & (inside > 0)
-    d = depth[y : y + h, x : x + w]
-    ok = roi & (d > 0)
-    if np.count_nonzero(ok) < 5:
-        return None
+    # Every other pixel of the blob's box is plenty for one height, and four times cheaper.
+    rows, cols = slice(y, y + h, 2), slice(x, x + w, 2)
+    d = depth[rows, cols]
+    ok = (classes[rows, cols] == index) & (d > 0)
     # Table z of a pixel is linear in its depth: z = Cz + dz(u, v) * depth.
-    dz = calibration.ray_z_map()[y : y + h, x : x + w]
-    z = calibration.centre[2] + dz[ok] * d[ok].astype(np.float64)
+    z = calibration.ray_z_map()[rows, cols][ok] * d[ok] + np.float32(calibration.centre[2])
+    if z.size < 5:
+        return None
     # The top face is the highest flat patch: the median of what lies near the top
     # (the 97th percentile, not the maximum, so that a few noisy readings do not count).
-    k = int(0.97 * (len(z) - 1))
+    k = int(0.97 * (z.size - 1))
     hi = float(np.partition(z, k)[k])
     return float(np.median(z[z >= hi - 4.0]))
 
