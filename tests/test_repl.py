@@ -94,7 +94,18 @@ def repl_run(stdin: str, *args: str) -> subprocess.CompletedProcess[str]:
     """Run ``vrteach repl`` on piped input, stderr merged into stdout (the order a user sees)."""
     env = {**os.environ, "VRTEACH_HISTORY": ""}
     return subprocess.run(
-        [sys.executable, "-m", "vrteach", "repl", "--rules", RULES, "--world", WORLD, *args],
+        [
+            sys.executable,
+            "-m",
+            "vrteach",
+            "repl",
+            "--bare",
+            "--rules",
+            RULES,
+            "--world",
+            WORLD,
+            *args,
+        ],
         input=stdin,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -205,7 +216,9 @@ def test_errors_in_commands_are_rendered_and_the_session_goes_on() -> None:
 
 
 def test_help_lists_every_command() -> None:
-    console = Repl(Session.open([RULES], WORLD), stdout=io.StringIO(), stderr=io.StringIO())
+    console = Repl(
+        Session.open([RULES], WORLD, bare=True), stdout=io.StringIO(), stderr=io.StringIO()
+    )
     console.push(":help")
     text = console.stdout.getvalue()  # type: ignore[attr-defined]
     for name in (":rules", ":explain", ":world", ":load", ":trace", ":help", ":quit"):
@@ -214,7 +227,7 @@ def test_help_lists_every_command() -> None:
 
 def test_an_unclosed_entry_waits_for_more_lines() -> None:
     out, err = io.StringIO(), io.StringIO()
-    console = Repl(Session.open([RULES], WORLD), stdout=out, stderr=err)
+    console = Repl(Session.open([RULES], WORLD, bare=True), stdout=out, stderr=err)
     assert console.push("(pick_up") is True
     assert console.push("  ring") is True
     assert console.push("  blue)") is False
@@ -227,7 +240,7 @@ def test_an_unclosed_entry_waits_for_more_lines() -> None:
 
 
 def test_session_vocabulary_feeds_completion() -> None:
-    session = Session.open([RULES], WORLD)
+    session = Session.open([RULES], WORLD, bare=True)
     console = Repl(session, stdout=io.StringIO(), stderr=io.StringIO())
     vocab = console.vocabulary()
     assert completions("(", "", vocab) == ["GC", "GO", "MP", "move_to", "pick_up", "put"]
@@ -247,7 +260,7 @@ def test_a_terminal_session_completes_and_keeps_history(tmp_path: Path) -> None:
     if pid == 0:  # pragma: no cover - the child process
         os.execve(
             sys.executable,
-            [sys.executable, "-m", "vrteach", "repl", "--rules", RULES, "--world", WORLD],
+            [sys.executable, "-m", "vrteach", "repl", "--bare", "--rules", RULES, "--world", WORLD],
             env,
         )
     seen = b""
@@ -278,3 +291,38 @@ def test_a_terminal_session_completes_and_keeps_history(tmp_path: Path) -> None:
     os.waitpid(pid, 0)
     os.close(fd)
     assert history.read_text().splitlines()[-2:] == ["(pick_up ring blue)", ":quit"]
+
+
+def test_the_shipped_rules_on_the_workbench_and_a_users_file_on_the_base() -> None:
+    env = {**os.environ, "VRTEACH_HISTORY": ""}
+    done = subprocess.run(
+        [sys.executable, "-m", "vrteach", "repl"],
+        input="(pick_up RING BLUE)\n(put RING BLUE on POLE GREEN)\n:world\n",
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+        timeout=120,
+        check=False,
+    )
+    banner = done.stdout.splitlines()[0]
+    assert banner.endswith(
+        " rules from parts.vrl, movemaster.vrl, assembly.vrl; world workbench (8 parts). "
+        ":help for help, :quit to leave."
+    )
+    assert "(put RING BLUE on POLE GREEN)  <= put_ring_on_pole  assembly.vrl:" in done.stdout
+    assert "  ring blue (ring) at 20.0 220.0 0.0 on pole green\n" in done.stdout
+    mine = subprocess.run(
+        [sys.executable, "-m", "vrteach", "repl", "--rules", str(DATA / "more.vrl")],
+        input="(wave)\n(pick_up ring blue)\n",
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+        timeout=120,
+        check=False,
+    )
+    # more.vrl's wave uses the shipped primitives; assembly.vrl's pick_up is not loaded
+    assert "(wave)  <= wave" in mine.stdout
+    assert "GO\nGC\n" in mine.stdout
+    assert "no rule matches (pick_up ring blue)" in mine.stdout

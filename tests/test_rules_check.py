@@ -165,10 +165,10 @@ def test_setq_binds_for_later_expressions_and_let_is_scoped() -> None:
     ]
 
 
-def test_with_default_reports_only_the_users_files(tmp_path: Path) -> None:
+def test_base_reports_only_the_users_files(tmp_path: Path) -> None:
     user = tmp_path / "mine.vrl"
     user.write_text("(defrule lift (pattern (lift part ?A)) (into (GO) (GC) (nowhere)))\n")
-    report = check_files([user], with_default=True)
+    report = check_files([user], base=True)
     assert report.files == (str(user),)
     assert [(f.code, Path(f.location()).name) for f in report.findings] == [
         ("check/unexpandable-head", "mine.vrl:1:57")

@@ -42,8 +42,7 @@ from typing import TextIO
 from vrteach.lang.errors import InternalError, ReadError, UserError, VrteachError
 from vrteach.lang.forms import Form, List
 from vrteach.lang.reader import read, read_file
-from vrteach.resources import ruleset_path
-from vrteach.rules import DEFAULT_RULESETS, default_ruleset, load_ruleset
+from vrteach.rules import BASE_RULESETS, DEFAULT_RULESETS, load_ruleset, shipped_sources
 from vrteach.rules.compiler import Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.engine import Engine, Expansion, ExpansionLimits
@@ -459,14 +458,16 @@ class Session(SessionLike):
 
     def __init__(
         self,
-        rule_sources: Sequence[str | Path] | None,
+        base: Sequence[tuple[str, str]],
+        files: Sequence[str | Path],
         layout: Layout,
         *,
         limits: ExpansionLimits | None = None,
     ) -> None:
-        self.rule_sources: list[str] | None = (
-            [str(s) for s in rule_sources] if rule_sources is not None else None
-        )
+        self.base = list(base)
+        """Shipped rule sources loaded first, as ``(name, text)`` pairs."""
+        self.files = [str(f) for f in files]
+        """The user's rule files, loaded after ``base`` in order."""
         self.limits = limits
         self.layout = layout
         self.trace = False
@@ -482,24 +483,30 @@ class Session(SessionLike):
         world: str | Path | None = None,
         *,
         layout_name: str | None = None,
+        bare: bool = False,
     ) -> Session:
-        """A session on rule files (default: the shipped rulesets) and a layout file."""
+        """A session on rule files and a layout file, as ``vrteach expand`` chooses rules.
+
+        No ``rules``: the shipped rulesets. ``rules``: they replace
+        ``assembly.vrl``, after the shipped part classes and primitives unless
+        ``bare``. No ``world``: the built-in :data:`WORKBENCH`.
+        """
         if world is None:
             layout = read_layouts(WORKBENCH, "<workbench>")[0]
         else:
             layout = load_layout(world, layout_name)
-        return cls(rules, layout)
+        if not rules:
+            if bare:
+                raise ReplError("--bare needs --rules FILE…", code="repl/no-rules")
+            return cls(shipped_sources(DEFAULT_RULESETS), [], layout)
+        return cls([] if bare else shipped_sources(BASE_RULESETS), rules, layout)
 
     def _compile(self) -> Ruleset:
-        if self.rule_sources is None:
-            return default_ruleset()
-        return load_ruleset(*self.rule_sources)
+        return load_ruleset(*self.base, *(Path(f) for f in self.files))
 
     def banner(self) -> str:
         """The greeting: what is loaded and how to get help."""
-        where = (
-            "the shipped rulesets" if self.rule_sources is None else ", ".join(self.rule_sources)
-        )
+        where = ", ".join([*(name for name, _ in self.base), *self.files])
         parts = len([p for p in self.world if p.color])
         return (
             f"vrteach repl: {len(self.ruleset)} rules from {where}; world {self.layout.name} "
@@ -574,14 +581,13 @@ class Session(SessionLike):
         ]
         messages = []
         if defs:
-            before = list(self.rule_sources) if self.rule_sources is not None else None
-            sources = [str(s) for s in (before if before is not None else _default_sources())]
-            sources = [s for s in sources if Path(s).resolve() != Path(path).resolve()]
-            self.rule_sources = [*sources, str(path)]
+            before = self.files
+            kept = [f for f in before if Path(f).resolve() != Path(path).resolve()]
+            self.files = [*kept, str(path)]
             try:
                 self.ruleset = self._compile()
             except Exception:
-                self.rule_sources = before  # a bad file leaves the session as it was
+                self.files = before  # a bad file leaves the session as it was
                 raise
             self.engine = Engine(self.ruleset, self.limits)
             n = len(defs)
@@ -620,10 +626,6 @@ class Session(SessionLike):
             keywords={k: tuple(sorted(v)) for k, v in keywords.items()},
             messages=tuple(sorted(messages)),
         )
-
-
-def _default_sources() -> list[str]:
-    return [str(ruleset_path(n)) for n in DEFAULT_RULESETS]
 
 
 def _literals(elements: Iterable[Element]) -> set[str]:

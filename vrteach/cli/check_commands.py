@@ -22,10 +22,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="rule files checked together as one ruleset (default: the shipped rulesets)",
     )
     parser.add_argument(
-        "--with-default",
+        "--base",
         action="store_true",
-        help="check the files on top of the shipped rulesets (their rules, classes and "
-        "primitives count, their findings are not reported)",
+        help="load the shipped part classes and primitives (parts.vrl, movemaster.vrl) first, "
+        "as vrteach expand --rules does; only findings in FILE… are reported",
     )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.set_defaults(handler=_check)
@@ -35,6 +35,6 @@ def _check(args: argparse.Namespace) -> int:
     # Imported here so that `vrteach --help` does not load the rule engine.
     from vrteach.rules.check import check_files
 
-    report = check_files(args.files, with_default=args.with_default)
+    report = check_files(args.files, base=args.base)
     sys.stdout.write(report.dumps() if args.json else report.render())
     return report.exit_status

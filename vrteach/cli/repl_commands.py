@@ -16,9 +16,16 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument(
         "--rules",
         nargs="+",
+        action="extend",
+        default=[],
         metavar="FILE",
-        default=None,
-        help="rule files to use instead of the shipped rulesets",
+        help="rule files replacing assembly.vrl (the shipped part classes and primitives stay "
+        "unless --bare)",
+    )
+    parser.add_argument(
+        "--bare",
+        action="store_true",
+        help="do not load parts.vrl and movemaster.vrl before the --rules files",
     )
     parser.add_argument(
         "--world",
@@ -34,5 +41,5 @@ def _repl(args: argparse.Namespace) -> int:
     # Imported here so that `vrteach --help` does not load the rule engine.
     from vrteach.repl import Session, run
 
-    session = Session.open(args.rules, args.world, layout_name=args.layout)
+    session = Session.open(args.rules, args.world, layout_name=args.layout, bare=args.bare)
     return run(session, banner=session.banner())

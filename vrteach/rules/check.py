@@ -61,6 +61,7 @@ from vrteach.lang.registry import CORE
 from vrteach.lang.span import Span
 from vrteach.lang.values import values_equal
 from vrteach.resources import shipped_rulesets
+from vrteach.rules import BASE_RULESETS, shipped_sources
 from vrteach.rules import templates as tpl
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
@@ -107,16 +108,19 @@ class CheckInput:
 # --- entry points --------------------------------------------------------------------
 
 
-def check_files(paths: Sequence[str | Path], *, with_default: bool = False) -> Report:
+def check_files(paths: Sequence[str | Path], *, base: bool = False) -> Report:
     """Check rule files together as one ruleset (no paths: the shipped rulesets).
 
-    With ``with_default`` the shipped rulesets are loaded first as context:
-    their rules, classes and primitives count, their own findings are not
-    reported.
+    With ``base`` the shipped part classes and primitives (``parts.vrl``,
+    ``movemaster.vrl``) are loaded first, as ``vrteach expand --rules`` does:
+    their definitions count, their own findings are not reported. Shipped
+    files are named by file name alone, so reports read the same everywhere.
     """
     inputs: list[CheckInput] = []
-    if with_default or not paths:
-        inputs += [CheckInput(str(p), report=not paths) for p in shipped_rulesets()]
+    if not paths:
+        inputs += [CheckInput(p.name, p.read_text(encoding="utf-8")) for p in shipped_rulesets()]
+    elif base:
+        inputs += [CheckInput(n, t, report=False) for n, t in shipped_sources(BASE_RULESETS)]
     inputs += [CheckInput(str(p)) for p in paths]
     return check_sources(inputs)
 
