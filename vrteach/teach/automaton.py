@@ -123,6 +123,9 @@ class SceneReceiver:
         self.near_distance = near
         self.grid = grid
         self.last_support: Any = None
+        # Queries cached until the scene changes (its version moves on).
+        self._near_at: tuple[int, list[Key]] = (-1, [])
+        self._support_at: tuple[int, Any] = (-1, None)
 
     def __repr__(self) -> str:
         return f"scene {self.scene.layout.name}"
@@ -133,9 +136,20 @@ class SceneReceiver:
 
     def _near(self) -> list[Key]:
         s = self.scene
-        if s.holding is not None:
-            return s.near_held(self.near_distance)
-        return s.near_gripper(self.near_distance)
+        if self._near_at[0] != s.version:
+            found = (
+                s.near_held(self.near_distance)
+                if s.holding is not None
+                else s.near_gripper(self.near_distance)
+            )
+            self._near_at = (s.version, found)
+        return self._near_at[1]
+
+    def _support(self) -> Any:
+        s = self.scene
+        if self._support_at[0] != s.version:
+            self._support_at = (s.version, s.predict_release())
+        return self._support_at[1]
 
     def vrteach_send(self, message: str, args: Sequence[Value], call: Call) -> Value:
         """Answer a query about, or act on, the scene."""
@@ -153,13 +167,13 @@ class SceneReceiver:
         if message == "near":
             return tuple(PartRef(s, k) for k in self._near())
         if message == "nearest":
-            found = s.near_gripper(self.near_distance)
+            found = self._near() if s.holding is None else s.near_gripper(self.near_distance)
             return PartRef(s, found[0]) if found else None
         if message == "held":
             return PartRef(s, s.holding) if s.holding is not None else None
         if s.holding is None:
             return None
-        support = s.predict_release()
+        support = self._support()
         if message == "landing":
             return Symbol(str(support.kind))
         if message == "below":

@@ -221,18 +221,33 @@ def hand_speed(t: Array, pos: Array, k: int) -> Array:
     return out
 
 
-def _yaw(rot: Array) -> Array:
-    w, x, y, z = rot[:, 0], rot[:, 1], rot[:, 2], rot[:, 3]
-    out: Array = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return out
+Row = tuple[float, float, float, float, float, float, float]
+"""x, y, z, qw, qx, qy, qz of one sample."""
 
 
-def _pose(pos: Array, yaw: Array, i: int, k: int) -> tuple[tuple[float, float, float], float]:
+def pose_of(rows: Sequence[Row]) -> tuple[tuple[float, float, float], float]:
+    """The mean position and the circular mean yaw (degrees about z) of some samples.
+
+    Plain Python on purpose: the batch and the streaming recognisers both call it on
+    the same floats, so their events agree to the last bit.
+    """
+    n = len(rows)
+    sx = sy = sz = ss = sc = 0.0
+    for x, y, z, w, qx, qy, qz in rows:
+        sx += x
+        sy += y
+        sz += z
+        a = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        ss += math.sin(a)
+        sc += math.cos(a)
+    return (sx / n, sy / n, sz / n), math.degrees(math.atan2(ss / n, sc / n))
+
+
+def _pose(stream: GloveStream, i: int, k: int) -> tuple[tuple[float, float, float], float]:
     lo = max(0, i - k + 1)
-    p = pos[lo : i + 1].mean(axis=0)
-    a = yaw[lo : i + 1]
-    mean_yaw = math.degrees(math.atan2(float(np.sin(a).mean()), float(np.cos(a).mean())))
-    return (float(p[0]), float(p[1]), float(p[2])), mean_yaw
+    pos = stream.pos[lo : i + 1].tolist()
+    rot = stream.rot[lo : i + 1].tolist()
+    return pose_of([(*p, *q) for p, q in zip(pos, rot, strict=True)])
 
 
 _PRIORITY = {"stop": 0, "": 1, "start": 2}
@@ -251,16 +266,15 @@ def _events(
 ) -> list[Event]:
     rate = stream.header.rate_hz
     t = stream.t
-    yaw = _yaw(stream.rot)
     kp = _samples(pose_window, rate)
     out: list[Event] = []
     for i, closed in dwell_changes(hand_closed, t, dwell):
-        pos, y = _pose(stream.pos, yaw, i, kp)
+        pos, y = _pose(stream, i, kp)
         out.append(Event(Sigma.CLOSE if closed else Sigma.OPEN, float(t[i]), i, pos, y))
     speed = hand_speed(t, stream.pos, _samples(motion.window, rate))
     moving = hysteresis(speed > motion.start_speed, speed < motion.stop_speed)
     for i, started in dwell_changes(moving, t, motion.dwell):
-        pos, y = _pose(stream.pos, yaw, i, kp)
+        pos, y = _pose(stream, i, kp)
         out.append(Event(Sigma.MOVING, float(t[i]), i, pos, y, "start" if started else "stop"))
     return _sort(out)
 
@@ -309,9 +323,9 @@ class _Online:
         self.k = _samples(motion.window, rate)
         self.kp = _samples(pose_window, rate)
         self.base: deque[tuple[float, float, float, float]] = deque(maxlen=self.k + 1)
-        # (index, t, x, y, z, yaw) of the samples an event's pose may still need:
-        # trimmed to the pose window before the earliest pending onset.
-        self.poses: deque[tuple[int, float, float, float, float, float]] = deque()
+        # (index, t, row) of the samples an event's pose may still need: trimmed
+        # to the pose window before the earliest pending onset.
+        self.poses: deque[tuple[int, float, Row]] = deque()
         self.index = -1
         self.raw_closed = False
         self.raw_moving = False
@@ -319,11 +333,9 @@ class _Online:
 
     def _event(self, symbol: Sigma, onset: int, detail: str = "") -> Event:
         rows = [r for r in self.poses if onset - self.kp < r[0] <= onset]
-        p = np.array([[r[2], r[3], r[4]] for r in rows], dtype=np.float64).mean(axis=0)
-        a = np.array([r[5] for r in rows], dtype=np.float64)
-        y = math.degrees(math.atan2(float(np.sin(a).mean()), float(np.cos(a).mean())))
+        p, y = pose_of([r[2] for r in rows])
         t = next(r[1] for r in rows if r[0] == onset)
-        return Event(symbol, t, onset, (float(p[0]), float(p[1]), float(p[2])), y, detail)
+        return Event(symbol, t, onset, p, y, detail)
 
     def push(
         self, t: float, pos: Sequence[float], rot: Sequence[float], fingers: Sequence[float]
@@ -332,9 +344,9 @@ class _Online:
         self.index += 1
         i = self.index
         x, y, z = float(pos[0]), float(pos[1]), float(pos[2])
-        w, qx, qy, qz = (float(v) for v in rot)
-        yaw = math.atan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-        self.poses.append((i, t, x, y, z, yaw))
+        self.poses.append(
+            (i, t, (x, y, z, float(rot[0]), float(rot[1]), float(rot[2]), float(rot[3])))
+        )
         # Speed against k samples back, exactly as hand_speed computes it.
         self.base.append((t, x, y, z))
         bt, bx, by, bz = self.base[0]

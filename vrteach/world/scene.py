@@ -45,6 +45,7 @@ from vrteach.world.geometry import (
     Vec3,
     box_distance,
     box_penetration,
+    boxes_within,
     overlap_area,
     point_box_distance,
     rotate_xy,
@@ -238,6 +239,8 @@ class Scene:
     parts: dict[Key, PartState]
     gripper: GripperState
     config: SceneConfig = field(default_factory=SceneConfig)
+    version: int = 0
+    """Counts changes (moves, grasps, releases): a cache key for queries."""
 
     # --- construction -------------------------------------------------------------------
 
@@ -255,7 +258,9 @@ class Scene:
 
     def copy(self) -> Scene:
         """An independent copy (states are immutable; the dicts are copied)."""
-        return Scene(self.layout, dict(self.parts), self.gripper, _copy.copy(self.config))
+        return Scene(
+            self.layout, dict(self.parts), self.gripper, _copy.copy(self.config), self.version
+        )
 
     # --- look-up -----------------------------------------------------------------------
 
@@ -303,7 +308,11 @@ class Scene:
         g = self.gripper
         new_yaw = g.yaw if yaw is None else float(yaw)
         pos = (float(position[0]), float(position[1]), float(position[2]))
-        self.gripper = replace(g, position=pos, yaw=new_yaw)
+        self.version += 1
+        # Built directly: dataclasses.replace is slow on this hot path.
+        self.gripper = GripperState(
+            g.spec, pos, new_yaw, g.opening, g.holding, g.grasp_offset, g.grasp_yaw
+        )
         if g.holding is not None:
             self._carry()
 
@@ -313,10 +322,14 @@ class Scene:
         ox, oy = rotate_xy(g.grasp_offset[0], g.grasp_offset[1], g.yaw)
         x, y, z = g.position
         st = self.parts[g.holding]
-        self.parts[g.holding] = replace(
-            st,
-            position=(x + ox, y + oy, z + g.grasp_offset[2]),
-            yaw=wrap_degrees(g.yaw + g.grasp_yaw),
+        self.parts[g.holding] = PartState(
+            st.spec,
+            (x + ox, y + oy, z + g.grasp_offset[2]),
+            wrap_degrees(g.yaw + g.grasp_yaw),
+            st.held,
+            st.support,
+            st.inserted_in,
+            st.around,
         )
 
     def graspable(self) -> Key | None:
@@ -357,6 +370,7 @@ class Scene:
             k = self.key(part)
         st = self.parts[k]
         g = self.gripper
+        self.version += 1
         x, y, z = g.position
         lx, ly = rotate_xy(st.position[0] - x, st.position[1] - y, -g.yaw)
         self.gripper = replace(
@@ -375,6 +389,7 @@ class Scene:
         if k is None:
             raise SceneError("release: the gripper holds nothing", code="scene/not-holding")
         support = self.predict_release()
+        self.version += 1
         st = self.parts[k]
         self.parts[k] = replace(
             st,
@@ -525,9 +540,9 @@ class Scene:
         for i, st in enumerate(self.parts.values()):
             if st.key == k:
                 continue
-            dist = box_distance(box, st.box())
-            if dist <= limit:
-                found.append((dist, i, st.key))
+            other = st.box()
+            if boxes_within(box, other, limit):
+                found.append((box_distance(box, other), i, st.key))
         return [key for _, _, key in sorted(found)]
 
     def _solids(self) -> list[tuple[str, Box, Key | None]]:

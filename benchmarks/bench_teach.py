@@ -1,0 +1,234 @@
+"""Teaching benchmark: recogniser + automaton throughput, streaming latency, accuracy.
+
+* batch throughput: glove samples per second through ``vrteach.teach.recognise``
+  (the recogniser, the pick-and-place automaton and the scene that follows the
+  hand) on one core, over long scripted demonstrations; target ≥ 200k samples/s
+  (the glove itself delivers 60–160 samples/s);
+* streaming latency: time to push one sample through the online recogniser and
+  the automaton, p50 / p99 / max; target p99 ≤ 0.2 ms;
+* accuracy: the fraction of scripted demonstrations (the four cases, several
+  seeds) recognised to exactly their script, against position noise and tremor
+  amplitude (:func:`accuracy_curve`; ``--curve`` prints the whole grid).
+
+    python -m benchmarks.bench_teach [--quick] [--curve]
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from vrteach.lang.forms import List
+from vrteach.teach.automaton import Runner, get_automaton
+from vrteach.teach.commands import Command
+from vrteach.teach.glove import GloveStream
+from vrteach.teach.operator import OperatorParams, simulate
+from vrteach.teach.recogniser import get_recogniser
+from vrteach.teach.session import CASES, load_case, recognise
+from vrteach.world.layout import Layout
+from vrteach.world.scene import Scene
+
+# Table spots the long demonstration shuttles the bridge's blocks between.
+_SPOTS = [
+    (-120.0, 220.0),
+    (-40.0, 220.0),
+    (40.0, 220.0),
+    (120.0, 220.0),
+    (-80.0, 300.0),
+    (80.0, 300.0),
+]
+
+
+def long_script(moves: int) -> tuple[Layout, list[List]]:
+    """A long demonstration over the bridge layout: blocks moved about the table."""
+    layout = load_case("bridge").layout
+    blocks = [p.key for p in layout.parts if p.size == (40.0, 40.0, 40.0)]
+    free = list(_SPOTS)
+    where: dict[tuple[str, str], tuple[float, float] | None] = {b: None for b in blocks}
+    commands: list[List] = []
+    for i in range(moves):
+        block = blocks[i % len(blocks)]
+        spot = free.pop(0)
+        old = where[block]
+        if old is not None:
+            free.append(old)
+        where[block] = spot
+        commands.append(Command("pick_up", block).to_form())
+        commands.append(Command("table", block, (), spot).to_form())
+    return layout, commands
+
+
+def _row(figure: str, value: float, unit: str, target: str | None = None) -> dict[str, Any]:
+    return {
+        "benchmark": "teach",
+        "figure": figure,
+        "value": float(value),
+        "unit": unit,
+        "anchor": None,
+        "target": target,
+    }
+
+
+def measure_batch(moves: int, repeat: int, rate: float = 60.0) -> list[dict[str, Any]]:
+    """Samples/s of recognise() (recogniser + automaton + scene) and of the recogniser alone."""
+    layout, commands = long_script(moves)
+    stream = simulate(commands, layout, seed=1, params=OperatorParams(rate_hz=rate))
+    result = recognise(stream, layout)
+    if len(result.commands) != len(commands):
+        raise RuntimeError("the benchmark demonstration was not recognised")
+    recogniser = get_recogniser()
+    best_all, best_rec = float("inf"), float("inf")
+    gc.collect()
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        recognise(stream, layout)
+        t1 = time.perf_counter()
+        recogniser.recognise(stream)
+        t2 = time.perf_counter()
+        best_all, best_rec = min(best_all, t1 - t0), min(best_rec, t2 - t1)
+    n = len(stream)
+    events = len(result.events)
+    return [
+        _row(
+            f"recogniser + automaton, batch, {rate:g} Hz glove ({n} samples, {events} events)",
+            n / best_all,
+            "samples/s",
+            ">= 200k samples/s",
+        ),
+        _row(f"recogniser alone, batch, {rate:g} Hz ({n} samples)", n / best_rec, "samples/s"),
+    ]
+
+
+def measure_streaming(moves: int) -> list[dict[str, Any]]:
+    """Per-sample latency of the online recogniser + automaton (ms): p50, p99, max."""
+    layout, commands = long_script(moves)
+    stream = simulate(commands, layout, seed=2)
+    online = get_recogniser().online(stream.header)
+    runner = Runner(get_automaton(), Scene.from_layout(layout))
+    t, pos = stream.t.tolist(), stream.pos.tolist()
+    rot, fingers = stream.rot.tolist(), stream.fingers.tolist()
+    # Warm up (imports, caches) on a throwaway run first.
+    warm_online = get_recogniser().online(stream.header)
+    warm = Runner(get_automaton(), Scene.from_layout(layout))
+    for i in range(min(len(stream), 2000)):
+        for event in warm_online.push(t[i], pos[i], rot[i], fingers[i]):
+            warm.feed(event)
+    times = np.empty(len(stream))
+    emitted = 0
+    clock = time.perf_counter_ns
+    gc.collect()
+    gc.disable()
+    try:
+        for i in range(len(stream)):
+            start = clock()
+            for event in online.push(t[i], pos[i], rot[i], fingers[i]):
+                emitted += len(runner.feed(event))
+            times[i] = clock() - start
+        for event in online.finish():
+            emitted += len(runner.feed(event))
+    finally:
+        gc.enable()
+    if emitted != len(commands):
+        raise RuntimeError("the streamed demonstration was not recognised")
+    ms = times / 1e6
+    p50, p99 = float(np.percentile(ms, 50)), float(np.percentile(ms, 99))
+    return [
+        _row(f"streaming latency per sample, p50 ({len(stream)} samples)", p50, "ms"),
+        _row("streaming latency per sample, p99", p99, "ms", "<= 0.2 ms"),
+        _row("streaming latency per sample, max", float(ms.max()), "ms"),
+    ]
+
+
+def accuracy(noise: float, tremor: float, seeds: Sequence[int]) -> float:
+    """Fraction of the four demonstrations × ``seeds`` recognised to exactly their script
+    with position noise σ ``noise`` mm (finger noise 3°/mm of it) and tremor ``tremor`` mm."""
+    good = total = 0
+    params = OperatorParams(noise_mm=noise, noise_deg=3.0 * noise, tremor_mm=tremor)
+    for name in CASES:
+        case = load_case(name)
+        for seed in seeds:
+            stream: GloveStream = simulate(case.script, case.layout, seed, params)
+            result = recognise(stream, case.layout)
+            good += result.commands == list(case.script.commands)
+            total += 1
+    return good / total
+
+
+def accuracy_curve(
+    noise_levels: Sequence[float] = (0.5, 1.0, 2.0, 4.0, 8.0),
+    tremor_levels: Sequence[float] = (0.6, 1.0, 2.0, 4.0, 8.0),
+    seeds: Sequence[int] = tuple(range(10)),
+) -> list[tuple[float, float, float]]:
+    """``(noise mm, tremor mm, accuracy)`` over the grid; printed as a table by ``--curve``."""
+    return [(n, t, accuracy(n, t, seeds)) for n in noise_levels for t in tremor_levels]
+
+
+def curve_table(curve: Sequence[tuple[float, float, float]]) -> str:
+    """The accuracy grid as markdown: rows noise σ, columns tremor amplitude."""
+    noises = sorted({n for n, _, _ in curve})
+    tremors = sorted({t for _, t, _ in curve})
+    cell = {(n, t): a for n, t, a in curve}
+    lines = [
+        "| noise σ (mm) \\ tremor (mm) | " + " | ".join(f"{t:g}" for t in tremors) + " |",
+        "|---" * (len(tremors) + 1) + "|",
+    ]
+    for n in noises:
+        lines.append(f"| {n:g} | " + " | ".join(f"{100 * cell[n, t]:.0f}%" for t in tremors) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def run(quick: bool = False) -> list[dict[str, Any]]:
+    """The benchmark rows (see the module documentation)."""
+    moves = 20 if quick else 150
+    rows = measure_batch(moves, 2 if quick else 5)
+    if not quick:
+        rows += measure_batch(moves, 3, rate=120.0)[:1]
+    rows += measure_streaming(moves)
+    seeds = tuple(range(2 if quick else 10))
+    points = [(0.5, 0.6), (2.0, 2.0)]
+    if not quick:
+        points = [(0.5, 0.6), (1.0, 1.0), (2.0, 2.0), (4.0, 4.0), (8.0, 8.0)]
+    for noise, tremor in points:
+        rows.append(
+            _row(
+                f"exactly recognised, noise σ {noise:g} mm, tremor {tremor:g} mm "
+                f"({len(CASES) * len(seeds)} demonstrations)",
+                100 * accuracy(noise, tremor, seeds),
+                "%",
+                "100% at realistic noise" if noise <= 1.0 else None,
+            )
+        )
+    return rows
+
+
+def table(rows: Sequence[dict[str, Any]]) -> str:
+    """The rows as a markdown table."""
+    lines = ["| figure | measured | unit | target |", "|---|---:|---|---|"]
+    for row in rows:
+        lines.append(
+            f"| {row['figure']} | {row['value']:,.3f} | {row['unit']} | {row['target'] or ''} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the table (``--curve``: the accuracy grid as well)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
+    parser.add_argument("--quick", action="store_true", help="shorter streams, fewer seeds")
+    parser.add_argument("--curve", action="store_true", help="print the accuracy grid")
+    args = parser.parse_args(argv)
+    sys.stdout.write(table(run(quick=args.quick)))
+    if args.curve:
+        seeds = tuple(range(3 if args.quick else 10))
+        sys.stdout.write("\n" + curve_table(accuracy_curve(seeds=seeds)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
