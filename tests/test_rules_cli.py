@@ -47,12 +47,17 @@ def test_expand_a_file_with_explain(cell: Path, tmp_path: Path) -> None:
     out = vrteach("expand", "--world", str(cell), str(commands), "--explain")
     assert out.returncode == 0, out.stderr
     tree, program = out.stdout.split("; vrteach program/1\n")
-    assert tree.splitlines()[0] == "(pick_up RING BLUE)  <= pick_up  ?A=ring blue  assembly.vrl:15:1"
+    assert (
+        tree.splitlines()[0] == "(pick_up RING BLUE)  <= pick_up  ?A=ring blue  assembly.vrl:15:1"
+    )
     assert tree.splitlines()[11] == (
         "(put RING BLUE on POLE GREEN)  <= put_ring_on_pole  ?A=ring blue ?B=pole green"
         " ?R=(vec 0.0 300.0 0.0)  assembly.vrl:74:1"
     )
-    assert program.splitlines()[5:7] == ["MP 18.5,300.0,175.0,-90.0,0.0", "MS 18.5,300.0,5.0,-90.0,0.0"]
+    assert program.splitlines()[5:7] == [
+        "MP 18.5,300.0,175.0,-90.0,0.0",
+        "MS 18.5,300.0,5.0,-90.0,0.0",
+    ]
 
 
 def test_expand_json(cell: Path) -> None:

@@ -56,18 +56,56 @@ def test_specificity_tuple() -> None:
         ("(defrule r (into))", "r.vrl:1:1: rule r has no pattern clause"),
         ("(defrule r (pattern (a)))", "r.vrl:1:1: rule r has no into clause"),
         ("(defrule r (patern (a)) (into))", "r.vrl:1:13: rule r: unknown clause 'patern'"),
-        ("(defrule r (pattern (a)) (pattern (b)) (into))", "r.vrl:1:26: rule r: more than one 'pattern' clause"),
-        ("(defrule r (pattern (a) (b)) (into))", "r.vrl:1:12: rule r: the pattern clause holds exactly one command template"),
-        ("(defrule r (pattern (?x)) (into))", "r.vrl:1:21: rule r: a pattern is a command template (head element…) whose head is a symbol"),
-        ("(defrule r (pattern (a [?x y])) (into))", "r.vrl:1:24: rule r: a pattern cannot contain a message send"),
-        ("(defrule r (pattern (a)) (into b))", "r.vrl:1:32: rule r: each command in 'into' is a list (head argument…) with a symbol head"),
-        ("(defrule r (pattern (a)) (into) (mode (fq 1 2)))", "r.vrl:1:40: rule r: unknown force-torque axis 'fq'"),
-        ("(defrule r (pattern (a)) (into) (mode (fz 2 1)))", "r.vrl:1:39: rule r: mode range for fz has low > high"),
-        ("(defrule r (pattern (a)) (into) (mode fz))", "r.vrl:1:39: rule r: a mode range is (axis low high), e.g. (fz -20 2)"),
-        ("(defrule r (pattern (a)) (into) (effect (fly ?A)))", "r.vrl:1:42: rule r: unknown effect 'fly'"),
-        ("(defrule r (pattern (a)) (into) (effect (rest ?A ?B)))", "r.vrl:1:41: rule r: write (rest ?A on ?B …)"),
-        ("(defrule r (pattern (mp)) (into))", "r.vrl:1:21: rule r rewrites MP, which is a primitive"),
-        ("(defrule r (pattern (a)) (into)) (defrule R (pattern (b)) (into))", "r.vrl:1:34: rule R is defined twice"),
+        (
+            "(defrule r (pattern (a)) (pattern (b)) (into))",
+            "r.vrl:1:26: rule r: more than one 'pattern' clause",
+        ),
+        (
+            "(defrule r (pattern (a) (b)) (into))",
+            "r.vrl:1:12: rule r: the pattern clause holds exactly one command template",
+        ),
+        (
+            "(defrule r (pattern (?x)) (into))",
+            "r.vrl:1:21: rule r: a pattern is a command template (head element…)"
+            " whose head is a symbol",
+        ),
+        (
+            "(defrule r (pattern (a [?x y])) (into))",
+            "r.vrl:1:24: rule r: a pattern cannot contain a message send",
+        ),
+        (
+            "(defrule r (pattern (a)) (into b))",
+            "r.vrl:1:32: rule r: each command in 'into' is a list (head argument…)"
+            " with a symbol head",
+        ),
+        (
+            "(defrule r (pattern (a)) (into) (mode (fq 1 2)))",
+            "r.vrl:1:40: rule r: unknown force-torque axis 'fq'",
+        ),
+        (
+            "(defrule r (pattern (a)) (into) (mode (fz 2 1)))",
+            "r.vrl:1:39: rule r: mode range for fz has low > high",
+        ),
+        (
+            "(defrule r (pattern (a)) (into) (mode fz))",
+            "r.vrl:1:39: rule r: a mode range is (axis low high), e.g. (fz -20 2)",
+        ),
+        (
+            "(defrule r (pattern (a)) (into) (effect (fly ?A)))",
+            "r.vrl:1:42: rule r: unknown effect 'fly'",
+        ),
+        (
+            "(defrule r (pattern (a)) (into) (effect (rest ?A ?B)))",
+            "r.vrl:1:41: rule r: write (rest ?A on ?B …)",
+        ),
+        (
+            "(defrule r (pattern (mp)) (into))",
+            "r.vrl:1:21: rule r rewrites MP, which is a primitive",
+        ),
+        (
+            "(defrule r (pattern (a)) (into)) (defrule R (pattern (b)) (into))",
+            "r.vrl:1:34: rule R is defined twice",
+        ),
         ("(oops)", "r.vrl:1:1: a rule file holds defrule, defprimitive and defclass forms"),
     ],
 )
@@ -81,13 +119,34 @@ def test_defrule_errors(text: str, message: str) -> None:
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("(defprimitive)", "p.vrl:1:1: defprimitive needs a name: (defprimitive NAME [\"doc\"] (arg kind …) …)"),
-        ("(defprimitive X (a))", "p.vrl:1:17: defprimitive X: argument 'a' needs a kind: number, int or flag"),
-        ("(defprimitive X (a number 1))", "p.vrl:1:17: defprimitive X: argument 'a' needs its range: (a number low high [unit])"),
-        ("(defprimitive X (a number 2 1))", "p.vrl:1:17: defprimitive X: argument 'a' has low > high"),
-        ("(defprimitive X (a flag H))", "p.vrl:1:17: defprimitive X: flag 'a' lists its values: (a flag (A B))"),
-        ("(defprimitive X (a int 0 1 optional) (b int 0 1))", "p.vrl:1:38: defprimitive X: required argument 'b' after an optional one"),
-        ("(defprimitive X (a int 0 1) (a int 0 1))", "p.vrl:1:29: defprimitive X: argument 'a' appears twice"),
+        (
+            "(defprimitive)",
+            'p.vrl:1:1: defprimitive needs a name: (defprimitive NAME ["doc"] (arg kind …) …)',
+        ),
+        (
+            "(defprimitive X (a))",
+            "p.vrl:1:17: defprimitive X: argument 'a' needs a kind: number, int or flag",
+        ),
+        (
+            "(defprimitive X (a number 1))",
+            "p.vrl:1:17: defprimitive X: argument 'a' needs its range: (a number low high [unit])",
+        ),
+        (
+            "(defprimitive X (a number 2 1))",
+            "p.vrl:1:17: defprimitive X: argument 'a' has low > high",
+        ),
+        (
+            "(defprimitive X (a flag H))",
+            "p.vrl:1:17: defprimitive X: flag 'a' lists its values: (a flag (A B))",
+        ),
+        (
+            "(defprimitive X (a int 0 1 optional) (b int 0 1))",
+            "p.vrl:1:38: defprimitive X: required argument 'b' after an optional one",
+        ),
+        (
+            "(defprimitive X (a int 0 1) (a int 0 1))",
+            "p.vrl:1:29: defprimitive X: argument 'a' appears twice",
+        ),
         ("(defprimitive X) (defprimitive x)", "p.vrl:1:18: primitive X is declared twice"),
     ],
 )
@@ -103,9 +162,22 @@ def test_primitive_signatures_from_movemaster() -> None:
     assert rs.primitives["sp"].signature() == "SP speed,[accel]"
     assert rs.primitives["mo"].params[0].describe() == "position (integer 1..629)"
     assert rs.primitives["gp"].signature() == "GP start,retain,time"
-    assert {"mp", "ms", "mt", "mj", "dw", "mo", "pd", "go", "gc", "gp", "sp", "ti", "nt", "og"} <= set(
-        rs.primitives
-    )
+    assert {
+        "mp",
+        "ms",
+        "mt",
+        "mj",
+        "dw",
+        "mo",
+        "pd",
+        "go",
+        "gc",
+        "gp",
+        "sp",
+        "ti",
+        "nt",
+        "og",
+    } <= set(rs.primitives)
 
 
 def test_sources_text_path_and_missing_file(tmp_path: object) -> None:

@@ -27,8 +27,7 @@ from vrteach.world.state import World, WorldError
 PRIMS = ("movemaster.vrl", ruleset_path("movemaster.vrl").read_text())
 CLASSES = (
     "classes.vrl",
-    "(defclass part (object)) (defclass peg (part)) (defclass pole (part))"
-    " (defclass ring (part))",
+    "(defclass part (object)) (defclass peg (part)) (defclass pole (part)) (defclass ring (part))",
 )
 LAYOUT = read_layouts(
     "(deflayout t (part peg green (position 10 200 0) (size 20 20 60))"
@@ -65,7 +64,10 @@ def test_class_word_binds_the_part_object_and_splices_a_vector() -> None:
 
 def test_class_word_matches_subclasses_but_not_other_classes() -> None:
     rules = "(defrule m (pattern (visit part ?A)) (into (DW [?A position])))"
-    assert run(rules, "(visit peg green)", "(visit POLE RED)") == ["DW 10.0,200.0,0.0", "DW -20.0,300.0,0.0"]
+    assert run(rules, "(visit peg green)", "(visit POLE RED)") == [
+        "DW 10.0,200.0,0.0",
+        "DW -20.0,300.0,0.0",
+    ]
     err = error("(defrule m (pattern (visit pole ?A)) (into (GO)))", "(visit peg green)")
     assert err.context[0][0] == "candidate rule m: peg green is a peg, the pattern wants a pole"
 
@@ -78,9 +80,19 @@ def test_most_specific_rule_first_then_file_order() -> None:
     (defrule lit (pattern (visit pole red)) (into (TI 4)))
     (defrule any2 (pattern (visit part ?A)) (into (TI 5)))
     """
-    assert run(rules, "(visit pole red)", "(visit peg green)", "(visit 1 2 3)") == ["TI 4", "TI 1", "TI 3"]
+    assert run(rules, "(visit pole red)", "(visit peg green)", "(visit 1 2 3)") == [
+        "TI 4",
+        "TI 1",
+        "TI 3",
+    ]
     engine, _ = make(rules)
-    assert [r.name for r in engine.ruleset.rules_for("visit")] == ["lit", "pole", "any", "any2", "seg"]
+    assert [r.name for r in engine.ruleset.rules_for("visit")] == [
+        "lit",
+        "pole",
+        "any",
+        "any2",
+        "seg",
+    ]
 
 
 def test_where_guard_false_falls_through_to_the_next_rule() -> None:
@@ -158,7 +170,13 @@ def test_derivation_tree_text_and_json() -> None:
     )
     tree = exp.derivations[0].to_json()
     assert tree["rule"] == "top"
-    assert tree["span"] == {"file": "test.vrl", "line": 2, "column": 1, "end_line": 2, "end_column": 59}
+    assert tree["span"] == {
+        "file": "test.vrl",
+        "line": 2,
+        "column": 1,
+        "end_line": 2,
+        "end_column": 59,
+    }
     assert tree["children"][0]["bindings"] == {"A": "peg green"}
     assert tree["children"][1] == {"primitive": "GC", "mode": None}
     json.dumps(exp.to_json())  # everything is JSON-ready
@@ -227,7 +245,8 @@ def test_effect_error_names_the_effect_and_the_expansion() -> None:
     assert isinstance(err, WorldError) and err.code == "world/not-held"
     assert err.render() == (
         "test.vrl:3:69: cannot put ring blue: nothing is held\n"
-        "    (defrule put (pattern (put part ?A on part ?B)) (into (GO)) (effect (rest ?A on ?B)))\n"
+        "    (defrule put (pattern (put part ?A on part ?B)) (into (GO))"
+        " (effect (rest ?A on ?B)))\n"
         "                                                                        ^~~~~~~~~~~~~~~\n"
         "  in expanding (put ring blue on pole red) by rule put at <cmd>:1:1\n"
         "hint: pick up ring blue first"
@@ -263,7 +282,9 @@ def test_no_rule_matches_lists_candidates_and_suggests_the_closest() -> None:
 
 
 def test_no_rule_inside_an_expansion_points_at_the_into_template() -> None:
-    err = error("(defrule a (pattern (a)) (into (approch)))\n(defrule b (pattern (approach)) (into))", "(a)")
+    err = error(
+        "(defrule a (pattern (a)) (into (approch)))\n(defrule b (pattern (approach)) (into))", "(a)"
+    )
     assert err.render() == (
         "test.vrl:1:32: no rule matches (approch)\n"
         "    (defrule a (pattern (a)) (into (approch)))\n"
@@ -279,7 +300,9 @@ def test_where_guard_reason_in_no_match() -> None:
 
 
 def test_primitive_out_of_range_names_rule_command_argument_and_range() -> None:
-    err = error("(defrule far (pattern (far ?x)) (into (MP ?x 0.0 0.0 -90.0 0.0)))", "(far 1000.06)")
+    err = error(
+        "(defrule far (pattern (far ?x)) (into (MP ?x 0.0 0.0 -90.0 0.0)))", "(far 1000.06)"
+    )
     assert isinstance(err, PrimitiveError) and err.code == "rule/primitive-range"
     assert err.render() == (
         "test.vrl:1:39: rule far produced an invalid MP: MP argument x = 1000.1 is out of range"
@@ -299,10 +322,26 @@ def test_primitive_out_of_range_names_rule_command_argument_and_range() -> None:
 @pytest.mark.parametrize(
     ("into", "code", "message"),
     [
-        ("(MP 1.0 2.0)", "rule/primitive-arity", "MP takes 5 arguments (MP x,y,z,pitch,roll), got 2"),
-        ('(DW "a" 0.0 0.0)', "rule/primitive-type", 'DW argument dx must be a number, not a string ("a")'),
-        ("(SP 5 X)", "rule/primitive-type", "SP argument accel must be one of H, L, not a symbol (X)"),
-        ("(SP 2.5)", "rule/primitive-type", "SP argument speed must be an integer, not a float (2.5)"),
+        (
+            "(MP 1.0 2.0)",
+            "rule/primitive-arity",
+            "MP takes 5 arguments (MP x,y,z,pitch,roll), got 2",
+        ),
+        (
+            '(DW "a" 0.0 0.0)',
+            "rule/primitive-type",
+            'DW argument dx must be a number, not a string ("a")',
+        ),
+        (
+            "(SP 5 X)",
+            "rule/primitive-type",
+            "SP argument accel must be one of H, L, not a symbol (X)",
+        ),
+        (
+            "(SP 2.5)",
+            "rule/primitive-type",
+            "SP argument speed must be an integer, not a float (2.5)",
+        ),
         ("(DW [?p-less width] 0.0 0.0)", "eval/unbound", "unbound variable ?p-less"),
     ],
 )
@@ -336,22 +375,34 @@ def test_depth_steps_and_output_limits() -> None:
     deep = "(defrule grow (pattern (grow $?n)) (into (grow 1 $?n)))"
     err = error(deep, "(grow)", limits=ExpansionLimits(max_depth=5))
     assert err.code == "rule/depth"
-    assert str(err) == "test.vrl:1:42: expansion nested deeper than 5 levels (ExpansionLimits.max_depth)"
+    assert (
+        str(err)
+        == "test.vrl:1:42: expansion nested deeper than 5 levels (ExpansionLimits.max_depth)"
+    )
     wide = "(defrule w (pattern (w ?n)) (where (> ?n 0)) (into (w (- ?n 1)) (w (- ?n 1)) (GO)))"
     wide += "\n(defrule w0 (pattern (w 0)) (into))"
     err = error(wide.replace("(- ?n 1)", "0"), "(w 1)", limits=ExpansionLimits(max_steps=2))
     assert err.code == "rule/steps"
     assert "more than 2 rule firings" in err.message
-    err = error("(defrule o (pattern (o)) (into (GO) (GO) (GO)))", "(o)", limits=ExpansionLimits(max_output=2))
+    err = error(
+        "(defrule o (pattern (o)) (into (GO) (GO) (GO)))",
+        "(o)",
+        limits=ExpansionLimits(max_output=2),
+    )
     assert err.code == "rule/output"
-    assert str(err) == "<cmd>:1:1: one command produced more than 2 primitives (ExpansionLimits.max_output)"
+    assert (
+        str(err)
+        == "<cmd>:1:1: one command produced more than 2 primitives (ExpansionLimits.max_output)"
+    )
 
 
 def test_bad_commands() -> None:
     engine, w = make("")
     with pytest.raises(RuleError, match="a command is a list whose head is a symbol"):
         engine.expand([Float(1.0)], w)
-    with pytest.raises(RuleError, match="a command holds symbols, numbers, strings and lists, not [?]x"):
+    with pytest.raises(
+        RuleError, match=r"a command holds symbols, numbers, strings and lists, not \?x"
+    ):
         engine.expand(["(goto ?x)"], w)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import pytest
 
@@ -88,16 +90,16 @@ class Widget:
 
     vrteach_name = "widget"
     vrteach_parent = "peg"
-    vrteach_slots = {"offset": (1.0, 2.0, 3.0)}
+    vrteach_slots: ClassVar[dict[str, tuple[float, ...]]] = {"offset": (1.0, 2.0, 3.0)}
 
     @message()
-    def grasp_height(part: Part) -> Value:  # noqa: N805 - the part is the receiver
+    def grasp_height(part: Part) -> Value:
         """A widget is held at its top, plus what the parent class says."""
         parent = part.send_super("widget", "grasp-height")
         return part.size[2] + float(parent)  # type: ignore[arg-type]
 
     @message("twice")
-    def twice(part: Part, x: Value) -> Value:  # noqa: N805
+    def twice(part: Part, x: Value) -> Value:
         return 2 * float(x)  # type: ignore[arg-type]
 
 
@@ -131,7 +133,7 @@ def test_decorator_registration() -> None:
     @registry.python_class("gadget", parent="object")
     class Gadget:
         @message("size-sum")
-        def size_sum(part: Part) -> Value:  # noqa: N805
+        def size_sum(part: Part) -> Value:
             return sum(part.size)
 
     assert registry["gadget"].parent is registry["object"]
@@ -142,13 +144,29 @@ def test_decorator_registration() -> None:
 @pytest.mark.parametrize(
     ("text", "code", "message_text"),
     [
-        ("(defclass a (nothing))", "part/no-parent", "part class 'a': its parent class 'nothing' is not defined"),
-        ("(defclass a (b)) (defclass b (a))", "part/no-parent", "the classes form a cycle of parents"),
-        ("(defclass a (object)) (defclass a (object))", "part/duplicate-class", "part class 'a' is defined twice"),
+        (
+            "(defclass a (nothing))",
+            "part/no-parent",
+            "part class 'a': its parent class 'nothing' is not defined",
+        ),
+        (
+            "(defclass a (b)) (defclass b (a))",
+            "part/no-parent",
+            "the classes form a cycle of parents",
+        ),
+        (
+            "(defclass a (object)) (defclass a (object))",
+            "part/duplicate-class",
+            "part class 'a' is defined twice",
+        ),
         ("(defclass a (object) (method m ()))", "rule/syntax", "method 'm' has no body"),
         ("(defclass a (object b))", "rule/syntax", "one parent class (single inheritance)"),
         ("(defclass a (object) (method m (1) 2))", "rule/syntax", "a method parameter is a symbol"),
-        ("(defclass a (object) (method m () 1) (method m () 2))", "part/duplicate-method", "defines method 'm' twice"),
+        (
+            "(defclass a (object) (method m () 1) (method m () 2))",
+            "part/duplicate-method",
+            "defines method 'm' twice",
+        ),
         ("(defclass a (object) (slots (s 1 2)))", "rule/syntax", "slot 's' has one default value"),
         ("(defclass a (object) (stuff))", "rule/syntax", "expected (slots …) or (method …)"),
     ],
@@ -168,7 +186,7 @@ def test_class_defined_after_its_child_in_the_text() -> None:
 
 
 def test_dsl_method_errors_carry_the_method_context() -> None:
-    rs = load_ruleset(("c.vrl", "(defclass part (object) (method bad () (+ 1 \"a\")))"))
+    rs = load_ruleset(("c.vrl", '(defclass part (object) (method bad () (+ 1 "a")))'))
     w = World.from_layout(LAYOUT, rs)
     with pytest.raises(UserError) as info:
         w.part("peg", "green").send("bad")

@@ -56,11 +56,19 @@ def test_rest_at_an_explicit_point_and_insert() -> None:
 @pytest.mark.parametrize(
     ("action", "code", "text"),
     [
-        ("hold-two", "world/already-holding", "cannot pick up peg green: the gripper already holds ring blue"),
+        (
+            "hold-two",
+            "world/already-holding",
+            "cannot pick up peg green: the gripper already holds ring blue",
+        ),
         ("rest-unheld", "world/not-held", "cannot put peg green: nothing is held"),
         ("hold-table", "world/not-movable", "the table cannot be picked up"),
         ("rest-self", "world/self-support", "peg green cannot rest on itself"),
-        ("bad-point", "world/point", "the effect's 'at' point must be a vector (x y z), not an integer (3)"),
+        (
+            "bad-point",
+            "world/point",
+            "the effect's 'at' point must be a vector (x y z), not an integer (3)",
+        ),
     ],
 )
 def test_effect_errors(action: str, code: str, text: str) -> None:

@@ -8,7 +8,8 @@
 
     rules = default_ruleset()
     world = World.from_layout(load_layout("cell.vrl"), rules)
-    expansion = Engine(rules).expand(["(pick_up peg green)", "(put peg green into hole red)"], world)
+    commands = ["(pick_up peg green)", "(put peg green into hole red)"]
+    expansion = Engine(rules).expand(commands, world)
     print(expansion.program.to_text())
 """
 

@@ -21,6 +21,7 @@ import difflib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
@@ -211,7 +212,7 @@ def compile_forms(
     prim_forms: list[List] = []
     rule_forms: list[List] = []
     for form in forms:
-        head = form.head_key if type(form) is List else None  # type: ignore[union-attr]
+        head = form.head_key if type(form) is List else None
         if head == "defclass":
             class_forms.append(form)  # type: ignore[arg-type]
         elif head == "defprimitive":
@@ -275,32 +276,32 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
             "defrule needs a name: (defrule NAME (pattern …) (into …))",
             form.span,
         )
-    name = items[1].name  # type: ignore[union-attr]
+    name = items[1].name
     rest = list(items[2:])
     doc = ""
     if rest and type(rest[0]) is Str:
-        doc = rest.pop(0).value  # type: ignore[union-attr]
+        doc = cast(Str, rest.pop(0)).value
     clauses: dict[str, List] = {}
     for clause in rest:
-        if type(clause) is not List or not clause.items or type(clause.items[0]) is not Symbol:  # type: ignore[union-attr]
+        if type(clause) is not List or not clause.items or type(clause.items[0]) is not Symbol:
             raise _syntax(
                 f"rule {name}: expected a clause (pattern …), (where …), (into …), (mode …) "
                 "or (effect …)",
                 clause.span,
             )
-        key = clause.items[0].key  # type: ignore[union-attr]
+        key = clause.items[0].key
         if key not in CLAUSES:
             close = difflib.get_close_matches(key, CLAUSES, n=1)
             raise _syntax(
-                f"rule {name}: unknown clause '{clause.items[0].name}'",  # type: ignore[union-attr]
-                clause.items[0].span,  # type: ignore[union-attr]
+                f"rule {name}: unknown clause '{clause.items[0].name}'",
+                clause.items[0].span,
                 hint=f"did you mean '{close[0]}'?"
                 if close
                 else "the clauses are pattern, where, into, mode and effect",
             )
         if key in clauses:
             raise _syntax(f"rule {name}: more than one '{key}' clause", clause.span)
-        clauses[key] = clause  # type: ignore[assignment]
+        clauses[key] = clause
     if "pattern" not in clauses:
         raise _syntax(f"rule {name} has no pattern clause", form.span, "add (pattern (head …))")
     if "into" not in clauses:
@@ -340,7 +341,7 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
 
 def _check_where(form: Form, rule: str) -> None:
     """Reject what can never be an expression (a bare segment variable is fine)."""
-    if type(form) is List and not form.items:  # type: ignore[union-attr]
+    if type(form) is List and not form.items:
         raise _syntax(f"rule {rule}: an empty list is not a where expression", form.span)
 
 
@@ -349,9 +350,9 @@ def _compile_mode(clause: List, rule: str) -> Mode | None:
     for item in clause.items[1:]:
         ok = (
             type(item) is List
-            and len(item.items) == 3  # type: ignore[union-attr]
-            and type(item.items[0]) is Symbol  # type: ignore[union-attr]
-            and all(type(v) in (Int, Float) for v in item.items[1:])  # type: ignore[union-attr]
+            and len(item.items) == 3
+            and type(item.items[0]) is Symbol
+            and all(type(v) in (Int, Float) for v in item.items[1:])
         )
         if not ok:
             raise _syntax(
@@ -436,8 +437,8 @@ def _parse_defclass(form: List) -> _ClassForm:
     items = form.items
     if len(items) < 3 or type(items[1]) is not Symbol or type(items[2]) is not List:
         raise PartError("malformed defclass", form.span, code="rule/syntax", hint=_CLASS_HINT)
-    name = items[1].name  # type: ignore[union-attr]
-    parents = items[2].items  # type: ignore[union-attr]
+    name = items[1].name
+    parents = items[2].items
     if len(parents) > 1 or any(type(p) is not Symbol for p in parents):
         raise PartError(
             f"defclass {name}: one parent class (single inheritance), e.g. (part)",
@@ -448,31 +449,31 @@ def _parse_defclass(form: List) -> _ClassForm:
     rest = list(items[3:])
     doc = ""
     if rest and type(rest[0]) is Str:
-        doc = rest.pop(0).value  # type: ignore[union-attr]
+        doc = cast(Str, rest.pop(0)).value
     slots: dict[str, Value] = {}
     methods: list[DslMethod] = []
     evaluator = Evaluator(Limits(max_steps=10_000))
     for clause in rest:
-        key = clause.head_key if type(clause) is List else None  # type: ignore[union-attr]
+        key = clause.head_key if type(clause) is List else None
         if key == "slots":
             for slot in clause.items[1:]:  # type: ignore[union-attr]
-                if type(slot) is not List or not slot.items or type(slot.items[0]) is not Symbol:  # type: ignore[union-attr]
+                if type(slot) is not List or not slot.items or type(slot.items[0]) is not Symbol:
                     raise PartError(
                         f"defclass {name}: a slot is (name default)",
                         slot.span,
                         code="rule/syntax",
                     )
-                slot_name = slot.items[0].key  # type: ignore[union-attr]
-                if len(slot.items) > 2:  # type: ignore[union-attr]
+                slot_name = slot.items[0].key
+                if len(slot.items) > 2:
                     raise PartError(
                         f"defclass {name}: slot '{slot_name}' has one default value",
                         slot.span,
                         code="rule/syntax",
                     )
                 default: Value = None
-                if len(slot.items) == 2:  # type: ignore[union-attr]
+                if len(slot.items) == 2:
                     try:
-                        default = evaluator.eval(slot.items[1], Environment())  # type: ignore[union-attr]
+                        default = evaluator.eval(slot.items[1], Environment())
                     except UserError as exc:
                         exc.with_context(f"the default of slot '{slot_name}' of {name}", slot.span)
                         raise
@@ -498,11 +499,11 @@ def _parse_method(clause: List, owner: str) -> DslMethod:
             code="rule/syntax",
         )
     params: list[str] = []
-    for p in items[2].items:  # type: ignore[union-attr]
+    for p in items[2].items:
         if type(p) is Symbol:
-            params.append(p.key)  # type: ignore[union-attr]
+            params.append(p.key)
         elif type(p) is Var:
-            params.append(p.name)  # type: ignore[union-attr]
+            params.append(p.name)
         else:
             raise PartError(
                 f"defclass {owner}: a method parameter is a symbol or a ?variable",
@@ -512,18 +513,18 @@ def _parse_method(clause: List, owner: str) -> DslMethod:
     body = list(items[3:])
     doc = ""
     if len(body) > 1 and type(body[0]) is Str:
-        doc = body.pop(0).value  # type: ignore[union-attr]
+        doc = cast(Str, body.pop(0)).value
     if not body:
         raise PartError(
-            f"defclass {owner}: method '{items[1].name}' has no body",  # type: ignore[union-attr]
+            f"defclass {owner}: method '{items[1].name}' has no body",
             clause.span,
             code="rule/syntax",
         )
     for form in body:
-        if type(form) is Send and type(form.receiver) is Symbol and form.receiver.key == "super":  # type: ignore[union-attr]
+        if type(form) is Send and type(form.receiver) is Symbol and form.receiver.key == "super":
             continue
     return DslMethod(
-        items[1].key,  # type: ignore[union-attr]
+        items[1].key,
         owner.lower(),
         tuple(params),
         tuple(body),

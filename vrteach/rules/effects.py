@@ -95,7 +95,7 @@ class Effect:
                 code="rule/effect",
                 hint="bind it with a class word in the pattern, e.g. (pick_up part ?A)",
             )
-        return value  # type: ignore[return-value]
+        return value
 
 
 def _syntax(message: str, span: Span | None) -> RuleSyntaxError:
@@ -104,9 +104,9 @@ def _syntax(message: str, span: Span | None) -> RuleSyntaxError:
 
 def compile_effect(form: Form, rule: str) -> Effect:
     """Compile one effect form."""
-    if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:  # type: ignore[union-attr]
+    if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:
         raise _syntax(f"rule {rule}: an effect is a list such as (hold ?A)", form.span)
-    items = form.items  # type: ignore[union-attr]
+    items = form.items
     verb = items[0].name.lower()  # type: ignore[union-attr]
     args = items[1:]
     if verb not in VERBS:
@@ -115,10 +115,10 @@ def compile_effect(form: Form, rule: str) -> Effect:
     def var(f: Form) -> str:
         if type(f) is not Var:
             raise _syntax(f"rule {rule}: effect {verb} expects a variable here", f.span)
-        return f.name  # type: ignore[union-attr]
+        return f.name
 
     def word(f: Form, w: str) -> None:
-        if type(f) is not Symbol or f.key != w:  # type: ignore[union-attr]
+        if type(f) is not Symbol or f.key != w:
             raise _syntax(f"rule {rule}: effect {verb} expects '{w}' here", f.span)
 
     if verb == "release":
@@ -136,7 +136,7 @@ def compile_effect(form: Form, rule: str) -> Effect:
     word(args[1], link)
     rest = list(args[2:])
     at: str | None = None
-    if len(rest) >= 2 and type(rest[-2]) is Symbol and rest[-2].key == "at":  # type: ignore[union-attr]
+    if len(rest) >= 2 and type(rest[-2]) is Symbol and rest[-2].key == "at":
         at = var(rest[-1])
         rest = rest[:-2]
     targets = tuple(var(f) for f in rest)

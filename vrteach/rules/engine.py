@@ -157,13 +157,13 @@ def command_items(
         if len(forms) != 1:
             raise RuleError(f"expected one command, got {len(forms)}", code="rule/bad-command")
         command = forms[0]
-    if type(command) is not List or not command.items or type(command.items[0]) is not Symbol:  # type: ignore[union-attr]
+    if type(command) is not List or not command.items or type(command.items[0]) is not Symbol:
         raise RuleError(
             "a command is a list whose head is a symbol, e.g. (pick_up peg green)",
             command.span,
             code="rule/bad-command",
         )
-    return _form_items(command), command.span  # type: ignore[arg-type]
+    return _form_items(command), command.span
 
 
 def _form_items(form: List) -> tuple[Value, ...]:
@@ -171,7 +171,7 @@ def _form_items(form: List) -> tuple[Value, ...]:
     for item in form.items:
         kind = type(item)
         if kind is Symbol or kind is Str:
-            out.append(item if kind is Symbol else item.value)  # type: ignore[union-attr]
+            out.append(item if kind is Symbol else item.value)  # type: ignore[union-attr,arg-type]
         elif kind is Int or kind is Float or kind is Bool:
             out.append(item.value)  # type: ignore[union-attr]
         elif kind is Nil:
@@ -216,7 +216,7 @@ class Engine:
     def expand(
         self, commands: Iterable[Command], world: World, *, in_place: bool = False
     ) -> Expansion:
-        """Expand ``commands`` in order over a copy of ``world`` (``world`` itself if ``in_place``)."""
+        """Expand ``commands`` in order over a copy of ``world`` (``in_place``: ``world``)."""
         if not in_place:
             world = world.copy()
         self._world = world
@@ -333,7 +333,8 @@ class Engine:
                         template.span,
                     )
         except ArgProblem as problem:
-            raise self._bad_primitive(problem, template.primitive, chosen, node, template.span)  # type: ignore[union-attr,arg-type]
+            spec = template.primitive  # type: ignore[union-attr]
+            raise self._bad_primitive(problem, spec, chosen, node, template.span) from None  # type: ignore[arg-type,union-attr]
         except ExpansionLimitError:
             raise
         except UserError as exc:
@@ -430,7 +431,7 @@ class Engine:
     def _no_match(self, items: tuple[Value, ...], parent: Node, source: Span | None) -> NoRuleError:
         text = items_text(items)
         head = items[0]
-        key = head.name.lower() if type(head) is Symbol else ""  # type: ignore[union-attr]
+        key = head.name.lower() if type(head) is Symbol else ""
         candidates = self.ruleset.index.get(key, ())
         reasons: list[tuple[Rule, str, int]] = []
         for rule in candidates:
@@ -542,7 +543,7 @@ def _length_gap(rule: Rule, n: int) -> int:
 
 def _head(items: tuple[Value, ...]) -> str:
     head = items[0]
-    return head.name if type(head) is Symbol else str(head)  # type: ignore[union-attr]
+    return head.name if type(head) is Symbol else str(head)
 
 
 def _short(form: Form) -> str:

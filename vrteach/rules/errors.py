@@ -24,6 +24,8 @@ code                       meaning
 
 from __future__ import annotations
 
+from typing import Any
+
 from vrteach.lang.errors import LimitError, UserError
 
 
@@ -36,7 +38,14 @@ class RuleSyntaxError(RuleError):
 
 
 class NoRuleError(RuleError):
-    """No rule rewrites a command (``rule/no-match``)."""
+    """No rule rewrites a command (``rule/no-match``).
+
+    ``candidates`` lists ``(rule name, why it did not apply)`` in choice order.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.candidates: list[tuple[str, str]] = []
 
 
 class PrimitiveError(RuleError):

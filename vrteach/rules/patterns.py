@@ -176,7 +176,7 @@ class Pattern:
                 if type(x) is not Symbol or x.name.lower() != value:
                     return None
                 i += 1
-            elif op == PART or op == PART_SAME:
+            elif op in (PART, PART_SAME):
                 part, i = _part_at(items, i, n, world)
                 if part is None or value not in part.cls.ancestors:
                     return None
@@ -185,7 +185,7 @@ class Pattern:
                 elif bindings[var] is not part:  # type: ignore[index]
                     return None
             elif op == SAME:
-                if not values_equal(bindings[var], x):  # type: ignore[index,arg-type]
+                if not values_equal(bindings[var], x):  # type: ignore[index]
                     return None
                 i += 1
             else:  # VAL
@@ -234,12 +234,12 @@ class Pattern:
                         f"{part.name} is a {part.cls.name}, the pattern wants a {value}",
                         matched,
                     )
-                if op == PART_SAME and bindings.get(var) is not part:  # type: ignore[arg-type]
+                if op == PART_SAME and bindings.get(var) is not part:  # type: ignore[call-overload]
                     return (f"{part.name} is not the same part as ?{var}", matched)
                 bindings[var] = part  # type: ignore[index]
                 i = j
             elif op == SAME:
-                if not values_equal(bindings[var], x):  # type: ignore[index,arg-type]
+                if not values_equal(bindings[var], x):  # type: ignore[index]
                     return (f"{item_text(x)} differs from ?{var}", matched)
                 i += 1
             elif not values_equal(value, x):  # type: ignore[arg-type]
@@ -282,7 +282,7 @@ def _part_at(items: tuple[Value, ...], i: int, n: int, world: World) -> tuple[Pa
         if i + 1 < n:
             y = items[i + 1]
             if type(y) is Symbol:
-                found = world.lookup(key, y.name.lower())  # type: ignore[union-attr]
+                found = world.lookup(key, y.name.lower())
                 if found is not None:
                     return found, i + 2
         return world.lookup_single(key), i + 1
@@ -301,7 +301,7 @@ def _match_general(
     n = len(items)
     while k < len(ops):
         op, value, var = ops[k]
-        if op == SEG or op == SEG_SAME:
+        if op in (SEG, SEG_SAME):
             if op == SEG_SAME:
                 seg = bindings[var]  # type: ignore[index]
                 m = len(seg)  # type: ignore[arg-type]
@@ -328,7 +328,7 @@ def _match_general(
             if type(x) is not Symbol or x.name.lower() != value:
                 return False
             i += 1
-        elif op == PART or op == PART_SAME:
+        elif op in (PART, PART_SAME):
             part, i = _part_at(items, i, n, world)
             if part is None or value not in part.cls.ancestors:
                 return False
@@ -337,7 +337,7 @@ def _match_general(
             elif bindings[var] is not part:  # type: ignore[index]
                 return False
         elif op == SAME:
-            if not values_equal(bindings[var], x):  # type: ignore[index,arg-type]
+            if not values_equal(bindings[var], x):  # type: ignore[index]
                 return False
             i += 1
         elif op == SUB:
@@ -360,16 +360,16 @@ def _match_general(
 
 def compile_pattern(form: Form, classes: ClassRegistry, rule: str) -> Pattern:
     """Compile a pattern form ``(head element…)``; class words are looked up in ``classes``."""
-    if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:  # type: ignore[union-attr]
+    if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:
         raise RuleSyntaxError(
             f"rule {rule}: a pattern is a command template (head element…) whose head is a symbol",
             form.span,
             code="rule/syntax",
             hint="e.g. (pattern (move_to pole ?A))",
         )
-    head = form.items[0].name.lower()  # type: ignore[union-attr]
+    head = form.items[0].name.lower()
     seen: set[str] = set()
-    return Pattern(head, _elements(form.items[1:], classes, rule, seen), form)  # type: ignore[union-attr]
+    return Pattern(head, _elements(form.items[1:], classes, rule, seen), form)
 
 
 def _elements(
@@ -384,10 +384,10 @@ def _elements(
             nxt = items[k + 1] if k + 1 < len(items) else None
             key = item.name.lower()  # type: ignore[union-attr]
             if type(nxt) is Var and key in classes:
-                name = nxt.name  # type: ignore[union-attr]
+                name = nxt.name
                 op = PART_SAME if name in seen else PART
                 seen.add(name)
-                span = item.span.to(nxt.span) if item.span and nxt.span else item.span  # type: ignore[union-attr]
+                span = item.span.to(nxt.span) if item.span and nxt.span else item.span
                 out.append(Element(op, key, name, span))
                 k += 2
                 continue
@@ -421,11 +421,11 @@ def _elements(
 def item_text(value: Value) -> str:
     """A command element as text: a part as ``pole red``, a symbol as written."""
     if type(value) is Part:
-        return value.name  # type: ignore[union-attr]
+        return value.name
     if type(value) is Symbol:
-        return value.name  # type: ignore[union-attr]
+        return value.name
     if type(value) is tuple:
-        return "(" + " ".join(item_text(v) for v in value) + ")"  # type: ignore[union-attr]
+        return "(" + " ".join(item_text(v) for v in value) + ")"
     return format_value(value)
 
 

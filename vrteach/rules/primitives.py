@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 from vrteach.lang.forms import Float, Form, Int, List, Str, Symbol
 from vrteach.lang.span import Span
@@ -235,13 +236,13 @@ def _fast_checker(lows: tuple[float, ...], highs: tuple[float, ...]) -> FastChec
                 and type(c) is f
                 and type(d) is f
                 and type(e) is f
-                and l0 <= a <= h0  # type: ignore[operator]
-                and l1 <= b <= h1  # type: ignore[operator]
-                and l2 <= c <= h2  # type: ignore[operator]
-                and l3 <= d <= h3  # type: ignore[operator]
-                and l4 <= e <= h4  # type: ignore[operator]
+                and l0 <= a <= h0
+                and l1 <= b <= h1
+                and l2 <= c <= h2
+                and l3 <= d <= h3
+                and l4 <= e <= h4
             ):
-                return (a, b, c, d, e)  # type: ignore[return-value]
+                return (a, b, c, d, e)
             return None
 
         return check5
@@ -257,11 +258,11 @@ def _fast_checker(lows: tuple[float, ...], highs: tuple[float, ...]) -> FastChec
                 type(a) is f
                 and type(b) is f
                 and type(c) is f
-                and l0 <= a <= h0  # type: ignore[operator]
-                and l1 <= b <= h1  # type: ignore[operator]
-                and l2 <= c <= h2  # type: ignore[operator]
+                and l0 <= a <= h0
+                and l1 <= b <= h1
+                and l2 <= c <= h2
             ):
-                return (a, b, c)  # type: ignore[return-value]
+                return (a, b, c)
             return None
 
         return check3
@@ -271,7 +272,7 @@ def _fast_checker(lows: tuple[float, ...], highs: tuple[float, ...]) -> FastChec
         if len(values) != count:
             return None
         for value, low, high in zip(values, lows, highs, strict=True):
-            if type(value) is not f or not (low <= value <= high):  # type: ignore[operator]
+            if type(value) is not f or not (low <= value <= high):
                 return None
         return tuple(values)  # type: ignore[arg-type]
 
@@ -301,27 +302,27 @@ def compile_defprimitive(form: List) -> PrimitiveSpec:
         raise _syntax(
             'defprimitive needs a name: (defprimitive NAME ["doc"] (arg kind …) …)', form.span
         )
-    name = items[1].name  # type: ignore[union-attr]
+    name = items[1].name
     rest = list(items[2:])
     doc = ""
     if rest and type(rest[0]) is Str:
-        doc = rest.pop(0).value  # type: ignore[union-attr]
+        doc = cast(Str, rest.pop(0)).value
     params: list[ParamSpec] = []
     resolution = 0.1
     seen: set[str] = set()
     for clause in rest:
-        if type(clause) is not List or not clause.items or type(clause.items[0]) is not Symbol:  # type: ignore[union-attr]
+        if type(clause) is not List or not clause.items or type(clause.items[0]) is not Symbol:
             raise _syntax(
                 f"defprimitive {name}: expected an argument clause", clause.span, _ARG_HINT
             )
-        parts = clause.items  # type: ignore[union-attr]
+        parts = clause.items
         head = parts[0].name  # type: ignore[union-attr]
         if head.lower() == "resolution" and len(parts) == 2 and type(parts[1]) in (Int, Float):
             resolution = float(parts[1].value)  # type: ignore[union-attr]
             if resolution < 0:
                 raise _syntax("resolution must not be negative", parts[1].span)
             continue
-        if len(parts) < 2 or type(parts[1]) is not Symbol or parts[1].key not in KINDS:  # type: ignore[union-attr]
+        if len(parts) < 2 or type(parts[1]) is not Symbol or parts[1].key not in KINDS:
             raise _syntax(
                 f"defprimitive {name}: argument '{head}' needs a kind: number, int or flag",
                 clause.span,
@@ -330,10 +331,10 @@ def compile_defprimitive(form: List) -> PrimitiveSpec:
         if head.lower() in seen:
             raise _syntax(f"defprimitive {name}: argument '{head}' appears twice", clause.span)
         seen.add(head.lower())
-        kind = parts[1].key  # type: ignore[union-attr]
+        kind = parts[1].key
         tail = list(parts[2:])
         optional = False
-        if tail and type(tail[-1]) is Symbol and tail[-1].key == "optional":  # type: ignore[union-attr]
+        if tail and type(tail[-1]) is Symbol and tail[-1].key == "optional":
             optional = True
             tail.pop()
         if params and params[-1].optional and not optional:
@@ -342,16 +343,16 @@ def compile_defprimitive(form: List) -> PrimitiveSpec:
                 clause.span,
             )
         if kind == "flag":
-            if len(tail) != 1 or type(tail[0]) is not List or not tail[0].items:  # type: ignore[union-attr]
+            if len(tail) != 1 or type(tail[0]) is not List or not tail[0].items:
                 raise _syntax(
                     f"defprimitive {name}: flag '{head}' lists its values: ({head} flag (A B))",
                     clause.span,
                 )
             flags = []
-            for f in tail[0].items:  # type: ignore[union-attr]
+            for f in tail[0].items:
                 if type(f) is not Symbol:
                     raise _syntax("a flag value is a symbol", f.span)
-                flags.append(f.name.upper())  # type: ignore[union-attr]
+                flags.append(f.name.upper())
             params.append(ParamSpec(head, kind, flags=tuple(flags), optional=optional))
             continue
         if len(tail) not in (2, 3):
@@ -369,6 +370,6 @@ def compile_defprimitive(form: List) -> PrimitiveSpec:
         if len(tail) == 3:
             if type(tail[2]) is not Symbol:
                 raise _syntax("a unit is a symbol (mm, deg, s…)", tail[2].span, _ARG_HINT)
-            unit = tail[2].name  # type: ignore[union-attr]
+            unit = tail[2].name
         params.append(ParamSpec(head, kind, low, high, unit=unit, optional=optional))
     return PrimitiveSpec(name.upper(), tuple(params), resolution, doc, form.span)

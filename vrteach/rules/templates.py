@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from operator import itemgetter
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -67,7 +67,9 @@ class Template:
         self.span: Span | None = form.span
         self.primitive: PrimitiveSpec | None = None
         self.constant: tuple[Value, ...] | None = (
-            (head, *(a[1] for a in args)) if all(a[0] == CONST for a in args) else None  # type: ignore[misc]
+            cast("tuple[Value, ...]", (head, *(a[1] for a in args)))
+            if all(a[0] == CONST for a in args)
+            else None
         )
         names: list[str] = []
         _collect_vars(args, names)
@@ -191,7 +193,7 @@ def _values(
     out: list[Value] = []
     for kind, payload in args:
         if kind == VAR:
-            name, span = payload  # type: ignore[misc]
+            name, span = cast("tuple[str, Span | None]", payload)
             try:
                 out.append(bindings[name])
             except KeyError:
@@ -199,7 +201,7 @@ def _values(
         elif kind == CONST:
             out.append(payload)  # type: ignore[arg-type]
         elif kind == SEG:
-            name, span = payload  # type: ignore[misc]
+            name, span = cast("tuple[str, Span | None]", payload)
             try:
                 seg = bindings[name]
             except KeyError:
@@ -209,7 +211,7 @@ def _values(
             else:
                 out.append(seg)
         elif kind == SEND:
-            form, fast = payload  # type: ignore[misc]
+            form, fast = cast("tuple[Send, FastSend | None]", payload)
             out.append(
                 fast(bindings, evaluator) if fast is not None else _eval(form, bindings, evaluator)
             )
@@ -236,7 +238,7 @@ def _fast_send(form: Send) -> FastSend | None:
     getters: list[tuple[bool, object]] = []
     for arg in form.args:
         if type(arg) is Var:
-            getters.append((True, arg.name))  # type: ignore[union-attr]
+            getters.append((True, arg.name))
         elif type(arg) in (Int, Float, Str, Bool):
             getters.append((False, arg.value))  # type: ignore[union-attr]
         else:
@@ -246,18 +248,18 @@ def _fast_send(form: Send) -> FastSend | None:
 
     def send(bindings: dict[str, Value], evaluator: Evaluator) -> Value:
         target = bindings.get(receiver)
-        if type(target) is not Part or key not in target._messages:  # type: ignore[union-attr]
+        if type(target) is not Part or key not in target._messages:
             return _eval(form, bindings, evaluator)
         values: list[Value] = []
         for is_var, item in getters:
             if is_var:
                 if item not in bindings:
                     return _eval(form, bindings, evaluator)
-                values.append(bindings[item])  # type: ignore[index]
+                values.append(bindings[item])
             else:
                 values.append(item)  # type: ignore[arg-type]
         evaluator.steps += 1
-        return target.vrteach_send(key, values, Call(evaluator, _EMPTY_ENV, form))  # type: ignore[union-attr]
+        return target.vrteach_send(key, values, Call(evaluator, _EMPTY_ENV, form))
 
     return send
 
@@ -285,11 +287,11 @@ def _compile_args(items: tuple[Form, ...], rule: str) -> tuple[tuple[int, object
 
 def compile_template(form: Form, rule: str) -> Template:
     """Compile one child command of an ``into`` clause."""
-    if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:  # type: ignore[union-attr]
+    if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:
         raise RuleSyntaxError(
             f"rule {rule}: each command in 'into' is a list (head argument…) with a symbol head",
             form.span,
             code="rule/syntax",
             hint="e.g. (into (MP ?X) (GC))",
         )
-    return Template(form.items[0], _compile_args(form.items[1:], rule), form)  # type: ignore[union-attr,arg-type]
+    return Template(form.items[0], _compile_args(form.items[1:], rule), form)

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar, cast
 
 import numpy as np
 
@@ -258,7 +258,7 @@ class ClassRegistry:
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and name.lower() in self.classes
 
-    def __iter__(self) -> Iterable[PartClass]:  # type: ignore[override]
+    def __iter__(self) -> Iterable[PartClass]:
         return iter(self.classes.values())
 
     def __len__(self) -> int:
@@ -475,9 +475,13 @@ class Part:
 
     # --- the Receiver protocol -------------------------------------------------
 
-    def vrteach_messages(self) -> frozenset[str]:
-        """Every message this part answers (methods, slots and layout attributes)."""
-        return self._messages
+    def vrteach_messages(self) -> Sequence[str]:
+        """Every message this part answers (methods, slots and layout attributes).
+
+        A frozenset in fact: the evaluator only tests membership and sorts it,
+        and a set makes the membership test of every send O(1).
+        """
+        return cast("Sequence[str]", self._messages)
 
     def vrteach_send(self, message: str, args: Sequence[Value], call: Call) -> Value:
         """Answer ``message`` with ``args`` (called by the evaluator)."""
@@ -587,9 +591,9 @@ class _Super:
     def __repr__(self) -> str:
         return f"super of {self.owner.name}"
 
-    def vrteach_messages(self) -> frozenset[str]:
+    def vrteach_messages(self) -> Sequence[str]:
         parent = self.owner.parent
-        return parent.messages if parent is not None else frozenset()
+        return cast("Sequence[str]", parent.messages if parent is not None else frozenset())
 
     def vrteach_send(self, message: str, args: Sequence[Value], call: Call) -> Value:
         parent = self.owner.parent
@@ -729,7 +733,7 @@ def _o_insert_position(p: Part, other: Value) -> Value:
 def _o_robot_point(p: Part, x: Value, y: Value, z: Value) -> Value:
     """A table-frame point in the robot frame (for table placements)."""
     point = (_number(x, "x"), _number(y, "y"), _number(z, "z"))
-    return _vec3(p.world.table_to_robot(point))  # type: ignore[arg-type]
+    return _vec3(p.world.table_to_robot(point))
 
 
 def _o_distance(p: Part, other: Value) -> Value:

@@ -291,6 +291,6 @@ class World:
 
 
 def _point(value: Value, what: str) -> Vec3:
-    if type(value) is np.ndarray and len(value) >= 3:  # type: ignore[arg-type]
-        return (float(value[0]), float(value[1]), float(value[2]))  # type: ignore[index]
+    if type(value) is np.ndarray and len(value) >= 3:
+        return (float(value[0]), float(value[1]), float(value[2]))
     raise WorldError(f"{what} must be a vector (x y z), not {describe(value)}", code="world/point")
