@@ -1,0 +1,340 @@
+"""The whole chain in a few lines: demonstration → commands → camera → binding → plan →
+program → robot.
+
+::
+
+    from vrteach.pipeline import Pipeline
+    from vrteach.teach import demonstrate, load_case
+    from vrteach.task import render_cell
+    from vrteach.world.layout import load_layout
+
+    teach = load_case("peg-in-hole").layout
+    pipeline = Pipeline(teach, robot="movemaster+sim://?time_scale=0")
+    cell = render_cell(task_layout, seed=1)             # or a real camera image
+    result = pipeline.run(demonstrate("peg-in-hole", seed=1), cell.image, cell.calibration,
+                          depth=cell.depth, parts=task_layout)
+    print(result)                 # every stage, readable
+    result.to_json()              # every stage, for scripts
+
+Every stage is also a method (:meth:`Pipeline.recognise`, :meth:`~Pipeline.locate`,
+:meth:`~Pipeline.bind`, :meth:`~Pipeline.plan`, :meth:`~Pipeline.expand`,
+:meth:`~Pipeline.execute`) returning an inspectable value that prints and
+serialises (``str(value)``, ``value.to_json()``). ``run(..., until=STAGE)``
+stops after that stage. The first failing stage stops the chain: its
+:class:`~vrteach.lang.errors.VrteachError` is kept in the result (and raised
+again by :meth:`PipelineResult.raise_for_error`).
+
+This module and the command line are the only places that wire the phases
+together.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from vrteach.lang.errors import UserError, VrteachError
+from vrteach.lang.forms import Form
+from vrteach.lang.printer import to_text
+from vrteach.robot import RunResult, run_program
+from vrteach.rules import Engine, Expansion, Ruleset, default_ruleset, load_ruleset
+from vrteach.rules.program import Program
+from vrteach.task import Binding, Calibration, Location, Plan, bind, locate, replan
+from vrteach.teach import GloveStream, Recognition, recognise
+from vrteach.world.layout import Layout
+from vrteach.world.state import World
+
+STAGES: tuple[str, ...] = ("recognise", "locate", "bind", "plan", "expand", "run")
+"""The stages of :meth:`Pipeline.run`, in order."""
+
+Image = npt.NDArray[np.uint8]
+
+
+class PipelineError(UserError):
+    """A pipeline asked for something it cannot do (an unknown stage, a missing input)."""
+
+
+@dataclass(slots=True)
+class Stage:
+    """One stage's outcome: its value (or error) and how long it took."""
+
+    name: str
+    value: Any = None
+    error: VrteachError | None = None
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """Whether the stage produced its value."""
+        return self.error is None and self.value is not None
+
+    def to_json(self) -> dict[str, Any]:
+        """The stage as a JSON-ready mapping."""
+        out: dict[str, Any] = {"stage": self.name, "seconds": round(self.seconds, 3)}
+        if self.error is not None:
+            err = self.error
+            out["error"] = err.to_json() if isinstance(err, UserError) else {"message": str(err)}
+        elif self.value is not None:
+            out["value"] = stage_json(self.value)
+        return out
+
+
+def stage_json(value: Any) -> Any:
+    """A stage value as JSON-ready data (programs as their text and JSON)."""
+    if isinstance(value, Expansion):
+        return {"program": value.program.to_json(), "text": value.program.to_text()}
+    to_json: Callable[[], Any] | None = getattr(value, "to_json", None)
+    if to_json is not None:
+        return to_json()
+    return str(value)
+
+
+def stage_text(name: str, value: Any) -> str:
+    """A stage value as the text a person reads."""
+    if name == "recognise" and isinstance(value, Recognition):
+        lines = [paper_notation(c) for c in value.commands]
+        if value.problem:
+            lines.append(f"warning: {value.problem}")
+        return "\n".join(lines)
+    if isinstance(value, Expansion):
+        return value.program.to_text().rstrip("\n")
+    if isinstance(value, RunResult):
+        return run_summary(value)
+    return str(value)
+
+
+def paper_notation(command: Form) -> str:
+    """A command as the paper writes it: ``pick_up PEG GREEN`` (no brackets)."""
+    text = to_text(command)
+    return text[1:-1] if text.startswith("(") and text.endswith(")") else text
+
+
+def run_summary(result: RunResult) -> str:
+    """One paragraph: how many commands ran, where the parts ended up."""
+    program = [r for r in result.records if r.get("role") == "program" and r.get("step") == 0]
+    lines = [
+        f"{'completed' if result.completed else 'stopped'}: {len(program)} program commands, "
+        f"{len(result.records)} journal records"
+        + (f", journal {result.journal}" if result.journal else "")
+    ]
+    if result.error is not None:
+        lines.append(f"error: {result.error}")
+    if result.scene:
+        for part in result.scene.get("parts", []):
+            where = ", ".join(part.get("support") or []) or "nothing"
+            extra = f", in {part['inserted_in']}" if part.get("inserted_in") else ""
+            extra += f", around {part['around']}" if part.get("around") else ""
+            x, y, z = part["position"]
+            lines.append(f"  {part['part']:<14} at ({x:.1f}, {y:.1f}, {z:.1f}) on {where}{extra}")
+    return "\n".join(lines)
+
+
+@dataclass(slots=True)
+class PipelineResult:
+    """Every stage that ran, in order; ``error`` is the first failure, if any."""
+
+    stages: list[Stage] = field(default_factory=list)
+
+    def __getitem__(self, name: str) -> Any:
+        for stage in self.stages:
+            if stage.name == name:
+                return stage.value
+        raise KeyError(name)
+
+    @property
+    def error(self) -> VrteachError | None:
+        """The error of the stage that failed, or ``None``."""
+        return next((s.error for s in self.stages if s.error is not None), None)
+
+    @property
+    def failed_stage(self) -> str | None:
+        """The name of the stage that failed, or ``None``."""
+        return next((s.name for s in self.stages if s.error is not None), None)
+
+    @property
+    def ok(self) -> bool:
+        """Whether every stage that ran succeeded."""
+        return self.error is None
+
+    def raise_for_error(self) -> PipelineResult:
+        """Raise the failing stage's error; return ``self`` when there was none."""
+        if self.error is not None:
+            raise self.error
+        return self
+
+    def __str__(self) -> str:
+        blocks = []
+        for stage in self.stages:
+            head = f"== {stage.name} ({stage.seconds:.2f} s)"
+            if stage.error is not None:
+                body = (
+                    stage.error.render()
+                    if isinstance(stage.error, UserError)
+                    else f"error: {stage.error}"
+                )
+            else:
+                body = stage_text(stage.name, stage.value)
+            blocks.append(f"{head}\n{body}")
+        return "\n\n".join(blocks)
+
+    def to_json(self) -> dict[str, Any]:
+        """Every stage as JSON-ready data."""
+        return {
+            "stages": [s.to_json() for s in self.stages],
+            "ok": self.ok,
+            "failed_stage": self.failed_stage,
+        }
+
+
+class Pipeline:
+    """The configured chain: teaching layout, rules, plug-ins and the robot URL.
+
+    ``rules`` are rule-file paths (or ``(name, text)`` pairs) loaded on top of
+    the shipped part classes and RV-M1 primitives; ``None`` means the shipped
+    assembly rules. The other names select plug-ins by their registry names.
+    """
+
+    def __init__(
+        self,
+        teach_layout: Layout,
+        *,
+        rules: Sequence[str | Path | tuple[str, str]] | Ruleset | None = None,
+        automaton: str | Path = "pick-and-place",
+        recogniser: str = "threshold",
+        locator: str = "hsv",
+        replanner: str = "precedence",
+        robot_model: str = "rv-m1",
+        robot: str = "movemaster+sim://?time_scale=0",
+    ) -> None:
+        self.teach_layout = teach_layout
+        self.automaton = automaton
+        self.recogniser = recogniser
+        self.locator = locator
+        self.replanner = replanner
+        self.robot_model = robot_model
+        self.robot = robot
+        if isinstance(rules, Ruleset):
+            self.ruleset = rules
+        elif rules is None:
+            self.ruleset = default_ruleset()
+        else:
+            self.ruleset = _load_rules(rules)
+        self.engine = Engine(self.ruleset)
+
+    def recognise(self, stream: GloveStream) -> Recognition:
+        """The task-level commands of a demonstration over the teaching layout."""
+        return recognise(stream, self.teach_layout, self.automaton, self.recogniser, strict=True)
+
+    def locate(
+        self,
+        image: Image,
+        calibration: Calibration,
+        parts: Layout,
+        depth: npt.NDArray[np.uint16] | None = None,
+    ) -> Location:
+        """The task cell's parts found in a camera image (``parts``: kinds, colours, heights)."""
+        return locate(image, calibration, parts, depth=depth, locator=self.locator)
+
+    def bind(self, commands: Sequence[Form], task_layout: Layout) -> Binding:
+        """The taught commands bound to the task cell's parts."""
+        return bind(commands, self.teach_layout, task_layout)
+
+    def plan(self, binding: Binding) -> Plan:
+        """The bound commands in an order the robot can follow, with the reasons."""
+        return replan(binding.commands, binding.layout, self.robot_model, replanner=self.replanner)
+
+    def expand(self, commands: Sequence[Form], layout: Layout) -> Expansion:
+        """The RV-M1 program of ``commands`` over the world of ``layout``."""
+        world = World.from_layout(layout, self.ruleset)
+        return self.engine.expand(list(commands), world)
+
+    def execute(
+        self, program: Program, layout: Layout, journal: str | Path | None = None
+    ) -> RunResult:
+        """Run a program on the configured robot (a simulated one moves ``layout``'s parts)."""
+        return run_program(program, self.robot, layout=layout, journal=journal)
+
+    def run(
+        self,
+        stream: GloveStream,
+        image: Image | None = None,
+        calibration: Calibration | None = None,
+        *,
+        parts: Layout | None = None,
+        depth: npt.NDArray[np.uint16] | None = None,
+        task_layout: Layout | None = None,
+        until: str | None = None,
+        journal: str | Path | None = None,
+        progress: Callable[[Stage], None] | None = None,
+    ) -> PipelineResult:
+        """Chain the stages, stopping after ``until`` or at the first failure.
+
+        Give either a camera ``image`` with its ``calibration`` and the expected
+        ``parts`` (kinds, colours and heights of the cell), or an already known
+        ``task_layout`` (the locate stage then passes it through).
+        """
+        if until is not None and until not in STAGES:
+            raise PipelineError(
+                f"unknown stage {until!r}",
+                code="pipeline/stage",
+                hint="stages: " + ", ".join(STAGES),
+            )
+        result = PipelineResult()
+
+        def step(name: str, action: Callable[[], Any]) -> Any:
+            stage = Stage(name)
+            started = time.perf_counter()
+            try:
+                stage.value = action()
+            except VrteachError as exc:
+                stage.error = exc
+            stage.seconds = time.perf_counter() - started
+            result.stages.append(stage)
+            if progress is not None:
+                progress(stage)
+            return stage.value if stage.error is None else None
+
+        def located() -> Any:
+            if task_layout is not None:
+                return task_layout
+            if image is None or calibration is None or parts is None:
+                raise PipelineError(
+                    "the locate stage needs a camera image, its calibration and the expected "
+                    "parts (or a task layout)",
+                    code="pipeline/no-camera",
+                )
+            return self.locate(image, calibration, parts, depth)
+
+        recognition = step("recognise", lambda: self.recognise(stream))
+        if recognition is None or until == "recognise":
+            return result
+        location = step("locate", located)
+        if location is None or until == "locate":
+            return result
+        cell = location.layout if isinstance(location, Location) else location
+        binding = step("bind", lambda: self.bind(recognition.commands, cell))
+        if binding is None or until == "bind":
+            return result
+        plan = step("plan", lambda: self.plan(binding))
+        if plan is None or until == "plan":
+            return result
+        expansion = step("expand", lambda: self.expand(plan.commands, binding.layout))
+        if expansion is None or until == "expand":
+            return result
+        step("run", lambda: self.execute(expansion.program, binding.layout, journal))
+        return result
+
+
+def _load_rules(sources: Sequence[str | Path | tuple[str, str]]) -> Ruleset:
+    from vrteach.rules import BASE_RULESETS, shipped_sources
+
+    items: list[Any] = list(shipped_sources(BASE_RULESETS))
+    for source in sources:
+        items.append(source if isinstance(source, tuple) else Path(source))
+    return load_ruleset(*items)
