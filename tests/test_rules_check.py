@@ -83,11 +83,13 @@ def test_planted_unbound_variable_suggests_the_case_slip() -> None:
 def test_planted_unknown_message() -> None:
     report = run_check("message.vrl")
     assert [where(f) for f in report.findings] == [
-        ("check/unknown-message", "message.vrl", 3, 17, 3, 29)
+        ("check/unknown-message", "message.vrl", 3, 17, 3, 29),
+        ("check/message-arity", "message.vrl", 7, 13, 7, 35),
     ]
-    f = report.findings[0]
+    f, g = report.findings
     assert f.message == "?A is a pole, which does not answer 'position-get'"
     assert f.hint == "did you mean 'position'?"
+    assert g.message == "'approach-point' takes 0 arguments, this send gives 1"
 
 
 def test_planted_shadowed_rule_is_a_warning() -> None:

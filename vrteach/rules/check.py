@@ -27,6 +27,8 @@ code                            severity  finding
                                           or ``self``/``super`` can be, answers ``msg``
 ``check/partial-message``       warning   ``[?A msg]`` answered by some of those
                                           classes only
+``check/message-arity``         error     ``[?A msg arg…]`` with a number of arguments
+                                          that no answering method takes
 ``check/shadowed-rule``         warning   a rule that can never be chosen: a rule
                                           tried before it, with no guard, matches
                                           every command it matches
@@ -517,6 +519,35 @@ class _Walker:
                     self.context,
                 )
             )
+        if answering:
+            self.arity(form, key, answering)
+
+    def arity(self, form: Send, key: str, answering: list[PartClass]) -> None:
+        """Report a send whose argument count fits no answering class's method."""
+        arities: set[int] = set()
+        for cls in answering:
+            method = cls.methods.get(key)
+            if method is None:
+                arities.add(0)  # a slot
+            elif method.arity is None:
+                return  # takes any number
+            else:
+                arities.add(method.arity)
+        given = len(form.args)
+        if given in arities:
+            return
+        want = " or ".join(str(a) for a in sorted(arities))
+        self.findings.append(
+            Finding(
+                "check/message-arity",
+                ERROR,
+                f"'{key}' takes {want} argument{'s' if want != '1' else ''}, this send gives "
+                f"{given}",
+                form.span,
+                f"see its definition in class {answering[0].name}",
+                self.context,
+            )
+        )
 
 
 def _rule_variables(rule: Rule, classes: ClassRegistry) -> list[Finding]:
