@@ -525,12 +525,15 @@ class Runner:
         self.steps: list[Step] = []
         self.emissions: list[Emission] = []
         self._index = {id(t): i for i, t in enumerate(automaton.transitions)}
+        self._table: dict[tuple[str, str], list[Transition]] = {}
+        for t in automaton.transitions:
+            self._table.setdefault((t.source, t.symbol), []).append(t)
 
     def feed(self, event: Event) -> list[List]:
         """Apply one event; the commands it emitted."""
         self.scene.move_gripper(event.pos, event.yaw)
         source = self.state
-        for t in self.automaton.outgoing(source, str(event.symbol)):
+        for t in self._table.get((source, event.symbol.value), ()):
             fired = self._try(t, event)
             if fired is not None:
                 self.state = t.target

@@ -32,7 +32,6 @@ collision is marked white, the part it collides with grey.
 
 from __future__ import annotations
 
-import copy as _copy
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
@@ -125,6 +124,16 @@ class PartState:
     """What it rests on: ``(TABLE,)``, one or more part keys, or ``()`` while held."""
     inserted_in: Key | None = None
     around: Key | None = None
+    geo: tuple[float, ...] = field(default=(), init=False, compare=False, repr=False)
+    """x, y, z0, z1, half width, half depth, cos yaw, sin yaw, footprint radius: computed
+    once, for the queries that run on every event."""
+
+    def __post_init__(self) -> None:
+        x, y, z = self.position
+        w, d, h = self.spec.size
+        rad = math.radians(self.yaw)
+        geo = (x, y, z, z + h, w / 2, d / 2, math.cos(rad), math.sin(rad), math.hypot(w, d) / 2)
+        object.__setattr__(self, "geo", geo)
 
     @property
     def key(self) -> Key:
@@ -258,9 +267,17 @@ class Scene:
 
     def copy(self) -> Scene:
         """An independent copy (states are immutable; the dicts are copied)."""
-        return Scene(
-            self.layout, dict(self.parts), self.gripper, _copy.copy(self.config), self.version
+        c = self.config
+        config = SceneConfig(
+            c.near_distance,
+            c.collision_tolerance,
+            c.contact_tolerance,
+            c.settle_tolerance,
+            c.same_height,
+            c.min_overlap,
+            c.grasp_distance,
         )
+        return Scene(self.layout, dict(self.parts), self.gripper, config, self.version)
 
     # --- look-up -----------------------------------------------------------------------
 
@@ -515,13 +532,20 @@ class Scene:
         ``point``, nearest first (ties in layout order)."""
         limit = self.config.near_distance if distance is None else distance
         skip = set(exclude)
+        px, py, pz = point
         found = []
-        for i, st in enumerate(self.parts.values()):
-            if st.key in skip:
+        for i, (key, st) in enumerate(self.parts.items()):
+            if key in skip:
                 continue
-            dist = point_box_distance(point, st.box())
+            # point_box_distance, inlined: this runs on every recognised event.
+            x, y, z0, z1, hw, hd, c, s, _ = st.geo
+            dx, dy = px - x, py - y
+            ex = max(abs(c * dx + s * dy) - hw, 0.0)
+            ey = max(abs(-s * dx + c * dy) - hd, 0.0)
+            ez = max(z0 - pz, pz - z1, 0.0)
+            dist = math.sqrt(ex * ex + ey * ey + ez * ez)
             if dist <= limit:
-                found.append((dist, i, st.key))
+                found.append((dist, i, key))
         return [k for _, _, k in sorted(found)]
 
     def near_gripper(self, distance: float | None = None) -> list[Key]:
@@ -535,14 +559,20 @@ class Scene:
         if k is None:
             return []
         limit = self.config.near_distance if distance is None else distance
-        box = self.parts[k].box()
+        held = self.parts[k]
+        box = held.box()
+        hx, hy, hz0, hz1, *_, hr = held.geo
         found = []
-        for i, st in enumerate(self.parts.values()):
-            if st.key == k:
+        for i, (key, st) in enumerate(self.parts.items()):
+            if key == k:
+                continue
+            x, y, z0, z1, *_, r = st.geo
+            # Quick rejection by bounding circles and z before the exact test.
+            if math.hypot(hx - x, hy - y) - hr - r > limit or max(z0 - hz1, hz0 - z1) > limit:
                 continue
             other = st.box()
             if boxes_within(box, other, limit):
-                found.append((box_distance(box, other), i, st.key))
+                found.append((box_distance(box, other), i, key))
         return [key for _, _, key in sorted(found)]
 
     def _solids(self) -> list[tuple[str, Box, Key | None]]:
