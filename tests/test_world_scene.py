@@ -5,8 +5,20 @@ from __future__ import annotations
 import json
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from vrteach.world.geometry import Box, box_distance, box_penetration, overlap_area
+from vrteach.world.geometry import (
+    Box,
+    box_distance,
+    box_penetration,
+    boxes_within,
+    clip_convex,
+    footprint_distance,
+    footprint_penetration,
+    overlap_area,
+    polygon_area,
+)
 from vrteach.world.layout import read_layouts
 from vrteach.world.scene import TABLE, Scene, SceneConfig, SceneError, SupportKind
 
@@ -179,3 +191,55 @@ def test_geometry_of_turned_boxes() -> None:
     assert box_penetration(a, b) > 0
     c = Box(40.0, 0.0, 20.0, 30.0, 20.0, 20.0)
     assert box_distance(a, c) == pytest.approx((20.0**2 + 10.0**2) ** 0.5)
+
+
+boxes = st.builds(
+    Box,
+    st.floats(-60, 60),
+    st.floats(-60, 60),
+    st.just(0.0),
+    st.just(10.0),
+    st.floats(5, 80),
+    st.floats(5, 80),
+    st.sampled_from([0.0, 90.0, -90.0, 180.0, 30.0, 0.4, 271.0]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(boxes, boxes)
+def test_parallel_box_shortcuts_agree_with_the_general_polygon_code(a: Box, b: Box) -> None:
+    ca, cb = a.corners(), b.corners()
+    general_area = polygon_area(clip_convex(ca, cb))
+    assert overlap_area(a, b) == pytest.approx(general_area, abs=1e-6)
+    assert overlap_area(a, b) == pytest.approx(overlap_area(b, a), abs=1e-6)
+    depth = footprint_penetration(a, b)
+    gap = footprint_distance(a, b)
+    assert (gap == 0.0) == (depth >= 0.0)
+    if gap > 0:
+        # The separating-axis gap is a lower bound of the true gap.
+        assert -depth <= gap + 1e-9
+    assert boxes_within(a, b, 10.0) == (box_distance(a, b) <= 10.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    moves=st.lists(
+        st.tuples(
+            st.floats(-200, 200), st.floats(100, 380), st.floats(5, 200), st.floats(-180, 180)
+        ),
+        min_size=1,
+        max_size=6,
+    )
+)
+def test_a_held_part_keeps_its_grasp_offset(moves: list[tuple[float, float, float, float]]) -> None:
+    scene = Scene.from_layout(LAYOUTS["peg"])
+    scene.move_gripper((-100.0, 250.0, 50.0))
+    scene.grasp()
+    for x, y, z, yaw in moves:
+        scene.move_gripper((x, y, z), yaw)
+        peg = scene.part("peg green")
+        assert peg.position == pytest.approx((x, y, z - 50.0), abs=1e-9)
+        assert peg.yaw == pytest.approx(yaw if yaw != -180.0 else 180.0, abs=1e-9)
+    s = scene.release()
+    assert s.position[2] in (0.0, 6.0, 30.0)  # table, the bore's floor, the hole block's top
+    assert not scene.part("peg green").held and scene.holding is None
