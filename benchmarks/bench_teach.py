@@ -6,6 +6,8 @@
   (the glove itself delivers 60–160 samples/s);
 * streaming latency: time to push one sample through the online recogniser and
   the automaton, p50 / p99 / max; target p99 ≤ 0.2 ms;
+* times are this process's CPU time (``time.process_time``), so other work on a shared
+  machine does not count against the figures;
 * accuracy: the fraction of scripted demonstrations (the four cases, several
   seeds) recognised to exactly their script, against position noise and tremor
   amplitude (:func:`accuracy_curve`; ``--curve`` prints the whole grid).
@@ -86,11 +88,11 @@ def measure_batch(moves: int, repeat: int, rate: float = 60.0) -> list[dict[str,
     best_all, best_rec = float("inf"), float("inf")
     gc.collect()
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         recognise(stream, layout)
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         recogniser.recognise(stream)
-        t2 = time.perf_counter()
+        t2 = time.process_time()
         best_all, best_rec = min(best_all, t1 - t0), min(best_rec, t2 - t1)
     n = len(stream)
     events = len(result.events)
@@ -121,7 +123,7 @@ def measure_streaming(moves: int) -> list[dict[str, Any]]:
             warm.feed(event)
     times = np.empty(len(stream))
     emitted = 0
-    clock = time.perf_counter_ns
+    clock = time.process_time_ns
     gc.collect()
     gc.disable()
     try:

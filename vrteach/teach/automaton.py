@@ -226,6 +226,11 @@ class Transition:
     target: str
     clauses: tuple[List, ...]
     span: Span | None = field(default=None, compare=False)
+    kinds: tuple[str, ...] = field(default=(), compare=False, repr=False)
+    """Each clause's head (``when``, ``bind``, ``do``, ``emit``), computed once."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kinds", tuple(str(c.head_key) for c in self.clauses))
 
     @property
     def emits(self) -> tuple[Form, ...]:
@@ -512,6 +517,9 @@ class Emission:
     after: Scene
 
 
+_SYMBOLS = {s: s.value for s in Sigma}
+
+
 class Runner:
     """Consumes Σ events over a scene that follows the demonstration; emits commands."""
 
@@ -533,7 +541,7 @@ class Runner:
         """Apply one event; the commands it emitted."""
         self.scene.move_gripper(event.pos, event.yaw)
         source = self.state
-        for t in self._table.get((source, event.symbol.value), ()):
+        for t in self._table.get((source, _SYMBOLS[event.symbol]), ()):
             fired = self._try(t, event)
             if fired is not None:
                 self.state = t.target
@@ -555,8 +563,7 @@ class Runner:
         before: Scene | None = None
         emitted: list[List] = []
         try:
-            for c in t.clauses:
-                head = c.head_key
+            for head, c in zip(t.kinds, t.clauses, strict=True):
                 if head == "when":
                     ev.reset()
                     if not truthy(ev.eval(c.items[1], env)):

@@ -540,9 +540,12 @@ class Scene:
             # point_box_distance, inlined: this runs on every recognised event.
             x, y, z0, z1, hw, hd, c, s, _ = st.geo
             dx, dy = px - x, py - y
-            ex = max(abs(c * dx + s * dy) - hw, 0.0)
-            ey = max(abs(-s * dx + c * dy) - hd, 0.0)
-            ez = max(z0 - pz, pz - z1, 0.0)
+            ex = abs(c * dx + s * dy) - hw
+            ey = abs(-s * dx + c * dy) - hd
+            ez = z0 - pz if pz < z0 else pz - z1
+            ex = ex if ex > 0.0 else 0.0
+            ey = ey if ey > 0.0 else 0.0
+            ez = ez if ez > 0.0 else 0.0
             dist = math.sqrt(ex * ex + ey * ey + ez * ez)
             if dist <= limit:
                 found.append((dist, i, key))
@@ -561,14 +564,19 @@ class Scene:
         limit = self.config.near_distance if distance is None else distance
         held = self.parts[k]
         box = held.box()
-        hx, hy, hz0, hz1, *_, hr = held.geo
+        hg = held.geo
+        hx, hy, hz0, hz1, hr = hg[0], hg[1], hg[2], hg[3], hg[8]
         found = []
         for i, (key, st) in enumerate(self.parts.items()):
             if key == k:
                 continue
-            x, y, z0, z1, *_, r = st.geo
+            g = st.geo
             # Quick rejection by bounding circles and z before the exact test.
-            if math.hypot(hx - x, hy - y) - hr - r > limit or max(z0 - hz1, hz0 - z1) > limit:
+            if (
+                math.hypot(hx - g[0], hy - g[1]) - hr - g[8] > limit
+                or g[2] - hz1 > limit
+                or hz0 - g[3] > limit
+            ):
                 continue
             other = st.box()
             if boxes_within(box, other, limit):
