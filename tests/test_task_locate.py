@@ -229,3 +229,18 @@ def test_custom_palette_is_used() -> None:
     r = render_cell(lay, seed=0)
     pal = Palette([ColorRange("green", ((35, 80),)), ColorRange("red", ((0, 6), (172, 179)))])
     assert len(locate(r.image, r.calibration, lay, palette=pal).reports) == 2
+
+
+def test_a_footprint_far_from_the_description_is_flagged() -> None:
+    lay = load_layout(LAYOUTS / "peg-in-hole-task.vrl")
+    r = render_cell(lay, seed=0)
+    wrong = lay.with_parts(
+        [PartSpec("block", "green", (0.0, 0.0, 0.0), (170.0, 40.0, 55.0)), lay.parts[1]]
+    )
+    loc = locate(r.image, r.calibration, wrong)
+    assert loc.reports[1].warning is None
+    warning = loc.reports[0].warning
+    assert warning is not None
+    assert warning.startswith("measured footprint 17.")
+    assert warning.endswith("described 170.0 x 40.0 mm: is this blob really 'block green'?")
+    assert "    warning: measured footprint" in str(loc)

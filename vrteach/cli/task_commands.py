@@ -104,7 +104,10 @@ def _atomic_write(path: str, data: bytes) -> None:
 
 
 def _write_png(path: str, image: npt.NDArray[np.generic]) -> None:
-    ok, buf = cv2.imencode(".png", image)
+    data: npt.NDArray[np.uint8] | npt.NDArray[np.uint16] = (
+        np.asarray(image, np.uint16) if image.dtype == np.uint16 else np.asarray(image, np.uint8)
+    )
+    ok, buf = cv2.imencode(".png", data)
     if not ok:
         raise TaskCliError(f"{path}: cannot encode the image as PNG", code="cli/write")
     _atomic_write(path, buf.tobytes())

@@ -166,13 +166,14 @@ def bind(
     placements: list[Placement] = []
     by_put = {id(op.put): op for op in ops}
     for form in commands:
-        op = by_put.get(id(form))
-        if op is None or op.relation != "table":
+        found = by_put.get(id(form))
+        if found is None or found.relation != "table":
             out.append(form)
-            if op is not None:
-                teach_at[op.part] = None
-                task_at[op.part] = None
+            if found is not None:
+                teach_at[found.part] = None
+                task_at[found.part] = None
             continue
+        op = found
         assert op.at is not None
         refs = _beside(op, teach, teach_at, task_at, last_move, radius)
         bound = _carry(op.at, [teach_at[k] for k in refs], [task_at[k] for k in refs])

@@ -254,10 +254,8 @@ class Calibration:
         """Like :meth:`to_plane` for an OpenCV point array ``(N, 1, 2)``, as float32 (fast)."""
 
         h_inv = cv2.invert(self.plane_homography(z))[1]
-        out: npt.NDArray[np.float32] = cv2.perspectiveTransform(
-            np.ascontiguousarray(pixels, dtype=np.float32).reshape(-1, 1, 2), h_inv
-        )
-        return out
+        pts = np.ascontiguousarray(pixels, dtype=np.float32).reshape(-1, 1, 2)
+        return np.asarray(cv2.perspectiveTransform(pts, h_inv), np.float32)
 
     def ray_directions(self, pixels: Any) -> FloatArray:
         """Table-frame ray directions ``(N, 3)`` scaled so their camera-z component is 1."""

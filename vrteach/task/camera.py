@@ -209,7 +209,9 @@ def render_cell(
     for ch in range(3):
         img[..., ch] *= field_gain * light.tint[ch]
 
-    small = cv2.resize(img, (cam.width, cam.height), interpolation=cv2.INTER_AREA)
+    small = np.asarray(
+        cv2.resize(img, (cam.width, cam.height), interpolation=cv2.INTER_AREA), np.float32
+    )
     small += rng.normal(0.0, light.noise, small.shape).astype(np.float32)
     image = np.clip(np.rint(small), 0, 255).astype(np.uint8)
 
@@ -228,8 +230,7 @@ def render_cell(
 
 def _upsample(a: npt.NDArray[np.float32], w: int, h: int) -> npt.NDArray[np.float32]:
 
-    out: npt.NDArray[np.float32] = cv2.resize(a, (w, h), interpolation=cv2.INTER_CUBIC)
-    return out
+    return np.asarray(cv2.resize(a, (w, h), interpolation=cv2.INTER_CUBIC), np.float32)
 
 
 def box_corners(part: PartSpec) -> FloatArray:

@@ -8,6 +8,8 @@ drawn with a thick orange border.
 
 from __future__ import annotations
 
+import itertools
+
 import cv2
 import numpy as np
 import numpy.typing as npt
@@ -48,13 +50,14 @@ def to_dot(plan: Plan) -> str:
             f'  {a} -> {b} [color="{EDGE_DOT[e.kind]}", label="{e.kind}: '
             f'{_esc(part_label(e.parts[1]))}", tooltip="{_esc(e.reason)}"];'
         )
-    for name, order, colour in (
+    chains: list[tuple[str, list[int], str]] = [
         ("operator", plan.operator_order, "gray70"),
         ("planned", plan.planned_order, "darkgreen"),
-    ):
-        for a, b in zip(order, order[1:], strict=False):
+    ]
+    for name, order, colour in chains:
+        for i, j in itertools.pairwise(order):
             lines.append(
-                f"  op{a + 1} -> op{b + 1} [style=dashed, color={colour}, constraint=false, "
+                f"  op{i + 1} -> op{j + 1} [style=dashed, color={colour}, constraint=false, "
                 f'arrowhead=none, tooltip="{name} order"];'
             )
     lines.append("}")

@@ -71,7 +71,8 @@ class PartReport:
     """Where the height came from: ``"depth"`` or ``"description"``."""
     footprint: FloatArray | None = field(default=None, compare=False)
     """The footprint polygon on the table, ``(N, 2)`` mm."""
-    problem: str | None = None
+    warning: str | None = None
+    """Set when the measured footprint is far from the described one (the wrong part?)."""
 
     def to_json(self) -> dict[str, object]:
         """The report as a JSON-ready mapping."""
@@ -85,7 +86,7 @@ class PartReport:
             "pixel": None if self.pixel is None else [round(v, 2) for v in self.pixel],
             "area_px": self.area_px,
             "height_from": self.height_from,
-            "problem": self.problem,
+            "warning": self.warning,
         }
 
 
@@ -126,6 +127,8 @@ class Location:
                 f"size {p.size[0]:.1f} x {p.size[1]:.1f} x {p.size[2]:.1f}  "
                 f"yaw {p.yaw:6.1f}  height from {r.height_from}"
             )
+            if r.warning:
+                lines.append(f"    warning: {r.warning}")
         return "\n".join(lines)
 
 
@@ -222,7 +225,7 @@ class HsvLocator:
             seen.add(p.key)
         self._tops: dict[tuple[str, tuple[int, int, int, int]], float | None] = {}
         src = cv2.GaussianBlur(image, (3, 3), 0) if self.blur else image
-        hsv = cv2.cvtColor(src, cv2.COLOR_BGR2HSV)
+        hsv = np.asarray(cv2.cvtColor(src, cv2.COLOR_BGR2HSV), np.uint8)
         classes = self.palette.classify(hsv)
         by_color: dict[str, list[PartSpec]] = {}
         for p in parts:
@@ -321,7 +324,7 @@ class HsvLocator:
             roi = classes[y : y + h, x : x + w]
             counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
             for idx in np.nonzero(counts[1:] >= self.noise_area)[0]:
-                mask = cv2.compare(roi, int(idx) + 1, cv2.CMP_EQ)
+                mask = (roi == idx + 1).view(np.uint8)
                 contours, _ = cv2.findContours(
                     mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x, y)
                 )
@@ -430,7 +433,17 @@ class HsvLocator:
             p.attrs,
             span=p.span,
         )
-        return PartReport(part, True, blob.centroid, blob.area, source, poly.astype(np.float64))
+        want = sorted(p.size[:2])
+        got = sorted(part.size[:2])
+        warning = None
+        if any(g > 1.5 * w or g < w / 1.5 for g, w in zip(got, want, strict=True)):
+            warning = (
+                f"measured footprint {part.size[0]:.1f} x {part.size[1]:.1f} mm, described "
+                f"{p.size[0]:.1f} x {p.size[1]:.1f} mm: is this blob really '{p.name}'?"
+            )
+        return PartReport(
+            part, True, blob.centroid, blob.area, source, poly.astype(np.float64), warning
+        )
 
 
 def _check_image(image: Any, calibration: Calibration, depth: Depth | None) -> Image:
@@ -560,8 +573,10 @@ def _overlay(
 def _label(
     img: Image, text: str, org: tuple[int, int], colour: tuple[int, int, int], scale: float = 0.4
 ) -> None:
-
-    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA)
+    # A dark box behind the text keeps it readable on any background.
+    (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+    x, y = org
+    cv2.rectangle(img, (x - 2, y - h - 2), (x + w + 2, y + base), (0, 0, 0), -1)
     cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
 
 

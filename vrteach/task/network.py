@@ -205,12 +205,25 @@ def _operation(index: int, part: Key, items: list[Form], put: List, pick: List) 
 class RobotModel(Protocol):
     """How a robot can approach a part: what the access constraints are made of."""
 
-    name: str
-    description: str
-    clearance: float
-    """mm of free space the gripper's fingers need around a part's footprint."""
-    can_push: bool
-    """Whether a part may be slid in from the side under an overhang."""
+    @property
+    def name(self) -> str:
+        """The model's registry name."""
+        ...
+
+    @property
+    def description(self) -> str:
+        """One line for people."""
+        ...
+
+    @property
+    def clearance(self) -> float:
+        """mm of free space the gripper's fingers need around a part's footprint."""
+        ...
+
+    @property
+    def can_push(self) -> bool:
+        """Whether a part may be slid in from the side under an overhang."""
+        ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -519,7 +532,7 @@ def _corridor(v: Version, clearance: float) -> tuple[float, float, float, float,
 
 
 def _in_corridor(w: Version, cor: tuple[float, float, float, float, float]) -> bool:
-    x0, y0, x1, y1, z0, z1 = w.box
+    x0, y0, x1, y1, _, z1 = w.box
     return x0 < cor[2] and cor[0] < x1 and y0 < cor[3] and cor[1] < y1 and z1 > cor[4]
 
 

@@ -117,14 +117,13 @@ class Palette:
     def classify(self, hsv: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
         """Per-pixel colour index (0 = none) of an OpenCV HSV image."""
 
-        classes: npt.NDArray[np.uint8] = cv2.LUT(cv2.extractChannel(hsv, 0), self.hue_lut)
+        classes = np.asarray(cv2.LUT(cv2.extractChannel(hsv, 0), self.hue_lut), np.uint8)
         floors = {(c.min_saturation, c.min_value, c.max_value) for c in self._colors.values()}
         if len(floors) == 1:
             # The usual case: one saturation/value window for every colour, one pass.
             ((smin, vmin, vmax),) = floors
             valid = cv2.inRange(hsv, (0, smin, vmin), (255, 255, vmax))
-            out: npt.NDArray[np.uint8] = cv2.bitwise_and(classes, valid)
-            return out
+            return np.asarray(cv2.bitwise_and(classes, valid), np.uint8)
         s, v = cv2.extractChannel(hsv, 1), cv2.extractChannel(hsv, 2)
         s_floor = np.zeros(256, np.uint8)
         v_floor = np.zeros(256, np.uint8)

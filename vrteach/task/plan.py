@@ -17,12 +17,14 @@ op1-op2-op3-op4 becomes op1-op2-op4-op3.
 from __future__ import annotations
 
 import heapq
+import itertools
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 from vrteach.lang.errors import InternalError
 from vrteach.lang.forms import Form, List
+from vrteach.lang.printer import to_text
 from vrteach.task.errors import PlanError
 from vrteach.task.network import (
     Edge,
@@ -75,8 +77,6 @@ class Plan:
 
     def to_json(self) -> dict[str, object]:
         """The plan as a JSON-ready mapping."""
-        from vrteach.lang.printer import to_text
-
         return {
             "robot_model": self.network.robot.name,
             "operator_order": [f"op{i + 1}" for i in self.operator_order],
@@ -232,7 +232,7 @@ def _cycle_error(net: Network) -> PlanError:
     ops = net.operations
     cycle = find_cycle(len(ops), net.edges)
     steps = []
-    for a, b in zip(cycle, cycle[1:], strict=False):
+    for a, b in itertools.pairwise(cycle):
         e = net.edges[(a, b)]
         steps.append(f"{ops[a].name} before {ops[b].name} ({e.kind}: {e.reason})")
     names = " -> ".join(ops[i].name for i in cycle)
