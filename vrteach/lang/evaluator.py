@@ -28,8 +28,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vrteach.lang import builtins as _builtins  # noqa: F401 - fills the core registry
-from vrteach.lang import specials as _specials  # noqa: F401 - fills the core registry
 from vrteach.lang.errors import EvalError, InternalError, LimitError, UserError
 from vrteach.lang.forms import (
     Bool,
@@ -547,6 +545,3 @@ def evaluate_text(
 
     evaluator = Evaluator(limits if limits is not None else Limits())
     return evaluator.eval_body(read(text, name), env if env is not None else Environment())
-
-
-_ = (truthy, value_to_form, format_value)  # re-exported: part of this module's API

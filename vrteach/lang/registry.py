@@ -15,7 +15,7 @@ it names (or of the whole call).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -23,6 +23,7 @@ import numpy as np
 
 from vrteach.lang.errors import InternalError
 from vrteach.lang.forms import Symbol
+from vrteach.lang.values import format_value
 
 if TYPE_CHECKING:
     from vrteach.lang.evaluator import Environment, Evaluator
@@ -268,9 +269,7 @@ class Entry:
 
 def reference(registry: Registry | None = None) -> list[Entry]:
     """The reference table of a registry (default: the core), in registration order."""
-    from vrteach.lang.values import format_value
-
-    table = registry if registry is not None else _core()
+    table = registry if registry is not None else CORE
     out: list[Entry] = []
     for entry in table:
         if isinstance(entry, Special):
@@ -321,18 +320,12 @@ def reference_markdown(registry: Registry | None = None) -> str:
     return "\n".join(out)
 
 
-def _core() -> Registry:
-    # The tables fill when their modules are imported; the evaluator does so.
-    import vrteach.lang.evaluator  # noqa: F401
-
+def core() -> Registry:
+    """The core registry (:data:`CORE`), with every special form and builtin loaded."""
     return CORE
 
 
-def core() -> Registry:
-    """The core registry, with every special form and builtin loaded."""
-    return _core()
-
-
-def as_mapping(registry: Registry) -> Mapping[str, Special | Builtin | Constant]:
-    """Every entry of ``registry`` by key."""
-    return {**registry.constants, **registry.builtins, **registry.specials}
+# The core tables fill as the modules defining the entries load; loading them
+# here means whoever imports CORE sees every entry.
+from vrteach.lang import builtins as _builtins  # noqa: E402, F401
+from vrteach.lang import specials as _specials  # noqa: E402, F401

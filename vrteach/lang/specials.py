@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 from vrteach.lang.errors import EvalError, UserError
 from vrteach.lang.forms import Form, List, SegVar, Symbol, Var
+from vrteach.lang.printer import to_text
 from vrteach.lang.registry import CORE
 from vrteach.lang.values import Value, truthy
 
@@ -211,8 +212,6 @@ def _while(ev: Evaluator, form: List, env: Environment) -> Value:
 
 
 def _show(form: Form) -> str:
-    from vrteach.lang.printer import to_text
-
     try:
         return to_text(form)
     except UserError:  # a form built in code may have no text
