@@ -69,12 +69,18 @@ def measure(name: str, factory: Factory, wl: Workload, repeat: int) -> Timing:
     phases: dict[str, float] = {}
     for _ in range(repeat):
         runner = factory(wl.parts)
+        # The collector stays on (an engine's garbage is its own cost), but what existed
+        # before the run (the workload, earlier results) is frozen out of its scans.
         gc.collect()
-        t0 = time.perf_counter()
-        runner.load(wl.commands)
-        t1 = time.perf_counter()
-        lines, firings = runner.expand()
-        t2 = time.perf_counter()
+        gc.freeze()
+        try:
+            t0 = time.perf_counter()
+            runner.load(wl.commands)
+            t1 = time.perf_counter()
+            lines, firings = runner.expand()
+            t2 = time.perf_counter()
+        finally:
+            gc.unfreeze()
         best_load = min(best_load, t1 - t0)
         best_expand = min(best_expand, t2 - t1)
         for phase, seconds in getattr(runner, "phases", {}).items():
