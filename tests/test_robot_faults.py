@@ -10,6 +10,9 @@ the program's commands must be confirmed exactly once each.
 from __future__ import annotations
 
 import re
+import shutil
+import tempfile
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -54,6 +57,21 @@ def _program_commands(data: JournalData) -> list[str]:
     ]
 
 
+@pytest.fixture
+def shm(tmp_path: Path) -> Iterator[Path]:
+    """A folder for the many journals of the exhaustive tests: in memory where Linux offers
+    it, because every journal record is fsynced and a disk makes that the whole cost."""
+    base = Path("/dev/shm")
+    if not base.is_dir():
+        yield tmp_path
+        return
+    folder = Path(tempfile.mkdtemp(prefix="vrteach-robot-", dir=base))
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 @pytest.fixture(scope="module")
 def reference() -> list[str]:
     """The program's commands in a fault-free run."""
@@ -61,6 +79,30 @@ def reference() -> list[str]:
     result = run_program(PEG_PROGRAM, URL, layout=PEG_LAYOUT, controller=controller)
     assert result.completed
     return [r["command"] for r in result.records if r["role"] == "program"]
+
+
+def _executed(controller: Controller, data: JournalData) -> list[str]:
+    """The controller's log, less the first run of commands the journal says it sent twice
+    because nothing could read back whether the first one arrived (``repeats``)."""
+    executed = list(controller.executed)
+    commands = {c["seq"]: c for c in data.commands()}
+    for c in commands.values():
+        if "repeats" in c:
+            first = commands[c["repeats"]]
+            assert first["state"] == "unknown" and first["command"] == c["command"]
+            if executed.count(c["command"]) > data.confirmed_executed().count(c["command"]):
+                # Drop the occurrence where the unconfirmed one ran, not an earlier one.
+                earlier = sum(
+                    1
+                    for d in commands.values()
+                    if d["seq"] < first["seq"]
+                    and d["command"] == c["command"]
+                    and d["state"] == "done"
+                    and d["role"] != "query"
+                )
+                where = [i for i, x in enumerate(executed) if x == c["command"]][earlier]
+                del executed[where]
+    return executed
 
 
 def _finished(controller: Controller, journal: Path, reference: list[str]) -> JournalData:
@@ -83,8 +125,8 @@ def _stopped(journal: Path, code: str) -> JournalData:
     return data
 
 
-def test_link_cut_mid_program(tmp_path: Path, reference: list[str]) -> None:
-    journal = tmp_path / "run.jsonl"
+def test_link_cut_mid_program(shm: Path, reference: list[str]) -> None:
+    journal = shm / "run.jsonl"
     controller = _controller(Fault(FaultKind.CUT, at=10))
     with pytest.raises(LinkError) as info:
         _run(controller, journal)
@@ -101,7 +143,7 @@ def test_link_cut_mid_program(tmp_path: Path, reference: list[str]) -> None:
     _finished(controller, journal, reference)
 
 
-def test_garbled_reply_is_asked_again(tmp_path: Path, reference: list[str]) -> None:
+def test_garbled_reply_is_asked_again(shm: Path, reference: list[str]) -> None:
     controller = _controller(Fault(FaultKind.GARBAGE, at=4, count=1))
     result = run_program(PEG_PROGRAM, URL, layout=PEG_LAYOUT, controller=controller)
     assert result.completed
@@ -111,8 +153,8 @@ def test_garbled_reply_is_asked_again(tmp_path: Path, reference: list[str]) -> N
     assert ers == len(controller.received) - ers + 1
 
 
-def test_garbage_replies_stop_then_resume(tmp_path: Path, reference: list[str]) -> None:
-    journal = tmp_path / "run.jsonl"
+def test_garbage_replies_stop_then_resume(shm: Path, reference: list[str]) -> None:
+    journal = shm / "run.jsonl"
     controller = _controller(Fault(FaultKind.GARBAGE, at=4, count=3))
     with pytest.raises(LinkError) as info:
         _run(controller, journal)
@@ -129,8 +171,8 @@ def test_garbage_replies_stop_then_resume(tmp_path: Path, reference: list[str]) 
     assert any(c.get("confirmed") == "WH" for c in data.commands())
 
 
-def test_late_reply_times_out_then_resume(tmp_path: Path, reference: list[str]) -> None:
-    journal = tmp_path / "run.jsonl"
+def test_late_reply_times_out_then_resume(shm: Path, reference: list[str]) -> None:
+    journal = shm / "run.jsonl"
     controller = _controller(Fault(FaultKind.LATE, at=6, delay=1.0))
     with pytest.raises(LinkError) as info:
         _run(controller, journal, motion_timeout=0.3)
@@ -141,8 +183,8 @@ def test_late_reply_times_out_then_resume(tmp_path: Path, reference: list[str]) 
     _finished(controller, journal, reference)
 
 
-def test_error_mode_2_mid_program(tmp_path: Path, reference: list[str]) -> None:
-    journal = tmp_path / "run.jsonl"
+def test_error_mode_2_mid_program(shm: Path, reference: list[str]) -> None:
+    journal = shm / "run.jsonl"
     controller = _controller(Fault(FaultKind.ERROR, at=7))
     with pytest.raises(ControllerError) as info:
         _run(controller, journal)
@@ -159,8 +201,8 @@ def test_error_mode_2_mid_program(tmp_path: Path, reference: list[str]) -> None:
     assert [c["command"] for c in data.commands() if c["role"] == "recover"] == ["RS"]
 
 
-def test_force_torque_violation(tmp_path: Path, reference: list[str]) -> None:
-    journal = tmp_path / "run.jsonl"
+def test_force_torque_violation(shm: Path, reference: list[str]) -> None:
+    journal = shm / "run.jsonl"
     controller = _controller()
     scene = controller.physics.scene if controller.physics else None
     assert scene is not None
@@ -200,8 +242,8 @@ def test_force_torque_violation(tmp_path: Path, reference: list[str]) -> None:
     assert part(controller.scene_json() or {}, "peg green")["inserted_in"] == "hole red"
 
 
-def test_power_cycle_mid_run(tmp_path: Path, reference: list[str]) -> None:
-    journal = tmp_path / "run.jsonl"
+def test_power_cycle_mid_run(shm: Path, reference: list[str]) -> None:
+    journal = shm / "run.jsonl"
     controller = _controller(Fault(FaultKind.POWER, at=12))
     with pytest.raises(ControllerError) as info:
         _run(controller, journal)
@@ -225,8 +267,8 @@ def test_power_cycle_mid_run(tmp_path: Path, reference: list[str]) -> None:
     ]
 
 
-def test_interrupt_then_resume(tmp_path: Path, reference: list[str]) -> None:
-    journal = tmp_path / "run.jsonl"
+def test_interrupt_then_resume(shm: Path, reference: list[str]) -> None:
+    journal = shm / "run.jsonl"
     controller = _controller()
 
     def stop_at_five(done: int, total: int, text: str) -> None:
@@ -242,8 +284,8 @@ def test_interrupt_then_resume(tmp_path: Path, reference: list[str]) -> None:
     _finished(controller, journal, reference)
 
 
-def test_resume_refuses_another_program(tmp_path: Path) -> None:
-    journal = tmp_path / "run.jsonl"
+def test_resume_refuses_another_program(shm: Path) -> None:
+    journal = shm / "run.jsonl"
     controller = _controller(Fault(FaultKind.ERROR, at=3))
     with pytest.raises(RobotError):
         _run(controller, journal)
@@ -251,3 +293,57 @@ def test_resume_refuses_another_program(tmp_path: Path) -> None:
     with pytest.raises(RobotError) as info:
         run_program(other, URL, resume=journal, controller=controller)
     assert info.value.message == f"{journal}: the journal belongs to another program"
+
+
+@pytest.mark.parametrize(
+    "kind", [FaultKind.CUT, FaultKind.ERROR, FaultKind.POWER, FaultKind.GARBAGE]
+)
+def test_any_fault_position_resumes_exactly_once(
+    kind: FaultKind, shm: Path, reference: list[str]
+) -> None:
+    # Every command of the program in turn, in-process (the same protocol code above the
+    # transport), so that no position of the fault is left untried.
+    total = len(reference)
+    for at in range(1, total + 1):
+        journal = shm / f"{kind.value}-{at}.jsonl"
+        controller = _controller(Fault(kind, at=at, count=3))
+        try:
+            run_program(
+                PEG_PROGRAM, "sim://", layout=PEG_LAYOUT, journal=journal, controller=controller
+            )
+        except RobotError:
+            run_program(
+                PEG_PROGRAM, "sim://", layout=PEG_LAYOUT, resume=journal, controller=controller
+            )
+        else:
+            # Only a power cycle before the first NT goes unnoticed (it changes nothing).
+            assert (kind, at) == (FaultKind.POWER, 1)
+        data = read_journal(journal)
+        assert _executed(controller, data) == data.confirmed_executed(), at
+        assert _program_commands(data) == reference, at
+        scene = controller.scene_json()
+        assert scene is not None and part(scene, "peg green")["inserted_in"] == "hole red", at
+
+
+def test_interrupt_at_any_primitive_resumes_exactly_once(shm: Path, reference: list[str]) -> None:
+    for stop in range(len(PEG_PROGRAM)):
+        journal = shm / f"stop-{stop}.jsonl"
+        controller = _controller()
+
+        def interrupt(done: int, total: int, text: str, stop: int = stop) -> None:
+            if done == stop:
+                raise KeyboardInterrupt
+
+        with pytest.raises(InterruptedRun):
+            run_program(
+                PEG_PROGRAM,
+                "sim://",
+                layout=PEG_LAYOUT,
+                journal=journal,
+                controller=controller,
+                progress=interrupt,
+            )
+        run_program(PEG_PROGRAM, "sim://", layout=PEG_LAYOUT, resume=journal, controller=controller)
+        data = read_journal(journal)
+        assert controller.executed == data.confirmed_executed(), stop
+        assert _program_commands(data) == reference, stop

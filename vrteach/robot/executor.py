@@ -141,6 +141,7 @@ class Executor:
         self.records: dict[int, dict[str, Any]] = {}
         self._skip: set[tuple[int, int]] = set()
         self._attempt: dict[int, int] = {}
+        self._repeat: dict[tuple[int, int], int] = {}
         self._last_command = ""
 
     # --- journaled exchanges ------------------------------------------------------------
@@ -166,6 +167,7 @@ class Executor:
                 "role": role,
                 "command": text,
                 "state": "sent",
+                **self._repeat_note(index, step),
             }
         )
         try:
@@ -181,6 +183,8 @@ class Executor:
             raise
         if command.name == "WH" and exchange.reply is not None:
             pose: Pose | None = parse_pose(exchange.reply)
+            if pose is not None and all(v == 0.0 for v in pose):
+                pose = None  # all zeros: the controller does not know (not nested)
         else:
             self.tracker.apply(command)
             pose = self.tracker.pose
@@ -195,6 +199,11 @@ class Executor:
         if command.kind is Kind.MOTION and self.tracker.pose is None:
             self.tracker.pose = self._where()
         return seq
+
+    def _repeat_note(self, index: int | None, step: int) -> dict[str, int]:
+        if index is None or (index, step) not in self._repeat:
+            return {}
+        return {"repeats": self._repeat.pop((index, step))}
 
     def _where(self, role: str = "query") -> Pose | None:
         seq = self._send(Command("WH"), role, None)
@@ -398,6 +407,23 @@ class Executor:
         if pending is not None and pending["role"] != "query":
             command = parse_command(pending["command"])
             after = self.tracker.target(command) if command.kind is Kind.MOTION else None
+            key = (pending["index"], int(pending["step"]))
+            if command.name == "PD" and command.line is None and now is not None:
+                # A position can be read back: PR tells whether the PD arrived.
+                seq = self._send(Command("PR", (command.args[0],)), "query", None)
+                stored = parse_pose(str(self.records[seq].get("reply")))
+                wanted = Pose(*(float(v) for v in command.args[1:]))
+                if _close(stored, wanted, 0.05):
+                    self.tracker.apply(command)
+                    self._write(
+                        {"seq": pending["seq"], "state": "done", "error": 0, "confirmed": "PR"}
+                    )
+                    if pending["role"] == "program" and pending["index"] == start_index:
+                        self._skip.add(key)
+            elif command.kind is not Kind.MOTION and pending["role"] == "program":
+                # Nothing reads back a hand or setting command: it is sent again (they are
+                # idempotent), and the journal says the first one may have run.
+                self._repeat[key] = int(pending["seq"])
             if (
                 after is not None
                 and now is not None
