@@ -363,6 +363,10 @@ class Scene:
                 best = (dist, st.key)
         return best[1] if best else None
 
+    def across(self, part: Key | str) -> float:
+        """A part's width along the gripper's finger axis (what the fingers must span)."""
+        return self._extent(self.part(part))
+
     def _extent(self, st: PartState) -> float:
         rel = math.radians(st.yaw - self.gripper.yaw)
         w, d, _ = st.spec.size
