@@ -178,7 +178,7 @@ def test_blob_too_small() -> None:
     assert exc.code == "locate/too-small"
     assert str(exc) == (
         "cannot locate 1 of 1 parts: part 'block green': the green blob at pixel (320, 284) "
-        "is too small (40 px < 60 px); is the part hidden or out of view?"
+        "is too small (42 px < 60 px); is the part hidden or out of view?"
     )
 
 

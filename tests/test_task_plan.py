@@ -239,3 +239,24 @@ def test_an_infeasible_order_fails_the_simulation() -> None:
         )
     ]
     assert simulate(net, [0, 1, 3, 2]) == []
+
+
+def test_a_part_moved_twice_keeps_its_sequence() -> None:
+    lay = read_layouts(
+        """(deflayout twice
+  (part block red (position -150 250 0) (size 40 40 40))
+  (part block green (position 150 250 0) (size 40 40 40)))"""
+    )[0]
+    cmds = read(
+        "(pick_up BLOCK RED) (put BLOCK RED on TABLE at 0 300)\n"
+        "(pick_up BLOCK GREEN) (put BLOCK GREEN on BLOCK RED)\n"
+        "(pick_up BLOCK GREEN) (put BLOCK GREEN on TABLE at 100 350)\n"
+        "(pick_up BLOCK RED) (put BLOCK RED on TABLE at -100 350)"
+    )
+    plan = replan(cmds, lay)
+    assert plan.unchanged
+    kinds = {k: e.kind for k, e in plan.network.edges.items()}
+    assert kinds[(0, 3)] == "sequence"  # both move BLOCK RED
+    assert kinds[(0, 1)] == "support"
+    assert kinds[(2, 3)] in ("support", "access")  # green must leave red before red moves
+    assert simulate(plan.network, [0, 1, 3, 2]) != []

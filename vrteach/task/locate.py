@@ -110,10 +110,16 @@ class Location:
         return self._draw()
 
     def to_json(self) -> dict[str, object]:
-        """Every part's report and the located layout's text."""
+        """Every part's report (table and robot frame) and the located layout's text."""
+        parts = []
+        for r in self.reports:
+            data = r.to_json()
+            robot = self.layout.table_to_robot(r.part.position)
+            data["robot_position"] = [round(v, 2) for v in robot]
+            parts.append(data)
         return {
             "layout": self.layout.name,
-            "parts": [r.to_json() for r in self.reports],
+            "parts": parts,
             "layout_text": self.layout.to_text(),
         }
 
@@ -188,7 +194,7 @@ class HsvLocator:
         *,
         min_area: int = 60,
         noise_area: int = 12,
-        blur: bool = True,
+        blur: bool = False,
     ) -> None:
         self.palette = palette or default_palette()
         self.min_area = min_area
@@ -196,6 +202,8 @@ class HsvLocator:
         self.noise_area = noise_area
         """Blobs smaller than this are sensor noise and ignored."""
         self.blur = blur
+        """Smooth the image (3×3 Gaussian) before classifying; off by default because it
+        widens every blob by a fraction of a pixel and costs more than the noise it removes."""
 
     def locate(
         self,
