@@ -347,3 +347,29 @@ def test_interrupt_at_any_primitive_resumes_exactly_once(shm: Path, reference: l
         data = read_journal(journal)
         assert controller.executed == data.confirmed_executed(), stop
         assert _program_commands(data) == reference, stop
+
+
+def test_error_mode_1_needs_a_power_cycle_before_resume(shm: Path, reference: list[str]) -> None:
+    journal = shm / "run.jsonl"
+    controller = _controller(Fault(FaultKind.ERROR, at=9, mode=1))
+    with pytest.raises(ControllerError) as info:
+        _run(controller, journal)
+    assert info.value.message == "Error Mode I (hardware error) after 'MS 629,10'"
+    with pytest.raises(ControllerError) as info:
+        _resume(controller, journal)
+    assert info.value.message == "Error Mode I (hardware error) after 'RS'"
+    controller.power_cycle()  # the operator fixes the fault and switches off and on
+    _resume(controller, journal)
+    data = read_journal(journal)
+    assert controller.executed == data.confirmed_executed()
+    assert _program_commands(data) == reference
+    assert data.records[-1] == {"event": "finished", "run": 3}
+
+
+def test_resuming_a_finished_run_sends_no_program_command(shm: Path) -> None:
+    journal = shm / "run.jsonl"
+    controller = _controller()
+    _run(controller, journal)
+    before = list(controller.executed)
+    _resume(controller, journal)
+    assert controller.executed == [*before, "RS"]

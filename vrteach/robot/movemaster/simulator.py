@@ -222,7 +222,7 @@ class Controller:
             except RobotError as exc:
                 self._raise(text, 2, exc.message)
                 return Response()
-            if self.error and command.name != "RS":
+            if self.error == 1 or (self.error and command.name != "RS"):
                 return Response()  # ignored until RS (Mode II) or a power cycle (Mode I)
             try:
                 busy = self._execute(command)
