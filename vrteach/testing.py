@@ -7,10 +7,11 @@ that are valid for a world and a ruleset (:func:`commands`,
 ruleset should have. Call them inside your own ``@given`` tests::
 
     from hypothesis import given, settings
-    from vrteach.rules import load_ruleset
+    from vrteach.rules import default_ruleset
     from vrteach.testing import check_expansion, scenarios
 
-    RULES = load_ruleset("rulesets/parts.vrl", "rulesets/movemaster.vrl", "my-rules.vrl")
+    # the shipped part classes and RV-M1 primitives, and your task-level rules
+    RULES = default_ruleset("my-rules.vrl", base_only=True)
 
     @settings(max_examples=50, deadline=None)
     @given(scenarios(RULES))
@@ -46,8 +47,11 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from hypothesis import reject
-from hypothesis import strategies as st
+try:
+    from hypothesis import reject
+    from hypothesis import strategies as st
+except ImportError as exc:  # pragma: no cover - depends on the installation
+    raise ImportError("vrteach.testing needs hypothesis: pip install 'vrteach[testing]'") from exc
 
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator
