@@ -247,6 +247,8 @@ def test_session_vocabulary_feeds_completion() -> None:
     assert completions("(put ring blue ", "o", vocab) == ["on"]
     assert completions("(put ring blue on pole ", "", vocab) == ["green"]
     assert completions(":explain ", "p", vocab) == ["pick_up", "put_ring_on_pole"]
+    assert completions("(put RING BLUE on ", "T", vocab) == ["TABLE"]
+    assert completions("(put RING BLUE on TABLE ", "", vocab) == ["on", "pole", "ring", "table"]
     assert completions("(x [?A ", "ab", vocab) == ["above"]
 
 

@@ -75,7 +75,7 @@ class Vocabulary:
     heads: tuple[str, ...] = ()
     """Command heads that a rule expands or a primitive declares (``pick_up``, ``MP``)."""
     parts: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    """Part kinds in the world, each with its colours (``{"peg": ("green",)}``)."""
+    """Part kinds in the world with their colours (``{"peg": ("green",), "table": ()}``)."""
     rules: tuple[str, ...] = ()
     """Rule names (for ``:explain`` and ``:rules``)."""
     keywords: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
@@ -150,8 +150,9 @@ def completions(before: str, word: str, vocab: Vocabulary) -> list[str]:
         return _matching(word, vocab.messages) if len(words) == 1 else []
     if not words:
         return _matching(word, vocab.heads)
-    if words[-1].lower() in vocab.parts:
-        return _matching(word, vocab.parts[words[-1].lower()])
+    colours = vocab.parts.get(words[-1].lower())
+    if colours:
+        return _matching(word, colours)
     return _matching(word, [*vocab.parts, *vocab.keywords.get(words[0].lower(), ())])
 
 
@@ -611,8 +612,9 @@ class Session(SessionLike):
         heads = [h for h in heads if h.lower() not in rs.primitives or h.isupper()]
         parts: dict[str, list[str]] = {}
         for p in self.world:
-            if p.color:
-                parts.setdefault(p.kind, []).append(p.color)
+            colours = parts.setdefault(p.kind, [])
+            if p.color:  # one-word parts (the table) have no colour
+                colours.append(p.color)
         keywords: dict[str, set[str]] = {}
         for rule in rs.rules:
             keywords.setdefault(rule.head, set()).update(_literals(rule.pattern.elements))
