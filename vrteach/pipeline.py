@@ -43,7 +43,7 @@ from vrteach.lang.errors import UserError, VrteachError
 from vrteach.lang.forms import Form
 from vrteach.lang.printer import to_text
 from vrteach.robot import RunResult, run_program
-from vrteach.rules import Engine, Expansion, Ruleset, default_ruleset, load_ruleset
+from vrteach.rules import Engine, Expansion, Ruleset, default_ruleset
 from vrteach.rules.program import Program
 from vrteach.task import Binding, Calibration, Location, Plan, bind, locate, replan
 from vrteach.teach import GloveStream, Recognition, recognise
@@ -106,6 +106,8 @@ def stage_text(name: str, value: Any) -> str:
         return value.program.to_text().rstrip("\n")
     if isinstance(value, RunResult):
         return run_summary(value)
+    if isinstance(value, Layout):
+        return value.to_text().rstrip("\n")
     return str(value)
 
 
@@ -195,9 +197,12 @@ class PipelineResult:
 class Pipeline:
     """The configured chain: teaching layout, rules, plug-ins and the robot URL.
 
-    ``rules`` are rule-file paths (or ``(name, text)`` pairs) loaded on top of
-    the shipped part classes and RV-M1 primitives; ``None`` means the shipped
-    assembly rules. The other names select plug-ins by their registry names.
+    ``rules`` are rule-file paths (or ``(name, text)`` pairs) loaded after the
+    shipped part classes, RV-M1 primitives and assembly rules (so a rule of
+    yours that is more specific than a shipped one wins, see docs/rules.md);
+    with ``assembly=False`` the shipped assembly rules are left out and yours
+    supply the task level. A :class:`Ruleset` is used as it is. The other names
+    select plug-ins by their registry names.
     """
 
     def __init__(
@@ -211,6 +216,7 @@ class Pipeline:
         replanner: str = "precedence",
         robot_model: str = "rv-m1",
         robot: str = "movemaster+sim://?time_scale=0",
+        assembly: bool = True,
     ) -> None:
         self.teach_layout = teach_layout
         self.automaton = automaton
@@ -221,10 +227,9 @@ class Pipeline:
         self.robot = robot
         if isinstance(rules, Ruleset):
             self.ruleset = rules
-        elif rules is None:
-            self.ruleset = default_ruleset()
         else:
-            self.ruleset = _load_rules(rules)
+            extra = [r if isinstance(r, tuple) else Path(r) for r in rules or ()]
+            self.ruleset = default_ruleset(*extra, base_only=not assembly)
         self.engine = Engine(self.ruleset)
 
     def recognise(self, stream: GloveStream) -> Recognition:
@@ -329,12 +334,3 @@ class Pipeline:
             return result
         step("run", lambda: self.execute(expansion.program, binding.layout, journal))
         return result
-
-
-def _load_rules(sources: Sequence[str | Path | tuple[str, str]]) -> Ruleset:
-    from vrteach.rules import BASE_RULESETS, shipped_sources
-
-    items: list[Any] = list(shipped_sources(BASE_RULESETS))
-    for source in sources:
-        items.append(source if isinstance(source, tuple) else Path(source))
-    return load_ruleset(*items)
