@@ -291,3 +291,11 @@ def test_command_exit_status_and_output() -> None:
     assert (data["errors"], data["warnings"]) == (1, 0)
     assert data["findings"][0]["code"] == "check/cycle"
     assert data["findings"][0]["span"]["line"] == 3
+
+
+def test_a_misspelt_class_word_is_a_warning() -> None:
+    report = run_check("classword.vrl")
+    assert [(where(f), f.severity.value) for f in report.findings] == [
+        (("check/not-a-class-word", "classword.vrl", 2, 21, 2, 24), "warning")
+    ]
+    assert report.findings[0].hint == "did you mean the class 'pole'?"

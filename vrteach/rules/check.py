@@ -29,6 +29,8 @@ code                            severity  finding
                                           classes only
 ``check/message-arity``         error     ``[?A msg arg…]`` with a number of arguments
                                           that no answering method takes
+``check/not-a-class-word``      warning   ``pol ?A`` where ``pol`` is no class but is
+                                          close to one: it matches the word ``pol``
 ``check/shadowed-rule``         warning   a rule that can never be chosen: a rule
                                           tried before it, with no guard, matches
                                           every command it matches
@@ -196,6 +198,7 @@ def check_ruleset(ruleset: Ruleset) -> list[Finding]:
         findings += _rule_variables(rule, ruleset.classes)
     for cdef in ruleset.class_defs:
         findings += _method_variables(cdef.name, cdef.methods, ruleset.classes)
+    findings += _class_words(ruleset)
     findings += _shadowed(ruleset)
     findings += _cycles(ruleset)
     return findings
@@ -591,6 +594,39 @@ def _method_variables(
             walker.walk(form, scopes)
         findings += walker.findings
     return findings
+
+
+# --- class words -------------------------------------------------------------------------
+
+
+def _class_words(rs: Ruleset) -> Iterator[Finding]:
+    """A literal word before a variable that looks like a misspelt class word (``pol ?A``)."""
+    names = [c.key for c in rs.classes.classes.values()]
+    for rule in rs.rules:
+        yield from _literal_before_var(rule, rule.pattern.elements, names)
+
+
+def _literal_before_var(
+    rule: Rule, elements: Sequence[Element], names: list[str]
+) -> Iterator[Finding]:
+    for e, nxt in zip(elements, elements[1:], strict=False):
+        if e.op == SUB and isinstance(e.value, Pattern):
+            yield from _literal_before_var(rule, e.value.elements, names)
+        if e.op != LIT or nxt.op not in (VAR, SAME):
+            continue
+        close = difflib.get_close_matches(str(e.value), names, n=1, cutoff=0.75)
+        if close:
+            yield Finding(
+                "check/not-a-class-word",
+                WARNING,
+                f"'{e.value}' is not a part class, so it matches only the word {e.value} and "
+                f"?{nxt.var} binds the next word, not a part",
+                e.span,
+                f"did you mean the class '{close[0]}'?",
+                _rule_context(rule),
+            )
+    if elements and elements[-1].op == SUB and isinstance(elements[-1].value, Pattern):
+        yield from _literal_before_var(rule, elements[-1].value.elements, names)
 
 
 # --- shadowed rules ----------------------------------------------------------------------
