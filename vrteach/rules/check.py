@@ -54,6 +54,7 @@ so a reported shadowed rule really is shadowed.
 from __future__ import annotations
 
 import difflib
+import itertools
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -609,9 +610,10 @@ def _class_words(rs: Ruleset) -> Iterator[Finding]:
 def _literal_before_var(
     rule: Rule, elements: Sequence[Element], names: list[str]
 ) -> Iterator[Finding]:
-    for e, nxt in zip(elements, elements[1:], strict=False):
+    for e in elements:
         if e.op == SUB and isinstance(e.value, Pattern):
             yield from _literal_before_var(rule, e.value.elements, names)
+    for e, nxt in itertools.pairwise(elements):
         if e.op != LIT or nxt.op not in (VAR, SAME):
             continue
         close = difflib.get_close_matches(str(e.value), names, n=1, cutoff=0.75)
@@ -625,8 +627,6 @@ def _literal_before_var(
                 f"did you mean the class '{close[0]}'?",
                 _rule_context(rule),
             )
-    if elements and elements[-1].op == SUB and isinstance(elements[-1].value, Pattern):
-        yield from _literal_before_var(rule, elements[-1].value.elements, names)
 
 
 # --- shadowed rules ----------------------------------------------------------------------
