@@ -10,9 +10,10 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from vrteach.lang.printer import to_text
 from vrteach.teach.errors import GloveError
 from vrteach.teach.live import LineFormat, LiveGlove, format_csv
-from vrteach.teach.session import demonstrate, load_case, recognise
+from vrteach.teach.session import LiveRecognition, demonstrate, load_case, recognise
 
 
 @pytest.fixture
@@ -111,3 +112,27 @@ def test_bad_line_formats(spec: str, message: str) -> None:
 def test_a_port_that_does_not_open() -> None:
     with pytest.raises(GloveError, match="cannot open glove port /dev/nonexistent-glove"):
         LiveGlove("/dev/nonexistent-glove")
+
+
+def test_live_recognition_emits_commands_as_samples_arrive(pty: tuple[int, str]) -> None:
+    master, name = pty
+    case = load_case("block-on-blocks")
+    stream = demonstrate("block-on-blocks", seed=6)
+    with LiveGlove(name, timeout=0.2, header=stream.header) as glove:
+        writer = send(master, [format_csv(s) for s in stream])
+        live = LiveRecognition(case.layout, glove.header)
+        arrivals = []
+        for i, sample in enumerate(glove.samples(limit=len(stream), idle=5.0)):
+            arrivals.extend((i, to_text(c)) for c in live.push(sample))
+    writer.join(5)
+    result = live.finish()
+    assert [c for _, c in arrivals] == [
+        "(pick_up BLOCK YELLOW)",
+        "(put BLOCK YELLOW on BLOCK RED and BLOCK GREEN)",
+    ]
+    batch = recognise(stream, case.layout)
+    # Each command arrives within the recogniser's dwell of its event's sample.
+    for (i, _), em in zip(arrivals, batch.emissions, strict=True):
+        assert 0 <= i - em.event.index <= 10
+    assert result.texts() == batch.texts() and result.events == batch.events
+    assert result.complete

@@ -22,9 +22,9 @@ from vrteach.lang.printer import to_text
 from vrteach.resources import ruleset_path
 from vrteach.teach.automaton import Automaton, Emission, Runner, Step, get_automaton
 from vrteach.teach.errors import AutomatonError, TeachError
-from vrteach.teach.glove import GloveStream
+from vrteach.teach.glove import GloveHeader, GloveStream, Sample
 from vrteach.teach.operator import OperatorParams, Script, load_script, simulate
-from vrteach.teach.recogniser import Event, Recogniser, get_recogniser
+from vrteach.teach.recogniser import Event, OnlineRecogniser, Recogniser, get_recogniser
 from vrteach.world.layout import Layout, load_layout
 from vrteach.world.scene import Scene, SceneConfig
 
@@ -176,3 +176,65 @@ def recognise(
     if strict and result.problem is not None:
         raise AutomatonError(result.problem, code="automaton/incomplete")
     return result
+
+
+class LiveRecognition:
+    """Recognition as samples arrive (a live glove): push samples, get commands.
+
+    ::
+
+        live = LiveRecognition(layout, glove.header)
+        for sample in glove.samples():
+            for command in live.push(sample):
+                print(to_text(command))
+        result = live.finish()          # a Recognition, as recognise() gives
+    """
+
+    def __init__(
+        self,
+        layout: Layout,
+        header: GloveHeader,
+        automaton: str | Path | Automaton = "pick-and-place",
+        recogniser: str | Recogniser = "threshold",
+        *,
+        scene_config: SceneConfig | None = None,
+    ) -> None:
+        self.layout = layout
+        self.header = header
+        self.recogniser = get_recogniser(recogniser) if isinstance(recogniser, str) else recogniser
+        self.online: OnlineRecogniser = self.recogniser.online(header)
+        self.runner = Runner(get_automaton(automaton), Scene.from_layout(layout, scene_config))
+        self.events: list[Event] = []
+        self.commands: list[List] = []
+        self.samples: list[Sample] = []
+
+    def push(self, sample: Sample) -> list[List]:
+        """Feed one sample; the commands it completed (usually none)."""
+        self.samples.append(sample)
+        out: list[List] = []
+        for event in self.online.push(sample.t, sample.pos, sample.rot, sample.fingers):
+            self.events.append(event)
+            out.extend(self.runner.feed(event))
+        self.commands.extend(out)
+        return out
+
+    def finish(self) -> Recognition:
+        """The stream ended: flush held-back events; the whole recognition."""
+        for event in self.online.finish():
+            self.events.append(event)
+            self.commands.extend(self.runner.feed(event))
+        stream = GloveStream.from_samples(self.header, self.samples, "<live>")
+        runner = self.runner
+        return Recognition(
+            self.commands,
+            self.events,
+            runner.steps,
+            runner.emissions,
+            runner.state,
+            runner.complete,
+            self.samples[-1].t if self.samples else 0.0,
+            runner.automaton,
+            self.layout,
+            stream,
+            self.recogniser.name,
+        )
