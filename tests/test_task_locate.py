@@ -244,3 +244,17 @@ def test_a_footprint_far_from_the_description_is_flagged() -> None:
     assert warning.startswith("measured footprint 17.")
     assert warning.endswith("described 170.0 x 40.0 mm: is this blob really 'block green'?")
     assert "    warning: measured footprint" in str(loc)
+
+
+def test_blobs_of_colours_nobody_expects_are_reported_or_refused() -> None:
+    r = render_cell(ERRORS_CELL, seed=2)
+    expected = ERRORS_CELL.with_parts([ERRORS_CELL.parts[3]])  # only the blue block
+    loc = locate(r.image, r.calibration, expected)
+    assert [b.color for b in loc.unexpected] == ["red", "red"]
+    assert str(loc).splitlines()[-1].startswith("  unexpected red blob at pixel (")
+    assert loc.to_json()["unexpected"][0]["color"] == "red"
+    assert not np.array_equal(loc.overlay, r.image)
+    with pytest.raises(LocateError) as err:
+        get_locator("hsv", strict=True).locate(r.image, r.calibration, expected)
+    assert err.value.code == "locate/unexpected-blob"
+    assert str(err.value).startswith("something unexpected is in the cell: a red blob at pixel (")

@@ -98,10 +98,12 @@ class Location:
         layout: Layout,
         reports: Sequence[PartReport],
         draw: Callable[[], Image],
-        robot_layout: Layout | None = None,
+        unexpected: Sequence[Blob] = (),
     ) -> None:
         self.layout = layout
         self.reports = list(reports)
+        self.unexpected = list(unexpected)
+        """Blobs of palette colours no expected part has: something else is in the cell."""
         self._draw = draw
 
     @cached_property
@@ -120,6 +122,10 @@ class Location:
         return {
             "layout": self.layout.name,
             "parts": parts,
+            "unexpected": [
+                {"color": b.color, "pixel": [round(c, 1) for c in b.centroid], "area_px": b.area}
+                for b in self.unexpected
+            ],
             "layout_text": self.layout.to_text(),
         }
 
@@ -135,6 +141,11 @@ class Location:
             )
             if r.warning:
                 lines.append(f"    warning: {r.warning}")
+        for b in self.unexpected:
+            lines.append(
+                f"  unexpected {b.color} blob at pixel ({b.centroid[0]:.0f}, "
+                f"{b.centroid[1]:.0f}), {b.area} px: no expected part has this colour"
+            )
         return "\n".join(lines)
 
 
@@ -195,12 +206,15 @@ class HsvLocator:
         min_area: int = 60,
         noise_area: int = 12,
         blur: bool = False,
+        strict: bool = False,
     ) -> None:
         self.palette = palette or default_palette()
         self.min_area = min_area
         """Blobs smaller than this (pixels) are too small to measure."""
         self.noise_area = noise_area
         """Blobs smaller than this are sensor noise and ignored."""
+        self.strict = strict
+        """Fail on a blob of a palette colour that no expected part has (else report it)."""
         self.blur = blur
         """Smooth the image (3×3 Gaussian) before classifying; off by default because it
         widens every blob by a fraction of a pixel and costs more than the noise it removes."""
@@ -245,6 +259,13 @@ class HsvLocator:
         small_blobs: list[Blob] = []
         extra_blobs: list[Blob] = []
         found = self._all_blobs(classes) if by_color else {}
+        unexpected = [
+            b
+            for color, blobs in sorted(found.items())
+            if color not in by_color
+            for b in blobs
+            if b.area >= self.min_area
+        ]
         for color, wanted in by_color.items():
             blobs = [b for b in found.get(color, []) if b.area >= self.min_area]
             small = [b for b in found.get(color, []) if b.area < self.min_area]
@@ -292,18 +313,31 @@ class HsvLocator:
                 classes,
                 self.palette,
                 list(reports.values()),
-                all_blobs,
+                all_blobs + unexpected,
                 small_blobs,
-                extra_blobs,
+                extra_blobs + [b for b in unexpected if not any(b is e for e in extra_blobs)],
                 calibration,
                 [t for _, t in problems],
             )
 
+        if self.strict:
+            for b in unexpected:
+                problems.append(
+                    (
+                        "locate/unexpected-blob",
+                        f"a {b.color} blob at pixel ({b.centroid[0]:.0f}, {b.centroid[1]:.0f}) "
+                        f"({b.area} px) belongs to no expected part",
+                    )
+                )
+            extra_blobs.extend(unexpected)
         if problems:
             codes = [c for c, _ in problems]
             lines = [t for _, t in problems]
-            n_bad = len({t.split("'")[1] for t in lines if "'" in t}) or len(lines)
-            message = f"cannot locate {n_bad} of {len(parts)} parts: " + "; ".join(lines)
+            n_bad = len({t.split("'")[1] for t in lines if t.startswith("part '")})
+            if n_bad:
+                message = f"cannot locate {n_bad} of {len(parts)} parts: " + "; ".join(lines)
+            else:
+                message = "something unexpected is in the cell: " + "; ".join(lines)
             raise LocateError(
                 message,
                 code=codes[0],
@@ -313,7 +347,7 @@ class HsvLocator:
             )
         ordered = [reports[p.key] for p in parts]
         layout = base.with_parts(r.part for r in ordered)
-        return Location(layout, ordered, draw)
+        return Location(layout, ordered, draw, unexpected)
 
     # -- steps ------------------------------------------------------------------------------
 
@@ -541,7 +575,7 @@ def _overlay(
             out[sel] = ((out[sel].astype(np.uint16) + tint) // 2).astype(np.uint8)
     for b in blobs:
         pts = np.rint(b.hull).astype(np.int32).reshape(-1, 1, 2)
-        colour = (0, 0, 255) if b in extra else (255, 255, 255)
+        colour = (0, 0, 255) if any(b is e for e in extra) else (255, 255, 255)
         cv2.polylines(out, [pts], True, colour, 1, cv2.LINE_AA)
     for r in reports:
         if r.footprint is None:
