@@ -157,14 +157,15 @@ def test_setq_binds_for_later_expressions_and_let_is_scoped() -> None:
     text = """
     (defrule r (pattern (go ?A))
       (where (setq ?B (+ ?A 1)) (let ((?C 2)) (+ ?C ?B)) (> ?C 0))
-      (into (go2 ?B ?D)))
+      (into (go2 ?B ?D) (go2 (list-of ?B ?E))))
     (defrule s (pattern (go2 $?x)) (into))
     """
     report = check_sources([("t.vrl", text)])
     assert [(f.code, f.message) for f in report.findings] == [
         ("check/unbound-variable", "?C is used but never bound"),
         ("check/unbound-variable", "?D is used but never bound"),
-    ]
+        ("check/unbound-variable", "?E is used but never bound"),
+    ]  # (list-of …) in into is data, not a call of an unknown function
 
 
 def test_base_reports_only_the_users_files(tmp_path: Path) -> None:

@@ -402,6 +402,14 @@ class _Walker:
         elif isinstance(form, List):
             self.call(form, scopes)
 
+    def walk_data(self, form: Form, scopes: list[set[str]]) -> None:
+        """Walk a command template: its lists are data, only sends are evaluated."""
+        if isinstance(form, List):
+            for item in form.items:
+                self.walk_data(item, scopes)
+        else:
+            self.walk(form, scopes)
+
     def call(self, form: List, scopes: list[set[str]]) -> None:
         items = form.items
         if not items:
@@ -565,12 +573,9 @@ def _rule_variables(rule: Rule, classes: ClassRegistry) -> list[Finding]:
         walker.walk(expr, scopes)
     for t in rule.into:
         for item in t.form.items[1:]:
-            walker.walk(item, scopes)
+            walker.walk_data(item, scopes)
     for effect in rule.effects:
-        form = effect.form
-        if type(form) is List:
-            for item in form.items[1:]:
-                walker.walk(item, scopes)
+        walker.walk_data(effect.form, scopes)
     return walker.findings
 
 
