@@ -62,6 +62,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     loc.add_argument("--palette", metavar="JSON", help="colour palette (default: built in)")
     loc.add_argument("--locator", default="hsv", choices=sorted(LOCATORS), help="locator")
     loc.add_argument("--overlay", metavar="PNG", help="write the debug overlay (also on errors)")
+    loc.add_argument(
+        "--strict", action="store_true", help="fail on blobs of colours no expected part has"
+    )
     loc.add_argument("--layout-out", metavar="VRL", help="write the located layout as deflayout")
     loc.add_argument("--json", action="store_true", help="print the reports as JSON")
     loc.set_defaults(handler=_locate)
@@ -157,7 +160,9 @@ def _locate(args: argparse.Namespace) -> int:
     parts = _load_layout(args.parts, args.name)
     image = np.asarray(_read_image(args.image), np.uint8)
     depth = np.asarray(_read_image(args.depth, depth=True), np.uint16) if args.depth else None
-    options = {"palette": Palette.load(args.palette)} if args.palette else {}
+    options: dict[str, object] = {"palette": Palette.load(args.palette)} if args.palette else {}
+    if args.strict:
+        options["strict"] = True
     locator = get_locator(args.locator, **options)
     try:
         location = locator.locate(image, calib, parts, depth)
