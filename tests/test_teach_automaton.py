@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vrteach.lang.printer import to_text
 from vrteach.teach.automaton import (
@@ -15,7 +17,8 @@ from vrteach.teach.errors import AutomatonError
 from vrteach.teach.glove import GloveStream
 from vrteach.teach.recogniser import Event, Sigma
 from vrteach.teach.session import CASES, demonstrate, load_case, recognise
-from vrteach.world.scene import Scene
+from vrteach.world.layout import read_layouts
+from vrteach.world.scene import Scene, SupportKind
 
 EXPECTED = {
     "peg-in-hole": ["(pick_up PEG GREEN)", "(put PEG GREEN into HOLE RED)"],
@@ -206,3 +209,69 @@ def test_unknown_automaton_name() -> None:
     with pytest.raises(AutomatonError, match="unknown automaton 'juggle'") as info:
         get_automaton("juggle")
     assert info.value.hint is not None and "pick-and-place" in info.value.hint
+
+
+MIXED = read_layouts(
+    """
+(deflayout mixed
+  (part peg green (position -120 230 0) (size 20 20 60))
+  (part hole red (position -40 300 0) (size 60 60 30) (bore 22))
+  (part pole green (position 60 300 0) (size 20 20 120))
+  (part ring blue (position 130 230 0) (size 50 50 10) (inner 24))
+  (part block red (position -60 370 0) (size 40 40 40))
+  (part block blue (position 20 370 0) (size 40 40 40)))
+"""
+)[0]
+
+
+def model(events: list[Event]) -> tuple[list[str], list[str]]:
+    """The paper's pick-and-place δ written out in Python over the same scene."""
+    scene = Scene.from_layout(MIXED)
+    state, states, out = "q0", [], []
+    for e in events:
+        scene.move_gripper(e.pos, e.yaw)
+        holding = scene.holding is not None
+        near = bool(scene.near_held(30.0) if holding else scene.near_gripper(30.0))
+        if e.symbol is Sigma.MOVING:
+            state = ("q3" if near else "q2") if holding else ("q1" if near else "q0")
+        elif e.symbol is Sigma.CLOSE and not holding and near:
+            key = scene.near_gripper(30.0)[0]
+            scene.grasp(key)
+            out.append(f"(pick_up {key[0].upper()} {key[1].upper()})")
+            state = "q2"
+        elif e.symbol is Sigma.OPEN and holding:
+            held = scene.holding
+            assert held is not None
+            s = scene.release()
+            part = f"{held[0].upper()} {held[1].upper()}"
+            names = " and ".join(f"{k[0].upper()} {k[1].upper()}" for k in s.targets)
+            if s.kind is SupportKind.TABLE:
+                x, y = (round(v / 10.0) * 10.0 + 0.0 for v in s.position[:2])
+                out.append(f"(put {part} on TABLE at {x:.1f} {y:.1f})")
+            elif s.kind is SupportKind.INTO:
+                out.append(f"(put {part} into {names})")
+            else:
+                out.append(f"(put {part} on {names})")
+            state = "q1"
+        states.append(state)
+    return states, out
+
+
+spots = st.one_of(
+    st.sampled_from([p.position for p in MIXED.parts]).map(lambda p: (p[0], p[1], p[2] + 20.0)),
+    st.sampled_from([p.position for p in MIXED.parts]).map(lambda p: (p[0], p[1], p[2] + 140.0)),
+    st.tuples(st.floats(-200, 200), st.floats(150, 400), st.floats(0, 250)),
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(list(Sigma)), spots), max_size=25))
+def test_the_dsl_automaton_behaves_as_the_plain_model(
+    steps: list[tuple[Sigma, tuple[float, float, float]]],
+) -> None:
+    events = [Event(sym, i * 0.5, i * 30, pos, 0.0) for i, (sym, pos) in enumerate(steps)]
+    runner = Runner(get_automaton("pick-and-place"), Scene.from_layout(MIXED))
+    commands = [to_text(c) for c in runner.feed_all(events)]
+    states, expected = model(events)
+    assert [s.target for s in runner.steps] == states
+    assert commands == expected
