@@ -249,8 +249,9 @@ class Limits:
     """Largest allowed ``| |rot| - 1 |``."""
 
 
-class _Line:
-    """Where a line is, for error spans (the source is built only when needed)."""
+class LineRef:
+    """A line of a stream (file, number, text), for error spans; the source text is
+    only built when an error needs it."""
 
     __slots__ = ("name", "number", "text", "whole")
 
@@ -258,6 +259,7 @@ class _Line:
         self.name, self.number, self.text, self.whole = name, number, text, whole
 
     def span(self, key: str | None = None) -> Span:
+        """The span of the line, or of ``"key"`` in it."""
         column = 0
         if key is not None:
             found = self.text.find(f'"{key}"')
@@ -287,12 +289,12 @@ class Validator:
         self.dropped = 0
         self.issues: list[GloveIssue] = []
 
-    def _fail(self, where: _Line, code: str, message: str, key: str | None = None) -> None:
+    def _fail(self, where: LineRef, code: str, message: str, key: str | None = None) -> None:
         if self.policy is Policy.RAISE:
             raise GloveError(message, where.span(key), code=code, line=where.number)
         self.issues.append(GloveIssue(where.number, code, message))
 
-    def check(self, obj: Any, where: _Line) -> Sample | None:
+    def check(self, obj: Any, where: LineRef) -> Sample | None:
         """The sample in a parsed line, or ``None`` when it is dropped (``drop`` policy)."""
         sample = self._sample(obj, where)
         if sample is None:
@@ -320,7 +322,7 @@ class Validator:
         self.last_t = sample.t
         return sample
 
-    def _sample(self, obj: Any, where: _Line) -> Sample | None:
+    def _sample(self, obj: Any, where: LineRef) -> Sample | None:
         if not isinstance(obj, dict):
             self._fail(where, "glove/not-an-object", "a sample line must be a JSON object")
             return None
@@ -372,7 +374,7 @@ def _is_number(v: object) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def parse_header(obj: Any, where: _Line) -> GloveHeader:
+def parse_header(obj: Any, where: LineRef) -> GloveHeader:
     """The header from the parsed first line (any problem is an error)."""
 
     def fail(code: str, message: str, key: str | None = None, hint: str | None = None) -> None:
@@ -430,7 +432,7 @@ def parse_header(obj: Any, where: _Line) -> GloveHeader:
     return GloveHeader(float(rate), str(device), calibration, extra)
 
 
-def _loads(text: str, where: _Line) -> Any:
+def _loads(text: str, where: LineRef) -> Any:
     try:
         return json.loads(text)
     except (json.JSONDecodeError, RecursionError) as exc:
@@ -458,7 +460,7 @@ def read_glove_text(
         stripped = line.strip()
         if not stripped:
             continue
-        where = _Line(name, number, line.rstrip("\r"), text)
+        where = LineRef(name, number, line.rstrip("\r"), text)
         if header is None:
             header = parse_header(_loads(stripped, where), where)
             continue

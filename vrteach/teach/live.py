@@ -35,10 +35,10 @@ from vrteach.teach.glove import (
     GloveIssue,
     GloveStream,
     Limits,
+    LineRef,
     Policy,
     Sample,
     Validator,
-    _Line,
     parse_header,
 )
 
@@ -92,7 +92,7 @@ class LineFormat:
             )
         return cls("csv", tuple(fields), sep)
 
-    def decode(self, text: str, where: _Line, now: float) -> Any:
+    def decode(self, text: str, where: LineRef, now: float) -> Any:
         """The sample object (as in a JSON sample line) a line holds."""
         if self.kind == "jsonl":
             try:
@@ -213,7 +213,7 @@ class LiveGlove:
                 yield sample
 
     def _line(self, text: str) -> Sample | None:
-        where = _Line(self.name, self.lines, text, None)
+        where = LineRef(self.name, self.lines, text, None)
         if self.format.kind == "jsonl" and self.lines == 1 and '"format"' in text:
             self.header = parse_header(json.loads(text), where)
             return None
