@@ -9,8 +9,14 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, invariant, rule
 
+from vrteach.lang.errors import UserError
 from vrteach.repl import Repl, Session, Vocabulary, completions
+from vrteach.rules import Engine
+from vrteach.world.state import World
 
 VOCAB = Vocabulary(
     heads=("pick_up", "put", "move_to", "MP", "MS", "GC", "GO"),
@@ -328,3 +334,74 @@ def test_the_shipped_rules_on_the_workbench_and_a_users_file_on_the_base() -> No
     assert "(wave)  <= wave" in mine.stdout
     assert "GO\nGC\n" in mine.stdout
     assert "no rule matches (pick_up ring blue)" in mine.stdout
+
+
+class ConsoleAgainstAModel(RuleBasedStateMachine):
+    """Entries pushed into a console vs. a plain list of the commands that succeeded.
+
+    The console's world must always be the world the accepted commands
+    lead to, whatever failed in between; a failed entry prints an error and
+    nothing else.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.out, self.err = io.StringIO(), io.StringIO()
+        self.console = Repl(
+            Session.open([RULES], WORLD, bare=True), stdout=self.out, stderr=self.err
+        )
+        self.accepted: list[str] = []
+
+    @rule(
+        command=st.sampled_from(
+            [
+                "(pick_up ring blue)",
+                "(pick_up pole green)",
+                "(put ring blue on pole green)",
+                "(move_to ring blue)",
+                "(put pole green on ring blue)",
+                "(pick_up ring purple)",
+                "(fly)",
+                "(pick_up ring blue))",
+            ]
+        )
+    )
+    def enter(self, command: str) -> None:
+        session = self.console.session
+        assert isinstance(session, Session)
+        try:
+            expected = Engine(session.ruleset).expand([*self.accepted, command], self.start())
+        except UserError:
+            expected = None
+        self.err.seek(0)
+        self.err.truncate(0)
+        self.console.push(command)
+        if expected is None:
+            assert self.err.getvalue() != ""
+        else:
+            assert self.err.getvalue() == ""
+            self.accepted.append(command)
+
+    @rule()
+    def reset(self) -> None:
+        self.console.push(":world reset")
+        self.accepted = []
+
+    def start(self) -> World:
+        session = self.console.session
+        assert isinstance(session, Session)
+        return World.from_layout(session.layout, session.ruleset)
+
+    @invariant()
+    def the_world_is_what_the_accepted_commands_make(self) -> None:
+        session = self.console.session
+        assert isinstance(session, Session)
+        expected = Engine(session.ruleset).expand(self.accepted, self.start()).world
+        assert session.world.to_json() == expected.to_json()
+        assert not self.console.done
+
+
+ConsoleAgainstAModel.TestCase.settings = settings(
+    max_examples=25, stateful_step_count=10, deadline=None
+)
+test_console_against_a_model = ConsoleAgainstAModel.TestCase
