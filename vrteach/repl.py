@@ -6,12 +6,15 @@ The world follows the commands, so ``(pick_up ring blue)`` then
 ``(put ring blue on pole green)`` in two entries works as in a rule file::
 
     vrteach> (pick_up peg green)
-    (pick_up peg green)  ← pick_up  assembly.vrl:12:1
-    ├─ (move_to peg green)  ← move_to  assembly.vrl:20:1
-    │  └─ MP -130.0,220.0,90.0,-90.0,0.0
+    (pick_up peg green)  <= pick_up  assembly.vrl:15:1
+    ├─ (approach peg green)  <= approach  assembly.vrl:21:1
+    │  └─ MP -130.0,220.0,98.0,-90.0,0.0
+    ├─ (open_hand)  <= open_hand  assembly.vrl:42:1
+    │  └─ GO
     …
     ; vrteach program/1
-    MP -130.0,220.0,90.0,-90.0,0.0
+    MP -130.0,220.0,98.0,-90.0,0.0
+    GO
     …
 
 Input is read until its brackets balance (a ``read/unclosed`` error from the
