@@ -72,7 +72,8 @@ def test_dry_run_and_rejection(files: tuple[Path, Path]) -> None:
     assert done.stdout == ""
     assert done.stderr == (
         "program rejected: 1 violation, nothing was sent\n"
-        "  line 10: MS 100.0,300.0,52.0,-90.0,0.0: a guarded motion needs a force-torque sensor\n"
+        f"  command 9 ({program}:10:1): MS 100.0,300.0,52.0,-90.0,0.0: a guarded motion "
+        "needs a force-torque sensor\n"
     )
     done = _vrteach(
         "run",

@@ -34,15 +34,16 @@ def test_rejects_listing_every_violation_before_opening_the_port() -> None:
         run_program(BAD, "movemaster:///dev/does-not-exist", layout=PEG_LAYOUT)
     assert info.value.render() == (
         "program rejected: 6 violations, nothing was sent\n"
-        "  line 3: SP 12: SP n = 12 is out of range 0..9\n"
-        "  line 4: MP 0.0,700.0,100.0,-90.0,0.0: unreachable: the wrist is 700.3 mm from "
-        "the shoulder, beyond the arm's reach\n"
-        "  line 5: MO 9: position 9 is not defined\n"
-        "  line 6: MP 100.0,300.0,10.0,-90.0,0.0: the gripper would cut 4.7 mm into hole red "
-        "at the target\n"
-        "  line 8: MS 0.0,300.0,40.0,-90.0,0.0: a guarded motion needs a force-torque sensor\n"
-        "  line 9: MP 0.0,300.0,1.2,-90.0,0.0: MP z = 1.25 is finer than the RV-M1's 0.1 "
-        "resolution"
+        "  command 2 (bad.prog:3:1): SP 12: SP n = 12 is out of range 0..9\n"
+        "  command 3 (bad.prog:4:1): MP 0.0,700.0,100.0,-90.0,0.0: unreachable: the wrist is "
+        "700.3 mm from the shoulder, beyond the arm's reach\n"
+        "  command 4 (bad.prog:5:1): MO 9: position 9 is not defined\n"
+        "  command 5 (bad.prog:6:1): MP 100.0,300.0,10.0,-90.0,0.0: the gripper would cut 4.7 "
+        "mm into hole red at the target\n"
+        "  command 7 (bad.prog:8:1): MS 0.0,300.0,40.0,-90.0,0.0: a guarded motion needs a "
+        "force-torque sensor\n"
+        "  command 8 (bad.prog:9:1): MP 0.0,300.0,1.2,-90.0,0.0: MP z = 1.25 is finer than the "
+        "RV-M1's 0.1 resolution"
     )
     assert info.value.code == "robot/rejected"
 
@@ -62,10 +63,10 @@ MP 0.0,350.0,-10.0,-90.0,0.0
         "clear.prog",
     )
     assert check_program(program, layout=PEG_LAYOUT) == [
-        "line 8: MS 80.0,300.0,52.0,-90.0,0.0: the held peg green would cut 8.4 mm into "
-        "hole red on the way",
-        "line 9: MP 0.0,350.0,-10.0,-90.0,0.0: the held peg green would cut 50.0 mm into "
-        "the table at the target",
+        "command 7 (clear.prog:8:1): MS 80.0,300.0,52.0,-90.0,0.0: "
+        "the held peg green would cut 8.4 mm into hole red on the way",
+        "command 8 (clear.prog:9:1): MP 0.0,350.0,-10.0,-90.0,0.0: "
+        "the held peg green would cut 50.0 mm into the table at the target",
     ]
 
 
@@ -81,7 +82,7 @@ def test_origin_is_named() -> None:
 
     tagged = replace(program, primitives=(replace(program[0], origin="pick_up PEG GREEN"),))
     assert check_program(tagged) == [
-        "line 2: SP 10 [from pick_up PEG GREEN]: SP n = 10 is out of range 0..9"
+        "command 1 (o.prog:2:1): SP 10 [from pick_up PEG GREEN]: SP n = 10 is out of range 0..9"
     ]
 
 
@@ -170,10 +171,10 @@ MS 0.0,370.0,100.0,-90.0,0.0
     )
     # Roll 0 leaves the fingers along the bridge's 160 mm: they cannot close on it.
     assert check_program(program, layout=layout) == [
-        "line 5: MS 0.0,370.0,15.0,-90.0,0.0: the gripper would cut 5.7 mm into block yellow "
-        "on the way",
-        "line 6: GC: block yellow is 160.0 mm across the fingers, which open 60.0 mm "
-        "(turn the roll?)",
+        "command 4 (roll.prog:5:1): MS 0.0,370.0,15.0,-90.0,0.0: "
+        "the gripper would cut 5.7 mm into block yellow on the way",
+        "command 5 (roll.prog:6:1): GC: "
+        "block yellow is 160.0 mm across the fingers, which open 60.0 mm (turn the roll?)",
     ]
     off_axis = parse_program(
         """; vrteach program/1
@@ -188,7 +189,8 @@ GC
     rings, _ = CASES["rings"]
     # Off the y axis the fingers turn with the waist (roll relative to the arm plane)...
     assert check_program(off_axis, layout=rings) == [
-        "line 6: GC: ring blue is 63.9 mm across the fingers, which open 60.0 mm (turn the roll?)"
+        "command 5 (ring.prog:6:1): GC: "
+        "ring blue is 63.9 mm across the fingers, which open 60.0 mm (turn the roll?)"
     ]
     # ...unless the controller holds the roll in the base frame.
     assert check_program(off_axis, layout=rings, config=CheckConfig(roll_frame="table")) == []

@@ -50,9 +50,13 @@ class CheckConfig:
 
 
 def where(index: int, primitive: Primitive) -> str:
-    """``line 3 (MP 1.0,…) [from pick_up PEG GREEN]`` for messages."""
-    line = primitive.span.line if primitive.span is not None else index + 1
-    text = f"line {line}: {primitive.command()}"
+    """``command 3 (prog:4:1): MP 1.0,… [from pick_up PEG GREEN]`` for messages: the
+    command's place in the program, where its text came from (the program file or the
+    rule that produced it), the command and its origin."""
+    text = f"command {index + 1}"
+    if primitive.span is not None:
+        text += f" ({primitive.span.location()})"
+    text += f": {primitive.command()}"
     if primitive.origin:
         text += f" [from {primitive.origin}]"
     return text
