@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -289,15 +290,22 @@ def test_a_terminal_session_completes_and_keeps_history(tmp_path: Path) -> None:
         found, seen = seen.partition(marker)[0::2]
         return found
 
-    read_until(b"vrteach> ")
-    os.write(fd, b"(pick_up ri\t")
-    read_until(b"ring")  # the completion is echoed
-    os.write(fd, b" bl\t)\r")
-    shown = read_until(b"vrteach> ")
-    assert b"MP -100.0,240.0,50.0" in shown
-    os.write(fd, b":quit\r")
-    os.waitpid(pid, 0)
-    os.close(fd)
+    try:
+        read_until(b"vrteach> ")
+        os.write(fd, b"(pick_up ri\t")
+        read_until(b"ring")  # the completion is echoed
+        os.write(fd, b" bl\t)\r")
+        shown = read_until(b"vrteach> ")
+        assert b"MP -100.0,240.0,50.0" in shown
+        os.write(fd, b":quit\r")
+        _, status = os.waitpid(pid, 0)
+        assert os.waitstatus_to_exitcode(status) == 0
+        pid = 0
+    finally:
+        if pid:  # a failed step must not leave the REPL waiting on a terminal
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        os.close(fd)
     assert history.read_text().splitlines()[-2:] == ["(pick_up ring blue)", ":quit"]
 
 
