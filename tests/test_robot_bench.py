@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from benchmarks import bench_robot
 
 
@@ -11,6 +13,6 @@ def test_quick_rows() -> None:
     assert rows[0]["anchor"] == "872.7 chars/s (9600 / 11 bits)"
     assert rows[2]["target"] == "<= 2 %"
     line, cpu, ratio = rows[0]["value"], rows[1]["value"], rows[2]["value"]
-    assert ratio == cpu / line * 100.0
+    assert ratio == pytest.approx(cpu / line * 100.0)
     # Each command moves at least "GO\r", "ER\r" and "0\r\n" over the wire.
     assert line >= 9 / 872.7 * 1e3
