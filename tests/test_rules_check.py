@@ -95,9 +95,14 @@ def test_planted_unknown_message() -> None:
 def test_planted_shadowed_rule_is_a_warning() -> None:
     report = run_check("shadowed.vrl")
     assert [where(f) for f in report.findings] == [
-        ("check/shadowed-rule", "shadowed.vrl", 10, 12, 10, 29)
+        ("check/shadowed-rule", "shadowed.vrl", 10, 12, 10, 29),
+        ("check/overlapping-rules", "shadowed.vrl", 18, 12, 18, 28),
     ]
-    f = report.findings[0]
+    f, g = report.findings
+    assert g.message == (
+        "rules put_on and put_ring are equally specific and can both match the same command; "
+        "put_on wins because it comes first"
+    )
     assert f.severity is Severity.WARNING
     assert f.message == (
         "rule move_twice can never be chosen: rule move_any is tried first and matches "
@@ -285,7 +290,7 @@ def test_command_exit_status_and_output() -> None:
         f"{DATA / 'shadowed.vrl'}:10:12: warning: rule move_twice can never be chosen: rule "
         "move_any is tried first and matches every command it matches [check/shadowed-rule]"
     )
-    assert warn.stdout.endswith("\n1 warning in 2 files\n")
+    assert warn.stdout.endswith("\n2 warnings in 2 files\n")
     bad = vrteach("check", "--json", str(BASE), str(DATA / "cycle.vrl"))
     assert bad.returncode == 1
     data = json.loads(bad.stdout)

@@ -34,6 +34,9 @@ code                            severity  finding
 ``check/shadowed-rule``         warning   a rule that can never be chosen: a rule
                                           tried before it, with no guard, matches
                                           every command it matches
+``check/overlapping-rules``     warning   two equally specific rules (no guard on the
+                                          first) that both match some command: file
+                                          order alone decides between them
 ``check/cycle``                 error     a cycle of heads that rewrites forever
                                           once entered (no guard, no segment)
 ``check/recursion``             warning   a cycle of heads that a guard or a
@@ -663,6 +666,68 @@ def _shadowed(rs: Ruleset) -> Iterator[Finding]:
                         ),
                     )
                     break
+            else:
+                yield from _overlaps(rules[:k], later, rs.classes)
+
+
+def _overlaps(
+    earlier_rules: Sequence[Rule], later: Rule, classes: ClassRegistry
+) -> Iterator[Finding]:
+    """Rules of equal specificity that both match some command: file order alone decides."""
+    for earlier in earlier_rules:
+        if (
+            earlier.pattern.specificity == later.pattern.specificity
+            and _unconditional(earlier)
+            and not subsumes(later.pattern, earlier.pattern, classes)
+            and _may_overlap(earlier.pattern.elements, later.pattern.elements, classes)
+        ):
+            yield Finding(
+                "check/overlapping-rules",
+                WARNING,
+                f"rules {earlier.name} and {later.name} are equally specific and can both match "
+                f"the same command; {earlier.name} wins because it comes first",
+                later.pattern.span,
+                "if that is the intent, make it visible: give one of them a more specific "
+                "pattern or a where guard",
+                (
+                    (f"rule {later.name}", later.span),
+                    (
+                        f"rule {earlier.name}, chosen for the commands both match",
+                        earlier.pattern.span,
+                    ),
+                ),
+            )
+            return
+
+
+def _may_overlap(a: Sequence[Element], b: Sequence[Element], classes: ClassRegistry) -> bool:
+    """Whether two simple patterns can match one command (``False`` whenever unsure).
+
+    Only patterns without segments, sub-lists and repeated variables are
+    compared, element by element, and only when their part references stand
+    at the same places (a reference may be one word or two).
+    """
+    plain = (LIT, VAL, VAR, PART)
+    if len(a) != len(b) or not all(e.op in plain for e in (*a, *b)):
+        return False
+    for x, y in zip(a, b, strict=True):
+        if (x.op == PART) != (y.op == PART):
+            return False
+        if x.op == PART:
+            cx, cy = classes.get(str(x.value)), classes.get(str(y.value))
+            if cx is None or cy is None or not (cx.is_a(cy.key) or cy.is_a(cx.key)):
+                return False
+        elif x.op != VAR and y.op != VAR and not _same_literal(x, y):
+            return False
+    return True
+
+
+def _same_literal(x: Element, y: Element) -> bool:
+    if x.op != y.op:
+        return False
+    if x.op == LIT:
+        return x.value == y.value
+    return values_equal(x.value, y.value)  # type: ignore[arg-type]
 
 
 # --- cycles --------------------------------------------------------------------------------
