@@ -217,3 +217,17 @@ WorldFollowsCommands.TestCase.settings = settings(
     max_examples=15, stateful_step_count=8, deadline=None
 )
 test_world_follows_commands = WorldFollowsCommands.TestCase
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.data())
+def test_a_proposer_of_your_own_verbs(data: st.DataObject) -> None:
+    waving = default_ruleset(Path(__file__).parent / "data" / "repl" / "more.vrl", base_only=True)
+
+    def propose(world: World, spot: tuple[float, float] | None) -> list[List]:
+        return [List((Symbol("wave"),)), List((Symbol("dance"),))]  # no rule for dance
+
+    world, cmds = data.draw(scenarios(waving, min_commands=2, propose=propose))
+    assert {c.items[0] for c in cmds} == {Symbol("wave")}
+    program = check_expansion(waving, world, cmds).program
+    assert program.to_text().count("GO\nGC\n") == len(cmds)

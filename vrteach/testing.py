@@ -44,7 +44,7 @@ it, so the properties report the failure with the command that caused it.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 try:
@@ -70,6 +70,7 @@ __all__ = [
     "DEFAULT_COLORS",
     "KIND_SHAPES",
     "KindShape",
+    "Proposer",
     "accepts",
     "assert_deterministic",
     "assert_only_declared_primitives",
@@ -216,6 +217,10 @@ def _free_spots(world: World) -> list[tuple[float, float]]:
     return spots
 
 
+Proposer = Callable[[World, "tuple[float, float] | None"], list[List]]
+"""``propose(world, spot)``: the commands that may come next (``spot``: a free table x, y)."""
+
+
 def candidate_commands(world: World, spot: tuple[float, float] | None = None) -> list[List]:
     """The task-level commands that follow ``world``'s state, in a fixed order.
 
@@ -293,11 +298,16 @@ def commands(
     min_commands: int = 1,
     max_commands: int = 6,
     limits: ExpansionLimits | None = None,
+    propose: Proposer | None = None,
 ) -> list[List]:
     """Sequences of task-level commands valid for ``world`` and ``ruleset`` (see the module doc).
 
-    The world is not changed: the sequence is followed on a copy.
+    ``propose(world, spot)`` lists the commands that could come next
+    (default :func:`candidate_commands`; give your own for verbs of your
+    own); each step keeps those :func:`accepts` allows. The world is not
+    changed: the sequence is followed on a copy.
     """
+    proposer = propose if propose is not None else candidate_commands
     engine = Engine(ruleset, limits)
     state = world.copy()
     count = draw(st.integers(min_commands, max_commands))
@@ -305,7 +315,7 @@ def commands(
     while len(out) < count:
         spots = _free_spots(state)
         spot = draw(st.sampled_from(spots)) if spots and state.held is not None else None
-        valid = [c for c in candidate_commands(state, spot) if accepts(ruleset, c, state)]
+        valid = [c for c in proposer(state, spot) if accepts(ruleset, c, state)]
         if not valid:
             break
         command = draw(st.sampled_from(valid))
@@ -327,10 +337,19 @@ def scenarios(
     *,
     min_commands: int = 1,
     max_commands: int = 6,
+    propose: Proposer | None = None,
 ) -> tuple[World, list[List]]:
     """A world (from ``layout``, default :func:`layouts`) and a valid command sequence for it."""
     world = draw(worlds(ruleset, layout))
-    cmds = draw(commands(ruleset, world, min_commands=min_commands, max_commands=max_commands))
+    cmds = draw(
+        commands(
+            ruleset,
+            world,
+            min_commands=min_commands,
+            max_commands=max_commands,
+            propose=propose,
+        )
+    )
     return world, cmds
 
 
