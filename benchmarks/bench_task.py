@@ -79,11 +79,12 @@ def replanning(sizes: Sequence[int], repeat: int = 3) -> list[dict[str, float]]:
     rows = []
     for n in sizes:
         w = random_workload(n, n)
-        times = []
+        times, cpu = [], []
         for _ in range(repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             plan = replan(w.commands, w.layout)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         best = min(times)
         rows.append(
             {
@@ -92,6 +93,7 @@ def replanning(sizes: Sequence[int], repeat: int = 3) -> list[dict[str, float]]:
                 "moved": float(len(plan.moved)),
                 "ms": best * 1e3,
                 "us_per_op": best / w.operations * 1e6,
+                "cpu_us_per_op": min(cpu) / w.operations * 1e6,
             }
         )
     return rows
@@ -162,12 +164,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"| {m['max_mm']:.2f} |"
         )
     print()
-    print("| operations | edges | moved | ms per plan | µs per operation |")
-    print("|---:|---:|---:|---:|---:|")
+    print("| operations | edges | moved | ms per plan | µs per operation | CPU µs per operation |")
+    print("|---:|---:|---:|---:|---:|---:|")
     for r in replanning(QUICK_SIZES if a.quick else SIZES):
         print(
             f"| {int(r['ops'])} | {int(r['edges'])} | {int(r['moved'])} | {r['ms']:.1f} "
-            f"| {r['us_per_op']:.1f} |"
+            f"| {r['us_per_op']:.1f} | {r['cpu_us_per_op']:.1f} |"
         )
     return 0
 

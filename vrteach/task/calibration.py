@@ -237,9 +237,13 @@ class Calibration:
 
     def plane_homography(self, z: float) -> FloatArray:
         """The 3×3 map from table ``(x, y, 1)`` on the plane at height ``z`` to pixels."""
-        p = self.projection
-        out = p[:, [0, 1, 3]].copy()
-        out[:, 2] += p[:, 2] * z
+        base = self._cache.get("plane0")
+        if base is None:
+            p = self.projection
+            base = self._cache["plane0"] = p[:, [0, 1, 3]].copy()
+            self._cache["plane_dz"] = p[:, 2].copy()
+        out: FloatArray = base.copy()
+        out[:, 2] += self._cache["plane_dz"] * z
         return out
 
     def to_plane(self, pixels: Any, z: float) -> FloatArray:

@@ -523,11 +523,11 @@ def _top_from_depth(
     z = calibration.ray_z_map()[rows, cols][ok] * d[ok] + np.float32(calibration.centre[2])
     if z.size < 5:
         return None
-    # The top face is the highest flat patch: the median of what lies near the top
+    # The top face is the highest flat patch: the mean of what lies near the top
     # (the 97th percentile, not the maximum, so that a few noisy readings do not count).
     k = int(0.97 * (z.size - 1))
     hi = float(np.partition(z, k)[k])
-    return float(np.median(z[z >= hi - 4.0]))
+    return float(z[z >= hi - 4.0].mean())
 
 
 def _yaw(
