@@ -19,6 +19,7 @@ from vrteach.world.layout import load_layout, read_layouts
 
 LAYOUTS = data_dir("rulesets") / "layouts"
 
+MODELS = ("rv-m1", "pusher")
 BRIDGE = load_layout(LAYOUTS / "bridge-task.vrl")
 BRIDGE_COMMANDS = read(
     """(pick_up BLOCK BLUE) (put BLOCK BLUE on TABLE at -60.0 300.0)
@@ -184,10 +185,12 @@ def test_unknown_robot_model() -> None:
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 10_000), st.integers(1, 40), st.floats(0.0, 1.0))
-def test_planned_orders_respect_every_edge_and_simulate(seed: int, n: int, under: float) -> None:
+@given(st.integers(0, 10_000), st.integers(1, 40), st.floats(0.0, 1.0), st.sampled_from(MODELS))
+def test_planned_orders_respect_every_edge_and_simulate(
+    seed: int, n: int, under: float, model: str
+) -> None:
     w = random_workload(seed, n, under=under)
-    plan = replan(w.commands, w.layout)
+    plan = replan(w.commands, w.layout, model)
     pos = {op: k for k, op in enumerate(plan.planned_order)}
     assert sorted(plan.planned_order) == list(range(len(plan.network.operations)))
     for a, b in plan.network.edges:
@@ -196,15 +199,22 @@ def test_planned_orders_respect_every_edge_and_simulate(seed: int, n: int, under
     assert all(c.edge.before > c.edge.after for c in plan.changes)
     assert bool(plan.changes) == (not plan.unchanged)
     # The plan itself, taught again, is feasible and so comes back unchanged.
-    again = replan(plan.commands, w.layout)
+    again = replan(plan.commands, w.layout, model)
     assert again.unchanged
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.integers(0, 10_000), st.integers(1, 40), st.randoms(use_true_random=False))
-def test_any_feasible_operator_order_is_kept(seed: int, n: int, rnd: random.Random) -> None:
+@given(
+    st.integers(0, 10_000),
+    st.integers(1, 40),
+    st.randoms(use_true_random=False),
+    st.sampled_from(MODELS),
+)
+def test_any_feasible_operator_order_is_kept(
+    seed: int, n: int, rnd: random.Random, model: str
+) -> None:
     w = random_workload(seed, n, under=0.5)
-    net = build_network(operations(w.commands), w.layout)
+    net = build_network(operations(w.commands), w.layout, model)
     # A random topological order of the network: a feasible order the operator might teach.
     succ = net.successors()
     indeg = [0] * len(net.operations)
@@ -223,7 +233,7 @@ def test_any_feasible_operator_order_is_kept(seed: int, n: int, rnd: random.Rand
     assert simulate(net, order) == []
     pairs = [(net.operations[i].pick, net.operations[i].put) for i in order]
     commands: list[Form] = [f for p in pairs for f in p if f is not None]
-    plan = replan(commands, w.layout)
+    plan = replan(commands, w.layout, model)
     assert plan.unchanged
     assert [to_text(c) for c in plan.commands] == [to_text(c) for c in commands]
 

@@ -554,48 +554,56 @@ def blockers(net: Network, v: Version, grid: _Grid | None = None) -> list[int]:
 
 
 def _pushable(net: Network, v: Version, blocker: Version, grid: _Grid) -> bool:
-    """A pushing robot can slide pose ``v`` in under ``blocker`` from some free side."""
+    """A pushing robot can slide pose ``v`` in under ``blocker`` from a free side.
+
+    It sets the part down beside the overhang and pushes it in, so the blocker must leave
+    room above the part, a patch the part's size just outside the overhang must be free
+    from the table up, and the way from there to the place free at the part's height — of
+    every pose any part ever has there: the answer must not depend on the order, or the
+    network and the simulation would disagree.
+    """
     if not net.robot.can_push or blocker.box[4] < v.box[5] - EPS:
         return False
     x0, y0, x1, y1, z0, z1 = v.box
-    far = 1e5
+    bx0, by0, bx1, by1 = blocker.box[:4]
     c = net.robot.clearance
-    for sx0, sy0, sx1, sy1 in (
-        (x1, y0 - c, far, y1 + c),
-        (-far, y0 - c, x0, y1 + c),
-        (x0 - c, y1, x1 + c, far),
-        (x0 - c, -far, x1 + c, y0),
+    w, d = x1 - x0 + c, y1 - y0 + c
+    right, left, back, front = max(x1, bx1), min(x0, bx0), max(y1, by1), min(y0, by0)
+    for patch, path in (
+        ((right, y0 - c, right + w, y1 + c), (x1, y0, right, y1)),
+        ((left - w, y0 - c, left, y1 + c), (left, y0, x0, y1)),
+        ((x0 - c, back, x1 + c, back + d), (x0, y1, x1, back)),
+        ((x0 - c, front - d, x1 + c, front), (x0, front, x1, y0)),
     ):
-        free = True
-        for j in _strip(grid, net, (sx0, sy0, sx1, sy1)):
-            w = net.versions[j]
-            if w.part == v.part:
-                continue
-            wx0, wy0, wx1, wy1, wz0, wz1 = w.box
-            if (
-                wx0 < sx1
-                and sx0 < wx1
-                and wy0 < sy1
-                and sy0 < wy1
-                and wz1 > z0 + EPS
-                and wz0 < z1 - EPS
-            ):
-                free = False
-                break
-        if free:
+        if _free(net, grid, patch, z0, None, v.part, None) and _free(
+            net, grid, path, z0, z1, v.part, blocker.part
+        ):
             return True
     return False
 
 
-def _strip(grid: _Grid, net: Network, s: tuple[float, float, float, float]) -> Iterable[int]:
-    # A strip to "infinity" is clipped to the extent of all poses.
-    xs = [v.box[0] for v in net.versions] + [v.box[2] for v in net.versions]
-    ys = [v.box[1] for v in net.versions] + [v.box[3] for v in net.versions]
-    x0, x1 = max(s[0], min(xs) - 1), min(s[2], max(xs) + 1)
-    y0, y1 = max(s[1], min(ys) - 1), min(s[3], max(ys) + 1)
-    if x0 > x1 or y0 > y1:
-        return ()
-    return sorted(grid.query(x0, y0, x1, y1))
+def _free(
+    net: Network,
+    grid: _Grid,
+    area: tuple[float, float, float, float],
+    z0: float,
+    z1: float | None,
+    me: Key,
+    ignore: Key | None,
+) -> bool:
+    """No pose of another part meets ``area`` between heights z0 and z1 (None: no top)."""
+    ax0, ay0, ax1, ay1 = area
+    if ax0 >= ax1 or ay0 >= ay1:
+        return True
+    for j in sorted(grid.query(ax0, ay0, ax1, ay1)):
+        o = net.versions[j]
+        if o.part in (me, ignore):
+            continue
+        ox0, oy0, ox1, oy1, oz0, oz1 = o.box
+        meets = ox0 < ax1 and ax0 < ox1 and oy0 < ay1 and ay0 < oy1 and oz1 > z0 + EPS
+        if meets and (z1 is None or oz0 < z1 - EPS):
+            return False
+    return True
 
 
 def _add_edges(net: Network, grid: _Grid) -> None:

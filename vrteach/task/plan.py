@@ -33,9 +33,9 @@ from vrteach.task.network import (
     RobotModel,
     build_network,
     operations,
-    robot_model,
     simulate,
 )
+from vrteach.task.network import robot_model as _robot_model
 from vrteach.world.layout import Layout
 
 
@@ -252,9 +252,9 @@ register_replanner("precedence", PrecedenceReplanner)
 def replan(
     commands: Sequence[Form],
     layout: Layout,
-    robot_model_name: str | RobotModel = "rv-m1",
+    robot_model: str | RobotModel = "rv-m1",
     *,
     replanner: str = "precedence",
 ) -> Plan:
     """Check the operator's order of ``commands`` over ``layout`` and change it where it must."""
-    return get_replanner(replanner).replan(commands, layout, robot_model(robot_model_name))
+    return get_replanner(replanner).replan(commands, layout, _robot_model(robot_model))
