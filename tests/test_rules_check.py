@@ -8,12 +8,19 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from vrteach.lang.forms import List as FList
 from vrteach.lang.reader import read
 from vrteach.rules import load_ruleset
 from vrteach.rules.check import CheckInput, check_files, check_sources, could_match
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
+from vrteach.rules.engine import command_items
+from vrteach.rules.patterns import compile_pattern
+from vrteach.world.layout import read_layouts
+from vrteach.world.state import World
 
 DATA = Path(__file__).parent / "data" / "check"
 BASE = DATA / "base.vrl"
@@ -305,3 +312,59 @@ def test_a_misspelt_class_word_is_a_warning() -> None:
         (("check/not-a-class-word", "classword.vrl", 2, 21, 2, 24), "warning")
     ]
     assert report.findings[0].hint == "did you mean the class 'pole'?"
+
+
+# --- soundness, against the engine's own matcher ------------------------------------------
+
+
+_SOUND = load_ruleset(("t.vrl", CLASSES))
+_WORLD = World.from_layout(
+    read_layouts(
+        "(deflayout t (part pole green (position 0 300 0) (size 20 20 120))"
+        " (part ring blue (position 90 300 0) (size 50 50 10)))"
+    )[0],
+    _SOUND,
+)
+_ELEMENTS = ["a", "b", "1", "?X", "?Y", "?X", "$?S", "$?T", "part ?P", "pole ?Q", "ring ?R"]
+_ITEMS = ["a", "b", "1", "2", "pole green", "ring blue", "(a b)"]
+
+
+def _pattern(words: list[str]) -> object:
+    (form,) = read("(h " + " ".join(words) + ")")
+    assert isinstance(form, FList)
+    return compile_pattern(form, _SOUND.classes, "r")
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.sampled_from(_ELEMENTS), max_size=4),
+    st.lists(st.sampled_from(_ELEMENTS), max_size=4),
+    st.lists(st.lists(st.sampled_from(_ITEMS), max_size=5), min_size=1, max_size=6),
+)
+def test_subsumption_is_sound(
+    general: list[str], specific: list[str], cmds: list[list[str]]
+) -> None:
+    g, s = _pattern(general), _pattern(specific)
+    if not subsumes(g, s, _SOUND.classes):  # type: ignore[arg-type]
+        return
+    for words in cmds:
+        items, _ = command_items("(h " + " ".join(words) + ")")
+        if s.match(items, _WORLD) is not None:  # type: ignore[attr-defined]
+            assert g.match(items, _WORLD) is not None, (general, specific, words)  # type: ignore[attr-defined]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.sampled_from(_ELEMENTS), max_size=4),
+    st.lists(st.sampled_from(_ITEMS), max_size=5),
+)
+def test_could_match_never_misses_a_constant_command_that_matches(
+    elements: list[str], words: list[str]
+) -> None:
+    text = CLASSES + f"(defrule p (pattern (h {' '.join(elements)})) (into (GO)))"
+    text += f"(defrule q (pattern (q)) (into (h {' '.join(words)})))"
+    rs = load_ruleset(("t.vrl", text))
+    template = rs.rule("q").into[0]
+    items, _ = command_items("(h " + " ".join(words) + ")")
+    if rs.rule("p").pattern.match(items, _WORLD) is not None:
+        assert could_match(rs.rule("p").pattern, template, rs.classes)
