@@ -20,7 +20,7 @@ from vrteach.world.geometry import (
     polygon_area,
 )
 from vrteach.world.layout import read_layouts
-from vrteach.world.scene import TABLE, PartState, Scene, SceneConfig, SceneError, SupportKind
+from vrteach.world.scene import TABLE, Scene, SceneConfig, SceneError, SupportKind
 
 LAYOUTS = {
     lay.name: lay
@@ -243,16 +243,3 @@ def test_a_held_part_keeps_its_grasp_offset(moves: list[tuple[float, float, floa
     s = scene.release()
     assert s.position[2] in (0.0, 6.0, 30.0)  # table, the bore's floor, the hole block's top
     assert not scene.part("peg green").held and scene.holding is None
-
-
-def test_round_parts_are_as_wide_across_the_fingers_at_any_yaw() -> None:
-    scene = Scene.from_layout(LAYOUTS["rings"])
-    ring = scene.part("ring blue")
-    scene.parts[ring.key] = PartState(ring.spec, ring.position, 45.0)
-    assert scene.across("ring blue") == 50.0
-    blocks = Scene.from_layout(LAYOUTS["blocks"])
-    yellow = blocks.part("block yellow")
-    blocks.parts[yellow.key] = PartState(yellow.spec, yellow.position, 90.0)
-    assert blocks.across("block yellow") == pytest.approx(40.0)
-    blocks.move_gripper((0.0, 220.0, 100.0), yaw=90.0)
-    assert blocks.across("block yellow") == pytest.approx(100.0)

@@ -66,15 +66,6 @@ WHITE = "white"
 GREY = "grey"
 
 
-ROUND_KINDS = frozenset({"peg", "pole", "ring", "rod", "cylinder", "disc"})
-"""Kinds whose footprint is round (a box in the geometry, but as wide at any yaw)."""
-
-
-def is_round(spec: PartSpec) -> bool:
-    """Whether a part is round: a round kind, or one with an ``inner`` diameter (a ring)."""
-    return spec.kind in ROUND_KINDS or spec.attr("inner") is not None
-
-
 class SceneError(UserError):
     """An operation the scene cannot do (grasp while holding, release with nothing held…)."""
 
@@ -377,10 +368,8 @@ class Scene:
         return self._extent(self.part(part))
 
     def _extent(self, st: PartState) -> float:
+        # Boxes, as everywhere in the scene: a ring turned 45° is wider across the fingers.
         w, d, _ = st.spec.size
-        if is_round(st.spec):
-            # A cylinder or a ring is as wide across the fingers at any yaw.
-            return max(w, d)
         rel = math.radians(st.yaw - self.gripper.yaw)
         return abs(math.cos(rel)) * w + abs(math.sin(rel)) * d
 
