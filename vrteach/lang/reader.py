@@ -52,6 +52,8 @@ _INT = re.compile(r"[+-]?[0-9]+\Z")
 _FLOAT = re.compile(
     r"[+-]?(?:[0-9]+\.[0-9]*(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?|[0-9]+[eE][+-]?[0-9]+)\Z"
 )
+# How the grammar's NUMBER terminal starts: such a word is a number or an error.
+_NUMBERISH = re.compile(r"[+-]?\.?[0-9]")
 _VAR_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
 _ESCAPES = {"n": "\n", "t": "\t", "r": "\r", '"': '"', "\\": "\\"}
 _LITERALS: dict[str, type[Bool] | type[Nil]] = {"true": Bool, "false": Bool, "nil": Nil}
@@ -506,20 +508,15 @@ def _bad_word(source: Source, word: str, start: int, end: int) -> ReadError | No
                 "then letters, digits, '_' or '-'",
             )
         return None
-    if first.isdigit() or (
-        len(word) > 1 and first in "+-." and (word[1].isdigit() or word[1] == ".")
-    ):
+    if _NUMBERISH.match(word):  # the grammar's NUMBER claims it
         if _INT.match(word) or _FLOAT.match(word):
             return None
-        if first in "+-." and not (word[1].isdigit() or (word[1] == "." and word[2:3].isdigit())):
-            pass
-        else:
-            return ReadError(
-                f"bad number {word!r}",
-                span,
-                code="read/bad-number",
-                hint="numbers look like 12, -3, 0.5, 1e-3; a symbol cannot start with a digit",
-            )
+        return ReadError(
+            f"bad number {word!r}",
+            span,
+            code="read/bad-number",
+            hint="numbers look like 12, -3, 0.5, 1e-3; a symbol cannot start with a digit",
+        )
     if _SYMBOL.match(word):
         return None
     for i, ch in enumerate(word):
