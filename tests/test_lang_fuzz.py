@@ -65,7 +65,11 @@ def test_texts_of_the_syntax_characters(text: str) -> None:
 
 
 @_SETTINGS
-@given(st.sampled_from(["", "(", "[a", ":", ":?=", "a:", "?", "$?", "\xa0", '"', "\\"]))
+@given(
+    st.sampled_from(
+        ["", "(", "[a", ":", ":?=", "a:", "?", "$?", "\xa0", '"', "\\", "(..1)?", "-..5 ?"]
+    )
+)
 def test_single_tokens(text: str) -> None:
     _check(text)
 
