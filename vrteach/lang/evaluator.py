@@ -63,7 +63,9 @@ __all__ = [
     "Limits",
     "Receiver",
     "Value",
+    "describe_form_value",
     "evaluate",
+    "evaluate_text",
     "format_value",
     "truthy",
     "value_to_form",
@@ -197,7 +199,7 @@ class Evaluator:
         self._constants = {k: c.value for k, c in self.registry.constants.items()}
 
     def reset(self) -> None:
-        """Start counting steps (and depth) from zero again."""
+        """Start counting steps (and depth) from zero again; call it between evaluations."""
         self.steps = 0
         self.depth = 0
 

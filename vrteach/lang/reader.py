@@ -8,10 +8,11 @@ is loaded once by lark. Two parsers read it:
 * :func:`read_source` — the default, a single-pass scanner whose token
   patterns are taken from lark's compiled terminals and whose tree building
   is a bracket stack. The grammar is a plain s-expression grammar, so this is
-  exactly the LALR automaton specialised by hand; it reads about four times
-  as fast as lark's pure-Python LALR loop (which tops out below 0.35 MB/s
-  here). The test-suite checks that both give identical forms, spans and
-  errors on generated and mangled texts.
+  exactly the LALR automaton specialised by hand; it reads about five times
+  as fast as lark's pure-Python LALR loop (``benchmarks/bench_lang.py``:
+  about 1.7 against 0.3 MB/s on a generated rule file). The test-suite
+  checks that both give identical forms, spans and errors on generated and
+  mangled texts.
 
 Lark's exceptions never leave this module: on any failure the text is
 scanned again by :func:`_diagnose`, which names the first real problem (an
