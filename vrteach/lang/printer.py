@@ -37,10 +37,9 @@ def format_float(value: float) -> str:
     """The shortest text that reads back to ``value`` as a float."""
     if not math.isfinite(value):
         raise PrintError(f"{value!r} has no readable text", code="print/not-finite")
-    text = repr(value)
-    if "e" in text and "." not in text.split("e")[0]:
-        return text  # 1e-05 reads as a float already
-    return text
+    # repr is the shortest round-tripping text, and every form it takes
+    # (1.5, 1e-05, 1e+16) reads back as a float.
+    return repr(float(value))
 
 
 def _atom(form: Form) -> str:

@@ -126,7 +126,9 @@ def describe(value: object, limit: int = 40) -> str:
 
 
 def _format_float(value: float) -> str:
-    return repr(value)  # 'inf' and 'nan' only come from receivers; they print, never read
+    # float() first: a numpy float64 a host bound by mistake prints as a float.
+    # 'inf' and 'nan' can only come from receivers; they print but never read.
+    return repr(float(value))
 
 
 def format_value(value: Value) -> str:
