@@ -65,10 +65,10 @@ def _measure(cycles: int) -> dict[str, float]:
         fsync_wall = 0.0
         write = journal.write
 
-        def timed(record: dict[str, Any]) -> None:
+        def timed(record: dict[str, Any], *, sync: bool = True) -> None:
             nonlocal fsync_wall
             start = time.perf_counter()
-            write(record)
+            write(record, sync=sync)
             fsync_wall += time.perf_counter() - start
 
         journal.write = timed  # type: ignore[method-assign]
@@ -98,7 +98,7 @@ def _measure(cycles: int) -> dict[str, float]:
         "commands": commands,
         "line_time": line_time / commands,
         "host_cpu": cpu / commands,
-        "fsync_wall": fsync_wall / (2 * commands),
+        "fsync_wall": fsync_wall / commands,
         "wall": wall / commands,
         "check": check_time / len(program),
     }
@@ -141,7 +141,7 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
         },
         {
             "benchmark": name,
-            "figure": "journal write + fsync per record (wall)",
+            "figure": "journal writes + fsync per command (wall)",
             "value": best["fsync_wall"] * 1e3,
             "unit": "ms",
             "anchor": None,

@@ -107,7 +107,7 @@ class _MemoryJournal(Journal):
         self.path = Path("<memory>")
         self.lines: list[dict[str, Any]] = []
 
-    def write(self, record: dict[str, Any]) -> None:
+    def write(self, record: dict[str, Any], *, sync: bool = True) -> None:
         self.lines.append(record)
 
     def close(self) -> None:
@@ -146,8 +146,8 @@ class Executor:
 
     # --- journaled exchanges ------------------------------------------------------------
 
-    def _write(self, record: dict[str, Any]) -> None:
-        self.journal.write(record)
+    def _write(self, record: dict[str, Any], *, sync: bool = True) -> None:
+        self.journal.write(record, sync=sync)
         seq = record.get("seq")
         if isinstance(seq, int):
             self.records.setdefault(seq, {}).update(record)
@@ -195,7 +195,8 @@ class Executor:
             "error": exchange.error,
             "pose": [round(v, 2) + 0.0 for v in pose] if pose is not None else None,
         }
-        self._write(done)
+        # Durable with the next command's "sent" record, before that command goes out.
+        self._write(done, sync=False)
         if command.kind is Kind.MOTION and self.tracker.pose is None:
             self.tracker.pose = self._where()
         return seq
@@ -234,7 +235,7 @@ class Executor:
                 if self.progress is not None:
                     self.progress(index, total, primitive.command())
                 self._primitive(index, primitive)
-                self.journal.write({"index": index, "state": "complete"})
+                self.journal.write({"index": index, "state": "complete"}, sync=False)
             if self.progress is not None:
                 self.progress(total, total, "done")
             self.journal.write({"event": "finished", "run": self.run_number})
@@ -331,7 +332,7 @@ class Executor:
         assert primitive.mode is not None
         if reading is None:
             return
-        self._write({"seq": self.seq, "reading": reading})
+        self._write({"seq": self.seq, "reading": reading}, sync=False)
         found = primitive.mode.violation(reading)
         if found is None:
             return

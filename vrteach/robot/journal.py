@@ -1,8 +1,9 @@
-"""The run journal: JSON Lines, one record a line, flushed and fsynced as written.
+"""The run journal: JSON Lines, one record a line, flushed as written.
 
 The first line is a header naming the format and holding the program. Then,
-for every command, a ``sent`` record is on disk *before* the command goes on
-the wire and a ``done`` (or ``failed`` / ``unknown``) record after its ``ER``::
+for every command, a ``sent`` record is on disk — fsynced, together with the
+previous command's outcome — *before* the command goes on the wire, and a
+``done`` (or ``failed`` / ``unknown``) record follows after its ``ER``::
 
     {"format": "vrteach-robot-journal/1", "program": {...}, "url": "sim://"}
     {"event": "start", "run": 1}
@@ -50,21 +51,29 @@ class Journal:
         if header is not None:
             self.write({"format": FORMAT, **header})
 
-    def write(self, record: dict[str, Any]) -> None:
-        """Append one record; flushed and fsynced."""
+    def write(self, record: dict[str, Any], *, sync: bool = True) -> None:
+        """Append one record, flushed to the OS; with ``sync`` also fsynced (with every
+        record before it). The executor syncs before each command goes out, so a
+        command's outcome and the next command's ``sent`` reach the disk in one fsync."""
         line = json.dumps(record, sort_keys=True, separators=(",", ":"))
         try:
             self._file.write(line + "\n")
             self._file.flush()
-            os.fsync(self._file.fileno())
+            if sync:
+                os.fsync(self._file.fileno())
         except OSError as exc:
             raise JournalError(
                 f"cannot write journal {str(self.path)!r}: {exc.strerror}", code="robot/journal"
             ) from None
 
     def close(self) -> None:
-        """Close the file (idempotent)."""
+        """Sync and close the file (idempotent)."""
         if not self._file.closed:
+            try:
+                self._file.flush()
+                os.fsync(self._file.fileno())
+            except OSError:
+                pass
             self._file.close()
 
 

@@ -57,9 +57,10 @@ class LineSettings:
     bytesize: int = 7
     parity: str = "E"
     stopbits: float = 2
-    rtscts: bool = False
-    """Hardware flow control: the arm drops RTS while busy. Off by default because the
-    ER sync point already waits for the motion; turn it on at a real arm if it needs it."""
+    rtscts: bool = True
+    """Hardware flow control. The arm drops its RTS (the host's CTS) while it executes a
+    command, so the ``ER`` that follows waits in the host's UART until the command is done;
+    sending during execution is an error on the arm's side."""
     xonxoff: bool = False
 
     def chars_per_second(self) -> float:
