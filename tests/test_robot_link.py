@@ -132,3 +132,16 @@ def test_urls_and_options() -> None:
 def test_line_time() -> None:
     assert LineSettings().chars_per_second() == pytest.approx(872.7, abs=0.1)
     assert LineSettings(bytesize=8, parity="N", stopbits=1).chars_per_second() == 960.0
+
+
+def test_the_real_backend_on_a_pty_with_url_line_settings() -> None:
+    controller = _sim()
+    with PtyServer(controller) as server:
+        url = f"movemaster://{server.path}?baudrate=4800&bytesize=7&parity=E&stopbits=1&rtscts=0"
+        with open_robot(url, timeout=1.0) as robot:
+            assert robot.settings == LineSettings(4800, 7, "E", 1.0, rtscts=False)
+            assert robot.link.transport.port_name == server.path  # type: ignore[attr-defined]
+            assert robot.sensor is None and not robot.simulated
+            robot.execute(parse_command("NT"))
+            assert robot.where() == Pose(0.0, 160.0, 328.0, -90.0, 0.0)
+    assert controller.executed == ["NT"]
