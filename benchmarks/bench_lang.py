@@ -5,7 +5,8 @@
 The rule file is deterministic (``random.Random(SEED)``): ``defrule`` forms
 with patterns over part kinds and colours, ``into`` primitives with numbers,
 ``where`` clauses with sends, arithmetic, vectors and strings, and comments.
-Each figure is the best of several runs.
+Each figure is the best of several runs, timed in CPU seconds of this process
+(``time.process_time``) so that other work on a shared machine does not count.
 """
 
 from __future__ import annotations
@@ -110,9 +111,9 @@ def _count(forms: Sequence[Form]) -> int:
 def _best(fn: Callable[[], object], repeat: int) -> float:
     best = float("inf")
     for _ in range(repeat):
-        started = time.perf_counter()
+        started = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - started)
+        best = min(best, time.process_time() - started)
     return best
 
 
