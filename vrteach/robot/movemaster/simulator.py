@@ -169,6 +169,7 @@ class Controller:
         self.accel = "H"
         self.arm = self.config.arm
         self.grip = (10, 5, 3)
+        # The hand keeps its state through a power cycle (it is a mechanism, not memory).
         self.hand_closed = getattr(self, "hand_closed", False)
         if not self.config.keep_memory or not hasattr(self, "positions"):
             self.positions: dict[int, Pose] = {}
@@ -431,11 +432,6 @@ class Controller:
 
 def _f(value: float | int | str) -> float:
     return float(value)
-
-
-def joints_distance(a: Joints, b: Joints) -> float:
-    """The largest joint difference in degrees (for tests)."""
-    return max(abs(x - y) for x, y in zip(a, b, strict=True))
 
 
 __all__ = ["Controller", "Fault", "FaultKind", "Response", "SimConfig"]
