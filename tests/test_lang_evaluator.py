@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 import pytest
 
-from vrteach.lang.errors import EvalError, InternalError, LimitError, UserError
+from vrteach.lang.errors import EvalError, InternalError, LimitError, PrintError, UserError
 from vrteach.lang.evaluator import (
     Call,
     Environment,
@@ -19,9 +19,10 @@ from vrteach.lang.evaluator import (
     format_value,
 )
 from vrteach.lang.forms import Int, List, Symbol, Var
+from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read, read_one
 from vrteach.lang.registry import CORE, NUMBER, Fail, reference
-from vrteach.lang.values import Receiver, is_receiver, vector
+from vrteach.lang.values import Receiver, is_receiver, value_to_form, values_equal, vector
 
 
 class Pole:
@@ -505,3 +506,45 @@ def test_user_errors_are_user_errors() -> None:
 
 def test_var_forms_built_in_code_evaluate() -> None:
     assert evaluate(Var("x"), Environment({"x": 3})) == 3
+
+
+# --- resource bounds of values ------------------------------------------------------
+
+
+def test_a_vector_spliced_into_itself_stops_growing() -> None:
+    with pytest.raises(EvalError) as caught:
+        ev("(setq ?v (vec 1)) (while true (setq ?v (vec ?v ?v)))")
+    assert caught.value.code == "eval/overflow"
+    assert caught.value.message == "'vec': a vector of more than 10000 elements"
+
+
+SHARED = "(setq ?l 1 ?i 0) (while (< ?i 60) (setq ?l (list ?l ?l) ?i (+ ?i 1))) ?l"
+
+
+def test_a_list_that_shares_its_parts_prints_in_bounded_time() -> None:
+    value = ev(SHARED)
+    text = format_value(value)
+    assert len(text) == 100_001 and text.startswith("((((((") and text.endswith("…")
+    assert format_value(value, 10) == "(((((((((("[:10] + "…"
+
+
+def test_lists_that_share_their_parts_compare_in_bounded_time() -> None:
+    env = Environment({"a": ev(SHARED), "b": ev(SHARED)})
+    assert ev("(= ?a ?b)", env) is True
+    assert ev("(= ?a (list ?b 1))", env) is False
+
+
+def test_a_huge_value_has_no_form() -> None:
+    with pytest.raises(PrintError) as caught:
+        value_to_form(ev(SHARED), limit=1000)
+    assert caught.value.code == "print/too-large"
+    assert str(caught.value) == "the value has more than 1000 parts to write"
+
+
+def test_deeply_nested_list_values_print_compare_and_convert() -> None:
+    text = "(setq ?l nil ?i 0) (while (< ?i 20000) (setq ?l (list ?l) ?i (+ ?i 1))) ?l"
+    limits = Limits(max_steps=10**6)
+    deep, again = ev(text, limits=limits), ev(text, limits=limits)
+    assert format_value(deep) == "(" * 20000 + "nil" + ")" * 20000
+    assert values_equal(deep, again)
+    assert to_text(value_to_form(deep)) == format_value(deep)

@@ -10,7 +10,7 @@ Angles are in degrees (``sin``, ``cos``, ``tan``, ``asin``, ``acos``,
 are not numbers.
 
 Vectors (``vec``) are read-only float64 numpy arrays that only these
-builtins touch.
+builtins touch, of at most :data:`MAX_VECTOR` elements.
 """
 
 from __future__ import annotations
@@ -36,6 +36,8 @@ from vrteach.lang.registry import (
 from vrteach.lang.values import Value, Vector, format_value, values_equal, vector
 
 _INT_LIMIT = 2**63
+MAX_VECTOR = 10_000
+"""The longest vector ``vec`` builds."""
 
 
 def _int(value: int) -> int:
@@ -427,7 +429,7 @@ def _ge(*args: int | float) -> Value:
     rest=NUM_OR_VECTOR,
     syntax="(vec x…)",
     doc="A vector of the numbers, vectors spliced in: `(vec ?pos 90 0)` appends two "
-    "elements to ?pos.",
+    "elements to ?pos. At most 10000 elements.",
 )
 def _vec_builtin(*args: int | float | Vector) -> Value:
     parts: list[float] = []
@@ -436,6 +438,11 @@ def _vec_builtin(*args: int | float | Vector) -> Value:
             parts.extend(value.tolist())
         else:
             parts.append(_to_float(value, index))  # type: ignore[arg-type]
+        if len(parts) > MAX_VECTOR:
+            # Splicing a vector into itself doubles it each time: stop before memory goes.
+            raise Fail(
+                f"a vector of more than {MAX_VECTOR} elements", code="eval/overflow", arg=index
+            )
     return vector(parts)
 
 

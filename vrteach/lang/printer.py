@@ -76,28 +76,57 @@ def _atom(form: Form) -> str:
 
 
 def to_text(form: Form) -> str:
-    """The form on one line."""
-    if isinstance(form, List):
-        return "(" + " ".join(to_text(item) for item in form.items) + ")"
-    if isinstance(form, Send):
-        parts = [form.receiver, form.message, *form.args]
-        return "[" + " ".join(to_text(item) for item in parts) + "]"
-    return _atom(form)
+    """The form on one line (without recursion: any depth the reader reads prints)."""
+    if not isinstance(form, (List, Send)):
+        return _atom(form)
+    out: list[str] = []
+    # Work items: a form to write, or (as a one-element list) literal text.
+    work: list[Form | list[str]] = [form]
+    while work:
+        item = work.pop()
+        if isinstance(item, list):
+            out.append(item[0])
+            continue
+        if isinstance(item, List):
+            parts: tuple[Form, ...] = item.items
+            out.append("(")
+            work.append([")"])
+        elif isinstance(item, Send):
+            parts = (item.receiver, item.message, *item.args)
+            out.append("[")
+            work.append(["]"])
+        else:
+            out.append(_atom(item))
+            continue
+        for index in range(len(parts) - 1, -1, -1):
+            work.append(parts[index])
+            if index:
+                work.append([" "])
+    return "".join(out)
 
 
 def pretty(form: Form, width: int = 80, indent: int = 0) -> str:
     """The form broken over lines so that no line is longer than ``width`` where possible."""
+    return _pretty(form, width, indent, 0)
+
+
+# Deeper than this, a subform is written flat: its indentation would pass any
+# sensible width anyway, and the layout recursion stays bounded.
+_PRETTY_DEPTH = 100
+
+
+def _pretty(form: Form, width: int, indent: int, depth: int) -> str:
     flat = to_text(form)
-    if len(flat) + indent <= width or not isinstance(form, (List, Send)):
+    if len(flat) + indent <= width or not isinstance(form, (List, Send)) or depth > _PRETTY_DEPTH:
         return flat
     if isinstance(form, List):
         items: list[Form] = list(form.items)
         open_, close = "(", ")"
     else:
-        return _pretty_send(form, width, indent)
+        return _pretty_send(form, width, indent, depth)
     if not items:
         return flat
-    head = pretty(items[0], width, indent + 1)
+    head = _pretty(items[0], width, indent + 1, depth + 1)
     rest = items[1:]
     if not rest:
         return open_ + head + close
@@ -105,31 +134,31 @@ def pretty(form: Form, width: int = 80, indent: int = 0) -> str:
     # line up under that argument, except in definitions ((defrule name …),
     # (defclass …)), whose body is indented by two as Lisp does.
     if isinstance(items[0], Symbol) and "\n" not in head and len(head) <= 12:
-        first = pretty(rest[0], width, indent + len(head) + 2)
+        first = _pretty(rest[0], width, indent + len(head) + 2, depth + 1)
         lines = [open_ + head + " " + first]
         body = items[0].key.startswith("def")
         pad = indent + 2 if body else indent + len(head) + 2
         for item in rest[1:]:
-            lines.append(" " * pad + pretty(item, width, pad))
+            lines.append(" " * pad + _pretty(item, width, pad, depth + 1))
     else:
         lines = [open_ + head]
         pad = indent + 1
         for item in rest:
-            lines.append(" " * pad + pretty(item, width, pad))
+            lines.append(" " * pad + _pretty(item, width, pad, depth + 1))
     return "\n".join(lines) + close
 
 
-def _pretty_send(form: Send, width: int, indent: int) -> str:
+def _pretty_send(form: Send, width: int, indent: int, depth: int) -> str:
     """``[receiver message`` stay together; the arguments line up after them."""
-    receiver = pretty(form.receiver, width, indent + 1)
+    receiver = _pretty(form.receiver, width, indent + 1, depth + 1)
     if "\n" in receiver:
         head = receiver
         message_at = indent + 1
-        message = pretty(form.message, width, message_at)
+        message = _pretty(form.message, width, message_at, depth + 1)
         lines = ["[" + head, " " * message_at + message]
     else:
         message_at = indent + 1 + len(receiver) + 1
-        message = pretty(form.message, width, message_at)
+        message = _pretty(form.message, width, message_at, depth + 1)
         lines = ["[" + receiver + " " + message]
     if form.args:
         if "\n" in lines[-1]:
@@ -139,12 +168,12 @@ def _pretty_send(form: Send, width: int, indent: int) -> str:
             if pad + max(len(to_text(arg)) for arg in form.args) > width:
                 pad = indent + 2
             else:
-                lines[-1] += " " + pretty(form.args[0], width, pad)
+                lines[-1] += " " + _pretty(form.args[0], width, pad, depth + 1)
                 for arg in form.args[1:]:
-                    lines.append(" " * pad + pretty(arg, width, pad))
+                    lines.append(" " * pad + _pretty(arg, width, pad, depth + 1))
                 return "\n".join(lines) + "]"
         for arg in form.args:
-            lines.append(" " * pad + pretty(arg, width, pad))
+            lines.append(" " * pad + _pretty(arg, width, pad, depth + 1))
     return "\n".join(lines) + "]"
 
 

@@ -119,10 +119,17 @@ def describe(value: object, limit: int = 40) -> str:
     """``type_name`` and the printed value, shortened: ``a string ("a")``."""
     if value is None:
         return "nil"
-    text = format_value(value)  # type: ignore[arg-type]  # a Python object prints too
+    text = format_value(value, limit)  # type: ignore[arg-type]  # a Python object prints too
     if len(text) > limit:
         text = text[: limit - 1] + "…"
     return f"{type_name(value)} ({text})"
+
+
+FORMAT_LIMIT = 100_000
+"""Characters :func:`format_value` writes before it cuts the text short with ``…``."""
+
+FORM_LIMIT = 1_000_000
+"""Nodes :func:`value_to_form` builds before it gives up (``print/too-large``)."""
 
 
 def _format_float(value: float) -> str:
@@ -131,13 +138,7 @@ def _format_float(value: float) -> str:
     return repr(float(value))
 
 
-def format_value(value: Value) -> str:
-    """The value as deterministic text.
-
-    Numbers, strings, booleans, ``nil`` and symbols print as they are written;
-    floats as ``repr``; a vector as ``(vec 1.0 2.0)``; a list as ``(a b c)``;
-    a receiver as ``#<...>`` with its own ``repr`` when its class defines one.
-    """
+def _format_atom(value: object) -> str:
     if value is None:
         return "nil"
     if isinstance(value, bool):
@@ -146,24 +147,87 @@ def format_value(value: Value) -> str:
         return str(value)
     if isinstance(value, float):
         return _format_float(value)
-    if isinstance(value, (str, Symbol)):
-        return to_text(value_to_form(value))
+    if isinstance(value, str):
+        return to_text(Str(value))
+    if isinstance(value, Symbol):
+        return to_text(value)
     if isinstance(value, np.ndarray):
         items = " ".join(_format_float(float(x)) for x in value.tolist())
         return f"(vec {items})" if items else "(vec)"
-    if isinstance(value, tuple):
-        return "(" + " ".join(format_value(v) for v in value) + ")"
     if type(value).__repr__ is not object.__repr__:
         return f"#<{value!r}>"
     return f"#<{type(value).__name__}>"
 
 
-def value_to_form(value: Value) -> Form:
+def format_value(value: Value, limit: int = FORMAT_LIMIT) -> str:
+    """The value as deterministic text, cut short with ``…`` after ``limit`` characters.
+
+    Numbers, strings, booleans, ``nil`` and symbols print as they are written;
+    floats as ``repr``; a vector as ``(vec 1.0 2.0)``; a list as ``(a b c)``;
+    a receiver as ``#<...>`` with its own ``repr`` when its class defines one.
+    Lists are walked without recursion and within the limit, so a list that
+    shares its parts (``(list ?l ?l)`` again and again) prints in bounded time.
+    """
+    if type(value) is not tuple:
+        text = _format_atom(value)
+        return text if len(text) <= limit else text[:limit] + "…"
+    out: list[str] = []
+    size = 0
+    # Work items: a value to write, or (as a one-element list) literal text.
+    work: list[object] = [value]
+    while work:
+        item = work.pop()
+        if type(item) is list:
+            text = item[0]
+        elif type(item) is tuple:
+            work.append([")"])
+            for index in range(len(item) - 1, -1, -1):
+                work.append(item[index])
+                if index:
+                    work.append([" "])
+            text = "("
+        else:
+            text = _format_atom(item)
+        out.append(text)
+        size += len(text)
+        if size > limit:
+            return "".join(out)[:limit] + "…"
+    return "".join(out)
+
+
+def value_to_form(value: Value, limit: int = FORM_LIMIT) -> Form:
     """A form that prints as the value (spans: none, except a symbol keeps its own).
 
-    A vector becomes ``(vec x y …)``, a list ``(a b …)``. Receivers and
-    non-finite floats have no form: :class:`PrintError`.
+    A vector becomes ``(vec x y …)``, a list ``(a b …)``. Receivers,
+    non-finite floats and values of more than ``limit`` nodes have no form:
+    :class:`PrintError`.
     """
+    if type(value) is not tuple:
+        return _atom_form(value)
+    built: list[Form] = []
+    work: list[tuple[Value, bool]] = [(value, False)]
+    nodes = 0
+    while work:
+        item, ready = work.pop()
+        nodes += 1
+        if nodes > limit:
+            raise PrintError(
+                f"the value has more than {limit} parts to write", code="print/too-large"
+            )
+        if type(item) is not tuple:
+            built.append(_atom_form(item))
+        elif not ready:
+            work.append((item, True))
+            work.extend((part, False) for part in reversed(item))
+        else:
+            count = len(item)
+            items = tuple(built[len(built) - count :])
+            del built[len(built) - count :]
+            built.append(List(items))
+    return built[0]
+
+
+def _atom_form(value: Value) -> Form:
     if value is None:
         return Nil()
     if isinstance(value, bool):
@@ -173,15 +237,13 @@ def value_to_form(value: Value) -> Form:
     if isinstance(value, float):
         if not math.isfinite(value):
             raise PrintError(f"{value!r} has no readable text", code="print/not-finite")
-        return Float(value)
+        return Float(float(value))
     if isinstance(value, str):
         return Str(value)
     if isinstance(value, Symbol):
         return value
     if isinstance(value, np.ndarray):
-        return List((Symbol("vec"), *(value_to_form(float(x)) for x in value.tolist())))
-    if isinstance(value, tuple):
-        return List(tuple(value_to_form(v) for v in value))
+        return List((Symbol("vec"), *(Float(float(x)) for x in value.tolist())))
     raise PrintError(
         f"{type_name(value)} has no form: only data values can be written as text",
         code="print/receiver",
@@ -190,7 +252,30 @@ def value_to_form(value: Value) -> Form:
 
 def values_equal(a: Value, b: Value) -> bool:
     """The DSL's ``=``: numbers by value (``1`` = ``1.0``), symbols by key, vectors
-    and lists item by item, receivers by identity; values of other types differ."""
+    and lists item by item, receivers by identity; values of other types differ.
+
+    Lists are compared without recursion, and a pair of lists met again (parts
+    shared by ``(list ?l ?l)``) is not compared twice, so the time stays bounded
+    by the number of distinct parts.
+    """
+    pairs: list[tuple[Value, Value]] = [(a, b)]
+    seen: set[tuple[int, int]] = set()
+    while pairs:
+        x, y = pairs.pop()
+        if type(x) is tuple and type(y) is tuple:
+            if len(x) != len(y):
+                return False
+            key = (id(x), id(y))
+            if x is y or key in seen:
+                continue
+            seen.add(key)
+            pairs.extend(zip(x, y, strict=True))
+        elif not _atoms_equal(x, y):
+            return False
+    return True
+
+
+def _atoms_equal(a: Value, b: Value) -> bool:
     if isinstance(a, bool) or isinstance(b, bool):
         return a is b
     if isinstance(a, (int, float)) and isinstance(b, (int, float)):
@@ -201,8 +286,6 @@ def values_equal(a: Value, b: Value) -> bool:
         return a.key == b.key
     if isinstance(a, np.ndarray) and isinstance(b, np.ndarray):
         return a.shape == b.shape and bool(np.array_equal(a, b))
-    if isinstance(a, tuple) and isinstance(b, tuple):
-        return len(a) == len(b) and all(values_equal(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, str) or a is None:
         return a == b
     return a is b
