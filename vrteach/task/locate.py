@@ -356,14 +356,20 @@ class HsvLocator:
         # One contour pass over "any colour" finds the regions; each colour's blobs are then
         # traced inside its region only, so touching parts of different colours stay apart.
         coloured = cv2.threshold(classes, 0, 255, cv2.THRESH_BINARY)[1]
-        regions, _ = cv2.findContours(coloured, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        # Sensor noise on dark surfaces leaves coloured specks by the hundred; opening the
+        # "any colour" mask drops them before the per-region work (the blobs themselves are
+        # traced in the unopened classes, a few pixels round each region).
+        core = cv2.morphologyEx(coloured, cv2.MORPH_OPEN, _KERNEL)
+        regions, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         names = self.palette.names
         out: dict[str, list[Blob]] = {}
+        rows, cols = classes.shape[:2]
         for region in regions:
             x, y, w, h = cv2.boundingRect(region)
-            if w * h < self.noise_area:
-                continue
-            roi = classes[y : y + h, x : x + w]
+            x0, y0 = max(x - _PAD, 0), max(y - _PAD, 0)
+            x1, y1 = min(x + w + _PAD, cols), min(y + h + _PAD, rows)
+            x, y = x0, y0
+            roi = classes[y0:y1, x0:x1]
             counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
             for idx in np.nonzero(counts[1:] >= self.noise_area)[0]:
                 mask = (roi == idx + 1).view(np.uint8)
@@ -621,6 +627,9 @@ def _label(
     cv2.rectangle(img, (x - 2, y - h - 2), (x + w + 2, y + base), (0, 0, 0), -1)
     cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
 
+
+_KERNEL = np.ones((3, 3), np.uint8)
+_PAD = 3
 
 register_locator("hsv", HsvLocator)
 
