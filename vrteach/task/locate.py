@@ -246,6 +246,7 @@ class HsvLocator:
                 problems.append(("locate/duplicate", f"part '{p.name}' is expected twice"))
             seen.add(p.key)
         self._tops: dict[tuple[str, tuple[int, int, int, int]], float | None] = {}
+        self._planes: dict[tuple[int, float], npt.NDArray[np.float32]] = {}
         src = cv2.GaussianBlur(image, (3, 3), 0) if self.blur else image
         hsv = np.asarray(cv2.cvtColor(src, cv2.COLOR_BGR2HSV), np.uint8)
         classes = self.palette.classify(hsv)
@@ -445,6 +446,16 @@ class HsvLocator:
             self._tops[key] = _top_from_depth(blob, classes, index, depth, calibration)
         return self._tops[key]
 
+    def _on_plane(self, blob: Blob, z: float, calibration: Calibration) -> npt.NDArray[np.float32]:
+        # Trial pairings of same-coloured parts map one blob to the same plane repeatedly.
+        key = (id(blob), z)
+        poly = self._planes.get(key)
+        if poly is None:
+            hull = blob.hull.reshape(-1, 1, 2)
+            poly = np.asarray(cv2.convexHull(calibration.map_to_plane(hull, z)), np.float32)
+            self._planes[key] = poly
+        return poly
+
     def _measure(
         self,
         p: PartSpec,
@@ -461,9 +472,8 @@ class HsvLocator:
             if measured is not None and measured > bottom + 1.0:
                 height = measured - bottom
                 source = "depth"
-        hull = blob.hull.reshape(-1, 1, 2)
-        top_poly = cv2.convexHull(calibration.map_to_plane(hull, bottom + height))
-        bottom_poly = cv2.convexHull(calibration.map_to_plane(hull, bottom))
+        top_poly = self._on_plane(blob, bottom + height, calibration)
+        bottom_poly = self._on_plane(blob, bottom, calibration)
         area, inter = cv2.intersectConvexConvex(top_poly, bottom_poly)
         if inter is None or area <= 0:
             inter = top_poly
