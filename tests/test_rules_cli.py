@@ -33,11 +33,11 @@ def test_expand_a_command(cell: Path) -> None:
     assert out.returncode == 0, out.stderr
     assert out.stdout == (
         "; vrteach program/1\n"
-        "MP 100.0,250.0,98.0,-90.0,0.0\n"
+        "MP 100.0,250.0,98.0,-90.0,21.8\n"
         "GO\n"
-        "MS 100.0,250.0,48.0,-90.0,0.0  @mode fx=-10.0..10.0 fy=-10.0..10.0 fz=-10.0..10.0\n"
+        "MS 100.0,250.0,48.0,-90.0,21.8  @mode fx=-10.0..10.0 fy=-10.0..10.0 fz=-10.0..10.0\n"
         "GC\n"
-        "MS 100.0,250.0,98.0,-90.0,0.0\n"
+        "MS 100.0,250.0,98.0,-90.0,21.8\n"
     )
 
 
@@ -52,11 +52,11 @@ def test_expand_a_file_with_explain(cell: Path, tmp_path: Path) -> None:
     )
     assert tree.splitlines()[11] == (
         "(put RING BLUE on POLE GREEN)  <= put_ring_on_pole  ?A=ring blue ?B=pole green"
-        " ?R=(vec 0.0 300.0 0.0)  assembly.vrl:74:1"
+        " ?R=(vec 0.0 300.0 0.0) ?Drop=(vec 0.0 300.0 125.0)  assembly.vrl:74:1"
     )
     assert program.splitlines()[5:7] == [
-        "MP 18.5,300.0,175.0,-90.0,0.0",
-        "MS 18.5,300.0,5.0,-90.0,0.0",
+        "MP 0.0,300.0,180.0,-90.0,0.0",
+        "MS 0.0,300.0,130.0,-90.0,0.0",
     ]
 
 
@@ -65,7 +65,7 @@ def test_expand_json(cell: Path) -> None:
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert data["format"] == "vrteach-expansion/1"
-    assert data["program"]["primitives"][0]["text"] == "MP 120.0,330.0,158.0,-90.0,0.0"
+    assert data["program"]["primitives"][0]["text"] == "MP 120.0,330.0,158.0,-90.0,20.0"
     assert data["derivations"][0]["rule"] == "move_to"
     assert data["world"]["held"] is None
 
@@ -74,7 +74,7 @@ def test_expand_figure_6_rules(cell: Path, tmp_path: Path) -> None:
     rules = tmp_path / "figure6.vrl"
     rules.write_text(FIGURE6)
     out = vrteach("expand", "--rules", str(rules), "--world", str(cell), "(move_to pole red)")
-    assert out.stdout == "; vrteach program/1\nMP 120.0,330.0,108.0,-90.0,0.0\n"
+    assert out.stdout == "; vrteach program/1\nMP 120.0,330.0,108.0,-90.0,20.0\n"
 
 
 def test_expand_error_is_rendered_with_exit_1(cell: Path) -> None:
@@ -90,7 +90,7 @@ def test_expand_error_is_rendered_with_exit_1(cell: Path) -> None:
 
 def test_expand_reads_stdin_and_needs_a_command_or_file(cell: Path) -> None:
     out = vrteach("expand", "--world", str(cell), "-", stdin="(move_to peg green)")
-    assert out.stdout.splitlines()[1] == "MP 100.0,250.0,98.0,-90.0,0.0"
+    assert out.stdout.splitlines()[1] == "MP 100.0,250.0,98.0,-90.0,21.8"
     missing = vrteach("expand", "nothing-here.vrl")
     assert missing.returncode == 1
     assert missing.stderr.strip() == (

@@ -31,6 +31,7 @@ from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
+from vrteach.rules.fastpath import Compiled, compile_expression
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
 from vrteach.rules.program import AXES, Mode
@@ -64,6 +65,12 @@ class Rule:
     span: Span | None = None
     form: Form | None = field(default=None, repr=False)
     clause_spans: dict[str, Span | None] = field(default_factory=dict, repr=False)
+    fast_where: tuple[Compiled | None, ...] = field(default=(), repr=False)
+    """Each where expression compiled to a closure (``None``: the evaluator's alone)."""
+
+    def __post_init__(self) -> None:
+        if len(self.fast_where) != len(self.where):
+            self.fast_where = tuple(compile_expression(e) for e in self.where)
 
     @property
     def head(self) -> str:

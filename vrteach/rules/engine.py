@@ -32,6 +32,7 @@ from vrteach.lang.values import Value
 from vrteach.rules.compiler import Rule, Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
+from vrteach.rules.fastpath import Fallback
 from vrteach.rules.patterns import items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
 from vrteach.rules.program import Mode, Primitive, Program
@@ -397,11 +398,17 @@ class Engine:
         parent: Node,
         source: Span | None,
     ) -> dict[str, Value] | None:
-        env = Environment(bindings)
+        # The match made a fresh dict: the where clause may add to it.
         evaluator = self.evaluator
         try:
-            for expr in rule.where:
-                value = evaluator.eval(expr, env)
+            for expr, fast in zip(rule.where, rule.fast_where, strict=True):
+                if fast is not None:
+                    try:
+                        value = fast(bindings, evaluator)
+                    except Fallback:
+                        value = self._evaluate(expr, bindings)
+                else:
+                    value = self._evaluate(expr, bindings)
                 if value is None or value is False:
                     return None
         except UserError as exc:
@@ -410,7 +417,13 @@ class Engine:
             )
             exc.with_context(f"matching {items_text(items)}", source)
             raise self._chain(exc, parent) from None
-        return env.vars
+        return bindings
+
+    def _evaluate(self, expr: Form, bindings: dict[str, Value]) -> Value:
+        env = Environment(bindings)
+        value = self.evaluator.eval(expr, env)
+        bindings.update(env.vars)
+        return value
 
     # --- errors ----------------------------------------------------------------------
 

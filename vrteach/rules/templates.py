@@ -25,12 +25,12 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from vrteach.lang.evaluator import Call, Environment, Evaluator
+from vrteach.lang.evaluator import Environment, Evaluator
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.errors import RuleError, RuleSyntaxError
-from vrteach.world.parts import Part
+from vrteach.rules.fastpath import Compiled, Fallback, compile_expression
 
 if TYPE_CHECKING:
     from vrteach.rules.primitives import PrimitiveSpec
@@ -78,9 +78,15 @@ class Template:
         only_vars = bool(args) and all(a[0] == VAR for a in args)
         arg_names = [a[1][0] for a in args] if only_vars else []  # type: ignore[index]
         self._single: str | None = arg_names[0] if len(arg_names) == 1 else None
-        simple = all(a[0] in (VAR, CONST) for a in args)
-        self._plan: tuple[tuple[bool, object], ...] | None = (
-            tuple((a[0] == VAR, a[1][0] if a[0] == VAR else a[1]) for a in args)  # type: ignore[index]
+        simple = all(
+            a[0] in (VAR, CONST) or (a[0] == SEND and a[1][1] is not None)  # type: ignore[index]
+            for a in args
+        )
+        self._plan: tuple[tuple[int, object], ...] | None = (
+            tuple(
+                (a[0], a[1][0] if a[0] == VAR else _plan_send(a[1]) if a[0] == SEND else a[1])  # type: ignore[index]
+                for a in args
+            )
             if simple
             else None
         )
@@ -120,12 +126,19 @@ class Template:
         plan = self._plan
         if plan is not None:
             ndarray = np.ndarray
-            for is_var, payload in plan:
-                if is_var:
-                    try:
-                        value = bindings[payload]  # type: ignore[index]
-                    except KeyError:
-                        break  # the general path names the unbound variable
+            for code, payload in plan:
+                if code != CONST:
+                    if code == SEND:
+                        compiled, form = cast("tuple[Compiled, Send]", payload)
+                        try:
+                            value = compiled(bindings, evaluator)
+                        except Fallback:
+                            value = _eval(form, bindings, evaluator)
+                    else:
+                        try:
+                            value = bindings[payload]  # type: ignore[index]
+                        except KeyError:
+                            break  # the general path names the unbound variable
                     kind = type(value)
                     if kind is ndarray:
                         out.extend(value.tolist())  # type: ignore[union-attr]
@@ -227,39 +240,27 @@ def _eval(form: Send, bindings: dict[str, Value], evaluator: Evaluator) -> Value
 FastSend = Callable[[dict[str, Value], Evaluator], Value]
 
 
-def _fast_send(form: Send) -> FastSend | None:
-    """A direct dispatch for ``[?A message ?x 12 …]`` on a part; ``None`` for other shapes.
+def _plan_send(payload: object) -> tuple[object, Send]:
+    """A plan entry for a send: its compiled closure and its form (for the fallback)."""
+    form = cast("tuple[Send, object]", payload)[0]
+    return (compile_expression(form), form)
 
-    Anything unusual (the receiver is not a part, the message is unknown)
-    falls back to the evaluator, so errors read exactly the same.
+
+def _fast_send(form: Send) -> FastSend | None:
+    """The send compiled by :mod:`vrteach.rules.fastpath`; ``None`` for shapes it leaves alone.
+
+    Anything unusual (the receiver is not a part, a wrong type) falls back to
+    the evaluator, so answers and errors are exactly the evaluator's.
     """
-    if type(form.receiver) is not Var or type(form.message) is not Symbol:
+    compiled = compile_expression(form)
+    if compiled is None:
         return None
-    getters: list[tuple[bool, object]] = []
-    for arg in form.args:
-        if type(arg) is Var:
-            getters.append((True, arg.name))
-        elif type(arg) in (Int, Float, Str, Bool):
-            getters.append((False, arg.value))  # type: ignore[union-attr]
-        else:
-            return None
-    receiver = form.receiver.name
-    key = form.message.name.lower()
 
     def send(bindings: dict[str, Value], evaluator: Evaluator) -> Value:
-        target = bindings.get(receiver)
-        if type(target) is not Part or key not in target._messages:
+        try:
+            return compiled(bindings, evaluator)
+        except Fallback:
             return _eval(form, bindings, evaluator)
-        values: list[Value] = []
-        for is_var, item in getters:
-            if is_var:
-                if item not in bindings:
-                    return _eval(form, bindings, evaluator)
-                values.append(bindings[item])
-            else:
-                values.append(item)  # type: ignore[arg-type]
-        evaluator.steps += 1
-        return target.vrteach_send(key, values, Call(evaluator, _EMPTY_ENV, form))
 
     return send
 

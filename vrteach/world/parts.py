@@ -105,6 +105,11 @@ class WorldView(Protocol):
         """The evaluator for DSL methods sent from Python (not from an expression)."""
         ...
 
+    @property
+    def version(self) -> int:
+        """A number that changes whenever the world's state changes."""
+        ...
+
 
 @dataclass(frozen=True, slots=True)
 class DslMethod:
@@ -216,16 +221,20 @@ _T = TypeVar("_T")
 
 
 def message(
-    name: str | None = None, *, doc: str | None = None
+    name: str | None = None, *, doc: str | None = None, volatile: bool = False
 ) -> Callable[[Callable[..., _T]], Callable[..., _T]]:
     """Mark a function of a Python part class as the method for ``name``.
 
     ``name`` defaults to the function's name with ``_`` written as ``-``
     (``grasp_point`` → ``grasp-point``); a trailing ``_p`` becomes ``?``.
+    Answers are remembered until the world changes (see
+    :meth:`Part.vrteach_send`); ``volatile=True`` turns that off for a method
+    whose answer depends on something else.
     """
 
     def mark(fn: Callable[..., _T]) -> Callable[..., _T]:
         key = name if name is not None else _py_name(fn.__name__)
+        fn.__vrteach_volatile__ = volatile  # type: ignore[attr-defined]
         fn.__vrteach_message__ = key.lower()  # type: ignore[attr-defined]
         fn.__vrteach_doc__ = doc if doc is not None else (fn.__doc__ or "").strip()  # type: ignore[attr-defined]
         return fn
@@ -393,6 +402,9 @@ class ClassRegistry:
             )
             for key, fn in fns.items()
         ]
+        for method in methods:
+            if getattr(method.fn, "__vrteach_volatile__", False):
+                _volatile.add(method)
         checked = {k: _check_slot_value(k, v) for k, v in slots.items()}
         if parent is None:
             cls = PartClass(
@@ -413,6 +425,10 @@ def _check_slot_value(name: str, value: object) -> Value:
     raise PartError(f"slot '{name}': {describe(value)} is not a DSL value", code="part/slot")
 
 
+_volatile: set[Method] = set()
+"""Python methods registered with ``volatile=True``: their answers are never remembered."""
+
+
 class Part:
     """One part in a world: an evaluator :class:`~vrteach.lang.values.Receiver`.
 
@@ -422,6 +438,8 @@ class Part:
     """
 
     __slots__ = (
+        "_cache",
+        "_cache_version",
         "_messages",
         "attrs",
         "cls",
@@ -459,6 +477,8 @@ class Part:
             k: (float(v[0]) if len(v) == 1 else vector(v)) for k, v in spec.attrs
         }
         self._messages = cls.messages | frozenset(self.attrs)
+        self._cache: dict[object, Value] = {}
+        self._cache_version = -1
 
     @property
     def name(self) -> str:
@@ -484,8 +504,36 @@ class Part:
         return cast("Sequence[str]", self._messages)
 
     def vrteach_send(self, message: str, args: Sequence[Value], call: Call) -> Value:
-        """Answer ``message`` with ``args`` (called by the evaluator)."""
-        return self._dispatch(self.cls, message, args, call)
+        """Answer ``message`` with ``args`` (called by the evaluator).
+
+        Answers are remembered until the world changes (its ``version``):
+        messages are queries of the part's and the world's state, which only
+        the world's effects change, so the same send gives the same answer.
+        Sends with arguments other than parts and symbols are not remembered
+        (``1`` and ``1.0`` or ``0.0`` and ``-0.0`` are equal keys but may
+        give answers that print differently).
+        """
+        version = self.world.version
+        if self._cache_version != version:
+            self._cache.clear()
+            self._cache_version = version
+        if args:
+            for arg in args:
+                if type(arg) is not Part and type(arg) is not Symbol:
+                    return self._dispatch(self.cls, message, args, call)
+            key: object = (message, *args)
+        else:
+            key = message
+        cache = self._cache
+        if key in cache:
+            return cache[key]
+        value = self._dispatch(self.cls, message, args, call)
+        if (
+            self._cache_version == self.world.version
+            and self.cls.methods.get(message) not in _volatile
+        ):
+            cache[key] = value
+        return value
 
     # --- Python-side sends -----------------------------------------------------
 
@@ -494,7 +542,9 @@ class Part:
         key = message.lower()
         if key not in self._messages:
             raise self._unknown(key, call)
-        return self._dispatch(self.cls, key, args, call)
+        if call is None:
+            return self._dispatch(self.cls, key, args, call)
+        return self.vrteach_send(key, args, call)
 
     def send_super(self, owner: str, message: str, *args: Value, call: Call | None = None) -> Value:
         """Send ``message`` looked up from the parent of class ``owner`` (a ``super`` call)."""

@@ -63,6 +63,7 @@ class World:
         self.classes = classes
         self._identity = layout.robot_base == (0.0, 0.0, 0.0, 0.0)
         self._evaluator: Evaluator | None = None
+        self.version = 0
         self.held: Part | None = None
         self.parts: list[Part] = []
         self._by_key: dict[tuple[str, str], Part] = {}
@@ -170,10 +171,12 @@ class World:
         self.held = part
         part.supports = ()
         part.inserted_in = None
+        self.version += 1
 
     def release(self) -> None:
         """``(release)``: the gripper lets go; the part stays where it is."""
         self.held = None
+        self.version += 1
 
     def rest(self, part: Part, supports: Sequence[Part], at: Value = None) -> None:
         """``(rest ?A on ?B …)``: ``part`` leaves the gripper and rests on ``supports``."""
@@ -197,6 +200,7 @@ class World:
         part.supports = tuple(supports)
         part.inserted_in = None
         self.held = None
+        self.version += 1
 
     def insert(self, part: Part, hole: Part, at: Value = None) -> None:
         """``(insert ?A into ?B)``: ``part`` leaves the gripper and stands in ``hole``."""
@@ -215,6 +219,7 @@ class World:
         part.supports = (hole,)
         part.inserted_in = hole
         self.held = None
+        self.version += 1
 
     def _check_held(self, part: Part, verb: str) -> None:
         if self.held is not part:
@@ -224,6 +229,10 @@ class World:
                 code="world/not-held",
                 hint=f"pick up {part.name} first",
             )
+
+    def touch(self) -> None:
+        """Say that the state changed outside the effects (forgets remembered answers)."""
+        self.version += 1
 
     def _own(self, part: Part) -> None:
         if part.world is not self:
@@ -238,6 +247,7 @@ class World:
         other.classes = self.classes
         other._identity = self._identity
         other._evaluator = None
+        other.version = self.version
         other.parts = []
         other._by_key = {}
         other._by_kind = {}
@@ -247,6 +257,8 @@ class World:
             for slot in Part.__slots__:
                 setattr(q, slot, getattr(p, slot))
             q.world = other
+            q._cache = {}
+            q._cache_version = -1
             mapping[id(p)] = q
             other.parts.append(q)
             other._by_key[q.key] = q

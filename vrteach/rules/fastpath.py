@@ -1,0 +1,229 @@
+"""``where`` expressions compiled once into Python closures, for the common shapes.
+
+The evaluator walks forms every time a rule is tried; most ``where`` clauses
+are a few ``setq`` of arithmetic on message sends, so each is compiled here
+into nested closures over the bindings dict:
+
+* numbers, strings, booleans, ``nil``, ``?x`` and bare symbols;
+* ``[receiver message arg…]`` when the receiver is a part (anything else
+  falls back);
+* ``(builtin arg…)`` for any builtin of the core registry with a fitting
+  arity — called through the *same* builtin function after the same
+  argument-type check the evaluator makes;
+* ``(setq ?x value …)``.
+
+Anything else (``let``, ``if``, …) is not compiled. At run time a closure
+raises :class:`Fallback` instead of handling anything unusual (a wrong type,
+a failing builtin, an unbound variable, a receiver that is no part); the
+engine then evaluates that expression with the evaluator, which gives the
+answer or the error exactly as it always does. Expressions are pure (``setq``
+binds only the rule's own variables), so evaluating one again is harmless.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from vrteach.lang.errors import UserError
+from vrteach.lang.evaluator import Call, Environment, Evaluator
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
+from vrteach.lang.registry import CORE, Fail
+from vrteach.lang.values import Value
+from vrteach.world.parts import Part
+
+__all__ = ["Compiled", "Fallback", "checked", "compile_expression"]
+
+Compiled = Callable[[dict[str, Value], Evaluator], Value]
+
+_EMPTY = Environment()
+
+
+class Fallback(Exception):
+    """The compiled closure cannot answer; evaluate the form with the evaluator."""
+
+
+_FALLBACK = Fallback()
+
+
+def compile_expression(form: Form) -> Compiled | None:
+    """A closure computing ``form``'s value from the bindings, or ``None`` if not compilable."""
+    kind = type(form)
+    if kind in (Int, Float, Str, Bool):
+        value = form.value  # type: ignore[union-attr]
+        return lambda b, ev: value
+    if kind is Nil:
+        return lambda b, ev: None
+    if kind is Var:
+        name = form.name  # type: ignore[union-attr]
+
+        def var(b: dict[str, Value], ev: Evaluator) -> Value:
+            try:
+                return b[name]
+            except KeyError:
+                raise _FALLBACK from None
+
+        return var
+    if kind is Symbol:
+        key = form.name.lower()  # type: ignore[union-attr]
+        constant = CORE.constants.get(key)
+        default: Value = constant.value if constant is not None else form  # type: ignore[assignment]
+        return lambda b, ev: b.get(key, default)
+    if kind is Send:
+        return _compile_send(form)  # type: ignore[arg-type]
+    if kind is List:
+        return _compile_call(form)  # type: ignore[arg-type]
+    return None
+
+
+def _compile_send(form: Send) -> Compiled | None:
+    if type(form.message) is not Symbol:
+        return None
+    receiver = compile_expression(form.receiver)
+    args = [compile_expression(a) for a in form.args]
+    if receiver is None or any(a is None for a in args):
+        return None
+    key = form.message.name.lower()
+    calls: dict[int, Call] = {}
+    if type(form.receiver) is Var and not form.args:
+        return _send0(form, form.receiver.name, key)
+
+    def send(b: dict[str, Value], ev: Evaluator) -> Value:
+        target = receiver(b, ev)
+        if type(target) is not Part or key not in target._messages:
+            raise _FALLBACK
+        values = [a(b, ev) for a in args]  # type: ignore[misc]
+        call = calls.get(id(ev))
+        if call is None or call.evaluator is not ev:
+            call = calls[id(ev)] = Call(ev, _EMPTY, form)
+        try:
+            result = target.vrteach_send(key, values, call)
+        except UserError:
+            raise
+        except Exception:  # the evaluator reports a failing receiver as a bug
+            raise _FALLBACK from None
+        return checked(result)
+
+    return send
+
+
+def _send0(form: Send, name: str, key: str) -> Compiled:
+    """``[?A message]``: the commonest send, answered from the part's memory when it can."""
+    last: list[Call | None] = [None]
+
+    def send0(b: dict[str, Value], ev: Evaluator) -> Value:
+        target = b.get(name)
+        if type(target) is not Part or key not in target._messages:
+            raise _FALLBACK
+        part: Part = target
+        if part._cache_version == part.world.version:
+            cache = part._cache
+            if key in cache:
+                value = cache[key]
+                return value if type(value) in _PLAIN else checked(value)
+        call = last[0]
+        if call is None or call.evaluator is not ev:
+            call = last[0] = Call(ev, _EMPTY, form)
+        try:
+            result = part.vrteach_send(key, (), call)
+        except UserError:
+            raise
+        except Exception:  # the evaluator reports a failing receiver as a bug
+            raise _FALLBACK from None
+        return result if type(result) in _PLAIN else checked(result)
+
+    return send0
+
+
+_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, tuple, Part})
+
+
+def checked(result: Value) -> Value:
+    """``result`` when it is a DSL value as it stands; else :class:`Fallback`.
+
+    The evaluator normalises what receivers answer (numpy scalars, lists);
+    rather than copy that, anything not plainly a value goes back to it.
+    """
+    kind = type(result)
+    if kind in _PLAIN:
+        return result
+    if kind is not np.ndarray:
+        raise _FALLBACK
+    array: np.ndarray = result  # type: ignore[assignment]
+    if array.ndim == 1 and array.dtype == np.float64 and not array.flags.writeable:
+        return result
+    raise _FALLBACK
+
+
+def _compile_call(form: List) -> Compiled | None:
+    items = form.items
+    if not items or type(items[0]) is not Symbol:
+        return None
+    head = items[0].name.lower()
+    if head == "setq":
+        return _compile_setq(form)
+    if head in CORE.specials:
+        return None
+    builtin = CORE.builtins.get(head)
+    if builtin is None:
+        return None
+    count = len(items) - 1
+    if count < builtin.min_args or (builtin.max_args is not None and count > builtin.max_args):
+        return None
+    args = [compile_expression(a) for a in items[1:]]
+    if any(a is None for a in args):
+        return None
+    types = [builtin.arg_type(i) for i in range(count)]
+    accepted = tuple(t.types if t is not None else None for t in types)
+    fn = builtin.fn
+
+    if count == 2 and accepted[0] is not None and accepted[1] is not None:
+        first, second = args
+        ta, tb = accepted
+
+        def call2(b: dict[str, Value], ev: Evaluator) -> Value:
+            x = first(b, ev)  # type: ignore[misc]
+            y = second(b, ev)  # type: ignore[misc]
+            if type(x) not in ta or type(y) not in tb:  # type: ignore[operator]
+                raise _FALLBACK
+            try:
+                return fn(x, y)
+            except (Fail, OverflowError):
+                raise _FALLBACK from None
+
+        return call2
+
+    def call(b: dict[str, Value], ev: Evaluator) -> Value:
+        values = [a(b, ev) for a in args]  # type: ignore[misc]
+        for value, allowed in zip(values, accepted, strict=True):
+            if allowed is not None and type(value) not in allowed:
+                raise _FALLBACK
+        try:
+            return fn(*values)
+        except (Fail, OverflowError):
+            raise _FALLBACK from None
+
+    return call
+
+
+def _compile_setq(form: List) -> Compiled | None:
+    items = form.items
+    if len(items) < 3 or len(items) % 2 == 0:
+        return None
+    pairs: list[tuple[str, Compiled]] = []
+    for i in range(1, len(items), 2):
+        target = items[i]
+        value = compile_expression(items[i + 1])
+        if type(target) is not Var or value is None:
+            return None
+        pairs.append((target.name, value))
+
+    def setq(b: dict[str, Value], ev: Evaluator) -> Value:
+        result: Value = None
+        for name, value in pairs:
+            result = value(b, ev)
+            b[name] = result
+        return result
+
+    return setq
