@@ -1,0 +1,24 @@
+"""The task benchmark's pieces give the figures ``benchmarks/run.py`` collects."""
+
+from __future__ import annotations
+
+import pytest
+
+from benchmarks import bench_task
+
+
+def test_localisation_figures() -> None:
+    loc = bench_task.localisation(cells=2, repeat=1)
+    assert list(loc) == ["colour only", "colour + depth"]
+    for m in loc.values():
+        assert set(m) == {"median_ms", "cpu_ms", "mean_mm", "max_mm", "parts"}
+        assert m["parts"] == 12.0
+        assert 0.0 <= m["mean_mm"] <= m["max_mm"] <= 2.0
+
+
+def test_replanning_figures() -> None:
+    rows = bench_task.replanning([10, 40], repeat=1)
+    assert [r["ops"] for r in rows] == [10.0, 40.0]
+    for r in rows:
+        assert r["us_per_op"] == pytest.approx(r["ms"] * 1e3 / r["ops"])
+        assert r["edges"] > 0
