@@ -420,3 +420,12 @@ def test_lines_fast_path_equals_program_text() -> None:
 
 def test_world_of_shipped_rules() -> None:
     assert world().part("pole", "green").cls.name == "pole"
+
+
+def test_sub_list_patterns_and_nested_templates() -> None:
+    rules = """
+    (defrule pair (pattern (pair (at ?x $?more) ?y)) (into (TI ?x) (again (at ?y $?more))))
+    (defrule again (pattern (again (at ?x))) (into (TI ?x)))
+    (defrule again2 (pattern (again (at ?x ?z))) (into (TI ?z)))
+    """
+    assert run(rules, "(pair (at 3) 4)", "(pair (AT 5 6) 7)") == ["TI 3", "TI 4", "TI 5", "TI 6"]
