@@ -88,12 +88,12 @@ def test_volatile_python_methods_are_not_remembered() -> None:
     @registry.python_class("counter", parent="object")
     class Counter:
         @message("steady")
-        def steady(part: Part) -> Value:  # noqa: N805
+        def steady(part: Part) -> Value:
             calls.append(1)
             return len(calls)
 
         @message("ticks", volatile=True)
-        def ticks(part: Part) -> Value:  # noqa: N805
+        def ticks(part: Part) -> Value:
             calls.append(1)
             return len(calls)
 
