@@ -207,6 +207,7 @@ class HsvLocator:
         noise_area: int = 12,
         blur: bool = False,
         strict: bool = False,
+        table_only: bool = True,
     ) -> None:
         self.palette = palette or default_palette()
         self.min_area = min_area
@@ -214,6 +215,9 @@ class HsvLocator:
         self.noise_area = noise_area
         """Blobs smaller than this are sensor noise and ignored."""
         self.strict = strict
+        self.table_only = table_only
+        """Look for parts only over the table (the layout's ``table_size``) and up to the
+        tallest expected part; ``False`` searches the whole image."""
         """Fail on a blob of a palette colour that no expected part has (else report it)."""
         self.blur = blur
         """Smooth the image (3×3 Gaussian) before classifying; off by default because it
@@ -247,9 +251,14 @@ class HsvLocator:
             seen.add(p.key)
         self._tops: dict[tuple[str, tuple[int, int, int, int]], float | None] = {}
         self._planes: dict[tuple[int, float], npt.NDArray[np.float32]] = {}
-        src = cv2.GaussianBlur(image, (3, 3), 0) if self.blur else image
+        # Only the table (and what stands on it) can hold parts: classify just that window.
+        roi = self._table_window(calibration, base, parts) if self.table_only else None
+        x0, y0, x1, y1 = roi or (0, 0, image.shape[1], image.shape[0])
+        view = image[y0:y1, x0:x1]
+        src = cv2.GaussianBlur(view, (3, 3), 0) if self.blur else view
         hsv = np.asarray(cv2.cvtColor(src, cv2.COLOR_BGR2HSV), np.uint8)
-        classes = self.palette.classify(hsv)
+        classes = np.zeros(image.shape[:2], np.uint8)
+        classes[y0:y1, x0:x1] = self.palette.classify(hsv)
         by_color: dict[str, list[PartSpec]] = {}
         for p in parts:
             if p.color in self.palette:
@@ -259,7 +268,7 @@ class HsvLocator:
         all_blobs: list[Blob] = []
         small_blobs: list[Blob] = []
         extra_blobs: list[Blob] = []
-        found = self._all_blobs(classes) if by_color else {}
+        found = self._all_blobs(classes, (x0, y0, x1, y1)) if by_color else {}
         unexpected = [
             b
             for color, blobs in sorted(found.items())
@@ -352,16 +361,44 @@ class HsvLocator:
 
     # -- steps ------------------------------------------------------------------------------
 
-    def _all_blobs(self, classes: Image) -> dict[str, list[Blob]]:
+    def _table_window(
+        self, calibration: Calibration, layout: Layout, parts: Sequence[PartSpec]
+    ) -> tuple[int, int, int, int] | None:
+        """The image box of the table and everything up to the tallest part, plus a margin."""
+        w, d = layout.table_size
+        m = 30.0
+        top = max((p.top for p in parts), default=0.0) + 30.0
+        corners = [
+            (x, y, z) for x in (-w / 2 - m, w / 2 + m) for y in (-m, d + m) for z in (0.0, top)
+        ]
+        cam = np.asarray(corners) @ calibration.rotation.T + calibration.translation
+        if np.any(cam[:, 2] <= 1.0):
+            return None  # part of the table is behind the camera: use the whole image
+        uv = calibration.project(corners)
+        width, height = calibration.image_size
+        x0 = max(int(np.floor(uv[:, 0].min())) - 4, 0)
+        y0 = max(int(np.floor(uv[:, 1].min())) - 4, 0)
+        x1 = min(int(np.ceil(uv[:, 0].max())) + 5, width)
+        y1 = min(int(np.ceil(uv[:, 1].max())) + 5, height)
+        if x0 >= x1 or y0 >= y1:
+            return None
+        return (x0, y0, x1, y1)
+
+    def _all_blobs(
+        self, classes: Image, window: tuple[int, int, int, int]
+    ) -> dict[str, list[Blob]]:
 
         # One contour pass over "any colour" finds the regions; each colour's blobs are then
         # traced inside its region only, so touching parts of different colours stay apart.
-        coloured = cv2.threshold(classes, 0, 255, cv2.THRESH_BINARY)[1]
+        wx0, wy0, wx1, wy1 = window
+        coloured = cv2.threshold(classes[wy0:wy1, wx0:wx1], 0, 255, cv2.THRESH_BINARY)[1]
         # Sensor noise on dark surfaces leaves coloured specks by the hundred; opening the
         # "any colour" mask drops them before the per-region work (the blobs themselves are
         # traced in the unopened classes, a few pixels round each region).
         core = cv2.morphologyEx(coloured, cv2.MORPH_OPEN, _KERNEL)
-        regions, _ = cv2.findContours(core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        regions, _ = cv2.findContours(
+            core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(wx0, wy0)
+        )
         names = self.palette.names
         out: dict[str, list[Blob]] = {}
         rows, cols = classes.shape[:2]
