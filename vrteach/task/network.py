@@ -316,10 +316,12 @@ class _Grid:
                 yield (i, j)
 
     def add(self, item: int, box: tuple[float, ...]) -> None:
+        """File ``item`` under every cell its box's footprint touches."""
         for cell in self._range(box[0], box[1], box[2], box[3]):
             self.cells.setdefault(cell, []).append(item)
 
     def query(self, x0: float, y0: float, x1: float, y1: float) -> set[int]:
+        """Every item filed in a cell the rectangle touches."""
         out: set[int] = set()
         for cell in self._range(x0, y0, x1, y1):
             out.update(self.cells.get(cell, ()))
@@ -423,9 +425,6 @@ def build_network(
     grid = _Grid(max(2.0 * sizes[len(sizes) // 2], 20.0))
     for i, v in enumerate(versions):
         grid.add(i, v.box)
-
-    def pose_version(i: int) -> Version:
-        return versions[i]
 
     for op in ops:
         before = current[op.part]
