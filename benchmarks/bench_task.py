@@ -115,6 +115,14 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
             },
             {
                 "benchmark": "locate",
+                "figure": f"median CPU time per frame, 12 parts, {mode}",
+                "value": m["cpu_ms"],
+                "unit": "ms",
+                "anchor": None,
+                "target": None,
+            },
+            {
+                "benchmark": "locate",
                 "figure": f"mean position error, {mode}",
                 "value": m["mean_mm"],
                 "unit": "mm",
@@ -134,7 +142,8 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
         rows.append(
             {
                 "benchmark": "replan",
-                "figure": f"{int(r['ops'])} operations, per operation",
+                "figure": f"{int(r['ops'])} operations ({int(r['edges'])} edges, "
+                f"{r['ms']:.1f} ms a plan), per operation",
                 "value": r["us_per_op"],
                 "unit": "µs/op",
                 "anchor": None,
