@@ -5,7 +5,9 @@ Localisation runs the default HSV locator on a seeded set of rendered cells
 vertical, 12 parts of different kinds and heights), with and without the
 depth image; the time is the median per frame (rendering not counted, the
 debug overlay not drawn), the error the distance between located and true
-footprint centres.
+footprint centres. The CPU time beside it counts OpenCV's worker threads too
+(so it can exceed the wall time); it shows what the frame costs when the
+machine is busy with other work.
 
 Replanning runs the precedence replanner (network, stable order,
 feasibility simulation) on random stacking tasks of 10 to 2000 operations
