@@ -194,3 +194,15 @@ def test_sources_text_path_and_missing_file(tmp_path: object) -> None:
 def test_foreign_top_level_forms_are_skipped() -> None:
     rs = load_ruleset("(deflayout x) (defprimitive GO)")
     assert list(rs.primitives) == ["go"]
+
+
+def test_layouts_automata_and_scripts_may_share_a_rule_file() -> None:
+    from vrteach.rules import load_ruleset
+
+    rules = load_ruleset(
+        "(deflayout l (part peg a (position 0 0 0) (size 1 1 1)))"
+        " (defscript s (pick_up PEG A))"
+        " (defprimitive GC \"Close.\")"
+        " (defrule grab (pattern (grab)) (into (GC)))"
+    )
+    assert [r.name for r in rules.rules] == ["grab"]

@@ -43,7 +43,7 @@ __all__ = ["ClassDef", "Rule", "Ruleset", "Source", "load_ruleset"]
 CLAUSES = ("pattern", "where", "into", "mode", "effect")
 
 # Top-level forms of other components that may share a file with rules.
-_FOREIGN = frozenset({"deflayout", "defautomaton"})
+_FOREIGN = frozenset({"deflayout", "defautomaton", "defscript"})
 
 Source = str | Path | tuple[str, str]
 """A rule source: a file path, a text (anything containing '('), or a (name, text) pair."""
