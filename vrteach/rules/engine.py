@@ -35,7 +35,7 @@ from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveErro
 from vrteach.rules.fastpath import Fallback
 from vrteach.rules.patterns import items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
-from vrteach.rules.program import Mode, Primitive, Program
+from vrteach.rules.program import Arg, Mode, Primitive, Program
 from vrteach.rules.templates import Template
 from vrteach.world.state import World
 
@@ -104,7 +104,7 @@ class Expansion:
 
     def lines(self) -> list[str]:
         """The command text of every primitive (``MP 1.0,2.0,3.0,-90.0,0.0``), without modes."""
-        return [r[0].format_args(r[1]) for r in self._records]
+        return [r[0].formats[len(r[1])] % r[1] for r in self._records]
 
     def __len__(self) -> int:
         return len(self._records)
@@ -122,6 +122,25 @@ class Expansion:
             "world": self.world.to_json(),
             "firings": self.firings,
         }
+
+
+def _step(template: Template) -> tuple[PrimitiveSpec | None, Any, Any, Template]:
+    """One child of a rule as the engine runs it: (primitive, fixed args, fused args, template).
+
+    A primitive command without variables has the same checked arguments at
+    every firing, so they are checked once here (a problem is left for the
+    firing to report).
+    """
+    spec = template.primitive
+    if spec is None:
+        return (None, None, None, template)
+    args: tuple[Arg, ...] | None = None
+    if template.constant is not None:
+        try:
+            args = spec.check(list(template.constant[1:]))
+        except ArgProblem:
+            args = None
+    return (spec, args, template.fast_args(), template)
 
 
 def _materialise(record: Record) -> Primitive:
@@ -196,9 +215,20 @@ class Engine:
         self.ruleset = ruleset
         self.limits = limits if limits is not None else ExpansionLimits()
         self.evaluator = Evaluator(self.limits.eval)
-        # Per head: (min length, max length, matcher, rule) in choice order.
-        self._index: dict[str, tuple[tuple[int, int, Any, Rule], ...]] = {
-            head: tuple((r.pattern.min_len, r.pattern.max_len, r.pattern.matcher, r) for r in rules)
+        # Per head, in choice order: (min length, max length, matcher, rule, where, steps),
+        # everything a firing reads, looked up once here instead of at every firing.
+        self._index: dict[str, tuple[tuple[int, int, Any, Rule, Any, Any], ...]] = {
+            head: tuple(
+                (
+                    r.pattern.min_len,
+                    r.pattern.max_len,
+                    r.pattern.matcher,
+                    r,
+                    tuple(zip(r.where, r.fast_where, strict=True)),
+                    tuple(_step(t) for t in r.into),
+                )
+                for r in rules
+            )
             for head, rules in ruleset.index.items()
         }
         self._primitives = ruleset.primitives
@@ -279,18 +309,20 @@ class Engine:
         n = len(items)
         chosen: Rule | None = None
         bindings: dict[str, Value] | None = None
+        plan: Any = ()
         if rules is not None:
-            for low, high, match, rule in rules:
+            for low, high, match, rule, where, steps in rules:
                 if n < low or n > high:
                     continue
                 bindings = match(items, world)
                 if bindings is None:
                     continue
-                if rule.where:
-                    bindings = self._where(rule, bindings, items, parent, source)
+                if where:
+                    bindings = self._where(rule, where, bindings, items, parent, source)
                     if bindings is None:
                         continue
                 chosen = rule
+                plan = steps
                 break
         if chosen is None:
             spec = self._primitives.get(key)
@@ -300,8 +332,8 @@ class Engine:
                 )
                 return
             raise self._no_match(items, parent, source)
-        steps = self._steps = self._steps + 1
-        if steps > self._max_steps:
+        steps_done = self._steps = self._steps + 1
+        if steps_done > self._max_steps:
             raise self._limit("steps", items, parent, source)
         if depth >= self._max_depth:
             raise self._too_deep(items, chosen, parent, source)
@@ -313,15 +345,19 @@ class Engine:
         evaluator = self.evaluator
         name = chosen.name
         out = self._out
+        limit = self._start + self._max_output
+        number = self._number
         template: Template | None = None
         try:
-            for template in chosen.into:
-                spec = template.primitive
+            for spec, args, fast, template in plan:
                 if spec is not None:
-                    args = spec.check(template.primitive_values(bindings, evaluator, name))  # type: ignore[arg-type]
-                    if len(out) - self._start >= self._max_output:
+                    if args is None and (
+                        fast is None or (args := fast(bindings, evaluator)) is None
+                    ):
+                        args = spec.check(template.primitive_values(bindings, evaluator, name))  # type: ignore[arg-type]
+                    if len(out) >= limit:
                         raise self._limit("output", items, node, template.span)
-                    record = (spec, args, mode, chosen, template.span, self._number)
+                    record = (spec, args, mode, chosen, template.span, number)
                     out.append(record)
                     children.append(record)
                 else:
@@ -393,6 +429,7 @@ class Engine:
     def _where(
         self,
         rule: Rule,
+        where: tuple[tuple[Form, Any], ...],
         bindings: dict[str, Value],
         items: tuple[Value, ...],
         parent: Node,
@@ -401,7 +438,7 @@ class Engine:
         # The match made a fresh dict: the where clause may add to it.
         evaluator = self.evaluator
         try:
-            for expr, fast in zip(rule.where, rule.fast_where, strict=True):
+            for expr, fast in where:
                 if fast is not None:
                     try:
                         value = fast(bindings, evaluator)

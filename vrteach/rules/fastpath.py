@@ -23,6 +23,7 @@ binds only the rule's own variables), so evaluating one again is harmless.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +34,7 @@ from vrteach.lang.registry import CORE, Fail
 from vrteach.lang.values import Value
 from vrteach.world.parts import Part
 
-__all__ = ["Compiled", "Fallback", "checked", "compile_expression"]
+__all__ = ["FALLBACK", "Compiled", "Fallback", "checked", "compile_expression"]
 
 Compiled = Callable[[dict[str, Value], Evaluator], Value]
 
@@ -44,7 +45,9 @@ class Fallback(Exception):
     """The compiled closure cannot answer; evaluate the form with the evaluator."""
 
 
-_FALLBACK = Fallback()
+FALLBACK = Fallback()
+"""The one instance closures raise (raising a prebuilt exception is cheaper)."""
+_FALLBACK = FALLBACK
 
 
 def compile_expression(form: Form) -> Compiled | None:
@@ -114,14 +117,18 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
 
     def send0(b: dict[str, Value], ev: Evaluator) -> Value:
         target = b.get(name)
-        if type(target) is not Part or key not in target._messages:
+        if type(target) is not Part:
             raise _FALLBACK
         part: Part = target
+        # A remembered answer means the part understood the message: test that first.
         if part._cache_version == part.world.version:
-            cache = part._cache
-            if key in cache:
-                value = cache[key]
-                return value if type(value) in _PLAIN else checked(value)
+            value: Value = part._cache.get(key, _MISSING)
+            if type(value) in _PLAIN:
+                return value
+            if value is not _MISSING:
+                return checked(value)
+        if key not in part._messages:
+            raise _FALLBACK
         call = last[0]
         if call is None or call.evaluator is not ev:
             call = last[0] = Call(ev, _EMPTY, form)
@@ -135,6 +142,9 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
 
     return send0
 
+
+_MISSING: Any = object()
+"""Marks an answer not remembered (its type is no DSL value's)."""
 
 _PLAIN = frozenset({int, float, str, bool, type(None), Symbol, tuple, Part})
 

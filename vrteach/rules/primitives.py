@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import cast
 
 from vrteach.lang.forms import Float, Form, Int, List, Str, Symbol
@@ -87,6 +87,8 @@ class PrimitiveSpec:
     resolution: float = 0.1
     doc: str = ""
     span: Span | None = None
+    formats: dict[int, str] = field(init=False, repr=False, compare=False, default_factory=dict)
+    """The ``%`` format of the command text per argument count (``MP %.1f,…``)."""
 
     def __post_init__(self) -> None:
         # Precomputed once: the hot loop of the engine reads these.
@@ -110,7 +112,7 @@ class PrimitiveSpec:
                 for p in self.params[:count]
             ]
             formats[count] = f"{self.name} {','.join(codes)}" if codes else self.name
-        object.__setattr__(self, "_formats", formats)
+        object.__setattr__(self, "formats", formats)
 
     @property
     def key(self) -> str:
@@ -124,7 +126,7 @@ class PrimitiveSpec:
 
     def format_args(self, args: tuple[Arg, ...]) -> str:
         """The command text of checked ``args`` (as :meth:`Primitive.command` would print it)."""
-        return self._formats[len(args)] % args  # type: ignore[attr-defined,no-any-return]
+        return self.formats[len(args)] % args
 
     def check(self, values: Sequence[Value]) -> tuple[Arg, ...]:
         """Like :meth:`build` but without rounding (the engine rounds when it materialises).

@@ -30,7 +30,7 @@ from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, 
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.errors import RuleError, RuleSyntaxError
-from vrteach.rules.fastpath import Compiled, Fallback, compile_expression
+from vrteach.rules.fastpath import FALLBACK, Compiled, Fallback, compile_expression
 
 if TYPE_CHECKING:
     from vrteach.rules.primitives import PrimitiveSpec
@@ -109,6 +109,43 @@ class Template:
             pass  # the general path names the unbound variable
         return (self.head, *_values(self.args, bindings, evaluator, rule))
 
+    def fast_args(self) -> FastArgs | None:
+        """A closure giving the checked arguments of this primitive command, or ``None``.
+
+        Built when the head is a primitive whose arguments are all required
+        numbers, one per template argument (no splicing). At run time it
+        answers ``None`` for anything unusual (a value that is no float or is
+        out of bounds, a fallback, an unbound variable); the caller then takes
+        :meth:`primitive_values` and :meth:`PrimitiveSpec.check`, which give
+        the answer or the error exactly as before. Values are pure, so
+        computing them again there is harmless.
+        """
+        spec = self.primitive
+        plan = self._plan
+        if spec is None or plan is None or not plan:
+            return None
+        params = spec.params
+        if len(params) != len(plan) or not all(
+            p.kind == "number" and not p.optional for p in params
+        ):
+            return None
+        getters: list[Compiled] = []
+        for (code, payload), param in zip(plan, params, strict=True):
+            if code == CONST:
+                if type(payload) is not float or not (param.low <= payload <= param.high):  # type: ignore[operator]
+                    return None
+                getters.append(_constant(payload))
+            elif code == VAR:
+                getters.append(_variable(cast(str, payload)))
+            else:
+                compiled = cast("tuple[Compiled | None, Send]", payload)[0]
+                if compiled is None:
+                    return None
+                getters.append(compiled)
+        lows = tuple(float(p.low) for p in params)  # type: ignore[arg-type]
+        highs = tuple(float(p.high) for p in params)  # type: ignore[arg-type]
+        return _fused(tuple(getters), lows, highs)
+
     def primitive_values(
         self, bindings: dict[str, Value], evaluator: Evaluator, rule: str
     ) -> list[Value]:
@@ -160,6 +197,99 @@ class Template:
             else:
                 out.append(value)
         return out
+
+
+FastArgs = Callable[[dict[str, Value], Evaluator], "tuple[float, ...] | None"]
+
+
+def _constant(value: Value) -> Compiled:
+    return lambda b, ev: value
+
+
+def _variable(name: str) -> Compiled:
+    def var(b: dict[str, Value], ev: Evaluator) -> Value:
+        try:
+            return b[name]
+        except KeyError:
+            raise FALLBACK from None
+
+    return var
+
+
+def _fused(
+    getters: tuple[Compiled, ...], lows: tuple[float, ...], highs: tuple[float, ...]
+) -> FastArgs:
+    """The argument values computed and checked in one closure (unrolled for 5 and 3)."""
+    f = float
+    if len(getters) == 5:
+        g0, g1, g2, g3, g4 = getters
+        l0, l1, l2, l3, l4 = lows
+        h0, h1, h2, h3, h4 = highs
+
+        def args5(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+            try:
+                a = g0(b, ev)
+                c = g1(b, ev)
+                d = g2(b, ev)
+                e = g3(b, ev)
+                g = g4(b, ev)
+            except Fallback:
+                return None
+            if (
+                type(a) is f
+                and type(c) is f
+                and type(d) is f
+                and type(e) is f
+                and type(g) is f
+                and l0 <= a <= h0
+                and l1 <= c <= h1
+                and l2 <= d <= h2
+                and l3 <= e <= h3
+                and l4 <= g <= h4
+            ):
+                return (a, c, d, e, g)
+            return None
+
+        return args5
+    if len(getters) == 3:
+        g0, g1, g2 = getters
+        l0, l1, l2 = lows
+        h0, h1, h2 = highs
+
+        def args3(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+            try:
+                a = g0(b, ev)
+                c = g1(b, ev)
+                d = g2(b, ev)
+            except Fallback:
+                return None
+            if (
+                type(a) is f
+                and type(c) is f
+                and type(d) is f
+                and l0 <= a <= h0
+                and l1 <= c <= h1
+                and l2 <= d <= h2
+            ):
+                return (a, c, d)
+            return None
+
+        return args3
+    bounds = tuple(zip(getters, lows, highs, strict=True))
+
+    def args(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+        out: list[float] = []
+        try:
+            for getter, low, high in bounds:
+                value = getter(b, ev)
+                if type(value) is not f or not (low <= value <= high):
+                    return None
+                out.append(value)
+        except Fallback:
+            return None
+        return tuple(out)
+
+    return args
 
 
 def _collect_vars(args: tuple[tuple[int, object], ...], names: list[str]) -> None:
