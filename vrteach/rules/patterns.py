@@ -129,6 +129,8 @@ class Pattern:
                 name = names[0]
                 return lambda items, world: {name: items[1]}
             return lambda items, world: dict(zip(names, items[1:], strict=False))
+        if all(op in (VAR, PART) for op, _, _ in self.ops) and len(self.ops) <= 2:
+            return _objects_matcher(self.ops, self._match_simple)
         return self._match_simple
 
     def compute_specificity(self, classes: ClassRegistry) -> tuple[int, int, int]:
@@ -251,6 +253,49 @@ class Pattern:
             extra = " ".join(item_text(x) for x in items[i:])
             return (f"the command has more elements than the pattern: {extra}", matched)
         return ("", matched)
+
+
+Matcher = Callable[[tuple[Value, ...], "World"], "dict[str, Value] | None"]
+
+
+def _objects_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher:
+    """For one or two ``?X`` / ``class ?X`` elements: a shortcut when parts come as objects.
+
+    Rules' children name parts by the objects their parents bound, so the
+    command is as long as the pattern and each class slot holds a
+    :class:`Part`; anything else (names, one-word parts, a mismatch) goes to
+    the general matcher, which decides.
+    """
+    if len(ops) == 1:
+        op, cls, var = ops[0]
+        name = str(var)
+        if op == VAR:
+            return general
+
+        def one(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
+            if len(items) == 2:
+                x = items[1]
+                if type(x) is Part and cls in x.cls.ancestors:
+                    return {name: x}
+            return general(items, world)
+
+        return one
+    (op0, cls0, var0), (op1, cls1, var1) = ops
+    name0, name1 = str(var0), str(var1)
+    want0 = cls0 if op0 == PART else None
+    want1 = cls1 if op1 == PART else None
+
+    def two(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
+        if len(items) == 3:
+            x = items[1]
+            y = items[2]
+            if (want0 is None or (type(x) is Part and want0 in x.cls.ancestors)) and (
+                want1 is None or (type(y) is Part and want1 in y.cls.ancestors)
+            ):
+                return {name0: x, name1: y}
+        return general(items, world)
+
+    return two
 
 
 def _want(op: int, value: object, var: object) -> str:
