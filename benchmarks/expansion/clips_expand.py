@@ -6,13 +6,20 @@ its part and the part kind's ``method`` fact and asserts one ``prim`` fact
 whose text CLIPS formats with ``%.1f`` (C ``printf``, the same rounding as
 Python's). The firing count is what ``(run)`` returns. Reading back sorts
 the ``prim`` facts by key, which is the pre-order of SEMANTICS.md §5.
+
+The ``prim`` facts are read back through CLIPS's own bulk export,
+``(save-facts FILE local prim)``, and parsed: clipspy's fact objects cost
+about 14 µs per fact (a wrapper and two slot reads), twice the whole
+``(run)``, which would make CLIPS look slower than it is.
 """
 
 from __future__ import annotations
 
+import re
+import tempfile
 import time
 from collections.abc import Sequence
-from typing import Any
+from pathlib import Path
 
 import clips
 
@@ -147,8 +154,6 @@ class ClipsExpansion:
         self.env = env
         self.phases: dict[str, float] = {}
         """Seconds of the last ``expand``'s ``(run)`` alone, without reading back."""
-        self._task = env.find_template("task")
-        self._prim = env.find_template("prim")
 
     def load(self, commands: Sequence[str]) -> None:
         """Assert one ``task`` fact per command text, keyed by its index."""
@@ -170,11 +175,20 @@ class ClipsExpansion:
         started = time.perf_counter()
         fired: int = self.env.run()
         self.phases["run"] = time.perf_counter() - started
-        prims: list[tuple[tuple[Any, ...], str]] = [
-            (tuple(f["key"]), str(f["text"])) for f in self._prim.facts()
-        ]
+        with tempfile.TemporaryDirectory(prefix="vrteach-clips-") as folder:
+            path = Path(folder) / "prims.clp"
+            quoted = str(path).replace("\\", "\\\\").replace('"', '\\"')
+            self.env.eval(f'(save-facts "{quoted}" local prim)')
+            text = path.read_text(encoding="utf-8")
+        prims = [(tuple(map(int, key.split())), line) for key, line in _PRIM.findall(text)]
+        if len(prims) != text.count("(prim "):
+            raise RuntimeError("could not parse CLIPS's saved prim facts")
         prims.sort()
-        return [text for _, text in prims], fired
+        return [line for _, line in prims], fired
+
+
+_PRIM = re.compile(r'\(prim \(key ([\d ]+)\) \(text "([^"]*)"\)\)')
+"""One saved ``prim`` fact: its key and its text (primitive texts hold no quotes)."""
 
 
 def _constructs(text: str) -> list[str]:
