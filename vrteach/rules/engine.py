@@ -32,7 +32,7 @@ from vrteach.lang.values import Value
 from vrteach.rules.compiler import Rule, Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
-from vrteach.rules.fastpath import Fallback
+from vrteach.rules.fastpath import Fallback, compile_where
 from vrteach.rules.patterns import items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
 from vrteach.rules.program import Arg, Mode, Primitive, Program
@@ -215,9 +215,10 @@ class Engine:
         self.ruleset = ruleset
         self.limits = limits if limits is not None else ExpansionLimits()
         self.evaluator = Evaluator(self.limits.eval)
-        # Per head, in choice order: (min length, max length, matcher, rule, where, steps),
-        # everything a firing reads, looked up once here instead of at every firing.
-        self._index: dict[str, tuple[tuple[int, int, Any, Rule, Any, Any], ...]] = {
+        # Per head, in choice order: (min length, max length, matcher, rule, where,
+        # the where clause as one closure, steps): everything a firing reads, looked up
+        # once here instead of at every firing.
+        self._index: dict[str, tuple[tuple[int, int, Any, Rule, Any, Any, Any], ...]] = {
             head: tuple(
                 (
                     r.pattern.min_len,
@@ -225,6 +226,7 @@ class Engine:
                     r.pattern.matcher,
                     r,
                     tuple(zip(r.where, r.fast_where, strict=True)),
+                    compile_where(r.where) if r.where else None,
                     tuple(_step(t) for t in r.into),
                 )
                 for r in rules
@@ -306,18 +308,31 @@ class Engine:
     ) -> None:
         rules = self._index.get(key)
         world = self._world
+        evaluator = self.evaluator
         n = len(items)
         chosen: Rule | None = None
         bindings: dict[str, Value] | None = None
         plan: Any = ()
         if rules is not None:
-            for low, high, match, rule, where, steps in rules:
+            for low, high, match, rule, where, where_fast, steps in rules:
                 if n < low or n > high:
                     continue
                 bindings = match(items, world)
                 if bindings is None:
                     continue
-                if where:
+                if where_fast is not None:
+                    try:
+                        value = where_fast(bindings, evaluator)
+                    except Fallback:
+                        # Expression by expression, with the evaluator where needed.
+                        if self._where(rule, where, bindings, items, parent, source) is None:
+                            continue
+                    except UserError as exc:
+                        raise self._where_error(exc, rule, items, parent, source) from None
+                    else:
+                        if value is None or value is False:
+                            continue
+                elif where:
                     bindings = self._where(rule, where, bindings, items, parent, source)
                     if bindings is None:
                         continue
@@ -342,7 +357,6 @@ class Engine:
         children: list[Any] = []
         node: Node = [items, chosen, bindings, source, children, parent]
         parent[CHILDREN].append(node)
-        evaluator = self.evaluator
         name = chosen.name
         out = self._out
         limit = self._start + self._max_output
@@ -449,12 +463,20 @@ class Engine:
                 if value is None or value is False:
                     return None
         except UserError as exc:
-            exc.with_context(
-                f"the where clause of rule {rule.name}", rule.clause_spans.get("where")
-            )
-            exc.with_context(f"matching {items_text(items)}", source)
-            raise self._chain(exc, parent) from None
+            raise self._where_error(exc, rule, items, parent, source) from None
         return bindings
+
+    def _where_error(
+        self,
+        exc: UserError,
+        rule: Rule,
+        items: tuple[Value, ...],
+        parent: Node,
+        source: Span | None,
+    ) -> UserError:
+        exc.with_context(f"the where clause of rule {rule.name}", rule.clause_spans.get("where"))
+        exc.with_context(f"matching {items_text(items)}", source)
+        return self._chain(exc, parent)
 
     def _evaluate(self, expr: Form, bindings: dict[str, Value]) -> Value:
         env = Environment(bindings)

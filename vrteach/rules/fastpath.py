@@ -34,7 +34,7 @@ from vrteach.lang.registry import CORE, Fail
 from vrteach.lang.values import Value
 from vrteach.world.parts import Part
 
-__all__ = ["FALLBACK", "Compiled", "Fallback", "checked", "compile_expression"]
+__all__ = ["FALLBACK", "Compiled", "Fallback", "checked", "compile_expression", "compile_where"]
 
 Compiled = Callable[[dict[str, Value], Evaluator], Value]
 
@@ -191,6 +191,21 @@ def _compile_call(form: List) -> Compiled | None:
     if count == 2 and accepted[0] is not None and accepted[1] is not None:
         first, second = args
         ta, tb = accepted
+        literal = _literal(items[2])
+        # (+ [?P z] 50.0): the literal is checked once, here.
+        if literal is not None and type(literal[0]) in tb:  # type: ignore[operator]
+            y0 = literal[0]
+
+            def call2k(b: dict[str, Value], ev: Evaluator) -> Value:
+                x = first(b, ev)  # type: ignore[misc]
+                if type(x) not in ta:  # type: ignore[operator]
+                    raise _FALLBACK
+                try:
+                    return fn(x, y0)
+                except (Fail, OverflowError):
+                    raise _FALLBACK from None
+
+            return call2k
 
         def call2(b: dict[str, Value], ev: Evaluator) -> Value:
             x = first(b, ev)  # type: ignore[misc]
@@ -217,6 +232,38 @@ def _compile_call(form: List) -> Compiled | None:
     return call
 
 
+def _literal(form: Form) -> tuple[Value] | None:
+    """``(value,)`` for a number, string or boolean literal; else ``None``."""
+    if type(form) in (Int, Float, Str, Bool):
+        return (form.value,)  # type: ignore[union-attr]
+    return None
+
+
+def compile_where(forms: tuple[Form, ...]) -> Compiled | None:
+    """All of a where clause in one closure: the first false value, else the last value.
+
+    ``None`` unless every expression compiles. It raises :class:`Fallback`
+    like any compiled closure; the caller then runs the clause expression by
+    expression (the ones done already answer the same again).
+    """
+    fasts = [compile_expression(f) for f in forms]
+    if not fasts or any(f is None for f in fasts):
+        return None
+    if len(fasts) == 1:
+        return fasts[0]
+    steps: tuple[Compiled, ...] = tuple(fasts)  # type: ignore[arg-type]
+
+    def where(b: dict[str, Value], ev: Evaluator) -> Value:
+        value: Value = None
+        for step in steps:
+            value = step(b, ev)
+            if value is None or value is False:
+                return value
+        return value
+
+    return where
+
+
 def _compile_setq(form: List) -> Compiled | None:
     items = form.items
     if len(items) < 3 or len(items) % 2 == 0:
@@ -228,6 +275,15 @@ def _compile_setq(form: List) -> Compiled | None:
         if type(target) is not Var or value is None:
             return None
         pairs.append((target.name, value))
+
+    if len(pairs) == 1:
+        ((target1, value1),) = pairs
+
+        def setq1(b: dict[str, Value], ev: Evaluator) -> Value:
+            result = b[target1] = value1(b, ev)
+            return result
+
+        return setq1
 
     def setq(b: dict[str, Value], ev: Evaluator) -> Value:
         result: Value = None
