@@ -80,7 +80,9 @@ def table(rows: list[dict[str, Any]]) -> str:
         value = row.get("value")
         anchor = row.get("anchor") or ""
         anchor_value = row.get("anchor_value")
-        if anchor_value is None and anchor:
+        unit = str(row.get("unit") or "")
+        # A ratio only means something when the anchor is in the figure's own unit.
+        if anchor_value is None and anchor and unit and unit in str(anchor):
             anchor_value = _parse_number(str(anchor))
         ratio = ""
         if isinstance(value, (int, float)) and anchor_value:

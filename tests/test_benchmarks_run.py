@@ -32,10 +32,21 @@ def test_table_has_ratio_beside_anchor() -> None:
             "target": "≥ 1 MB/s",
         },
     ]
+    rows.append(
+        {
+            "benchmark": "robot",
+            "figure": "line time",
+            "value": 27.17,
+            "unit": "ms",
+            "anchor": "872.7 chars/s",
+            "target": None,
+        }
+    )
     assert table(rows) == (
         "| benchmark | figure | measured | unit | anchor | ratio | target |\n"
         "|---|---|---:|---|---|---:|---|\n"
         "| expansion | vrteach M=10k | 127,000 | firings/s | CLIPS 61–66k firings/s "
         "| 2.00× | ≥ 400k |\n"
         "| reader | read | 1.50 | MB/s |  |  | ≥ 1 MB/s |\n"
+        "| robot | line time | 27.17 | ms | 872.7 chars/s |  |  |\n"
     )
