@@ -65,17 +65,7 @@ class UserError(VrteachError):
 
     def render(self) -> str:
         """``file:line:col: message``, the line with a caret, then context and hint."""
-        lines = [str(self)]
-        if self.span is not None:
-            excerpt = self.span.excerpt()
-            if excerpt:
-                lines.append(excerpt)
-        for description, span in self.context:
-            where = f" at {span.location()}" if span is not None else ""
-            lines.append(f"  in {description}{where}")
-        if self.hint:
-            lines.append(f"hint: {self.hint}")
-        return "\n".join(lines)
+        return render_diagnostic(str(self), self.span, self.context, self.hint)
 
     def to_json(self) -> dict[str, object]:
         """The error as a JSON-ready mapping (for ``--json`` output)."""
@@ -88,6 +78,27 @@ class UserError(VrteachError):
                 {"in": d, "span": s.to_json() if s is not None else None} for d, s in self.context
             ],
         }
+
+
+def render_diagnostic(
+    headline: str,
+    span: Span | None,
+    context: Sequence[tuple[str, Span | None]] = (),
+    hint: str | None = None,
+) -> str:
+    """A diagnostic as every vrteach tool prints it: the headline, the source line with a
+    caret under ``span``, one ``in …`` line per enclosing place, and the hint."""
+    lines = [headline]
+    if span is not None:
+        excerpt = span.excerpt()
+        if excerpt:
+            lines.append(excerpt)
+    for description, where in context:
+        at = f" at {where.location()}" if where is not None else ""
+        lines.append(f"  in {description}{at}")
+    if hint:
+        lines.append(f"hint: {hint}")
+    return "\n".join(lines)
 
 
 class ReadError(UserError):

@@ -23,7 +23,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from vrteach.lang.errors import UserError
+from vrteach.lang.errors import UserError, render_diagnostic
 from vrteach.lang.span import Span
 
 
@@ -73,17 +73,8 @@ class Finding:
     def render(self) -> str:
         """``file:line:col: severity: message [code]``, the line with a caret, context, hint."""
         where = f"{self.span.location()}: " if self.span is not None else ""
-        lines = [f"{where}{self.severity.value}: {self.message} [{self.code}]"]
-        if self.span is not None:
-            excerpt = self.span.excerpt()
-            if excerpt:
-                lines.append(excerpt)
-        for description, span in self.context:
-            where = f" at {span.location()}" if span is not None else ""
-            lines.append(f"  in {description}{where}")
-        if self.hint:
-            lines.append(f"hint: {self.hint}")
-        return "\n".join(lines)
+        headline = f"{where}{self.severity.value}: {self.message} [{self.code}]"
+        return render_diagnostic(headline, self.span, self.context, self.hint)
 
     def to_json(self) -> dict[str, Any]:
         """The finding as a JSON-ready mapping."""
