@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from operator import itemgetter
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.errors import RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import FALLBACK, Compiled, Fallback, compile_expression
+from vrteach.world.parts import Part
 
 if TYPE_CHECKING:
     from vrteach.rules.primitives import PrimitiveSpec
@@ -144,7 +145,8 @@ class Template:
                 getters.append(compiled)
         lows = tuple(float(p.low) for p in params)  # type: ignore[arg-type]
         highs = tuple(float(p.high) for p in params)  # type: ignore[arg-type]
-        return _fused(tuple(getters), lows, highs)
+        fused = _fused(tuple(getters), lows, highs)
+        return _remembered(plan, fused, spec) or fused
 
     def primitive_values(
         self, bindings: dict[str, Value], evaluator: Evaluator, rule: str
@@ -290,6 +292,75 @@ def _fused(
         return tuple(out)
 
     return args
+
+
+def _remembered(
+    plan: tuple[tuple[int, object], ...], fused: FastArgs, spec: PrimitiveSpec
+) -> FastArgs | None:
+    """When every send is ``[?R message]``: the answers read from the parts' memories at once.
+
+    The remembered answers of each receiver are picked with one
+    ``itemgetter`` (and the variables from the bindings with another), then
+    put in argument order and checked. Anything not remembered, or a receiver
+    that is no part, goes to ``fused``, which sends as usual.
+    """
+    check = getattr(spec, "_fast", None)
+    if check is None:
+        return None
+    receivers: dict[str, list[str]] = {}
+    names: list[str] = []
+    constants: list[Value] = []
+    where: list[tuple[int, int]] = []  # per argument: (source, index in it)
+    for code, payload in plan:
+        if code == CONST:
+            where.append((0, len(constants)))
+            constants.append(cast(Value, payload))
+        elif code == VAR:
+            where.append((1, len(names)))
+            names.append(cast(str, payload))
+        else:
+            form = cast("tuple[object, Send]", payload)[1]
+            if type(form.receiver) is not Var or form.args or type(form.message) is not Symbol:
+                return None
+            keys = receivers.setdefault(form.receiver.name, [])
+            where.append((2 + list(receivers).index(form.receiver.name), len(keys)))
+            keys.append(form.message.name.lower())
+    # Everything is gathered into one tuple: constants, variables, then each receiver's.
+    offsets = [0, len(constants), len(constants) + _width(names)]
+    for keys in receivers.values():
+        offsets.append(offsets[-1] + _width(keys))
+    order = itemgetter(*(offsets[source] + index for source, index in where))
+    start = tuple(constants)
+    variables = _picker(names)
+    groups = tuple((name, _picker(keys)) for name, keys in receivers.items())
+
+    def remembered(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+        try:
+            values = start + variables(b) if variables is not None else start
+            for name, pick in groups:
+                part = b.get(name)
+                if type(part) is not Part or part._cache_version != part.world.version:
+                    return fused(b, ev)
+                values += pick(part._cache)  # type: ignore[misc]
+        except KeyError:
+            return fused(b, ev)
+        return check(order(values))  # type: ignore[no-any-return]
+
+    return remembered
+
+
+def _width(keys: list[str]) -> int:
+    """How many values :func:`_picker` answers for ``keys``."""
+    return 2 if len(keys) == 1 else len(keys)
+
+
+def _picker(keys: list[str]) -> Callable[[dict[Any, Value]], tuple[Value, ...]] | None:
+    """An ``itemgetter`` that always answers a tuple (``None`` for no keys)."""
+    if not keys:
+        return None
+    if len(keys) == 1:
+        return itemgetter(keys[0], keys[0])  # a pair; ``order`` takes the first
+    return itemgetter(*keys)
 
 
 def _collect_vars(args: tuple[tuple[int, object], ...], names: list[str]) -> None:
