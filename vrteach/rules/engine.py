@@ -124,23 +124,28 @@ class Expansion:
         }
 
 
-def _step(template: Template) -> tuple[PrimitiveSpec | None, Any, Any, Template]:
-    """One child of a rule as the engine runs it: (primitive, fixed args, fused args, template).
+def _step(template: Template) -> tuple[Any, ...]:
+    """One child of a rule as the engine runs it.
+
+    ``(primitive, fixed args, fused args, template, span, single variable, head, key)``;
+    the single variable names the one argument of a ``(head ?X)`` child command.
 
     A primitive command without variables has the same checked arguments at
     every firing, so they are checked once here (a problem is left for the
     firing to report).
     """
     spec = template.primitive
+    span = template.span
     if spec is None:
-        return (None, None, None, template)
+        single = template.single if template.constant is None else None
+        return (None, None, None, template, span, single, template.head, template.key)
     args: tuple[Arg, ...] | None = None
     if template.constant is not None:
         try:
             args = spec.check(list(template.constant[1:]))
         except ArgProblem:
             args = None
-    return (spec, args, template.fast_args(), template)
+    return (spec, args, template.fast_args(), template, span, None, None, None)
 
 
 def _materialise(record: Record) -> Primitive:
@@ -215,19 +220,18 @@ class Engine:
         self.ruleset = ruleset
         self.limits = limits if limits is not None else ExpansionLimits()
         self.evaluator = Evaluator(self.limits.eval)
-        # Per head, in choice order: (min length, max length, matcher, rule, where,
-        # the where clause as one closure, steps): everything a firing reads, looked up
-        # once here instead of at every firing.
-        self._index: dict[str, tuple[tuple[int, int, Any, Rule, Any, Any, Any], ...]] = {
+        # Per head, in choice order: (min length, max length, matcher, the where clause as
+        # one closure, the where clause, firing), firing being (rule, steps, has mode, mode,
+        # name, effects): everything a firing reads, looked up once here.
+        self._index: dict[str, tuple[tuple[Any, ...], ...]] = {
             head: tuple(
                 (
                     r.pattern.min_len,
                     r.pattern.max_len,
                     r.pattern.matcher,
-                    r,
-                    tuple(zip(r.where, r.fast_where, strict=True)),
                     compile_where(r.where) if r.where else None,
-                    tuple(_step(t) for t in r.into),
+                    tuple(zip(r.where, r.fast_where, strict=True)),
+                    (r, tuple(_step(t) for t in r.into), r.has_mode, r.mode, r.name, r.effects),
                 )
                 for r in rules
             )
@@ -310,17 +314,17 @@ class Engine:
         world = self._world
         evaluator = self.evaluator
         n = len(items)
-        chosen: Rule | None = None
+        firing: Any = None
         bindings: dict[str, Value] | None = None
-        plan: Any = ()
         if rules is not None:
-            for low, high, match, rule, where, where_fast, steps in rules:
+            for low, high, match, where_fast, where, candidate in rules:
                 if n < low or n > high:
                     continue
                 bindings = match(items, world)
                 if bindings is None:
                     continue
                 if where_fast is not None:
+                    rule = candidate[0]
                     try:
                         value = where_fast(bindings, evaluator)
                     except Fallback:
@@ -333,13 +337,12 @@ class Engine:
                         if value is None or value is False:
                             continue
                 elif where:
-                    bindings = self._where(rule, where, bindings, items, parent, source)
+                    bindings = self._where(candidate[0], where, bindings, items, parent, source)
                     if bindings is None:
                         continue
-                chosen = rule
-                plan = steps
+                firing = candidate
                 break
-        if chosen is None:
+        if firing is None:
             spec = self._primitives.get(key)
             if spec is not None:
                 parent[CHILDREN].append(
@@ -347,42 +350,40 @@ class Engine:
                 )
                 return
             raise self._no_match(items, parent, source)
+        chosen, plan, has_mode, rule_mode, name, effects = firing
         steps_done = self._steps = self._steps + 1
         if steps_done > self._max_steps:
             raise self._limit("steps", items, parent, source)
         if depth >= self._max_depth:
             raise self._too_deep(items, chosen, parent, source)
-        if chosen.has_mode:
-            mode = chosen.mode
+        if has_mode:
+            mode = rule_mode
         children: list[Any] = []
         node: Node = [items, chosen, bindings, source, children, parent]
         parent[CHILDREN].append(node)
-        name = chosen.name
         out = self._out
         limit = self._start + self._max_output
         number = self._number
         template: Template | None = None
         try:
-            for spec, args, fast, template in plan:
+            for spec, args, fast, template, span, single, head, child_key in plan:
                 if spec is not None:
                     if args is None and (
                         fast is None or (args := fast(bindings, evaluator)) is None
                     ):
                         args = spec.check(template.primitive_values(bindings, evaluator, name))  # type: ignore[arg-type]
                     if len(out) >= limit:
-                        raise self._limit("output", items, node, template.span)
-                    record = (spec, args, mode, chosen, template.span, number)
+                        raise self._limit("output", items, node, span)
+                    record = (spec, args, mode, chosen, span, number)
                     out.append(record)
                     children.append(record)
                 else:
-                    self._expand(
-                        template.instantiate(bindings, evaluator, name),  # type: ignore[arg-type]
-                        template.key,
-                        depth + 1,
-                        mode,
-                        node,
-                        template.span,
-                    )
+                    child: tuple[Value, ...]
+                    if single is not None and single in bindings:  # type: ignore[operator]
+                        child = (head, bindings[single])  # type: ignore[index]
+                    else:
+                        child = template.instantiate(bindings, evaluator, name)  # type: ignore[arg-type]
+                    self._expand(child, child_key, depth + 1, mode, node, span)
         except ArgProblem as problem:
             spec = template.primitive  # type: ignore[union-attr]
             raise self._bad_primitive(problem, spec, chosen, node, template.span) from None  # type: ignore[arg-type,union-attr]
@@ -392,10 +393,10 @@ class Engine:
             if exc.context or template is None or exc.code.startswith("rule/no-match"):
                 raise
             raise self._in_rule(exc, node, template) from None
-        if chosen.effects:
-            for effect in chosen.effects:
+        if effects:
+            for effect in effects:
                 try:
-                    effect.apply(world, bindings, name)  # type: ignore[arg-type]
+                    effect.apply(world, bindings, name)
                 except UserError as exc:
                     raise self._chain(exc, node) from None
 

@@ -95,6 +95,11 @@ class Template:
             itemgetter(*arg_names) if len(arg_names) > 1 else None
         )
 
+    @property
+    def single(self) -> str | None:
+        """The variable of a ``(head ?X)`` command, whose instance is ``(head, value of X)``."""
+        return self._single
+
     def instantiate(
         self, bindings: dict[str, Value], evaluator: Evaluator, rule: str
     ) -> tuple[Value, ...]:
@@ -333,6 +338,39 @@ def _remembered(
     start = tuple(constants)
     variables = _picker(names)
     groups = tuple((name, _picker(keys)) for name, keys in receivers.items())
+
+    if len(plan) == 5:
+        l0, l1, l2, l3, l4 = (float(p.low) for p in spec.params)  # type: ignore[arg-type]
+        h0, h1, h2, h3, h4 = (float(p.high) for p in spec.params)  # type: ignore[arg-type]
+        f = float
+
+        def remembered5(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+            try:
+                values = start + variables(b) if variables is not None else start
+                for name, pick in groups:
+                    part = b.get(name)
+                    if type(part) is not Part or part._cache_version != part.world.version:
+                        return fused(b, ev)
+                    values += pick(part._cache)  # type: ignore[misc]
+            except KeyError:
+                return fused(b, ev)
+            a, c, d, e, g = out = order(values)
+            if (
+                type(a) is f
+                and type(c) is f
+                and type(d) is f
+                and type(e) is f
+                and type(g) is f
+                and l0 <= a <= h0
+                and l1 <= c <= h1
+                and l2 <= d <= h2
+                and l3 <= e <= h3
+                and l4 <= g <= h4
+            ):
+                return out  # type: ignore[no-any-return]
+            return None
+
+        return remembered5
 
     def remembered(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
         try:
