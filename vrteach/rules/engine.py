@@ -104,7 +104,27 @@ class Expansion:
 
     def lines(self) -> list[str]:
         """The command text of every primitive (``MP 1.0,2.0,3.0,-90.0,0.0``), without modes."""
-        return [r[0].formats[len(r[1])] % r[1] for r in self._records]
+        # Commands repeat (the same part, the same move): each distinct text is formatted
+        # once, found again by the exact bytes of its numbers (-0.0 equals 0.0 but prints
+        # differently, so equal tuples would not do).
+        memo: dict[tuple[str, bytes], str] = {}
+        lines: list[str] = []
+        add = lines.append
+        for record in self._records:
+            spec = record[0]
+            args = record[1]
+            count = len(args)
+            fmt = spec.formats[count]
+            packer = spec.packers.get(count)
+            if packer is None:
+                add(fmt % args)
+                continue
+            key = (fmt, packer.pack(*args))
+            line = memo.get(key)
+            if line is None:
+                line = memo[key] = fmt % args
+            add(line)
+        return lines
 
     def __len__(self) -> int:
         return len(self._records)

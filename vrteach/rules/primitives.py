@@ -21,6 +21,7 @@ rounded half-to-even on that step and then checked against the range.
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import cast
@@ -89,6 +90,10 @@ class PrimitiveSpec:
     span: Span | None = None
     formats: dict[int, str] = field(init=False, repr=False, compare=False, default_factory=dict)
     """The ``%`` format of the command text per argument count (``MP %.1f,…``)."""
+    packers: dict[int, struct.Struct] = field(
+        init=False, repr=False, compare=False, default_factory=dict
+    )
+    """Per argument count when all are numbers: their exact bytes (``-0.0`` is not ``0.0``)."""
 
     def __post_init__(self) -> None:
         # Precomputed once: the hot loop of the engine reads these.
@@ -113,6 +118,11 @@ class PrimitiveSpec:
             ]
             formats[count] = f"{self.name} {','.join(codes)}" if codes else self.name
         object.__setattr__(self, "formats", formats)
+        packers: dict[int, struct.Struct] = {}
+        for count in formats:
+            if all(p.kind == "number" for p in self.params[:count]):
+                packers[count] = struct.Struct(f"{count}d")
+        object.__setattr__(self, "packers", packers)
 
     @property
     def key(self) -> str:
