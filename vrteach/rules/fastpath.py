@@ -240,28 +240,16 @@ def _literal(form: Form) -> tuple[Value] | None:
 
 
 def compile_where(forms: tuple[Form, ...]) -> Compiled | None:
-    """All of a where clause in one closure: the first false value, else the last value.
+    """The closure of a one-expression where clause, or ``None``.
 
-    ``None`` unless every expression compiles. It raises :class:`Fallback`
-    like any compiled closure; the caller then runs the clause expression by
-    expression (the ones done already answer the same again).
+    On :class:`Fallback` the caller runs the clause as before (the evaluator
+    takes the expression), exactly what a failing closure always led to. A
+    clause of several expressions goes expression by expression, so that none
+    is evaluated twice.
     """
-    fasts = [compile_expression(f) for f in forms]
-    if not fasts or any(f is None for f in fasts):
+    if len(forms) != 1:
         return None
-    if len(fasts) == 1:
-        return fasts[0]
-    steps: tuple[Compiled, ...] = tuple(fasts)  # type: ignore[arg-type]
-
-    def where(b: dict[str, Value], ev: Evaluator) -> Value:
-        value: Value = None
-        for step in steps:
-            value = step(b, ev)
-            if value is None or value is False:
-                return value
-        return value
-
-    return where
+    return compile_expression(forms[0])
 
 
 def _compile_setq(form: List) -> Compiled | None:
