@@ -195,6 +195,8 @@ def command_items(
     command: Command, name: str = "<command>"
 ) -> tuple[tuple[Value, ...], Span | None]:
     """A command (form, text or items) as items, head first, and its span."""
+    if type(command) is List and command.items and type(command.items[0]) is Symbol:
+        return _form_items(command), command.span  # the usual case, checked first
     if isinstance(command, tuple):
         return command, None
     if isinstance(command, str):
@@ -212,6 +214,12 @@ def command_items(
 
 
 def _form_items(form: List) -> tuple[Value, ...]:
+    items = form.items
+    for item in items:
+        if type(item) is not Symbol:
+            break
+    else:  # only words (the usual command): the items are the values
+        return items  # type: ignore[return-value]
     out: list[Value] = []
     for item in form.items:
         kind = type(item)
