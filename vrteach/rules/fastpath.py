@@ -195,6 +195,9 @@ def _compile_call(form: List) -> Compiled | None:
         # (+ [?P z] 50.0): the literal is checked once, here.
         if literal is not None and type(literal[0]) in tb:  # type: ignore[operator]
             y0 = literal[0]
+            remembered = _remembered_send(items[1])
+            if remembered is not None:
+                return _call2k_remembered(remembered, first, ta, y0, fn)  # type: ignore[arg-type]
 
             def call2k(b: dict[str, Value], ev: Evaluator) -> Value:
                 x = first(b, ev)  # type: ignore[misc]
@@ -206,6 +209,10 @@ def _compile_call(form: List) -> Compiled | None:
                     raise _FALLBACK from None
 
             return call2k
+
+        left, right = _remembered_send(items[1]), _remembered_send(items[2])
+        if left is not None and right is not None:
+            return _call2_remembered(left, right, first, second, ta, tb, fn)  # type: ignore[arg-type]
 
         def call2(b: dict[str, Value], ev: Evaluator) -> Value:
             x = first(b, ev)  # type: ignore[misc]
@@ -230,6 +237,91 @@ def _compile_call(form: List) -> Compiled | None:
             raise _FALLBACK from None
 
     return call
+
+
+def _remembered_send(form: Form) -> tuple[str, str] | None:
+    """``(variable, message)`` of a ``[?A message]`` send, else ``None``."""
+    if (
+        type(form) is Send
+        and type(form.receiver) is Var
+        and not form.args
+        and type(form.message) is Symbol
+    ):
+        return (form.receiver.name, form.message.name.lower())
+    return None
+
+
+def _call2k_remembered(
+    send: tuple[str, str],
+    first: Compiled,
+    ta: frozenset[type],
+    y0: Value,
+    fn: Callable[..., Value],
+) -> Compiled:
+    """``(builtin [?A message] literal)`` reading the part's remembered answer in place.
+
+    Only an answer whose type the builtin takes and that is plainly a value is
+    read here; anything else goes through the send's own closure.
+    """
+    name, key = send
+    plain = ta & _PLAIN
+
+    def call2k(b: dict[str, Value], ev: Evaluator) -> Value:
+        part = b.get(name)
+        if type(part) is Part and part._cache_version == part.world.version:
+            x = part._cache.get(key, _MISSING)
+            if type(x) not in plain:
+                x = first(b, ev)
+        else:
+            x = first(b, ev)
+        if type(x) not in ta:
+            raise _FALLBACK
+        try:
+            return fn(x, y0)
+        except (Fail, OverflowError):
+            raise _FALLBACK from None
+
+    return call2k
+
+
+def _call2_remembered(
+    left: tuple[str, str],
+    right: tuple[str, str],
+    first: Compiled,
+    second: Compiled,
+    ta: frozenset[type],
+    tb: frozenset[type],
+    fn: Callable[..., Value],
+) -> Compiled:
+    """``(builtin [?A m] [?B n])`` reading both remembered answers in place (see above)."""
+    name_a, key_a = left
+    name_b, key_b = right
+    plain_a = ta & _PLAIN
+    plain_b = tb & _PLAIN
+
+    def call2(b: dict[str, Value], ev: Evaluator) -> Value:
+        part = b.get(name_a)
+        if type(part) is Part and part._cache_version == part.world.version:
+            x = part._cache.get(key_a, _MISSING)
+            if type(x) not in plain_a:
+                x = first(b, ev)
+        else:
+            x = first(b, ev)
+        part = b.get(name_b)
+        if type(part) is Part and part._cache_version == part.world.version:
+            y = part._cache.get(key_b, _MISSING)
+            if type(y) not in plain_b:
+                y = second(b, ev)
+        else:
+            y = second(b, ev)
+        if type(x) not in ta or type(y) not in tb:
+            raise _FALLBACK
+        try:
+            return fn(x, y)
+        except (Fail, OverflowError):
+            raise _FALLBACK from None
+
+    return call2
 
 
 def _literal(form: Form) -> tuple[Value] | None:
