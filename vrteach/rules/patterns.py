@@ -179,7 +179,26 @@ class Pattern:
                     return None
                 i += 1
             elif op in (PART, PART_SAME):
-                part, i = _part_at(items, i, n, world)
+                # _part_at, written out: this is the matcher of every task-level command.
+                kind = type(x)
+                part: Part | None
+                if kind is Part:
+                    part = x  # type: ignore[assignment]
+                    i += 1
+                elif kind is Symbol:
+                    key = x.name.lower()  # type: ignore[union-attr]
+                    part = None
+                    if i + 1 < n:
+                        y = items[i + 1]
+                        if type(y) is Symbol:
+                            part = world.lookup(key, y.name.lower())
+                    if part is not None:
+                        i += 2
+                    else:
+                        part = world.lookup_single(key)
+                        i += 1
+                else:
+                    return None
                 if part is None or value not in part.cls.ancestors:
                     return None
                 if op == PART:
