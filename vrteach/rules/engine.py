@@ -106,8 +106,10 @@ class Expansion:
         """The command text of every primitive (``MP 1.0,2.0,3.0,-90.0,0.0``), without modes."""
         # Commands repeat (the same part, the same move): each distinct text is formatted
         # once, found again by the exact bytes of its numbers (-0.0 equals 0.0 but prints
-        # differently, so equal tuples would not do).
-        memo: dict[tuple[str, bytes], str] = {}
+        # differently, so equal tuples would not do). Keys are bytes, which the cyclic
+        # collector does not track: allocating tuples here would set it walking all the
+        # records again and again.
+        memos: dict[str, dict[bytes, str]] = {}
         lines: list[str] = []
         add = lines.append
         for record in self._records:
@@ -119,7 +121,10 @@ class Expansion:
             if packer is None:
                 add(fmt % args)
                 continue
-            key = (fmt, packer.pack(*args))
+            memo = memos.get(fmt)
+            if memo is None:
+                memo = memos[fmt] = {}
+            key = packer.pack(*args)
             line = memo.get(key)
             if line is None:
                 line = memo[key] = fmt % args
