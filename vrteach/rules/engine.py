@@ -20,6 +20,7 @@ import difflib
 import gc
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from itertools import islice
 from typing import Any
 
 from vrteach.lang.errors import UserError
@@ -64,9 +65,10 @@ class ExpansionLimits:
 
 
 # Internal records, materialised lazily (an object per firing costs more than the firing).
-# A node is a list [items, rule, bindings, source, children, parent]; a primitive
-# record is a tuple (spec, args, mode, rule, span, number).
-ITEMS, RULE, BINDINGS, SOURCE, CHILDREN, PARENT = range(6)
+# A node is a list [items, rule, bindings, source, parent, child…] (the children in
+# the node itself: one list per firing, not two); a primitive record is a tuple
+# (spec, args, mode, rule, span, number).
+ITEMS, RULE, BINDINGS, SOURCE, PARENT, CHILDREN = range(6)
 _TOP = (Symbol("<top>"),)
 Node = list[Any]
 Record = tuple[Any, ...]
@@ -188,7 +190,7 @@ def _materialise(record: Record) -> Primitive:
 def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive]) -> Derivation:
     out = Derivation(node[ITEMS], node[RULE], node[BINDINGS], parent, node[SOURCE])
     children = out.children
-    for child in node[CHILDREN]:
+    for child in islice(node, CHILDREN, None):
         if type(child) is tuple:
             children.append(next(prims))
         else:
@@ -324,12 +326,12 @@ class Engine:
         self._number = number
         self._top_span = span
         self.evaluator.reset()
-        holder: Node = [_TOP, None, {}, None, [], None]
+        holder: Node = [_TOP, None, {}, None, None]
         head = items[0]
         self._expand(items, head.name.lower(), 0, None, holder, span)  # type: ignore[union-attr]
-        node = holder[CHILDREN][0]
+        node = holder[CHILDREN]
         if type(node) is tuple:  # the command is a primitive itself
-            node = [items, None, {}, span, [node], None]
+            node = [items, None, {}, span, None, node]
         else:
             node[PARENT] = None
         return node  # type: ignore[no-any-return]
@@ -378,9 +380,7 @@ class Engine:
         if firing is None:
             spec = self._primitives.get(key)
             if spec is not None:
-                parent[CHILDREN].append(
-                    self._primitive(spec, items[1:], mode, None, items, parent, source)
-                )
+                parent.append(self._primitive(spec, items[1:], mode, None, items, parent, source))
                 return
             raise self._no_match(items, parent, source)
         chosen, plan, has_mode, rule_mode, name, effects = firing
@@ -391,9 +391,8 @@ class Engine:
             raise self._too_deep(items, chosen, parent, source)
         if has_mode:
             mode = rule_mode
-        children: list[Any] = []
-        node: Node = [items, chosen, bindings, source, children, parent]
-        parent[CHILDREN].append(node)
+        node: Node = [items, chosen, bindings, source, parent]
+        parent.append(node)
         out = self._out
         limit = self._start + self._max_output
         number = self._number
@@ -409,7 +408,7 @@ class Engine:
                         raise self._limit("output", items, node, span)
                     record = (spec, args, mode, chosen, span, number)
                     out.append(record)
-                    children.append(record)
+                    node.append(record)
                 else:
                     child: tuple[Value, ...]
                     if single is not None and single in bindings:  # type: ignore[operator]
