@@ -111,22 +111,27 @@ class Expansion:
         # differently, so equal tuples would not do). Keys are bytes, which the cyclic
         # collector does not track: allocating tuples here would set it walking all the
         # records again and again.
+        # Per primitive (by identity; records keep the specs alive): its argument count,
+        # format, packer and memo, so that a record costs one look-up.
+        plans: dict[int, tuple[int, str, Any, dict[bytes, str]]] = {}
         memos: dict[str, dict[bytes, str]] = {}
         lines: list[str] = []
         add = lines.append
         for record in self._records:
             spec = record[0]
             args = record[1]
-            count = len(args)
-            fmt = spec.formats[count]
-            packer = spec.packers.get(count)
-            if packer is None:
-                add(fmt % args)
-                continue
-            memo = memos.get(fmt)
-            if memo is None:
-                memo = memos[fmt] = {}
-            key = packer.pack(*args)
+            plan = plans.get(id(spec))
+            if plan is None or plan[0] != len(args):
+                count = len(args)
+                fmt = spec.formats[count]
+                packer = spec.packers.get(count)
+                if packer is None:
+                    add(fmt % args)
+                    continue
+                memo = memos.setdefault(fmt, {})
+                plan = plans[id(spec)] = (count, fmt, packer.pack, memo)
+            _, fmt, pack, memo = plan
+            key = pack(*args)
             line = memo.get(key)
             if line is None:
                 line = memo[key] = fmt % args
