@@ -202,7 +202,7 @@ def test_layouts_automata_and_scripts_may_share_a_rule_file() -> None:
     rules = load_ruleset(
         "(deflayout l (part peg a (position 0 0 0) (size 1 1 1)))"
         " (defscript s (pick_up PEG A))"
-        " (defprimitive GC \"Close.\")"
+        ' (defprimitive GC "Close.")'
         " (defrule grab (pattern (grab)) (into (GC)))"
     )
     assert [r.name for r in rules.rules] == ["grab"]
