@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from benchmarks.run import table
 from vrteach.lang.evaluator import Call, Environment, Evaluator, Limits, Value
 from vrteach.lang.forms import Form, List, Send
 from vrteach.lang.reader import read_one, read_source, read_source_lark
@@ -208,16 +209,6 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
     repeat = 1 if quick else REPEAT
     count = 2_000 if quick else 50_000
     return measure_reader(size, repeat) + measure_evaluator(count, repeat)
-
-
-def table(rows: Sequence[dict[str, Any]]) -> str:
-    """The rows as a markdown table."""
-    lines = ["| figure | measured | unit | target |", "|---|---:|---|---|"]
-    for row in rows:
-        lines.append(
-            f"| {row['figure']} | {row['value']:,.2f} | {row['unit']} | {row['target'] or ''} |"
-        )
-    return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.run import table
 from vrteach.lang.forms import List
 from vrteach.teach.automaton import Runner, get_automaton
 from vrteach.teach.commands import Command
@@ -207,16 +208,6 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
             )
         )
     return rows
-
-
-def table(rows: Sequence[dict[str, Any]]) -> str:
-    """The rows as a markdown table."""
-    lines = ["| figure | measured | unit | target |", "|---|---:|---|---|"]
-    for row in rows:
-        lines.append(
-            f"| {row['figure']} | {row['value']:,.3f} | {row['unit']} | {row['target'] or ''} |"
-        )
-    return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
