@@ -76,13 +76,16 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _teach(args: argparse.Namespace) -> int:
+    from vrteach.cli.task_commands import read_image
     from vrteach.task import Calibration
     from vrteach.teach import read_glove
     from vrteach.world.layout import load_layout
 
     teach_layout = load_layout(args.layout)
     stream = read_glove(args.demo)
-    image = depth = calibration = None
+    image: Any = None
+    depth: Any = None
+    calibration = None
     parts = task_layout = None
     if args.task_layout:
         task_layout = load_layout(args.task_layout)
@@ -93,10 +96,10 @@ def _teach(args: argparse.Namespace) -> int:
                 code="cli/missing-input",
                 hint="or stop early with --until recognise",
             )
-        image = _image(args.camera, depth=False)
+        image = read_image(args.camera)
         calibration = Calibration.load(args.calibration)
         if args.depth:
-            depth = _image(args.depth, depth=True)
+            depth = read_image(args.depth, depth=True)
         parts = load_layout(args.parts) if args.parts else teach_layout
     pipeline = Pipeline(
         teach_layout,
@@ -126,7 +129,7 @@ def _teach(args: argparse.Namespace) -> int:
         progress=progress,
     )
     if args.json:
-        print(json.dumps(result.to_json(), indent=2, sort_keys=True, default=_default))
+        print(json.dumps(result.to_json(), indent=2, sort_keys=True, default=stage_json))
     if result.error is not None:
         err = result.error
         print(
@@ -136,19 +139,3 @@ def _teach(args: argparse.Namespace) -> int:
         )
         return 1
     return 0
-
-
-def _default(value: Any) -> Any:
-    return stage_json(value)
-
-
-def _image(path: str, *, depth: bool) -> Any:
-    import cv2
-
-    flags = cv2.IMREAD_UNCHANGED if depth else cv2.IMREAD_COLOR
-    image = cv2.imread(path, flags)
-    if image is None:
-        raise UserError(
-            f"{path}: cannot read this image", code="cli/bad-image", hint="give a PNG file"
-        )
-    return image

@@ -116,7 +116,8 @@ def _write_png(path: str, image: npt.NDArray[np.generic]) -> None:
     _atomic_write(path, buf.tobytes())
 
 
-def _read_image(path: str, depth: bool = False) -> npt.NDArray[np.generic]:
+def read_image(path: str, depth: bool = False) -> npt.NDArray[np.generic]:
+    """A colour image, or a 16-bit depth image in mm, as a CLI argument; clear errors."""
     if not Path(path).is_file():
         raise TaskCliError(f"{path}: no such file", code="cli/no-file")
     flag = cv2.IMREAD_UNCHANGED if depth else cv2.IMREAD_COLOR
@@ -158,8 +159,8 @@ def _render(args: argparse.Namespace) -> int:
 def _locate(args: argparse.Namespace) -> int:
     calib = Calibration.load(args.calibration)
     parts = _load_layout(args.parts, args.name)
-    image = np.asarray(_read_image(args.image), np.uint8)
-    depth = np.asarray(_read_image(args.depth, depth=True), np.uint16) if args.depth else None
+    image = np.asarray(read_image(args.image), np.uint8)
+    depth = np.asarray(read_image(args.depth, depth=True), np.uint16) if args.depth else None
     options: dict[str, object] = {"palette": Palette.load(args.palette)} if args.palette else {}
     if args.strict:
         options["strict"] = True
