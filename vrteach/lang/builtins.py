@@ -81,9 +81,21 @@ def _to_float(value: int | float, arg: int | None = None) -> float:
 # --- arithmetic ------------------------------------------------------------
 
 
-@CORE.builtin("+", rest=NUMBER, syntax="(+ number…)", doc="The sum; `(+)` is 0.")
+@CORE.builtin(
+    "+",
+    rest=NUMBER,
+    syntax="(+ number…)",
+    doc="The sum, added left to right; `(+)` is 0.",
+)
 def _add(*args: int | float) -> Value:
-    return _num(sum(args))
+    # A left fold, not sum(): sum() turns -0.0 + -0.0 into 0.0 and, from Python 3.12 on,
+    # compensates rounding, so the same rule would give other doubles on other Pythons.
+    if not args:
+        return 0
+    result = args[0]
+    for value in args[1:]:
+        result = result + value
+    return _num(result)
 
 
 @CORE.builtin(
