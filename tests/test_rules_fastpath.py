@@ -110,3 +110,58 @@ def test_volatile_python_methods_are_not_remembered() -> None:
     w.touch()
     assert ev.eval(read_one("[?c steady]"), env) != first
     assert Counter is not None
+
+
+METHOD_LEAVES = st.sampled_from(
+    ["0", "2.5", "-0.0", "1e308", "?k", "[self height]", "[self bottom]", "[self name]", "?nope"]
+)
+
+
+def method_bodies() -> st.SearchStrategy[str]:
+    return st.recursive(
+        METHOD_LEAVES,
+        lambda inner: st.tuples(HEADS, st.lists(inner, min_size=1, max_size=3)).map(
+            lambda t: f"({t[0]} {' '.join(t[1])})"
+        ),
+        max_leaves=6,
+    )
+
+
+@settings(max_examples=200, deadline=None)
+@given(method_bodies(), st.booleans())
+def test_compiled_method_bodies_agree_with_the_evaluator(body: str, two_forms: bool) -> None:
+    from dataclasses import replace
+
+    from vrteach.rules import default_ruleset
+
+    text = f"(progn 1 {body})" if two_forms else body
+    source = f"(defclass probe (peg) (method m (?k) {text}) (method n () (+ 1 [self m 2.5])))"
+    ruleset = default_ruleset(("probe.vrl", source))
+    probe = ruleset.classes.get("probe")
+    assert probe is not None
+    compiled = probe.methods["m"]
+    layout_text = "(deflayout l (part probe one (position 0 250 0) (size 20 20 40)))"
+
+    def answers(method: object) -> tuple[tuple[str, str], tuple[str, str]]:
+        probe.methods["m"] = method  # type: ignore[index]
+        try:
+            w = world(layout_text, ruleset)
+            part = w.part("probe", "one")
+            first = outcome(lambda: part.send("m", 2.5, call=None))
+            w = world(layout_text, ruleset)  # nothing remembered from the first
+            second = outcome(lambda: w.part("probe", "one").send("n"))
+            return first, second
+        finally:
+            probe.methods["m"] = compiled
+
+    assert answers(compiled) == answers(replace(compiled, fast=None))
+
+
+def test_the_shipped_methods_are_compiled() -> None:
+    from vrteach.rules import default_ruleset
+
+    classes = default_ruleset().classes
+    part = classes.get("part")
+    assert part is not None
+    compiled = sorted(k for k, m in part.methods.items() if getattr(m, "fast", None) is not None)
+    assert "approach-pose" in compiled and "grasp-point" in compiled

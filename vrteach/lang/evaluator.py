@@ -60,6 +60,7 @@ __all__ = [
     "Call",
     "Environment",
     "Evaluator",
+    "Fallback",
     "Limits",
     "Receiver",
     "Value",
@@ -153,6 +154,16 @@ class Environment:
             seen.update(env.vars)
             env = env.parent
         return sorted(seen)
+
+
+class Fallback(Exception):
+    """A compiled closure cannot answer: evaluate the form with the evaluator instead.
+
+    Closures compiled from forms (``where`` clauses, argument templates, method
+    bodies — see :mod:`vrteach.rules.fastpath`) answer the usual cases only;
+    for anything else they raise this, and the caller evaluates the same form
+    with :class:`Evaluator`, which answers or reports exactly as always.
+    """
 
 
 class Call:

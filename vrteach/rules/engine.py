@@ -33,11 +33,14 @@ from vrteach.lang.values import Value
 from vrteach.rules.compiler import Rule, Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
-from vrteach.rules.fastpath import Fallback, compile_where
+from vrteach.rules.fastpath import Fallback, compile_setq1, compile_where
+from vrteach.rules.patterns import PART as PATTERN_PART
+from vrteach.rules.patterns import VAR as PATTERN_VAR
 from vrteach.rules.patterns import items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
 from vrteach.rules.program import Arg, Mode, Primitive, Program
 from vrteach.rules.templates import Template
+from vrteach.world.parts import Part
 from vrteach.world.state import World
 
 __all__ = ["Engine", "Expansion", "ExpansionLimits", "command_items"]
@@ -72,6 +75,13 @@ ITEMS, RULE, BINDINGS, SOURCE, PARENT, CHILDREN = range(6)
 _TOP = (Symbol("<top>"),)
 Node = list[Any]
 Record = tuple[Any, ...]
+# A rule as a command's candidate: (matcher, where closure, where clause, firing).
+Candidate = tuple[Any, Any, Any, Any]
+# A leaf rule fired in place: (first variable, second variable, closure, rule, has mode,
+# mode, (primitive, span) per step, the one step if there is one).
+LeafEntry = tuple[Any, ...]
+ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
+_MISSING: Any = object()
 
 
 class Expansion:
@@ -156,11 +166,20 @@ class Expansion:
         }
 
 
-def _step(template: Template) -> tuple[Any, ...]:
-    """One child of a rule as the engine runs it.
+# Plan steps: (kind, a, b, c, classes, template, span), by kind:
+#   PRIM   a = primitive, b = its checked constant arguments, c = fused argument closure
+#   ONE    a = the variable of a (head ?X) child, b = head, c = head key
+#   TWO    a = the two variables of a (head ?X ?Y) child, b = head, c = head key
+#   ANY    c = head key (the template instantiates the child)
+# ``classes`` is the child head's candidates by the classes of its part arguments (shared
+# by every step with that head, filled on first use).
+PRIM, ONE, TWO, ANY = range(4)
 
-    ``(primitive, fixed args, fused args, template, span, single variable, head, key)``;
-    the single variable names the one argument of a ``(head ?X)`` child command.
+Step = tuple[int, Any, Any, Any, Any, Template, "Span | None"]
+
+
+def _step(template: Template, classes: dict[str, dict[Any, Any]]) -> Step:
+    """One child of a rule as the engine runs it.
 
     A primitive command without variables has the same checked arguments at
     every firing, so they are checked once here (a problem is left for the
@@ -169,15 +188,20 @@ def _step(template: Template) -> tuple[Any, ...]:
     spec = template.primitive
     span = template.span
     if spec is None:
-        single = template.single if template.constant is None else None
-        return (None, None, None, template, span, single, template.head, template.key)
+        key = template.key
+        table = classes.setdefault(key, {})
+        if template.constant is None and template.single is not None:
+            return (ONE, template.single, template.head, key, table, template, span)
+        if template.constant is None and template.pair is not None:
+            return (TWO, template.pair, template.head, key, table, template, span)
+        return (ANY, None, None, key, table, template, span)
     args: tuple[Arg, ...] | None = None
     if template.constant is not None:
         try:
             args = spec.check(list(template.constant[1:]))
         except ArgProblem:
             args = None
-    return (spec, args, template.fast_args(), template, span, None, None, None)
+    return (PRIM, spec, args, template.fast_args(), None, template, span)
 
 
 def _materialise(record: Record) -> Primitive:
@@ -263,6 +287,7 @@ class Engine:
         # Per head, in choice order: (min length, max length, matcher, the where clause as
         # one closure, the where clause, firing), firing being (rule, steps, has mode, mode,
         # name, effects): everything a firing reads, looked up once here.
+        classes: dict[str, dict[Any, ClassEntry]] = {}
         self._index: dict[str, tuple[tuple[Any, ...], ...]] = {
             head: tuple(
                 (
@@ -271,12 +296,23 @@ class Engine:
                     r.pattern.matcher,
                     compile_where(r.where) if r.where else None,
                     tuple(zip(r.where, r.fast_where, strict=True)),
-                    (r, tuple(_step(t) for t in r.into), r.has_mode, r.mode, r.name, r.effects),
+                    (
+                        r,
+                        tuple(_step(t, classes) for t in r.into),
+                        r.has_mode,
+                        r.mode,
+                        r.name,
+                        r.effects,
+                    ),
                 )
                 for r in rules
             )
             for head, rules in ruleset.index.items()
         }
+        # The candidates a command can match, found once per shape: by head and length,
+        # and (for children naming parts by object) by the classes of those parts.
+        self._by_length: dict[tuple[str, int], tuple[Candidate, ...]] = {}
+        self._by_class = classes
         self._primitives = ruleset.primitives
         self._max_depth = self.limits.max_depth
         self._max_steps = self.limits.max_steps
@@ -285,6 +321,7 @@ class Engine:
         self._out: list[Record] = []
         self._steps = 0
         self._start = 0
+        self._limit_out = 0
         self._number = 0
         self._top_span: Span | None = None
 
@@ -322,18 +359,20 @@ class Engine:
         root = self._expand_top(command, number)
         return Expansion(out, [root], world, self._steps)
 
-    # --- the rewriting loop --------------------------------------------------------
-
     def _expand_top(self, command: Command, number: int) -> Node:
         items, span = command_items(command)
         self._steps = 0
         self._start = len(self._out)
+        self._limit_out = self._start + self._max_output
         self._number = number
         self._top_span = span
         self.evaluator.reset()
         holder: Node = [_TOP, None, {}, None, None]
-        head = items[0]
-        self._expand(items, head.name.lower(), 0, None, holder, span)  # type: ignore[union-attr]
+        key = items[0].name.lower()  # type: ignore[union-attr]
+        cands = self._by_length.get((key, len(items)))
+        if cands is None:
+            cands = self._length_candidates(key, len(items))
+        self._expand(items, cands, key, 0, None, holder, span)
         node = holder[CHILDREN]
         if type(node) is tuple:  # the command is a primitive itself
             node = [items, None, {}, span, None, node]
@@ -341,48 +380,95 @@ class Engine:
             node[PARENT] = None
         return node  # type: ignore[no-any-return]
 
+    # --- candidates ------------------------------------------------------------------
+
+    def _length_candidates(self, key: str, n: int) -> tuple[Candidate, ...]:
+        """The rules of ``key`` whose patterns admit ``n`` items, in choice order."""
+        found = tuple(
+            (match, where_fast, where, firing)
+            for low, high, match, where_fast, where, firing in self._index.get(key, ())
+            if low <= n <= high
+        )
+        self._by_length[(key, n)] = found
+        return found
+
+    def _class_candidates(self, key: str, kinds: tuple[Any, ...]) -> ClassEntry:
+        """The rules of ``key`` that can match a command of parts of these classes.
+
+        A pattern of class words and variables only (``(descend_place part ?P
+        part ?Q)``) matches such a command exactly when every class word is an
+        ancestor of its part's class: decided here once, so the firing binds
+        without matching. Other patterns keep their matcher.
+
+        The entry is ``(candidates, leaf)``; ``leaf`` is set when the first
+        candidate binds without matching and produces only primitives: the
+        parent then fires it in place (see :func:`_leaf`).
+        """
+        n = len(kinds) + 1
+        found: list[Candidate] = []
+        first_names: tuple[str, ...] | None = None
+        for (low, high, match, where_fast, where, firing), rule in zip(
+            self._index.get(key, ()), self.ruleset.index.get(key, ()), strict=True
+        ):
+            if not low <= n <= high:
+                continue
+            names = _fits(rule.pattern.ops, kinds)
+            if names is False:
+                continue
+            if not found:
+                first_names = names if type(names) is tuple else None
+            found.append(
+                (_binder(names) if type(names) is tuple else match, where_fast, where, firing)
+            )
+        leaf: LeafEntry | None = None
+        if found and first_names is not None and len(first_names) <= 2:
+            _, where_fast, where, firing = found[0]
+            rule, plan, has_mode, mode, _, effects = firing
+            fire = _leaf(where_fast, where, plan) if not effects else None
+            if fire is not None:
+                steps = tuple((spec, span) for _, spec, _, _, _, _, span in plan)
+                names = (*first_names, "")[:2]
+                single = steps[0] if len(steps) == 1 else None
+                leaf = (names[0], names[1], fire, rule, has_mode, mode, steps, single)
+        entry: ClassEntry = (tuple(found), leaf)
+        self._by_class[key][kinds[0] if len(kinds) == 1 else kinds] = entry
+        return entry
+
+    # --- the rewriting loop --------------------------------------------------------
+
     def _expand(
         self,
         items: tuple[Value, ...],
+        cands: tuple[Candidate, ...],
         key: str,
         depth: int,
         mode: Mode | None,
         parent: Node,
         source: Span | None,
     ) -> None:
-        rules = self._index.get(key)
         world = self._world
         evaluator = self.evaluator
-        n = len(items)
-        firing: Any = None
         bindings: dict[str, Value] | None = None
-        if rules is not None:
-            for low, high, match, where_fast, where, candidate in rules:
-                if n < low or n > high:
-                    continue
-                bindings = match(items, world)
-                if bindings is None:
-                    continue
-                if where_fast is not None:
-                    rule = candidate[0]
-                    try:
-                        value = where_fast(bindings, evaluator)
-                    except Fallback:
-                        # Expression by expression, with the evaluator where needed.
-                        if self._where(rule, where, bindings, items, parent, source) is None:
-                            continue
-                    except UserError as exc:
-                        raise self._where_error(exc, rule, items, parent, source) from None
-                    else:
-                        if value is None or value is False:
-                            continue
-                elif where:
-                    bindings = self._where(candidate[0], where, bindings, items, parent, source)
-                    if bindings is None:
+        for match, where_fast, where, firing in cands:
+            bindings = match(items, world)
+            if bindings is None:
+                continue
+            if where_fast is not None:
+                try:
+                    value = where_fast(bindings, evaluator)
+                except Fallback:
+                    # Expression by expression, with the evaluator where needed.
+                    if self._where(firing[0], where, bindings, items, parent, source) is None:
                         continue
-                firing = candidate
-                break
-        if firing is None:
+                except UserError as exc:
+                    raise self._where_error(exc, firing[0], items, parent, source) from None
+                else:
+                    if value is None or value is False:
+                        continue
+            elif where and self._where(firing[0], where, bindings, items, parent, source) is None:
+                continue
+            break
+        else:
             spec = self._primitives.get(key)
             if spec is not None:
                 parent.append(self._primitive(spec, items[1:], mode, None, items, parent, source))
@@ -399,28 +485,91 @@ class Engine:
         node: Node = [items, chosen, bindings, source, parent]
         parent.append(node)
         out = self._out
-        limit = self._start + self._max_output
+        limit = self._limit_out
         number = self._number
         template: Template | None = None
+        child: tuple[Value, ...]
         try:
-            for spec, args, fast, template, span, single, head, child_key in plan:
-                if spec is not None:
-                    if args is None and (
-                        fast is None or (args := fast(bindings, evaluator)) is None
-                    ):
-                        args = spec.check(template.primitive_values(bindings, evaluator, name))  # type: ignore[arg-type]
+            for kind, a, b, c, table, template, span in plan:
+                if kind == PRIM:
+                    args = b
+                    if args is None and (c is None or (args := c(bindings, evaluator)) is None):
+                        args = a.check(template.primitive_values(bindings, evaluator, name))
                     if len(out) >= limit:
                         raise self._limit("output", items, node, span)
-                    record = (spec, args, mode, chosen, span, number)
+                    record = (a, args, mode, chosen, span, number)
                     out.append(record)
                     node.append(record)
+                    continue
+                if kind == ONE:
+                    x = bindings.get(a, _MISSING)
+                    if type(x) is not Part:
+                        child = template.instantiate(bindings, evaluator, name)
+                        self._expand_any(child, c, depth, mode, node, span)
+                        continue
+                    child = (b, x)
+                    entry = table.get(x.cls)
+                    if entry is None:
+                        entry = self._class_candidates(c, (x.cls,))
+                    leaf = entry[1]
+                    if leaf is None:
+                        self._expand(child, entry[0], c, depth + 1, mode, node, span)
+                        continue
+                    local = {leaf[0]: x}
+                elif kind == TWO:
+                    x = bindings.get(a[0], _MISSING)
+                    y = bindings.get(a[1], _MISSING)
+                    if type(x) is not Part or type(y) is not Part:
+                        child = template.instantiate(bindings, evaluator, name)
+                        self._expand_any(child, c, depth, mode, node, span)
+                        continue
+                    child = (b, x, y)
+                    kinds = (x.cls, y.cls)
+                    entry = table.get(kinds)
+                    if entry is None:
+                        entry = self._class_candidates(c, kinds)
+                    leaf = entry[1]
+                    if leaf is None:
+                        self._expand(child, entry[0], c, depth + 1, mode, node, span)
+                        continue
+                    local = {leaf[0]: x, leaf[1]: y}
                 else:
-                    child: tuple[Value, ...]
-                    if single is not None and single in bindings:  # type: ignore[operator]
-                        child = (head, bindings[single])  # type: ignore[index]
-                    else:
-                        child = template.instantiate(bindings, evaluator, name)  # type: ignore[arg-type]
-                    self._expand(child, child_key, depth + 1, mode, node, span)
+                    child = template.instantiate(bindings, evaluator, name)
+                    self._expand_any(child, c, depth, mode, node, span)
+                    continue
+                # A leaf rule (only primitives come of it), fired here in place when its
+                # closure computes every argument and no bound is near; else the long way.
+                _, _, fire, leaf_rule, leaf_has_mode, leaf_mode, leaf_steps, single = leaf
+                values = fire(local, evaluator)
+                count = self._steps + 1
+                if (
+                    values is None
+                    or count > self._max_steps
+                    or depth + 1 >= self._max_depth
+                    or len(out) + len(leaf_steps) > limit
+                ):
+                    self._expand(child, entry[0], c, depth + 1, mode, node, span)
+                    continue
+                self._steps = count
+                leaf_node = [child, leaf_rule, local, span, node]
+                node.append(leaf_node)
+                if single is not None:
+                    record = (
+                        single[0],
+                        values,
+                        leaf_mode if leaf_has_mode else mode,
+                        leaf_rule,
+                        single[1],
+                        number,
+                    )
+                    out.append(record)
+                    leaf_node.append(record)
+                else:
+                    leaf_out = leaf_mode if leaf_has_mode else mode
+                    for (spec, span), args in zip(leaf_steps, values, strict=True):
+                        record = (spec, args, leaf_out, leaf_rule, span, number)
+                        out.append(record)
+                        leaf_node.append(record)
         except ArgProblem as problem:
             spec = template.primitive  # type: ignore[union-attr]
             raise self._bad_primitive(problem, spec, chosen, node, template.span) from None  # type: ignore[arg-type,union-attr]
@@ -436,6 +585,21 @@ class Engine:
                     effect.apply(world, bindings, name)
                 except UserError as exc:
                     raise self._chain(exc, node) from None
+
+    def _expand_any(
+        self,
+        items: tuple[Value, ...],
+        key: str,
+        depth: int,
+        mode: Mode | None,
+        parent: Node,
+        source: Span | None,
+    ) -> None:
+        """Expand a child command whose candidates depend on its length only."""
+        found = self._by_length.get((key, len(items)))
+        if found is None:
+            found = self._length_candidates(key, len(items))
+        self._expand(items, found, key, depth + 1, mode, parent, source)
 
     def _bad_primitive(
         self,
@@ -662,3 +826,110 @@ def _short(form: Form) -> str:
     except UserError:
         return "(…)"
     return text if len(text) <= 40 else text[:39] + "…"
+
+
+def _fits(ops: tuple[Any, ...], kinds: tuple[Any, ...]) -> tuple[str, ...] | bool | None:
+    """Whether a pattern matches a command of parts of classes ``kinds``, decided statically.
+
+    The pattern's variables (each bound to its item, no test needed) when it
+    always matches, ``False`` when it never does, ``None`` when only its
+    matcher can tell.
+    """
+    if len(ops) != len(kinds):
+        return None
+    names: list[str] = []
+    for (op, value, var), cls in zip(ops, kinds, strict=True):
+        if op == PATTERN_PART:
+            if value not in cls.ancestors:
+                return False
+        elif op != PATTERN_VAR:
+            return None
+        names.append(str(var))
+    if len(set(names)) != len(names):
+        return None
+    return tuple(names)
+
+
+def _binder(names: Any) -> Any:
+    """The matcher of a pattern that always matches: its variables bound to the items."""
+    if len(names) == 1:
+        (name,) = names
+        return lambda items, world: {name: items[1]}
+    if len(names) == 2:
+        first, second = names
+        return lambda items, world: {first: items[1], second: items[2]}
+    keys = tuple(names)
+    return lambda items, world: dict(zip(keys, items[1:], strict=True))
+
+
+def _leaf(where_fast: Any, where: tuple[Any, ...], plan: tuple[Step, ...]) -> Any:
+    """One closure computing a leaf rule's primitive arguments, or ``None`` if it has none.
+
+    A leaf rule produces only primitives whose arguments have a fast closure
+    (or are constant), and its where clause, if any, is one compiled
+    expression. The closure answers the arguments (of the one step, or a
+    tuple of every step's), or ``None`` for anything unusual — a false guard,
+    a fallback, an error, a value out of range — and the engine then fires
+    the rule the long way, which decides and reports exactly as always (the
+    expressions are pure, so computing them again is harmless).
+    """
+    if where and where_fast is None:
+        return None
+    getters: list[Any] = []
+    for kind, _, args, fast, _, _, _ in plan:
+        if kind != PRIM or (args is None and fast is None):
+            return None
+        getters.append(fast if args is None else (lambda b, ev, args=args: args))
+    if not getters:
+        return None
+    assign = compile_setq1(where[0][0]) if where else None
+    if len(getters) == 1:
+        (only,) = getters
+        if assign is not None:
+            # (where (setq ?Z expression)): the one binding, set here.
+            target, value_of = assign
+
+            def assigned1(b: dict[str, Value], ev: Evaluator) -> Any:
+                try:
+                    value = b[target] = value_of(b, ev)
+                    if value is None or value is False:
+                        return None
+                    return only(b, ev)
+                except (Fallback, UserError):
+                    return None
+
+            return assigned1
+        if where_fast is None:
+
+            def leaf1(b: dict[str, Value], ev: Evaluator) -> Any:
+                try:
+                    return only(b, ev)
+                except UserError:
+                    return None
+
+            return leaf1
+
+        def guarded1(b: dict[str, Value], ev: Evaluator) -> Any:
+            try:
+                value = where_fast(b, ev)
+                if value is None or value is False:
+                    return None
+                return only(b, ev)
+            except (Fallback, UserError):
+                return None
+
+        return guarded1
+    every = tuple(getters)
+
+    def leaf(b: dict[str, Value], ev: Evaluator) -> tuple[Any, ...] | None:
+        try:
+            if where_fast is not None:
+                value = where_fast(b, ev)
+                if value is None or value is False:
+                    return None
+            out = tuple(g(b, ev) for g in every)
+        except (Fallback, UserError):
+            return None
+        return None if None in out else out
+
+    return leaf

@@ -22,27 +22,33 @@ binds only the rule's own variables), so evaluating one again is harmless.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from vrteach.lang.errors import UserError
-from vrteach.lang.evaluator import Call, Environment, Evaluator
+from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
 from vrteach.lang.registry import CORE, Fail
 from vrteach.lang.values import Value
 from vrteach.world.parts import Part
 
-__all__ = ["FALLBACK", "Compiled", "Fallback", "checked", "compile_expression", "compile_where"]
+__all__ = [
+    "FALLBACK",
+    "Compiled",
+    "Fallback",
+    "checked",
+    "compile_body",
+    "compile_expression",
+    "compile_setq1",
+    "compile_where",
+]
 
 Compiled = Callable[[dict[str, Value], Evaluator], Value]
 
 _EMPTY = Environment()
-
-
-class Fallback(Exception):
-    """The compiled closure cannot answer; evaluate the form with the evaluator."""
 
 
 FALLBACK = Fallback()
@@ -187,6 +193,7 @@ def _compile_call(form: List) -> Compiled | None:
     types = [builtin.arg_type(i) for i in range(count)]
     accepted = tuple(t.types if t is not None else None for t in types)
     fn = builtin.fn
+    fop = _FLOAT2.get(head) if count == 2 else None
 
     if count == 2 and accepted[0] is not None and accepted[1] is not None:
         first, second = args
@@ -197,7 +204,7 @@ def _compile_call(form: List) -> Compiled | None:
             y0 = literal[0]
             remembered = _remembered_send(items[1])
             if remembered is not None:
-                return _call2k_remembered(remembered, first, ta, y0, fn)  # type: ignore[arg-type]
+                return _call2k_remembered(remembered, first, ta, y0, fn, fop)  # type: ignore[arg-type]
 
             def call2k(b: dict[str, Value], ev: Evaluator) -> Value:
                 x = first(b, ev)  # type: ignore[misc]
@@ -212,7 +219,7 @@ def _compile_call(form: List) -> Compiled | None:
 
         left, right = _remembered_send(items[1]), _remembered_send(items[2])
         if left is not None and right is not None:
-            return _call2_remembered(left, right, first, second, ta, tb, fn)  # type: ignore[arg-type]
+            return _call2_remembered(left, right, first, second, ta, tb, fn, fop)  # type: ignore[arg-type]
 
         def call2(b: dict[str, Value], ev: Evaluator) -> Value:
             x = first(b, ev)  # type: ignore[misc]
@@ -251,26 +258,46 @@ def _remembered_send(form: Form) -> tuple[str, str] | None:
     return None
 
 
+_FLOAT2: dict[str, Callable[[float, float], float]] = {
+    "+": operator.add,
+    "-": operator.sub,
+    "*": operator.mul,
+}
+"""Builtins whose answer for two floats is the one IEEE operation (when it is finite).
+
+``+`` folds left and ``*`` starts from 1, so for two floats each is exactly
+``x + y``, ``x - y``, ``x * y`` — the closures below compute that directly and
+leave every other case (ints, non-finite results, wrong types) to the builtin.
+"""
+
+
 def _call2k_remembered(
     send: tuple[str, str],
     first: Compiled,
     ta: frozenset[type],
     y0: Value,
     fn: Callable[..., Value],
+    fop: Callable[[float, float], float] | None = None,
 ) -> Compiled:
     """``(builtin [?A message] literal)`` reading the part's remembered answer in place.
 
     Only an answer whose type the builtin takes and that is plainly a value is
-    read here; anything else goes through the send's own closure.
+    read here; anything else goes through the send's own closure. With two
+    floats and a :data:`_FLOAT2` builtin the IEEE operation is the answer.
     """
     name, key = send
     plain = ta & _PLAIN
+    fast = fop if type(y0) is float else None
 
     def call2k(b: dict[str, Value], ev: Evaluator) -> Value:
         part = b.get(name)
         if type(part) is Part and part._cache_version == part.world.version:
             x = part._cache.get(key, _MISSING)
-            if type(x) not in plain:
+            if type(x) is float and fast is not None:
+                r = fast(x, y0)  # type: ignore[arg-type]
+                if r - r == 0.0:  # finite
+                    return r
+            elif type(x) not in plain:
                 x = first(b, ev)
         else:
             x = first(b, ev)
@@ -292,6 +319,7 @@ def _call2_remembered(
     ta: frozenset[type],
     tb: frozenset[type],
     fn: Callable[..., Value],
+    fop: Callable[[float, float], float] | None = None,
 ) -> Compiled:
     """``(builtin [?A m] [?B n])`` reading both remembered answers in place (see above)."""
     name_a, key_a = left
@@ -314,6 +342,10 @@ def _call2_remembered(
                 y = second(b, ev)
         else:
             y = second(b, ev)
+        if fop is not None and type(x) is float and type(y) is float:
+            r = fop(x, y)
+            if r - r == 0.0:  # finite
+                return r
         if type(x) not in ta or type(y) not in tb:
             raise _FALLBACK
         try:
@@ -342,6 +374,47 @@ def compile_where(forms: tuple[Form, ...]) -> Compiled | None:
     if len(forms) != 1:
         return None
     return compile_expression(forms[0])
+
+
+def compile_body(forms: tuple[Form, ...]) -> Compiled | None:
+    """A method body (its forms in order, the last one's value) as one closure, or ``None``.
+
+    The closure reads ``self`` and the parameters from the bindings it gets;
+    it raises :class:`Fallback` as every compiled closure does, and the
+    method then runs in the evaluator.
+    """
+    compiled = [compile_expression(form) for form in forms]
+    if not compiled or any(c is None for c in compiled):
+        return None
+    if len(compiled) == 1:
+        return compiled[0]
+    every = tuple(compiled)
+
+    def body(b: dict[str, Value], ev: Evaluator) -> Value:
+        value: Value = None
+        for part in every:
+            value = part(b, ev)  # type: ignore[misc]
+        return value
+
+    return body
+
+
+def compile_setq1(form: Form) -> tuple[str, Compiled] | None:
+    """``(variable, value closure)`` of a compilable ``(setq ?x expression)``, else ``None``.
+
+    The engine sets the one binding itself (the closure of the whole ``setq``
+    would do the same, one call deeper).
+    """
+    if (
+        type(form) is not List
+        or len(form.items) != 3
+        or type(form.items[0]) is not Symbol
+        or form.items[0].name.lower() != "setq"
+        or type(form.items[1]) is not Var
+    ):
+        return None
+    value = compile_expression(form.items[2])
+    return (form.items[1].name, value) if value is not None else None
 
 
 def _compile_setq(form: List) -> Compiled | None:

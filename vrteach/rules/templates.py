@@ -19,7 +19,7 @@ are spliced into its arguments: ``(MP ?X)`` with ``?X`` a 5-vector is
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from operator import itemgetter
 from typing import TYPE_CHECKING, Any, cast
 
@@ -48,6 +48,7 @@ class Template:
 
     __slots__ = (
         "_getter",
+        "_pair",
         "_plan",
         "_single",
         "args",
@@ -79,6 +80,9 @@ class Template:
         only_vars = bool(args) and all(a[0] == VAR for a in args)
         arg_names = [a[1][0] for a in args] if only_vars else []  # type: ignore[index]
         self._single: str | None = arg_names[0] if len(arg_names) == 1 else None
+        self._pair: tuple[str, str] | None = (
+            (arg_names[0], arg_names[1]) if len(arg_names) == 2 else None
+        )
         simple = all(
             a[0] in (VAR, CONST) or (a[0] == SEND and a[1][1] is not None)  # type: ignore[index]
             for a in args
@@ -99,6 +103,11 @@ class Template:
     def single(self) -> str | None:
         """The variable of a ``(head ?X)`` command, whose instance is ``(head, value of X)``."""
         return self._single
+
+    @property
+    def pair(self) -> tuple[str, str] | None:
+        """The variables of a ``(head ?X ?Y)`` command, whose instance is ``(head, X, Y)``."""
+        return self._pair
 
     def instantiate(
         self, bindings: dict[str, Value], evaluator: Evaluator, rule: str
@@ -304,90 +313,134 @@ def _remembered(
 ) -> FastArgs | None:
     """When every send is ``[?R message]``: the answers read from the parts' memories at once.
 
-    The remembered answers of each receiver are picked with one
-    ``itemgetter`` (and the variables from the bindings with another), then
-    put in argument order and checked. Anything not remembered, or a receiver
-    that is no part, goes to ``fused``, which sends as usual.
+    Per receiver, the answers this command needs are picked from the part's
+    memory with one ``itemgetter``, checked against the primitive's ranges
+    once, and the checked group remembered in the same memory (under a key of
+    this template's own), so it is forgotten when the part's answers are. A
+    firing then only checks the variables' values. Anything not remembered,
+    or a receiver that is no part, goes to ``fused``, which sends as usual.
     """
-    check = getattr(spec, "_fast", None)
-    if check is None:
+    if getattr(spec, "_fast", None) is None:
         return None
-    receivers: dict[str, list[str]] = {}
-    names: list[str] = []
+    params = spec.params
+    lows = tuple(float(p.low) for p in params)  # type: ignore[arg-type]
+    highs = tuple(float(p.high) for p in params)  # type: ignore[arg-type]
+    receivers: dict[str, list[tuple[str, int]]] = {}
+    names: list[tuple[str, int]] = []
     constants: list[Value] = []
     where: list[tuple[int, int]] = []  # per argument: (source, index in it)
-    for code, payload in plan:
+    for position, (code, payload) in enumerate(plan):
         if code == CONST:
             where.append((0, len(constants)))
             constants.append(cast(Value, payload))
         elif code == VAR:
             where.append((1, len(names)))
-            names.append(cast(str, payload))
+            names.append((cast(str, payload), position))
         else:
             form = cast("tuple[object, Send]", payload)[1]
             if type(form.receiver) is not Var or form.args or type(form.message) is not Symbol:
                 return None
             keys = receivers.setdefault(form.receiver.name, [])
             where.append((2 + list(receivers).index(form.receiver.name), len(keys)))
-            keys.append(form.message.name.lower())
+            keys.append((form.message.name.lower(), position))
     # Everything is gathered into one tuple: constants, variables, then each receiver's.
     offsets = [0, len(constants), len(constants) + _width(names)]
     for keys in receivers.values():
         offsets.append(offsets[-1] + _width(keys))
     order = itemgetter(*(offsets[source] + index for source, index in where))
     start = tuple(constants)
-    variables = _picker(names)
-    groups = tuple((name, _picker(keys)) for name, keys in receivers.items())
+    variables = _picker([n for n, _ in names])
+    f = float
+    groups = tuple(
+        (
+            name,
+            cast("Callable[[dict[Any, Value]], tuple[Value, ...]]", _picker([k for k, _ in keys])),
+            _GroupKey(),
+            # A single answer is picked twice (see _picker): its bounds twice too.
+            tuple((lows[i], highs[i]) for _, i in keys) * (2 if len(keys) == 1 else 1),
+        )
+        for name, keys in receivers.items()
+    )
+    # The variables' bounds, in their order (a single one is picked twice).
+    var_bounds = tuple((lows[i], highs[i]) for _, i in names)
 
-    if len(plan) == 5:
-        l0, l1, l2, l3, l4 = (float(p.low) for p in spec.params)  # type: ignore[arg-type]
-        h0, h1, h2, h3, h4 = (float(p.high) for p in spec.params)  # type: ignore[arg-type]
-        f = float
+    def gather(b: dict[str, Value], ev: Evaluator) -> tuple[Value, ...] | None:
+        values = start
+        for name, pick, key, bounds in groups:
+            part = b.get(name)
+            if type(part) is not Part or part._cache_version != part.world.version:
+                return None
+            cache = part._cache
+            got = cast("tuple[Value, ...] | None", cache.get(key))
+            if got is None:
+                try:
+                    got = pick(cache)
+                except KeyError:
+                    return None
+                for value, (low, high) in zip(got, bounds, strict=True):
+                    if type(value) is not f or not low <= value <= high:
+                        return None
+                cache[key] = got
+            values += got
+        return values
 
-        def remembered5(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
-            try:
-                values = start + variables(b) if variables is not None else start
-                for name, pick in groups:
-                    part = b.get(name)
-                    if type(part) is not Part or part._cache_version != part.world.version:
-                        return fused(b, ev)
-                    values += pick(part._cache)  # type: ignore[misc]
-            except KeyError:
+    if len(names) == 1 and not constants and len(groups) == 1:
+        # (MP [?A x] [?A y] ?Z [?A pitch] [?A roll]): one receiver and one variable.
+        name, key, var = groups[0][0], groups[0][2], names[0][0]
+        (low, high) = var_bounds[0]
+        start_order = itemgetter(*(_shift(offsets, source, index) for source, index in where))
+
+        def one_receiver(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+            part = b.get(name)
+            if type(part) is Part and part._cache_version == part.world.version:
+                got = cast("tuple[Value, ...] | None", part._cache.get(key))
+                if got is not None:
+                    z = b.get(var)
+                    if type(z) is f and low <= z <= high:
+                        return start_order((*got, z))  # type: ignore[no-any-return]
+            got = gather(b, ev)
+            if got is None:
                 return fused(b, ev)
-            a, c, d, e, g = out = order(values)
-            if (
-                type(a) is f
-                and type(c) is f
-                and type(d) is f
-                and type(e) is f
-                and type(g) is f
-                and l0 <= a <= h0
-                and l1 <= c <= h1
-                and l2 <= d <= h2
-                and l3 <= e <= h3
-                and l4 <= g <= h4
-            ):
-                return out  # type: ignore[no-any-return]
-            return None
+            return finish(b, ev, got)
 
-        return remembered5
-
-    def remembered(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+    def finish(
+        b: dict[str, Value], ev: Evaluator, values: tuple[Value, ...]
+    ) -> tuple[float, ...] | None:
         try:
-            values = start + variables(b) if variables is not None else start
-            for name, pick in groups:
-                part = b.get(name)
-                if type(part) is not Part or part._cache_version != part.world.version:
-                    return fused(b, ev)
-                values += pick(part._cache)  # type: ignore[misc]
+            own = variables(b) if variables is not None else ()
         except KeyError:
             return fused(b, ev)
-        return check(order(values))  # type: ignore[no-any-return]
+        for value, (low, high) in zip(own, var_bounds, strict=False):
+            if type(value) is not f or not low <= value <= high:
+                return None
+        # Constants first, then variables, then the receivers' groups.
+        return order(values[: len(start)] + own + values[len(start) :])  # type: ignore[no-any-return]
 
+    def remembered(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+        got = gather(b, ev)
+        if got is None:
+            return fused(b, ev)
+        return finish(b, ev, got)
+
+    if len(names) == 1 and not constants and len(groups) == 1:
+        return one_receiver
     return remembered
 
 
-def _width(keys: list[str]) -> int:
+class _GroupKey:
+    """The key a template's checked answers of one receiver are remembered under."""
+
+    __slots__ = ()
+
+
+def _shift(offsets: list[int], source: int, index: int) -> int:
+    """Where an argument is in ``group + (variable,)`` (one receiver, one variable)."""
+    if source == 1:
+        return offsets[3] - offsets[2]  # the variable comes after the group
+    return index
+
+
+def _width(keys: Sequence[object]) -> int:
     """How many values :func:`_picker` answers for ``keys``."""
     return 2 if len(keys) == 1 else len(keys)
 

@@ -41,13 +41,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, TypeVar, cast
 
 import numpy as np
 
 from vrteach.lang.errors import EvalError, InternalError, UserError
-from vrteach.lang.evaluator import Call, Environment, Evaluator, Limits
+from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback, Limits
 from vrteach.lang.forms import Form, Symbol
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, describe, is_receiver, vector
@@ -121,6 +121,10 @@ class DslMethod:
     body: tuple[Form, ...]
     span: Span | None = None
     doc: str = ""
+    fast: Callable[[dict[str, Value], Evaluator], Value] | None = field(
+        default=None, compare=False, repr=False
+    )
+    """The body as a closure (``vrteach.rules.fastpath.compile_body``), if it compiles."""
 
     @property
     def arity(self) -> int:
@@ -596,6 +600,20 @@ class Part:
         self, method: DslMethod, cls: PartClass, args: Sequence[Value], call: Call | None
     ) -> Value:
         evaluator = call.evaluator if call is not None else self.world.evaluator
+        fast = method.fast
+        if fast is not None and evaluator.depth < evaluator.limits.max_depth:
+            # The compiled body answers the usual cases; anything else (and every error,
+            # so that it is reported with the evaluator's context) goes to the evaluator.
+            local: dict[str, Value] = {"self": self}
+            for param, value in zip(method.params, args, strict=True):
+                local[param] = value
+            evaluator.depth += 1
+            try:
+                return fast(local, evaluator)
+            except (Fallback, UserError, RecursionError):
+                pass
+            finally:
+                evaluator.depth -= 1
         owner = cls
         while owner.key != method.owner and owner.parent is not None:
             owner = owner.parent
