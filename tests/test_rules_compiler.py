@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rules_cases import FIGURE6
 
 from vrteach.lang.errors import UserError
@@ -206,3 +208,73 @@ def test_layouts_automata_and_scripts_may_share_a_rule_file() -> None:
         " (defrule grab (pattern (grab)) (into (GC)))"
     )
     assert [r.name for r in rules.rules] == ["grab"]
+
+
+# --- the engine's matchers agree with the general one -----------------------------
+
+WORDS = st.sampled_from(
+    [
+        "peg",
+        "PEG",
+        "green",
+        "Green",
+        "red",
+        "pole",
+        "ring",
+        "blue",
+        "block",
+        "hole",
+        "yellow",
+        "table",
+        "on",
+        "ON",
+        "into",
+        "to",
+        "and",
+        "at",
+        "nowhere",
+        "1",
+        "2.5",
+    ]
+)
+
+
+def _case(text: str, upper: bool) -> str:
+    return text.upper() if upper else text
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.data())
+def test_every_rules_matcher_agrees_with_the_general_match(data: st.DataObject) -> None:
+    """Commands built to fit a rule's pattern, then mangled now and then."""
+    from rules_cases import rules, world
+
+    from vrteach.lang.forms import Symbol
+
+    ruleset = rules()
+    w = world()
+    rule = data.draw(st.sampled_from(ruleset.rules))
+    pattern = rule.pattern
+    word = WORDS.map(lambda t: float(t) if t[0].isdigit() else Symbol(t))
+    tail: list[object] = []
+    for element in pattern.elements:
+        how = data.draw(st.integers(0, 5))
+        if how == 0:  # something else in its place
+            tail.append(data.draw(st.one_of(word, st.sampled_from(w.parts))))
+        elif element.op == PART:
+            part = data.draw(st.sampled_from(w.parts))
+            if how == 1:
+                tail.append(part)
+            else:
+                upper = data.draw(st.booleans())
+                tail += [Symbol(_case(part.kind, upper))]
+                tail += [Symbol(_case(part.color, upper))] if part.color else []
+        elif element.op == LIT:
+            tail.append(Symbol(_case(str(element.value), data.draw(st.booleans()))))
+        else:
+            tail.append(data.draw(st.one_of(word, st.sampled_from(w.parts))))
+    if data.draw(st.booleans()):
+        tail += data.draw(st.lists(word, max_size=2))
+    items = (Symbol(_case(pattern.head, data.draw(st.booleans()))), *tail)
+    if pattern.min_len <= len(items) <= pattern.max_len:
+        assert pattern.matcher(items, w) == pattern.match(items, w)  # type: ignore[arg-type]

@@ -429,3 +429,61 @@ def test_sub_list_patterns_and_nested_templates() -> None:
     (defrule again2 (pattern (again (at ?x ?z))) (into (TI ?z)))
     """
     assert run(rules, "(pair (at 3) 4)", "(pair (AT 5 6) 7)") == ["TI 3", "TI 4", "TI 5", "TI 6"]
+
+
+# --- leaf rules fired in place: the same answers and errors as the long way ---------
+
+LEAVES = """
+(defrule tap (pattern (tap part ?A)) (where (setq ?Z (+ [?A height] 100.0)))
+  (into (MP 0.0 250.0 ?Z -90.0 0.0)))
+(defrule taps (pattern (taps part ?A)) (into (tap ?A) (tap ?A) (tap ?A)))
+"""
+
+
+def test_leaf_children_meet_every_limit_as_the_long_way_does() -> None:
+    assert run(LEAVES, "(taps peg green)") == ["MP 0.0,250.0,160.0,-90.0,0.0"] * 3
+    err = error(LEAVES, "(taps peg green)", limits=ExpansionLimits(max_output=2))
+    assert (err.code, str(err)) == (
+        "rule/output",
+        "<cmd>:1:1: one command produced more than 2 primitives (ExpansionLimits.max_output)",
+    )
+    assert [c[0] for c in err.context] == [
+        "expanding (tap peg green) by rule tap",
+        "expanding (taps peg green) by rule taps",
+    ]
+    err = error(LEAVES, "(taps peg green)", limits=ExpansionLimits(max_steps=3))
+    assert (err.code, str(err)) == (
+        "rule/steps",
+        "<cmd>:1:1: expanding one command took more than 3 rule firings "
+        "(ExpansionLimits.max_steps)",
+    )
+    err = error(LEAVES, "(taps peg green)", limits=ExpansionLimits(max_depth=1))
+    assert (err.code, str(err)) == (
+        "rule/depth",
+        "test.vrl:4:46: expansion nested deeper than 1 levels (ExpansionLimits.max_depth)",
+    )
+
+
+def test_a_leaf_out_of_range_is_reported_by_its_rule() -> None:
+    err = error(LEAVES.replace("100.0", "5000.0"), "(taps peg green)")
+    assert (err.code, str(err)) == (
+        "rule/primitive-range",
+        "test.vrl:3:9: rule tap produced an invalid MP: MP argument z = 5060.0 is out of "
+        "range -1000..1000 mm",
+    )
+    assert [c[0] for c in err.context] == [
+        "expanding (tap peg green) by rule tap",
+        "expanding (taps peg green) by rule taps",
+    ]
+
+
+def test_a_false_guard_in_a_leaf_passes_to_the_next_rule() -> None:
+    rules = (
+        LEAVES
+        + """
+    (defrule tall (pattern (tap pole ?A)) (where (> [?A height] 500)) (into (GC)))
+    """
+    )
+    # The pole rule comes first (a deeper class) but its guard is false: tap fires.
+    assert run(rules, "(taps pole red)") == ["MP 0.0,250.0,220.0,-90.0,0.0"] * 3
+    assert run(rules.replace("500", "100"), "(taps pole red)") == ["GC"] * 3

@@ -77,11 +77,15 @@ Node = list[Any]
 Record = tuple[Any, ...]
 # A rule as a command's candidate: (matcher, where closure, where clause, firing).
 Candidate = tuple[Any, Any, Any, Any]
-# A leaf rule fired in place: (first variable, second variable, closure, rule, has mode,
-# mode, (primitive, span) per step, the one step if there is one).
+# A leaf rule fired in place: (first variable, second variable, closure, rule, its mode
+# (_INHERIT: none of its own), (primitive, span) per step, the one step's primitive and
+# span (or None), number of steps).
 LeafEntry = tuple[Any, ...]
 ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
 _MISSING: Any = object()
+_WORDS = {Symbol}
+_INHERIT: Any = object()
+"""A rule without a mode clause: its primitives take the mode of the rule above."""
 
 
 class Expansion:
@@ -251,10 +255,7 @@ def command_items(
 
 def _form_items(form: List) -> tuple[Value, ...]:
     items = form.items
-    for item in items:
-        if type(item) is not Symbol:
-            break
-    else:  # only words (the usual command): the items are the values
+    if set(map(type, items)) == _WORDS:  # only words (the usual command): items are values
         return items  # type: ignore[return-value]
     out: list[Value] = []
     for item in form.items:
@@ -428,8 +429,9 @@ class Engine:
             if fire is not None:
                 steps = tuple((spec, span) for _, spec, _, _, _, _, span in plan)
                 names = (*first_names, "")[:2]
-                single = steps[0] if len(steps) == 1 else None
-                leaf = (names[0], names[1], fire, rule, has_mode, mode, steps, single)
+                one = steps[0] if len(steps) == 1 else (None, None)
+                own_mode = mode if has_mode else _INHERIT
+                leaf = (names[0], names[1], fire, rule, own_mode, steps, *one, len(steps))
         entry: ClassEntry = (tuple(found), leaf)
         self._by_class[key][kinds[0] if len(kinds) == 1 else kinds] = entry
         return entry
@@ -487,6 +489,8 @@ class Engine:
         out = self._out
         limit = self._limit_out
         number = self._number
+        max_steps = self._max_steps
+        too_deep = depth + 1 >= self._max_depth  # a child here would be one too deep
         template: Template | None = None
         child: tuple[Value, ...]
         try:
@@ -539,33 +543,21 @@ class Engine:
                     continue
                 # A leaf rule (only primitives come of it), fired here in place when its
                 # closure computes every argument and no bound is near; else the long way.
-                _, _, fire, leaf_rule, leaf_has_mode, leaf_mode, leaf_steps, single = leaf
+                _, _, fire, leaf_rule, leaf_mode, leaf_steps, single, leaf_span, width = leaf
                 values = fire(local, evaluator)
                 count = self._steps + 1
-                if (
-                    values is None
-                    or count > self._max_steps
-                    or depth + 1 >= self._max_depth
-                    or len(out) + len(leaf_steps) > limit
-                ):
+                if values is None or count > max_steps or len(out) + width > limit or too_deep:
                     self._expand(child, entry[0], c, depth + 1, mode, node, span)
                     continue
                 self._steps = count
-                leaf_node = [child, leaf_rule, local, span, node]
-                node.append(leaf_node)
+                leaf_out = leaf_mode if leaf_mode is not _INHERIT else mode
                 if single is not None:
-                    record = (
-                        single[0],
-                        values,
-                        leaf_mode if leaf_has_mode else mode,
-                        leaf_rule,
-                        single[1],
-                        number,
-                    )
+                    record = (single, values, leaf_out, leaf_rule, leaf_span, number)
                     out.append(record)
-                    leaf_node.append(record)
+                    node.append([child, leaf_rule, local, span, node, record])
                 else:
-                    leaf_out = leaf_mode if leaf_has_mode else mode
+                    leaf_node = [child, leaf_rule, local, span, node]
+                    node.append(leaf_node)
                     for (spec, span), args in zip(leaf_steps, values, strict=True):
                         record = (spec, args, leaf_out, leaf_rule, span, number)
                         out.append(record)

@@ -129,9 +129,11 @@ class Pattern:
                 name = names[0]
                 return lambda items, world: {name: items[1]}
             return lambda items, world: dict(zip(names, items[1:], strict=False))
+        general: Matcher = self._match_simple
         if all(op in (VAR, PART) for op, _, _ in self.ops) and len(self.ops) <= 2:
-            return _objects_matcher(self.ops, self._match_simple)
-        return self._match_simple
+            general = _objects_matcher(self.ops, self._match_simple)
+        words = _words_matcher(self.ops, general)
+        return words if words is not None else general
 
     def compute_specificity(self, classes: ClassRegistry) -> tuple[int, int, int]:
         """``(segments, literals, class depth)`` — see docs/rules.md, "Rule choice"."""
@@ -315,6 +317,73 @@ def _objects_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher:
         return general(items, world)
 
     return two
+
+
+def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
+    """For commands as typed, every part named kind-then-colour: each element at a fixed place.
+
+    ``(put part ?P on part ?Q)`` reads ``(put ring red on pole green)`` as
+    words 1–2, 3 and 4–5, which is what the general matcher finds whenever
+    those two-word names are parts (it tries two words first and never goes
+    back). Anything else — a one-word part, a part object, another length —
+    goes to ``general``; a literal or class that does not fit is a plain
+    no-match, as it is there.
+    """
+    if not any(op == PART for op, _, _ in ops) or not all(
+        op in (VAR, LIT, PART) for op, _, _ in ops
+    ):
+        return None
+    names = [var for op, _, var in ops if op != LIT]
+    if len(set(names)) != len(names):
+        return None
+    plan: list[tuple[int, int, object, str]] = []
+    position = 1
+    for op, value, var in ops:
+        plan.append((op, position, value, str(var)))
+        position += 2 if op == PART else 1
+    length = position
+    if len(plan) == 1:
+        _, _, cls, name = plan[0]
+
+        def one_part(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
+            if len(items) == 3:
+                x = items[1]
+                y = items[2]
+                if type(x) is Symbol and type(y) is Symbol:
+                    part = world.lookup_words(x.name, y.name)
+                    if part is not None:
+                        return {name: part} if cls in part.cls.ancestors else None
+            return general(items, world)
+
+        return one_part
+    steps = tuple(plan)
+
+    def fixed(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
+        if len(items) != length:
+            return general(items, world)
+        bindings: dict[str, Value] = {}
+        for op, i, value, name in steps:
+            x = items[i]
+            if op == PART:
+                y = items[i + 1]
+                if type(x) is not Symbol or type(y) is not Symbol:
+                    return general(items, world)
+                part = world.lookup_words(x.name, y.name)
+                if part is None:
+                    return general(items, world)
+                if value not in part.cls.ancestors:
+                    return None
+                bindings[name] = part
+            elif op == LIT:
+                if type(x) is not Symbol:
+                    return general(items, world)
+                if x.name != value and x.name.lower() != value:
+                    return None
+            else:
+                bindings[name] = x
+        return bindings
+
+    return fixed
 
 
 def _want(op: int, value: object, var: object) -> str:

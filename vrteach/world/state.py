@@ -68,6 +68,7 @@ class World:
         self.parts: list[Part] = []
         self._by_key: dict[tuple[str, str], Part] = {}
         self._by_kind: dict[str, Part] = {}
+        self._by_words: dict[tuple[str, str], Part] = {}
         width, depth = layout.table_size
         table = PartSpec("table", "", (0.0, depth / 2.0, 0.0), (width, depth, 0.0))
         for spec in (table, *layout.parts):
@@ -104,6 +105,15 @@ class World:
     def lookup(self, kind: str, color: str) -> Part | None:
         """The part ``kind colour`` (lower-case keys), or ``None``."""
         return self._by_key.get((kind, color))
+
+    def lookup_words(self, kind: str, color: str) -> Part | None:
+        """The part named by two words as written (any case: ``PEG Green``), or ``None``."""
+        found = self._by_words.get((kind, color))
+        if found is None:
+            found = self._by_key.get((kind.lower(), color.lower()))
+            if found is not None:  # commands spell a part one way or few: remember each
+                self._by_words[(kind, color)] = found
+        return found
 
     def lookup_single(self, name: str) -> Part | None:
         """A part named by one word (``table``), or ``None``."""
@@ -251,6 +261,7 @@ class World:
         other.parts = []
         other._by_key = {}
         other._by_kind = {}
+        other._by_words = {}
         mapping: dict[int, Part] = {}
         for p in self.parts:
             q = Part.__new__(Part)
