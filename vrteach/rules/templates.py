@@ -364,14 +364,15 @@ def _remembered(
     # The variables' bounds, in their order (a single one is picked twice).
     var_bounds = tuple((lows[i], highs[i]) for _, i in names)
 
-    def gather(b: dict[str, Value], ev: Evaluator) -> tuple[Value, ...] | None:
-        values = start
+    def gather(b: dict[str, Value]) -> tuple[Value, ...] | None:
+        """Every receiver's checked answers, one group after the other (``None``: unusual)."""
+        values: tuple[Value, ...] = ()
         for name, pick, key, bounds in groups:
             part = b.get(name)
             if type(part) is not Part or part._cache_version != part.world.version:
                 return None
             cache = part._cache
-            got = cast("tuple[Value, ...] | None", cache.get(key))
+            got: tuple[Value, ...] | None = cache.get(key)  # type: ignore[assignment]
             if got is None:
                 try:
                     got = pick(cache)
@@ -384,28 +385,10 @@ def _remembered(
             values += got
         return values
 
-    if len(names) == 1 and not constants and len(groups) == 1:
-        # (MP [?A x] [?A y] ?Z [?A pitch] [?A roll]): one receiver and one variable.
-        name, key, var = groups[0][0], groups[0][2], names[0][0]
-        (low, high) = var_bounds[0]
-        start_order = itemgetter(*(_shift(offsets, source, index) for source, index in where))
-
-        def one_receiver(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
-            part = b.get(name)
-            if type(part) is Part and part._cache_version == part.world.version:
-                got = cast("tuple[Value, ...] | None", part._cache.get(key))
-                if got is not None:
-                    z = b.get(var)
-                    if type(z) is f and low <= z <= high:
-                        return start_order((*got, z))  # type: ignore[no-any-return]
-            got = gather(b, ev)
-            if got is None:
-                return fused(b, ev)
-            return finish(b, ev, got)
-
-    def finish(
-        b: dict[str, Value], ev: Evaluator, values: tuple[Value, ...]
-    ) -> tuple[float, ...] | None:
+    def remembered(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+        got = gather(b)
+        if got is None:
+            return fused(b, ev)
         try:
             own = variables(b) if variables is not None else ()
         except KeyError:
@@ -413,18 +396,41 @@ def _remembered(
         for value, (low, high) in zip(own, var_bounds, strict=False):
             if type(value) is not f or not low <= value <= high:
                 return None
-        # Constants first, then variables, then the receivers' groups.
-        return order(values[: len(start)] + own + values[len(start) :])  # type: ignore[no-any-return]
+        return order(start + own + got)  # type: ignore[no-any-return]
 
-    def remembered(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
-        got = gather(b, ev)
-        if got is None:
-            return fused(b, ev)
-        return finish(b, ev, got)
+    if len(groups) != 1 or constants or len(names) > 1:
+        return remembered
+    name, key = groups[0][0], groups[0][2]
+    if not names:
+        # (MS [?A x] [?A y] [?A z] [?A pitch] [?A roll]): the group is the arguments.
+        width = _width(receivers[name])
+        identity = [offsets[s] + i for s, i in where] == list(range(width))
 
-    if len(names) == 1 and not constants and len(groups) == 1:
-        return one_receiver
-    return remembered
+        def one_group(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+            part = b.get(name)
+            if type(part) is Part and part._cache_version == part.world.version:
+                got: tuple[float, ...] | None = part._cache.get(key)  # type: ignore[assignment]
+                if got is not None:
+                    return got if identity else order(got)
+            return remembered(b, ev)
+
+        return one_group
+    # (MP [?A x] [?A y] ?Z [?A pitch] [?A roll]): one receiver and one variable.
+    var = names[0][0]
+    low, high = var_bounds[0]
+    start_order = itemgetter(*(_shift(offsets, source, index) for source, index in where))
+
+    def one_receiver(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+        part = b.get(name)
+        if type(part) is Part and part._cache_version == part.world.version:
+            got: tuple[Value, ...] | None = part._cache.get(key)  # type: ignore[assignment]
+            if got is not None:
+                z = b.get(var)
+                if type(z) is f and low <= z <= high:
+                    return start_order((*got, z))  # type: ignore[no-any-return]
+        return remembered(b, ev)
+
+    return one_receiver
 
 
 class _GroupKey:
