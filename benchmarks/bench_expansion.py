@@ -37,6 +37,7 @@ TARGET_VS_CLIPS = "≥ 6×"
 TARGET_VS_LOOP = "≥ 0.5× (within 2×)"
 
 LOOP, CLIPS, VRTEACH = "plain loop", "CLIPS (clipspy)", "vrteach"
+CHANGING = "vrteach, world changed before every command"
 
 
 def implementations() -> tuple[list[tuple[str, Factory]], list[str]]:
@@ -50,11 +51,12 @@ def implementations() -> tuple[list[tuple[str, Factory]], list[str]]:
     else:
         impls.append((CLIPS, ClipsExpansion))
     try:
-        from benchmarks.expansion.vrteach_expand import VrteachExpansion
+        from benchmarks.expansion.vrteach_expand import VrteachChangingWorld, VrteachExpansion
     except ImportError as exc:
         missing.append(f"{VRTEACH}: {exc}")
     else:
         impls.append((VRTEACH, VrteachExpansion))
+        impls.append((CHANGING, VrteachChangingWorld))
     return impls, missing
 
 
@@ -87,7 +89,7 @@ def rows(results: dict[int, list[Timing]]) -> list[dict[str, Any]]:
     for m, timings in results.items():
         by = {t.name: t for t in timings}
         size = f"M={_size(m)}"
-        anchors = {LOOP: ANCHOR_LOOP, CLIPS: ANCHOR_CLIPS, VRTEACH: None}
+        anchors = {LOOP: ANCHOR_LOOP, CLIPS: ANCHOR_CLIPS, VRTEACH: None, CHANGING: None}
         for t in timings:
             target = TARGET_VRTEACH if t.name == VRTEACH else None
             row(f"{size} {t.name} expand", t.firings_per_s, "firings/s", anchors[t.name], target)
@@ -122,7 +124,12 @@ def table(results: dict[int, list[Timing]]) -> str:
     for m, timings in results.items():
         by = {t.name: t for t in timings}
         for t in timings:
-            note = {LOOP: ANCHOR_LOOP, CLIPS: ANCHOR_CLIPS, VRTEACH: TARGET_VRTEACH}[t.name]
+            note = {
+                LOOP: ANCHOR_LOOP,
+                CLIPS: ANCHOR_CLIPS,
+                VRTEACH: TARGET_VRTEACH,
+                CHANGING: "(no target: what assembly effects cost)",
+            }[t.name]
             vs_clips = f"{t.firings_per_s / by[CLIPS].firings_per_s:.2f}×" if CLIPS in by else ""
             vs_loop = f"{t.firings_per_s / by[LOOP].firings_per_s:.2f}×"
             lines.append(

@@ -69,14 +69,17 @@ def test_reference_output(expected: tuple[str, int]) -> None:
     assert firings == _expected_firings(workload(M).commands) == 207
 
 
-def test_vrteach_matches_reference(expected: tuple[str, int]) -> None:
-    from benchmarks.expansion.vrteach_expand import VrteachExpansion
+@pytest.mark.parametrize("changing", [False, True])
+def test_vrteach_matches_reference(expected: tuple[str, int], changing: bool) -> None:
+    from benchmarks.expansion.vrteach_expand import VrteachChangingWorld, VrteachExpansion
 
     wl = workload(M)
-    runner = VrteachExpansion(wl.parts)
+    runner = (VrteachChangingWorld if changing else VrteachExpansion)(wl.parts)
     runner.load(wl.commands)
     lines, firings = runner.expand()
     assert (_text(lines), firings) == expected
+    if changing:  # the world the runner was given is left as it was
+        assert runner.world.version == VrteachExpansion(wl.parts).world.version
 
 
 def test_clips_matches_reference(expected: tuple[str, int]) -> None:

@@ -10,7 +10,7 @@ way to the program text). The firing count is the engine's own.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from benchmarks.expansion.workload import Part
@@ -54,4 +54,26 @@ class VrteachExpansion:
     def expand(self) -> tuple[list[str], int]:
         """Expand every command; the primitive lines in program order and the firing count."""
         expansion = self.engine.expand(self.commands, self.world)
+        return expansion.lines(), expansion.firings
+
+
+class VrteachChangingWorld(VrteachExpansion):
+    """The same, with the world changed before every command, as assembly rules' effects do.
+
+    The benchmark's rules have no effects, so the parts' remembered answers
+    stay valid for the whole run; real assembly commands move parts, and
+    every answer is computed again after each one. ``World.touch`` before
+    each command costs exactly that, without changing the output.
+    """
+
+    def expand(self) -> tuple[list[str], int]:
+        """Expand every command over a world that changes in between."""
+        world = self.world.copy()
+
+        def commands() -> Iterator[Form]:
+            for command in self.commands:
+                world.touch()
+                yield command
+
+        expansion = self.engine.expand(commands(), world, in_place=True)
         return expansion.lines(), expansion.firings

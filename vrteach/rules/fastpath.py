@@ -97,6 +97,10 @@ def _compile_send(form: Send) -> Compiled | None:
     calls: dict[int, Call] = {}
     if type(form.receiver) is Var and not form.args:
         return _send0(form, form.receiver.name, key)
+    if type(form.receiver) is Symbol and not form.args:
+        # [self message] in a method body: ``self`` is a binding like any variable (unbound,
+        # the receiver is no part and the evaluator reports it).
+        return _send0(form, form.receiver.name.lower(), key)
 
     def send(b: dict[str, Value], ev: Evaluator) -> Value:
         target = receiver(b, ev)
@@ -139,7 +143,7 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
         if call is None or call.evaluator is not ev:
             call = last[0] = Call(ev, _EMPTY, form)
         try:
-            result = part.vrteach_send(key, (), call)
+            result = part.answer(key, call)
         except UserError:
             raise
         except Exception:  # the evaluator reports a failing receiver as a bug
@@ -206,8 +210,14 @@ def _compile_call(form: List) -> Compiled | None:
             if remembered is not None:
                 return _call2k_remembered(remembered, first, ta, y0, fn, fop)  # type: ignore[arg-type]
 
+            fast = fop if type(y0) is float else None
+
             def call2k(b: dict[str, Value], ev: Evaluator) -> Value:
                 x = first(b, ev)  # type: ignore[misc]
+                if fast is not None and type(x) is float:
+                    r = fast(x, y0)  # type: ignore[arg-type]
+                    if r - r == 0.0:  # finite
+                        return r
                 if type(x) not in ta:  # type: ignore[operator]
                     raise _FALLBACK
                 try:
@@ -224,6 +234,10 @@ def _compile_call(form: List) -> Compiled | None:
         def call2(b: dict[str, Value], ev: Evaluator) -> Value:
             x = first(b, ev)  # type: ignore[misc]
             y = second(b, ev)  # type: ignore[misc]
+            if fop is not None and type(x) is float and type(y) is float:
+                r = fop(x, y)
+                if r - r == 0.0:  # finite
+                    return r
             if type(x) not in ta or type(y) not in tb:  # type: ignore[operator]
                 raise _FALLBACK
             try:

@@ -376,7 +376,7 @@ def _remembered(
             if got is None:
                 try:
                     got = pick(cache)
-                except KeyError:
+                except KeyError:  # not all answered yet: fused sends
                     return None
                 for value, (low, high) in zip(got, bounds, strict=True):
                     if type(value) is not f or not low <= value <= high:

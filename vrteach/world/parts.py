@@ -126,10 +126,11 @@ class DslMethod:
     )
     """The body as a closure (``vrteach.rules.fastpath.compile_body``), if it compiles."""
 
-    @property
-    def arity(self) -> int:
-        """The number of arguments the method takes."""
-        return len(self.params)
+    arity: int = field(init=False, compare=False, repr=False)
+    """The number of arguments the method takes."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "arity", len(self.params))
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,6 +143,8 @@ class PyMethod:
     arity: int | None
     doc: str = ""
     span: Span | None = None
+    volatile: bool = False
+    """Answers are never remembered (registered with ``volatile=True``)."""
 
 
 Method = DslMethod | PyMethod
@@ -403,12 +406,10 @@ class ClassRegistry:
                 fn,
                 _arity_of(fn),
                 getattr(fn, "__vrteach_doc__", None) or (fn.__doc__ or "").strip(),
+                volatile=bool(getattr(fn, "__vrteach_volatile__", False)),
             )
             for key, fn in fns.items()
         ]
-        for method in methods:
-            if getattr(method.fn, "__vrteach_volatile__", False):
-                _volatile.add(method)
         checked = {k: _check_slot_value(k, v) for k, v in slots.items()}
         if parent is None:
             cls = PartClass(
@@ -427,10 +428,6 @@ def _check_slot_value(name: str, value: object) -> Value:
     if isinstance(value, np.ndarray):
         return vector(value)
     raise PartError(f"slot '{name}': {describe(value)} is not a DSL value", code="part/slot")
-
-
-_volatile: set[Method] = set()
-"""Python methods registered with ``volatile=True``: their answers are never remembered."""
 
 
 class Part:
@@ -532,11 +529,29 @@ class Part:
         if key in cache:
             return cache[key]
         value = self._dispatch(self.cls, message, args, call)
-        if (
-            self._cache_version == self.world.version
-            and self.cls.methods.get(message) not in _volatile
+        # Only Python methods can be volatile; the test is by attribute, not by hashing the
+        # method (a DSL method's hash would walk its whole body).
+        if self._cache_version == self.world.version and not getattr(
+            self.cls.methods.get(message), "volatile", False
         ):
             cache[key] = value
+        return value
+
+    def answer(self, key: str, call: Call) -> Value:
+        """The answer to ``key`` without arguments, computed and remembered (compiled sends).
+
+        For a caller that found no remembered answer and knows the part
+        understands ``key``: :meth:`vrteach_send` without its argument handling.
+        """
+        version = self.world.version
+        if self._cache_version != version:
+            self._cache.clear()
+            self._cache_version = version
+        value = self._dispatch(self.cls, key, (), call)
+        if self._cache_version == self.world.version and not getattr(
+            self.cls.methods.get(key), "volatile", False
+        ):
+            self._cache[key] = value
         return value
 
     # --- Python-side sends -----------------------------------------------------
@@ -605,8 +620,9 @@ class Part:
             # The compiled body answers the usual cases; anything else (and every error,
             # so that it is reported with the evaluator's context) goes to the evaluator.
             local: dict[str, Value] = {"self": self}
-            for param, value in zip(method.params, args, strict=True):
-                local[param] = value
+            if args:
+                for param, value in zip(method.params, args, strict=True):
+                    local[param] = value
             evaluator.depth += 1
             try:
                 return fast(local, evaluator)
