@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rules_cases import expand, world
 
 from vrteach.lang.errors import UserError
@@ -487,3 +489,38 @@ def test_a_false_guard_in_a_leaf_passes_to_the_next_rule() -> None:
     # The pole rule comes first (a deeper class) but its guard is false: tap fires.
     assert run(rules, "(taps pole red)") == ["MP 0.0,250.0,220.0,-90.0,0.0"] * 3
     assert run(rules.replace("500", "100"), "(taps pole red)") == ["GC"] * 3
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from(["PQ", "SP", "GC"]),
+            st.lists(
+                st.sampled_from(["1", "1.0", "0.0", "-0.0", "0.05", "-0.05", "2.25"]), max_size=2
+            ),
+        ),
+        min_size=1,
+        max_size=12,
+    )
+)
+def test_lines_equal_the_program_text_for_any_arguments(
+    commands: list[tuple[str, list[str]]],
+) -> None:
+    prims = """
+    (defprimitive PQ "Two numbers, one optional." (x number -10 10 mm) (y number -10 10 mm optional))
+    (defprimitive SP "A speed." (speed int 0 9))
+    (defprimitive GC "Close.")
+    """
+    rs = load_ruleset(("p.vrl", prims))
+    texts = []
+    for head, args in commands:
+        if head == "SP":
+            args = ["3"]
+        elif head == "GC":
+            args = []
+        elif not args:
+            args = ["1.0"]
+        texts.append(f"({head} {' '.join(args)})")
+    exp = Engine(rs).expand(texts, World.from_layout(LAYOUT, rs))
+    assert exp.lines() == [p.command() for p in exp.program]

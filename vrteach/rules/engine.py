@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import difflib
 import gc
+import struct
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import islice
@@ -125,31 +126,38 @@ class Expansion:
         # differently, so equal tuples would not do). Keys are bytes, which the cyclic
         # collector does not track: allocating tuples here would set it walking all the
         # records again and again.
-        # Per primitive (by identity; records keep the specs alive): its argument count,
-        # format, packer and memo, so that a record costs one look-up.
-        plans: dict[int, tuple[int, str, Any, dict[bytes, str]]] = {}
+        # Per primitive (by identity; records keep the specs alive): the packer of its full
+        # arguments, their format and the memo, so that a record costs one look-up; a
+        # record with fewer arguments (optional ones left out) does not pack and is
+        # formatted as it is.
+        plans: dict[int, tuple[Any, str, dict[bytes, str]]] = {}
         memos: dict[str, dict[bytes, str]] = {}
         lines: list[str] = []
         add = lines.append
-        for record in self._records:
-            spec = record[0]
-            args = record[1]
+        for spec, args, _, _, _, _ in self._records:
             plan = plans.get(id(spec))
-            if plan is None or plan[0] != len(args):
-                count = len(args)
-                fmt = spec.formats[count]
+            if plan is None:
+                count = len(spec.params)
                 packer = spec.packers.get(count)
-                if packer is None:
-                    add(fmt % args)
+                fmt = spec.formats[count]
+                plan = plans[id(spec)] = (
+                    packer.pack if packer is not None else None,
+                    fmt,
+                    memos.setdefault(fmt, {}),
+                )
+            pack, fmt, memo = plan
+            if pack is not None:
+                try:
+                    key = pack(*args)
+                except struct.error:  # another number of arguments
+                    add(spec.formats[len(args)] % args)
                     continue
-                memo = memos.setdefault(fmt, {})
-                plan = plans[id(spec)] = (count, fmt, packer.pack, memo)
-            _, fmt, pack, memo = plan
-            key = pack(*args)
-            line = memo.get(key)
-            if line is None:
-                line = memo[key] = fmt % args
-            add(line)
+                line = memo.get(key)
+                if line is None:
+                    line = memo[key] = fmt % args
+                add(line)
+            else:
+                add(spec.formats[len(args)] % args)
         return lines
 
     def __len__(self) -> int:
