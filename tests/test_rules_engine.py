@@ -508,7 +508,7 @@ def test_lines_equal_the_program_text_for_any_arguments(
     commands: list[tuple[str, list[str]]],
 ) -> None:
     prims = """
-    (defprimitive PQ "Two numbers, one optional." (x number -10 10 mm) (y number -10 10 mm optional))
+    (defprimitive PQ "Two numbers." (x number -10 10 mm) (y number -10 10 mm optional))
     (defprimitive SP "A speed." (speed int 0 9))
     (defprimitive GC "Close.")
     """
