@@ -356,6 +356,31 @@ def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
             return general(items, world)
 
         return one_part
+    if [op for op, _, _, _ in plan] == [PART, LIT, PART]:
+        # (put part ?P on part ?Q): two parts and the word between them.
+        (_, _, cls0, name0), (_, _, word, _), (_, _, cls1, name1) = plan
+
+        def two_parts(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
+            if len(items) == 6:
+                a, b, w, c, d = items[1:]
+                if (
+                    type(a) is Symbol
+                    and type(b) is Symbol
+                    and type(w) is Symbol
+                    and type(c) is Symbol
+                    and type(d) is Symbol
+                ):
+                    first = world.lookup_words(a.name, b.name)
+                    second = world.lookup_words(c.name, d.name)
+                    if first is not None and second is not None:
+                        if w.name != word and w.name.lower() != word:
+                            return None
+                        if cls0 not in first.cls.ancestors or cls1 not in second.cls.ancestors:
+                            return None
+                        return {name0: first, name1: second}
+            return general(items, world)
+
+        return two_parts
     steps = tuple(plan)
 
     def fixed(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
