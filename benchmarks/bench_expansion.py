@@ -27,7 +27,7 @@ from benchmarks.expansion.workload import workload
 
 SIZES = (10_000, 100_000)
 QUICK_SIZES = (2_000,)
-REPEAT = 2
+REPEAT = 3
 QUICK_REPEAT = 3
 
 ANCHOR_LOOP = "765–819k firings/s"

@@ -96,7 +96,9 @@ def test_tool_axis_lies_in_the_waist_plane(j: Joints) -> None:
     normal = (math.cos(t1), -math.sin(t1), 0.0)
     assert ax * normal[0] + ay * normal[1] + az * normal[2] == pytest.approx(0.0, abs=1e-9)
     forward = ax * math.sin(t1) + ay * math.cos(t1)
-    assert math.degrees(math.atan2(az, forward)) == pytest.approx(pose.p, abs=1e-6)
+    # fk's pitch is the sum of the three pitch joints, which may pass ±180 (-181 is 179).
+    turn = (math.degrees(math.atan2(az, forward)) - pose.p + 180.0) % 360.0 - 180.0
+    assert turn == pytest.approx(0.0, abs=1e-6)
 
 
 @settings(max_examples=200, deadline=None)

@@ -195,3 +195,24 @@ def test_dsl_method_errors_carry_the_method_context() -> None:
 
 def test_part_error_is_a_user_error() -> None:
     assert issubclass(PartError, UserError)
+
+
+def test_slots_answer_from_memory_unless_a_method_or_attribute_hides_them() -> None:
+    # Sends through the evaluator read the part's memory, which starts from its plain
+    # slots; a method or a layout attribute of the same name must still win.
+    classes = """
+    (defclass knob (object) (slots (reach 1.0) (turn 5.0)))
+    (defclass long-knob (knob) (method reach () (+ 1.0 1.0)))
+    """
+    rs = load_ruleset(("k.vrl", classes))
+    layout = read_layouts(
+        "(deflayout k (part knob a (position 0 200 0) (size 10 10 10))"
+        " (part long-knob b (position 0 250 0) (size 10 10 10) (turn 7)))"
+    )[0]
+    w = World.from_layout(layout, rs)
+    a, b = w.part("knob", "a"), w.part("long-knob", "b")
+    for _ in range(2):  # computed, then remembered
+        assert [send(a, "[?p reach]"), send(a, "[?p turn]")] == [1.0, 5.0]
+        assert [send(b, "[?p reach]"), send(b, "[?p turn]")] == [2.0, 7.0]
+    w.touch()
+    assert [send(b, "[?p reach]"), send(b, "[?p turn]")] == [2.0, 7.0]

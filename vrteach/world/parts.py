@@ -442,6 +442,7 @@ class Part:
         "_cache",
         "_cache_version",
         "_messages",
+        "_seed",
         "attrs",
         "cls",
         "color",
@@ -480,6 +481,11 @@ class Part:
         self._messages = cls.messages | frozenset(self.attrs)
         self._cache: dict[object, Value] = {}
         self._cache_version = -1
+        # Slots no method or layout attribute hides answer the same in every state: the
+        # memory starts from them, so that sending one never needs a dispatch.
+        self._seed: dict[object, Value] = {
+            k: v for k, v in cls.slots.items() if k not in cls.methods and k not in self.attrs
+        }
 
     @property
     def name(self) -> str:
@@ -516,7 +522,7 @@ class Part:
         """
         version = self.world.version
         if self._cache_version != version:
-            self._cache.clear()
+            self._cache = self._seed.copy()
             self._cache_version = version
         if args:
             for arg in args:
@@ -545,7 +551,7 @@ class Part:
         """
         version = self.world.version
         if self._cache_version != version:
-            self._cache.clear()
+            self._cache = self._seed.copy()
             self._cache_version = version
         value = self._dispatch(self.cls, key, (), call)
         if self._cache_version == self.world.version and not getattr(
