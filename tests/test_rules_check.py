@@ -368,3 +368,37 @@ def test_could_match_never_misses_a_constant_command_that_matches(
     items, _ = command_items("(h " + " ".join(words) + ")")
     if rs.rule("p").pattern.match(items, _WORLD) is not None:
         assert could_match(rs.rule("p").pattern, template, rs.classes)
+
+
+BORE_RULE = (
+    "(defrule reach (pattern (reach hole ?H)) (where (setq ?D [?H chamfer])) (into (MT 0 0 ?D)))\n"
+)
+BORE_LAYOUT = "(deflayout cell (part hole red (position 0 300 0) (size 60 60 30) (chamfer 2)))\n"
+
+
+def test_a_layout_attribute_answers_a_message(tmp_path: Path) -> None:
+    rules = tmp_path / "bore.vrl"
+    rules.write_text(BORE_RULE)
+    alone = check_files([rules], base=True)
+    assert [(f.code, f.location().rsplit("/", 1)[-1]) for f in alone.findings] == [
+        ("check/unknown-message", "bore.vrl:1:62")
+    ]
+    assert alone.findings[0].message == "?H is a hole, which does not answer 'chamfer'"
+    assert alone.findings[0].hint == (
+        "define the method (or a slot) in class hole; if a layout attribute answers it, "
+        "name the layout with --world"
+    )
+    world = tmp_path / "cell.vrl"
+    world.write_text(BORE_LAYOUT)
+    assert check_files([rules], base=True, worlds=[world]).findings == ()
+    together = tmp_path / "both.vrl"
+    together.write_text(BORE_RULE + BORE_LAYOUT)  # a deflayout in the checked file counts
+    assert check_files([together], base=True).findings == ()
+    # Through the command line, repeatable, and a broken layout is reported, not raised.
+    ok = vrteach("check", "--base", "--world", str(world), str(rules))
+    assert (ok.returncode, ok.stdout) == (0, "no problems in 1 file\n")
+    broken = tmp_path / "broken.vrl"
+    broken.write_text("(deflayout cell (part hole red (position 0 300)))\n")
+    bad = vrteach("check", "--base", "--world", str(broken), str(rules))
+    assert bad.returncode == 1
+    assert f"{broken}:1:" in bad.stdout

@@ -27,6 +27,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="load the shipped part classes and primitives (parts.vrl, movemaster.vrl) first, "
         "as vrteach expand --rules does; only findings in FILE… are reported",
     )
+    parser.add_argument(
+        "--world",
+        action="append",
+        default=[],
+        metavar="LAYOUT_FILE",
+        help="a deflayout file whose parts' attributes (e.g. (bore 22)) answer messages too; "
+        "repeatable (deflayout forms in FILE… count as well)",
+    )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.set_defaults(handler=_check)
 
@@ -35,6 +43,6 @@ def _check(args: argparse.Namespace) -> int:
     # Imported here so that `vrteach --help` does not load the rule engine.
     from vrteach.rules.check import check_files
 
-    report = check_files(args.files, base=args.base)
+    report = check_files(args.files, base=args.base, worlds=args.world)
     sys.stdout.write(report.dumps() if args.json else report.render())
     return report.exit_status

@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import difflib
 import itertools
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -88,6 +88,7 @@ from vrteach.rules.patterns import (
     Pattern,
 )
 from vrteach.rules.primitives import ArgProblem
+from vrteach.world.layout import Layout, LayoutError, layout_from_form, load_layout
 from vrteach.world.parts import ClassRegistry, PartClass
 
 __all__ = [
@@ -116,13 +117,16 @@ class CheckInput:
 # --- entry points --------------------------------------------------------------------
 
 
-def check_files(paths: Sequence[str | Path], *, base: bool = False) -> Report:
+def check_files(
+    paths: Sequence[str | Path], *, base: bool = False, worlds: Sequence[str | Path] = ()
+) -> Report:
     """Check rule files together as one ruleset (no paths: the shipped rulesets).
 
     With ``base`` the shipped part classes and primitives (``parts.vrl``,
     ``movemaster.vrl``) are loaded first, as ``vrteach expand --rules`` does:
     their definitions count, their own findings are not reported. Shipped
     files are named by file name alone, so reports read the same everywhere.
+    ``worlds`` are layout files whose parts' attributes answer messages too.
     """
     inputs: list[CheckInput] = []
     if not paths:
@@ -130,11 +134,28 @@ def check_files(paths: Sequence[str | Path], *, base: bool = False) -> Report:
     elif base:
         inputs += [CheckInput(n, t, report=False) for n, t in shipped_sources(BASE_RULESETS)]
     inputs += [CheckInput(str(p)) for p in paths]
-    return check_sources(inputs)
+    layouts: list[Layout] = []
+    findings: list[Finding] = []
+    for world in worlds:
+        try:
+            layouts.append(load_layout(world))
+        except UserError as exc:
+            findings.append(Finding.from_error(exc))
+    report = check_sources(inputs, layouts)
+    if not findings:
+        return report
+    return Report.of(findings + list(report.findings), report.files)
 
 
-def check_sources(inputs: Sequence[CheckInput | tuple[str, str]]) -> Report:
-    """Check sources given as :class:`CheckInput` or ``(name, text)`` pairs, in load order."""
+def check_sources(
+    inputs: Sequence[CheckInput | tuple[str, str]], layouts: Sequence[Layout] = ()
+) -> Report:
+    """Check sources given as :class:`CheckInput` or ``(name, text)`` pairs, in load order.
+
+    A message that a part's layout attribute answers (``(bore 22)``) is no
+    unknown message when a part of that class in ``layouts``, or in a
+    ``deflayout`` among the sources, has the attribute.
+    """
     items = [CheckInput(*i) if isinstance(i, tuple) else i for i in inputs]
     findings: list[Finding] = []
     forms: list[Form] = []
@@ -146,10 +167,17 @@ def check_sources(inputs: Sequence[CheckInput | tuple[str, str]]) -> Report:
                 forms += read(item.text, item.name)
         except ReadError as exc:
             findings.append(Finding.from_error(exc))
+    every = list(layouts)
+    for form in forms:
+        if _is_deflayout(form):
+            try:
+                every.append(layout_from_form(form))
+            except LayoutError as exc:
+                findings.append(Finding.from_error(exc))
     ruleset, compile_findings = compile_collecting(forms, [i.name for i in items])
     findings += compile_findings
     if ruleset is not None:
-        findings += check_ruleset(ruleset)
+        findings += check_ruleset(ruleset, layout_attributes(every, ruleset.classes))
     shown = {i.name for i in items if i.report}
     kept = [f for f in findings if _concerns(f, shown)]
     return Report.of(kept, [i.name for i in items if i.report])
@@ -194,18 +222,51 @@ def _enclosing(forms: Sequence[Form], span: Span | None) -> Form | None:
     return None
 
 
-def check_ruleset(ruleset: Ruleset) -> list[Finding]:
-    """Every semantic finding about a compiled ruleset, in no particular order."""
+def check_ruleset(
+    ruleset: Ruleset, attributes: Mapping[str, frozenset[str]] | None = None
+) -> list[Finding]:
+    """Every semantic finding about a compiled ruleset, in no particular order.
+
+    ``attributes`` maps a class key to the layout attributes some part of that
+    class has (see :func:`layout_attributes`): messages those answer are known.
+    """
+    attrs = attributes if attributes is not None else {}
     findings: list[Finding] = []
     findings += _heads(ruleset)
     for rule in ruleset.rules:
-        findings += _rule_variables(rule, ruleset.classes)
+        findings += _rule_variables(rule, ruleset.classes, attrs)
     for cdef in ruleset.class_defs:
-        findings += _method_variables(cdef.name, cdef.methods, ruleset.classes)
+        findings += _method_variables(cdef.name, cdef.methods, ruleset.classes, attrs)
     findings += _class_words(ruleset)
     findings += _shadowed(ruleset)
     findings += _cycles(ruleset)
     return findings
+
+
+def layout_attributes(
+    layouts: Iterable[Layout], classes: ClassRegistry
+) -> dict[str, frozenset[str]]:
+    """Per class key, the attribute names of the layouts' parts of that class.
+
+    A part's class is the class named by its kind, or ``part`` when there is
+    none (as :meth:`World.from_layout` decides).
+    """
+    found: dict[str, set[str]] = {}
+    for layout in layouts:
+        for spec in layout.parts:
+            cls = classes.get(spec.kind) or classes.get("part") or classes.get("object")
+            if cls is not None and spec.attrs:
+                found.setdefault(cls.key, set()).update(k for k, _ in spec.attrs)
+    return {k: frozenset(v) for k, v in found.items()}
+
+
+def _is_deflayout(form: Form) -> bool:
+    return (
+        type(form) is List
+        and bool(form.items)
+        and type(form.items[0]) is Symbol
+        and form.items[0].key == "deflayout"
+    )
 
 
 # --- heads -----------------------------------------------------------------------------
@@ -362,9 +423,11 @@ class _Walker:
         receivers: dict[str, list[PartClass]],
         context: tuple[tuple[str, Span | None], ...],
         hint_names: Sequence[str],
+        attributes: Mapping[str, frozenset[str]],
     ) -> None:
         self.classes = classes
         self.receivers = receivers
+        self.attributes = attributes
         self.context = context
         self.hint_names = list(hint_names)
         self.findings: list[Finding] = []
@@ -494,15 +557,21 @@ class _Walker:
         if not candidates:
             return
         key = message.key
-        answering = [c for c in candidates if key in c.messages]
+        attrs = self.attributes
+        answering = [
+            c for c in candidates if key in c.messages or key in attrs.get(c.key, frozenset())
+        ]
         names = ", ".join(c.name for c in candidates)
         if not answering:
-            known = sorted(set().union(*(c.messages for c in candidates)))
+            known = sorted(
+                set().union(*(c.messages | attrs.get(c.key, frozenset()) for c in candidates))
+            )
             close = difflib.get_close_matches(key, known, n=1)
             hint = (
                 f"did you mean '{close[0]}'?"
                 if close
-                else f"define the method (or a slot) in class {candidates[0].name}"
+                else f"define the method (or a slot) in class {candidates[0].name}; if a "
+                "layout attribute answers it, name the layout with --world"
             )
             self.findings.append(
                 Finding(
@@ -565,12 +634,14 @@ class _Walker:
         )
 
 
-def _rule_variables(rule: Rule, classes: ClassRegistry) -> list[Finding]:
+def _rule_variables(
+    rule: Rule, classes: ClassRegistry, attributes: Mapping[str, frozenset[str]]
+) -> list[Finding]:
     receivers = {
         var: classes.subclasses(cls) for var, cls in _part_classes(rule.pattern.elements).items()
     }
     top = set(rule.pattern.variables)
-    walker = _Walker(classes, receivers, _rule_context(rule), rule.pattern.variables)
+    walker = _Walker(classes, receivers, _rule_context(rule), rule.pattern.variables, attributes)
     scopes = [top]
     for expr in rule.where:
         walker.walk(expr, scopes)
@@ -583,7 +654,10 @@ def _rule_variables(rule: Rule, classes: ClassRegistry) -> list[Finding]:
 
 
 def _method_variables(
-    class_name: str, methods: Sequence[object], classes: ClassRegistry
+    class_name: str,
+    methods: Sequence[object],
+    classes: ClassRegistry,
+    attributes: Mapping[str, frozenset[str]],
 ) -> list[Finding]:
     findings: list[Finding] = []
     cls = classes.get(class_name)
@@ -597,7 +671,7 @@ def _method_variables(
         if cls.parent is not None:
             receivers["super"] = [cls.parent]
         context = ((f"method {getattr(method, 'name', '?')} of class {cls.name}", span),)
-        walker = _Walker(classes, receivers, context, params)
+        walker = _Walker(classes, receivers, context, params, attributes)
         scopes = [{"self", "super", *params}]
         for form in body:
             walker.walk(form, scopes)
