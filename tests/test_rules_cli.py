@@ -96,3 +96,26 @@ def test_expand_reads_stdin_and_needs_a_command_or_file(cell: Path) -> None:
     assert missing.stderr.strip() == (
         "'nothing-here.vrl' is neither a command (it does not start with '(') nor a file"
     )
+
+
+def test_a_compile_error_says_how_many_more_there_are(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.vrl"
+    bad.write_text(
+        "(defrule a (pattern (a part ?A)) (into (GO)) (bogus 1))\n"
+        "(defrule b (pattern) (into (GO)))\n"
+        "(defrule c (pattern (c part ?A)) (into (GC)))\n"
+        "(defrule d (into (GO)))\n"
+    )
+    out = vrteach("expand", "(c peg green)", "--rules", str(bad))
+    assert out.returncode == 1
+    assert out.stderr == (
+        f"{bad}:1:47: rule a: unknown clause 'bogus'\n"
+        "    (defrule a (pattern (a part ?A)) (into (GO)) (bogus 1))\n"
+        "                                                  ^~~~~\n"
+        "hint: the clauses are pattern, where, into, mode and effect; 2 more compile errors "
+        "in these files; vrteach check lists every problem\n"
+    )
+    one = tmp_path / "one.vrl"
+    one.write_text("(defrule d (into (GO)))\n")
+    out = vrteach("expand", "(c peg green)", "--rules", str(one))
+    assert out.returncode == 1 and "more compile error" not in out.stderr

@@ -45,7 +45,8 @@ from typing import TextIO
 from vrteach.lang.errors import InternalError, ReadError, UserError, VrteachError
 from vrteach.lang.forms import Form, List
 from vrteach.lang.reader import read, read_file
-from vrteach.rules import BASE_RULESETS, DEFAULT_RULESETS, load_ruleset, shipped_sources
+from vrteach.rules import BASE_RULESETS, DEFAULT_RULESETS, shipped_sources
+from vrteach.rules.check import load_ruleset_counting
 from vrteach.rules.compiler import Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.engine import Engine, Expansion, ExpansionLimits
@@ -506,7 +507,7 @@ class Session(SessionLike):
         return cls([] if bare else shipped_sources(BASE_RULESETS), rules, layout)
 
     def _compile(self) -> Ruleset:
-        return load_ruleset(*self.base, *(Path(f) for f in self.files))
+        return load_ruleset_counting(*self.base, *(Path(f) for f in self.files))
 
     def banner(self) -> str:
         """The greeting: what is loaded and how to get help."""

@@ -89,8 +89,11 @@ def build_ruleset(rules: list[str], *, bare: bool = False) -> Ruleset:
         if bare:
             raise ExpandError("--bare needs --rules FILE…", code="cli/no-rules")
         return load_ruleset(*shipped_sources(DEFAULT_RULESETS))
+    # Imported here so that `vrteach --help` does not load the checker.
+    from vrteach.rules.check import load_ruleset_counting
+
     base = [] if bare else shipped_sources(BASE_RULESETS)
-    return load_ruleset(*base, *(Path(r) for r in rules))
+    return load_ruleset_counting(*base, *(Path(r) for r in rules))
 
 
 def _commands(source: str) -> list[Form]:

@@ -73,7 +73,7 @@ from vrteach.rules import BASE_RULESETS, shipped_sources
 from vrteach.rules import templates as tpl
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
-from vrteach.rules.compiler import Rule, Ruleset, compile_forms
+from vrteach.rules.compiler import Rule, Ruleset, Source, compile_forms, load_ruleset, read_sources
 from vrteach.rules.patterns import (
     LIT,
     PART,
@@ -210,6 +210,31 @@ def compile_collecting(
             if culprit is None:
                 return None, findings
             remaining = [f for f in remaining if f is not culprit]
+
+
+def load_ruleset_counting(*sources: Source) -> Ruleset:
+    """:func:`~vrteach.rules.load_ruleset`, whose error also says how many more there are.
+
+    The compiler stops at its first error; for a command line that is one
+    fix-and-rerun per mistake. When the files hold more compile errors, the
+    first one's hint says how many and that ``vrteach check`` lists them all.
+    """
+    try:
+        return load_ruleset(*sources)
+    except UserError as exc:
+        try:
+            names, forms = read_sources(sources)
+        except UserError:
+            raise exc from None  # a read error is the first error: nothing more to count
+        _, findings = compile_collecting(forms, names)
+        more = sum(1 for f in findings if f.severity is ERROR) - 1
+        if more > 0:
+            note = (
+                f"{more} more compile error{'s' if more != 1 else ''} in these files; "
+                "vrteach check lists every problem"
+            )
+            exc.hint = f"{exc.hint}; {note}" if exc.hint else note
+        raise
 
 
 def _enclosing(forms: Sequence[Form], span: Span | None) -> Form | None:

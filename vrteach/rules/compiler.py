@@ -198,13 +198,19 @@ def load_ruleset(
             flat.append(s)
         else:
             flat.extend(s)
+    names, forms = read_sources(flat)
+    return compile_forms(forms, classes=classes, registry=registry, sources=names)
+
+
+def read_sources(sources: Sequence[Source]) -> tuple[list[str], list[Form]]:
+    """The names of rule sources (paths, texts, ``(name, text)``) and their forms, in order."""
     forms: list[Form] = []
     names: list[str] = []
-    for number, source in enumerate(flat, start=1):
+    for number, source in enumerate(sources, start=1):
         name, read_forms = _read_source(source, number)
         names.append(name)
         forms.extend(read_forms)
-    return compile_forms(forms, classes=classes, registry=registry, sources=names)
+    return names, forms
 
 
 def compile_forms(
