@@ -495,7 +495,7 @@ def test_a_false_guard_in_a_leaf_passes_to_the_next_rule() -> None:
 @given(
     st.lists(
         st.tuples(
-            st.sampled_from(["PQ", "SP", "GC"]),
+            st.sampled_from(["PQ", "PH", "SP", "GC"]),
             st.lists(
                 st.sampled_from(["1", "1.0", "0.0", "-0.0", "0.05", "-0.05", "2.25"]), max_size=2
             ),
@@ -509,6 +509,7 @@ def test_lines_equal_the_program_text_for_any_arguments(
 ) -> None:
     prims = """
     (defprimitive PQ "Two numbers." (x number -10 10 mm) (y number -10 10 mm optional))
+    (defprimitive PH "Half steps." (resolution 0.5) (x number -10 10 mm) (y number -10 10 mm))
     (defprimitive SP "A speed." (speed int 0 9))
     (defprimitive GC "Close.")
     """
@@ -519,6 +520,8 @@ def test_lines_equal_the_program_text_for_any_arguments(
             args = ["3"]
         elif head == "GC":
             args = []
+        elif head == "PH":
+            args = (args + ["1.3", "-0.2"])[:2]
         elif not args:
             args = ["1.0"]
         texts.append(f"({head} {' '.join(args)})")

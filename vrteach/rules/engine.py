@@ -140,8 +140,11 @@ class Expansion:
                 count = len(spec.params)
                 packer = spec.packers.get(count)
                 fmt = spec.formats[count]
+                # %.1f of a number is its text rounded to 0.1 already; any other
+                # resolution rounds first (see _rounded), as the program does.
+                exact = spec.resolution in (0.1, 0.0)
                 plan = plans[id(spec)] = (
-                    packer.pack if packer is not None else None,
+                    packer.pack if packer is not None and exact else None,
                     fmt,
                     memos.setdefault(fmt, {}),
                 )
@@ -157,7 +160,7 @@ class Expansion:
                     line = memo[key] = fmt % args
                 add(line)
             else:
-                add(spec.formats[len(args)] % args)
+                add(spec.formats[len(args)] % _rounded(spec.resolution, args))
         return lines
 
     def __len__(self) -> int:
@@ -218,14 +221,18 @@ def _step(template: Template, classes: dict[str, dict[Any, Any]]) -> Step:
 
 def _materialise(record: Record) -> Primitive:
     spec, args, mode, rule, span, number = record
-    step = spec.resolution
-    if step:
-        args = tuple(
-            (round(a, 1) if step == 0.1 else round(a / step) * step) if type(a) is float else a
-            for a in args
-        )
     origin = f"{number}:{rule.name if rule is not None else spec.name}"
-    return Primitive(spec.name, args, mode, origin, span)
+    return Primitive(spec.name, _rounded(spec.resolution, args), mode, origin, span)
+
+
+def _rounded(step: float, args: tuple[Any, ...]) -> tuple[Any, ...]:
+    """The arguments rounded to the primitive's resolution (floats only; 0: as they are)."""
+    if not step:
+        return args
+    return tuple(
+        (round(a, 1) if step == 0.1 else round(a / step) * step) if type(a) is float else a
+        for a in args
+    )
 
 
 def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive]) -> Derivation:
