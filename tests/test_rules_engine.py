@@ -521,7 +521,7 @@ def test_lines_equal_the_program_text_for_any_arguments(
         elif head == "GC":
             args = []
         elif head == "PH":
-            args = (args + ["1.3", "-0.2"])[:2]
+            args = [*args, "1.3", "-0.2"][:2]
         elif not args:
             args = ["1.0"]
         texts.append(f"({head} {' '.join(args)})")
