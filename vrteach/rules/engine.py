@@ -71,7 +71,8 @@ class ExpansionLimits:
 # Internal records, materialised lazily (an object per firing costs more than the firing).
 # A node is a list [items, rule, bindings, source, parent, child…] (the children in
 # the node itself: one list per firing, not two); a primitive record is a tuple
-# (spec, args, mode, rule, span, number).
+# (spec, args, mode, rule, span, number); a leaf rule's firing of one primitive is
+# the tuple (_LEAF, head, x, y, rule, bindings, source, record).
 ITEMS, RULE, BINDINGS, SOURCE, PARENT, CHILDREN = range(6)
 _TOP = (Symbol("<top>"),)
 Node = list[Any]
@@ -85,6 +86,8 @@ LeafEntry = tuple[Any, ...]
 ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
 _MISSING: Any = object()
 _WORDS = {Symbol}
+_LEAF: Any = object()
+"""Marks a flat leaf node ``(_LEAF, head, x, y, rule, bindings, source, record)``."""
 _INHERIT: Any = object()
 """A rule without a mode clause: its primitives take the mode of the rule above."""
 
@@ -239,10 +242,16 @@ def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive
     out = Derivation(node[ITEMS], node[RULE], node[BINDINGS], parent, node[SOURCE])
     children = out.children
     for child in islice(node, CHILDREN, None):
-        if type(child) is tuple:
-            children.append(next(prims))
-        else:
+        if type(child) is not tuple:
             children.append(_derivation(child, out, prims))
+        elif child[0] is _LEAF:
+            _, head, x, y, rule, bindings, source, _ = child
+            items = (head, x) if y is _MISSING else (head, x, y)
+            leaf = Derivation(items, rule, bindings, out, source)
+            leaf.children.append(next(prims))
+            children.append(leaf)
+        else:
+            children.append(next(prims))
     return out
 
 
@@ -526,14 +535,14 @@ class Engine:
                         child = template.instantiate(bindings, evaluator, name)
                         self._expand_any(child, c, depth, mode, node, span)
                         continue
-                    child = (b, x)
                     entry = table.get(x.cls)
                     if entry is None:
                         entry = self._class_candidates(c, (x.cls,))
                     leaf = entry[1]
                     if leaf is None:
-                        self._expand(child, entry[0], c, depth + 1, mode, node, span)
+                        self._expand((b, x), entry[0], c, depth + 1, mode, node, span)
                         continue
+                    y = _MISSING
                     local = {leaf[0]: x}
                 elif kind == TWO:
                     x = bindings.get(a[0], _MISSING)
@@ -542,14 +551,13 @@ class Engine:
                         child = template.instantiate(bindings, evaluator, name)
                         self._expand_any(child, c, depth, mode, node, span)
                         continue
-                    child = (b, x, y)
                     kinds = (x.cls, y.cls)
                     entry = table.get(kinds)
                     if entry is None:
                         entry = self._class_candidates(c, kinds)
                     leaf = entry[1]
                     if leaf is None:
-                        self._expand(child, entry[0], c, depth + 1, mode, node, span)
+                        self._expand((b, x, y), entry[0], c, depth + 1, mode, node, span)
                         continue
                     local = {leaf[0]: x, leaf[1]: y}
                 else:
@@ -562,6 +570,7 @@ class Engine:
                 values = fire(local, evaluator)
                 count = self._steps + 1
                 if values is None or count > max_steps or len(out) + width > limit or too_deep:
+                    child = (b, x) if y is _MISSING else (b, x, y)
                     self._expand(child, entry[0], c, depth + 1, mode, node, span)
                     continue
                 self._steps = count
@@ -569,8 +578,11 @@ class Engine:
                 if single is not None:
                     record = (single, values, leaf_out, leaf_rule, leaf_span, number)
                     out.append(record)
-                    node.append([child, leaf_rule, local, span, node, record])
+                    # A leaf firing of one primitive, flat: its command and derivation node
+                    # are built from these when asked for (see _derivation).
+                    node.append((_LEAF, b, x, y, leaf_rule, local, span, record))
                 else:
+                    child = (b, x) if y is _MISSING else (b, x, y)
                     leaf_node = [child, leaf_rule, local, span, node]
                     node.append(leaf_node)
                     for (spec, span), args in zip(leaf_steps, values, strict=True):
