@@ -527,3 +527,20 @@ def test_lines_equal_the_program_text_for_any_arguments(
         texts.append(f"({head} {' '.join(args)})")
     exp = Engine(rs).expand(texts, World.from_layout(LAYOUT, rs))
     assert exp.lines() == [p.command() for p in exp.program]
+
+
+def test_a_spliced_vector_answer_fires_in_place_or_is_reported() -> None:
+    # (DW [?A position]) fits DW's three numbers; (MS [?A position]) does not fit MS's five.
+    taps = "(defrule visits (pattern (visits part ?A)) (into (visit ?A) (visit ?A)))"
+    rules = "(defrule visit (pattern (visit part ?A)) (into (DW [?A position])))\n" + taps
+    assert run(rules, "(visits peg green)") == ["DW 10.0,200.0,0.0"] * 2
+    err = error(rules.replace("DW", "MS"), "(visits peg green)")
+    assert (err.code, str(err)) == (
+        "rule/primitive-arity",
+        "test.vrl:1:48: rule visit produced an invalid MS: MS takes 5 arguments "
+        "(MS x,y,z,pitch,roll), got 3",
+    )
+    assert [c[0] for c in err.context] == [
+        "expanding (visit peg green) by rule visit",
+        "expanding (visits peg green) by rule visits",
+    ]

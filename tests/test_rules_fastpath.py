@@ -21,15 +21,22 @@ SENDS = st.sampled_from(["[?p height]", "[?p top]", "[?p bottom]", "[?p name]", 
 HEADS = st.sampled_from(["+", "-", "*", "/", "max", "min", "abs", "<", "=", "vec", "nth"])
 
 
-def expressions() -> st.SearchStrategy[str]:
-    leaf = st.one_of(NUMBERS, SENDS)
-    return st.recursive(
-        leaf,
-        lambda inner: st.tuples(HEADS, st.lists(inner, min_size=1, max_size=3)).map(
-            lambda t: f"({t[0]} {' '.join(t[1])})"
-        ),
-        max_leaves=6,
+def _compound(inner: st.SearchStrategy[str]) -> st.SearchStrategy[str]:
+    """Builtin calls, ``if`` (with and without else) and ``let`` (with shadowing) of ``inner``."""
+    call = st.tuples(HEADS, st.lists(inner, min_size=1, max_size=3)).map(
+        lambda t: f"({t[0]} {' '.join(t[1])})"
     )
+    if_ = st.lists(inner, min_size=2, max_size=3).map(lambda xs: f"(if {' '.join(xs)})")
+    names = st.sampled_from(["?x", "?z", "k", "?missing"])
+    let = st.tuples(st.lists(st.tuples(names, inner), max_size=2), st.lists(inner, max_size=2)).map(
+        lambda t: f"(let ({' '.join(f'({n} {v})' for n, v in t[0])}) {' '.join(t[1])})"
+    )
+    return st.one_of(call, if_, let)
+
+
+def expressions() -> st.SearchStrategy[str]:
+    leaf = st.one_of(NUMBERS, SENDS, st.sampled_from(["?z", "k", "false", "nil"]))
+    return st.recursive(leaf, _compound, max_leaves=6)
 
 
 def outcome(fn: object) -> tuple[str, str]:

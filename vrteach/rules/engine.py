@@ -349,6 +349,7 @@ class Engine:
         self._limit_out = 0
         self._number = 0
         self._top_span: Span | None = None
+        self._holder: Node = [_TOP, None, {}, None, None]
 
     # --- public --------------------------------------------------------------------
 
@@ -392,13 +393,14 @@ class Engine:
         self._number = number
         self._top_span = span
         self.evaluator.reset()
-        holder: Node = [_TOP, None, {}, None, None]
+        holder = self._holder  # the parent of every top node, for the time of its expansion
+        del holder[CHILDREN:]
         key = items[0].name.lower()  # type: ignore[union-attr]
         cands = self._by_length.get((key, len(items)))
         if cands is None:
             cands = self._length_candidates(key, len(items))
         self._expand(items, cands, key, 0, None, holder, span)
-        node = holder[CHILDREN]
+        node = holder.pop()
         if type(node) is tuple:  # the command is a primitive itself
             node = [items, None, {}, span, None, node]
         else:

@@ -183,7 +183,15 @@ def _compile_call(form: List) -> Compiled | None:
     head = items[0].name.lower()
     if head == "setq":
         return _compile_setq(form)
-    if head in CORE.specials:
+    special = CORE.specials.get(head)
+    if special is not None:
+        count = len(items) - 1
+        if count < special.min_args or count > special.max_count:
+            return None  # the evaluator reports the arity
+        if head == "if":
+            return _compile_if(form)
+        if head == "let":
+            return _compile_let(form)
         return None
     builtin = CORE.builtins.get(head)
     if builtin is None:
@@ -429,6 +437,78 @@ def compile_setq1(form: Form) -> tuple[str, Compiled] | None:
         return None
     value = compile_expression(form.items[2])
     return (form.items[1].name, value) if value is not None else None
+
+
+def _compile_if(form: List) -> Compiled | None:
+    """``(if test then [else])``: only ``false`` and ``nil`` are false."""
+    items = form.items
+    parts = [compile_expression(item) for item in items[1:]]
+    if any(p is None for p in parts):
+        return None
+    test, then = parts[0], parts[1]
+    otherwise = parts[2] if len(parts) == 3 else None
+
+    def if_(b: dict[str, Value], ev: Evaluator) -> Value:
+        value = test(b, ev)  # type: ignore[misc]
+        if value is not None and value is not False:
+            return then(b, ev)  # type: ignore[misc]
+        return otherwise(b, ev) if otherwise is not None else None
+
+    return if_
+
+
+def _compile_let(form: List) -> Compiled | None:
+    """``(let ((?a value) (b value) …) body…)``: sequential bindings in a scope of their own.
+
+    The scope is a copy of the bindings, so what the body binds is gone after
+    it, as in the evaluator. Only a ``let`` with no ``setq`` inside is compiled:
+    a ``setq`` of an outer variable would change the outer scope there.
+    """
+    items = form.items
+    if len(items) < 2 or type(items[1]) is not List or _has_setq(form):
+        return None
+    targets: list[tuple[str, Compiled]] = []
+    for binding in items[1].items:
+        if type(binding) is not List or len(binding.items) != 2:
+            return None
+        target, value_form = binding.items
+        if type(target) is Var:
+            name = target.name
+        elif type(target) is Symbol:
+            name = target.key
+        else:
+            return None
+        value = compile_expression(value_form)
+        if value is None:
+            return None
+        targets.append((name, value))
+    body = [compile_expression(item) for item in items[2:]]
+    if any(part is None for part in body):
+        return None
+    pairs = tuple(targets)
+    every = tuple(body)
+
+    def let(b: dict[str, Value], ev: Evaluator) -> Value:
+        scope = dict(b)
+        for name, value in pairs:
+            scope[name] = value(scope, ev)
+        result: Value = None
+        for part in every:
+            result = part(scope, ev)  # type: ignore[misc]
+        return result
+
+    return let
+
+
+def _has_setq(form: Form) -> bool:
+    if type(form) is List:
+        items = form.items
+        if items and type(items[0]) is Symbol and items[0].key == "setq":
+            return True
+        return any(_has_setq(item) for item in items)
+    if type(form) is Send:
+        return _has_setq(form.receiver) or any(_has_setq(a) for a in form.args)
+    return False
 
 
 def _compile_setq(form: List) -> Compiled | None:

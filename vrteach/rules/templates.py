@@ -128,7 +128,8 @@ class Template:
         """A closure giving the checked arguments of this primitive command, or ``None``.
 
         Built when the head is a primitive whose arguments are all required
-        numbers, one per template argument (no splicing). At run time it
+        numbers, one per template argument, or all of them from one send whose
+        answer is a vector spliced in (``(MP [?A approach-pose])``). At run time it
         answers ``None`` for anything unusual (a value that is no float or is
         out of bounds, a fallback, an unbound variable); the caller then takes
         :meth:`primitive_values` and :meth:`PrimitiveSpec.check`, which give
@@ -140,9 +141,11 @@ class Template:
         if spec is None or plan is None or not plan:
             return None
         params = spec.params
-        if len(params) != len(plan) or not all(
-            p.kind == "number" and not p.optional for p in params
-        ):
+        if not all(p.kind == "number" and not p.optional for p in params):
+            return None
+        if len(plan) == 1 and plan[0][0] == SEND and len(params) > 1:
+            return _spliced(cast("tuple[Compiled | None, Send]", plan[0][1]), spec)
+        if len(params) != len(plan):
             return None
         getters: list[Compiled] = []
         for (code, payload), param in zip(plan, params, strict=True):
@@ -431,6 +434,51 @@ def _remembered(
         return remembered(b, ev)
 
     return one_receiver
+
+
+def _spliced(payload: tuple[Compiled | None, Send], spec: PrimitiveSpec) -> FastArgs | None:
+    """``(MP [?A pose])``: the arguments are the send's vector answer, checked once per part.
+
+    When the receiver is a part (``[?A message]``), the checked arguments are
+    remembered in its memory under a key of this template's own, forgotten
+    with its answers; any other answer than a vector of the primitive's length
+    in bounds goes back to the full check.
+    """
+    compiled, form = payload
+    check = getattr(spec, "_fast", None)
+    if compiled is None or check is None:
+        return None
+    width = len(spec.params)
+    ndarray = np.ndarray
+
+    def spliced(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+        try:
+            value = compiled(b, ev)
+        except Fallback:
+            return None
+        if type(value) is not ndarray or len(value) != width:
+            return None
+        return check(tuple(value.tolist()))  # type: ignore[no-any-return]
+
+    receiver = form.receiver
+    if type(receiver) is not Var or form.args:
+        return spliced
+    name = receiver.name
+    key = _GroupKey()
+
+    def remembered(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
+        part = b.get(name)
+        if type(part) is Part and part._cache_version == part.world.version:
+            got: tuple[float, ...] | None = part._cache.get(key)  # type: ignore[assignment]
+            if got is not None:
+                return got
+            args = spliced(b, ev)
+            if args is not None and part._cache_version == part.world.version:
+                part._cache[key] = args
+            return args
+        return spliced(b, ev)
+
+    return remembered
 
 
 class _GroupKey:
