@@ -98,6 +98,8 @@ __all__ = [
     "check_sources",
     "compile_collecting",
     "could_match",
+    "layout_attributes",
+    "load_ruleset_counting",
 ]
 
 ERROR = Severity.ERROR

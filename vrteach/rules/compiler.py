@@ -38,7 +38,7 @@ from vrteach.rules.program import AXES, Mode
 from vrteach.rules.templates import Template, compile_template
 from vrteach.world.parts import ClassRegistry, DslMethod, PartError
 
-__all__ = ["ClassDef", "Rule", "Ruleset", "Source", "load_ruleset"]
+__all__ = ["ClassDef", "Rule", "Ruleset", "Source", "load_ruleset", "read_sources"]
 
 CLAUSES = ("pattern", "where", "into", "mode", "effect")
 
