@@ -117,3 +117,11 @@ def test_unreachable_is_refused(x: float, y: float, z: float, p: float) -> None:
     else:
         with pytest.raises(UnreachableError):
             ik(pose)
+
+
+def test_a_pose_reports_its_pitch_within_a_turn() -> None:
+    # shoulder 0 + elbow -92 + wrist -89 sum to -181: the tool points at 179 degrees.
+    assert fk((0.0, 0.0, -92.0, -89.0, 0.0)).p == pytest.approx(179.0)
+    assert fk((0.0, 0.0, -90.0, -90.0, 0.0)).p == pytest.approx(180.0)
+    assert fk((0.0, 100.0, 0.0, 90.0, 0.0)).p == pytest.approx(-170.0)
+    assert fk((0.0, 0.0, -90.0, 0.0, 0.0)).p == -90.0  # exact where nothing wraps

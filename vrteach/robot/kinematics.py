@@ -110,7 +110,9 @@ def fk(joints: Joints | tuple[float, ...], arm: ArmGeometry = RV_M1) -> Pose:
     p = s23 + t4
     r = arm.a2 * math.cos(t2) + arm.a3 * math.cos(s23) + arm.dg * math.cos(p)
     z = arm.d1 + arm.a2 * math.sin(t2) + arm.a3 * math.sin(s23) + arm.dg * math.sin(p)
-    return Pose(r * math.sin(t1), r * math.cos(t1), z, math.degrees(p), joints[4] + 0.0)
+    # The three pitch joints may sum past ±180 (−181 is 179): a pose reports -180 < p <= 180.
+    pitch = 180.0 - (180.0 - math.degrees(p)) % 360.0
+    return Pose(r * math.sin(t1), r * math.cos(t1), z, pitch, joints[4] + 0.0)
 
 
 def limit_problem(joints: Joints | tuple[float, ...], arm: ArmGeometry = RV_M1) -> str | None:
