@@ -72,7 +72,8 @@ class ExpansionLimits:
 # A node is a list [items, rule, bindings, source, parent, child…] (the children in
 # the node itself: one list per firing, not two); a primitive record is a tuple
 # (spec, args, mode, rule, span, number); a leaf rule's firing of one primitive is
-# the tuple (_LEAF, head, x, y, rule, bindings, source, record).
+# its record extended: (spec, args, mode, rule, span, number, head, x, y, bindings,
+# source) — one tuple in the program and in its parent node.
 ITEMS, RULE, BINDINGS, SOURCE, PARENT, CHILDREN = range(6)
 _TOP = (Symbol("<top>"),)
 Node = list[Any]
@@ -86,8 +87,8 @@ LeafEntry = tuple[Any, ...]
 ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
 _MISSING: Any = object()
 _WORDS = {Symbol}
-_LEAF: Any = object()
-"""Marks a flat leaf node ``(_LEAF, head, x, y, rule, bindings, source, record)``."""
+LEAF_WIDTH = 11
+"""The length of a leaf firing's record (a plain record has 6 fields)."""
 _INHERIT: Any = object()
 """A rule without a mode clause: its primitives take the mode of the rule above."""
 
@@ -137,7 +138,9 @@ class Expansion:
         memos: dict[str, dict[bytes, str]] = {}
         lines: list[str] = []
         add = lines.append
-        for spec, args, _, _, _, _ in self._records:
+        for record in self._records:
+            spec = record[0]
+            args = record[1]
             plan = plans.get(id(spec))
             if plan is None:
                 count = len(spec.params)
@@ -223,7 +226,7 @@ def _step(template: Template, classes: dict[str, dict[Any, Any]]) -> Step:
 
 
 def _materialise(record: Record) -> Primitive:
-    spec, args, mode, rule, span, number = record
+    spec, args, mode, rule, span, number = record[:6]
     origin = f"{number}:{rule.name if rule is not None else spec.name}"
     return Primitive(spec.name, _rounded(spec.resolution, args), mode, origin, span)
 
@@ -244,8 +247,8 @@ def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive
     for child in islice(node, CHILDREN, None):
         if type(child) is not tuple:
             children.append(_derivation(child, out, prims))
-        elif child[0] is _LEAF:
-            _, head, x, y, rule, bindings, source, _ = child
+        elif len(child) == LEAF_WIDTH:
+            rule, _, _, head, x, y, bindings, source = child[3:]
             items = (head, x) if y is _MISSING else (head, x, y)
             leaf = Derivation(items, rule, bindings, out, source)
             leaf.children.append(next(prims))
@@ -578,11 +581,14 @@ class Engine:
                 self._steps = count
                 leaf_out = leaf_mode if leaf_mode is not _INHERIT else mode
                 if single is not None:
-                    record = (single, values, leaf_out, leaf_rule, leaf_span, number)
-                    out.append(record)
-                    # A leaf firing of one primitive, flat: its command and derivation node
-                    # are built from these when asked for (see _derivation).
-                    node.append((_LEAF, b, x, y, leaf_rule, local, span, record))
+                    # A leaf firing of one primitive is its record, extended: its command
+                    # and derivation node are built from it when asked for (_derivation).
+                    leaf_record: Record = (
+                        single, values, leaf_out, leaf_rule, leaf_span, number,
+                        b, x, y, local, span,
+                    )  # fmt: skip
+                    out.append(leaf_record)
+                    node.append(leaf_record)
                 else:
                     child = (b, x) if y is _MISSING else (b, x, y)
                     leaf_node = [child, leaf_rule, local, span, node]
