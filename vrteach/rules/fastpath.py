@@ -226,12 +226,7 @@ def _compile_call(form: List) -> Compiled | None:
                     r = fast(x, y0)  # type: ignore[arg-type]
                     if r - r == 0.0:  # finite
                         return r
-                if type(x) not in ta:  # type: ignore[operator]
-                    raise _FALLBACK
-                try:
-                    return fn(x, y0)
-                except (Fail, OverflowError):
-                    raise _FALLBACK from None
+                return _apply2(fn, x, y0, ta, None)
 
             return call2k
 
@@ -246,12 +241,7 @@ def _compile_call(form: List) -> Compiled | None:
                 r = fop(x, y)
                 if r - r == 0.0:  # finite
                     return r
-            if type(x) not in ta or type(y) not in tb:  # type: ignore[operator]
-                raise _FALLBACK
-            try:
-                return fn(x, y)
-            except (Fail, OverflowError):
-                raise _FALLBACK from None
+            return _apply2(fn, x, y, ta, tb)
 
         return call2
 
@@ -323,12 +313,7 @@ def _call2k_remembered(
                 x = first(b, ev)
         else:
             x = first(b, ev)
-        if type(x) not in ta:
-            raise _FALLBACK
-        try:
-            return fn(x, y0)
-        except (Fail, OverflowError):
-            raise _FALLBACK from None
+        return _apply2(fn, x, y0, ta, None)
 
     return call2k
 
@@ -368,14 +353,19 @@ def _call2_remembered(
             r = fop(x, y)
             if r - r == 0.0:  # finite
                 return r
-        if type(x) not in ta or type(y) not in tb:
-            raise _FALLBACK
-        try:
-            return fn(x, y)
-        except (Fail, OverflowError):
-            raise _FALLBACK from None
+        return _apply2(fn, x, y, ta, tb)
 
     return call2
+
+
+def _apply2(fn: Callable[..., Value], x: Value, y: Value, ta: Any, tb: Any) -> Value:
+    """A two-argument builtin the way the evaluator applies it (``tb`` None: ``y`` checked)."""
+    if type(x) not in ta or (tb is not None and type(y) not in tb):
+        raise _FALLBACK
+    try:
+        return fn(x, y)
+    except (Fail, OverflowError):
+        raise _FALLBACK from None
 
 
 def _literal(form: Form) -> tuple[Value] | None:
