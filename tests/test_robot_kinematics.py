@@ -125,3 +125,12 @@ def test_a_pose_reports_its_pitch_within_a_turn() -> None:
     assert fk((0.0, 0.0, -90.0, -90.0, 0.0)).p == pytest.approx(180.0)
     assert fk((0.0, 100.0, 0.0, 90.0, 0.0)).p == pytest.approx(-170.0)
     assert fk((0.0, 0.0, -90.0, 0.0, 0.0)).p == -90.0  # exact where nothing wraps
+
+
+def test_a_pitch_of_180_is_one_of_minus_180() -> None:
+    # The joints sum to -180: fk reports 180, and ik finds the same joints from it.
+    j = Joints(0.0, 0.0, -91.0, -89.0, 0.0)
+    pose = fk(j)
+    assert pose.p == pytest.approx(180.0)
+    assert tuple(ik(pose)) == pytest.approx(tuple(j), abs=1e-9)
+    assert tuple(ik(pose._replace(p=-180.0))) == pytest.approx(tuple(j), abs=1e-9)

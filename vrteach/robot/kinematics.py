@@ -111,8 +111,14 @@ def fk(joints: Joints | tuple[float, ...], arm: ArmGeometry = RV_M1) -> Pose:
     r = arm.a2 * math.cos(t2) + arm.a3 * math.cos(s23) + arm.dg * math.cos(p)
     z = arm.d1 + arm.a2 * math.sin(t2) + arm.a3 * math.sin(s23) + arm.dg * math.sin(p)
     # The three pitch joints may sum past ±180 (−181 is 179): a pose reports -180 < p <= 180.
-    pitch = 180.0 - (180.0 - math.degrees(p)) % 360.0
-    return Pose(r * math.sin(t1), r * math.cos(t1), z, pitch, joints[4] + 0.0)
+    return Pose(r * math.sin(t1), r * math.cos(t1), z, _turn(math.degrees(p)), joints[4] + 0.0)
+
+
+def _turn(degrees: float) -> float:
+    """``degrees`` as the same direction in (-180, 180] (unchanged, bit for bit, if it is)."""
+    if -180.0 < degrees <= 180.0:
+        return degrees
+    return 180.0 - (180.0 - degrees) % 360.0
 
 
 def limit_problem(joints: Joints | tuple[float, ...], arm: ArmGeometry = RV_M1) -> str | None:
@@ -140,7 +146,8 @@ def solve(pose: Pose, arm: ArmGeometry = RV_M1) -> Joints | str:
     t3 = -math.acos(max(-1.0, min(1.0, c3)))
     t2 = math.atan2(zw, rw) - math.atan2(arm.a3 * math.sin(t3), arm.a2 + arm.a3 * math.cos(t3))
     d2, d3 = math.degrees(t2), math.degrees(t3)
-    return Joints(t1, d2, d3, p - d2 - d3, r)
+    # A pitch is a direction: 180 and -180 are one, and the wrist joint (±90) is within a turn.
+    return Joints(t1, d2, d3, _turn(p - d2 - d3), r)
 
 
 def ik(pose: Pose | tuple[float, ...], arm: ArmGeometry = RV_M1) -> Joints:
