@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -117,6 +118,40 @@ def test_volatile_python_methods_are_not_remembered() -> None:
     w.touch()
     assert ev.eval(read_one("[?c steady]"), env) != first
     assert Counter is not None
+
+
+class _Mover:
+    """A Python part class whose one method changes the world while it answers."""
+
+    vrteach_name = "mover"
+    vrteach_parent = "jumpy"
+    calls: ClassVar[list[int]] = []
+
+    @message()
+    def shifty(part: Part) -> Value:
+        _Mover.calls.append(1)
+        part.world.touch()  # type: ignore[attr-defined]
+        return float(len(_Mover.calls))
+
+
+def test_an_answer_given_while_the_world_changed_is_not_remembered() -> None:
+    # hop sends shifty (which changes the world) and then height, which refreshes the part's
+    # memory for the new state: hop's own answer is the old state's and must not be kept.
+    from vrteach.rules import load_ruleset
+    from vrteach.world.layout import read_layouts
+
+    source = "(defclass jumpy (object) (method hop () (+ [self shifty] [self height])))"
+    rs = load_ruleset(("j.vrl", source), classes=[_Mover])
+    layout = read_layouts("(deflayout t (part mover a (position 0 0 0) (size 1 1 10)))")[0]
+    w = World.from_layout(layout, rs)
+    _Mover.calls.clear()
+    ev = Evaluator()
+    env = Environment({"j": w.part("mover", "a")})
+    assert [ev.eval(read_one("[?j hop]"), env) for _ in range(2)] == [11.0, 12.0]
+    compiled = compile_expression(read_one("[?j hop]"))
+    assert compiled is not None
+    bindings: dict[str, Value] = {"j": w.part("mover", "a")}
+    assert [compiled(bindings, ev) for _ in range(2)] == [13.0, 14.0]
 
 
 METHOD_LEAVES = st.sampled_from(

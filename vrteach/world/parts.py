@@ -520,10 +520,7 @@ class Part:
         (``1`` and ``1.0`` or ``0.0`` and ``-0.0`` are equal keys but may
         give answers that print differently).
         """
-        version = self.world.version
-        if self._cache_version != version:
-            self._cache = self._seed.copy()
-            self._cache_version = version
+        cache = self._memory()
         if args:
             for arg in args:
                 if type(arg) is not Part and type(arg) is not Symbol:
@@ -531,17 +528,9 @@ class Part:
             key: object = (message, *args)
         else:
             key = message
-        cache = self._cache
         if key in cache:
             return cache[key]
-        value = self._dispatch(self.cls, message, args, call)
-        # Only Python methods can be volatile; the test is by attribute, not by hashing the
-        # method (a DSL method's hash would walk its whole body).
-        if self._cache_version == self.world.version and not getattr(
-            self.cls.methods.get(message), "volatile", False
-        ):
-            cache[key] = value
-        return value
+        return self._remember(key, message, args, call)
 
     def answer(self, key: str, call: Call) -> Value:
         """The answer to ``key`` without arguments, computed and remembered (compiled sends).
@@ -549,13 +538,25 @@ class Part:
         For a caller that found no remembered answer and knows the part
         understands ``key``: :meth:`vrteach_send` without its argument handling.
         """
+        self._memory()
+        return self._remember(key, key, (), call)
+
+    def _memory(self) -> dict[object, Value]:
+        """The remembered answers, forgotten first if the world changed since."""
         version = self.world.version
         if self._cache_version != version:
             self._cache = self._seed.copy()
             self._cache_version = version
-        value = self._dispatch(self.cls, key, (), call)
-        if self._cache_version == self.world.version and not getattr(
-            self.cls.methods.get(key), "volatile", False
+        return self._cache
+
+    def _remember(self, key: object, message: str, args: Sequence[Value], call: Call) -> Value:
+        version = self._cache_version
+        value = self._dispatch(self.cls, message, args, call)
+        # Not when the world changed while answering (the answer may be the old state's); nor
+        # for a volatile Python method (only those can be: tested by attribute, as hashing a
+        # DSL method would walk its body).
+        if version == self.world.version and not getattr(
+            self.cls.methods.get(message), "volatile", False
         ):
             self._cache[key] = value
         return value
