@@ -88,7 +88,13 @@ from vrteach.rules.patterns import (
     Pattern,
 )
 from vrteach.rules.primitives import ArgProblem
-from vrteach.world.layout import Layout, LayoutError, layout_from_form, load_layout
+from vrteach.world.layout import (
+    Layout,
+    LayoutError,
+    is_layout_form,
+    layout_from_form,
+    load_layout,
+)
 from vrteach.world.parts import ClassRegistry, PartClass
 
 __all__ = [
@@ -171,7 +177,7 @@ def check_sources(
             findings.append(Finding.from_error(exc))
     every = list(layouts)
     for form in forms:
-        if _is_deflayout(form):
+        if is_layout_form(form):
             try:
                 every.append(layout_from_form(form))
             except LayoutError as exc:
@@ -285,15 +291,6 @@ def layout_attributes(
             if cls is not None and spec.attrs:
                 found.setdefault(cls.key, set()).update(k for k, _ in spec.attrs)
     return {k: frozenset(v) for k, v in found.items()}
-
-
-def _is_deflayout(form: Form) -> bool:
-    return (
-        type(form) is List
-        and bool(form.items)
-        and type(form.items[0]) is Symbol
-        and form.items[0].key == "deflayout"
-    )
 
 
 # --- heads -----------------------------------------------------------------------------

@@ -332,7 +332,7 @@ def read_layouts(text: str, name: str = "<layout>") -> list[Layout]:
 
 def load_layout(path: str | Path, name: str | None = None) -> Layout:
     """The layout in a file (the one called ``name`` when the file has several)."""
-    layouts = [layout_from_form(f) for f in read_file(path) if _is_layout(f)]
+    layouts = [layout_from_form(f) for f in read_file(path) if is_layout_form(f)]
     if not layouts:
         raise LayoutError(f"{path}: no deflayout in this file", code="layout/none")
     if name is None:
@@ -349,7 +349,8 @@ def load_layout(path: str | Path, name: str | None = None) -> Layout:
     raise LayoutError(f"{path}: no layout named {name!r}", code="layout/none")
 
 
-def _is_layout(form: Form) -> bool:
+def is_layout_form(form: Form) -> bool:
+    """Whether ``form`` is a ``(deflayout …)`` (rule files may hold layouts too)."""
     return isinstance(form, List) and form.head_key == "deflayout"
 
 
