@@ -35,9 +35,7 @@ from vrteach.rules.compiler import Rule, Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
 from vrteach.rules.fastpath import Fallback, compile_setq1, compile_where
-from vrteach.rules.patterns import PART as PATTERN_PART
-from vrteach.rules.patterns import VAR as PATTERN_VAR
-from vrteach.rules.patterns import items_text
+from vrteach.rules.patterns import bind_items, items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
 from vrteach.rules.program import Arg, Mode, Primitive, Program
 from vrteach.rules.templates import Template
@@ -442,13 +440,13 @@ class Engine:
         ):
             if not low <= n <= high:
                 continue
-            names = _fits(rule.pattern.ops, kinds)
+            names = rule.pattern.class_fit(kinds)
             if names is False:
                 continue
             if not found:
                 first_names = names if type(names) is tuple else None
             found.append(
-                (_binder(names) if type(names) is tuple else match, where_fast, where, firing)
+                (bind_items(names) if type(names) is tuple else match, where_fast, where, firing)
             )
         leaf: LeafEntry | None = None
         if found and first_names is not None and len(first_names) <= 2:
@@ -853,40 +851,6 @@ def _short(form: Form) -> str:
     except UserError:
         return "(…)"
     return text if len(text) <= 40 else text[:39] + "…"
-
-
-def _fits(ops: tuple[Any, ...], kinds: tuple[Any, ...]) -> tuple[str, ...] | bool | None:
-    """Whether a pattern matches a command of parts of classes ``kinds``, decided statically.
-
-    The pattern's variables (each bound to its item, no test needed) when it
-    always matches, ``False`` when it never does, ``None`` when only its
-    matcher can tell.
-    """
-    if len(ops) != len(kinds):
-        return None
-    names: list[str] = []
-    for (op, value, var), cls in zip(ops, kinds, strict=True):
-        if op == PATTERN_PART:
-            if value not in cls.ancestors:
-                return False
-        elif op != PATTERN_VAR:
-            return None
-        names.append(str(var))
-    if len(set(names)) != len(names):
-        return None
-    return tuple(names)
-
-
-def _binder(names: Any) -> Any:
-    """The matcher of a pattern that always matches: its variables bound to the items."""
-    if len(names) == 1:
-        (name,) = names
-        return lambda items, world: {name: items[1]}
-    if len(names) == 2:
-        first, second = names
-        return lambda items, world: {first: items[1], second: items[2]}
-    keys = tuple(names)
-    return lambda items, world: dict(zip(keys, items[1:], strict=True))
 
 
 def _leaf(where_fast: Any, where: tuple[Any, ...], plan: tuple[Step, ...]) -> Any:

@@ -26,7 +26,7 @@ sub-list) is a single loop with no allocation besides the bindings.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -45,13 +45,13 @@ from vrteach.lang.forms import (
 )
 from vrteach.lang.values import Value, format_value, values_equal
 from vrteach.rules.errors import RuleSyntaxError
-from vrteach.world.parts import ClassRegistry, Part
+from vrteach.world.parts import ClassRegistry, Part, PartClass
 
 if TYPE_CHECKING:
     from vrteach.lang.span import Span
     from vrteach.world.state import World
 
-__all__ = ["Pattern", "compile_pattern", "item_text", "items_text"]
+__all__ = ["Pattern", "bind_items", "compile_pattern", "item_text", "items_text"]
 
 LIT, VAL, VAR, SAME, PART, PART_SAME, SEG, SEG_SAME, SUB = range(9)
 
@@ -125,15 +125,32 @@ class Pattern:
             return self.match
         names = tuple(str(var) for op, _, var in self.ops if op == VAR)
         if len(names) == len(self.ops):  # only distinct ?X: the length check is the match
-            if len(names) == 1:
-                name = names[0]
-                return lambda items, world: {name: items[1]}
-            return lambda items, world: dict(zip(names, items[1:], strict=False))
+            return bind_items(names)
         general: Matcher = self._match_simple
         if all(op in (VAR, PART) for op, _, _ in self.ops) and len(self.ops) <= 2:
             general = _objects_matcher(self.ops, self._match_simple)
         words = _words_matcher(self.ops, general)
         return words if words is not None else general
+
+    def class_fit(self, kinds: tuple[PartClass, ...]) -> tuple[str, ...] | bool | None:
+        """Whether this matches a command of parts (objects) of classes ``kinds``, statically.
+
+        The pattern's variables, one per item and bound to it with no test, when
+        it always matches (class words and variables only, every class word an
+        ancestor of its part's class); ``False`` when it never does; ``None``
+        when only the matcher can tell.
+        """
+        if len(self.ops) != len(kinds):
+            return None
+        names: list[str] = []
+        for (op, value, var), cls in zip(self.ops, kinds, strict=True):
+            if op == PART:
+                if value not in cls.ancestors:
+                    return False
+            elif op != VAR:
+                return None
+            names.append(str(var))
+        return tuple(names) if len(set(names)) == len(names) else None
 
     def compute_specificity(self, classes: ClassRegistry) -> tuple[int, int, int]:
         """``(segments, literals, class depth)`` — see docs/rules.md, "Rule choice"."""
@@ -277,6 +294,18 @@ class Pattern:
 
 
 Matcher = Callable[[tuple[Value, ...], "World"], "dict[str, Value] | None"]
+
+
+def bind_items(names: Sequence[str]) -> Matcher:
+    """The matcher of a pattern known to match: ``names`` bound to the items after the head."""
+    if len(names) == 1:
+        (name,) = names
+        return lambda items, world: {name: items[1]}
+    if len(names) == 2:
+        first, second = names
+        return lambda items, world: {first: items[1], second: items[2]}
+    keys = tuple(names)
+    return lambda items, world: dict(zip(keys, items[1:], strict=False))
 
 
 def _objects_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher:
