@@ -20,7 +20,7 @@ from typing import Any
 from vrteach.lang.forms import Form
 from vrteach.lang.reader import read
 from vrteach.resources import ruleset_path
-from vrteach.rules import Engine, default_ruleset
+from vrteach.rules import Engine, Ruleset, default_ruleset
 from vrteach.world.layout import load_layout
 from vrteach.world.state import World
 
@@ -50,21 +50,22 @@ EXPERIMENTS: dict[str, tuple[str, str]] = {
 }
 
 
-def workload(name: str, cycles: int) -> tuple[World, list[Form]]:
-    """The experiment's world and ``cycles`` rounds of its commands."""
+def workload(name: str, cycles: int, rules: Ruleset) -> tuple[World, list[Form]]:
+    """The experiment's world (classes from ``rules``) and ``cycles`` rounds of its commands."""
     layout_name, text = EXPERIMENTS[name]
     layout = load_layout(ruleset_path(f"layouts/{layout_name}.vrl"), layout_name)
     if "{x}" in text:  # the block goes back where the layout has it
         block = layout.part("block", "yellow")
         text = text.format(x=f"{block.position[0]:.1f}", y=f"{block.position[1]:.1f}")
-    world = World.from_layout(layout, default_ruleset())
+    world = World.from_layout(layout, rules)
     return world, read(" ".join([text] * cycles), f"<{layout_name}>")
 
 
 def measure(name: str, cycles: int, repeat: int) -> tuple[int, float]:
     """Firings and the best expansion time (expand and read the lines back)."""
-    world, commands = workload(name, cycles)
-    engine = Engine(default_ruleset())
+    rules = default_ruleset()
+    world, commands = workload(name, cycles, rules)
+    engine = Engine(rules)
     best = float("inf")
     firings = 0
     for _ in range(repeat):

@@ -10,9 +10,10 @@ from vrteach.rules import Engine, default_ruleset
 
 @pytest.mark.parametrize("name", list(EXPERIMENTS))
 def test_every_round_gives_the_same_program(name: str) -> None:
-    world, commands = workload(name, 2)
+    rules = default_ruleset()
+    world, commands = workload(name, 2, rules)
     before = [(p.name, p.position) for p in world.parts]
-    expansion = Engine(default_ruleset()).expand(commands, world)
+    expansion = Engine(rules).expand(commands, world)
     lines = expansion.lines()
     half = len(lines) // 2
     assert half > 0 and lines[:half] == lines[half:]
