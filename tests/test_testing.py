@@ -59,11 +59,21 @@ def test_layouts_are_valid_and_round_trip(layout: Layout) -> None:
         assert all(round(v, 1) == v for v in (*p.position, *p.size))
     for a in layout:
         for b in layout:
-            if a is not b:  # footprints (at most 70 mm wide) on distinct 80 x 70 mm cells
+            if a is not b:  # footprints (at most 70 mm wide) on distinct 80 x 80 mm cells
                 dx = abs(a.position[0] - b.position[0])
                 dy = abs(a.position[1] - b.position[1])
                 assert dx >= (a.size[0] + b.size[0]) / 2 or dy >= (a.size[1] + b.size[1]) / 2
     assert read_layouts(layout.to_text())[0] == layout
+
+
+def test_cells_leave_room_for_the_widest_parts_off_centre() -> None:
+    # The property above found two 59 and 68 mm holes 63 mm apart on the old 70 mm rows.
+    from vrteach.testing import _CELLS
+
+    widest = max(shape.width[1] for shape in KIND_SHAPES.values())
+    for i, (ax, ay) in enumerate(_CELLS):
+        for bx, by in _CELLS[i + 1 :]:
+            assert max(abs(ax - bx), abs(ay - by)) - 2 * 5.0 >= widest
 
 
 def test_layouts_reject_unknown_kinds() -> None:

@@ -113,10 +113,11 @@ peg fits any hole and any ring any pole.
 DEFAULT_COLORS: tuple[str, ...] = ("red", "green", "blue", "yellow", "white", "black")
 """Colours generated parts may have."""
 
-# Cells of a grid over the reachable area (|x| <= 150, y in [200, 380]); one part a cell,
-# so generated footprints (at most 70 mm) never overlap.
+# Cells of a grid over the reachable area (|x| <= 150, y in [200, 380]), 80 mm apart both
+# ways; one part a cell, off its centre by at most 5 mm, so generated footprints (at most
+# 70 mm) never overlap: 80 - 2 * 5 >= 70.
 _CELLS: tuple[tuple[float, float], ...] = tuple(
-    (x, y) for y in (220.0, 300.0, 370.0) for x in (-120.0, -40.0, 40.0, 120.0)
+    (x, y) for y in (215.0, 295.0, 375.0) for x in (-120.0, -40.0, 40.0, 120.0)
 )
 
 
