@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import ClassVar
 
 import pytest
 from hypothesis import given, settings
@@ -12,6 +13,7 @@ from rules_cases import expand, world
 from vrteach.lang.errors import UserError
 from vrteach.lang.forms import Float, List, Symbol
 from vrteach.lang.reader import read
+from vrteach.lang.values import Value
 from vrteach.resources import ruleset_path
 from vrteach.rules import (
     Engine,
@@ -24,6 +26,7 @@ from vrteach.rules import (
 )
 from vrteach.rules.program import Mode
 from vrteach.world.layout import read_layouts
+from vrteach.world.parts import Part, message
 from vrteach.world.state import World, WorldError
 
 PRIMS = ("movemaster.vrl", ruleset_path("movemaster.vrl").read_text())
@@ -544,3 +547,63 @@ def test_a_spliced_vector_answer_fires_in_place_or_is_reported() -> None:
         "expanding (visit peg green) by rule visit",
         "expanding (visits peg green) by rule visits",
     ]
+
+
+# --- what a leaf computed is remembered like the answers it is made of ----------------
+
+
+def test_a_leaf_is_remembered_per_part_pair_and_forgotten_when_the_world_changes() -> None:
+    rules = """
+    (defrule between (pattern (between part ?A part ?B))
+      (where (setq ?Z (+ [?A height] [?B height])))
+      (into (MP 0.0 250.0 ?Z -90.0 0.0)))
+    (defrule trio (pattern (trio part ?A part ?B part ?C))
+      (into (between ?A ?B) (between ?A ?C) (between ?A ?B)))
+    """
+    engine, w = make(rules)
+    command = "(trio peg green pole red ring blue)"
+    exp = engine.expand([command], w, in_place=True)
+    assert exp.lines() == [f"MP 0.0,250.0,{z},-90.0,0.0" for z in ("180.0", "70.0", "180.0")]
+    leaves = exp.derivations[0].children
+    assert [d.bindings["Z"] for d in leaves] == [180.0, 70.0, 180.0]  # type: ignore[union-attr]
+    # Firings that share what was computed still own their bindings.
+    leaves[0].bindings["Z"] = 0.0  # type: ignore[union-attr]
+    assert leaves[2].bindings["Z"] == 180.0  # type: ignore[union-attr]
+    peg = w.part("peg", "green")
+    peg.size = (20.0, 20.0, 30.0)
+    w.touch()
+    again = engine.expand([command], w, in_place=True)
+    assert again.lines() == [f"MP 0.0,250.0,{z},-90.0,0.0" for z in ("150.0", "40.0", "150.0")]
+    assert [p.to_line() for p in again.program] == [
+        f"MP 0.0,250.0,{z},-90.0,0.0" for z in ("150.0", "40.0", "150.0")
+    ]
+
+
+class _Clock:
+    """A Python part class with a volatile answer: a tick count."""
+
+    vrteach_name = "clock"
+    vrteach_parent = "timer"
+    ticks: ClassVar[list[int]] = []
+
+    @message("tick", volatile=True)
+    def tick(part: Part) -> Value:
+        _Clock.ticks.append(1)
+        return float(len(_Clock.ticks))
+
+
+@pytest.mark.parametrize("send", ["[?A tick]", "[?A later]"])
+def test_a_leaf_on_a_volatile_answer_is_computed_at_every_firing(send: str) -> None:
+    # [?A later] is a DSL method that sends tick: nested, the answer is just as volatile.
+    rules = f"""
+    (defclass timer (part) (method later () (+ [self tick] 100.0)))
+    (defrule stamp (pattern (stamp part ?A)) (where (setq ?Z {send}))
+      (into (MP 0.0 250.0 ?Z -90.0 0.0)))
+    (defrule stamps (pattern (stamps part ?A)) (into (stamp ?A) (stamp ?A) (stamp ?A)))
+    """
+    rs = load_ruleset(CLASSES, PRIMS, ("t.vrl", rules), classes=[_Clock])
+    layout = read_layouts("(deflayout t (part clock a (position 0 250 0) (size 10 10 10)))")[0]
+    _Clock.ticks.clear()
+    lines = Engine(rs).expand(["(stamps clock a)"], World.from_layout(layout, rs)).lines()
+    zs = [float(line.split(",")[2]) for line in lines]
+    assert len(zs) == 3 and len(set(zs)) == 3 and zs == sorted(zs)

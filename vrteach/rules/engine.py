@@ -69,9 +69,11 @@ class ExpansionLimits:
 # Internal records, materialised lazily (an object per firing costs more than the firing).
 # A node is a list [items, rule, bindings, source, parent, child…] (the children in
 # the node itself: one list per firing, not two); a primitive record is a tuple
-# (spec, args, mode, rule, span, number); a leaf rule's firing of one primitive is
-# its record extended: (spec, args, mode, rule, span, number, head, x, y, bindings,
-# source) — one tuple in the program and in its parent node.
+# (spec, args, mode, rule, span, number). A leaf rule's firing of one primitive is one
+# record (fired, mode, number, source, head) in the program and in its parent node;
+# ``fired`` is what the leaf computed for its parts (see ``Fired``), remembered in the
+# first part's memory and shared by every firing of the leaf on those parts until the
+# world changes.
 ITEMS, RULE, BINDINGS, SOURCE, PARENT, CHILDREN = range(6)
 _TOP = (Symbol("<top>"),)
 Node = list[Any]
@@ -80,13 +82,19 @@ Record = tuple[Any, ...]
 Candidate = tuple[Any, Any, Any, Any]
 # A leaf rule fired in place: (first variable, second variable, closure, rule, its mode
 # (_INHERIT: none of its own), (primitive, span) per step, the one step's primitive and
-# span (or None), number of steps).
+# span (or None), number of steps, its key in a part's memory).
 LeafEntry = tuple[Any, ...]
+LEAF_MODE, LEAF_KEY = 4, 9
 ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
 _MISSING: Any = object()
 _WORDS = {Symbol}
-LEAF_WIDTH = 11
+LEAF_WIDTH = 5
 """The length of a leaf firing's record (a plain record has 6 fields)."""
+# What a leaf rule computed for its parts, a list:
+# [primitive, checked arguments, rule, primitive's span, first part, second part or
+# _MISSING, bindings, the command line (formatted on first use)].
+Fired = list[Any]
+F_SPEC, F_ARGS, F_RULE, F_SPAN, F_X, F_Y, F_BINDINGS, F_LINE = range(8)
 _INHERIT: Any = object()
 """A rule without a mode clause: its primitives take the mode of the rule above."""
 
@@ -134,11 +142,8 @@ class Expansion:
         # formatted as it is.
         plans: dict[int, tuple[Any, str, dict[bytes, str]]] = {}
         memos: dict[str, dict[bytes, str]] = {}
-        lines: list[str] = []
-        add = lines.append
-        for record in self._records:
-            spec = record[0]
-            args = record[1]
+
+        def text(spec: PrimitiveSpec, args: tuple[Any, ...]) -> str:
             plan = plans.get(id(spec))
             if plan is None:
                 count = len(spec.params)
@@ -153,18 +158,29 @@ class Expansion:
                     memos.setdefault(fmt, {}),
                 )
             pack, fmt, memo = plan
-            if pack is not None:
-                try:
-                    key = pack(*args)
-                except struct.error:  # another number of arguments
-                    add(spec.formats[len(args)] % args)
-                    continue
-                line = memo.get(key)
+            if pack is None:
+                return spec.formats[len(args)] % _rounded(spec.resolution, args)
+            try:
+                key = pack(*args)
+            except struct.error:  # another number of arguments
+                return spec.formats[len(args)] % args
+            line = memo.get(key)
+            if line is None:
+                line = memo[key] = fmt % args
+            return line
+
+        lines: list[str] = []
+        add = lines.append
+        for record in self._records:
+            if len(record) == LEAF_WIDTH:
+                # A leaf firing: its line is formatted once for every firing sharing it.
+                fired = record[0]
+                line = fired[F_LINE]
                 if line is None:
-                    line = memo[key] = fmt % args
+                    line = fired[F_LINE] = text(fired[F_SPEC], fired[F_ARGS])
                 add(line)
             else:
-                add(spec.formats[len(args)] % _rounded(spec.resolution, args))
+                add(text(record[0], record[1]))
         return lines
 
     def __len__(self) -> int:
@@ -224,7 +240,11 @@ def _step(template: Template, classes: dict[str, dict[Any, Any]]) -> Step:
 
 
 def _materialise(record: Record) -> Primitive:
-    spec, args, mode, rule, span, number = record[:6]
+    if len(record) == LEAF_WIDTH:
+        fired, mode, number = record[:3]
+        spec, args, rule, span = fired[:4]
+    else:
+        spec, args, mode, rule, span, number = record
     origin = f"{number}:{rule.name if rule is not None else spec.name}"
     return Primitive(spec.name, _rounded(spec.resolution, args), mode, origin, span)
 
@@ -246,9 +266,11 @@ def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive
         if type(child) is not tuple:
             children.append(_derivation(child, out, prims))
         elif len(child) == LEAF_WIDTH:
-            rule, _, _, head, x, y, bindings, source = child[3:]
+            fired, _, _, source, head = child
+            x, y = fired[F_X], fired[F_Y]
             items = (head, x) if y is _MISSING else (head, x, y)
-            leaf = Derivation(items, rule, bindings, out, source)
+            # The bindings are shared by the firings that share ``fired``: each gets a copy.
+            leaf = Derivation(items, fired[F_RULE], dict(fired[F_BINDINGS]), out, source)
             leaf.children.append(next(prims))
             children.append(leaf)
         else:
@@ -458,7 +480,7 @@ class Engine:
                 names = (*first_names, "")[:2]
                 one = steps[0] if len(steps) == 1 else (None, None)
                 own_mode = mode if has_mode else _INHERIT
-                leaf = (names[0], names[1], fire, rule, own_mode, steps, *one, len(steps))
+                leaf = (names[0], names[1], fire, rule, own_mode, steps, *one, len(steps), object())
         entry: ClassEntry = (tuple(found), leaf)
         self._by_class[key][kinds[0] if len(kinds) == 1 else kinds] = entry
         return entry
@@ -546,7 +568,6 @@ class Engine:
                         self._expand((b, x), entry[0], c, depth + 1, mode, node, span)
                         continue
                     y = _MISSING
-                    local = {leaf[0]: x}
                 elif kind == TWO:
                     x = bindings.get(a[0], _MISSING)
                     y = bindings.get(a[1], _MISSING)
@@ -562,39 +583,43 @@ class Engine:
                     if leaf is None:
                         self._expand((b, x, y), entry[0], c, depth + 1, mode, node, span)
                         continue
-                    local = {leaf[0]: x, leaf[1]: y}
                 else:
                     child = template.instantiate(bindings, evaluator, name)
                     self._expand_any(child, c, depth, mode, node, span)
                     continue
                 # A leaf rule (only primitives come of it), fired here in place when its
                 # closure computes every argument and no bound is near; else the long way.
-                _, _, fire, leaf_rule, leaf_mode, leaf_steps, single, leaf_span, width = leaf
-                values = fire(local, evaluator)
+                # What it computed for these parts is remembered in the first one's memory.
+                fired: Any = None
+                if x._cache_version == x.world.version:
+                    fired = x._cache.get(leaf[LEAF_KEY])
+                    if y is not _MISSING and fired is not None:
+                        fired = fired.get(y)
+                if fired is None:
+                    fired = self._fire_leaf(leaf, x, y)
                 count = self._steps + 1
-                if values is None or count > max_steps or len(out) + width > limit or too_deep:
+                if fired is None or count > max_steps or len(out) + leaf[8] > limit or too_deep:
                     child = (b, x) if y is _MISSING else (b, x, y)
                     self._expand(child, entry[0], c, depth + 1, mode, node, span)
                     continue
                 self._steps = count
-                leaf_out = leaf_mode if leaf_mode is not _INHERIT else mode
-                if single is not None:
-                    # A leaf firing of one primitive is its record, extended: its command
-                    # and derivation node are built from it when asked for (_derivation).
-                    leaf_record: Record = (
-                        single, values, leaf_out, leaf_rule, leaf_span, number,
-                        b, x, y, local, span,
-                    )  # fmt: skip
+                leaf_out = leaf[LEAF_MODE]
+                if leaf_out is _INHERIT:
+                    leaf_out = mode
+                if type(fired) is list:
+                    # One primitive: the firing is its record (see Fired).
+                    leaf_record = (fired, leaf_out, number, span, b)
                     out.append(leaf_record)
                     node.append(leaf_record)
-                else:
-                    child = (b, x) if y is _MISSING else (b, x, y)
-                    leaf_node = [child, leaf_rule, local, span, node]
-                    node.append(leaf_node)
-                    for (spec, span), args in zip(leaf_steps, values, strict=True):
-                        record = (spec, args, leaf_out, leaf_rule, span, number)
-                        out.append(record)
-                        leaf_node.append(record)
+                    continue
+                values, local = fired
+                child = (b, x) if y is _MISSING else (b, x, y)
+                leaf_node = [child, leaf[3], local, span, node]
+                node.append(leaf_node)
+                for (spec, span), args in zip(leaf[5], values, strict=True):
+                    record = (spec, args, leaf_out, leaf[3], span, number)
+                    out.append(record)
+                    leaf_node.append(record)
         except ArgProblem as problem:
             spec = template.primitive  # type: ignore[union-attr]
             raise self._bad_primitive(problem, spec, chosen, node, template.span) from None  # type: ignore[arg-type,union-attr]
@@ -610,6 +635,37 @@ class Engine:
                     effect.apply(world, bindings, name)
                 except UserError as exc:
                     raise self._chain(exc, node) from None
+
+    def _fire_leaf(self, leaf: LeafEntry, x: Part, y: Any) -> Any:
+        """Compute a leaf rule's firing on parts ``x`` (and ``y``), or ``None`` if unusual.
+
+        One primitive gives a :data:`Fired` list, several ``(arguments per step,
+        bindings)``. A firing of one primitive is remembered in ``x``'s memory
+        (keyed by the leaf, and by ``y``) unless the world changed or a
+        volatile method answered while it was computed: the where clause and
+        the arguments are queries of the parts, as the sends they are made of.
+        """
+        names0, names1, fire, rule, _, _, spec, span, width, key = leaf
+        local: dict[str, Value] = {names0: x} if y is _MISSING else {names0: x, names1: y}
+        world = x.world
+        version = world.version
+        volatile = world.volatile_answers
+        values = fire(local, self.evaluator)
+        if values is None:
+            return None
+        if width != 1:
+            return (values, local)
+        fired: Fired = [spec, values, rule, span, x, y, local, None]
+        if world.version == version and world.volatile_answers == volatile:
+            memory: dict[object, Any] = x._memory()
+            if y is _MISSING:
+                memory[key] = fired
+            else:
+                by_second = memory.get(key)
+                if by_second is None:
+                    by_second = memory[key] = {}
+                by_second[y] = fired
+        return fired
 
     def _expand_any(
         self,

@@ -110,6 +110,9 @@ class WorldView(Protocol):
         """A number that changes whenever the world's state changes."""
         ...
 
+    volatile_answers: int
+    """How many answers volatile methods have given (grows; compared, never reset)."""
+
 
 @dataclass(frozen=True, slots=True)
 class DslMethod:
@@ -550,14 +553,13 @@ class Part:
         return self._cache
 
     def _remember(self, key: object, message: str, args: Sequence[Value], call: Call) -> Value:
+        world = self.world
         version = self._cache_version
+        volatile = world.volatile_answers
         value = self._dispatch(self.cls, message, args, call)
         # Not when the world changed while answering (the answer may be the old state's); nor
-        # for a volatile Python method (only those can be: tested by attribute, as hashing a
-        # DSL method would walk its body).
-        if version == self.world.version and not getattr(
-            self.cls.methods.get(message), "volatile", False
-        ):
+        # when a volatile method answered on the way (this one or one it sent to).
+        if version == world.version and volatile == world.volatile_answers:
             self._cache[key] = value
         return value
 
@@ -615,6 +617,8 @@ class Part:
                 code="part/arity",
             )
         if type(method) is PyMethod:
+            if method.volatile:  # whatever is computed from this answer is not remembered
+                self.world.volatile_answers += 1
             return method.fn(self, *args)  # type: ignore[no-any-return]
         return self._run_dsl(method, cls, args, call)  # type: ignore[arg-type]
 

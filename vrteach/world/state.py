@@ -64,6 +64,7 @@ class World:
         self._identity = layout.robot_base == (0.0, 0.0, 0.0, 0.0)
         self._evaluator: Evaluator | None = None
         self.version = 0
+        self.volatile_answers = 0
         self.held: Part | None = None
         self.parts: list[Part] = []
         self._by_key: dict[tuple[str, str], Part] = {}
@@ -258,6 +259,7 @@ class World:
         other._identity = self._identity
         other._evaluator = None
         other.version = self.version
+        other.volatile_answers = 0
         other.parts = []
         other._by_key = {}
         other._by_kind = {}
