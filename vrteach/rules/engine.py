@@ -69,7 +69,8 @@ class ExpansionLimits:
 # Internal records, materialised lazily (an object per firing costs more than the firing).
 # A node is a list [items, rule, bindings, source, parent, child…] (the children in
 # the node itself: one list per firing, not two); a primitive record is a tuple
-# (spec, args, mode, rule, span, number). A leaf rule's firing of one primitive is one
+# (spec, args, mode, rule, span, number, line) (``line``: the command text of constant
+# arguments, formatted once per rule, or None). A leaf rule's firing of one primitive is one
 # record (fired, mode, number, source, head) in the program and in its parent node;
 # ``fired`` is what the leaf computed for its parts (see ``Fired``), remembered in the
 # first part's memory and shared by every firing of the leaf on those parts until the
@@ -89,7 +90,7 @@ ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
 _MISSING: Any = object()
 _WORDS = {Symbol}
 LEAF_WIDTH = 5
-"""The length of a leaf firing's record (a plain record has 6 fields)."""
+"""The length of a leaf firing's record (a plain record has 7 fields)."""
 # What a leaf rule computed for its parts, a list:
 # [primitive, checked arguments, rule, primitive's span, first part, second part or
 # _MISSING, bindings, the command line (formatted on first use)].
@@ -180,7 +181,8 @@ class Expansion:
                     line = fired[F_LINE] = text(fired[F_SPEC], fired[F_ARGS])
                 add(line)
             else:
-                add(text(record[0], record[1]))
+                line = record[6]
+                add(line if line is not None else text(record[0], record[1]))
         return lines
 
     def __len__(self) -> int:
@@ -202,7 +204,8 @@ class Expansion:
 
 
 # Plan steps: (kind, a, b, c, classes, template, span), by kind:
-#   PRIM   a = primitive, b = its checked constant arguments, c = fused argument closure
+#   PRIM   a = primitive, b = its checked constant arguments, c = fused argument closure,
+#          classes = the command text of b (else None)
 #   ONE    a = the variable of a (head ?X) child, b = head, c = head key
 #   TWO    a = the two variables of a (head ?X ?Y) child, b = head, c = head key
 #   ANY    c = head key (the template instantiates the child)
@@ -231,12 +234,15 @@ def _step(template: Template, classes: dict[str, dict[Any, Any]]) -> Step:
             return (TWO, template.pair, template.head, key, table, template, span)
         return (ANY, None, None, key, table, template, span)
     args: tuple[Arg, ...] | None = None
+    line: str | None = None
     if template.constant is not None:
         try:
             args = spec.check(list(template.constant[1:]))
         except ArgProblem:
             args = None
-    return (PRIM, spec, args, template.fast_args(), None, template, span)
+        else:
+            line = spec.formats[len(args)] % _rounded(spec.resolution, args)
+    return (PRIM, spec, args, template.fast_args(), line, template, span)
 
 
 def _materialise(record: Record) -> Primitive:
@@ -244,7 +250,7 @@ def _materialise(record: Record) -> Primitive:
         fired, mode, number = record[:3]
         spec, args, rule, span = fired[:4]
     else:
-        spec, args, mode, rule, span, number = record
+        spec, args, mode, rule, span, number, _ = record
     origin = f"{number}:{rule.name if rule is not None else spec.name}"
     return Primitive(spec.name, _rounded(spec.resolution, args), mode, origin, span)
 
@@ -360,6 +366,8 @@ class Engine:
         # The candidates a command can match, found once per shape: by head and length,
         # and (for children naming parts by object) by the classes of those parts.
         self._by_length: dict[tuple[str, int], tuple[Candidate, ...]] = {}
+        # The same, by a command's head as written (no lower-casing per command).
+        self._by_head: dict[tuple[str, int], tuple[str, tuple[Candidate, ...]]] = {}
         self._by_class = classes
         self._primitives = ruleset.primitives
         self._max_depth = self.limits.max_depth
@@ -409,19 +417,29 @@ class Engine:
         return Expansion(out, [root], world, self._steps)
 
     def _expand_top(self, command: Command, number: int) -> Node:
-        items, span = command_items(command)
+        if type(command) is List and set(map(type, command.items)) == _WORDS:
+            items: tuple[Value, ...] = command.items  # type: ignore[assignment]
+            span = command.span  # the usual command: only words, its items are values
+        else:
+            items, span = command_items(command)
         self._steps = 0
-        self._start = len(self._out)
-        self._limit_out = self._start + self._max_output
+        start = self._start = len(self._out)
+        self._limit_out = start + self._max_output
         self._number = number
         self._top_span = span
-        self.evaluator.reset()
+        evaluator = self.evaluator
+        evaluator.steps = evaluator.depth = 0  # Evaluator.reset
         holder = self._holder  # the parent of every top node, for the time of its expansion
         del holder[CHILDREN:]
-        key = items[0].name.lower()  # type: ignore[union-attr]
-        cands = self._by_length.get((key, len(items)))
-        if cands is None:
-            cands = self._length_candidates(key, len(items))
+        name: str = items[0].name  # type: ignore[union-attr]
+        found = self._by_head.get((name, len(items)))
+        if found is None:
+            key = name.lower()
+            cands = self._by_length.get((key, len(items)))
+            if cands is None:
+                cands = self._length_candidates(key, len(items))
+            found = self._by_head[(name, len(items))] = (key, cands)
+        key, cands = found
         self._expand(items, cands, key, 0, None, holder, span)
         node = holder.pop()
         if type(node) is tuple:  # the command is a primitive itself
@@ -550,7 +568,7 @@ class Engine:
                         args = a.check(template.primitive_values(bindings, evaluator, name))
                     if len(out) >= limit:
                         raise self._limit("output", items, node, span)
-                    record = (a, args, mode, chosen, span, number)
+                    record = (a, args, mode, chosen, span, number, table)
                     out.append(record)
                     node.append(record)
                     continue
@@ -617,7 +635,7 @@ class Engine:
                 leaf_node = [child, leaf[3], local, span, node]
                 node.append(leaf_node)
                 for (spec, span), args in zip(leaf[5], values, strict=True):
-                    record = (spec, args, leaf_out, leaf[3], span, number)
+                    record = (spec, args, leaf_out, leaf[3], span, number, None)
                     out.append(record)
                     leaf_node.append(record)
         except ArgProblem as problem:
@@ -719,7 +737,7 @@ class Engine:
         out = self._out
         if len(out) - self._start >= self._max_output:
             raise self._limit("output", command, node, span)
-        record = (spec, args, mode, rule, span, self._number)
+        record = (spec, args, mode, rule, span, self._number, None)
         out.append(record)
         return record
 
