@@ -607,3 +607,42 @@ def test_a_leaf_on_a_volatile_answer_is_computed_at_every_firing(send: str) -> N
     lines = Engine(rs).expand(["(stamps clock a)"], World.from_layout(layout, rs)).lines()
     zs = [float(line.split(",")[2]) for line in lines]
     assert len(zs) == 3 and len(set(zs)) == 3 and zs == sorted(zs)
+
+
+def test_a_remembered_leaf_meets_the_depth_bound_as_the_long_way_does() -> None:
+    rules = LEAVES + "(defrule deep (pattern (deep part ?A)) (into (taps ?A)))"
+    limits = ExpansionLimits(max_depth=2)
+    # The first command leaves tap's firing remembered; the second reaches tap one too deep.
+    err = error(rules, "(taps peg green)", "(deep peg green)", limits=limits)
+    alone = error(rules, "(deep peg green)", limits=limits)
+    assert (err.code, str(err)) == (alone.code, str(alone))
+    assert str(err) == (
+        "test.vrl:4:46: expansion nested deeper than 2 levels (ExpansionLimits.max_depth)"
+    )
+
+
+def test_a_leaf_of_several_primitives_fires_in_place_or_meets_the_bounds() -> None:
+    rules = """
+    (defrule hop (pattern (hop part ?A)) (where (setq ?Z (+ [?A height] 10.0)))
+      (into (MP 0.0 250.0 ?Z -90.0 0.0) (GC)))
+    (defrule hops (pattern (hops part ?A)) (into (hop ?A) (hop ?A)))
+    """
+    engine, w = make(rules)
+    exp = engine.expand(["(hops peg green)"], w)
+    assert exp.lines() == ["MP 0.0,250.0,70.0,-90.0,0.0", "GC"] * 2
+    assert exp.firings == 3
+    tree = exp.explain().splitlines()
+    assert [line.split("  <=")[0].rstrip() for line in tree] == [
+        "(hops peg green)",
+        "  (hop peg green)",
+        "    MP 0.0,250.0,70.0,-90.0,0.0",
+        "    GC",
+        "  (hop peg green)",
+        "    MP 0.0,250.0,70.0,-90.0,0.0",
+        "    GC",
+    ]
+    err = error(rules, "(hops peg green)", limits=ExpansionLimits(max_output=3))
+    assert (err.code, [c[0] for c in err.context]) == (
+        "rule/output",
+        ["expanding (hop peg green) by rule hop", "expanding (hops peg green) by rule hops"],
+    )

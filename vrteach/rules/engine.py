@@ -83,19 +83,38 @@ Record = tuple[Any, ...]
 Candidate = tuple[Any, Any, Any, Any]
 # A leaf rule fired in place: (first variable, second variable, closure, rule, its mode
 # (_INHERIT: none of its own), (primitive, span) per step, the one step's primitive and
-# span (or None), number of steps, its key in a part's memory).
+# span (or None), number of steps, its ClassTable: the key in a part's memory).
 LeafEntry = tuple[Any, ...]
-LEAF_MODE, LEAF_KEY = 4, 9
+LEAF_KEY = 9
 ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
+
+
+class ClassTable(dict[Any, ClassEntry]):
+    """A child head's candidates by the classes of its parts (one class, or a pair).
+
+    Hashable by identity: it also keys, in a part's memory, what the head's
+    leaf rule computed for that part (see :meth:`Engine._fire_leaf`), so that
+    a remembered firing needs no class look-up at all.
+    """
+
+    __slots__ = ()
+    # object's own (C) hash: a Python-level __hash__ would run at every memory look-up.
+    __hash__ = object.__hash__  # type: ignore[assignment]
+
+    def __eq__(self, other: object) -> bool:
+        return self is other
+
+
 _MISSING: Any = object()
 _WORDS = {Symbol}
 LEAF_WIDTH = 5
 """The length of a leaf firing's record (a plain record has 7 fields)."""
 # What a leaf rule computed for its parts, a list:
 # [primitive, checked arguments, rule, primitive's span, first part, second part or
-# _MISSING, bindings, the command line (formatted on first use)].
+# _MISSING, bindings, the command line (formatted on first use), the rule's mode
+# (_INHERIT: none of its own)].
 Fired = list[Any]
-F_SPEC, F_ARGS, F_RULE, F_SPAN, F_X, F_Y, F_BINDINGS, F_LINE = range(8)
+F_SPEC, F_ARGS, F_RULE, F_SPAN, F_X, F_Y, F_BINDINGS, F_LINE, F_MODE = range(9)
 _INHERIT: Any = object()
 """A rule without a mode clause: its primitives take the mode of the rule above."""
 
@@ -209,14 +228,15 @@ class Expansion:
 #   ONE    a = the variable of a (head ?X) child, b = head, c = head key
 #   TWO    a = the two variables of a (head ?X ?Y) child, b = head, c = head key
 #   ANY    c = head key (the template instantiates the child)
-# ``classes`` is the child head's candidates by the classes of its part arguments (shared
+# ``classes`` (a ClassTable) is the child head's candidates by the classes of its part
+# arguments, per number of parts (shared
 # by every step with that head, filled on first use).
 PRIM, ONE, TWO, ANY = range(4)
 
 Step = tuple[int, Any, Any, Any, Any, Template, "Span | None"]
 
 
-def _step(template: Template, classes: dict[str, dict[Any, Any]]) -> Step:
+def _step(template: Template, classes: dict[tuple[str, int], ClassTable]) -> Step:
     """One child of a rule as the engine runs it.
 
     A primitive command without variables has the same checked arguments at
@@ -227,12 +247,13 @@ def _step(template: Template, classes: dict[str, dict[Any, Any]]) -> Step:
     span = template.span
     if spec is None:
         key = template.key
-        table = classes.setdefault(key, {})
         if template.constant is None and template.single is not None:
+            table = classes.setdefault((key, 1), ClassTable())
             return (ONE, template.single, template.head, key, table, template, span)
         if template.constant is None and template.pair is not None:
+            table = classes.setdefault((key, 2), ClassTable())
             return (TWO, template.pair, template.head, key, table, template, span)
-        return (ANY, None, None, key, table, template, span)
+        return (ANY, None, None, key, None, template, span)
     args: tuple[Arg, ...] | None = None
     line: str | None = None
     if template.constant is not None:
@@ -341,7 +362,7 @@ class Engine:
         # Per head, in choice order: (min length, max length, matcher, the where clause as
         # one closure, the where clause, firing), firing being (rule, steps, has mode, mode,
         # name, effects): everything a firing reads, looked up once here.
-        classes: dict[str, dict[Any, ClassEntry]] = {}
+        classes: dict[tuple[str, int], ClassTable] = {}
         self._index: dict[str, tuple[tuple[Any, ...], ...]] = {
             head: tuple(
                 (
@@ -460,7 +481,7 @@ class Engine:
         self._by_length[(key, n)] = found
         return found
 
-    def _class_candidates(self, key: str, kinds: tuple[Any, ...]) -> ClassEntry:
+    def _class_candidates(self, key: str, kinds: tuple[Any, ...], table: ClassTable) -> ClassEntry:
         """The rules of ``key`` that can match a command of parts of these classes.
 
         A pattern of class words and variables only (``(descend_place part ?P
@@ -498,9 +519,9 @@ class Engine:
                 names = (*first_names, "")[:2]
                 one = steps[0] if len(steps) == 1 else (None, None)
                 own_mode = mode if has_mode else _INHERIT
-                leaf = (names[0], names[1], fire, rule, own_mode, steps, *one, len(steps), object())
+                leaf = (names[0], names[1], fire, rule, own_mode, steps, *one, len(steps), table)
         entry: ClassEntry = (tuple(found), leaf)
-        self._by_class[key][kinds[0] if len(kinds) == 1 else kinds] = entry
+        table[kinds[0] if len(kinds) == 1 else kinds] = entry
         return entry
 
     # --- the rewriting loop --------------------------------------------------------
@@ -578,14 +599,11 @@ class Engine:
                         child = template.instantiate(bindings, evaluator, name)
                         self._expand_any(child, c, depth, mode, node, span)
                         continue
-                    entry = table.get(x.cls)
-                    if entry is None:
-                        entry = self._class_candidates(c, (x.cls,))
-                    leaf = entry[1]
-                    if leaf is None:
-                        self._expand((b, x), entry[0], c, depth + 1, mode, node, span)
-                        continue
                     y = _MISSING
+                    # What the head's leaf rule computed for x, if remembered (see _fire_leaf).
+                    fired: Any = None
+                    if x._cache_version == x.world.version:
+                        fired = x._cache.get(table)
                 elif kind == TWO:
                     x = bindings.get(a[0], _MISSING)
                     y = bindings.get(a[1], _MISSING)
@@ -593,51 +611,44 @@ class Engine:
                         child = template.instantiate(bindings, evaluator, name)
                         self._expand_any(child, c, depth, mode, node, span)
                         continue
-                    kinds = (x.cls, y.cls)
-                    entry = table.get(kinds)
-                    if entry is None:
-                        entry = self._class_candidates(c, kinds)
-                    leaf = entry[1]
-                    if leaf is None:
-                        self._expand((b, x, y), entry[0], c, depth + 1, mode, node, span)
-                        continue
+                    fired = None
+                    if x._cache_version == x.world.version:
+                        fired = x._cache.get(table)
+                        if fired is not None:
+                            fired = fired.get(y)
                 else:
                     child = template.instantiate(bindings, evaluator, name)
                     self._expand_any(child, c, depth, mode, node, span)
                     continue
-                # A leaf rule (only primitives come of it), fired here in place when its
-                # closure computes every argument and no bound is near; else the long way.
-                # What it computed for these parts is remembered in the first one's memory.
-                fired: Any = None
-                if x._cache_version == x.world.version:
-                    fired = x._cache.get(leaf[LEAF_KEY])
-                    if y is not _MISSING and fired is not None:
-                        fired = fired.get(y)
-                if fired is None:
-                    fired = self._fire_leaf(leaf, x, y)
                 count = self._steps + 1
-                if fired is None or count > max_steps or len(out) + leaf[8] > limit or too_deep:
-                    child = (b, x) if y is _MISSING else (b, x, y)
-                    self._expand(child, entry[0], c, depth + 1, mode, node, span)
+                if fired is None:
+                    entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls))
+                    if entry is None:
+                        kinds = (x.cls,) if y is _MISSING else (x.cls, y.cls)
+                        entry = self._class_candidates(c, kinds, table)
+                    leaf = entry[1]
+                    fired = None
+                    if leaf is not None and count <= max_steps and not too_deep:
+                        if leaf[8] != 1:
+                            if self._fire_many(leaf, b, x, y, mode, node, span):
+                                continue
+                        else:
+                            fired = self._fire_leaf(leaf, x, y)
+                    if fired is None or len(out) >= limit:
+                        # Not a leaf, or not as usual, or a bound is near: the long way.
+                        child = (b, x) if y is _MISSING else (b, x, y)
+                        self._expand(child, entry[0], c, depth + 1, mode, node, span)
+                        continue
+                elif count > max_steps or len(out) >= limit or too_deep:
+                    self._expand_child(table, c, b, x, y, depth, mode, node, span)
                     continue
+                # A leaf rule's firing of one primitive (only primitives come of it), fired
+                # here in place: its record (see Fired).
                 self._steps = count
-                leaf_out = leaf[LEAF_MODE]
-                if leaf_out is _INHERIT:
-                    leaf_out = mode
-                if type(fired) is list:
-                    # One primitive: the firing is its record (see Fired).
-                    leaf_record = (fired, leaf_out, number, span, b)
-                    out.append(leaf_record)
-                    node.append(leaf_record)
-                    continue
-                values, local = fired
-                child = (b, x) if y is _MISSING else (b, x, y)
-                leaf_node = [child, leaf[3], local, span, node]
-                node.append(leaf_node)
-                for (spec, span), args in zip(leaf[5], values, strict=True):
-                    record = (spec, args, leaf_out, leaf[3], span, number, None)
-                    out.append(record)
-                    leaf_node.append(record)
+                leaf_out = fired[F_MODE]
+                leaf_record = (fired, mode if leaf_out is _INHERIT else leaf_out, number, span, b)
+                out.append(leaf_record)
+                node.append(leaf_record)
         except ArgProblem as problem:
             spec = template.primitive  # type: ignore[union-attr]
             raise self._bad_primitive(problem, spec, chosen, node, template.span) from None  # type: ignore[arg-type,union-attr]
@@ -654,16 +665,17 @@ class Engine:
                 except UserError as exc:
                     raise self._chain(exc, node) from None
 
-    def _fire_leaf(self, leaf: LeafEntry, x: Part, y: Any) -> Any:
-        """Compute a leaf rule's firing on parts ``x`` (and ``y``), or ``None`` if unusual.
+    def _fire_leaf(self, leaf: LeafEntry, x: Part, y: Any) -> Fired | None:
+        """Compute a leaf rule's firing of one primitive on parts ``x`` (and ``y``).
 
-        One primitive gives a :data:`Fired` list, several ``(arguments per step,
-        bindings)``. A firing of one primitive is remembered in ``x``'s memory
-        (keyed by the leaf, and by ``y``) unless the world changed or a
+        ``None`` for anything unusual (the caller fires the rule the long way).
+        The firing is remembered in ``x``'s memory, keyed by the child head's
+        :class:`ClassTable` (and by ``y``), unless the world changed or a
         volatile method answered while it was computed: the where clause and
-        the arguments are queries of the parts, as the sends they are made of.
+        the arguments are queries of the parts, as the sends they are made of,
+        and the head and the parts' classes decide the rule.
         """
-        names0, names1, fire, rule, _, _, spec, span, width, key = leaf
+        names0, names1, fire, rule, mode, _, spec, span, _, key = leaf
         local: dict[str, Value] = {names0: x} if y is _MISSING else {names0: x, names1: y}
         world = x.world
         version = world.version
@@ -671,9 +683,7 @@ class Engine:
         values = fire(local, self.evaluator)
         if values is None:
             return None
-        if width != 1:
-            return (values, local)
-        fired: Fired = [spec, values, rule, span, x, y, local, None]
+        fired: Fired = [spec, values, rule, span, x, y, local, None, mode]
         if world.version == version and world.volatile_answers == volatile:
             memory: dict[object, Any] = x._memory()
             if y is _MISSING:
@@ -684,6 +694,43 @@ class Engine:
                     by_second = memory[key] = {}
                 by_second[y] = fired
         return fired
+
+    def _fire_many(
+        self, leaf: LeafEntry, head: Symbol, x: Part, y: Any, mode: Mode | None, parent: Node,
+        source: Span | None,
+    ) -> bool:  # fmt: skip
+        """Fire a leaf rule of several primitives in place; ``False``: fire it the long way."""
+        names0, names1, fire, rule, own_mode, steps, _, _, width, _ = leaf
+        out = self._out
+        if len(out) + width > self._limit_out:
+            return False
+        local: dict[str, Value] = {names0: x} if y is _MISSING else {names0: x, names1: y}
+        values = fire(local, self.evaluator)
+        if values is None:
+            return False
+        self._steps += 1
+        leaf_out = mode if own_mode is _INHERIT else own_mode
+        child = (head, x) if y is _MISSING else (head, x, y)
+        node = [child, rule, local, source, parent]
+        parent.append(node)
+        number = self._number
+        for (spec, span), args in zip(steps, values, strict=True):
+            record = (spec, args, leaf_out, rule, span, number, None)
+            out.append(record)
+            node.append(record)
+        return True
+
+    def _expand_child(
+        self, table: ClassTable, key: str, head: Symbol, x: Part, y: Any, depth: int,
+        mode: Mode | None, parent: Node, source: Span | None,
+    ) -> None:  # fmt: skip
+        """Expand the child ``(head x [y])`` the long way, by its parts' classes."""
+        kinds = (x.cls,) if y is _MISSING else (x.cls, y.cls)
+        entry = table.get(kinds[0] if y is _MISSING else kinds)
+        if entry is None:
+            entry = self._class_candidates(key, kinds, table)
+        child = (head, x) if y is _MISSING else (head, x, y)
+        self._expand(child, entry[0], key, depth + 1, mode, parent, source)
 
     def _expand_any(
         self,
