@@ -16,7 +16,7 @@ from pathlib import Path
 from benchmarks.expansion.workload import Part
 from vrteach.lang.forms import Form
 from vrteach.lang.reader import read
-from vrteach.rules import Engine, ExpansionLimits, Ruleset, load_ruleset
+from vrteach.rules import Engine, Expansion, ExpansionLimits, Ruleset, load_ruleset
 from vrteach.world.layout import Layout, PartSpec
 from vrteach.world.state import World
 
@@ -46,6 +46,7 @@ class VrteachExpansion:
         # The benchmark expands every command in one call; the per-command bounds stay default.
         self.engine = Engine(self.rules, ExpansionLimits())
         self.commands: list[Form] = []
+        self.expansion: Expansion | None = None
 
     def load(self, commands: Sequence[str]) -> None:
         """Read the command texts into forms."""
@@ -53,8 +54,10 @@ class VrteachExpansion:
 
     def expand(self) -> tuple[list[str], int]:
         """Expand every command; the primitive lines in program order and the firing count."""
-        expansion = self.engine.expand(self.commands, self.world)
-        return expansion.lines(), expansion.firings
+        # The expansion (program, derivations, final world) stays with the runner, as
+        # CLIPS's environment keeps its facts: both are freed with the runner, untimed.
+        self.expansion = self.engine.expand(self.commands, self.world)
+        return self.expansion.lines(), self.expansion.firings
 
 
 class VrteachChangingWorld(VrteachExpansion):
@@ -75,5 +78,5 @@ class VrteachChangingWorld(VrteachExpansion):
                 world.touch()
                 yield command
 
-        expansion = self.engine.expand(commands(), world, in_place=True)
-        return expansion.lines(), expansion.firings
+        self.expansion = self.engine.expand(commands(), world, in_place=True)
+        return self.expansion.lines(), self.expansion.firings

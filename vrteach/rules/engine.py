@@ -71,7 +71,8 @@ class ExpansionLimits:
 # the node itself: one list per firing, not two); a primitive record is a tuple
 # (spec, args, mode, rule, span, number, line) (``line``: the command text of constant
 # arguments, formatted once per rule, or None). A leaf rule's firing of one primitive is one
-# record (fired, mode, number, source, head) in the program and in its parent node;
+# record (fired, mode, number, source, head) in the program and in its parent node (mode:
+# the parent's, which the leaf rule's own mode replaces);
 # ``fired`` is what the leaf computed for its parts (see ``Fired``), remembered in the
 # first part's memory and shared by every firing of the leaf on those parts until the
 # world changes.
@@ -270,6 +271,8 @@ def _materialise(record: Record) -> Primitive:
     if len(record) == LEAF_WIDTH:
         fired, mode, number = record[:3]
         spec, args, rule, span = fired[:4]
+        if fired[F_MODE] is not _INHERIT:  # the leaf rule's own mode, else its parent's
+            mode = fired[F_MODE]
     else:
         spec, args, mode, rule, span, number, _ = record
     origin = f"{number}:{rule.name if rule is not None else spec.name}"
@@ -397,7 +400,6 @@ class Engine:
         self._world: World | None = None
         self._out: list[Record] = []
         self._steps = 0
-        self._start = 0
         self._limit_out = 0
         self._number = 0
         self._top_span: Span | None = None
@@ -409,65 +411,64 @@ class Engine:
         self, commands: Iterable[Command], world: World, *, in_place: bool = False
     ) -> Expansion:
         """Expand ``commands`` in order over a copy of ``world`` (``in_place``: ``world``)."""
-        if not in_place:
-            world = world.copy()
+        return self._run(commands, world if in_place else world.copy(), 1)
+
+    def expand_one(self, command: Command, world: World, number: int = 1) -> Expansion:
+        """Expand one command, changing ``world`` in place."""
+        return self._run((command,), world, number)
+
+    def _run(self, commands: Iterable[Command], world: World, first: int) -> Expansion:
         self._world = world
         out: list[Record] = []
         self._out = out
         roots: list[Node] = []
+        add_root = roots.append
         firings = 0
+        by_head = self._by_head
+        evaluator = self.evaluator
+        max_output = self._max_output
+        holder = self._holder  # the parent of every top node, for the time of its expansion
         # The records live until the expansion is dropped; letting the cyclic
         # collector walk them again and again would cost more than the rewriting.
         enabled = gc.isenabled()
         gc.disable()
         try:
-            for number, command in enumerate(commands, start=1):
-                roots.append(self._expand_top(command, number))
+            for number, command in enumerate(commands, start=first):
+                if type(command) is List and set(map(type, command.items)) == _WORDS:
+                    items: tuple[Value, ...] = command.items  # type: ignore[assignment]
+                    span = command.span  # the usual command: only words, its items are values
+                else:
+                    items, span = command_items(command)
+                self._steps = 0
+                self._limit_out = len(out) + max_output
+                self._number = number
+                self._top_span = span
+                evaluator.steps = evaluator.depth = 0  # Evaluator.reset, per command
+                del holder[CHILDREN:]
+                found = by_head.get((items[0].name, len(items)))  # type: ignore[union-attr]
+                if found is None:
+                    found = self._head_candidates(items[0].name, len(items))  # type: ignore[union-attr]
+                self._expand(items, found[1], found[0], 0, None, holder, span)
+                node = holder.pop()
+                if type(node) is tuple:  # the command is a primitive itself
+                    node = [items, None, {}, span, None, node]
+                else:
+                    node[PARENT] = None
+                add_root(node)
                 firings += self._steps
         finally:
             if enabled:
                 gc.enable()
         return Expansion(out, roots, world, firings)
 
-    def expand_one(self, command: Command, world: World, number: int = 1) -> Expansion:
-        """Expand one command, changing ``world`` in place."""
-        self._world = world
-        out: list[Record] = []
-        self._out = out
-        root = self._expand_top(command, number)
-        return Expansion(out, [root], world, self._steps)
-
-    def _expand_top(self, command: Command, number: int) -> Node:
-        if type(command) is List and set(map(type, command.items)) == _WORDS:
-            items: tuple[Value, ...] = command.items  # type: ignore[assignment]
-            span = command.span  # the usual command: only words, its items are values
-        else:
-            items, span = command_items(command)
-        self._steps = 0
-        start = self._start = len(self._out)
-        self._limit_out = start + self._max_output
-        self._number = number
-        self._top_span = span
-        evaluator = self.evaluator
-        evaluator.steps = evaluator.depth = 0  # Evaluator.reset
-        holder = self._holder  # the parent of every top node, for the time of its expansion
-        del holder[CHILDREN:]
-        name: str = items[0].name  # type: ignore[union-attr]
-        found = self._by_head.get((name, len(items)))
-        if found is None:
-            key = name.lower()
-            cands = self._by_length.get((key, len(items)))
-            if cands is None:
-                cands = self._length_candidates(key, len(items))
-            found = self._by_head[(name, len(items))] = (key, cands)
-        key, cands = found
-        self._expand(items, cands, key, 0, None, holder, span)
-        node = holder.pop()
-        if type(node) is tuple:  # the command is a primitive itself
-            node = [items, None, {}, span, None, node]
-        else:
-            node[PARENT] = None
-        return node  # type: ignore[no-any-return]
+    def _head_candidates(self, name: str, n: int) -> tuple[str, tuple[Candidate, ...]]:
+        """A command head as written, lower-cased, and its candidates for ``n`` items."""
+        key = name.lower()
+        cands = self._by_length.get((key, n))
+        if cands is None:
+            cands = self._length_candidates(key, n)
+        found = self._by_head[(name, n)] = (key, cands)
+        return found
 
     # --- candidates ------------------------------------------------------------------
 
@@ -645,8 +646,7 @@ class Engine:
                 # A leaf rule's firing of one primitive (only primitives come of it), fired
                 # here in place: its record (see Fired).
                 self._steps = count
-                leaf_out = fired[F_MODE]
-                leaf_record = (fired, mode if leaf_out is _INHERIT else leaf_out, number, span, b)
+                leaf_record = (fired, mode, number, span, b)
                 out.append(leaf_record)
                 node.append(leaf_record)
         except ArgProblem as problem:
@@ -782,7 +782,7 @@ class Engine:
         except ArgProblem as problem:
             raise self._bad_primitive(problem, spec, rule, node, span) from None
         out = self._out
-        if len(out) - self._start >= self._max_output:
+        if len(out) >= self._limit_out:
             raise self._limit("output", command, node, span)
         record = (spec, args, mode, rule, span, self._number, None)
         out.append(record)
