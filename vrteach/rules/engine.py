@@ -68,14 +68,14 @@ class ExpansionLimits:
 
 # Internal records, materialised lazily (an object per firing costs more than the firing).
 # A node is a list [items, rule, bindings, source, parent, child…] (the children in
-# the node itself: one list per firing, not two); a primitive record is a tuple
-# (spec, args, mode, rule, span, number, line) (``line``: the command text of constant
-# arguments, formatted once per rule, or None). A leaf rule's firing of one primitive is one
-# record (fired, mode, number, source, head) in the program and in its parent node (mode:
-# the parent's, which the leaf rule's own mode replaces);
-# ``fired`` is what the leaf computed for its parts (see ``Fired``), remembered in the
-# first part's memory and shared by every firing of the leaf on those parts until the
-# world changes.
+# the node itself: one list per firing, not two). Every primitive is one record
+# (made, mode, number, source, head) in the program and in its node: ``made`` (see Made)
+# is the primitive as a rule made it, ``mode`` the one it inherits (the rule's own
+# replaces it), ``number`` the task-level command's. A leaf rule's firing of one
+# primitive is such a record too (``head``: the child command's head; else None): its
+# ``made`` is what the leaf computed for its parts, remembered in the first part's
+# memory and shared by every firing of the leaf on those parts until the world changes;
+# a primitive without variables has one ``made`` per rule.
 ITEMS, RULE, BINDINGS, SOURCE, PARENT, CHILDREN = range(6)
 _TOP = (Symbol("<top>"),)
 Node = list[Any]
@@ -108,14 +108,12 @@ class ClassTable(dict[Any, ClassEntry]):
 
 _MISSING: Any = object()
 _WORDS = {Symbol}
-LEAF_WIDTH = 5
-"""The length of a leaf firing's record (a plain record has 7 fields)."""
-# What a leaf rule computed for its parts, a list:
-# [primitive, checked arguments, rule, primitive's span, first part, second part or
-# _MISSING, bindings, the command line (formatted on first use), the rule's mode
-# (_INHERIT: none of its own)].
-Fired = list[Any]
-F_SPEC, F_ARGS, F_RULE, F_SPAN, F_X, F_Y, F_BINDINGS, F_LINE, F_MODE = range(9)
+# A primitive as a rule made it, a list: [primitive, checked arguments, rule (None: the
+# command itself), primitive's span, the command line (formatted on first use), the rule's
+# mode (_INHERIT: none of its own)], and for a leaf rule's firing [first part, second part
+# or _MISSING, bindings].
+Made = list[Any]
+F_SPEC, F_ARGS, F_RULE, F_SPAN, F_LINE, F_MODE, F_X, F_Y, F_BINDINGS = range(9)
 _INHERIT: Any = object()
 """A rule without a mode clause: its primitives take the mode of the rule above."""
 
@@ -193,16 +191,11 @@ class Expansion:
         lines: list[str] = []
         add = lines.append
         for record in self._records:
-            if len(record) == LEAF_WIDTH:
-                # A leaf firing: its line is formatted once for every firing sharing it.
-                fired = record[0]
-                line = fired[F_LINE]
-                if line is None:
-                    line = fired[F_LINE] = text(fired[F_SPEC], fired[F_ARGS])
-                add(line)
-            else:
-                line = record[6]
-                add(line if line is not None else text(record[0], record[1]))
+            made = record[0]
+            line = made[F_LINE]  # formatted for an earlier record sharing it, or not yet
+            if line is None:
+                line = made[F_LINE] = text(made[F_SPEC], made[F_ARGS])
+            add(line)
         return lines
 
     def __len__(self) -> int:
@@ -224,8 +217,8 @@ class Expansion:
 
 
 # Plan steps: (kind, a, b, c, classes, template, span), by kind:
-#   PRIM   a = primitive, b = its checked constant arguments, c = fused argument closure,
-#          classes = the command text of b (else None)
+#   PRIM   a = primitive, b = its Made when its arguments are constant (checked once, the
+#          line formatted once), c = fused argument closure
 #   ONE    a = the variable of a (head ?X) child, b = head, c = head key
 #   TWO    a = the two variables of a (head ?X ?Y) child, b = head, c = head key
 #   ANY    c = head key (the template instantiates the child)
@@ -237,12 +230,12 @@ PRIM, ONE, TWO, ANY = range(4)
 Step = tuple[int, Any, Any, Any, Any, Template, "Span | None"]
 
 
-def _step(template: Template, classes: dict[tuple[str, int], ClassTable]) -> Step:
+def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: Rule) -> Step:
     """One child of a rule as the engine runs it.
 
     A primitive command without variables has the same checked arguments at
-    every firing, so they are checked once here (a problem is left for the
-    firing to report).
+    every firing, so they are checked (and its line formatted) once here (a
+    problem is left for the firing to report).
     """
     spec = template.primitive
     span = template.span
@@ -255,26 +248,23 @@ def _step(template: Template, classes: dict[tuple[str, int], ClassTable]) -> Ste
             table = classes.setdefault((key, 2), ClassTable())
             return (TWO, template.pair, template.head, key, table, template, span)
         return (ANY, None, None, key, None, template, span)
-    args: tuple[Arg, ...] | None = None
-    line: str | None = None
+    made: Made | None = None
     if template.constant is not None:
         try:
-            args = spec.check(list(template.constant[1:]))
+            args: tuple[Arg, ...] = spec.check(list(template.constant[1:]))
         except ArgProblem:
-            args = None
+            pass
         else:
             line = spec.formats[len(args)] % _rounded(spec.resolution, args)
-    return (PRIM, spec, args, template.fast_args(), line, template, span)
+            made = [spec, args, rule, span, line, _INHERIT]
+    return (PRIM, spec, made, template.fast_args(), None, template, span)
 
 
 def _materialise(record: Record) -> Primitive:
-    if len(record) == LEAF_WIDTH:
-        fired, mode, number = record[:3]
-        spec, args, rule, span = fired[:4]
-        if fired[F_MODE] is not _INHERIT:  # the leaf rule's own mode, else its parent's
-            mode = fired[F_MODE]
-    else:
-        spec, args, mode, rule, span, number, _ = record
+    made, mode, number = record[:3]
+    spec, args, rule, span = made[:4]
+    if made[F_MODE] is not _INHERIT:  # the rule's own mode, else the one it inherits
+        mode = made[F_MODE]
     origin = f"{number}:{rule.name if rule is not None else spec.name}"
     return Primitive(spec.name, _rounded(spec.resolution, args), mode, origin, span)
 
@@ -295,12 +285,12 @@ def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive
     for child in islice(node, CHILDREN, None):
         if type(child) is not tuple:
             children.append(_derivation(child, out, prims))
-        elif len(child) == LEAF_WIDTH:
-            fired, _, _, source, head = child
-            x, y = fired[F_X], fired[F_Y]
+        elif child[4] is not None:  # a leaf rule's firing
+            made, _, _, source, head = child
+            x, y = made[F_X], made[F_Y]
             items = (head, x) if y is _MISSING else (head, x, y)
-            # The bindings are shared by the firings that share ``fired``: each gets a copy.
-            leaf = Derivation(items, fired[F_RULE], dict(fired[F_BINDINGS]), out, source)
+            # The bindings are shared by the firings that share ``made``: each gets a copy.
+            leaf = Derivation(items, made[F_RULE], dict(made[F_BINDINGS]), out, source)
             leaf.children.append(next(prims))
             children.append(leaf)
         else:
@@ -376,7 +366,7 @@ class Engine:
                     tuple(zip(r.where, r.fast_where, strict=True)),
                     (
                         r,
-                        tuple(_step(t, classes) for t in r.into),
+                        tuple(_step(t, classes, r) for t in r.into),
                         r.has_mode,
                         r.mode,
                         r.name,
@@ -585,12 +575,14 @@ class Engine:
         try:
             for kind, a, b, c, table, template, span in plan:
                 if kind == PRIM:
-                    args = b
-                    if args is None and (c is None or (args := c(bindings, evaluator)) is None):
-                        args = a.check(template.primitive_values(bindings, evaluator, name))
+                    made = b
+                    if made is None:
+                        if c is None or (args := c(bindings, evaluator)) is None:
+                            args = a.check(template.primitive_values(bindings, evaluator, name))
+                        made = [a, args, chosen, span, None, _INHERIT]
                     if len(out) >= limit:
                         raise self._limit("output", items, node, span)
-                    record = (a, args, mode, chosen, span, number, table)
+                    record = (made, mode, number, span, None)
                     out.append(record)
                     node.append(record)
                     continue
@@ -644,7 +636,7 @@ class Engine:
                     self._expand_child(table, c, b, x, y, depth, mode, node, span)
                     continue
                 # A leaf rule's firing of one primitive (only primitives come of it), fired
-                # here in place: its record (see Fired).
+                # here in place: its record (see Made).
                 self._steps = count
                 leaf_record = (fired, mode, number, span, b)
                 out.append(leaf_record)
@@ -665,7 +657,7 @@ class Engine:
                 except UserError as exc:
                     raise self._chain(exc, node) from None
 
-    def _fire_leaf(self, leaf: LeafEntry, x: Part, y: Any) -> Fired | None:
+    def _fire_leaf(self, leaf: LeafEntry, x: Part, y: Any) -> Made | None:
         """Compute a leaf rule's firing of one primitive on parts ``x`` (and ``y``).
 
         ``None`` for anything unusual (the caller fires the rule the long way).
@@ -683,7 +675,7 @@ class Engine:
         values = fire(local, self.evaluator)
         if values is None:
             return None
-        fired: Fired = [spec, values, rule, span, x, y, local, None, mode]
+        fired: Made = [spec, values, rule, span, None, mode, x, y, local]
         if world.version == version and world.volatile_answers == volatile:
             memory: dict[object, Any] = x._memory()
             if y is _MISSING:
@@ -715,7 +707,7 @@ class Engine:
         parent.append(node)
         number = self._number
         for (spec, span), args in zip(steps, values, strict=True):
-            record = (spec, args, leaf_out, rule, span, number, None)
+            record = ([spec, args, rule, span, None, _INHERIT], leaf_out, number, span, None)
             out.append(record)
             node.append(record)
         return True
@@ -784,7 +776,7 @@ class Engine:
         out = self._out
         if len(out) >= self._limit_out:
             raise self._limit("output", command, node, span)
-        record = (spec, args, mode, rule, span, self._number, None)
+        record = ([spec, args, rule, span, None, _INHERIT], mode, self._number, span, None)
         out.append(record)
         return record
 
@@ -988,10 +980,10 @@ def _leaf(where_fast: Any, where: tuple[Any, ...], plan: tuple[Step, ...]) -> An
     if where and where_fast is None:
         return None
     getters: list[Any] = []
-    for kind, _, args, fast, _, _, _ in plan:
-        if kind != PRIM or (args is None and fast is None):
+    for kind, _, made, fast, _, _, _ in plan:
+        if kind != PRIM or (made is None and fast is None):
             return None
-        getters.append(fast if args is None else (lambda b, ev, args=args: args))
+        getters.append(fast if made is None else (lambda b, ev, args=made[F_ARGS]: args))
     if not getters:
         return None
     assign = compile_setq1(where[0][0]) if where else None
