@@ -570,6 +570,11 @@ class Engine:
         number = self._number
         max_steps = self._max_steps
         too_deep = depth + 1 >= self._max_depth  # a child here would be one too deep
+        # Until anything else than a leaf firing of one primitive or a primitive comes (one
+        # firing and one record at most each), no bound can be reached before the plan ends.
+        safe = (
+            not too_deep and self._steps + len(plan) <= max_steps and len(out) + len(plan) <= limit
+        )
         template: Template | None = None
         child: tuple[Value, ...]
         try:
@@ -589,6 +594,7 @@ class Engine:
                 if kind == ONE:
                     x = bindings.get(a, _MISSING)
                     if type(x) is not Part:
+                        safe = False
                         child = template.instantiate(bindings, evaluator, name)
                         self._expand_any(child, c, depth, mode, node, span)
                         continue
@@ -601,6 +607,7 @@ class Engine:
                     x = bindings.get(a[0], _MISSING)
                     y = bindings.get(a[1], _MISSING)
                     if type(x) is not Part or type(y) is not Part:
+                        safe = False
                         child = template.instantiate(bindings, evaluator, name)
                         self._expand_any(child, c, depth, mode, node, span)
                         continue
@@ -610,34 +617,35 @@ class Engine:
                         if fired is not None:
                             fired = fired.get(y)
                 else:
+                    safe = False
                     child = template.instantiate(bindings, evaluator, name)
                     self._expand_any(child, c, depth, mode, node, span)
                     continue
-                count = self._steps + 1
                 if fired is None:
                     entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls))
                     if entry is None:
                         kinds = (x.cls,) if y is _MISSING else (x.cls, y.cls)
                         entry = self._class_candidates(c, kinds, table)
                     leaf = entry[1]
-                    fired = None
-                    if leaf is not None and count <= max_steps and not too_deep:
+                    if leaf is not None and self._steps < max_steps and not too_deep:
                         if leaf[8] != 1:
+                            safe = False
                             if self._fire_many(leaf, b, x, y, mode, node, span):
                                 continue
                         else:
                             fired = self._fire_leaf(leaf, x, y)
                     if fired is None or len(out) >= limit:
                         # Not a leaf, or not as usual, or a bound is near: the long way.
+                        safe = False
                         child = (b, x) if y is _MISSING else (b, x, y)
                         self._expand(child, entry[0], c, depth + 1, mode, node, span)
                         continue
-                elif count > max_steps or len(out) >= limit or too_deep:
+                elif not safe and (self._steps >= max_steps or len(out) >= limit or too_deep):
                     self._expand_child(table, c, b, x, y, depth, mode, node, span)
                     continue
                 # A leaf rule's firing of one primitive (only primitives come of it), fired
                 # here in place: its record (see Made).
-                self._steps = count
+                self._steps += 1
                 leaf_record = (fired, mode, number, span, b)
                 out.append(leaf_record)
                 node.append(leaf_record)
