@@ -21,7 +21,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from benchmarks.expansion.bench import Factory, Timing, compare
+from benchmarks.expansion.bench import MAX_REPEAT, MIN_SECONDS, Factory, Timing, compare
 from benchmarks.expansion.reference import Reference
 from benchmarks.expansion.workload import workload
 
@@ -60,10 +60,12 @@ def implementations() -> tuple[list[tuple[str, Factory]], list[str]]:
     return impls, missing
 
 
-def measure_sizes(sizes: Sequence[int], repeat: int) -> tuple[dict[int, list[Timing]], list[str]]:
+def measure_sizes(
+    sizes: Sequence[int], repeat: int, min_seconds: float = MIN_SECONDS
+) -> tuple[dict[int, list[Timing]], list[str]]:
     """Timings per command count ``M``, and the implementations that could not run."""
     impls, missing = implementations()
-    return {m: compare(workload(m), impls, repeat) for m in sizes}, missing
+    return {m: compare(workload(m), impls, repeat, min_seconds) for m in sizes}, missing
 
 
 def _size(m: int) -> str:
@@ -110,7 +112,10 @@ def rows(results: dict[int, list[Timing]]) -> list[dict[str, Any]]:
 
 def run(quick: bool = False) -> list[dict[str, Any]]:
     """Measure at M = 10k and 100k commands (quick: 2k) and return the rows."""
-    results, _ = measure_sizes(QUICK_SIZES if quick else SIZES, QUICK_REPEAT if quick else REPEAT)
+    if quick:
+        results, _ = measure_sizes(QUICK_SIZES, QUICK_REPEAT, 0.0)
+    else:
+        results, _ = measure_sizes(SIZES, REPEAT)
     return rows(results)
 
 
@@ -176,11 +181,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     sizes = a.sizes or (QUICK_SIZES if a.quick else SIZES)
     repeat = a.repeat or (QUICK_REPEAT if a.quick else REPEAT)
     load_before = os.getloadavg()[0]
-    results, missing = measure_sizes(sizes, repeat)
+    least = 0.0 if a.quick else MIN_SECONDS
+    results, missing = measure_sizes(sizes, repeat, least)
     print(table(results))
+    runs = sorted({t.runs for timings in results.values() for t in timings})
     print(
         "expand = run to quiescence + read the primitives back as lines in key order; "
-        f"best of {repeat}; outputs checked byte-identical; load average "
+        f"best of {runs[0] if len(runs) == 1 else f'{runs[0]}–{runs[-1]}'} runs (at least "
+        f"{repeat}, and until an implementation's "
+        f"runs add up to {least:g} s, at most {MAX_REPEAT}; the implementations take turns); "
+        f"outputs checked byte-identical; load average "
         f"{load_before:.2f} before, {os.getloadavg()[0]:.2f} after."
     )
     for reason in missing:

@@ -100,3 +100,37 @@ def test_check_same_names_the_first_differing_line() -> None:
         check_same([a, b])
     with pytest.raises(OutputMismatch, match=r"vrteach fired 5 rules, plain loop 4"):
         check_same([a, Timing("vrteach", 1, 5, 1.0, 1.0, "GC\nGO\n", {})])
+
+
+def test_implementations_take_turns_until_each_has_run_long_enough() -> None:
+    from benchmarks.expansion import bench
+
+    order: list[str] = []
+
+    def runner(name: str, seconds: float) -> object:
+        class Fake:
+            def __init__(self, parts: object) -> None:
+                pass
+
+            def load(self, commands: object) -> None:
+                pass
+
+            def expand(self) -> tuple[list[str], int]:
+                order.append(name)
+                bench.time.sleep(seconds)
+                return ["GC"], 1
+
+        return Fake
+
+    wl = workload(5)
+    timings = bench.compare(
+        wl,
+        [("slow", runner("slow", 0.02)), ("fast", runner("fast", 0.0))],
+        2,
+        0.05,  # type: ignore[list-item]
+    )
+    # slow is done after 3 runs (0.06 s); fast keeps running up to MAX_REPEAT.
+    assert order[:6] == ["slow", "fast"] * 3
+    assert order[6:] == ["fast"] * (bench.MAX_REPEAT - 3)
+    assert [t.runs for t in timings] == [3, bench.MAX_REPEAT]
+    assert timings[0].expand_s >= 0.02 and timings[0].text == "GC\n"

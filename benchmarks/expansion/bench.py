@@ -5,8 +5,9 @@ engine, the rules compiled, the world loaded) is not timed; then ``load``
 (the M commands asserted) and ``expand`` (run to quiescence and read the
 primitives back into a list of lines in key order) are timed separately,
 as SEMANTICS.md §8 defines. Every repetition starts from a fresh runner; the
-best repetition counts. Before any figure is reported the primitive texts of
-all implementations must be byte-identical and their firing counts equal.
+implementations take turns, and the best repetition counts. Before any figure
+is reported the primitive texts of all implementations must be byte-identical
+and their firing counts equal.
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ class Timing:
     text: str
     phases: dict[str, float]
     """Best times of the parts of ``expand`` a runner reports (its ``phases`` attribute)."""
+    runs: int = 1
+    """How many runs the best was taken from."""
 
     @property
     def firings_per_s(self) -> float:
@@ -61,33 +64,37 @@ class OutputMismatch(AssertionError):
     """Two implementations disagree on the primitive text or the firing count."""
 
 
-def measure(name: str, factory: Factory, wl: Workload, repeat: int) -> Timing:
-    """Best-of-``repeat`` load and expand times of one implementation."""
-    best_load = best_expand = float("inf")
-    text = ""
-    firings = 0
-    phases: dict[str, float] = {}
-    for _ in range(repeat):
-        runner = factory(wl.parts)
-        # The collector stays on (an engine's garbage is its own cost), but what existed
-        # before the run (the workload, earlier results) is frozen out of its scans.
-        gc.collect()
-        gc.freeze()
-        try:
-            t0 = time.perf_counter()
-            runner.load(wl.commands)
-            t1 = time.perf_counter()
-            lines, firings = runner.expand()
-            t2 = time.perf_counter()
-        finally:
-            gc.unfreeze()
-        best_load = min(best_load, t1 - t0)
-        best_expand = min(best_expand, t2 - t1)
-        for phase, seconds in getattr(runner, "phases", {}).items():
-            phases[phase] = min(phases.get(phase, float("inf")), seconds)
-        text = "".join(line + "\n" for line in lines)
-        del runner, lines
-    return Timing(name, len(wl.commands), firings, best_load, best_expand, text, phases)
+MIN_SECONDS = 1.0
+"""Each implementation's expand times add up to at least this (a few runs are too noisy)."""
+MAX_REPEAT = 25
+"""At most this many runs of each implementation."""
+
+
+def run_once(
+    factory: Factory, wl: Workload
+) -> tuple[float, float, list[str], int, dict[str, float]]:
+    """One run from a fresh runner: load and expand seconds, lines, firings, phases."""
+    runner = factory(wl.parts)
+    # The collector stays on (an engine's garbage is its own cost), but what existed
+    # before the run (the workload, earlier results) is frozen out of its scans.
+    gc.collect()
+    gc.freeze()
+    try:
+        t0 = time.perf_counter()
+        runner.load(wl.commands)
+        t1 = time.perf_counter()
+        lines, firings = runner.expand()
+        t2 = time.perf_counter()
+    finally:
+        gc.unfreeze()
+    return t1 - t0, t2 - t1, lines, firings, dict(getattr(runner, "phases", {}))
+
+
+def measure(
+    name: str, factory: Factory, wl: Workload, repeat: int, min_seconds: float = 0.0
+) -> Timing:
+    """Best load and expand times of one implementation alone (see :func:`compare`)."""
+    return compare(wl, [(name, factory)], repeat, min_seconds)[0]
 
 
 def check_same(timings: Sequence[Timing]) -> None:
@@ -110,9 +117,45 @@ def check_same(timings: Sequence[Timing]) -> None:
 
 
 def compare(
-    wl: Workload, implementations: Sequence[tuple[str, Factory]], repeat: int
+    wl: Workload,
+    implementations: Sequence[tuple[str, Factory]],
+    repeat: int,
+    min_seconds: float = MIN_SECONDS,
 ) -> list[Timing]:
-    """Measure every implementation on ``wl`` and check they agree byte for byte."""
-    timings = [measure(name, factory, wl, repeat) for name, factory in implementations]
+    """Measure every implementation on ``wl`` and check they agree byte for byte.
+
+    The runs take turns, one of each implementation a round, so that a slow
+    spell of the machine falls on all of them alike; each implementation runs
+    at least ``repeat`` times and until its expand times add up to
+    ``min_seconds`` (at most :data:`MAX_REPEAT` times). The best run counts.
+    """
+    count = len(implementations)
+    best_load = [float("inf")] * count
+    best_expand = [float("inf")] * count
+    spent = [0.0] * count
+    runs = [0] * count
+    texts = [""] * count
+    firings = [0] * count
+    phases: list[dict[str, float]] = [{} for _ in range(count)]
+    for _ in range(MAX_REPEAT):
+        due = [i for i in range(count) if runs[i] < repeat or spent[i] < min_seconds]
+        if not due:
+            break
+        for i in due:
+            load, expand, lines, firings[i], seen = run_once(implementations[i][1], wl)
+            runs[i] += 1
+            spent[i] += expand
+            best_load[i] = min(best_load[i], load)
+            best_expand[i] = min(best_expand[i], expand)
+            for phase, seconds in seen.items():
+                phases[i][phase] = min(phases[i].get(phase, float("inf")), seconds)
+            texts[i] = "".join(line + "\n" for line in lines)
+            del lines
+    timings = []
+    for i, (name, _) in enumerate(implementations):
+        seconds = (best_load[i], best_expand[i])
+        timings.append(
+            Timing(name, len(wl.commands), firings[i], *seconds, texts[i], phases[i], runs[i])
+        )
     check_same(timings)
     return timings
