@@ -685,7 +685,7 @@ class Engine:
             return None
         fired: Made = [spec, values, rule, span, None, mode, x, y, local]
         if world.version == version and world.volatile_answers == volatile:
-            memory: dict[object, Any] = x._memory()
+            memory: dict[object, Any] = x._cache if x._cache_version == version else x._memory()
             if y is _MISSING:
                 memory[key] = fired
             else:
