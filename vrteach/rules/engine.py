@@ -86,7 +86,6 @@ Candidate = tuple[Any, Any, Any, Any]
 # (_INHERIT: none of its own), (primitive, span) per step, the one step's primitive and
 # span (or None), number of steps, its ClassTable: the key in a part's memory).
 LeafEntry = tuple[Any, ...]
-LEAF_KEY = 9
 ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
 
 
@@ -223,8 +222,8 @@ class Expansion:
 #   TWO    a = the two variables of a (head ?X ?Y) child, b = head, c = head key
 #   ANY    c = head key (the template instantiates the child)
 # ``classes`` (a ClassTable) is the child head's candidates by the classes of its part
-# arguments, per number of parts (shared
-# by every step with that head, filled on first use).
+# arguments, one table per head and number of parts, shared by every step with that head
+# and filled on first use.
 PRIM, ONE, TWO, ANY = range(4)
 
 Step = tuple[int, Any, Any, Any, Any, Template, "Span | None"]
