@@ -34,7 +34,7 @@ from vrteach.lang.values import Value
 from vrteach.rules.compiler import Rule, Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
-from vrteach.rules.fastpath import Fallback, compile_setq1, compile_where
+from vrteach.rules.fastpath import Fallback, compile_where
 from vrteach.rules.patterns import bind_items, items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
 from vrteach.rules.program import Arg, Mode, Primitive, Program
@@ -993,23 +993,8 @@ def _leaf(where_fast: Any, where: tuple[Any, ...], plan: tuple[Step, ...]) -> An
         getters.append(fast if made is None else (lambda b, ev, args=made[F_ARGS]: args))
     if not getters:
         return None
-    assign = compile_setq1(where[0][0]) if where else None
     if len(getters) == 1:
         (only,) = getters
-        if assign is not None:
-            # (where (setq ?Z expression)): the one binding, set here.
-            target, value_of = assign
-
-            def assigned1(b: dict[str, Value], ev: Evaluator) -> Any:
-                try:
-                    value = b[target] = value_of(b, ev)
-                    if value is None or value is False:
-                        return None
-                    return only(b, ev)
-                except (Fallback, UserError):
-                    return None
-
-            return assigned1
         if where_fast is None:
 
             def leaf1(b: dict[str, Value], ev: Evaluator) -> Any:

@@ -42,7 +42,6 @@ __all__ = [
     "checked",
     "compile_body",
     "compile_expression",
-    "compile_setq1",
     "compile_where",
 ]
 
@@ -409,24 +408,6 @@ def compile_body(forms: tuple[Form, ...]) -> Compiled | None:
         return value
 
     return body
-
-
-def compile_setq1(form: Form) -> tuple[str, Compiled] | None:
-    """``(variable, value closure)`` of a compilable ``(setq ?x expression)``, else ``None``.
-
-    The engine sets the one binding itself (the closure of the whole ``setq``
-    would do the same, one call deeper).
-    """
-    if (
-        type(form) is not List
-        or len(form.items) != 3
-        or type(form.items[0]) is not Symbol
-        or form.items[0].name.lower() != "setq"
-        or type(form.items[1]) is not Var
-    ):
-        return None
-    value = compile_expression(form.items[2])
-    return (form.items[1].name, value) if value is not None else None
 
 
 def _compile_if(form: List) -> Compiled | None:
