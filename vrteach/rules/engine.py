@@ -155,9 +155,10 @@ class Expansion:
         # collector does not track: allocating tuples here would set it walking all the
         # records again and again.
         # Per primitive (by identity; records keep the specs alive): the packer of its full
-        # arguments, their format and the memo, so that a record costs one look-up; a
-        # record with fewer arguments (optional ones left out) does not pack and is
-        # formatted as it is.
+        # arguments, their format and the memo, so that a made primitive without its line
+        # costs one look-up; one with fewer arguments (optional ones left out) does not
+        # pack and is formatted as it is. The line is kept in the made primitive, for every
+        # record (and later expansion) sharing it: it depends on nothing else.
         plans: dict[int, tuple[Any, str, dict[bytes, str]]] = {}
         memos: dict[str, dict[bytes, str]] = {}
 
