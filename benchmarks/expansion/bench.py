@@ -90,13 +90,6 @@ def run_once(
     return t1 - t0, t2 - t1, lines, firings, dict(getattr(runner, "phases", {}))
 
 
-def measure(
-    name: str, factory: Factory, wl: Workload, repeat: int, min_seconds: float = 0.0
-) -> Timing:
-    """Best load and expand times of one implementation alone (see :func:`compare`)."""
-    return compare(wl, [(name, factory)], repeat, min_seconds)[0]
-
-
 def check_same(timings: Sequence[Timing]) -> None:
     """Raise :class:`OutputMismatch` unless every timing has the first one's output."""
     first = timings[0]

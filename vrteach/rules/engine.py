@@ -622,10 +622,7 @@ class Engine:
                     self._expand_any(child, c, depth, mode, node, span)
                     continue
                 if fired is None:
-                    entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls))
-                    if entry is None:
-                        kinds = (x.cls,) if y is _MISSING else (x.cls, y.cls)
-                        entry = self._class_candidates(c, kinds, table)
+                    entry = self._class_entry(table, c, x, y)
                     leaf = entry[1]
                     if leaf is not None and self._steps < max_steps and not too_deep:
                         if leaf[8] != 1:
@@ -725,12 +722,17 @@ class Engine:
         mode: Mode | None, parent: Node, source: Span | None,
     ) -> None:  # fmt: skip
         """Expand the child ``(head x [y])`` the long way, by its parts' classes."""
-        kinds = (x.cls,) if y is _MISSING else (x.cls, y.cls)
-        entry = table.get(kinds[0] if y is _MISSING else kinds)
-        if entry is None:
-            entry = self._class_candidates(key, kinds, table)
+        entry = self._class_entry(table, key, x, y)
         child = (head, x) if y is _MISSING else (head, x, y)
         self._expand(child, entry[0], key, depth + 1, mode, parent, source)
+
+    def _class_entry(self, table: ClassTable, key: str, x: Part, y: Any) -> ClassEntry:
+        """The entry of ``table`` for the classes of ``x`` (and ``y``), found on first use."""
+        entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls))
+        if entry is None:
+            kinds = (x.cls,) if y is _MISSING else (x.cls, y.cls)
+            entry = self._class_candidates(key, kinds, table)
+        return entry
 
     def _expand_any(
         self,
