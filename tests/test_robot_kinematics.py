@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from vrteach.robot.errors import UnreachableError
@@ -108,12 +108,17 @@ def test_tool_axis_lies_in_the_waist_plane(j: Joints) -> None:
     st.floats(-400, 900),
     st.floats(-180, 180),
 )
+@example(0.0, 1.0, 27.0, 180.0)  # comes back at a pitch of -179.99999999999997
 def test_unreachable_is_refused(x: float, y: float, z: float, p: float) -> None:
     pose = Pose(x, y, z, p, 0.0)
     if reachable(pose):
         joints = ik(pose)
         assert limit_problem(joints) is None
-        assert fk(joints) == pytest.approx(pose, abs=1e-6)
+        back = fk(joints)
+        assert back[:3] == pytest.approx(pose[:3], abs=1e-6)
+        # Angles within a turn: a pitch of 180 may come back as -179.99999999999997.
+        for got, want in zip(back[3:], pose[3:], strict=True):
+            assert (got - want + 180.0) % 360.0 - 180.0 == pytest.approx(0.0, abs=1e-6)
     else:
         with pytest.raises(UnreachableError):
             ik(pose)

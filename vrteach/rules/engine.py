@@ -35,6 +35,7 @@ from vrteach.rules.compiler import Rule, Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
 from vrteach.rules.fastpath import Fallback, compile_where
+from vrteach.rules.leafprogram import LeafProgram, compile_leaf
 from vrteach.rules.patterns import bind_items, items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
 from vrteach.rules.program import Arg, Mode, Primitive, Program
@@ -68,23 +69,23 @@ class ExpansionLimits:
 
 # Internal records, materialised lazily (an object per firing costs more than the firing).
 # A node is a list [items, rule, bindings, source, parent, child…] (the children in
-# the node itself: one list per firing, not two). Every primitive is one record
-# (made, mode, number, source, head) in the program and in its node: ``made`` (see Made)
-# is the primitive as a rule made it, ``mode`` the one it inherits (the rule's own
-# replaces it), ``number`` the task-level command's. A leaf rule's firing of one
-# primitive is such a record too (``head``: the child command's head; else None): its
-# ``made`` is what the leaf computed for its parts, remembered in the first part's
-# memory and shared by every firing of the leaf on those parts until the world changes;
-# a primitive without variables has one ``made`` per rule.
+# the node itself: one list per firing, not two), one child per step of the rule's
+# ``into``: a node, or a primitive as a rule made it (see Made), which is also the
+# program's entry. What a primitive does not hold itself is its node's: the mode it
+# inherits (the rule's own replaces it), the task-level command's number (the root's
+# place), and for a leaf rule's firing of one primitive — a made holding its parts,
+# remembered in the first part's memory and shared by every firing of the leaf on
+# those parts until the world changes — the child command's head and source (the
+# parent rule's step). A primitive without variables has one made per rule.
 ITEMS, RULE, BINDINGS, SOURCE, PARENT, CHILDREN = range(6)
 _TOP = (Symbol("<top>"),)
 Node = list[Any]
-Record = tuple[Any, ...]
 # A rule as a command's candidate: (matcher, where closure, where clause, firing).
 Candidate = tuple[Any, Any, Any, Any]
 # A leaf rule fired in place: (first variable, second variable, closure, rule, its mode
 # (_INHERIT: none of its own), (primitive, span) per step, the one step's primitive and
-# span (or None), number of steps, its ClassTable: the key in a part's memory).
+# span (or None), number of steps, its ClassTable: the key in a part's memory, its
+# LeafProgram or None).
 LeafEntry = tuple[Any, ...]
 ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
 
@@ -124,9 +125,12 @@ class Expansion:
     formats the commands directly (the fast way to get the program text).
     """
 
-    def __init__(self, records: list[Record], roots: list[Node], world: World, firings: int):
-        self._records = records
+    def __init__(
+        self, made: list[Made], roots: list[Node], world: World, firings: int, first: int = 1
+    ) -> None:
+        self._made = made
         self._roots = roots
+        self._first = first
         self.world = world
         self.firings = firings
         self._program: Program | None = None
@@ -136,7 +140,10 @@ class Expansion:
     def program(self) -> Program:
         """The primitives in order (floats rounded to each primitive's resolution)."""
         if self._program is None:
-            self._program = Program(tuple(_materialise(r) for r in self._records))
+            primitives: list[Primitive] = []
+            for number, root in enumerate(self._roots, start=self._first):
+                _primitives(root, None, number, primitives)
+            self._program = Program(tuple(primitives))
         return self._program
 
     @property
@@ -188,18 +195,16 @@ class Expansion:
                 line = memo[key] = fmt % args
             return line
 
-        lines: list[str] = []
-        add = lines.append
-        for record in self._records:
-            made = record[0]
-            line = made[F_LINE]  # formatted for an earlier record sharing it, or not yet
-            if line is None:
-                line = made[F_LINE] = text(made[F_SPEC], made[F_ARGS])
-            add(line)
-        return lines
+        def fill(made: Made) -> str:
+            line: str = text(made[F_SPEC], made[F_ARGS])
+            made[F_LINE] = line
+            return line
+
+        # Formatted for an earlier entry sharing the made primitive, or not yet.
+        return [made[F_LINE] or fill(made) for made in self._made]
 
     def __len__(self) -> int:
-        return len(self._records)
+        return len(self._made)
 
     def explain(self) -> str:
         """Every derivation tree as text."""
@@ -260,8 +265,19 @@ def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: 
     return (PRIM, spec, made, template.fast_args(), None, template, span)
 
 
-def _materialise(record: Record) -> Primitive:
-    made, mode, number = record[:3]
+def _primitives(node: Node, mode: Mode | None, number: int, out: list[Primitive]) -> None:
+    """The primitives below ``node`` in program order; ``mode``: the one it inherits."""
+    rule: Rule | None = node[RULE]
+    if rule is not None and rule.has_mode:
+        mode = rule.mode
+    for child in islice(node, CHILDREN, None):
+        if type(child[ITEMS]) is tuple:
+            _primitives(child, mode, number, out)
+        else:
+            out.append(_materialise(child, mode, number))
+
+
+def _materialise(made: Made, mode: Mode | None, number: int) -> Primitive:
     spec, args, rule, span = made[:4]
     if made[F_MODE] is not _INHERIT:  # the rule's own mode, else the one it inherits
         mode = made[F_MODE]
@@ -280,17 +296,18 @@ def _rounded(step: float, args: tuple[Any, ...]) -> tuple[Any, ...]:
 
 
 def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive]) -> Derivation:
-    out = Derivation(node[ITEMS], node[RULE], node[BINDINGS], parent, node[SOURCE])
+    rule: Rule | None = node[RULE]
+    out = Derivation(node[ITEMS], rule, node[BINDINGS], parent, node[SOURCE])
     children = out.children
-    for child in islice(node, CHILDREN, None):
-        if type(child) is not tuple:
+    for step, child in enumerate(islice(node, CHILDREN, None)):
+        if type(child[ITEMS]) is tuple:
             children.append(_derivation(child, out, prims))
-        elif child[4] is not None:  # a leaf rule's firing
-            made, _, _, source, head = child
-            x, y = made[F_X], made[F_Y]
-            items = (head, x) if y is _MISSING else (head, x, y)
-            # The bindings are shared by the firings that share ``made``: each gets a copy.
-            leaf = Derivation(items, made[F_RULE], dict(made[F_BINDINGS]), out, source)
+        elif len(child) > F_BINDINGS:  # a leaf rule's firing: the head and source are the step's
+            template = rule.into[step]  # type: ignore[union-attr]
+            x, y = child[F_X], child[F_Y]
+            items = (template.head, x) if y is _MISSING else (template.head, x, y)
+            # The bindings are shared by the firings that share the made: each gets a copy.
+            leaf = Derivation(items, child[F_RULE], dict(child[F_BINDINGS]), out, template.span)
             leaf.children.append(next(prims))
             children.append(leaf)
         else:
@@ -383,15 +400,14 @@ class Engine:
         # The same, by a command's head as written (no lower-casing per command).
         self._by_head: dict[tuple[str, int], tuple[str, tuple[Candidate, ...]]] = {}
         self._by_class = classes
+        self._programs: dict[int, LeafProgram | None] = {}
         self._primitives = ruleset.primitives
         self._max_depth = self.limits.max_depth
         self._max_steps = self.limits.max_steps
         self._max_output = self.limits.max_output
         self._world: World | None = None
-        self._out: list[Record] = []
-        self._steps = 0
+        self._out: list[Made] = []
         self._limit_out = 0
-        self._number = 0
         self._top_span: Span | None = None
         self._holder: Node = [_TOP, None, {}, None, None]
 
@@ -409,7 +425,7 @@ class Engine:
 
     def _run(self, commands: Iterable[Command], world: World, first: int) -> Expansion:
         self._world = world
-        out: list[Record] = []
+        out: list[Made] = []
         self._out = out
         roots: list[Node] = []
         add_root = roots.append
@@ -423,33 +439,30 @@ class Engine:
         enabled = gc.isenabled()
         gc.disable()
         try:
-            for number, command in enumerate(commands, start=first):
+            for command in commands:
                 if type(command) is List and set(map(type, command.items)) == _WORDS:
                     items: tuple[Value, ...] = command.items  # type: ignore[assignment]
                     span = command.span  # the usual command: only words, its items are values
                 else:
                     items, span = command_items(command)
-                self._steps = 0
                 self._limit_out = len(out) + max_output
-                self._number = number
                 self._top_span = span
                 evaluator.steps = evaluator.depth = 0  # Evaluator.reset, per command
                 del holder[CHILDREN:]
                 found = by_head.get((items[0].name, len(items)))  # type: ignore[union-attr]
                 if found is None:
                     found = self._head_candidates(items[0].name, len(items))  # type: ignore[union-attr]
-                self._expand(items, found[1], found[0], 0, None, holder, span)
+                firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
                 node = holder.pop()
-                if type(node) is tuple:  # the command is a primitive itself
+                if type(node[ITEMS]) is not tuple:  # the command is a primitive itself
                     node = [items, None, {}, span, None, node]
                 else:
                     node[PARENT] = None
                 add_root(node)
-                firings += self._steps
         finally:
             if enabled:
                 gc.enable()
-        return Expansion(out, roots, world, firings)
+        return Expansion(out, roots, world, firings, first)
 
     def _head_candidates(self, name: str, n: int) -> tuple[str, tuple[Candidate, ...]]:
         """A command head as written, lower-cased, and its candidates for ``n`` items."""
@@ -510,10 +523,21 @@ class Engine:
                 names = (*first_names, "")[:2]
                 one = steps[0] if len(steps) == 1 else (None, None)
                 own_mode = mode if has_mode else _INHERIT
-                leaf = (names[0], names[1], fire, rule, own_mode, steps, *one, len(steps), table)
+                program = self._program(rule, first_names) if len(steps) == 1 else None
+                leaf = (
+                    names[0], names[1], fire, rule, own_mode, steps, *one, len(steps), table,
+                    program,
+                )  # fmt: skip
         entry: ClassEntry = (tuple(found), leaf)
         table[kinds[0] if len(kinds) == 1 else kinds] = entry
         return entry
+
+    def _program(self, rule: Rule, names: tuple[str, ...]) -> LeafProgram | None:
+        """The leaf program of a rule of one primitive, compiled once per rule."""
+        # By identity: the ruleset, which the engine keeps, keeps the rule.
+        if id(rule) not in self._programs:
+            self._programs[id(rule)] = compile_leaf(rule.where, rule.into[0], names)
+        return self._programs[id(rule)]
 
     # --- the rewriting loop --------------------------------------------------------
 
@@ -526,7 +550,13 @@ class Engine:
         mode: Mode | None,
         parent: Node,
         source: Span | None,
-    ) -> None:
+        steps: int,
+    ) -> int:
+        """Rewrite ``items`` into a child of ``parent``; ``steps``: the command's firings so far.
+
+        Answers the firings after this one's. The count is passed along, not kept
+        on the engine, because a leaf firing adds one and that is most of them.
+        """
         world = self._world
         evaluator = self.evaluator
         bindings: dict[str, Value] | None = None
@@ -552,14 +582,16 @@ class Engine:
         else:
             spec = self._primitives.get(key)
             if spec is not None:
-                parent.append(self._primitive(spec, items[1:], mode, None, items, parent, source))
-                return
+                parent.append(self._primitive(spec, items[1:], None, items, parent, source))
+                return steps
             raise self._no_match(items, parent, source)
         chosen, plan, has_mode, rule_mode, name, effects = firing
-        steps_done = self._steps = self._steps + 1
-        if steps_done > self._max_steps:
+        max_steps = self._max_steps
+        steps += 1
+        if steps > max_steps:
             raise self._limit("steps", items, parent, source)
-        if depth >= self._max_depth:
+        max_depth = self._max_depth
+        if depth >= max_depth:
             raise self._too_deep(items, chosen, parent, source)
         if has_mode:
             mode = rule_mode
@@ -567,36 +599,23 @@ class Engine:
         parent.append(node)
         out = self._out
         limit = self._limit_out
-        number = self._number
-        max_steps = self._max_steps
-        too_deep = depth + 1 >= self._max_depth  # a child here would be one too deep
+        too_deep = depth + 1 >= max_depth  # a child here would be one too deep
         # Until anything else than a leaf firing of one primitive or a primitive comes (one
-        # firing and one record at most each), no bound can be reached before the plan ends.
-        safe = (
-            not too_deep and self._steps + len(plan) <= max_steps and len(out) + len(plan) <= limit
-        )
+        # firing and one made primitive at most each), no bound can be reached before the
+        # plan ends.
+        width = len(plan)
+        safe = not too_deep and steps + width <= max_steps and len(out) + width <= limit
         template: Template | None = None
         child: tuple[Value, ...]
         try:
+            # The kinds in the order they are commonest: children of one part, of two, primitives.
             for kind, a, b, c, table, template, span in plan:
-                if kind == PRIM:
-                    made = b
-                    if made is None:
-                        if c is None or (args := c(bindings, evaluator)) is None:
-                            args = a.check(template.primitive_values(bindings, evaluator, name))
-                        made = [a, args, chosen, span, None, _INHERIT]
-                    if len(out) >= limit:
-                        raise self._limit("output", items, node, span)
-                    record = (made, mode, number, span, None)
-                    out.append(record)
-                    node.append(record)
-                    continue
                 if kind == ONE:
                     x = bindings.get(a, _MISSING)
                     if type(x) is not Part:
                         safe = False
                         child = template.instantiate(bindings, evaluator, name)
-                        self._expand_any(child, c, depth, mode, node, span)
+                        steps = self._expand_any(child, c, depth, mode, node, span, steps)
                         continue
                     y = _MISSING
                     # What the head's leaf rule computed for x, if remembered (see _fire_leaf).
@@ -609,25 +628,37 @@ class Engine:
                     if type(x) is not Part or type(y) is not Part:
                         safe = False
                         child = template.instantiate(bindings, evaluator, name)
-                        self._expand_any(child, c, depth, mode, node, span)
+                        steps = self._expand_any(child, c, depth, mode, node, span, steps)
                         continue
                     fired = None
                     if x._cache_version == x.world.version:
                         fired = x._cache.get(table)
                         if fired is not None:
                             fired = fired.get(y)
+                elif kind == PRIM:
+                    made = b
+                    if made is None:
+                        if c is None or (args := c(bindings, evaluator)) is None:
+                            args = a.check(template.primitive_values(bindings, evaluator, name))
+                        made = [a, args, chosen, span, None, _INHERIT]
+                    if len(out) >= limit:
+                        raise self._limit("output", items, node, span)
+                    out.append(made)
+                    node.append(made)
+                    continue
                 else:
                     safe = False
                     child = template.instantiate(bindings, evaluator, name)
-                    self._expand_any(child, c, depth, mode, node, span)
+                    steps = self._expand_any(child, c, depth, mode, node, span, steps)
                     continue
                 if fired is None:
                     entry = self._class_entry(table, c, x, y)
                     leaf = entry[1]
-                    if leaf is not None and self._steps < max_steps and not too_deep:
+                    if leaf is not None and steps < max_steps and not too_deep:
                         if leaf[8] != 1:
                             safe = False
-                            if self._fire_many(leaf, b, x, y, mode, node, span):
+                            if self._fire_many(leaf, b, x, y, node, span):
+                                steps += 1
                                 continue
                         else:
                             fired = self._fire_leaf(leaf, x, y)
@@ -635,17 +666,16 @@ class Engine:
                         # Not a leaf, or not as usual, or a bound is near: the long way.
                         safe = False
                         child = (b, x) if y is _MISSING else (b, x, y)
-                        self._expand(child, entry[0], c, depth + 1, mode, node, span)
+                        steps = self._expand(child, entry[0], c, depth + 1, mode, node, span, steps)
                         continue
-                elif not safe and (self._steps >= max_steps or len(out) >= limit or too_deep):
-                    self._expand_child(table, c, b, x, y, depth, mode, node, span)
+                elif not safe and (steps >= max_steps or len(out) >= limit or too_deep):
+                    steps = self._expand_child(table, c, b, x, y, depth, mode, node, span, steps)
                     continue
                 # A leaf rule's firing of one primitive (only primitives come of it), fired
-                # here in place: its record (see Made).
-                self._steps += 1
-                leaf_record = (fired, mode, number, span, b)
-                out.append(leaf_record)
-                node.append(leaf_record)
+                # here in place: its made primitive holds its parts (see Node).
+                steps += 1
+                out.append(fired)
+                node.append(fired)
         except ArgProblem as problem:
             spec = template.primitive  # type: ignore[union-attr]
             raise self._bad_primitive(problem, spec, chosen, node, template.span) from None  # type: ignore[arg-type,union-attr]
@@ -661,6 +691,7 @@ class Engine:
                     effect.apply(world, bindings, name)
                 except UserError as exc:
                     raise self._chain(exc, node) from None
+        return steps
 
     def _fire_leaf(self, leaf: LeafEntry, x: Part, y: Any) -> Made | None:
         """Compute a leaf rule's firing of one primitive on parts ``x`` (and ``y``).
@@ -672,32 +703,40 @@ class Engine:
         the arguments are queries of the parts, as the sends they are made of,
         and the head and the parts' classes decide the rule.
         """
-        names0, names1, fire, rule, mode, _, spec, span, _, key = leaf
-        local: dict[str, Value] = {names0: x} if y is _MISSING else {names0: x, names1: y}
-        world = x.world
-        version = world.version
-        volatile = world.volatile_answers
-        values = fire(local, self.evaluator)
-        if values is None:
-            return None
-        fired: Made = [spec, values, rule, span, None, mode, x, y, local]
-        if world.version == version and world.volatile_answers == volatile:
-            memory: dict[object, Any] = x._cache if x._cache_version == version else x._memory()
-            if y is _MISSING:
-                memory[key] = fired
-            else:
-                by_second = memory.get(key)
-                if by_second is None:
-                    by_second = memory[key] = {}
-                by_second[y] = fired
+        names0, names1, fire, rule, mode, _, spec, span, _, key, program = leaf
+        # The program reads remembered answers only: nothing it does changes the world or
+        # asks a volatile method (see leafprogram).
+        got = program(x, y) if program is not None else None
+        if got is not None:
+            values, local = got
+            fired: Made = [spec, values, rule, span, None, mode, x, y, local]
+            memory: dict[object, Any] = x._cache
+        else:
+            local = {names0: x} if y is _MISSING else {names0: x, names1: y}
+            world = x.world
+            version = world.version
+            volatile = world.volatile_answers
+            values = fire(local, self.evaluator)
+            if values is None:
+                return None
+            fired = [spec, values, rule, span, None, mode, x, y, local]
+            if world.version != version or world.volatile_answers != volatile:
+                return fired
+            memory = x._cache if x._cache_version == version else x._memory()
+        if y is _MISSING:
+            memory[key] = fired
+        else:
+            by_second = memory.get(key)
+            if by_second is None:
+                by_second = memory[key] = {}
+            by_second[y] = fired
         return fired
 
     def _fire_many(
-        self, leaf: LeafEntry, head: Symbol, x: Part, y: Any, mode: Mode | None, parent: Node,
-        source: Span | None,
-    ) -> bool:  # fmt: skip
+        self, leaf: LeafEntry, head: Symbol, x: Part, y: Any, parent: Node, source: Span | None
+    ) -> bool:
         """Fire a leaf rule of several primitives in place; ``False``: fire it the long way."""
-        names0, names1, fire, rule, own_mode, steps, _, _, width, _ = leaf
+        names0, names1, fire, rule, _, steps, _, _, width, _, _ = leaf
         out = self._out
         if len(out) + width > self._limit_out:
             return False
@@ -705,26 +744,23 @@ class Engine:
         values = fire(local, self.evaluator)
         if values is None:
             return False
-        self._steps += 1
-        leaf_out = mode if own_mode is _INHERIT else own_mode
         child = (head, x) if y is _MISSING else (head, x, y)
         node = [child, rule, local, source, parent]
         parent.append(node)
-        number = self._number
         for (spec, span), args in zip(steps, values, strict=True):
-            record = ([spec, args, rule, span, None, _INHERIT], leaf_out, number, span, None)
-            out.append(record)
-            node.append(record)
+            made = [spec, args, rule, span, None, _INHERIT]
+            out.append(made)
+            node.append(made)
         return True
 
     def _expand_child(
         self, table: ClassTable, key: str, head: Symbol, x: Part, y: Any, depth: int,
-        mode: Mode | None, parent: Node, source: Span | None,
-    ) -> None:  # fmt: skip
+        mode: Mode | None, parent: Node, source: Span | None, steps: int,
+    ) -> int:  # fmt: skip
         """Expand the child ``(head x [y])`` the long way, by its parts' classes."""
         entry = self._class_entry(table, key, x, y)
         child = (head, x) if y is _MISSING else (head, x, y)
-        self._expand(child, entry[0], key, depth + 1, mode, parent, source)
+        return self._expand(child, entry[0], key, depth + 1, mode, parent, source, steps)
 
     def _class_entry(self, table: ClassTable, key: str, x: Part, y: Any) -> ClassEntry:
         """The entry of ``table`` for the classes of ``x`` (and ``y``), found on first use."""
@@ -742,12 +778,13 @@ class Engine:
         mode: Mode | None,
         parent: Node,
         source: Span | None,
-    ) -> None:
+        steps: int,
+    ) -> int:
         """Expand a child command whose candidates depend on its length only."""
         found = self._by_length.get((key, len(items)))
         if found is None:
             found = self._length_candidates(key, len(items))
-        self._expand(items, found, key, depth + 1, mode, parent, source)
+        return self._expand(items, found, key, depth + 1, mode, parent, source, steps)
 
     def _bad_primitive(
         self,
@@ -772,13 +809,12 @@ class Engine:
         self,
         spec: PrimitiveSpec,
         values: Sequence[Value],
-        mode: Mode | None,
         rule: Rule | None,
         command: tuple[Value, ...],
         node: Node,
         span: Span | None,
-    ) -> Record:
-        """A primitive record for a command that is itself a primitive."""
+    ) -> Made:
+        """The made primitive of a command that is itself a primitive."""
         try:
             args = spec.check(values)
         except ArgProblem as problem:
@@ -786,9 +822,9 @@ class Engine:
         out = self._out
         if len(out) >= self._limit_out:
             raise self._limit("output", command, node, span)
-        record = ([spec, args, rule, span, None, _INHERIT], mode, self._number, span, None)
-        out.append(record)
-        return record
+        made = [spec, args, rule, span, None, _INHERIT]
+        out.append(made)
+        return made
 
     def _where(
         self,
