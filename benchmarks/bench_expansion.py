@@ -21,7 +21,14 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from benchmarks.expansion.bench import MAX_REPEAT, MIN_SECONDS, Factory, Timing, compare
+from benchmarks.expansion.bench import (
+    MAX_REPEAT,
+    MIN_SECONDS,
+    Factory,
+    Timing,
+    compare,
+    versus,
+)
 from benchmarks.expansion.reference import Reference
 from benchmarks.expansion.workload import workload
 
@@ -99,11 +106,11 @@ def rows(results: dict[int, list[Timing]]) -> list[dict[str, Any]]:
             clips_run = by[CLIPS].firings / by[CLIPS].phases["run"]
             row(f"{size} {CLIPS} (run) alone, no read-back", clips_run, "firings/s", None, None)
         if VRTEACH in by:
-            v = by[VRTEACH].firings_per_s
+            v = by[VRTEACH]
             if CLIPS in by:
-                ratio = v / by[CLIPS].firings_per_s
+                ratio = versus(v, by[CLIPS])
                 row(f"{size} vrteach / CLIPS", ratio, "×", None, TARGET_VS_CLIPS)
-            ratio = v / by[LOOP].firings_per_s
+            ratio = versus(v, by[LOOP])
             row(f"{size} vrteach / plain loop", ratio, "×", None, TARGET_VS_LOOP)
         for t in timings:
             row(f"{size} {t.name} load", t.commands_per_s, "commands/s", None, None)
@@ -135,8 +142,8 @@ def table(results: dict[int, list[Timing]]) -> str:
                 VRTEACH: TARGET_VRTEACH,
                 CHANGING: "(no target: what assembly effects cost)",
             }[t.name]
-            vs_clips = f"{t.firings_per_s / by[CLIPS].firings_per_s:.2f}×" if CLIPS in by else ""
-            vs_loop = f"{t.firings_per_s / by[LOOP].firings_per_s:.2f}×"
+            vs_clips = f"{versus(t, by[CLIPS]):.2f}×" if CLIPS in by else ""
+            vs_loop = f"{versus(t, by[LOOP]):.2f}×"
             lines.append(
                 f"| {_size(m)} | {t.name} | {t.firings} | {t.expand_s:.3f} | "
                 f"{t.firings_per_s:,.0f} | {note} | {vs_clips} | {vs_loop} | {t.load_s:.3f} |"
@@ -190,6 +197,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"best of {runs[0] if len(runs) == 1 else f'{runs[0]}–{runs[-1]}'} runs (at least "
         f"{repeat}, and until an implementation's "
         f"runs add up to {least:g} s, at most {MAX_REPEAT}; the implementations take turns); "
+        "a ratio compares the best runs of the rounds both implementations ran; "
         f"outputs checked byte-identical; load average "
         f"{load_before:.2f} before, {os.getloadavg()[0]:.2f} after."
     )

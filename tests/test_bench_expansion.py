@@ -7,7 +7,7 @@ import hashlib
 import pytest
 
 from benchmarks.expansion import reference
-from benchmarks.expansion.bench import OutputMismatch, Timing, check_same
+from benchmarks.expansion.bench import OutputMismatch, Timing, check_same, versus
 from benchmarks.expansion.workload import generate, to_json, workload
 
 M = 50
@@ -133,4 +133,16 @@ def test_implementations_take_turns_until_each_has_run_long_enough() -> None:
     assert order[:6] == ["slow", "fast"] * 3
     assert order[6:] == ["fast"] * (bench.MAX_REPEAT - 3)
     assert [t.runs for t in timings] == [3, bench.MAX_REPEAT]
+    assert [len(t.expand_runs) for t in timings] == [3, bench.MAX_REPEAT]
     assert timings[0].expand_s >= 0.02 and timings[0].text == "GC\n"
+
+
+def test_a_ratio_takes_the_best_of_the_rounds_both_ran() -> None:
+    # b's one fast spell came in a round a did not run: it does not count against a.
+    a = Timing("vrteach", 1, 10, 1.0, 1.0, "", {}, 3, (1.0, 1.2, 1.1))
+    b = Timing("plain loop", 1, 10, 1.0, 0.25, "", {}, 4, (0.5, 0.6, 0.5, 0.25))
+    assert versus(a, b) == 0.5
+    assert versus(b, a) == 2.0
+    assert a.firings_per_s / b.firings_per_s == 0.25  # what the best of all runs would say
+    # Without the runs (a timing made by hand): the best times.
+    assert versus(Timing("x", 1, 10, 1.0, 2.0, "", {}), Timing("y", 1, 10, 1.0, 1.0, "", {})) == 0.5

@@ -48,6 +48,8 @@ class Timing:
     """Best times of the parts of ``expand`` a runner reports (its ``phases`` attribute)."""
     runs: int = 1
     """How many runs the best was taken from."""
+    expand_runs: tuple[float, ...] = ()
+    """Every run's expand seconds, in the order of the rounds (see :func:`compare`)."""
 
     @property
     def firings_per_s(self) -> float:
@@ -58,6 +60,21 @@ class Timing:
     def commands_per_s(self) -> float:
         """Commands asserted per second by ``load``."""
         return self.commands / self.load_s
+
+
+def versus(a: Timing, b: Timing) -> float:
+    """How many times ``a``'s firings per second ``b``'s are, over the rounds both ran.
+
+    An implementation that ran more often had more chances at a fast spell of
+    the machine: the best of 25 runs is faster than the best of 5 of the same
+    code. So the ratio takes each one's best of the first ``k`` rounds, ``k``
+    the smaller run count (every implementation runs from the first round on,
+    each round once, until it has run enough).
+    """
+    k = min(len(a.expand_runs), len(b.expand_runs))
+    if k == 0:
+        return a.firings_per_s / b.firings_per_s
+    return (a.firings / min(a.expand_runs[:k])) / (b.firings / min(b.expand_runs[:k]))
 
 
 class OutputMismatch(AssertionError):
@@ -120,7 +137,8 @@ def compare(
     The runs take turns, one of each implementation a round, so that a slow
     spell of the machine falls on all of them alike; each implementation runs
     at least ``repeat`` times and until its expand times add up to
-    ``min_seconds`` (at most :data:`MAX_REPEAT` times). The best run counts.
+    ``min_seconds`` (at most :data:`MAX_REPEAT` times). The best run counts;
+    :func:`versus` compares two implementations over the rounds both ran.
     """
     count = len(implementations)
     best_load = [float("inf")] * count
@@ -128,6 +146,7 @@ def compare(
     spent = [0.0] * count
     runs = [0] * count
     texts = [""] * count
+    times: list[list[float]] = [[] for _ in range(count)]
     firings = [0] * count
     phases: list[dict[str, float]] = [{} for _ in range(count)]
     for _ in range(MAX_REPEAT):
@@ -138,6 +157,7 @@ def compare(
             load, expand, lines, firings[i], seen = run_once(implementations[i][1], wl)
             runs[i] += 1
             spent[i] += expand
+            times[i].append(expand)
             best_load[i] = min(best_load[i], load)
             best_expand[i] = min(best_expand[i], expand)
             for phase, seconds in seen.items():
@@ -148,7 +168,16 @@ def compare(
     for i, (name, _) in enumerate(implementations):
         seconds = (best_load[i], best_expand[i])
         timings.append(
-            Timing(name, len(wl.commands), firings[i], *seconds, texts[i], phases[i], runs[i])
+            Timing(
+                name,
+                len(wl.commands),
+                firings[i],
+                *seconds,
+                texts[i],
+                phases[i],
+                runs[i],
+                tuple(times[i]),
+            )
         )
     check_same(timings)
     return timings
