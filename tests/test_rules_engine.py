@@ -6,7 +6,7 @@ import json
 from typing import ClassVar
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from rules_cases import expand, world
 
@@ -423,6 +423,16 @@ def test_lines_fast_path_equals_program_text() -> None:
     assert exp.firings == 9  # pick_up: 1 + 5 subtasks; put_into_hole, place, release
 
 
+def test_a_primitive_keeps_a_bounded_number_of_lines(monkeypatch: pytest.MonkeyPatch) -> None:
+    import vrteach.rules.primitives as primitives
+
+    monkeypatch.setattr(primitives, "_MAX_LINES", 2)
+    spec = load_ruleset(PRIMS).primitives["mp"]
+    texts = [spec.line((float(i), 250.0, 100.0, -90.0, 0.0)) for i in (1, 2, 3, 1, 2)]
+    assert texts == [f"MP {i}.0,250.0,100.0,-90.0,0.0" for i in (1, 2, 3, 1, 2)]
+    assert len(spec._lines) <= 2  # type: ignore[attr-defined]
+
+
 def test_world_of_shipped_rules() -> None:
     assert world().part("pole", "green").cls.name == "pole"
 
@@ -507,6 +517,8 @@ def test_a_false_guard_in_a_leaf_passes_to_the_next_rule() -> None:
         max_size=12,
     )
 )
+# -0.0 equals 0.0 but prints differently: lines kept for equal arguments must not mix them up.
+@example([("PQ", ["-0.0"]), ("PQ", ["0.0"]), ("PQ", ["0.0", "-0.0"]), ("PQ", ["-0.0", "0.0"])])
 def test_lines_equal_the_program_text_for_any_arguments(
     commands: list[tuple[str, list[str]]],
 ) -> None:

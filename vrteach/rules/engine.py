@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import difflib
 import gc
-import struct
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import islice
+from operator import itemgetter
 from typing import Any
 
 from vrteach.lang.errors import UserError
@@ -37,7 +37,7 @@ from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveErro
 from vrteach.rules.fastpath import Fallback, compile_where
 from vrteach.rules.leafprogram import LeafProgram, compile_leaf
 from vrteach.rules.patterns import bind_items, items_text
-from vrteach.rules.primitives import ArgProblem, PrimitiveSpec
+from vrteach.rules.primitives import ArgProblem, PrimitiveSpec, rounded
 from vrteach.rules.program import Arg, Mode, Primitive, Program
 from vrteach.rules.templates import Template
 from vrteach.world.parts import Part
@@ -109,11 +109,11 @@ class ClassTable(dict[Any, ClassEntry]):
 _MISSING: Any = object()
 _WORDS = {Symbol}
 # A primitive as a rule made it, a list: [primitive, checked arguments, rule (None: the
-# command itself), primitive's span, the command line (formatted on first use), the rule's
-# mode (_INHERIT: none of its own)], and for a leaf rule's firing [first part, second part
-# or _MISSING, bindings].
+# command itself), primitive's span, its command line, the rule's mode (_INHERIT: none of
+# its own)], and for a leaf rule's firing [first part, second part or _MISSING, bindings].
 Made = list[Any]
 F_SPEC, F_ARGS, F_RULE, F_SPAN, F_LINE, F_MODE, F_X, F_Y, F_BINDINGS = range(9)
+_LINE = itemgetter(F_LINE)
 _INHERIT: Any = object()
 """A rule without a mode clause: its primitives take the mode of the rule above."""
 
@@ -156,52 +156,9 @@ class Expansion:
 
     def lines(self) -> list[str]:
         """The command text of every primitive (``MP 1.0,2.0,3.0,-90.0,0.0``), without modes."""
-        # Commands repeat (the same part, the same move): each distinct text is formatted
-        # once, found again by the exact bytes of its numbers (-0.0 equals 0.0 but prints
-        # differently, so equal tuples would not do). Keys are bytes, which the cyclic
-        # collector does not track: allocating tuples here would set it walking all the
-        # records again and again.
-        # Per primitive (by identity; records keep the specs alive): the packer of its full
-        # arguments, their format and the memo, so that a made primitive without its line
-        # costs one look-up; one with fewer arguments (optional ones left out) does not
-        # pack and is formatted as it is. The line is kept in the made primitive, for every
-        # record (and later expansion) sharing it: it depends on nothing else.
-        plans: dict[int, tuple[Any, str, dict[bytes, str]]] = {}
-        memos: dict[str, dict[bytes, str]] = {}
-
-        def text(spec: PrimitiveSpec, args: tuple[Any, ...]) -> str:
-            plan = plans.get(id(spec))
-            if plan is None:
-                count = len(spec.params)
-                packer = spec.packers.get(count)
-                fmt = spec.formats[count]
-                # %.1f of a number is its text rounded to 0.1 already; any other
-                # resolution rounds first (see _rounded), as the program does.
-                exact = spec.resolution in (0.1, 0.0)
-                plan = plans[id(spec)] = (
-                    packer.pack if packer is not None and exact else None,
-                    fmt,
-                    memos.setdefault(fmt, {}),
-                )
-            pack, fmt, memo = plan
-            if pack is None:
-                return spec.formats[len(args)] % _rounded(spec.resolution, args)
-            try:
-                key = pack(*args)
-            except struct.error:  # another number of arguments
-                return spec.formats[len(args)] % args
-            line = memo.get(key)
-            if line is None:
-                line = memo[key] = fmt % args
-            return line
-
-        def fill(made: Made) -> str:
-            line: str = text(made[F_SPEC], made[F_ARGS])
-            made[F_LINE] = line
-            return line
-
-        # Formatted for an earlier entry sharing the made primitive, or not yet.
-        return [made[F_LINE] or fill(made) for made in self._made]
+        # Each made primitive's line is formatted when it is made, once for every entry
+        # (and later expansion) sharing it: it depends on nothing else.
+        return list(map(_LINE, self._made))
 
     def __len__(self) -> int:
         return len(self._made)
@@ -260,8 +217,7 @@ def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: 
         except ArgProblem:
             pass
         else:
-            line = spec.formats[len(args)] % _rounded(spec.resolution, args)
-            made = [spec, args, rule, span, line, _INHERIT]
+            made = [spec, args, rule, span, spec.line(args), _INHERIT]
     return (PRIM, spec, made, template.fast_args(), None, template, span)
 
 
@@ -282,17 +238,7 @@ def _materialise(made: Made, mode: Mode | None, number: int) -> Primitive:
     if made[F_MODE] is not _INHERIT:  # the rule's own mode, else the one it inherits
         mode = made[F_MODE]
     origin = f"{number}:{rule.name if rule is not None else spec.name}"
-    return Primitive(spec.name, _rounded(spec.resolution, args), mode, origin, span)
-
-
-def _rounded(step: float, args: tuple[Any, ...]) -> tuple[Any, ...]:
-    """The arguments rounded to the primitive's resolution (floats only; 0: as they are)."""
-    if not step:
-        return args
-    return tuple(
-        (round(a, 1) if step == 0.1 else round(a / step) * step) if type(a) is float else a
-        for a in args
-    )
+    return Primitive(spec.name, rounded(spec.resolution, args), mode, origin, span)
 
 
 def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive]) -> Derivation:
@@ -640,7 +586,7 @@ class Engine:
                     if made is None:
                         if c is None or (args := c(bindings, evaluator)) is None:
                             args = a.check(template.primitive_values(bindings, evaluator, name))
-                        made = [a, args, chosen, span, None, _INHERIT]
+                        made = [a, args, chosen, span, a.line(args), _INHERIT]
                     if len(out) >= limit:
                         raise self._limit("output", items, node, span)
                     out.append(made)
@@ -709,7 +655,7 @@ class Engine:
         got = program(x, y) if program is not None else None
         if got is not None:
             values, local = got
-            fired: Made = [spec, values, rule, span, None, mode, x, y, local]
+            fired: Made = [spec, values, rule, span, spec.line(values), mode, x, y, local]
             memory: dict[object, Any] = x._cache
         else:
             local = {names0: x} if y is _MISSING else {names0: x, names1: y}
@@ -719,7 +665,7 @@ class Engine:
             values = fire(local, self.evaluator)
             if values is None:
                 return None
-            fired = [spec, values, rule, span, None, mode, x, y, local]
+            fired = [spec, values, rule, span, spec.line(values), mode, x, y, local]
             if world.version != version or world.volatile_answers != volatile:
                 return fired
             memory = x._cache if x._cache_version == version else x._memory()
@@ -748,7 +694,7 @@ class Engine:
         node = [child, rule, local, source, parent]
         parent.append(node)
         for (spec, span), args in zip(steps, values, strict=True):
-            made = [spec, args, rule, span, None, _INHERIT]
+            made = [spec, args, rule, span, spec.line(args), _INHERIT]
             out.append(made)
             node.append(made)
         return True
@@ -822,7 +768,7 @@ class Engine:
         out = self._out
         if len(out) >= self._limit_out:
             raise self._limit("output", command, node, span)
-        made = [spec, args, rule, span, None, _INHERIT]
+        made = [spec, args, rule, span, spec.line(args), _INHERIT]
         out.append(made)
         return made
 

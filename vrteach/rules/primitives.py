@@ -24,7 +24,7 @@ import math
 import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 from vrteach.lang.forms import Float, Form, Int, List, Str, Symbol
 from vrteach.lang.span import Span
@@ -32,7 +32,7 @@ from vrteach.lang.values import Value, describe
 from vrteach.rules.errors import RuleSyntaxError
 from vrteach.rules.program import Arg, format_number
 
-__all__ = ["ArgProblem", "ParamSpec", "PrimitiveSpec", "compile_defprimitive"]
+__all__ = ["ArgProblem", "ParamSpec", "PrimitiveSpec", "compile_defprimitive", "rounded"]
 
 KINDS = ("number", "int", "flag")
 
@@ -90,10 +90,6 @@ class PrimitiveSpec:
     span: Span | None = None
     formats: dict[int, str] = field(init=False, repr=False, compare=False, default_factory=dict)
     """The ``%`` format of the command text per argument count (``MP %.1f,…``)."""
-    packers: dict[int, struct.Struct] = field(
-        init=False, repr=False, compare=False, default_factory=dict
-    )
-    """Per argument count when all are numbers: their exact bytes (``-0.0`` is not ``0.0``)."""
 
     def __post_init__(self) -> None:
         # Precomputed once: the hot loop of the engine reads these.
@@ -118,11 +114,19 @@ class PrimitiveSpec:
             ]
             formats[count] = f"{self.name} {','.join(codes)}" if codes else self.name
         object.__setattr__(self, "formats", formats)
-        packers: dict[int, struct.Struct] = {}
-        for count in formats:
-            if all(p.kind == "number" for p in self.params[:count]):
-                packers[count] = struct.Struct(f"{count}d")
-        object.__setattr__(self, "packers", packers)
+        # %.1f of a number is its text rounded to 0.1 already (half to even, as round()).
+        exact = self.resolution in (0.1, 0.0)
+        object.__setattr__(self, "_exact", exact)
+        # Lines repeat (the same move computed again after the world changed): per argument
+        # count of numbers only, each distinct line is kept under the exact bytes of its
+        # numbers (-0.0 equals 0.0 but prints differently, so equal tuples would not do).
+        packers = {
+            count: struct.Struct(f"{count}d").pack
+            for count in formats
+            if exact and count and all(p.kind == "number" for p in self.params[:count])
+        }
+        object.__setattr__(self, "_packers", packers)
+        object.__setattr__(self, "_lines", {})
 
     @property
     def key(self) -> str:
@@ -137,6 +141,22 @@ class PrimitiveSpec:
     def format_args(self, args: tuple[Arg, ...]) -> str:
         """The command text of checked ``args`` (as :meth:`Primitive.command` would print it)."""
         return self.formats[len(args)] % args
+
+    def line(self, args: tuple[Arg, ...]) -> str:
+        """The command text of checked but not yet rounded ``args``, rounded as the program is."""
+        pack = self._packers.get(len(args))  # type: ignore[attr-defined]
+        if pack is None:
+            if self._exact:  # type: ignore[attr-defined]
+                return self.formats[len(args)] % args
+            return self.formats[len(args)] % rounded(self.resolution, args)
+        key = pack(*args)
+        lines: dict[bytes, str] = self._lines  # type: ignore[attr-defined]
+        line = lines.get(key)
+        if line is None:
+            if len(lines) >= _MAX_LINES:  # a bound on what a long session keeps
+                lines.clear()
+            line = lines[key] = self.formats[len(args)] % args
+        return line
 
     def check(self, values: Sequence[Value]) -> tuple[Arg, ...]:
         """Like :meth:`build` but without rounding (the engine rounds when it materialises).
@@ -385,3 +405,17 @@ def compile_defprimitive(form: List) -> PrimitiveSpec:
             unit = tail[2].name
         params.append(ParamSpec(head, kind, low, high, unit=unit, optional=optional))
     return PrimitiveSpec(name.upper(), tuple(params), resolution, doc, form.span)
+
+
+_MAX_LINES = 1 << 16
+"""At most this many distinct lines are kept per primitive (see :meth:`PrimitiveSpec.line`)."""
+
+
+def rounded(step: float, args: tuple[Any, ...]) -> tuple[Any, ...]:
+    """The arguments rounded to a primitive's resolution ``step`` (floats only; 0: as they are)."""
+    if not step:
+        return args
+    return tuple(
+        (round(a, 1) if step == 0.1 else round(a / step) * step) if type(a) is float else a
+        for a in args
+    )
