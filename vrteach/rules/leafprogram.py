@@ -213,6 +213,7 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         for index in range(first_op, first_op + len(ops))
     )
     pickers = [_picker(m) for m in registers.messages]
+    needed = [frozenset(m) for m in registers.messages]
     keys = [_GroupKey() for _ in registers.messages]
     pick = operator.itemgetter(*order) if len(order) > 1 else None
     only = order[0]
@@ -226,10 +227,9 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         got: tuple[float, ...] | None = cache.get(keys[which])  # type: ignore[assignment]
         if got is not None:
             return got
-        try:
-            values = pickers[which](cache)
-        except KeyError:  # not all answered yet: the closures send
+        if not cache.keys() >= needed[which]:  # not all answered yet: the closures send
             return None
+        values = pickers[which](cache)
         for value, (low, high) in zip(values, group_bounds[which], strict=True):
             if type(value) is not f or not low <= value <= high:
                 return None
