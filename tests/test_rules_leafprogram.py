@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 import vrteach.rules.engine as engine_module
 from vrteach.lang.errors import UserError
 from vrteach.resources import ruleset_path
-from vrteach.rules import Engine, load_ruleset
-from vrteach.rules.leafprogram import compile_leaf
+from vrteach.rules import Engine, Ruleset, load_ruleset
+from vrteach.rules.leafprogram import LeafProgram, compile_leaf
 from vrteach.world.layout import read_layouts
 from vrteach.world.state import World
 
@@ -72,11 +72,16 @@ class _Never(dict[int, object]):
         return None
 
 
-def test_a_remembered_pair_fires_through_its_program() -> None:
-    rules = between("(where (setq ?Z (+ [?A height] [?B height])))", "(MP 0.0 250.0 ?Z -90.0 0.0)")
+def program_of(rules: str) -> tuple[Ruleset, LeafProgram | None]:
+    """The ruleset of ``rules`` and the leaf program of its rule ``between``."""
     rs = load_ruleset(CLASSES, PRIMS, ("test.vrl", rules))
     rule = rs.index["between"][0]
-    program = compile_leaf(rule.where, rule.into[0], ("A", "B"))
+    return rs, compile_leaf(rule.where, rule.into[0], ("A", "B"))
+
+
+def test_a_remembered_pair_fires_through_its_program() -> None:
+    rules = between("(where (setq ?Z (+ [?A height] [?B height])))", "(MP 0.0 250.0 ?Z -90.0 0.0)")
+    rs, program = program_of(rules)
     assert program is not None
     w = World.from_layout(LAYOUT, rs)
     peg, red = w.part("peg", "green"), w.part("pole", "red")
@@ -115,16 +120,12 @@ def test_a_remembered_pair_fires_through_its_program() -> None:
     ],
 )
 def test_other_shapes_have_no_program(where: str, into: str) -> None:
-    rs = load_ruleset(CLASSES, PRIMS, ("test.vrl", between(where, into)))
-    rule = rs.index["between"][0]
-    assert compile_leaf(rule.where, rule.into[0], ("A", "B")) is None
+    assert program_of(between(where, into))[1] is None
 
 
 def test_a_literal_out_of_range_leaves_every_firing_to_the_long_way() -> None:
     rules = between("", "(MP 0.0 250.0 5000.0 -90.0 0.0)")
-    rs = load_ruleset(CLASSES, PRIMS, ("test.vrl", rules))
-    rule = rs.index["between"][0]
-    program = compile_leaf(rule.where, rule.into[0], ("A", "B"))
+    rs, program = program_of(rules)
     assert program is not None
     w = World.from_layout(LAYOUT, rs)
     assert program(w.part("peg", "green"), w.part("pole", "red")) is None
@@ -172,9 +173,7 @@ def leaf_rules(draw: st.DrawFn) -> str:
 @settings(max_examples=150, deadline=None)
 @given(leaf_rules())
 def test_a_leaf_program_fires_exactly_as_the_long_way(rules: str) -> None:
-    rs = load_ruleset(CLASSES, PRIMS, ("test.vrl", rules))
-    rule = rs.index["between"][0]
-    assert compile_leaf(rule.where, rule.into[0], ("A", "B")) is not None
+    assert program_of(rules)[1] is not None
     assert outcome(rules, programs=True) == outcome(rules, programs=False)
 
 
