@@ -194,6 +194,14 @@ def test_primitives_carry_origin_and_rule_span() -> None:
     assert program[0].span is not None and program[0].span.location() == "test.vrl:3:44"
 
 
+def test_expand_one_numbers_its_command_and_changes_the_world_in_place() -> None:
+    engine, w = make(TREE_RULES)
+    exp = engine.expand_one("(top peg green)", w, number=7)
+    assert [p.origin for p in exp.program] == ["7:mid", "7:top"]
+    assert exp.world is w
+    assert exp.lines() == [p.to_line() for p in exp.program]
+
+
 def test_commands_as_forms_text_or_items() -> None:
     engine, w = make(TREE_RULES)
     form = List((Symbol("top"), Symbol("PEG"), Symbol("GREEN")))
