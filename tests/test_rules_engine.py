@@ -187,6 +187,58 @@ def test_derivation_tree_text_and_json() -> None:
     json.dumps(exp.to_json())  # everything is JSON-ready
 
 
+def test_every_step_is_in_the_tree_in_order_whatever_it_produced() -> None:
+    # Steps that produce nothing, leaf firings (computed and remembered), a leaf of two
+    # primitives, a primitive, nested rules and a command that is a primitive, with a mode.
+    rules = """
+    (defrule nothing (pattern (nothing part ?A)) (into))
+    (defrule tap (pattern (tap part ?A)) (where (setq ?Z (+ [?A height] 100.0)))
+      (into (MP 0.0 250.0 ?Z -90.0 0.0)))
+    (defrule two (pattern (two part ?A)) (into (GC) (GO)))
+    (defrule deep (pattern (deep part ?A)) (into (nothing ?A) (two ?A) (tap ?A)))
+    (defrule mix (pattern (mix part ?A)) (mode (fz -5 5))
+      (into (nothing ?A) (tap ?A) (nothing ?A) (GC) (two ?A) (tap ?A) (deep ?A) (nothing ?A)))
+    """
+    engine, w = make(rules)
+    exp = engine.expand(["(nothing peg green)", "(mix peg green)", "(GC)"], w)
+    mode = "  @mode fz=-5.0..5.0"
+    tap = (
+        "(tap peg green)  <= tap  ?A=peg green ?Z=160.0  test.vrl:3:5",
+        "MP 0.0,250.0,160.0,-90.0,0.0",
+    )
+    nothing = "(nothing peg green)  <= nothing  ?A=peg green  test.vrl:2:5"
+    two = "(two peg green)  <= two  ?A=peg green  test.vrl:5:5"
+    assert exp.explain().splitlines() == [
+        nothing,
+        "(mix peg green)  <= mix  ?A=peg green  test.vrl:7:5",
+        f"  {nothing}",
+        f"  {tap[0]}",
+        f"    {tap[1]}{mode}",
+        f"  {nothing}",
+        f"  GC{mode}",
+        f"  {two}",
+        f"    GC{mode}",
+        f"    GO{mode}",
+        f"  {tap[0]}",
+        f"    {tap[1]}{mode}",
+        "  (deep peg green)  <= deep  ?A=peg green  test.vrl:6:5",
+        f"    {nothing}",
+        f"    {two}",
+        f"      GC{mode}",
+        f"      GO{mode}",
+        f"    {tap[0]}",
+        f"      {tap[1]}{mode}",
+        f"  {nothing}",
+        "(GC)",
+        "  GC",
+    ]
+    assert [p.origin for p in exp.program] == [
+        *("2:tap", "2:mix", "2:two", "2:two", "2:tap", "2:two", "2:two", "2:tap"),
+        "3:GC",
+    ]
+    assert exp.lines() == [p.command() for p in exp.program]
+
+
 def test_primitives_carry_origin_and_rule_span() -> None:
     engine, w = make(TREE_RULES)
     program = engine.expand(["(top peg green)", "(top pole red)"], w).program

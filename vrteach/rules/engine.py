@@ -68,16 +68,19 @@ class ExpansionLimits:
 
 
 # Internal records, materialised lazily (an object per firing costs more than the firing).
-# A node is a list [items, rule, bindings, source, parent, child…] (the children in
-# the node itself: one list per firing, not two), one child per step of the rule's
-# ``into``: a node, or a primitive as a rule made it (see Made), which is also the
-# program's entry. What a primitive does not hold itself is its node's: the mode it
-# inherits (the rule's own replaces it), the task-level command's number (the root's
-# place), and for a leaf rule's firing of one primitive — a made holding its parts,
-# remembered in the first part's memory and shared by every firing of the leaf on
-# those parts until the world changes — the child command's head and source (the
-# parent rule's step). A primitive without variables has one made per rule.
-ITEMS, RULE, BINDINGS, SOURCE, PARENT, CHILDREN = range(6)
+# The program is a list of primitives as rules made them (see Made). A node is a list
+# [items, rule, bindings, source, parent, start, sub-node…]: ``start`` is where its
+# primitives begin in the program, and each step of the rule's ``into`` adds one child,
+# a sub-node or the next made primitive; only sub-nodes are kept in the node (one list
+# per firing, as small as it can be). A step is a sub-node exactly when the next sub-node
+# starts where the step's primitive would be: a made primitive takes its place before
+# any later sub-node starts. What a primitive does not hold itself is its node's: the
+# mode it inherits (the rule's own replaces it), the task-level command's number (the
+# root's place), and for a leaf rule's firing of one primitive — a made holding its
+# parts, remembered in the first part's memory and shared by every firing of the leaf on
+# those parts until the world changes — the child command's head and source (the parent
+# rule's step). A primitive without variables has one made per rule.
+ITEMS, RULE, BINDINGS, SOURCE, PARENT, START, SUBS = range(7)
 _TOP = (Symbol("<top>"),)
 Node = list[Any]
 # A rule as a command's candidate: (matcher, where closure, where clause, firing).
@@ -142,7 +145,7 @@ class Expansion:
         if self._program is None:
             primitives: list[Primitive] = []
             for number, root in enumerate(self._roots, start=self._first):
-                _primitives(root, None, number, primitives)
+                _primitives(root, None, number, self._made, primitives)
             self._program = Program(tuple(primitives))
         return self._program
 
@@ -151,7 +154,7 @@ class Expansion:
         """One derivation tree per task-level command."""
         if self._derivations is None:
             prims = iter(self.program.primitives)
-            self._derivations = [_derivation(n, None, prims) for n in self._roots]
+            self._derivations = [_derivation(n, None, self._made, prims)[0] for n in self._roots]
         return self._derivations
 
     def lines(self) -> list[str]:
@@ -221,16 +224,28 @@ def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: 
     return (PRIM, spec, made, template.fast_args(), None, template, span)
 
 
-def _primitives(node: Node, mode: Mode | None, number: int, out: list[Primitive]) -> None:
-    """The primitives below ``node`` in program order; ``mode``: the one it inherits."""
+def _primitives(
+    node: Node, mode: Mode | None, number: int, made: list[Made], out: list[Primitive]
+) -> int:
+    """Add the primitives below ``node`` to ``out``; where they end in the program.
+
+    ``mode`` is the one ``node`` inherits. Per step of its rule: a sub-node when the
+    next one starts here, else the next made primitive (see Node).
+    """
     rule: Rule | None = node[RULE]
     if rule is not None and rule.has_mode:
         mode = rule.mode
-    for child in islice(node, CHILDREN, None):
-        if type(child[ITEMS]) is tuple:
-            _primitives(child, mode, number, out)
+    subs = islice(node, SUBS, None)
+    sub: Node | None = next(subs, None)
+    position: int = node[START]
+    for _ in range(len(rule.into) if rule is not None else 1):
+        if sub is not None and sub[START] == position:
+            position = _primitives(sub, mode, number, made, out)
+            sub = next(subs, None)
         else:
-            out.append(_materialise(child, mode, number))
+            out.append(_materialise(made[position], mode, number))
+            position += 1
+    return position
 
 
 def _materialise(made: Made, mode: Mode | None, number: int) -> Primitive:
@@ -241,24 +256,35 @@ def _materialise(made: Made, mode: Mode | None, number: int) -> Primitive:
     return Primitive(spec.name, rounded(spec.resolution, args), mode, origin, span)
 
 
-def _derivation(node: Node, parent: Derivation | None, prims: Iterator[Primitive]) -> Derivation:
+def _derivation(
+    node: Node, parent: Derivation | None, made: list[Made], prims: Iterator[Primitive]
+) -> tuple[Derivation, int]:
+    """The derivation of ``node`` and where its primitives end (the walk of _primitives)."""
     rule: Rule | None = node[RULE]
     out = Derivation(node[ITEMS], rule, node[BINDINGS], parent, node[SOURCE])
     children = out.children
-    for step, child in enumerate(islice(node, CHILDREN, None)):
-        if type(child[ITEMS]) is tuple:
-            children.append(_derivation(child, out, prims))
-        elif len(child) > F_BINDINGS:  # a leaf rule's firing: the head and source are the step's
+    subs = islice(node, SUBS, None)
+    sub: Node | None = next(subs, None)
+    position: int = node[START]
+    for step in range(len(rule.into) if rule is not None else 1):
+        if sub is not None and sub[START] == position:
+            child, position = _derivation(sub, out, made, prims)
+            children.append(child)
+            sub = next(subs, None)
+            continue
+        one = made[position]
+        position += 1
+        if len(one) > F_BINDINGS:  # a leaf rule's firing: the head and source are the step's
             template = rule.into[step]  # type: ignore[union-attr]
-            x, y = child[F_X], child[F_Y]
+            x, y = one[F_X], one[F_Y]
             items = (template.head, x) if y is _MISSING else (template.head, x, y)
             # The bindings are shared by the firings that share the made: each gets a copy.
-            leaf = Derivation(items, child[F_RULE], dict(child[F_BINDINGS]), out, template.span)
+            leaf = Derivation(items, one[F_RULE], dict(one[F_BINDINGS]), out, template.span)
             leaf.children.append(next(prims))
             children.append(leaf)
         else:
             children.append(next(prims))
-    return out
+    return out, position
 
 
 def command_items(
@@ -355,7 +381,7 @@ class Engine:
         self._out: list[Made] = []
         self._limit_out = 0
         self._top_span: Span | None = None
-        self._holder: Node = [_TOP, None, {}, None, None]
+        self._holder: Node = [_TOP, None, {}, None, None, 0]
 
     # --- public --------------------------------------------------------------------
 
@@ -380,6 +406,7 @@ class Engine:
         evaluator = self.evaluator
         max_output = self._max_output
         holder = self._holder  # the parent of every top node, for the time of its expansion
+        del holder[SUBS:]
         # The records live until the expansion is dropped; letting the cyclic
         # collector walk them again and again would cost more than the rewriting.
         enabled = gc.isenabled()
@@ -394,16 +421,16 @@ class Engine:
                 self._limit_out = len(out) + max_output
                 self._top_span = span
                 evaluator.steps = evaluator.depth = 0  # Evaluator.reset, per command
-                del holder[CHILDREN:]
                 found = by_head.get((items[0].name, len(items)))  # type: ignore[union-attr]
                 if found is None:
                     found = self._head_candidates(items[0].name, len(items))  # type: ignore[union-attr]
+                start = len(out)
                 firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
-                node = holder.pop()
-                if type(node[ITEMS]) is not tuple:  # the command is a primitive itself
-                    node = [items, None, {}, span, None, node]
-                else:
+                if len(holder) > SUBS:
+                    node = holder.pop()
                     node[PARENT] = None
+                else:  # the command is a primitive itself
+                    node = [items, None, {}, span, None, start]
                 add_root(node)
         finally:
             if enabled:
@@ -528,7 +555,7 @@ class Engine:
         else:
             spec = self._primitives.get(key)
             if spec is not None:
-                parent.append(self._primitive(spec, items[1:], None, items, parent, source))
+                self._primitive(spec, items[1:], None, items, parent, source)
                 return steps
             raise self._no_match(items, parent, source)
         chosen, plan, has_mode, rule_mode, name, effects = firing
@@ -541,9 +568,9 @@ class Engine:
             raise self._too_deep(items, chosen, parent, source)
         if has_mode:
             mode = rule_mode
-        node: Node = [items, chosen, bindings, source, parent]
-        parent.append(node)
         out = self._out
+        node: Node = [items, chosen, bindings, source, parent, len(out)]
+        parent.append(node)
         limit = self._limit_out
         too_deep = depth + 1 >= max_depth  # a child here would be one too deep
         # Until anything else than a leaf firing of one primitive or a primitive comes (one
@@ -590,7 +617,6 @@ class Engine:
                     if len(out) >= limit:
                         raise self._limit("output", items, node, span)
                     out.append(made)
-                    node.append(made)
                     continue
                 else:
                     safe = False
@@ -621,7 +647,6 @@ class Engine:
                 # here in place: its made primitive holds its parts (see Node).
                 steps += 1
                 out.append(fired)
-                node.append(fired)
         except ArgProblem as problem:
             spec = template.primitive  # type: ignore[union-attr]
             raise self._bad_primitive(problem, spec, chosen, node, template.span) from None  # type: ignore[arg-type,union-attr]
@@ -691,12 +716,9 @@ class Engine:
         if values is None:
             return False
         child = (head, x) if y is _MISSING else (head, x, y)
-        node = [child, rule, local, source, parent]
-        parent.append(node)
+        parent.append([child, rule, local, source, parent, len(out)])
         for (spec, span), args in zip(steps, values, strict=True):
-            made = [spec, args, rule, span, spec.line(args), _INHERIT]
-            out.append(made)
-            node.append(made)
+            out.append([spec, args, rule, span, spec.line(args), _INHERIT])
         return True
 
     def _expand_child(
@@ -759,8 +781,8 @@ class Engine:
         command: tuple[Value, ...],
         node: Node,
         span: Span | None,
-    ) -> Made:
-        """The made primitive of a command that is itself a primitive."""
+    ) -> None:
+        """Add the made primitive of a command that is itself a primitive to the program."""
         try:
             args = spec.check(values)
         except ArgProblem as problem:
@@ -768,9 +790,7 @@ class Engine:
         out = self._out
         if len(out) >= self._limit_out:
             raise self._limit("output", command, node, span)
-        made = [spec, args, rule, span, spec.line(args), _INHERIT]
-        out.append(made)
-        return made
+        out.append([spec, args, rule, span, spec.line(args), _INHERIT])
 
     def _where(
         self,
