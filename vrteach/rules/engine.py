@@ -111,10 +111,10 @@ class ClassTable(dict[Any, ClassEntry]):
 
 _MISSING: Any = object()
 _WORDS = {Symbol}
-# A primitive as a rule made it, a list: [primitive, checked arguments, rule (None: the
+# A primitive as a rule made it, a tuple: (primitive, checked arguments, rule (None: the
 # command itself), primitive's span, its command line, the rule's mode (_INHERIT: none of
-# its own)], and for a leaf rule's firing [first part, second part or _MISSING, bindings].
-Made = list[Any]
+# its own)), and for a leaf rule's firing (…, first part, second part or _MISSING, bindings).
+Made = tuple[Any, ...]
 F_SPEC, F_ARGS, F_RULE, F_SPAN, F_LINE, F_MODE, F_X, F_Y, F_BINDINGS = range(9)
 _LINE = itemgetter(F_LINE)
 _INHERIT: Any = object()
@@ -220,7 +220,7 @@ def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: 
         except ArgProblem:
             pass
         else:
-            made = [spec, args, rule, span, spec.line(args), _INHERIT]
+            made = (spec, args, rule, span, spec.line(args), _INHERIT)
     return (PRIM, spec, made, template.fast_args(), None, template, span)
 
 
@@ -613,7 +613,7 @@ class Engine:
                     if made is None:
                         if c is None or (args := c(bindings, evaluator)) is None:
                             args = a.check(template.primitive_values(bindings, evaluator, name))
-                        made = [a, args, chosen, span, a.line(args), _INHERIT]
+                        made = (a, args, chosen, span, a.line(args), _INHERIT)
                     if len(out) >= limit:
                         raise self._limit("output", items, node, span)
                     out.append(made)
@@ -680,7 +680,7 @@ class Engine:
         got = program(x, y) if program is not None else None
         if got is not None:
             values, local = got
-            fired: Made = [spec, values, rule, span, spec.line(values), mode, x, y, local]
+            fired: Made = (spec, values, rule, span, spec.line(values), mode, x, y, local)
             memory: dict[object, Any] = x._cache
         else:
             local = {names0: x} if y is _MISSING else {names0: x, names1: y}
@@ -690,7 +690,7 @@ class Engine:
             values = fire(local, self.evaluator)
             if values is None:
                 return None
-            fired = [spec, values, rule, span, spec.line(values), mode, x, y, local]
+            fired = (spec, values, rule, span, spec.line(values), mode, x, y, local)
             if world.version != version or world.volatile_answers != volatile:
                 return fired
             memory = x._cache if x._cache_version == version else x._memory()
@@ -718,7 +718,7 @@ class Engine:
         child = (head, x) if y is _MISSING else (head, x, y)
         parent.append([child, rule, local, source, parent, len(out)])
         for (spec, span), args in zip(steps, values, strict=True):
-            out.append([spec, args, rule, span, spec.line(args), _INHERIT])
+            out.append((spec, args, rule, span, spec.line(args), _INHERIT))
         return True
 
     def _expand_child(
@@ -790,7 +790,7 @@ class Engine:
         out = self._out
         if len(out) >= self._limit_out:
             raise self._limit("output", command, node, span)
-        out.append([spec, args, rule, span, spec.line(args), _INHERIT])
+        out.append((spec, args, rule, span, spec.line(args), _INHERIT))
 
     def _where(
         self,
