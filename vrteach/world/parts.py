@@ -523,7 +523,7 @@ class Part:
         (``1`` and ``1.0`` or ``0.0`` and ``-0.0`` are equal keys but may
         give answers that print differently).
         """
-        cache = self._memory()
+        cache = self._cache if self._cache_version == self.world.version else self._memory()
         if args:
             for arg in args:
                 if type(arg) is not Part and type(arg) is not Symbol:
@@ -541,7 +541,8 @@ class Part:
         For a caller that found no remembered answer and knows the part
         understands ``key``: :meth:`vrteach_send` without its argument handling.
         """
-        self._memory()
+        if self._cache_version != self.world.version:
+            self._memory()
         return self._remember(key, key, (), call)
 
     def _memory(self) -> dict[object, Value]:
