@@ -138,10 +138,6 @@ class PrimitiveSpec:
         """The number of required arguments."""
         return self._min  # type: ignore[attr-defined,no-any-return]
 
-    def format_args(self, args: tuple[Arg, ...]) -> str:
-        """The command text of checked ``args`` (as :meth:`Primitive.command` would print it)."""
-        return self.formats[len(args)] % args
-
     def line(self, args: tuple[Arg, ...]) -> str:
         """The command text of checked but not yet rounded ``args``, rounded as the program is."""
         pack = self._packers.get(len(args))  # type: ignore[attr-defined]
