@@ -2,20 +2,29 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import vrteach.rules.engine as engine_module
 from vrteach.lang.errors import UserError
+from vrteach.lang.values import Value
 from vrteach.resources import ruleset_path
 from vrteach.rules import Engine, Ruleset, load_ruleset
 from vrteach.rules.leafprogram import LeafProgram, compile_leaf
 from vrteach.world.layout import read_layouts
+from vrteach.world.parts import Part, message
 from vrteach.world.state import World
 
 PRIMS = ("movemaster.vrl", ruleset_path("movemaster.vrl").read_text())
-CLASSES = ("classes.vrl", "(defclass part (object)) (defclass peg (part)) (defclass pole (part))")
+CLASSES = (
+    "classes.vrl",
+    "(defclass part (object))"
+    " (defclass peg (part) (method mid () (+ [self name] 1.0)))"  # fails when asked
+    " (defclass pole (part) (method mid () (* [self height] 0.5)))",
+)
 LAYOUT = read_layouts(
     "(deflayout t (part peg green (position 10 200 0) (size 20 20 60))"
     " (part pole red (position -20 300 0) (size 20 20 120))"
@@ -79,29 +88,115 @@ def program_of(rules: str) -> tuple[Ruleset, LeafProgram | None]:
     return rs, compile_leaf(rule.where, rule.into[0], ("A", "B"))
 
 
-def test_a_remembered_pair_fires_through_its_program() -> None:
+def test_a_pair_fires_through_its_program_asking_what_is_not_remembered() -> None:
     rules = between("(where (setq ?Z (+ [?A height] [?B height])))", "(MP 0.0 250.0 ?Z -90.0 0.0)")
     rs, program = program_of(rules)
     assert program is not None
     w = World.from_layout(LAYOUT, rs)
     peg, red = w.part("peg", "green"), w.part("pole", "red")
-    assert program(peg, red) is None  # nothing remembered yet: the closures send
     engine = Engine(rs)
-    engine.expand([COMMANDS[0]], w, in_place=True)
-    assert program(red, peg) == ((0.0, 250.0, 180.0, -90.0, 0.0), {"A": red, "B": peg, "Z": 180.0})
-    w.touch()  # the world changed: nothing is remembered, the program cannot answer
-    assert program(red, peg) is None
+    ev = engine.evaluator
+    # height is quiet (the root class's geometry): the program asks for it and remembers it.
+    assert program(peg, red, ev) == (
+        (0.0, 250.0, 180.0, -90.0, 0.0),
+        {"A": peg, "B": red, "Z": 180.0},
+    )
+    assert peg._cache["height"] == 60.0 and red._cache["height"] == 120.0
+    assert program(red, peg, ev) == (
+        (0.0, 250.0, 180.0, -90.0, 0.0),
+        {"A": red, "B": peg, "Z": 180.0},
+    )
+    red.size = (20.0, 20.0, 100.0)
+    w.touch()  # the world changed: what was remembered is forgotten and asked again
+    assert program(red, peg, ev) == (
+        (0.0, 250.0, 160.0, -90.0, 0.0),
+        {"A": red, "B": peg, "Z": 160.0},
+    )
     exp = engine.expand([COMMANDS[1]], w, in_place=True)
     assert exp.lines() == [
         "MP 0.0,250.0,70.0,-90.0,0.0",
-        "MP 0.0,250.0,130.0,-90.0,0.0",
+        "MP 0.0,250.0,110.0,-90.0,0.0",
         "MP 0.0,250.0,70.0,-90.0,0.0",
     ]
     assert [d.bindings for d in exp.derivations[0].children] == [  # type: ignore[union-attr]
         {"A": w.part("pole", "blue"), "B": peg, "Z": 70.0},
-        {"A": w.part("pole", "blue"), "B": red, "Z": 130.0},
+        {"A": w.part("pole", "blue"), "B": red, "Z": 110.0},
         {"A": w.part("pole", "blue"), "B": peg, "Z": 70.0},
     ]
+
+
+class _Gauge:
+    """A Python part class: a volatile reading and a plain Python method, both counted."""
+
+    vrteach_name = "gauge"
+    vrteach_parent = "dial"
+    asked: ClassVar[list[str]] = []
+
+    @message("reading", volatile=True)
+    def reading(part: Part) -> Value:
+        _Gauge.asked.append("reading")
+        return 10.0 * len(_Gauge.asked)
+
+    @message("offset")
+    def offset(part: Part) -> Value:
+        _Gauge.asked.append("offset")
+        return 5.0
+
+
+@pytest.mark.parametrize(
+    ("send", "asked"),
+    [
+        ("[?A reading]", ["reading"] * 3),  # volatile: asked at every firing, once
+        ("[?A offset]", ["offset"]),  # a user's Python method: asked by the closures, once
+        ("[?A later]", ["reading"] * 3),  # a DSL method sending to the volatile one
+    ],
+)
+def test_a_message_not_known_quiet_is_asked_only_where_the_rule_asks(
+    send: str, asked: list[str]
+) -> None:
+    rules = f"""
+    (defclass dial (part) (method later () (+ [self reading] 1.0)))
+    (defrule stamp (pattern (stamp part ?A)) (where (setq ?Z (+ {send} [?A height])))
+      (into (MP 0.0 250.0 ?Z -90.0 0.0)))
+    (defrule stamps (pattern (stamps part ?A)) (into (stamp ?A) (stamp ?A) (stamp ?A)))
+    """
+    rs = load_ruleset(CLASSES, PRIMS, ("t.vrl", rules), classes=[_Gauge])
+    layout = read_layouts("(deflayout t (part gauge a (position 0 250 0) (size 10 10 10)))")[0]
+    w = World.from_layout(layout, rs)
+    rule = rs.index["stamp"][0]
+    program = compile_leaf(rule.where, rule.into[0], ("A",))
+    assert program is not None
+    _Gauge.asked.clear()
+    assert program(w.part("gauge", "a"), None, Engine(rs).evaluator) is None  # nothing asked
+    assert _Gauge.asked == []
+    Engine(rs).expand(["(stamps gauge a)"], w)
+    assert _Gauge.asked == asked
+
+
+def test_an_answer_that_fails_is_reported_as_the_rule_asks_it() -> None:
+    # The program asks A's group first, the rule asks [?B broken] first: B's error is reported.
+    classes = CLASSES[1] + " (defclass bent (part) (method broken () (+ [self name] 1.0)))"
+    rules = between("(where (setq ?Z (+ [?B broken] [?A broken])))", "(MP 0.0 250.0 ?Z -90.0 0.0)")
+    layout = read_layouts(
+        "(deflayout t (part bent a (position 0 250 0) (size 10 10 10))"
+        " (part bent b (position 0 250 0) (size 10 10 10)))"
+    )[0]
+    errors = []
+    for programs in (True, False):
+        rs = load_ruleset(("classes.vrl", classes), PRIMS, ("test.vrl", rules))
+        engine = Engine(rs)
+        if not programs:
+            engine._programs = _Never()  # type: ignore[assignment]
+        w = World.from_layout(layout, rs)
+        with pytest.raises(UserError) as caught:
+            engine.expand(["(trio bent a bent b bent a)"], w)
+        exc = caught.value
+        errors.append(
+            (exc.code, str(exc), [(c[0], c[1] and (c[1].start, c[1].end)) for c in exc.context])
+        )
+        assert "broken" not in w.part("bent", "a")._cache
+    assert errors[0] == errors[1]
+    assert '"bent b"' in errors[0][1]
 
 
 @pytest.mark.parametrize(
@@ -128,13 +223,16 @@ def test_a_literal_out_of_range_leaves_every_firing_to_the_long_way() -> None:
     rs, program = program_of(rules)
     assert program is not None
     w = World.from_layout(LAYOUT, rs)
-    assert program(w.part("peg", "green"), w.part("pole", "red")) is None
+    assert program(w.part("peg", "green"), w.part("pole", "red"), Engine(rs).evaluator) is None
     assert outcome(rules, programs=True) == outcome(rules, programs=False)
 
 
 NUMBERS = st.sampled_from(["0.0", "-0.0", "1.5", "250.0", "-300.0", "1e308", "-1e308"])
 SENDS = st.sampled_from(
-    ["[?A height]", "[?B height]", "[?A bottom]", "[?B top]", "[?A width]", "[?B name]"]
+    [
+        *("[?A height]", "[?B height]", "[?A bottom]", "[?B top]", "[?A width]", "[?B name]"),
+        *("[?A mid]", "[?B mid]"),  # a DSL method, quiet: 0.5 × height, or an error for a peg
+    ]
 )
 
 

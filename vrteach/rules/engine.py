@@ -677,7 +677,7 @@ class Engine:
         names0, names1, fire, rule, mode, _, spec, span, _, key, program = leaf
         # The program reads remembered answers only: nothing it does changes the world or
         # asks a volatile method (see leafprogram).
-        got = program(x, y) if program is not None else None
+        got = program(x, y, self.evaluator) if program is not None else None
         if got is not None:
             values, local = got
             fired: Made = (spec, values, rule, span, spec.line(values), mode, x, y, local)

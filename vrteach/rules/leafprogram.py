@@ -17,10 +17,18 @@ checking its receiver. When the rule has this common shape —
 (picked from its memory at once, one group per part), the literals, then one
 register per operation; the arguments are picked from the registers. Nothing
 is evaluated but IEEE operations on floats, so the answer is the one the
-closures (and the evaluator) give. Anything unusual — an answer not
-remembered yet or not a float, a result that is not finite or out of the
-primitive's range — answers ``None``, and the engine takes the closures,
-which compute, remember and report exactly as always.
+closures (and the evaluator) give.
+
+An answer not remembered yet is asked for here, in the order the program
+first reads it, when every message of the part's group is quiet for its
+class (:meth:`vrteach.world.parts.PartClass.quiet`: asking it has no effect
+but the answer, which is then remembered): asking it before the closures
+would is then unobservable. Anything unusual — a message not known to be
+quiet, an error while asking, an answer that is not a float, a result that
+is not finite or out of the primitive's range — answers ``None``, and the
+engine takes the closures, which compute, remember and report exactly as
+always (a quiet answer already asked is read from memory; one that failed is
+asked again, with the evaluator's step count as it was).
 """
 
 from __future__ import annotations
@@ -29,17 +37,21 @@ import operator
 from collections.abc import Callable
 from typing import Any
 
+from vrteach.lang.evaluator import Call, Environment, Evaluator
 from vrteach.lang.forms import Float, Form, List, Send, Symbol, Var
 from vrteach.lang.values import Value
 from vrteach.rules.primitives import PrimitiveSpec
 from vrteach.rules.templates import CONST, SEND, VAR, Template
-from vrteach.world.parts import Part
+from vrteach.world.parts import Part, PartClass
 
 __all__ = ["LeafProgram", "compile_leaf"]
 
-LeafProgram = Callable[[Part, Any], "tuple[tuple[float, ...], dict[str, Value]] | None"]
-"""``program(x, y)``: the arguments and the bindings of the firing on parts ``x`` and ``y``
-(a :class:`Part` each; ``y`` anything for a rule of one part), or ``None``."""
+LeafProgram = Callable[[Part, Any, Evaluator], "tuple[tuple[float, ...], dict[str, Value]] | None"]
+"""``program(x, y, evaluator)``: the arguments and the bindings of the firing on parts ``x``
+and ``y`` (a :class:`Part` each; ``y`` anything for a rule of one part), or ``None``.
+Answers not remembered are asked with ``evaluator``."""
+
+_EMPTY = Environment()
 
 _OPS: dict[str, Callable[[float, float], float]] = {
     "+": operator.add,
@@ -61,6 +73,7 @@ class _Registers:
     def __init__(self, names: tuple[str, ...]) -> None:
         self.names = names
         self.messages: list[list[str]] = [[] for _ in names]  # per part, in first use order
+        self.sends: list[list[Send]] = [[] for _ in names]  # the first send of each message
         self.constants: list[float] = []
         self.ops: list[tuple[Callable[[float, float], float], Any, Any]] = []
         self.variables: dict[str, Any] = {}  # a setq variable's latest register
@@ -102,6 +115,7 @@ class _Registers:
             messages = self.messages[part]
             if key not in messages:
                 messages.append(key)
+                self.sends[part].append(send)
             return ("p", part, messages.index(key))
         if kind is List:
             items = form.items  # type: ignore[union-attr]
@@ -214,6 +228,11 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
     )
     pickers = [_picker(m) for m in registers.messages]
     needed = [frozenset(m) for m in registers.messages]
+    asked = [
+        tuple(zip(m, s, strict=True))
+        for m, s in zip(registers.messages, registers.sends, strict=True)
+    ]
+    quiet: list[dict[PartClass, bool]] = [{} for _ in registers.messages]
     keys = [_GroupKey() for _ in registers.messages]
     pick = operator.itemgetter(*order) if len(order) > 1 else None
     only = order[0]
@@ -221,14 +240,16 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
     names = registers.names
     f = float
 
-    def group(part: Part, which: int) -> tuple[float, ...] | None:
+    def group(part: Part, which: int, ev: Evaluator) -> tuple[float, ...] | None:
         """The part's answers this program reads, checked, remembered with its answers."""
         cache = part._cache
         got: tuple[float, ...] | None = cache.get(keys[which])  # type: ignore[assignment]
         if got is not None:
             return got
-        if not cache.keys() >= needed[which]:  # not all answered yet: the closures send
-            return None
+        if not cache.keys() >= needed[which]:
+            if not ask(part, which, ev):
+                return None
+            cache = part._cache
         values = pickers[which](cache)
         for value, (low, high) in zip(values, group_bounds[which], strict=True):
             if type(value) is not f or not low <= value <= high:
@@ -236,6 +257,26 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         cache[keys[which]] = values
         return values  # type: ignore[return-value]
 
+    def ask(part: Part, which: int, ev: Evaluator) -> bool:
+        """Ask for the group's answers not remembered; ``False``: leave it to the closures."""
+        cls = part.cls
+        alone = quiet[which].get(cls)
+        if alone is None:
+            alone = quiet[which][cls] = all(cls.quiet(key) for key in messages_of[which])
+        if not alone:
+            return False
+        steps = ev.steps
+        cache = part._cache
+        try:
+            for key, send in asked[which]:
+                if key not in cache:
+                    part.answer(key, Call(ev, _EMPTY, send))
+        except Exception:  # reported, in the rule's own order, by the closures
+            ev.steps = steps
+            return False
+        return part._cache.keys() >= needed[which]
+
+    messages_of = [tuple(m) for m in registers.messages]
     Answer = tuple[tuple[float, ...], dict[str, Value]] | None
 
     def run(regs: list[float], bindings: dict[str, Value]) -> Answer:
@@ -269,12 +310,12 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         (name0,) = names
         key0 = keys[0]
 
-        def program1(x: Part, y: Any) -> Answer:
+        def program1(x: Part, y: Any, ev: Evaluator) -> Answer:
             if x._cache_version != x.world.version:
-                return None
+                x._memory()
             got: tuple[float, ...] | None = x._cache.get(key0)  # type: ignore[assignment]
             if got is None:
-                got = group(x, 0)
+                got = group(x, 0, ev)
                 if got is None:
                     return None
             return run([*got, *constants], {name0: x})
@@ -283,17 +324,19 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
     name0, name1 = names
     key0, key1 = keys
 
-    def program2(x: Part, y: Any) -> Answer:
-        if x._cache_version != x.world.version or y._cache_version != y.world.version:
-            return None
+    def program2(x: Part, y: Any, ev: Evaluator) -> Answer:
+        if x._cache_version != x.world.version:
+            x._memory()
+        if y._cache_version != y.world.version:
+            y._memory()
         first: tuple[float, ...] | None = x._cache.get(key0)  # type: ignore[assignment]
         if first is None:
-            first = group(x, 0)
+            first = group(x, 0, ev)
             if first is None:
                 return None
         second: tuple[float, ...] | None = y._cache.get(key1)
         if second is None:
-            second = group(y, 1)
+            second = group(y, 1, ev)
             if second is None:
                 return None
         return run([*first, *second, *constants], {name0: x, name1: y})
@@ -301,7 +344,7 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
     return program2
 
 
-def _never(x: Part, y: Any) -> None:
+def _never(x: Part, y: Any, ev: Evaluator) -> None:
     """The program of a rule whose literal argument is out of range: always the long way."""
     return None
 

@@ -51,6 +51,7 @@ from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback, Limit
 from vrteach.lang.forms import Form, Symbol
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, describe, is_receiver, vector
+from vrteach.world.purity import is_quiet
 
 if TYPE_CHECKING:
     from vrteach.world.layout import PartSpec
@@ -157,6 +158,7 @@ class PartClass:
     """One class of parts: its name, parent, own slots and methods, and the resolved tables."""
 
     __slots__ = (
+        "_quiet",
         "ancestors",
         "depth",
         "doc",
@@ -201,6 +203,19 @@ class PartClass:
         self.slots: dict[str, Value] = dict(parent.slots) if parent else {}
         self.slots.update(self.own_slots)
         self.messages: frozenset[str] = frozenset(self.methods) | frozenset(self.slots)
+        self._quiet: dict[str, bool] = {}
+
+    def quiet(self, message: str) -> bool:
+        """Whether asking a part of this class for ``message`` has no effect but the answer.
+
+        True for slots, the root class's methods (geometry and world state,
+        read only) and DSL methods computed from those alone (see
+        :mod:`vrteach.world.purity`). ``message`` is lower-case.
+        """
+        quiet = self._quiet.get(message)
+        if quiet is None:
+            quiet = self._quiet[message] = is_quiet(self, message, ROOT)
+        return quiet
 
     def is_a(self, other: str) -> bool:
         """Whether this class is ``other`` (a lower-case name) or inherits from it."""
@@ -541,9 +556,27 @@ class Part:
         For a caller that found no remembered answer and knows the part
         understands ``key``: :meth:`vrteach_send` without its argument handling.
         """
-        if self._cache_version != self.world.version:
-            self._memory()
-        return self._remember(key, key, (), call)
+        world = self.world
+        version = world.version
+        if self._cache_version != version:
+            self._cache = self._seed.copy()
+            self._cache_version = version
+        method = self.cls.methods.get(key)
+        if method is None or method.arity:  # a slot or attribute, or an arity error
+            return self._remember(key, key, (), call)
+        # _remember and _dispatch in one, for the commonest send: answers of parts' geometry
+        # and of DSL methods computed from them are most of what a firing on new parts asks.
+        volatile = world.volatile_answers
+        if type(method) is PyMethod:
+            if method.volatile:
+                world.volatile_answers = volatile + 1
+                return method.fn(self)  # type: ignore[no-any-return]
+            value: Value = method.fn(self)
+        else:
+            value = self._run_dsl(method, self.cls, (), call)  # type: ignore[arg-type]
+        if version == world.version and volatile == world.volatile_answers:
+            self._cache[key] = value
+        return value
 
     def _memory(self) -> dict[object, Value]:
         """The remembered answers, forgotten first if the world changed since."""

@@ -1,0 +1,102 @@
+"""Quiet messages: which answers can be asked early without anything else coming of it."""
+
+from __future__ import annotations
+
+import pytest
+
+from vrteach.lang.values import Value
+from vrteach.rules import load_ruleset
+from vrteach.world.parts import Part, message
+
+CLASSES = """
+(defclass part (object) (slots (grip 0.5)))
+(defclass probe (part)
+  (slots (offset 2.0))
+  (method low () (* [self height] [self grip]))
+  (method mid () (+ [self low] (nth [self position] 2)))
+  (method choice ()
+    (if (< [self low] 10.0) [self mid] (cond ((> [self width] 5.0) 1.0) (true 2.0))))
+  (method logic () (and (not [self held?]) (or [self low] 1.0)))
+  (method scaled (k) (* k [self low]))
+  (method via-arg () [self scaled 2.0])
+  (method other () [[self gripper-part] height])
+  (method bound () (let ((h [self height])) h))
+  (method setting () (setq ?h 1.0))
+  (method looping () (while false 1.0))
+  (method parent () [super grip])
+  (method again () (+ [self again] 1.0))
+  (method reads () (+ [self gadget-reading] [self python-plain]))
+  (method unknown () [self no-such-message]))
+"""
+
+
+class _Gadget:
+    """A user's Python class: its methods are not known to be quiet."""
+
+    vrteach_name = "gadget"
+    vrteach_parent = "probe"
+
+    @message("gadget-reading", volatile=True)
+    def reading(part: Part) -> Value:
+        return 1.0
+
+    @message("python-plain")
+    def plain(part: Part) -> Value:
+        return 2.0
+
+
+@pytest.fixture(scope="module")
+def classes() -> object:
+    return load_ruleset(("c.vrl", CLASSES), classes=[_Gadget]).classes
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "grip",
+        "offset",
+        "height",
+        "position",
+        "held?",
+        "gripper-part",
+        "low",
+        "mid",
+        "choice",
+        "logic",
+    ],
+)
+def test_slots_root_methods_and_dsl_methods_made_of_them_are_quiet(
+    classes: object, name: str
+) -> None:
+    assert classes["gadget"].quiet(name) is True  # type: ignore[index]
+
+
+@pytest.mark.parametrize(
+    ("name", "why"),
+    [
+        ("scaled", "takes an argument"),
+        ("via-arg", "sends with an argument"),
+        ("other", "sends to another receiver"),
+        ("bound", "let may rebind self"),
+        ("setting", "setq"),
+        ("looping", "while"),
+        ("parent", "a super send"),
+        ("again", "sends to itself"),
+        ("gadget-reading", "volatile"),
+        ("python-plain", "a user's Python method"),
+        ("reads", "sends to those"),
+        ("unknown", "no such message"),
+        ("no-such-message", "no such message"),
+        ("rest-position", "a root method with an argument"),
+    ],
+)
+def test_anything_else_is_not_known_to_be_quiet(classes: object, name: str, why: str) -> None:
+    assert classes["gadget"].quiet(name) is False, why  # type: ignore[index]
+
+
+def test_a_message_is_quiet_per_class(classes: object) -> None:
+    # probe's reads sends to messages its subclass gadget answers in Python; for probe they
+    # are unknown: not quiet either way, and each class's answer is its own.
+    assert classes["probe"].quiet("low") is True  # type: ignore[index]
+    assert classes["part"].quiet("low") is False  # type: ignore[index]
+    assert classes["part"].quiet("grip") is True  # type: ignore[index]
