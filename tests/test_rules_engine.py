@@ -259,6 +259,8 @@ def test_commands_as_forms_text_or_items() -> None:
     form = List((Symbol("top"), Symbol("PEG"), Symbol("GREEN")))
     texts = [engine.expand([c], w).program.to_text() for c in (form, "(top peg green)")]
     assert texts[0] == texts[1]
+    # A list of words only is taken as it stands; any other item is read into a value.
+    assert form.words and not List(()).words and not List((Symbol("a"), Float(1.0))).words
 
 
 # --- modes -----------------------------------------------------------------------------
@@ -463,8 +465,9 @@ def test_depth_steps_and_output_limits() -> None:
 
 def test_bad_commands() -> None:
     engine, w = make("")
-    with pytest.raises(RuleError, match="a command is a list whose head is a symbol"):
-        engine.expand([Float(1.0)], w)
+    for bad in (Float(1.0), List(()), List((Float(1.0), Symbol("peg")))):
+        with pytest.raises(RuleError, match="a command is a list whose head is a symbol"):
+            engine.expand([bad], w)
     with pytest.raises(
         RuleError, match=r"a command holds symbols, numbers, strings and lists, not \?x"
     ):

@@ -95,6 +95,13 @@ class List:
 
     items: tuple[Form, ...]
     span: Span | None = field(default=None, compare=False, hash=False, repr=False)
+    words: bool = field(init=False, compare=False, hash=False, repr=False)
+    """Whether there are items and every one is a :class:`Symbol` (a command as typed)."""
+
+    def __post_init__(self) -> None:
+        # Known once, when read: the engine asks it of every command it expands.
+        words = bool(self.items) and all(type(item) is Symbol for item in self.items)
+        object.__setattr__(self, "words", words)
 
     @property
     def head(self) -> Form | None:

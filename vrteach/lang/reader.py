@@ -28,6 +28,7 @@ import threading
 from collections.abc import Iterator, Sequence
 from functools import cache
 from pathlib import Path
+from sys import intern
 from typing import Any, cast
 
 from lark import Lark, Token, Transformer, UnexpectedInput
@@ -166,7 +167,7 @@ def _symbol(text: str, span: Span) -> Form:
         return Nil(span)
     if literal is Bool:
         return Bool(text == "true", span)
-    return Symbol(text, span)
+    return Symbol(intern(text), span)
 
 
 _NO_SOURCE = Source("<none>", "")
@@ -271,7 +272,9 @@ def _scan(source: Source) -> list[Form]:
                 if value in literals:
                     items.append(_symbol(value, span))
                 else:
-                    items.append(Symbol(value, span))
+                    # Interned: a command's words are looked up by the engine and the world,
+                    # and equal keys that are one object compare without reading them.
+                    items.append(Symbol(intern(value), span))
             elif group == 2 or group == 4:
                 stack.append((items, group, match.start(group)))
                 items = []

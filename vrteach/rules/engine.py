@@ -110,7 +110,6 @@ class ClassTable(dict[Any, ClassEntry]):
 
 
 _MISSING: Any = object()
-_WORDS = {Symbol}
 # A primitive as a rule made it, a tuple: (primitive, checked arguments, rule (None: the
 # command itself), primitive's span, its command line, the rule's mode (_INHERIT: none of
 # its own)), and for a leaf rule's firing (…, first part, second part or _MISSING, bindings).
@@ -311,7 +310,7 @@ def command_items(
 
 def _form_items(form: List) -> tuple[Value, ...]:
     items = form.items
-    if set(map(type, items)) == _WORDS:  # only words (the usual command): items are values
+    if form.words:  # only words (the usual command): items are values
         return items  # type: ignore[return-value]
     out: list[Value] = []
     for item in form.items:
@@ -413,7 +412,7 @@ class Engine:
         gc.disable()
         try:
             for command in commands:
-                if type(command) is List and set(map(type, command.items)) == _WORDS:
+                if type(command) is List and command.words:
                     items: tuple[Value, ...] = command.items  # type: ignore[assignment]
                     span = command.span  # the usual command: only words, its items are values
                 else:
