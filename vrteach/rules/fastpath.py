@@ -304,14 +304,14 @@ def _call2k_remembered(
         part = b.get(name)
         if type(part) is Part and part._cache_version == part.world.version:
             x = part._cache.get(key, _MISSING)
-            if type(x) is float and fast is not None:
-                r = fast(x, y0)  # type: ignore[arg-type]
-                if r - r == 0.0:  # finite
-                    return r
-            elif type(x) not in plain:
+            if type(x) not in plain:
                 x = first(b, ev)
         else:
             x = first(b, ev)
+        if type(x) is float and fast is not None:
+            r = fast(x, y0)  # type: ignore[arg-type]
+            if r - r == 0.0:  # finite
+                return r
         return _apply2(fn, x, y0, ta, None)
 
     return call2k

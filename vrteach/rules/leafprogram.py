@@ -46,6 +46,7 @@ from vrteach.world.parts import Part, PartClass
 
 __all__ = ["LeafProgram", "compile_leaf"]
 
+
 LeafProgram = Callable[[Part, Any, Evaluator], "tuple[tuple[float, ...], dict[str, Value]] | None"]
 """``program(x, y, evaluator)``: the arguments and the bindings of the firing on parts ``x``
 and ``y`` (a :class:`Part` each; ``y`` anything for a rule of one part), or ``None``.
@@ -238,7 +239,6 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
     only = order[0]
     assigned = tuple((name, place(r)) for name, r in registers.assigned)
     names = registers.names
-    f = float
 
     def group(part: Part, which: int, ev: Evaluator) -> tuple[float, ...] | None:
         """The part's answers this program reads, checked, remembered with its answers."""
@@ -252,7 +252,7 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
             cache = part._cache
         values = pickers[which](cache)
         for value, (low, high) in zip(values, group_bounds[which], strict=True):
-            if type(value) is not f or not low <= value <= high:
+            if type(value) is not float or not low <= value <= high:
                 return None
         cache[keys[which]] = values
         return values  # type: ignore[return-value]
@@ -270,13 +270,17 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         try:
             for key, send in asked[which]:
                 if key not in cache:
-                    part.answer(key, Call(ev, _EMPTY, send))
+                    call = calls.get(id(send))
+                    if call is None or call.evaluator is not ev:
+                        call = calls[id(send)] = Call(ev, _EMPTY, send)
+                    part.answer(key, call)
         except Exception:  # reported, in the rule's own order, by the closures
             ev.steps = steps
             return False
         return part._cache.keys() >= needed[which]
 
     messages_of = [tuple(m) for m in registers.messages]
+    calls: dict[int, Call] = {}  # per send (the rule keeps it), for the last evaluator
     Answer = tuple[tuple[float, ...], dict[str, Value]] | None
 
     def run(regs: list[float], bindings: dict[str, Value]) -> Answer:
