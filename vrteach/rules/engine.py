@@ -674,8 +674,8 @@ class Engine:
         and the head and the parts' classes decide the rule.
         """
         names0, names1, fire, rule, mode, _, spec, span, _, key, program = leaf
-        # The program reads remembered answers only: nothing it does changes the world or
-        # asks a volatile method (see leafprogram).
+        # The program reads remembered answers and asks only quiet ones: nothing it does
+        # changes the world or asks a volatile method (see leafprogram).
         got = program(x, y, self.evaluator) if program is not None else None
         if got is not None:
             values, local = got
