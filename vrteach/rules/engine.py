@@ -417,13 +417,13 @@ class Engine:
                     span = command.span  # the usual command: only words, its items are values
                 else:
                     items, span = command_items(command)
-                self._limit_out = len(out) + max_output
+                start = len(out)
+                self._limit_out = start + max_output
                 self._top_span = span
                 evaluator.steps = evaluator.depth = 0  # Evaluator.reset, per command
                 found = by_head.get((items[0].name, len(items)))  # type: ignore[union-attr]
                 if found is None:
                     found = self._head_candidates(items[0].name, len(items))  # type: ignore[union-attr]
-                start = len(out)
                 firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
                 if len(holder) > SUBS:
                     node = holder.pop()
@@ -583,7 +583,7 @@ class Engine:
             # The kinds in the order they are commonest: children of one part, of two, primitives.
             for kind, a, b, c, table, template, span in plan:
                 if kind == ONE:
-                    x = bindings.get(a, _MISSING)
+                    x = bindings.get(a)  # unbound or not a part: the template says why
                     if type(x) is not Part:
                         safe = False
                         child = template.instantiate(bindings, evaluator, name)
@@ -591,12 +591,12 @@ class Engine:
                         continue
                     y = _MISSING
                     # What the head's leaf rule computed for x, if remembered (see _fire_leaf).
-                    fired: Any = None
-                    if x._cache_version == x.world.version:
-                        fired = x._cache.get(table)
+                    fired: Any = (
+                        x._cache.get(table) if x._cache_version == x.world.version else None
+                    )
                 elif kind == TWO:
-                    x = bindings.get(a[0], _MISSING)
-                    y = bindings.get(a[1], _MISSING)
+                    x = bindings.get(a[0])
+                    y = bindings.get(a[1])
                     if type(x) is not Part or type(y) is not Part:
                         safe = False
                         child = template.instantiate(bindings, evaluator, name)
