@@ -448,10 +448,6 @@ def _check_slot_value(name: str, value: object) -> Value:
     raise PartError(f"slot '{name}': {describe(value)} is not a DSL value", code="part/slot")
 
 
-_NOT_ANSWERED: Any = object()
-"""What a DSL method's compiled body has not answered (it left the method to the evaluator)."""
-
-
 class Part:
     """One part in a world: an evaluator :class:`~vrteach.lang.values.Receiver`.
 
@@ -577,20 +573,7 @@ class Part:
                 return method.fn(self)  # type: ignore[no-any-return]
             value: Value = method.fn(self)
         else:
-            # _run_dsl's compiled body, in place (the evaluator answers whatever it does not).
-            fast = method.fast  # type: ignore[union-attr]
-            evaluator = call.evaluator
-            value = _NOT_ANSWERED
-            if fast is not None and evaluator.depth < evaluator.limits.max_depth:
-                evaluator.depth += 1
-                try:
-                    value = fast({"self": self}, evaluator)
-                except (Fallback, UserError, RecursionError):
-                    pass
-                finally:
-                    evaluator.depth -= 1
-            if value is _NOT_ANSWERED:
-                value = self._evaluate_dsl(method, self.cls, (), evaluator)  # type: ignore[arg-type]
+            value = self._run_dsl(method, self.cls, (), call)  # type: ignore[arg-type]
         if version == world.version and volatile == world.volatile_answers:
             self._cache[key] = value
         return value
@@ -692,12 +675,6 @@ class Part:
                 pass
             finally:
                 evaluator.depth -= 1
-        return self._evaluate_dsl(method, cls, args, evaluator)
-
-    def _evaluate_dsl(
-        self, method: DslMethod, cls: PartClass, args: Sequence[Value], evaluator: Evaluator
-    ) -> Value:
-        """The method's body run by the evaluator (``self`` and ``super`` bound)."""
         owner = cls
         while owner.key != method.owner and owner.parent is not None:
             owner = owner.parent
