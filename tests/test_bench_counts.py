@@ -48,15 +48,11 @@ def test_count_runs_the_child_under_callgrind_counting_the_timed_region() -> Non
         assert env["PYTHONHASHSEED"] == "0"
         return LOG
 
-    assert count_of(fake).instructions == 300
+    assert counts.count("vrteach", 200, fake).instructions == 300
     argv = seen[0]
     assert argv[:2] == ["valgrind", "--tool=callgrind"]
     assert "--toggle-collect=functools_reduce" in argv
     assert argv[-4:] == ["--child", "vrteach", "--commands", "200"]
-
-
-def count_of(run: object) -> Counts:
-    return counts.count("vrteach", 200, run)  # type: ignore[arg-type]
 
 
 def test_the_child_expands_the_workload_once(monkeypatch: pytest.MonkeyPatch) -> None:

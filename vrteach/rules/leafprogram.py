@@ -262,7 +262,7 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         cls = part.cls
         alone = quiet[which].get(cls)
         if alone is None:
-            alone = quiet[which][cls] = all(cls.quiet(key) for key in messages_of[which])
+            alone = quiet[which][cls] = all(cls.quiet(key) for key, _ in asked[which])
         if not alone:
             return False
         steps = ev.steps
@@ -279,7 +279,6 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
             return False
         return part._cache.keys() >= needed[which]
 
-    messages_of = [tuple(m) for m in registers.messages]
     calls: dict[int, Call] = {}  # per send (the rule keeps it), for the last evaluator
     Answer = tuple[tuple[float, ...], dict[str, Value]] | None
 
