@@ -278,3 +278,5 @@ def test_every_rules_matcher_agrees_with_the_general_match(data: st.DataObject) 
     items = (Symbol(_case(pattern.head, data.draw(st.booleans()))), *tail)
     if pattern.min_len <= len(items) <= pattern.max_len:
         assert pattern.matcher(items, w) == pattern.match(items, w)  # type: ignore[arg-type]
+        if all(type(item) is Symbol for item in items):  # a command as typed
+            assert pattern.word_matcher(items, w) == pattern.match(items, w)  # type: ignore[arg-type]

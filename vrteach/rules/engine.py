@@ -341,8 +341,8 @@ class Engine:
         self.limits = limits if limits is not None else ExpansionLimits()
         self.evaluator = Evaluator(self.limits.eval)
         # Per head, in choice order: (min length, max length, matcher, the where clause as
-        # one closure, the where clause, firing), firing being (rule, steps, has mode, mode,
-        # name, effects): everything a firing reads, looked up once here.
+        # one closure, the where clause, firing, matcher of words only), firing being (rule,
+        # steps, has mode, mode, name, effects): everything a firing reads, looked up once here.
         classes: dict[tuple[str, int], ClassTable] = {}
         self._index: dict[str, tuple[tuple[Any, ...], ...]] = {
             head: tuple(
@@ -360,6 +360,7 @@ class Engine:
                         r.name,
                         r.effects,
                     ),
+                    r.pattern.word_matcher,
                 )
                 for r in rules
             )
@@ -368,8 +369,10 @@ class Engine:
         # The candidates a command can match, found once per shape: by head and length,
         # and (for children naming parts by object) by the classes of those parts.
         self._by_length: dict[tuple[str, int], tuple[Candidate, ...]] = {}
-        # The same, by a command's head as written (no lower-casing per command).
+        # The same, by a command's head as written (no lower-casing per command); and for
+        # commands of words only, with the matchers that read words without checking them.
         self._by_head: dict[tuple[str, int], tuple[str, tuple[Candidate, ...]]] = {}
+        self._by_words: dict[tuple[str, int], tuple[str, tuple[Candidate, ...]]] = {}
         self._by_class = classes
         self._programs: dict[int, LeafProgram | None] = {}
         self._primitives = ruleset.primitives
@@ -402,6 +405,7 @@ class Engine:
         add_root = roots.append
         firings = 0
         by_head = self._by_head
+        by_words = self._by_words
         evaluator = self.evaluator
         max_output = self._max_output
         holder = self._holder  # the parent of every top node, for the time of its expansion
@@ -415,15 +419,17 @@ class Engine:
                 if type(command) is List and command.words:
                     items: tuple[Value, ...] = command.items  # type: ignore[assignment]
                     span = command.span  # the usual command: only words, its items are values
+                    table = by_words
                 else:
                     items, span = command_items(command)
+                    table = by_words if all(type(x) is Symbol for x in items) else by_head
                 start = len(out)
                 self._limit_out = start + max_output
                 self._top_span = span
                 evaluator.steps = evaluator.depth = 0  # Evaluator.reset, per command
-                found = by_head.get((items[0].name, len(items)))  # type: ignore[union-attr]
+                found = table.get((items[0].name, len(items)))  # type: ignore[union-attr]
                 if found is None:
-                    found = self._head_candidates(items[0].name, len(items))  # type: ignore[union-attr]
+                    found = self._head_candidates(items[0].name, len(items), table)  # type: ignore[union-attr]
                 firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
                 if len(holder) > SUBS:
                     node = holder.pop()
@@ -436,25 +442,35 @@ class Engine:
                 gc.enable()
         return Expansion(out, roots, world, firings, first)
 
-    def _head_candidates(self, name: str, n: int) -> tuple[str, tuple[Candidate, ...]]:
-        """A command head as written, lower-cased, and its candidates for ``n`` items."""
+    def _head_candidates(
+        self, name: str, n: int, table: dict[tuple[str, int], tuple[str, tuple[Candidate, ...]]]
+    ) -> tuple[str, tuple[Candidate, ...]]:
+        """A command head as written, lower-cased, and its candidates for ``n`` items.
+
+        ``table`` is :attr:`_by_words` (the command is words only) or :attr:`_by_head`.
+        """
         key = name.lower()
-        cands = self._by_length.get((key, n))
-        if cands is None:
-            cands = self._length_candidates(key, n)
-        found = self._by_head[(name, n)] = (key, cands)
+        if table is self._by_words:
+            cands = self._length_candidates(key, n, words=True)
+        else:
+            cands = self._by_length.get((key, n)) or self._length_candidates(key, n)
+        found = table[(name, n)] = (key, cands)
         return found
 
     # --- candidates ------------------------------------------------------------------
 
-    def _length_candidates(self, key: str, n: int) -> tuple[Candidate, ...]:
-        """The rules of ``key`` whose patterns admit ``n`` items, in choice order."""
+    def _length_candidates(self, key: str, n: int, words: bool = False) -> tuple[Candidate, ...]:
+        """The rules of ``key`` whose patterns admit ``n`` items, in choice order.
+
+        ``words``: with the matchers for commands of words only (not kept by length).
+        """
         found = tuple(
-            (match, where_fast, where, firing)
-            for low, high, match, where_fast, where, firing in self._index.get(key, ())
+            (word_match if words else match, where_fast, where, firing)
+            for low, high, match, where_fast, where, firing, word_match in self._index.get(key, ())
             if low <= n <= high
         )
-        self._by_length[(key, n)] = found
+        if not words:
+            self._by_length[(key, n)] = found
         return found
 
     def _class_candidates(self, key: str, kinds: tuple[Any, ...], table: ClassTable) -> ClassEntry:
@@ -472,7 +488,7 @@ class Engine:
         n = len(kinds) + 1
         found: list[Candidate] = []
         first_names: tuple[str, ...] | None = None
-        for (low, high, match, where_fast, where, firing), rule in zip(
+        for (low, high, match, where_fast, where, firing, _), rule in zip(
             self._index.get(key, ()), self.ruleset.index.get(key, ()), strict=True
         ):
             if not low <= n <= high:

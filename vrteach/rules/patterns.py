@@ -84,6 +84,7 @@ class Pattern:
         "span",
         "specificity",
         "variables",
+        "word_matcher",
     )
 
     def __init__(self, head: str, elements: tuple[Element, ...], form: Form) -> None:
@@ -117,20 +118,26 @@ class Pattern:
                         seen.append(v)
         self.variables: tuple[str, ...] = tuple(seen)
         self.specificity: tuple[int, int, int] = (0, 0, 0)
-        self.matcher = self._make_matcher()
+        self.matcher, self.word_matcher = self._make_matchers()
 
-    def _make_matcher(self) -> Callable[[tuple[Value, ...], World], dict[str, Value] | None]:
-        """The engine's matcher: like :meth:`match`, for commands whose length is in bounds."""
+    def _make_matchers(self) -> tuple[Matcher, Matcher]:
+        """The engine's matchers: like :meth:`match`, for commands whose length is in bounds.
+
+        The second is for commands of words only (symbols, as a typed command
+        is): it reads each part's two words at their place without checking
+        what they are.
+        """
         if not self.simple:
-            return self.match
+            return self.match, self.match
         names = tuple(str(var) for op, _, var in self.ops if op == VAR)
         if len(names) == len(self.ops):  # only distinct ?X: the length check is the match
-            return bind_items(names)
+            bind = bind_items(names)
+            return bind, bind
         general: Matcher = self._match_simple
         if all(op in (VAR, PART) for op, _, _ in self.ops) and len(self.ops) <= 2:
             general = _objects_matcher(self.ops, self._match_simple)
         words = _words_matcher(self.ops, general)
-        return words if words is not None else general
+        return general, words if words is not None else general
 
     def class_fit(self, kinds: tuple[PartClass, ...]) -> tuple[str, ...] | bool | None:
         """Whether this matches a command of parts (objects) of classes ``kinds``, statically.
@@ -349,14 +356,15 @@ def _objects_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher:
 
 
 def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
-    """For commands as typed, every part named kind-then-colour: each element at a fixed place.
+    """For commands of words only, every part named kind-then-colour: each element at a fixed place.
 
     ``(put part ?P on part ?Q)`` reads ``(put ring red on pole green)`` as
     words 1–2, 3 and 4–5, which is what the general matcher finds whenever
     those two-word names are parts (it tries two words first and never goes
-    back). Anything else — a one-word part, a part object, another length —
-    goes to ``general``; a literal or class that does not fit is a plain
-    no-match, as it is there.
+    back). The command's items are all :class:`Symbol` (the caller knows:
+    :attr:`vrteach.lang.forms.List.words`). Anything else — a one-word part,
+    another length — goes to ``general``; a literal or class that does not
+    fit is a plain no-match, as it is there.
     """
     if not any(op == PART for op, _, _ in ops) or not all(
         op in (VAR, LIT, PART) for op, _, _ in ops
@@ -376,12 +384,10 @@ def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
 
         def one_part(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
             if len(items) == 3:
-                x = items[1]
-                y = items[2]
-                if type(x) is Symbol and type(y) is Symbol:
-                    part = world.lookup_words(x.name, y.name)
-                    if part is not None:
-                        return {name: part} if cls in part.cls.ancestors else None
+                words = (items[1].name, items[2].name)  # type: ignore[union-attr]
+                part = world._by_words.get(words) or world.lookup_words(*words)
+                if part is not None:
+                    return {name: part} if cls in part.cls.ancestors else None
             return general(items, world)
 
         return one_part
@@ -391,22 +397,18 @@ def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
 
         def two_parts(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
             if len(items) == 6:
-                a, b, w, c, d = items[1:]
-                if (
-                    type(a) is Symbol
-                    and type(b) is Symbol
-                    and type(w) is Symbol
-                    and type(c) is Symbol
-                    and type(d) is Symbol
-                ):
-                    first = world.lookup_words(a.name, b.name)
-                    second = world.lookup_words(c.name, d.name)
-                    if first is not None and second is not None:
-                        if w.name != word and w.name.lower() != word:
-                            return None
-                        if cls0 not in first.cls.ancestors or cls1 not in second.cls.ancestors:
-                            return None
-                        return {name0: first, name1: second}
+                _, a, b, w, c, d = items
+                by_words = world._by_words
+                one = (a.name, b.name)  # type: ignore[union-attr]
+                two = (c.name, d.name)  # type: ignore[union-attr]
+                first = by_words.get(one) or world.lookup_words(*one)
+                second = by_words.get(two) or world.lookup_words(*two)
+                if first is not None and second is not None:
+                    if w.name != word and w.name.lower() != word:  # type: ignore[union-attr]
+                        return None
+                    if cls0 not in first.cls.ancestors or cls1 not in second.cls.ancestors:
+                        return None
+                    return {name0: first, name1: second}
             return general(items, world)
 
         return two_parts
@@ -417,20 +419,15 @@ def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
             return general(items, world)
         bindings: dict[str, Value] = {}
         for op, i, value, name in steps:
-            x = items[i]
+            x: Symbol = items[i]  # type: ignore[assignment]
             if op == PART:
-                y = items[i + 1]
-                if type(x) is not Symbol or type(y) is not Symbol:
-                    return general(items, world)
-                part = world.lookup_words(x.name, y.name)
+                part = world.lookup_words(x.name, items[i + 1].name)  # type: ignore[union-attr]
                 if part is None:
                     return general(items, world)
                 if value not in part.cls.ancestors:
                     return None
                 bindings[name] = part
             elif op == LIT:
-                if type(x) is not Symbol:
-                    return general(items, world)
                 if x.name != value and x.name.lower() != value:
                     return None
             else:
