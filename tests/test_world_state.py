@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 from rules_cases import world
 
+from vrteach.lang.evaluator import Call, Environment
 from vrteach.lang.values import vector
+from vrteach.world.parts import FORGOTTEN
 from vrteach.world.state import WorldError
 
 
@@ -104,6 +108,37 @@ def test_copy_is_independent_and_keeps_relations() -> None:
     assert w.held is None and ring.supports == (pole,)
     with pytest.raises(WorldError, match="belongs to another world"):
         other.hold(ring)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda w, ring, pole: w.hold(ring),
+        lambda w, ring, pole: (w.hold(ring), w.release()),
+        lambda w, ring, pole: (w.hold(ring), w.rest(ring, [pole])),
+        lambda w, ring, pole: w.touch(),
+    ],
+    ids=["hold", "release", "rest", "touch"],
+)
+def test_a_change_forgets_every_remembered_answer(change: Any) -> None:
+    """Answers are read from a part's memory without a version check: a change empties it."""
+    w = world()
+    ring, pole = w.part("ring", "blue"), w.part("pole", "green")
+    assert ring._cache is FORGOTTEN and pole._cache is FORGOTTEN  # nothing asked yet
+    top = pole.send("top", call=Call(w.evaluator, Environment(), None))
+    assert pole._cache["top"] == top and pole._cache is not FORGOTTEN
+    assert pole._memory() is pole._cache  # the same memory while nothing changes
+    change(w, ring, pole)
+    assert pole._cache is FORGOTTEN and ring._cache is FORGOTTEN
+    assert pole._memory() is not FORGOTTEN and "top" not in pole._cache
+    copy = w.copy()
+    assert all(p._cache is FORGOTTEN for p in copy.parts)  # a copy's parts remember nothing
+
+
+def test_the_forgotten_memory_cannot_be_written() -> None:
+    with pytest.raises(RuntimeError, match=r"written through Part\._memory\(\)"):
+        FORGOTTEN["top"] = 1.0
+    assert not FORGOTTEN
 
 
 def test_text_and_json() -> None:

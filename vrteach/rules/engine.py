@@ -180,18 +180,19 @@ class Expansion:
         }
 
 
-# Plan steps: (kind, a, b, c, classes, template, span), by kind:
-#   PRIM   a = primitive, b = its Made when its arguments are constant (checked once, the
-#          line formatted once), c = fused argument closure
+# Plan steps: (kind, a, table, (b, c, template, span)), by kind:
+#   PRIM   a = primitive, table = its Made when its arguments are constant (checked once,
+#          the line formatted once), b = fused argument closure
 #   ONE    a = the variable of a (head ?X) child, b = head, c = head key
 #   TWO    a = the two variables of a (head ?X ?Y) child, b = head, c = head key
 #   ANY    c = head key (the template instantiates the child)
-# ``classes`` (a ClassTable) is the child head's candidates by the classes of its part
-# arguments, one table per head and number of parts, shared by every step with that head
-# and filled on first use.
+# A ONE or TWO step's ``table`` (a ClassTable) is the child head's candidates by the
+# classes of its part arguments, one table per head and number of parts, shared by every
+# step with that head and filled on first use. What a firing reads of a step when all
+# goes as usual comes first; the rest is in one tuple (fewer names to unpack each step).
 PRIM, ONE, TWO, ANY = range(4)
 
-Step = tuple[int, Any, Any, Any, Any, Template, "Span | None"]
+Step = tuple[int, Any, Any, tuple[Any, Any, Template, "Span | None"]]
 
 
 def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: Rule) -> Step:
@@ -207,11 +208,11 @@ def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: 
         key = template.key
         if template.constant is None and template.single is not None:
             table = classes.setdefault((key, 1), ClassTable())
-            return (ONE, template.single, template.head, key, table, template, span)
+            return (ONE, template.single, table, (template.head, key, template, span))
         if template.constant is None and template.pair is not None:
             table = classes.setdefault((key, 2), ClassTable())
-            return (TWO, template.pair, template.head, key, table, template, span)
-        return (ANY, None, None, key, None, template, span)
+            return (TWO, template.pair, table, (template.head, key, template, span))
+        return (ANY, None, None, (None, key, template, span))
     made: Made | None = None
     if template.constant is not None:
         try:
@@ -220,7 +221,7 @@ def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: 
             pass
         else:
             made = (spec, args, rule, span, spec.line(args), _INHERIT)
-    return (PRIM, spec, made, template.fast_args(), None, template, span)
+    return (PRIM, spec, made, (template.fast_args(), None, template, span))
 
 
 def _primitives(
@@ -507,7 +508,7 @@ class Engine:
             rule, plan, has_mode, mode, _, effects = firing
             fire = _leaf(where_fast, where, plan) if not effects else None
             if fire is not None:
-                steps = tuple((spec, span) for _, spec, _, _, _, _, span in plan)
+                steps = tuple((spec, rest[3]) for _, spec, _, rest in plan)
                 names = (*first_names, "")[:2]
                 one = steps[0] if len(steps) == 1 else (None, None)
                 own_mode = mode if has_mode else _INHERIT
@@ -597,54 +598,58 @@ class Engine:
         child: tuple[Value, ...]
         try:
             # The kinds in the order they are commonest: children of one part, of two, primitives.
-            for kind, a, b, c, table, template, span in plan:
+            for kind, a, table, rest in plan:
                 if kind == ONE:
                     x = bindings.get(a)  # unbound or not a part: the template says why
                     if type(x) is not Part:
                         safe = False
+                        _, c, template, span = rest
                         child = template.instantiate(bindings, evaluator, name)
                         steps = self._expand_any(child, c, depth, mode, node, span, steps)
                         continue
                     y = _MISSING
-                    # What the head's leaf rule computed for x, if remembered (see _fire_leaf).
-                    fired: Any = (
-                        x._cache.get(table) if x._cache_version == x.world.version else None
-                    )
+                    # What the head's leaf rule computed for x, if remembered (see _fire_leaf;
+                    # a part's memory holds only answers of the world's state: FORGOTTEN).
+                    fired: Any = x._cache.get(table)
                 elif kind == TWO:
                     x = bindings.get(a[0])
                     y = bindings.get(a[1])
                     if type(x) is not Part or type(y) is not Part:
                         safe = False
+                        _, c, template, span = rest
                         child = template.instantiate(bindings, evaluator, name)
                         steps = self._expand_any(child, c, depth, mode, node, span, steps)
                         continue
-                    fired = None
-                    if x._cache_version == x.world.version:
-                        fired = x._cache.get(table)
-                        if fired is not None:
-                            fired = fired.get(y)
+                    fired = x._cache.get(table)
+                    if fired is not None:
+                        fired = fired.get(y)
                 elif kind == PRIM:
-                    made = b
+                    made = table
                     if made is None:
-                        if c is None or (args := c(bindings, evaluator)) is None:
+                        fast, _, template, span = rest
+                        if fast is None or (args := fast(bindings, evaluator)) is None:
                             args = a.check(template.primitive_values(bindings, evaluator, name))
                         made = (a, args, chosen, span, a.line(args), _INHERIT)
                     if len(out) >= limit:
-                        raise self._limit("output", items, node, span)
+                        raise self._limit("output", items, node, rest[3])
                     out.append(made)
                     continue
                 else:
                     safe = False
+                    _, c, template, span = rest
                     child = template.instantiate(bindings, evaluator, name)
                     steps = self._expand_any(child, c, depth, mode, node, span, steps)
                     continue
                 if fired is None:
-                    entry = self._class_entry(table, c, x, y)
+                    head, c, template, span = rest
+                    entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls)) or (
+                        self._class_entry(table, c, x, y)
+                    )
                     leaf = entry[1]
                     if leaf is not None and steps < max_steps and not too_deep:
                         if leaf[8] != 1:
                             safe = False
-                            if self._fire_many(leaf, b, x, y, node, span):
+                            if self._fire_many(leaf, head, x, y, node, span):
                                 steps += 1
                                 continue
                         else:
@@ -652,11 +657,12 @@ class Engine:
                     if fired is None or len(out) >= limit:
                         # Not a leaf, or not as usual, or a bound is near: the long way.
                         safe = False
-                        child = (b, x) if y is _MISSING else (b, x, y)
+                        child = (head, x) if y is _MISSING else (head, x, y)
                         steps = self._expand(child, entry[0], c, depth + 1, mode, node, span, steps)
                         continue
                 elif not safe and (steps >= max_steps or len(out) >= limit or too_deep):
-                    steps = self._expand_child(table, c, b, x, y, depth, mode, node, span, steps)
+                    head, c, template, span = rest
+                    steps = self._expand_child(table, c, head, x, y, depth, mode, node, span, steps)
                     continue
                 # A leaf rule's firing of one primitive (only primitives come of it), fired
                 # here in place: its made primitive holds its parts (see Node).
@@ -696,7 +702,7 @@ class Engine:
         if got is not None:
             values, local = got
             fired: Made = (spec, values, rule, span, spec.line(values), mode, x, y, local)
-            memory: dict[object, Any] = x._cache
+            memory: dict[object, Any] = x._memory()
         else:
             local = {names0: x} if y is _MISSING else {names0: x, names1: y}
             world = x.world
@@ -1007,7 +1013,7 @@ def _leaf(where_fast: Any, where: tuple[Any, ...], plan: tuple[Step, ...]) -> An
     if where and where_fast is None:
         return None
     getters: list[Any] = []
-    for kind, _, made, fast, _, _, _ in plan:
+    for kind, _, made, (fast, _, _, _) in plan:
         if kind != PRIM or (made is None and fast is None):
             return None
         getters.append(fast if made is None else (lambda b, ev, args=made[F_ARGS]: args))

@@ -130,12 +130,11 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
             raise _FALLBACK
         part: Part = target
         # A remembered answer means the part understood the message: test that first.
-        if part._cache_version == part.world.version:
-            value: Value = part._cache.get(key, _MISSING)
-            if type(value) in _PLAIN:
-                return value
-            if value is not _MISSING:
-                return checked(value)
+        value: Value = part._cache.get(key, _MISSING)
+        if type(value) in _PLAIN:
+            return value
+        if value is not _MISSING:
+            return checked(value)
         if key not in part._messages:
             raise _FALLBACK
         call = last[0]
@@ -302,7 +301,7 @@ def _call2k_remembered(
 
     def call2k(b: dict[str, Value], ev: Evaluator) -> Value:
         part = b.get(name)
-        if type(part) is Part and part._cache_version == part.world.version:
+        if type(part) is Part:
             x = part._cache.get(key, _MISSING)
             if type(x) not in plain:
                 x = first(b, ev)
@@ -335,14 +334,14 @@ def _call2_remembered(
 
     def call2(b: dict[str, Value], ev: Evaluator) -> Value:
         part = b.get(name_a)
-        if type(part) is Part and part._cache_version == part.world.version:
+        if type(part) is Part:
             x = part._cache.get(key_a, _MISSING)
             if type(x) not in plain_a:
                 x = first(b, ev)
         else:
             x = first(b, ev)
         part = b.get(name_b)
-        if type(part) is Part and part._cache_version == part.world.version:
+        if type(part) is Part:
             y = part._cache.get(key_b, _MISSING)
             if type(y) not in plain_b:
                 y = second(b, ev)

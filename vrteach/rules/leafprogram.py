@@ -242,7 +242,7 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
 
     def group(part: Part, which: int, ev: Evaluator) -> tuple[float, ...] | None:
         """The part's answers this program reads, checked, remembered with its answers."""
-        cache = part._cache
+        cache = part._memory()
         got: tuple[float, ...] | None = cache.get(keys[which])  # type: ignore[assignment]
         if got is not None:
             return got
@@ -314,8 +314,6 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         key0 = keys[0]
 
         def program1(x: Part, y: Any, ev: Evaluator) -> Answer:
-            if x._cache_version != x.world.version:
-                x._memory()
             got: tuple[float, ...] | None = x._cache.get(key0)  # type: ignore[assignment]
             if got is None:
                 got = group(x, 0, ev)
@@ -328,10 +326,6 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
     key0, key1 = keys
 
     def program2(x: Part, y: Any, ev: Evaluator) -> Answer:
-        if x._cache_version != x.world.version:
-            x._memory()
-        if y._cache_version != y.world.version:
-            y._memory()
         first: tuple[float, ...] | None = x._cache.get(key0)  # type: ignore[assignment]
         if first is None:
             first = group(x, 0, ev)

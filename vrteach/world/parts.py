@@ -114,6 +114,15 @@ class WorldView(Protocol):
     volatile_answers: int
     """How many answers volatile methods have given (grows; compared, never reset)."""
 
+    def remembers(self, part: Part) -> None:
+        """``part``'s memory holds answers of the current state: forget them when it changes.
+
+        The world gives every such part the :data:`FORGOTTEN` memory again when
+        its ``version`` changes, so a memory read without checking the version
+        holds only answers that are still true.
+        """
+        ...
+
 
 @dataclass(frozen=True, slots=True)
 class DslMethod:
@@ -448,6 +457,24 @@ def _check_slot_value(name: str, value: object) -> Value:
     raise PartError(f"slot '{name}': {describe(value)} is not a DSL value", code="part/slot")
 
 
+class _Forgotten(dict[object, Value]):
+    """The memory of a part that remembers nothing now: empty, and never written to."""
+
+    __slots__ = ()
+
+    def __setitem__(self, key: object, value: Value) -> None:
+        raise RuntimeError("a part's memory is written through Part._memory() (a vrteach bug)")
+
+
+FORGOTTEN: dict[object, Value] = _Forgotten()
+"""A part's memory before it answers in the world's current state (shared, always empty).
+
+Readers may look answers up in ``part._cache`` without checking the world's
+version: it is either this or the part's memory of the current state. Writers
+take the memory from :meth:`Part._memory`, which starts a fresh one and tells
+the world (:meth:`WorldView.remembers`)."""
+
+
 class Part:
     """One part in a world: an evaluator :class:`~vrteach.lang.values.Receiver`.
 
@@ -497,7 +524,7 @@ class Part:
             k: (float(v[0]) if len(v) == 1 else vector(v)) for k, v in spec.attrs
         }
         self._messages = cls.messages | frozenset(self.attrs)
-        self._cache: dict[object, Value] = {}
+        self._cache: dict[object, Value] = FORGOTTEN
         self._cache_version = -1
         # Slots no method or layout attribute hides answer the same in every state: the
         # memory starts from them, so that sending one never needs a dispatch.
@@ -559,8 +586,7 @@ class Part:
         world = self.world
         version = world.version
         if self._cache_version != version:
-            self._cache = self._seed.copy()
-            self._cache_version = version
+            self._memory()
         method = self.cls.methods.get(key)
         if method is None or method.arity:  # a slot or attribute, or an arity error
             return self._remember(key, key, (), call)
@@ -579,11 +605,13 @@ class Part:
         return value
 
     def _memory(self) -> dict[object, Value]:
-        """The remembered answers, forgotten first if the world changed since."""
-        version = self.world.version
+        """The remembered answers, to read and write, forgotten first if the world changed."""
+        world = self.world
+        version = world.version
         if self._cache_version != version:
             self._cache = self._seed.copy()
             self._cache_version = version
+            world.remembers(self)
         return self._cache
 
     def _remember(self, key: object, message: str, args: Sequence[Value], call: Call) -> Value:

@@ -35,7 +35,7 @@ from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Evaluator, Limits
 from vrteach.lang.values import Value, describe
 from vrteach.world.layout import Layout, PartSpec
-from vrteach.world.parts import ROOT, ClassRegistry, Part
+from vrteach.world.parts import FORGOTTEN, ROOT, ClassRegistry, Part
 
 __all__ = ["World", "WorldError"]
 
@@ -65,6 +65,7 @@ class World:
         self._evaluator: Evaluator | None = None
         self.version = 0
         self.volatile_answers = 0
+        self._remembering: list[Part] = []  # parts whose memory holds answers of this version
         self.held: Part | None = None
         self.parts: list[Part] = []
         self._by_key: dict[tuple[str, str], Part] = {}
@@ -182,12 +183,12 @@ class World:
         self.held = part
         part.supports = ()
         part.inserted_in = None
-        self.version += 1
+        self._changed()
 
     def release(self) -> None:
         """``(release)``: the gripper lets go; the part stays where it is."""
         self.held = None
-        self.version += 1
+        self._changed()
 
     def rest(self, part: Part, supports: Sequence[Part], at: Value = None) -> None:
         """``(rest ?A on ?B …)``: ``part`` leaves the gripper and rests on ``supports``."""
@@ -211,7 +212,7 @@ class World:
         part.supports = tuple(supports)
         part.inserted_in = None
         self.held = None
-        self.version += 1
+        self._changed()
 
     def insert(self, part: Part, hole: Part, at: Value = None) -> None:
         """``(insert ?A into ?B)``: ``part`` leaves the gripper and stands in ``hole``."""
@@ -230,7 +231,7 @@ class World:
         part.supports = (hole,)
         part.inserted_in = hole
         self.held = None
-        self.version += 1
+        self._changed()
 
     def _check_held(self, part: Part, verb: str) -> None:
         if self.held is not part:
@@ -243,7 +244,18 @@ class World:
 
     def touch(self) -> None:
         """Say that the state changed outside the effects (forgets remembered answers)."""
+        self._changed()
+
+    def remembers(self, part: Part) -> None:
+        """``part`` remembers answers of this state (see :meth:`WorldView.remembers`)."""
+        self._remembering.append(part)
+
+    def _changed(self) -> None:
+        """The state changed: a new version, and every part's remembered answers forgotten."""
         self.version += 1
+        for part in self._remembering:
+            part._cache = FORGOTTEN
+        self._remembering = []
 
     def _own(self, part: Part) -> None:
         if part.world is not self:
@@ -260,6 +272,7 @@ class World:
         other._evaluator = None
         other.version = self.version
         other.volatile_answers = 0
+        other._remembering = []
         other.parts = []
         other._by_key = {}
         other._by_kind = {}
@@ -270,7 +283,7 @@ class World:
             for slot in Part.__slots__:
                 setattr(q, slot, getattr(p, slot))
             q.world = other
-            q._cache = {}
+            q._cache = FORGOTTEN
             q._cache_version = -1
             mapping[id(p)] = q
             other.parts.append(q)
