@@ -383,7 +383,6 @@ class Engine:
         self._world: World | None = None
         self._out: list[Made] = []
         self._limit_out = 0
-        self._top_span: Span | None = None
         self._holder: Node = [_TOP, None, {}, None, None, 0]
 
     # --- public --------------------------------------------------------------------
@@ -402,14 +401,14 @@ class Engine:
         self._world = world
         out: list[Made] = []
         self._out = out
-        roots: list[Node] = []
-        add_root = roots.append
         firings = 0
         by_head = self._by_head
         by_words = self._by_words
         evaluator = self.evaluator
         max_output = self._max_output
-        holder = self._holder  # the parent of every top node, for the time of its expansion
+        # The parent of every top node: they are its sub-nodes for the time of the run, and
+        # keep it as their parent (a node without a rule, where walks up the tree end).
+        holder = self._holder
         del holder[SUBS:]
         # The records live until the expansion is dropped; letting the cyclic
         # collector walk them again and again would cost more than the rewriting.
@@ -424,21 +423,15 @@ class Engine:
                 else:
                     items, span = command_items(command)
                     table = by_words if all(type(x) is Symbol for x in items) else by_head
-                start = len(out)
-                self._limit_out = start + max_output
-                self._top_span = span
+                self._limit_out = len(out) + max_output
                 evaluator.steps = evaluator.depth = 0  # Evaluator.reset, per command
                 found = table.get((items[0].name, len(items)))  # type: ignore[union-attr]
                 if found is None:
                     found = self._head_candidates(items[0].name, len(items), table)  # type: ignore[union-attr]
                 firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
-                if len(holder) > SUBS:
-                    node = holder.pop()
-                    node[PARENT] = None
-                else:  # the command is a primitive itself
-                    node = [items, None, {}, span, None, start]
-                add_root(node)
+            roots = holder[SUBS:]
         finally:
+            del holder[SUBS:]  # the engine keeps no node of the run
             if enabled:
                 gc.enable()
         return Expansion(out, roots, world, firings, first)
@@ -571,6 +564,8 @@ class Engine:
         else:
             spec = self._primitives.get(key)
             if spec is not None:
+                if depth == 0:  # a task-level command that is a primitive: its own root
+                    parent.append([items, None, {}, source, parent, len(self._out)])
                 self._primitive(spec, items[1:], None, items, parent, source)
                 return steps
             raise self._no_match(items, parent, source)
@@ -935,9 +930,12 @@ class Engine:
                 f"one command produced more than {self._max_output} primitives "
                 "(ExpansionLimits.max_output)"
             )
+        top = node  # the task-level command's node: the last with a rule on the way up
+        while top[PARENT] is not None and top[PARENT][RULE] is not None:
+            top = top[PARENT]
         error = ExpansionLimitError(
             message,
-            self._top_span or span,
+            (top[SOURCE] if top[RULE] is not None else None) or span,
             code=f"rule/{what}",
             hint="rules that keep producing commands stop here; if the work is meant to be "
             "this large, raise the limit",
