@@ -190,7 +190,7 @@ class Expansion:
 # classes of its part arguments, one table per head and number of parts, shared by every
 # step with that head and filled on first use. What a firing reads of a step when all
 # goes as usual comes first; the rest is in one tuple (fewer names to unpack each step).
-PRIM, ONE, TWO, ANY = range(4)
+ONE, TWO, PRIM, ANY = range(4)
 
 Step = tuple[int, Any, Any, tuple[Any, Any, Template, "Span | None"]]
 
@@ -343,7 +343,8 @@ class Engine:
         self.evaluator = Evaluator(self.limits.eval)
         # Per head, in choice order: (min length, max length, matcher, the where clause as
         # one closure, the where clause, firing, matcher of words only), firing being (rule,
-        # steps, has mode, mode, name, effects): everything a firing reads, looked up once here.
+        # steps, has mode, mode, name, effects, number of steps): everything a firing reads,
+        # looked up once here.
         classes: dict[tuple[str, int], ClassTable] = {}
         self._index: dict[str, tuple[tuple[Any, ...], ...]] = {
             head: tuple(
@@ -360,6 +361,7 @@ class Engine:
                         r.mode,
                         r.name,
                         r.effects,
+                        len(r.into),
                     ),
                     r.pattern.word_matcher,
                 )
@@ -498,7 +500,7 @@ class Engine:
         leaf: LeafEntry | None = None
         if found and first_names is not None and len(first_names) <= 2:
             _, where_fast, where, firing = found[0]
-            rule, plan, has_mode, mode, _, effects = firing
+            rule, plan, has_mode, mode, _, effects, _ = firing
             fire = _leaf(where_fast, where, plan) if not effects else None
             if fire is not None:
                 steps = tuple((spec, rest[3]) for _, spec, _, rest in plan)
@@ -540,15 +542,13 @@ class Engine:
         on the engine, because a leaf firing adds one and that is most of them.
         """
         world = self._world
-        evaluator = self.evaluator
-        bindings: dict[str, Value] | None = None
         for match, where_fast, where, firing in cands:
-            bindings = match(items, world)
+            bindings: dict[str, Value] | None = match(items, world)
             if bindings is None:
                 continue
             if where_fast is not None:
                 try:
-                    value = where_fast(bindings, evaluator)
+                    value = where_fast(bindings, self.evaluator)
                 except Fallback:
                     # Expression by expression, with the evaluator where needed.
                     if self._where(firing[0], where, bindings, items, parent, source) is None:
@@ -569,13 +569,12 @@ class Engine:
                 self._primitive(spec, items[1:], None, items, parent, source)
                 return steps
             raise self._no_match(items, parent, source)
-        chosen, plan, has_mode, rule_mode, name, effects = firing
-        max_steps = self._max_steps
+        chosen, plan, has_mode, rule_mode, name, effects, width = firing
         steps += 1
+        max_steps = self._max_steps
         if steps > max_steps:
             raise self._limit("steps", items, parent, source)
-        max_depth = self._max_depth
-        if depth >= max_depth:
+        if depth >= self._max_depth:
             raise self._too_deep(items, chosen, parent, source)
         if has_mode:
             mode = rule_mode
@@ -583,32 +582,40 @@ class Engine:
         node: Node = [items, chosen, bindings, source, parent, len(out)]
         parent.append(node)
         limit = self._limit_out
-        too_deep = depth + 1 >= max_depth  # a child here would be one too deep
+        too_deep = depth + 1 >= self._max_depth  # a child here would be one too deep
         # Until anything else than a leaf firing of one primitive or a primitive comes (one
         # firing and one made primitive at most each), no bound can be reached before the
-        # plan ends.
-        width = len(plan)
+        # plan ends (``width``: the plan's length).
         safe = not too_deep and steps + width <= max_steps and len(out) + width <= limit
         template: Template | None = None
         child: tuple[Value, ...]
+        x: Any  # the step's part (checked to be one)
+        y: Any  # its second part, or _MISSING
+        evaluator = self.evaluator
         try:
-            # The kinds in the order they are commonest: children of one part, of two, primitives.
+            # The kinds in the order they are commonest: children of one part (ONE is 0), of
+            # two, primitives.
             for kind, a, table, rest in plan:
-                if kind == ONE:
-                    x = bindings.get(a)  # unbound or not a part: the template says why
+                if not kind:
+                    try:
+                        x = bindings[a]
+                    except KeyError:  # unbound (or, below, not a part): the template says why
+                        x = None
                     if type(x) is not Part:
                         safe = False
                         _, c, template, span = rest
                         child = template.instantiate(bindings, evaluator, name)
                         steps = self._expand_any(child, c, depth, mode, node, span, steps)
                         continue
-                    y = _MISSING
                     # What the head's leaf rule computed for x, if remembered (see _fire_leaf;
                     # a part's memory holds only answers of the world's state: FORGOTTEN).
                     fired: Any = x._cache.get(table)
                 elif kind == TWO:
-                    x = bindings.get(a[0])
-                    y = bindings.get(a[1])
+                    try:
+                        x = bindings[a[0]]
+                        y = bindings[a[1]]
+                    except KeyError:
+                        x = y = None
                     if type(x) is not Part or type(y) is not Part:
                         safe = False
                         _, c, template, span = rest
@@ -636,6 +643,8 @@ class Engine:
                     steps = self._expand_any(child, c, depth, mode, node, span, steps)
                     continue
                 if fired is None:
+                    if not kind:
+                        y = _MISSING
                     head, c, template, span = rest
                     entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls)) or (
                         self._class_entry(table, c, x, y)
@@ -656,6 +665,8 @@ class Engine:
                         steps = self._expand(child, entry[0], c, depth + 1, mode, node, span, steps)
                         continue
                 elif not safe and (steps >= max_steps or len(out) >= limit or too_deep):
+                    if not kind:
+                        y = _MISSING
                     head, c, template, span = rest
                     steps = self._expand_child(table, c, head, x, y, depth, mode, node, span, steps)
                     continue
