@@ -418,9 +418,18 @@ def test_primitive_argument_errors(into: str, code: str, message: str) -> None:
     assert message in err.message
 
 
-def test_unbound_variable_in_into() -> None:
-    err = error("(defrule u (pattern (u)) (into (goto ?nope)))", "(u)")
-    assert str(err) == "test.vrl:1:38: rule u: ?nope has no value"
+@pytest.mark.parametrize(
+    ("rule", "command", "where"),
+    [
+        ("(defrule u (pattern (u)) (into (goto ?nope)))", "(u)", "1:38"),
+        # a child of two parts, one of them unbound
+        ("(defrule u (pattern (u part ?A)) (into (goto ?A ?nope)))", "(u peg green)", "1:49"),
+        ("(defrule u (pattern (u part ?A)) (into (goto ?nope ?A)))", "(u peg green)", "1:46"),
+    ],
+)
+def test_unbound_variable_in_into(rule: str, command: str, where: str) -> None:
+    err = error(rule, command)
+    assert str(err) == f"test.vrl:{where}: rule u: ?nope has no value"
     assert err.code == "rule/unbound"
 
 
