@@ -597,19 +597,15 @@ class Engine:
             # two, primitives.
             for kind, a, table, rest in plan:
                 if not kind:
-                    try:
-                        x = bindings[a]
-                    except KeyError:  # unbound (or, below, not a part): the template says why
-                        x = None
-                    if type(x) is not Part:
-                        safe = False
-                        _, c, template, span = rest
-                        child = template.instantiate(bindings, evaluator, name)
-                        steps = self._expand_any(child, c, depth, mode, node, span, steps)
-                        continue
                     # What the head's leaf rule computed for x, if remembered (see _fire_leaf;
                     # a part's memory holds only answers of the world's state: FORGOTTEN).
-                    fired: Any = x._cache.get(table)
+                    # Only the engine writes a ClassTable key, into a part's memory: a hit
+                    # is a part. Anything else (unbound, not a part) is decided below.
+                    try:
+                        x = bindings[a]
+                        fired: Any = x._cache.get(table)
+                    except (KeyError, AttributeError):
+                        x = fired = None
                 elif kind == TWO:
                     try:
                         x = bindings[a[0]]
@@ -644,6 +640,12 @@ class Engine:
                     continue
                 if fired is None:
                     if not kind:
+                        if type(x) is not Part:  # unbound or not a part: the template says why
+                            safe = False
+                            _, c, template, span = rest
+                            child = template.instantiate(bindings, evaluator, name)
+                            steps = self._expand_any(child, c, depth, mode, node, span, steps)
+                            continue
                         y = _MISSING
                     head, c, template, span = rest
                     entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls)) or (
