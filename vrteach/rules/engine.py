@@ -579,24 +579,24 @@ class Engine:
         if has_mode:
             mode = rule_mode
         out = self._out
-        node: Node = [items, chosen, bindings, source, parent, len(out)]
+        start = len(out)
+        node: Node = [items, chosen, bindings, source, parent, start]
         parent.append(node)
         limit = self._limit_out
         too_deep = depth + 1 >= self._max_depth  # a child here would be one too deep
         # Until anything else than a leaf firing of one primitive or a primitive comes (one
         # firing and one made primitive at most each), no bound can be reached before the
         # plan ends (``width``: the plan's length).
-        safe = not too_deep and steps + width <= max_steps and len(out) + width <= limit
+        safe = not too_deep and steps + width <= max_steps and start + width <= limit
         template: Template | None = None
         child: tuple[Value, ...]
         x: Any  # the step's part (checked to be one)
         y: Any  # its second part, or _MISSING
         evaluator = self.evaluator
         try:
-            # The kinds in the order they are commonest: children of one part (ONE is 0), of
-            # two, primitives.
+            # The kinds in the order they are commonest: children of one part, of two, primitives.
             for kind, a, table, rest in plan:
-                if not kind:
+                if kind == ONE:
                     # What the head's leaf rule computed for x, if remembered (see _fire_leaf;
                     # a part's memory holds only answers of the world's state: FORGOTTEN).
                     # Only the engine writes a ClassTable key, into a part's memory: a hit
@@ -628,7 +628,7 @@ class Engine:
                         if fast is None or (args := fast(bindings, evaluator)) is None:
                             args = a.check(template.primitive_values(bindings, evaluator, name))
                         made = (a, args, chosen, span, a.line(args), _INHERIT)
-                    if len(out) >= limit:
+                    if not safe and len(out) >= limit:
                         raise self._limit("output", items, node, rest[3])
                     out.append(made)
                     continue
@@ -639,7 +639,7 @@ class Engine:
                     steps = self._expand_any(child, c, depth, mode, node, span, steps)
                     continue
                 if fired is None:
-                    if not kind:
+                    if kind == ONE:
                         if type(x) is not Part:  # unbound or not a part: the template says why
                             safe = False
                             _, c, template, span = rest
@@ -648,9 +648,10 @@ class Engine:
                             continue
                         y = _MISSING
                     head, c, template, span = rest
-                    entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls)) or (
-                        self._class_entry(table, c, x, y)
-                    )
+                    entry = table.get(x.cls if y is _MISSING else (x.cls, y.cls))
+                    if entry is None:  # the first of these classes
+                        kinds = (x.cls,) if y is _MISSING else (x.cls, y.cls)
+                        entry = self._class_candidates(c, kinds, table)
                     leaf = entry[1]
                     if leaf is not None and steps < max_steps and not too_deep:
                         if leaf[8] != 1:
@@ -660,14 +661,14 @@ class Engine:
                                 continue
                         else:
                             fired = self._fire_leaf(leaf, x, y)
-                    if fired is None or len(out) >= limit:
+                    if fired is None or (not safe and len(out) >= limit):
                         # Not a leaf, or not as usual, or a bound is near: the long way.
                         safe = False
                         child = (head, x) if y is _MISSING else (head, x, y)
                         steps = self._expand(child, entry[0], c, depth + 1, mode, node, span, steps)
                         continue
                 elif not safe and (steps >= max_steps or len(out) >= limit or too_deep):
-                    if not kind:
+                    if kind == ONE:
                         y = _MISSING
                     head, c, template, span = rest
                     steps = self._expand_child(table, c, head, x, y, depth, mode, node, span, steps)
@@ -710,7 +711,8 @@ class Engine:
         if got is not None:
             values, local = got
             fired: Made = (spec, values, rule, span, spec.line(values), mode, x, y, local)
-            memory: dict[object, Any] = x._memory()
+            # Its answers were remembered or asked just now: x's memory is of this state.
+            memory: dict[object, Any] = x._cache
         else:
             local = {names0: x} if y is _MISSING else {names0: x, names1: y}
             world = x.world

@@ -385,7 +385,9 @@ def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
         def one_part(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
             if len(items) == 3:
                 words = (items[1].name, items[2].name)  # type: ignore[union-attr]
-                part = world._by_words.get(words) or world.lookup_words(*words)
+                part = world._by_words.get(words)
+                if part is None:
+                    part = world.lookup_words(*words)
                 if part is not None:
                     return {name: part} if cls in part.cls.ancestors else None
             return general(items, world)
@@ -401,8 +403,12 @@ def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
                 by_words = world._by_words
                 one = (a.name, b.name)  # type: ignore[union-attr]
                 two = (c.name, d.name)  # type: ignore[union-attr]
-                first = by_words.get(one) or world.lookup_words(*one)
-                second = by_words.get(two) or world.lookup_words(*two)
+                first = by_words.get(one)
+                if first is None:
+                    first = world.lookup_words(*one)
+                second = by_words.get(two)
+                if second is None:
+                    second = world.lookup_words(*two)
                 if first is not None and second is not None:
                     if w.name != word and w.name.lower() != word:  # type: ignore[union-attr]
                         return None
