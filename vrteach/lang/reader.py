@@ -22,7 +22,6 @@ bad token, an unterminated string, an empty send) as a :class:`ReadError`.
 
 from __future__ import annotations
 
-import gc
 import re
 import threading
 from collections.abc import Iterator, Sequence
@@ -33,6 +32,7 @@ from typing import Any, cast
 
 from lark import Lark, Token, Transformer, UnexpectedInput
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import InternalError, ReadError
 from vrteach.lang.forms import (
     Bool,
@@ -243,14 +243,8 @@ def read_source(source: Source) -> list[Form]:
     """Read every form of a :class:`Source` (the fast scanner; see the module doc)."""
     # Forms are acyclic, so the cyclic garbage collector has nothing to find
     # while they are built; pausing it halves the time of a large read.
-    paused = gc.isenabled()
-    if paused:
-        gc.disable()
-    try:
+    with paused():
         return _scan(source)
-    finally:
-        if paused:
-            gc.enable()
 
 
 def _scan(source: Source) -> list[Form]:

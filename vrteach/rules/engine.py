@@ -17,13 +17,13 @@ reported as a cycle with its path instead of hitting the depth bound.
 from __future__ import annotations
 
 import difflib
-import gc
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import islice
 from operator import itemgetter
 from typing import Any
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Str, Symbol
@@ -414,28 +414,25 @@ class Engine:
         del holder[SUBS:]
         # The records live until the expansion is dropped; letting the cyclic
         # collector walk them again and again would cost more than the rewriting.
-        enabled = gc.isenabled()
-        gc.disable()
-        try:
-            for command in commands:
-                if type(command) is List and command.words:
-                    items: tuple[Value, ...] = command.items  # type: ignore[assignment]
-                    span = command.span  # the usual command: only words, its items are values
-                    table = by_words
-                else:
-                    items, span = command_items(command)
-                    table = by_words if all(type(x) is Symbol for x in items) else by_head
-                self._limit_out = len(out) + max_output
-                evaluator.steps = evaluator.depth = 0  # Evaluator.reset, per command
-                found = table.get((items[0].name, len(items)))  # type: ignore[union-attr]
-                if found is None:
-                    found = self._head_candidates(items[0].name, len(items), table)  # type: ignore[union-attr]
-                firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
-            roots = holder[SUBS:]
-        finally:
-            del holder[SUBS:]  # the engine keeps no node of the run
-            if enabled:
-                gc.enable()
+        with paused():
+            try:
+                for command in commands:
+                    if type(command) is List and command.words:
+                        items: tuple[Value, ...] = command.items  # type: ignore[assignment]
+                        span = command.span  # the usual command: only words, its items are values
+                        table = by_words
+                    else:
+                        items, span = command_items(command)
+                        table = by_words if all(type(x) is Symbol for x in items) else by_head
+                    self._limit_out = len(out) + max_output
+                    evaluator.steps = evaluator.depth = 0  # Evaluator.reset, per command
+                    found = table.get((items[0].name, len(items)))  # type: ignore[union-attr]
+                    if found is None:
+                        found = self._head_candidates(items[0].name, len(items), table)  # type: ignore[union-attr]
+                    firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
+                roots = holder[SUBS:]
+            finally:
+                del holder[SUBS:]  # the engine keeps no node of the run
         return Expansion(out, roots, world, firings, first)
 
     def _head_candidates(
