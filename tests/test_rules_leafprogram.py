@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 import vrteach.rules.engine as engine_module
 from vrteach.lang.errors import UserError
+from vrteach.lang.evaluator import Evaluator
 from vrteach.lang.values import Value
 from vrteach.resources import ruleset_path
 from vrteach.rules import Engine, Ruleset, load_ruleset
@@ -88,6 +89,41 @@ def program_of(rules: str) -> tuple[Ruleset, LeafProgram | None]:
     return rs, compile_leaf(rule.where, rule.into[0], ("A", "B"))
 
 
+def fire(program: LeafProgram, x: Part, y: object, ev: Evaluator) -> object:
+    """A program's arguments and bindings (made by its binder when it has one), or None."""
+    got = program(x, y, ev)
+    if got is None:
+        return None
+    args, bound = got
+    return args, bound if type(bound) is dict else bound(x, y, args)  # type: ignore[operator]
+
+
+@pytest.mark.parametrize(
+    ("where", "into", "shared", "bindings"),
+    [
+        # every value set is an argument: one binder for every firing
+        ("(where (setq ?Z (+ [?A height] [?B height])))", "(MP 0.0 250.0 ?Z -90.0 0.0)", True,
+         {"Z": 180.0}),
+        # set twice: first place, last value
+        ("(where (setq ?Z 1.0 ?Y (+ [?A height] 1.0) ?Z (+ ?Y 2.0)))",
+         "(MP ?Y 250.0 ?Z -90.0 0.0)", True, {"Z": 63.0, "Y": 61.0}),
+        # ?Y is no argument: the program makes the bindings
+        ("(where (setq ?Y [?A height] ?Z (+ ?Y 1.0)))", "(MP 0.0 250.0 ?Z -90.0 0.0)", False,
+         {"Y": 60.0, "Z": 61.0}),
+    ],
+)  # fmt: skip
+def test_a_programs_bindings(where: str, into: str, shared: bool, bindings: object) -> None:
+    rs, program = program_of(between(where, into))
+    assert program is not None
+    w = World.from_layout(LAYOUT, rs)
+    peg, red = w.part("peg", "green"), w.part("pole", "red")
+    ev = Engine(rs).evaluator
+    first, second = program(peg, red, ev), program(peg, red, ev)
+    assert first is not None and second is not None
+    assert (first[1] is second[1]) is shared  # a binder is the program's, a dict the firing's
+    assert fire(program, peg, red, ev)[1] == {"A": peg, "B": red, **bindings}  # type: ignore[index,dict-item]
+
+
 def test_a_pair_fires_through_its_program_asking_what_is_not_remembered() -> None:
     rules = between("(where (setq ?Z (+ [?A height] [?B height])))", "(MP 0.0 250.0 ?Z -90.0 0.0)")
     rs, program = program_of(rules)
@@ -97,18 +133,18 @@ def test_a_pair_fires_through_its_program_asking_what_is_not_remembered() -> Non
     engine = Engine(rs)
     ev = engine.evaluator
     # height is quiet (the root class's geometry): the program asks for it and remembers it.
-    assert program(peg, red, ev) == (
+    assert fire(program, peg, red, ev) == (
         (0.0, 250.0, 180.0, -90.0, 0.0),
         {"A": peg, "B": red, "Z": 180.0},
     )
     assert peg._cache["height"] == 60.0 and red._cache["height"] == 120.0
-    assert program(red, peg, ev) == (
+    assert fire(program, red, peg, ev) == (
         (0.0, 250.0, 180.0, -90.0, 0.0),
         {"A": red, "B": peg, "Z": 180.0},
     )
     red.size = (20.0, 20.0, 100.0)
     w.touch()  # the world changed: what was remembered is forgotten and asked again
-    assert program(red, peg, ev) == (
+    assert fire(program, red, peg, ev) == (
         (0.0, 250.0, 160.0, -90.0, 0.0),
         {"A": red, "B": peg, "Z": 160.0},
     )

@@ -278,8 +278,11 @@ def _derivation(
             template = rule.into[step]  # type: ignore[union-attr]
             x, y = one[F_X], one[F_Y]
             items = (template.head, x) if y is _MISSING else (template.head, x, y)
-            # The bindings are shared by the firings that share the made: each gets a copy.
-            leaf = Derivation(items, one[F_RULE], dict(one[F_BINDINGS]), out, template.span)
+            # The bindings are shared by the firings that share the made: each gets a copy
+            # (or, from a leaf program, the bindings its binder makes of the parts and args).
+            bound = one[F_BINDINGS]
+            bindings = dict(bound) if type(bound) is dict else bound(x, y, one[F_ARGS])
+            leaf = Derivation(items, one[F_RULE], bindings, out, template.span)
             leaf.children.append(next(prims))
             children.append(leaf)
         else:

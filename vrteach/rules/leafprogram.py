@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeAlias
 
 from vrteach.lang.evaluator import Call, Environment, Evaluator
 from vrteach.lang.forms import Float, Form, List, Send, Symbol, Var
@@ -44,13 +44,19 @@ from vrteach.rules.primitives import PrimitiveSpec
 from vrteach.rules.templates import CONST, SEND, VAR, Template
 from vrteach.world.parts import Part, PartClass
 
-__all__ = ["LeafProgram", "compile_leaf"]
+__all__ = ["Binder", "LeafProgram", "compile_leaf"]
 
 
-LeafProgram = Callable[[Part, Any, Evaluator], "tuple[tuple[float, ...], dict[str, Value]] | None"]
-"""``program(x, y, evaluator)``: the arguments and the bindings of the firing on parts ``x``
-and ``y`` (a :class:`Part` each; ``y`` anything for a rule of one part), or ``None``.
-Answers not remembered are asked with ``evaluator``."""
+Binder = Callable[[Part, Any, tuple[float, ...]], dict[str, Value]]
+"""``binder(x, y, arguments)``: the bindings of a program's firing, made when asked for."""
+
+Answer: TypeAlias = tuple[tuple[float, ...], dict[str, Value] | Binder] | None
+
+LeafProgram = Callable[[Part, Any, Evaluator], Answer]
+"""``program(x, y, evaluator)``: the arguments of the firing on parts ``x`` and ``y`` (a
+:class:`Part` each; ``y`` anything for a rule of one part) and its bindings — a dict, or
+(when they follow from the parts and arguments) the program's :data:`Binder`, the same
+for every firing — or ``None``. Answers not remembered are asked with ``evaluator``."""
 
 _EMPTY = Environment()
 
@@ -280,9 +286,9 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         return part._cache.keys() >= needed[which]
 
     calls: dict[int, Call] = {}  # per send (the rule keeps it), for the last evaluator
-    Answer = tuple[tuple[float, ...], dict[str, Value]] | None
+    binder = _binder(names, assigned, order)
 
-    def run(regs: list[float], bindings: dict[str, Value]) -> Answer:
+    def run(regs: list[float], x: Part, y: Any) -> Answer:
         for op, a, b in ops:
             regs.append(op(regs[a], regs[b]))
         for index, low, high in checked_ops:
@@ -290,27 +296,29 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
             # Finite (inf - inf and nan are nan) and in range of every argument it is.
             if value - value != 0.0 or not low <= value <= high:
                 return None
+        args = pick(regs) if pick is not None else (regs[only],)
+        if binder is not None:
+            return args, binder
+        bindings: dict[str, Value] = dict(
+            zip(names, (x, y), strict=False)
+        )  # y: only with two names
         for name, index in assigned:
             bindings[name] = regs[index]
-        args = pick(regs) if pick is not None else (regs[only],)
         return args, bindings
 
-    if len(ops) == 1 and len(assigned) == 1 and assigned[0][1] == first_op and pick is not None:
+    if len(ops) == 1 and binder is not None and pick is not None:
         # The commonest where clause, (setq ?Z (+ [?Q top] [?P offset])), without loops.
         ((op, a, b),) = ops
         ((_, low, high),) = checked_ops
-        target = assigned[0][0]
 
-        def run(regs: list[float], bindings: dict[str, Value]) -> Answer:
+        def run(regs: list[float], x: Part, y: Any) -> Answer:
             value = op(regs[a], regs[b])
             if value - value != 0.0 or not low <= value <= high:
                 return None
             regs.append(value)
-            bindings[target] = value
-            return pick(regs), bindings
+            return pick(regs), binder
 
     if len(names) == 1:
-        (name0,) = names
         key0 = keys[0]
 
         def program1(x: Part, y: Any, ev: Evaluator) -> Answer:
@@ -319,10 +327,9 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
                 got = group(x, 0, ev)
                 if got is None:
                     return None
-            return run([*got, *constants], {name0: x})
+            return run([*got, *constants], x, y)
 
         return program1
-    name0, name1 = names
     key0, key1 = keys
 
     def program2(x: Part, y: Any, ev: Evaluator) -> Answer:
@@ -336,9 +343,36 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
             second = group(y, 1, ev)
             if second is None:
                 return None
-        return run([*first, *second, *constants], {name0: x, name1: y})
+        return run([*first, *second, *constants], x, y)
 
     return program2
+
+
+def _binder(
+    names: tuple[str, ...], assigned: tuple[tuple[str, int], ...], order: tuple[int, ...]
+) -> Binder | None:
+    """The firing's bindings made from its parts and arguments, when every value set is one.
+
+    ``None`` when a variable's last value is no argument (the program then
+    makes the bindings at each firing). The bindings are the parts' names,
+    then each variable set, in the order first set, with its last value.
+    """
+    last: dict[str, int] = {}
+    for name, index in assigned:
+        last[name] = index
+    if any(index not in order for index in last.values()):
+        return None
+    places = tuple((name, order.index(index)) for name, index in last.items())
+
+    def binder(x: Part, y: Any, args: tuple[float, ...]) -> dict[str, Value]:
+        bindings: dict[str, Value] = dict(
+            zip(names, (x, y), strict=False)
+        )  # y: only with two names
+        for name, place in places:
+            bindings[name] = args[place]
+        return bindings
+
+    return binder
 
 
 def _never(x: Part, y: Any, ev: Evaluator) -> None:
