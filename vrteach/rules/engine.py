@@ -17,7 +17,7 @@ reported as a cycle with its path instead of hitting the depth bound.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import islice
 from operator import itemgetter
@@ -88,7 +88,7 @@ Candidate = tuple[Any, Any, Any, Any]
 # A leaf rule fired in place: (first variable, second variable, closure, rule, its mode
 # (_INHERIT: none of its own), (primitive, span) per step, the one step's primitive and
 # span (or None), number of steps, its ClassTable: the key in a part's memory, its
-# LeafProgram or None).
+# LeafProgram's firing (see Engine._program_firing) or None).
 LeafEntry = tuple[Any, ...]
 ClassEntry = tuple[tuple[Candidate, ...], "LeafEntry | None"]
 
@@ -508,9 +508,16 @@ class Engine:
                 one = steps[0] if len(steps) == 1 else (None, None)
                 own_mode = mode if has_mode else _INHERIT
                 program = self._program(rule, first_names) if len(steps) == 1 else None
+                firing_program = (
+                    self._program_firing(
+                        program, spec, rule, one[1], own_mode, table, len(first_names) == 2
+                    )
+                    if program is not None and (spec := one[0]) is not None
+                    else None
+                )
                 leaf = (
                     names[0], names[1], fire, rule, own_mode, steps, *one, len(steps), table,
-                    program,
+                    firing_program,
                 )  # fmt: skip
         entry: ClassEntry = (tuple(found), leaf)
         table[kinds[0] if len(kinds) == 1 else kinds] = entry
@@ -522,6 +529,50 @@ class Engine:
         if id(rule) not in self._programs:
             self._programs[id(rule)] = compile_leaf(rule.where, rule.into[0], names)
         return self._programs[id(rule)]
+
+    def _program_firing(
+        self,
+        program: LeafProgram,
+        spec: PrimitiveSpec,
+        rule: Rule,
+        span: Span | None,
+        mode: Mode | None,
+        key: ClassTable,
+        two: bool,
+    ) -> Callable[[Part, Any], Made | None]:
+        """A leaf program's firing on parts ``x`` (and ``y``), made and remembered (see _fire_leaf).
+
+        ``None`` when the program answers ``None``: the caller fires the rule the
+        long way. The program reads remembered answers and asks only quiet
+        ones: nothing it does changes the world or asks a volatile method, so
+        its firing is remembered in ``x``'s memory, which is of this state.
+        """
+        evaluator = self.evaluator
+        line = spec.liner(len(spec.params))
+
+        def fire_one(x: Part, y: Any) -> Made | None:
+            got = program(x, y, evaluator)
+            if got is None:
+                return None
+            values, bound = got
+            fired: Made = (spec, values, rule, span, line(values), mode, x, y, bound)
+            x._cache[key] = fired
+            return fired
+
+        def fire_two(x: Part, y: Any) -> Made | None:
+            got = program(x, y, evaluator)
+            if got is None:
+                return None
+            values, bound = got
+            fired: Made = (spec, values, rule, span, line(values), mode, x, y, bound)
+            memory: dict[object, Any] = x._cache
+            by_second = memory.get(key)
+            if by_second is None:
+                by_second = memory[key] = {}
+            by_second[y] = fired
+            return fired
+
+        return fire_two if two else fire_one
 
     # --- the rewriting loop --------------------------------------------------------
 
@@ -660,7 +711,12 @@ class Engine:
                                 steps += 1
                                 continue
                         else:
-                            fired = self._fire_leaf(leaf, x, y)
+                            # Its program, if it has one, else (or if unusual) the closures.
+                            program = leaf[10]
+                            if program is not None:
+                                fired = program(x, y)
+                            if fired is None:
+                                fired = self._fire_leaf(leaf, x, y)
                     if fired is None or (not safe and len(out) >= limit):
                         # Not a leaf, or not as usual, or a bound is near: the long way.
                         safe = False
@@ -704,27 +760,18 @@ class Engine:
         the arguments are queries of the parts, as the sends they are made of,
         and the head and the parts' classes decide the rule.
         """
-        names0, names1, fire, rule, mode, _, spec, span, _, key, program = leaf
-        # The program reads remembered answers and asks only quiet ones: nothing it does
-        # changes the world or asks a volatile method (see leafprogram).
-        got = program(x, y, self.evaluator) if program is not None else None
-        if got is not None:
-            values, local = got
-            fired: Made = (spec, values, rule, span, spec.line(values), mode, x, y, local)
-            # Its answers were remembered or asked just now: x's memory is of this state.
-            memory: dict[object, Any] = x._cache
-        else:
-            local = {names0: x} if y is _MISSING else {names0: x, names1: y}
-            world = x.world
-            version = world.version
-            volatile = world.volatile_answers
-            values = fire(local, self.evaluator)
-            if values is None:
-                return None
-            fired = (spec, values, rule, span, spec.line(values), mode, x, y, local)
-            if world.version != version or world.volatile_answers != volatile:
-                return fired
-            memory = x._cache if x._cache_version == version else x._memory()
+        names0, names1, fire, rule, mode, _, spec, span, _, key, _ = leaf
+        local = {names0: x} if y is _MISSING else {names0: x, names1: y}
+        world = x.world
+        version = world.version
+        volatile = world.volatile_answers
+        values = fire(local, self.evaluator)
+        if values is None:
+            return None
+        fired: Made = (spec, values, rule, span, spec.line(values), mode, x, y, local)
+        if world.version != version or world.volatile_answers != volatile:
+            return fired
+        memory: dict[object, Any] = x._cache if x._cache_version == version else x._memory()
         if y is _MISSING:
             memory[key] = fired
         else:

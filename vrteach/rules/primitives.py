@@ -127,6 +127,7 @@ class PrimitiveSpec:
         }
         object.__setattr__(self, "_packers", packers)
         object.__setattr__(self, "_lines", {})
+        object.__setattr__(self, "_liners", {})
 
     @property
     def key(self) -> str:
@@ -140,18 +141,35 @@ class PrimitiveSpec:
 
     def line(self, args: tuple[Arg, ...]) -> str:
         """The command text of checked but not yet rounded ``args``, rounded as the program is."""
-        pack = self._packers.get(len(args))  # type: ignore[attr-defined]
+        return self.liner(len(args))(args)
+
+    def liner(self, count: int) -> Callable[[tuple[Arg, ...]], str]:
+        """:meth:`line` for ``count`` arguments (one function per count, made on first use)."""
+        liners: dict[int, Callable[[tuple[Arg, ...]], str]] = self._liners  # type: ignore[attr-defined]
+        found = liners.get(count)
+        if found is None:
+            found = liners[count] = self._make_liner(count)
+        return found
+
+    def _make_liner(self, count: int) -> Callable[[tuple[Arg, ...]], str]:
+        text = self.formats[count]
+        if not self._exact:  # type: ignore[attr-defined]
+            step = self.resolution
+            return lambda args: text % rounded(step, args)
+        pack = self._packers.get(count)  # type: ignore[attr-defined]
         if pack is None:
-            if self._exact:  # type: ignore[attr-defined]
-                return self.formats[len(args)] % args
-            return self.formats[len(args)] % rounded(self.resolution, args)
-        key = pack(*args)
+            return lambda args: text % args
         lines: dict[bytes, str] = self._lines  # type: ignore[attr-defined]
-        line = lines.get(key)
-        if line is None:
-            if len(lines) >= _MAX_LINES:  # a bound on what a long session keeps
-                lines.clear()
-            line = lines[key] = self.formats[len(args)] % args
+
+        def line(args: tuple[Arg, ...]) -> str:
+            key = pack(*args)
+            found = lines.get(key)
+            if found is None:
+                if len(lines) >= _MAX_LINES:  # a bound on what a long session keeps
+                    lines.clear()
+                found = lines[key] = text % args
+            return found
+
         return line
 
     def check(self, values: Sequence[Value]) -> tuple[Arg, ...]:
