@@ -550,29 +550,23 @@ class Engine:
         evaluator = self.evaluator
         line = spec.liner(len(spec.params))
 
-        def fire_one(x: Part, y: Any) -> Made | None:
-            got = program(x, y, evaluator)
-            if got is None:
-                return None
-            values, bound = got
-            fired: Made = (spec, values, rule, span, line(values), mode, x, y, bound)
-            x._cache[key] = fired
-            return fired
-
-        def fire_two(x: Part, y: Any) -> Made | None:
+        def fire(x: Part, y: Any) -> Made | None:
             got = program(x, y, evaluator)
             if got is None:
                 return None
             values, bound = got
             fired: Made = (spec, values, rule, span, line(values), mode, x, y, bound)
             memory: dict[object, Any] = x._cache
-            by_second = memory.get(key)
-            if by_second is None:
-                by_second = memory[key] = {}
-            by_second[y] = fired
+            if two:
+                by_second = memory.get(key)
+                if by_second is None:
+                    by_second = memory[key] = {}
+                by_second[y] = fired
+            else:
+                memory[key] = fired
             return fired
 
-        return fire_two if two else fire_one
+        return fire
 
     # --- the rewriting loop --------------------------------------------------------
 
