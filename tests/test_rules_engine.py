@@ -730,3 +730,32 @@ def test_a_leaf_of_several_primitives_fires_in_place_or_meets_the_bounds() -> No
         "rule/output",
         ["expanding (hop peg green) by rule hop", "expanding (hops peg green) by rule hops"],
     )
+
+
+class _Planner:
+    """A Python part class whose method expands a command with the engine that asks it."""
+
+    vrteach_name = "planner"
+    vrteach_parent = "part"
+    engine: ClassVar[Engine | None] = None
+
+    @message("inner-count", volatile=True)
+    def inner_count(part: Part) -> Value:
+        assert _Planner.engine is not None
+        inner = _Planner.engine.expand(["(GC)", "(GO)"], part.world)  # type: ignore[arg-type]
+        return float(len(inner.lines()))
+
+
+def test_an_expansion_inside_another_keeps_its_own_roots() -> None:
+    rules = """
+    (defrule count (pattern (count part ?A)) (into (TI [?A inner-count]) (GC)))
+    """
+    rs = load_ruleset(CLASSES, PRIMS, ("t.vrl", rules), classes=[_Planner])
+    layout = read_layouts("(deflayout t (part planner a (position 0 250 0) (size 10 10 10)))")[0]
+    engine = _Planner.engine = Engine(rs)
+    try:
+        exp = engine.expand(["(GO)", "(count planner a)", "(GO)"], World.from_layout(layout, rs))
+    finally:
+        _Planner.engine = None
+    assert exp.lines() == ["GO", "TI 2", "GC", "GO"]
+    assert [d.command[0].name for d in exp.derivations] == ["GO", "count", "GO"]  # type: ignore[union-attr]

@@ -388,7 +388,6 @@ class Engine:
         self._world: World | None = None
         self._out: list[Made] = []
         self._limit_out = 0
-        self._holder: Node = [_TOP, None, {}, None, None, 0]
 
     # --- public --------------------------------------------------------------------
 
@@ -403,6 +402,16 @@ class Engine:
         return self._run((command,), world, number)
 
     def _run(self, commands: Iterable[Command], world: World, first: int) -> Expansion:
+        evaluator = self.evaluator
+        # A run inside another (a Python method expanding with this engine) leaves the
+        # outer run's state as it found it.
+        outer = (self._world, self._out, self._limit_out, evaluator.steps, evaluator.depth)
+        try:
+            return self._run_commands(commands, world, first)
+        finally:
+            self._world, self._out, self._limit_out, evaluator.steps, evaluator.depth = outer
+
+    def _run_commands(self, commands: Iterable[Command], world: World, first: int) -> Expansion:
         self._world = world
         out: list[Made] = []
         self._out = out
@@ -412,9 +421,9 @@ class Engine:
         evaluator = self.evaluator
         max_output = self._max_output
         # The parent of every top node: they are its sub-nodes for the time of the run, and
-        # keep it as their parent (a node without a rule, where walks up the tree end).
-        holder = self._holder
-        del holder[SUBS:]
+        # keep it as their parent (a node without a rule, where walks up the tree end). One
+        # per run, so that a run inside another (a Python method expanding) keeps its own.
+        holder: Node = [_TOP, None, {}, None, None, 0]
         # The records live until the expansion is dropped; letting the cyclic
         # collector walk them again and again would cost more than the rewriting.
         with paused():
@@ -435,7 +444,7 @@ class Engine:
                     firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
                 roots = holder[SUBS:]
             finally:
-                del holder[SUBS:]  # the engine keeps no node of the run
+                del holder[SUBS:]  # no cycle of roots and holder for the collector to find
         return Expansion(out, roots, world, firings, first)
 
     def _head_candidates(
