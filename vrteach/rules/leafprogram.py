@@ -299,9 +299,8 @@ def _assemble(registers: _Registers, arguments: list[Any], spec: PrimitiveSpec) 
         args = pick(regs) if pick is not None else (regs[only],)
         if binder is not None:
             return args, binder
-        bindings: dict[str, Value] = dict(
-            zip(names, (x, y), strict=False)
-        )  # y: only with two names
+        # The parts first (y only for a rule of two), then the variables set.
+        bindings: dict[str, Value] = dict(zip(names, (x, y), strict=False))
         for name, index in assigned:
             bindings[name] = regs[index]
         return args, bindings
@@ -365,9 +364,8 @@ def _binder(
     places = tuple((name, order.index(index)) for name, index in last.items())
 
     def binder(x: Part, y: Any, args: tuple[float, ...]) -> dict[str, Value]:
-        bindings: dict[str, Value] = dict(
-            zip(names, (x, y), strict=False)
-        )  # y: only with two names
+        # The parts first (y only for a rule of two), then the variables set.
+        bindings: dict[str, Value] = dict(zip(names, (x, y), strict=False))
         for name, place in places:
             bindings[name] = args[place]
         return bindings
