@@ -8,7 +8,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-test
 OUT ?= demo-output
 
-.PHONY: demo test lint typecheck unit bench clean
+.PHONY: demo test lint typecheck unit bench clean vendor-three browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -39,6 +39,20 @@ unit: $(STAMP)
 
 bench: $(VENV)/.installed-bench
 	$(BIN)/python -m benchmarks.run
+
+# three.js for the workspace page, vendored at a pinned version (the npm registry's
+# tarball; the files, their licence and SHA-256 sums are committed; nothing is fetched
+# at run time). Re-run after changing THREE_VERSION.
+THREE_VERSION := 0.171.0
+THREE_DIR := vrteach/workspace/static/vendor/three
+vendor-three:
+	rm -rf .vendor-three && mkdir -p .vendor-three $(THREE_DIR)
+	cd .vendor-three && npm pack --silent three@$(THREE_VERSION) > /dev/null && tar xzf three-$(THREE_VERSION).tgz
+	cp .vendor-three/package/build/three.module.min.js .vendor-three/package/build/three.core.min.js \
+	   .vendor-three/package/examples/jsm/controls/OrbitControls.js .vendor-three/package/LICENSE $(THREE_DIR)/
+	echo $(THREE_VERSION) > $(THREE_DIR)/VERSION
+	cd $(THREE_DIR) && sha256sum LICENSE OrbitControls.js VERSION three.core.min.js three.module.min.js > SHA256SUMS
+	rm -rf .vendor-three
 
 clean:
 	rm -rf $(VENV) $(OUT) build dist *.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "vrteach.cli.task_commands",
     "vrteach.cli.robot_commands",
     "vrteach.cli.pipeline_commands",
+    "vrteach.cli.workspace_commands",
 )
 
 Handler = Callable[[argparse.Namespace], int]
