@@ -380,3 +380,7 @@ def markdown_table() -> str:
         who = " (controlling client only)" if m.controlling else ""
         lines.append(f"| `{m.name}` | {arrow} | {fields} | {m.doc}{who} |")
     return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":  # pragma: no cover - regenerates the table of docs/workspace.md
+    print(markdown_table(), end="")
