@@ -154,7 +154,15 @@ def page(browser: Any, tmp_path: Path, request: pytest.FixtureRequest) -> Iterat
 
 def _recognise_cli(folder: Path, layout: str) -> list[str]:
     done = subprocess.run(
-        [sys.executable, "-m", "vrteach", "recognise", str(folder / "demo.glove.jsonl"), "--layout", layout],
+        [
+            sys.executable,
+            "-m",
+            "vrteach",
+            "recognise",
+            str(folder / "demo.glove.jsonl"),
+            "--layout",
+            layout,
+        ],
         capture_output=True,
         text=True,
         check=False,
@@ -168,7 +176,7 @@ def _pixel(png: Path, x: float, y: float) -> tuple[int, int, int]:
     import cv2
 
     img = cv2.imread(str(png))
-    b, g, r = (int(v) for v in img[int(round(y)), int(round(x))])
+    b, g, r = (int(v) for v in img[round(y), round(x)])
     return r, g, b
 
 
