@@ -48,6 +48,14 @@ def test_wheel_contains_grammar_and_rulesets(wheel: Path) -> None:
     assert "vrteach/py.typed" in names
 
 
+def test_wheel_contains_the_workspace_page(wheel: Path) -> None:
+    names = set(zipfile.ZipFile(wheel).namelist())
+    static = "vrteach/workspace/static/"
+    for name in ("index.html", "app.js", "scene.js", "style.css", "vendor/three/SHA256SUMS"):
+        assert static + name in names, name
+    assert static + "vendor/three/three.module.min.js" in names
+
+
 def test_installed_copy_reads_and_expands_outside_the_checkout(wheel: Path, tmp_path: Path) -> None:
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
