@@ -34,7 +34,20 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy --strict vrteach
 
-unit: $(STAMP)
+# The workspace's browser tests need Debian's chromium: installed here when missing and
+# apt-get can run as root; otherwise they are skipped, and say so (under CI=true a
+# missing browser fails them instead).
+browser:
+	@command -v chromium > /dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get > /dev/null 2>&1; then \
+	    echo "installing chromium for the workspace's browser tests"; \
+	    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; } > /dev/null \
+	      || echo "could not install chromium: the browser tests will be skipped"; \
+	  else \
+	    echo "no chromium (and no root apt-get): the workspace's browser tests will be skipped"; \
+	  fi; }
+
+unit: $(STAMP) browser
 	$(BIN)/python -m pytest
 
 bench: $(VENV)/.installed-bench

@@ -24,6 +24,7 @@ import hmac
 import json
 import logging
 import secrets
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
@@ -85,6 +86,8 @@ class WorkspaceServer:
     running: bool = False
     _runner: web.AppRunner | None = None
     _task: asyncio.Task[None] | None = None
+    timings: list[float] | None = None
+    """When a list, each handled message's seconds from arrival to its replies sent."""
 
     # --- the application -------------------------------------------------------------------
 
@@ -198,6 +201,7 @@ class WorkspaceServer:
                     await c.ws.send_str(text)
 
     async def _receive(self, client: _Client, data: str | bytes) -> None:
+        started = time.perf_counter()
         msg_type: str | None = None
         try:
             msg = parse_client(data)
@@ -208,6 +212,8 @@ class WorkspaceServer:
         except UserError as exc:
             err = ProtocolError(exc.message, code=exc.code, hint=exc.hint, in_reply_to=msg_type)
             await self._send(client, error_message(err))
+        if self.timings is not None:
+            self.timings.append(time.perf_counter() - started)
 
     async def _route(self, client: _Client, msg: Message) -> None:
         if msg.type == "hello":

@@ -22,7 +22,7 @@ let run = null;
 // What tests and benchmarks read (never used by the page itself).
 const hooks = {
   view, conn, ready: false, feedbacks: 0, lastFeedback: null, events: [], errors: [], commands: [],
-  runResult: null, runDone: false, frameTimes: [],
+  runResult: null, runDone: false, keyLatencies: [],
   tick: (n) => operator && operator.tick(n),
   project: (p) => view.project(p),
   partCentre: (name) => {
@@ -296,6 +296,26 @@ window.addEventListener("keydown", (e) => {
     conn.send({ type: "undo" });
   }
 });
-view.onFrame.push(() => hooks.frameTimes.push(performance.now()));
+// Key press → the first drawn frame that shows the server's answer (benchmarks read it).
+let keyAt = null;
+let frameFor = null;
+window.addEventListener("keydown", () => {
+  if (keyAt === null && frameFor === null) keyAt = performance.now();
+});
+conn.on("feedback", (m) => {
+  const p = m.scene.gripper.position;
+  const q = hooks.previousPosition;
+  hooks.previousPosition = p;
+  if (keyAt !== null && q && (p[0] !== q[0] || p[1] !== q[1] || p[2] !== q[2])) {
+    frameFor = keyAt;
+    keyAt = null;
+  }
+});
+view.onFrame.push(() => {
+  if (frameFor !== null) {
+    hooks.keyLatencies.push(performance.now() - frameFor);
+    frameFor = null;
+  }
+});
 
 conn.open();

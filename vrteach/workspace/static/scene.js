@@ -153,6 +153,7 @@ export class WorkspaceView {
 
   /** Build the table, its grid and the parts of a layout (from the welcome message). */
   setLayout(layout, { gripper = true } = {}) {
+    this.lastScene = null;
     this.world.clear();
     this.parts.clear();
     this.layout = layout;
@@ -185,6 +186,11 @@ export class WorkspaceView {
 
   /** Apply a server scene: part poses, the gripper, collision colours; hand closure 0…1. */
   applyScene(scene, closure = 0) {
+    // The server answers every sample; an unchanged scene needs no new frame (software
+    // rendering is slow: drawing only on change keeps the hand responsive).
+    const key = JSON.stringify(scene) + closure.toFixed(3);
+    if (key === this.lastScene) return;
+    this.lastScene = key;
     for (const p of scene.parts) {
       const mesh = this.parts.get(p.name);
       if (!mesh) continue;
