@@ -281,3 +281,44 @@ def test_bridge_by_keyboard_collision_and_run_on_the_twin(page: Page) -> None:
     last = result["frames"][-1]["tip"]
     assert max(abs(a - b) for a, b in zip(tip, last, strict=True)) < 0.5, (tip, last)
     page.shot("bridge-run")
+
+
+def test_view_replays_a_finished_run_with_a_time_slider(browser: Any, tmp_path: Path) -> None:
+    from vrteach.teach import demonstrate
+    from vrteach.workspace.replay import Replay
+    from vrteach.workspace.twin import run_task, write_run
+
+    folder = tmp_path / "bridge"
+    folder.mkdir()
+    stream = demonstrate("bridge", seed=1)
+    stream.write(folder / "demo.glove.jsonl")
+    choice = choose_layout("bridge")
+    assert choice.cell is not None
+    write_run(folder, run_task(stream, choice.layout, choice.cell))
+    replay = Replay.load(folder)
+    server = ServerThread(WorkspaceServer(replay))
+    page = browser.new_page(viewport={"width": 1100, "height": 700})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    try:
+        page.goto(server.url)
+        page.wait_for_function("window.vrteach && window.vrteach.ready", timeout=30000)
+        assert page.evaluate("document.getElementById('undo').hidden")
+        last = len(replay.demo["frames"]) - 1
+        page.evaluate(f"window.vrteach.seekDemo({last})")
+        assert page.evaluate("window.vrteach.commands") == BRIDGE
+        page.evaluate(f"window.vrteach.seekDemo({last // 2})")
+        half = page.evaluate("window.vrteach.commands")
+        assert 0 < len(half) < len(BRIDGE) and half == BRIDGE[: len(half)]
+        page.screenshot(path=tmp_path / "view-demo.png")
+        page.click("#show-run")
+        page.wait_for_function("window.vrteach.runResult !== null")
+        frames = page.evaluate("window.vrteach.runResult.frames")
+        page.evaluate(f"window.vrteach.seek({len(frames) - 1})")
+        tip = page.evaluate("window.vrteach.twinTip()")
+        assert max(abs(a - b) for a, b in zip(tip, frames[-1]["tip"], strict=True)) < 0.5
+        page.screenshot(path=tmp_path / "view-run.png")
+    finally:
+        page.close()
+        server.stop()
+    assert errors == []

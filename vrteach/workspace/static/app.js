@@ -267,8 +267,58 @@ function markFailure(frame) {
 }
 
 function startReplay(replay) {
-  // A finished run: the demonstration's frames, then the arm's run (see replay.py).
-  if (replay && replay.run) showRun(replay.run, { autoplay: false });
+  // A finished run: the demonstration's frames with a time slider, and the arm's run.
+  for (const id of ["undo", "save", "run"]) $(id).hidden = true;
+  document.body.classList.add("view");
+  setStatus("replay", "watch");
+  const demo = replay.demo;
+  const frames = demo.frames;
+  const slider = $("demo-slider");
+  slider.max = String(Math.max(frames.length - 1, 0));
+  $("timeline").hidden = false;
+  let timer = null;
+  const seekDemo = (i) => {
+    const f = frames[i];
+    if (!f) return;
+    slider.value = String(i);
+    view.applyScene(f.scene, f.closure);
+    showState(f.state);
+    renderCommands(demo.commands.slice(0, f.commands));
+    $("demo-time").textContent = `t = ${f.t.toFixed(2)} s`;
+    const g = f.scene.gripper;
+    $("grip").textContent = g.holding ? `holding ${g.holding}` : f.closure > 0.5 ? "closed" : "open";
+    hooks.demoIndex = i;
+  };
+  const stop = () => {
+    clearInterval(timer);
+    timer = null;
+    $("demo-play").textContent = "▶";
+  };
+  slider.oninput = () => {
+    stop();
+    seekDemo(Number(slider.value));
+  };
+  $("demo-play").onclick = () => {
+    if (timer) return stop();
+    if (Number(slider.value) >= frames.length - 1) seekDemo(0);
+    $("demo-play").textContent = "❚❚";
+    const dt = frames.length > 1 ? (frames[1].t - frames[0].t) * 1000 : 50;
+    timer = setInterval(() => {
+      const i = Number(slider.value) + 1;
+      if (i >= frames.length) return stop();
+      seekDemo(i);
+    }, dt);
+  };
+  hooks.seekDemo = seekDemo;
+  seekDemo(0);
+  if (replay.run) {
+    $("show-run").hidden = false;
+    $("show-run").onclick = () => {
+      stop();
+      $("stages").replaceChildren();
+      showRun(replay.run, { autoplay: true });
+    };
+  }
 }
 
 $("undo").onclick = () => conn.send({ type: "undo" });
@@ -288,6 +338,7 @@ $("close-run").onclick = () => {
   if (welcome) {
     view.setLayout(welcome.layout);
     if (hooks.lastFeedback) view.applyScene(hooks.lastFeedback.scene);
+    else if (welcome.mode === "view") hooks.seekDemo(Number($("demo-slider").value));
   }
 };
 window.addEventListener("keydown", (e) => {
