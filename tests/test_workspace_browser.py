@@ -35,6 +35,7 @@ ARGS = [
 ]
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "images"
 """Where VRTEACH_DOC_SHOTS=1 copies the screenshots docs/workspace.md shows."""
+DOC_SHOTS = {"peg-in-hole", "bridge-collision", "bridge-run"}
 
 if CHROMIUM is None:
     if os.environ.get("CI", "").lower() == "true":
@@ -98,9 +99,15 @@ class Page:
         path = self.tmp / f"{self.shots:02d}-{name}.png"
         self.page.wait_for_timeout(100)
         self.page.screenshot(path=path)
-        if os.environ.get("VRTEACH_DOC_SHOTS") == "1":
+        if os.environ.get("VRTEACH_DOC_SHOTS") == "1" and name in DOC_SHOTS:
+            import cv2
+
+            img = cv2.imread(str(path))
+            small = cv2.resize(img, (880, 560), interpolation=cv2.INTER_AREA)
             DOCS.mkdir(parents=True, exist_ok=True)
-            shutil.copy(path, DOCS / f"workspace-{name}.png")
+            cv2.imwrite(
+                str(DOCS / f"workspace-{name}.png"), small, [cv2.IMWRITE_PNG_COMPRESSION, 9]
+            )
         return path
 
     def commands(self) -> list[str]:

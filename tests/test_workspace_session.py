@@ -198,3 +198,18 @@ def test_unknown_layout_says_what_to_do(tmp_path: Path) -> None:
     with pytest.raises(Exception) as err2:
         choose_layout(str(bad))
     assert "bad.vrl:1:" in str(err2.value)
+
+
+def test_a_stopped_motion_is_shown_at_the_frame_where_it_happened(tmp_path: Path) -> None:
+    from vrteach.robot.movemaster.simulator import Fault, FaultKind
+
+    choice = choose_layout("peg-in-hole")
+    assert choice.cell is not None
+    fault = Fault(FaultKind.ERROR, at=12, mode=2)
+    done = run_task(demonstrate("peg-in-hole", seed=1), choice.layout, choice.cell, faults=[fault])
+    r = done.result
+    assert not r["ok"] and r["failure"]["stage"] == "run"
+    frames = r["frames"]
+    assert r["failure"]["frame"] == len(frames) - 1 and frames[-1]["command"] == "stopped"
+    assert r["failure"]["message"].startswith("Error Mode II (command or position error) after 'MP")
+    assert len(frames) == 4

@@ -314,6 +314,8 @@ def run_demo(
     echo(table)
     ok = sum(r.ok for r in results)
     echo(f"{ok}/{len(results)} cases pass in {total:.1f} s" + (f"; files in {out}/" if out else ""))
+    if out is not None and results:
+        echo(f"replay a case in the 3-D page: vrteach view {out / results[-1].name}")
     if out is not None:
         (out / "summary.md").write_text(table, "utf-8")
         (out / "summary.json").write_text(

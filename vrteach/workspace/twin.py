@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,7 +23,7 @@ from vrteach.lang.errors import UserError, VrteachError
 from vrteach.pipeline import Pipeline, paper_notation, stage_text
 from vrteach.robot import run_program
 from vrteach.robot.kinematics import RV_M1
-from vrteach.robot.movemaster.simulator import Controller, SimConfig
+from vrteach.robot.movemaster.simulator import Controller, Fault, SimConfig
 from vrteach.task import render_cell
 from vrteach.task.plan import Plan
 from vrteach.teach.glove import GloveStream
@@ -81,6 +81,7 @@ def run_task(
     recogniser: str = "threshold",
     seed: int = 1,
     on_stage: StageHook | None = None,
+    faults: Sequence[Fault] = (),
 ) -> TwinRun:
     """The pipeline and the twin's frames for ``stream`` taught over ``teach``, run in
     ``cell`` (see the module documentation). Never raises a :class:`UserError`: a
@@ -130,7 +131,7 @@ def run_task(
     if expansion:
         program = expansion.program
         program_text = program.to_text()
-        ctrl = Controller(binding.layout, SimConfig(time_scale=0.0))
+        ctrl = Controller(binding.layout, SimConfig(time_scale=0.0), faults)
         primitives = [p.command() for p in program.primitives]
         frames.append(_frame(ctrl, binding.layout, 0, "start"))
 

@@ -35,6 +35,7 @@ const hooks = {
   seek: (x) => {
     if (!player) return;
     player.pause();
+    $("play").textContent = "▶";
     player.seek(x);
   },
 };
@@ -227,7 +228,7 @@ function showRun(m, { autoplay = true } = {}) {
   view.setLayout(m.cell, { gripper: false });
   twin = new ArmTwin(m.arm);
   view.world.add(twin.root);
-  view.camera.position.set(620, -620, 760);
+  view.camera.position.set(760, -760, 900);
   view.controls.target.set(120, 200, 150);
   view.controls.update();
   if (m.failure && m.failure.frame !== null) markFailure(m.frames[m.failure.frame]);
