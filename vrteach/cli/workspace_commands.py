@@ -7,6 +7,7 @@ import asyncio
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from vrteach.teach.automaton import automaton_names
 from vrteach.teach.glove import read_glove
@@ -44,6 +45,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     ws.add_argument("--recogniser", default="threshold", choices=recogniser_names())
     ws.add_argument("--rate", type=float, default=60.0, metavar="HZ", help="sample rate")
+    ws.add_argument(
+        "--glove",
+        metavar="PORT",
+        help="take the hand from a live serial glove (a port or pyserial URL) instead of the "
+        "page's keyboard",
+    )
+    ws.add_argument(
+        "--glove-format",
+        default="csv",
+        metavar="FMT",
+        help="the glove's line format: jsonl, csv or csv:FIELDS (see `vrteach recognise`)",
+    )
+    ws.add_argument("--glove-baud", type=int, default=115200, metavar="N")
     ws.set_defaults(handler=_workspace)
 
     run = sub.add_parser(
@@ -73,7 +87,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     view.set_defaults(handler=_view)
 
 
-def _serve(backend: object, host: str, port: int, what: str) -> int:
+def _serve(
+    backend: object,
+    host: str,
+    port: int,
+    what: str,
+    glove: Any = None,
+) -> int:
     from vrteach.workspace.server import WorkspaceServer, serve_forever
 
     if host not in ("127.0.0.1", "localhost", "::1"):
@@ -83,12 +103,17 @@ def _serve(backend: object, host: str, port: int, what: str) -> int:
             file=sys.stderr,
         )
     server = WorkspaceServer(backend, host=host, port=port)  # type: ignore[arg-type]
+    feed = None
+    if glove is not None:
+        from vrteach.workspace.sources import GloveFeed
+
+        feed = GloveFeed(glove, backend, server)  # type: ignore[arg-type]
 
     def ready(url: str) -> None:
         print(f"{what}\nopen {url}\n(Ctrl-C to stop)", flush=True)
 
     try:
-        asyncio.run(serve_forever(server, ready))
+        asyncio.run(serve_forever(server, ready, feed.start if feed is not None else None))
     except OSError as exc:
         raise WorkspaceError(
             f"cannot listen on {host}:{port}: {exc.strerror}",
@@ -97,6 +122,9 @@ def _serve(backend: object, host: str, port: int, what: str) -> int:
         ) from None
     except KeyboardInterrupt:
         pass
+    finally:
+        if feed is not None:
+            feed.stop()
     return 0
 
 
@@ -113,8 +141,19 @@ def _workspace(args: argparse.Namespace) -> int:
     )
     cell = choice.cell.name if choice.cell is not None else "none (give --cell to Run)"
     what = f"workspace over {choice.layout.name} (task cell: {cell}); recording to {session.folder}"
+    glove = None
+    if args.glove:
+        from vrteach.teach.live import LiveGlove
+
+        glove = LiveGlove(
+            args.glove,
+            baudrate=args.glove_baud,
+            line_format=args.glove_format,
+            header=session.header,
+        )
+        what += f"; hand from the glove at {args.glove}"
     try:
-        return _serve(session, args.host, args.port, what)
+        return _serve(session, args.host, args.port, what, glove)
     finally:
         session.close()
 

@@ -152,6 +152,12 @@ MESSAGES: dict[str, MessageType] = {
                 _f("commands", "array", "the commands recognised so far (see `command`)"),
                 _f("hand", "object", "the last recorded sample, or null", False),
                 _f("mode", "string", "`teach` (live) or `view` (replay of a finished run)"),
+                _f(
+                    "source",
+                    "string",
+                    "`keyboard` (the page sends samples) or the server's glove",
+                    False,
+                ),
                 _f("replay", "object", "for `view`: demonstration frames and the run", False),
                 _f("cell", "string", "the task cell `run` will use, or null", False),
             ),

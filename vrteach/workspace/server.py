@@ -286,10 +286,16 @@ class WorkspaceServer:
             self.running = False
 
 
-async def serve_forever(server: WorkspaceServer, ready: Callable[[str], None]) -> None:
-    """Start ``server``, call ``ready(url)``, run until cancelled (Ctrl-C)."""
+async def serve_forever(
+    server: WorkspaceServer,
+    ready: Callable[[str], None],
+    started: Callable[[asyncio.AbstractEventLoop], None] | None = None,
+) -> None:
+    """Start ``server``, call ``ready(url)`` (and ``started(loop)``), run until cancelled."""
     url = await server.start()
     ready(url)
+    if started is not None:
+        started(asyncio.get_running_loop())
     try:
         await asyncio.Event().wait()
     finally:

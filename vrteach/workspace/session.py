@@ -165,6 +165,8 @@ class Session:
         self.folder = folder or session_dir(out, self.layout.name)
         self.recording = Recording(self.folder, self.header)
         self.epoch = 0
+        self.source = "keyboard"
+        """Where samples come from: ``keyboard`` (the page) or a server-side source."""
         self.samples: list[Sample] = []
         self._start()
         self.recording.commands([])
@@ -221,6 +223,7 @@ class Session:
             commands=[self.command_json(i) for i in range(len(self.live.commands))],
             hand=self._hand(),
             mode="teach",
+            source=self.source,
             cell=None if self.choice.cell is None else self.choice.cell.name,
         )
 
@@ -228,6 +231,12 @@ class Session:
 
     def handle(self, msg: Message) -> list[Reply]:
         """The replies to a validated ``sample``, ``undo`` or ``save`` message."""
+        if msg.type in ("sample", "xr_hand") and self.source != "keyboard":
+            raise ProtocolError(
+                f"{msg.type}: this session's samples come from the {self.source}",
+                code="workspace/source",
+                in_reply_to=msg.type,
+            )
         if msg.type == "sample":
             return self.push(msg.body["sample"], msg.body["epoch"])
         if msg.type == "undo":

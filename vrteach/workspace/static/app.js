@@ -110,9 +110,10 @@ conn.on("welcome", (m) => {
   renderCommands(m.commands);
   if (m.mode === "view") {
     startReplay(m.replay);
-  } else if (role === "control") {
+  } else if (role === "control" && m.source === "keyboard") {
     startOperator(m);
   }
+  $("source").textContent = m.mode === "view" ? "replay" : m.source;
   hooks.ready = true;
 });
 
@@ -128,7 +129,7 @@ function startOperator(m) {
 conn.on("role", (m) => {
   role = m.role;
   setStatus(role === "control" ? "you control" : "watching", role);
-  if (role === "control" && !operator && welcome) startOperator(welcome);
+  if (role === "control" && !operator && welcome && welcome.source === "keyboard") startOperator(welcome);
 });
 
 conn.on("feedback", (m) => {
