@@ -102,3 +102,14 @@ def test_workspace_run_and_view_replay_a_session(tmp_path: Path) -> None:
     )
     times = [f["t"] for f in replay["demo"]["frames"]]
     assert times == sorted(times) and len(times) > 100
+
+
+def test_view_takes_a_glove_file_and_finds_its_layout(tmp_path: Path) -> None:
+    demonstrate("rings-on-pole", seed=2).write(tmp_path / "rings.glove.jsonl")
+    proc, url = _serve(["view", "rings.glove.jsonl", "--port", "0"], tmp_path)
+    welcome = asyncio.run(_welcome(url))
+    _stop(proc)
+    assert welcome["layout"]["name"] == "rings-on-pole-teach"
+    commands = [c["paper"] for c in welcome["replay"]["demo"]["commands"]]
+    assert commands[-1] == "put RING RED on POLE GREEN"
+    assert welcome["replay"]["run"]["ok"]

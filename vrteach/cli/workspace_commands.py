@@ -80,7 +80,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "demo-output/bridge or a workspace session): the demonstration and the arm's "
         "execution, animated, with a time slider.",
     )
-    view.add_argument("folder", metavar="DIR")
+    view.add_argument("folder", metavar="DIR|FILE", help="a run's folder or a .glove.jsonl file")
     view.add_argument("--layout", metavar="NAME|FILE", help="teaching layout (default: guessed)")
     view.add_argument("--host", default="127.0.0.1")
     view.add_argument("--port", type=int, default=8765)

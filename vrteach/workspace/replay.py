@@ -42,15 +42,16 @@ FRAME_HZ = 20.0
 """Frames per second of the demonstration kept for the page."""
 
 
-def _guess_layout(folder: Path) -> str:
+def _guess_layout(folder: Path, stream: GloveStream) -> str:
     info = folder / "session.json"
     if info.exists():
         data = json.loads(info.read_text("utf-8"))
         return str(data.get("case") or data["layout"])
-    name = folder.name.lower()
-    for case in CASES:
-        if name == case or name.startswith(case + "-teach-"):
-            return case
+    names = [folder.name.lower(), str(dict(stream.header.extra).get("layout", "")).lower()]
+    for name in names:
+        for case in CASES:
+            if name in (case, f"{case}-teach") or name.startswith(case + "-teach-"):
+                return case
     raise WorkspaceError(
         f"{folder}: which teaching layout is this?",
         code="workspace/no-layout",
@@ -69,19 +70,22 @@ class Replay:
 
     @classmethod
     def load(cls, folder: Path, layout: str | None = None) -> Replay:
-        """Read a run's folder and compute what the page replays."""
+        """Read a run's folder (or one ``.glove.jsonl`` file) and compute what the page
+        replays."""
         path = folder / STREAM
+        if folder.is_file():
+            path, folder = folder, folder.parent
         if not path.exists():
             raise WorkspaceError(
                 f"{folder}: no {STREAM} here",
                 code="workspace/no-stream",
                 hint="give a folder `vrteach demo`, `vrteach teach` or a workspace session wrote",
             )
-        choice = choose_layout(layout or _guess_layout(folder))
         stream = read_glove(path)
+        choice = choose_layout(layout or _guess_layout(folder, stream))
         run: dict[str, Any] | None = None
         saved = folder / RUN_FILE
-        if saved.exists():
+        if saved.exists() and path.name == STREAM:
             run = json.loads(saved.read_text("utf-8"))["result"]
         elif choice.cell is not None:
             run = run_task(stream, choice.layout, choice.cell, seed=SEED).result
