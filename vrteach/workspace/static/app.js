@@ -323,6 +323,31 @@ function startReplay(replay) {
   }
 }
 
+// WebXR hand tracking: an "Enter VR" button only where an immersive session is possible.
+// The joints go to the server as they are; the server maps them to glove samples.
+async function offerVR() {
+  if (!navigator.xr || !navigator.xr.isSessionSupported) return;
+  let ok = false;
+  try {
+    ok = await navigator.xr.isSessionSupported("immersive-vr");
+  } catch {
+    ok = false;
+  }
+  if (!ok) return;
+  const button = $("enter-vr");
+  button.hidden = false;
+  button.onclick = async () => {
+    try {
+      const { startXRHands } = await import("./xr-input.js");
+      if (operator) operator.held.clear();
+      view.enterXR();
+      await startXRHands(view.renderer, (hand) => conn.send({ type: "xr_hand", epoch, hand }));
+    } catch (err) {
+      showError("Enter VR", String(err));
+    }
+  };
+}
+
 $("undo").onclick = () => conn.send({ type: "undo" });
 $("save").onclick = () => conn.send({ type: "save" });
 $("run").onclick = () => {
@@ -372,3 +397,4 @@ view.onFrame.push(() => {
 });
 
 conn.open();
+offerVR();

@@ -214,6 +214,17 @@ export class WorkspaceView {
     this.requestRender();
   }
 
+  /** In an immersive session the headset paces the frames: draw every one. The table
+   * frame (mm, z up) is shown in the XR frame (m, y up) with the table's near edge centre
+   * 0.8 m up and 0.3 m ahead of the viewer's start. */
+  enterXR() {
+    this.renderer.xr.enabled = true;
+    this.world.scale.setScalar(0.001);
+    this.world.rotation.x = -Math.PI / 2;
+    this.world.position.set(0, 0.8, -0.3);
+    this.renderer.setAnimationLoop(() => this.render());
+  }
+
   /** A marker sphere (e.g. where a run stopped) at a table-frame point. */
   marker(point, colour) {
     const m = new THREE.Mesh(new THREE.SphereGeometry(9, 20, 14), new THREE.MeshBasicMaterial({ color: colour }));
