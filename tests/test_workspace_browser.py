@@ -191,6 +191,16 @@ def _pixel(png: Path, x: float, y: float) -> tuple[int, int, int]:
 def test_peg_in_hole_by_keyboard_undo_save_and_recognise(page: Page) -> None:
     # Gripper at (0, 150, 200); peg green at (-80, 260), 60 tall; hole red at (80, 300).
     page.shot("start")
+    # A bad sample is answered in the error panel; the session goes on.
+    page.eval("window.vrteach.conn.send({type: 'sample', epoch: 0, sample: {t: 0}})")
+    page.page.wait_for_selector("#error:not([hidden])")
+    assert page.eval("document.getElementById('error-title').textContent") == (
+        "sample: protocol/missing-field"
+    )
+    assert page.eval("document.getElementById('error-text').textContent").startswith(
+        "sample 1: sample has no 'pos' field"
+    )
+    page.page.click("#error-close")
     page.pick(dx=-32, dy=44, down=102)  # to (-80, 260, 30)
     assert page.commands() == ["pick_up PEG GREEN"]
     assert page.eval("window.vrteach.lastFeedback.scene.gripper.holding") == "peg green"
