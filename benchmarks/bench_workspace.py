@@ -3,6 +3,8 @@
 * server latency: a scripted bridge demonstration sent at 120 Hz over a real loopback
   WebSocket; for each sample, the time from its frame arriving at the server to the
   replies (feedback, events, commands) sent, p50 / p99; target p99 ≤ 5 ms;
+* the same per sample in the server thread's CPU time (what the machine's load does not
+  inflate), p50 / p99;
 * server CPU per session at 120 Hz: the server thread's CPU time over the wall time
   of the same run (``time.thread_time`` in the server's loop), in % of one core;
 * key press → updated frame in headless Chromium (software rendering, SwiftShader): a
@@ -98,20 +100,17 @@ def measure_server(seconds: float, rate: float = 120.0) -> list[dict[str, Any]]:
         cpu1, wall1 = cpu(), time.perf_counter()
         thread.stop()
         session.close()
-    ms = np.array(server.timings[1:]) * 1e3  # the first is the hello
-    n = len(ms)
+    wall = np.array([w for w, _ in server.timings[1:]]) * 1e3  # the first is the hello
+    busy = np.array([c for _, c in server.timings[1:]]) * 1e3
+    n = len(wall)
+    what = f"({n} samples at {rate:g} Hz)"
     return [
+        _row(f"server sample → feedback p50 {what}", float(np.percentile(wall, 50)), "ms"),
         _row(
-            f"server sample → feedback p50 ({n} samples at {rate:g} Hz)",
-            float(np.percentile(ms, 50)),
-            "ms",
+            f"server sample → feedback p99 {what}", float(np.percentile(wall, 99)), "ms", "≤ 5 ms"
         ),
-        _row(
-            f"server sample → feedback p99 ({n} samples at {rate:g} Hz)",
-            float(np.percentile(ms, 99)),
-            "ms",
-            "≤ 5 ms",
-        ),
+        _row(f"server CPU per sample p50 {what}", float(np.percentile(busy, 50)), "ms"),
+        _row(f"server CPU per sample p99 {what}", float(np.percentile(busy, 99)), "ms"),
         _row(
             f"server CPU per session at {rate:g} Hz",
             100 * (cpu1 - cpu0) / (wall1 - wall0),

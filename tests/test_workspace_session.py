@@ -213,3 +213,30 @@ def test_a_stopped_motion_is_shown_at_the_frame_where_it_happened(tmp_path: Path
     assert r["failure"]["frame"] == len(frames) - 1 and frames[-1]["command"] == "stopped"
     assert r["failure"]["message"].startswith("Error Mode II (command or position error) after 'MP")
     assert len(frames) == 4
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    case=st.sampled_from(CASES),
+    x=st.floats(-320, 320),
+    y=st.floats(-20, 420),
+    z=st.floats(0, 220),
+    yaw=st.floats(-180, 180),
+    grasp=st.booleans(),
+)
+def test_feedback_colours_equal_the_scenes_own(
+    case: str, x: float, y: float, z: float, yaw: float, grasp: bool
+) -> None:
+    from vrteach.world.scene import Scene
+    from vrteach.workspace.session import scene_json
+
+    layout = load_case(case).layout
+    scene = Scene.from_layout(layout)
+    if grasp:
+        first = layout.parts[0]
+        scene.move_gripper(
+            (first.position[0], first.position[1], first.position[2] + first.size[2] / 2)
+        )
+        scene.grasp(first.key)
+    scene.move_gripper((x, y, z), yaw)
+    assert scene_json(scene)["colours"] == scene.feedback()

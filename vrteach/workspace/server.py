@@ -86,8 +86,9 @@ class WorkspaceServer:
     running: bool = False
     _runner: web.AppRunner | None = None
     _task: asyncio.Task[None] | None = None
-    timings: list[float] | None = None
-    """When a list, each handled message's seconds from arrival to its replies sent."""
+    timings: list[tuple[float, float]] | None = None
+    """When a list, each handled message's (wall, thread CPU) seconds from its arrival to
+    its replies sent (benchmarks)."""
 
     # --- the application -------------------------------------------------------------------
 
@@ -201,7 +202,7 @@ class WorkspaceServer:
                     await c.ws.send_str(text)
 
     async def _receive(self, client: _Client, data: str | bytes) -> None:
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.thread_time()
         msg_type: str | None = None
         try:
             msg = parse_client(data)
@@ -213,7 +214,7 @@ class WorkspaceServer:
             err = ProtocolError(exc.message, code=exc.code, hint=exc.hint, in_reply_to=msg_type)
             await self._send(client, error_message(err))
         if self.timings is not None:
-            self.timings.append(time.perf_counter() - started)
+            self.timings.append((time.perf_counter() - started, time.thread_time() - cpu))
 
     async def _route(self, client: _Client, msg: Message) -> None:
         if msg.type == "hello":

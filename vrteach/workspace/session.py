@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -113,6 +114,23 @@ def layout_json(layout: Layout) -> dict[str, Any]:
     }
 
 
+def _colours(scene: Scene) -> dict[str, str]:
+    """``scene.feedback()``, skipping the exact test when nothing is close enough to touch
+    (every gripper solid lies within ``reach`` of the tool tip; a held part that touches
+    nothing and is above the table collides with nothing)."""
+    g = scene.gripper
+    fw, fd, fl = g.spec.finger
+    reach = math.hypot(g.spec.opening / 2 + fw, fd / 2, fl + 15.0) + 1.0
+    tol = scene.config.collision_tolerance
+    if not scene.near_gripper(reach):
+        held = g.holding
+        if held is None:
+            return {}
+        if scene.parts[held].position[2] >= -tol and not scene.near_held(tol):
+            return {}
+    return scene.feedback()
+
+
 def scene_json(scene: Scene) -> dict[str, Any]:
     """The scene as ``feedback`` carries it: gripper, part poses, collision colours."""
     g = scene.gripper
@@ -132,7 +150,7 @@ def scene_json(scene: Scene) -> dict[str, Any]:
             }
             for st in scene.parts.values()
         ],
-        "colours": scene.feedback(),
+        "colours": _colours(scene),
     }
 
 
@@ -162,6 +180,11 @@ class Session:
         self.automaton = get_automaton(automaton)
         self.header = GloveHeader(rate_hz=rate_hz, device=device)
         self.calibration = DEFAULT_CALIBRATION
+        # The recogniser's closure is linear in the ten angles: c(f) = c(0) + Σ w_j f_j.
+        basis = np.vstack([np.zeros(10), np.eye(10)])
+        values = closure(basis, self.calibration)
+        self._closure0 = float(values[0])
+        self._closure_w = [float(v - values[0]) for v in values[1:]]
         self.folder = folder or session_dir(out, self.layout.name)
         self.recording = Recording(self.folder, self.header)
         self.epoch = 0
@@ -279,6 +302,9 @@ class Session:
         self.samples.append(sample)
         return self._feed(sample)
 
+    def _closure(self, fingers: tuple[float, ...]) -> float:
+        return self._closure0 + sum(w * f for w, f in zip(self._closure_w, fingers, strict=True))
+
     def push_xr(self, hand: Mapping[str, Any], epoch: int) -> list[Reply]:
         """One WebXR hand frame, mapped to a glove sample, then as :meth:`push`."""
         try:
@@ -336,7 +362,7 @@ class Session:
                 t=sample.t,
                 state=self.state,
                 scene=scene_json(self.scene),
-                closure=round(float(closure(_row(sample.fingers), self.calibration)[0]), 3),
+                closure=round(self._closure(sample.fingers), 3),
             )
         )
         return out
@@ -456,10 +482,6 @@ class Session:
     def close(self) -> None:
         """Close the recording's file."""
         self.recording.close()
-
-
-def _row(fingers: tuple[float, ...]) -> Any:
-    return np.asarray(fingers, dtype=np.float64).reshape(1, 10)
 
 
 def _event_json(event: Event, source: str, target: str) -> Reply:
