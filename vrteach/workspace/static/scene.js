@@ -177,9 +177,16 @@ export class WorkspaceView {
       this.gripper = new Gripper(layout.gripper);
       this.gripper.group.position.set(...layout.gripper.position);
       this.world.add(this.gripper.group);
+      // Where the hand is over the table: a spot under the tool tip and a plumb line.
+      this.spot = new THREE.Mesh(new THREE.CircleGeometry(10, 24),
+        new THREE.MeshBasicMaterial({ color: 0x000000, transparent: true, opacity: 0.35 }));
+      this.plumb = new THREE.Line(new THREE.BufferGeometry().setFromPoints([new THREE.Vector3(), new THREE.Vector3(0, 0, 1)]),
+        new THREE.LineBasicMaterial({ color: 0xffc27a, transparent: true, opacity: 0.6 }));
+      this.world.add(this.spot, this.plumb);
+      this.placeSpot(layout.gripper.position);
     }
-    this.camera.position.set(-120, -330, 470);
-    this.controls.target.set(-100, td * 0.6, 40);
+    this.camera.position.set(-40, -410, 470);
+    this.controls.target.set(-70, td * 0.5, 20);
     this.controls.update();
     this.requestRender();
   }
@@ -205,6 +212,7 @@ export class WorkspaceView {
     if (this.gripper && scene.gripper) {
       const g = scene.gripper;
       this.gripper.group.position.set(...g.position);
+      this.placeSpot(g.position);
       this.gripper.group.rotation.z = THREE.MathUtils.degToRad(g.yaw);
       const spec = this.gripper.spec;
       const shown = g.holding ? g.opening : spec.opening * (1 - 0.85 * Math.min(Math.max(closure, 0), 1));
@@ -232,6 +240,12 @@ export class WorkspaceView {
     this.world.add(m);
     this.requestRender();
     return m;
+  }
+
+  placeSpot([x, y, z]) {
+    this.spot.position.set(x, y, 0.6);
+    this.plumb.position.set(x, y, 0.6);
+    this.plumb.scale.z = Math.max(z - 0.6, 0.01);
   }
 
   /** Where a table-frame point is drawn, in CSS pixels of the canvas. */
