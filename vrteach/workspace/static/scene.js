@@ -185,8 +185,12 @@ export class WorkspaceView {
       this.world.add(this.spot, this.plumb);
       this.placeSpot(layout.gripper.position);
     }
-    this.camera.position.set(-40, -410, 470);
-    this.controls.target.set(-70, td * 0.5, 20);
+    // Look at the parts (the panel covers the left: aim a little left of them).
+    const n = Math.max(layout.parts.length, 1);
+    const cx = layout.parts.reduce((a, p) => a + p.position[0], 0) / n;
+    const cy = layout.parts.length ? layout.parts.reduce((a, p) => a + p.position[1], 0) / n : td / 2;
+    this.controls.target.set(cx - 70, cy - 20, 20);
+    this.camera.position.set(cx - 40, cy - 470, 450);
     this.controls.update();
     this.requestRender();
   }
