@@ -158,6 +158,12 @@ MESSAGES: dict[str, MessageType] = {
                     "`keyboard` (the page sends samples) or the server's glove",
                     False,
                 ),
+                _f(
+                    "xr_frame",
+                    "object",
+                    "where the table lies in WebXR space: {origin, yaw}",
+                    False,
+                ),
                 _f("replay", "object", "for `view`: demonstration frames and the run", False),
                 _f("cell", "string", "the task cell `run` will use, or null", False),
             ),

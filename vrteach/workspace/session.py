@@ -189,6 +189,12 @@ class Session:
         self.recording = Recording(self.folder, self.header)
         self.epoch = 0
         self.source = "keyboard"
+        self.xr_hand: str | None = None
+        """The handedness that teaches in WebXR (the first one seen)."""
+        self.xr_frame: Any = None
+        """Where the table lies in the XR space (``handjoints.DEFAULT_FRAME`` by default)."""
+        self._xr_offset: float | None = None
+        self._xr_epoch = 0
         """Where samples come from: ``keyboard`` (the page) or a server-side source."""
         self.samples: list[Sample] = []
         self._start()
@@ -247,8 +253,18 @@ class Session:
             hand=self._hand(),
             mode="teach",
             source=self.source,
+            xr_frame=self._xr_frame_json(),
             cell=None if self.choice.cell is None else self.choice.cell.name,
         )
+
+    def _xr_frame_json(self) -> dict[str, Any] | None:
+        try:
+            handjoints: Any = importlib.import_module("vrteach.workspace.handjoints")
+        except ImportError:
+            return None
+        frame = self.xr_frame or handjoints.DEFAULT_FRAME
+        out: dict[str, Any] = frame.to_json()
+        return out
 
     # --- input ----------------------------------------------------------------------------
 
@@ -306,7 +322,12 @@ class Session:
         return self._closure0 + sum(w * f for w, f in zip(self._closure_w, fingers, strict=True))
 
     def push_xr(self, hand: Mapping[str, Any], epoch: int) -> list[Reply]:
-        """One WebXR hand frame, mapped to a glove sample, then as :meth:`push`."""
+        """One WebXR hand frame, mapped to a glove sample, then as :meth:`push`.
+
+        The first hand seen teaches (frames of the other are dropped); frames come at the
+        headset's rate and are thinned to about the session's; their clock is re-based
+        like a glove's (it starts where the recording is and continues after an undo); a
+        frame with a joint missing or a degenerate bone is skipped, as the mapping says."""
         try:
             handjoints: Any = importlib.import_module("vrteach.workspace.handjoints")
         except ImportError:
@@ -315,19 +336,37 @@ class Session:
                 code="workspace/no-xr",
                 in_reply_to="xr_hand",
             ) from None
-        t = hand.get("t")
-        if not isinstance(t, (int, float)) or isinstance(t, bool):
+        t, side = hand.get("t"), hand.get("handedness")
+        if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t):
             raise ProtocolError(
                 "xr_hand: 't' must be a number", code="protocol/bad-field", in_reply_to="xr_hand"
             )
+        if epoch < self.epoch:
+            return []
+        if self.xr_hand is None:
+            self.xr_hand = str(side)
+        elif side != self.xr_hand:
+            return []
         try:
             joints = handjoints.joints_from_json(hand.get("joints"))
-            sample = handjoints.sample_from_joints(joints, float(t))
+            frame = self.xr_frame or handjoints.DEFAULT_FRAME
+            sample = handjoints.sample_from_joints(joints, 0.0, frame)
         except UserError as exc:
+            if exc.code in ("xr/missing-joint", "xr/degenerate-bone"):
+                return []
             raise ProtocolError(
-                f"xr_hand: {exc.message}", code=exc.code, in_reply_to="xr_hand"
+                f"xr_hand: {exc.message}", code=exc.code, hint=exc.hint, in_reply_to="xr_hand"
             ) from None
-        return self.push(sample.to_json(), epoch)
+        step = 1.0 / self.header.rate_hz
+        if self._xr_offset is None or self._xr_epoch != self.epoch:
+            last = self.samples[-1].t if self.samples else -step
+            self._xr_offset = float(t) - (last + step)
+            self._xr_epoch = self.epoch
+        stamped = round(float(t) - self._xr_offset, 4)
+        if self.samples and stamped - self.samples[-1].t < 0.75 * step:
+            return []  # faster than the session's rate: thinned
+        obj = Sample(stamped, sample.pos, sample.rot, sample.fingers).to_json()
+        return self.push(obj, epoch)
 
     def push_sample(self, sample: Sample) -> list[Reply]:
         """Push a :class:`Sample` (a glove source on the server side, a benchmark)."""

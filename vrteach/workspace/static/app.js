@@ -340,8 +340,10 @@ async function offerVR() {
     try {
       const { startXRHands } = await import("./xr-input.js");
       if (operator) operator.held.clear();
-      view.enterXR();
-      await startXRHands(view.renderer, (hand) => conn.send({ type: "xr_hand", epoch, hand }));
+      view.enterXR(welcome && welcome.xr_frame);
+      await startXRHands(view.renderer, (hand) => conn.send({ type: "xr_hand", epoch, hand }), {
+        onEnd: () => view.leaveXR(),
+      });
     } catch (err) {
       showError("Enter VR", String(err));
     }

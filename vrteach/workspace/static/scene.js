@@ -227,14 +227,25 @@ export class WorkspaceView {
   }
 
   /** In an immersive session the headset paces the frames: draw every one. The table
-   * frame (mm, z up) is shown in the XR frame (m, y up) with the table's near edge centre
-   * 0.8 m up and 0.3 m ahead of the viewer's start. */
-  enterXR() {
+   * frame (mm, z up) is placed in the XR space (m, y up) as the server's XRTableFrame says:
+   * its origin at `frame.origin`, its +y along XR's forward turned by `frame.yaw`. */
+  enterXR(frame) {
+    const origin = frame ? frame.origin : [0, 0.75, -0.2];
+    const yaw = frame ? THREE.MathUtils.degToRad(frame.yaw) : 0;
     this.renderer.xr.enabled = true;
     this.world.scale.setScalar(0.001);
-    this.world.rotation.x = -Math.PI / 2;
-    this.world.position.set(0, 0.8, -0.3);
+    this.world.rotation.set(-Math.PI / 2, yaw, 0, "YXZ");
+    this.world.position.set(...origin);
     this.renderer.setAnimationLoop(() => this.render());
+  }
+
+  /** Back from an immersive session: the desk view again. */
+  leaveXR() {
+    this.renderer.setAnimationLoop(null);
+    this.world.scale.setScalar(1);
+    this.world.rotation.set(0, 0, 0);
+    this.world.position.set(0, 0, 0);
+    this.requestRender();
   }
 
   /** A marker sphere (e.g. where a run stopped) at a table-frame point. */
