@@ -227,8 +227,8 @@ def test_a_stopped_motion_is_shown_at_the_frame_where_it_happened(tmp_path: Path
 def test_feedback_colours_equal_the_scenes_own(
     case: str, x: float, y: float, z: float, yaw: float, grasp: bool
 ) -> None:
-    from vrteach.world.scene import Scene
     from vrteach.workspace.session import scene_json
+    from vrteach.world.scene import Scene
 
     layout = load_case(case).layout
     scene = Scene.from_layout(layout)
