@@ -30,7 +30,7 @@ from vrteach.teach.glove import (
     GloveStream,
     read_glove_text,
 )
-from vrteach.teach.recogniser import ThresholdParams, closure
+from vrteach.teach.recogniser import MotionParams, ThresholdParams, ThresholdRecogniser, closure
 from vrteach.teach.session import load_case, recognise
 from vrteach.workspace.handjoints import (
     DEFAULT_FRAME,
@@ -301,9 +301,9 @@ def demonstration(
     return out
 
 
-def stream_of(samples: list[Any]) -> GloveStream:
-    """The samples as a ``vrteach-glove/1`` stream, written and read back."""
-    header = GloveHeader(RATE, "webxr-hands")
+def stream_of(samples: list[Any], rate: float = RATE) -> GloveStream:
+    """The samples as a ``vrteach-glove/1`` stream at ``rate`` Hz, written and read back."""
+    header = GloveHeader(rate, "webxr-hands")
     text = GloveStream.from_samples(header, samples).to_jsonl()
     return read_glove_text(text, "<xr>")
 
@@ -847,13 +847,13 @@ def test_fixture_angles_follow_the_true_hand_within_tracking_noise() -> None:
 def test_fixture_grasp_is_recognised() -> None:
     frames = json.loads(FIXTURE.read_text(encoding="utf-8"))["frames"]
     samples, _ = samples_of(frames, "grip")
-    result = recognise(stream_of(samples), load_case("peg-in-hole").layout)
+    result = recognise(stream_of(samples, FIXTURE_RATE), load_case("peg-in-hole").layout)
     assert result.texts() == ["(pick_up PEG GREEN)"]
     assert [(str(e.symbol), e.detail, round(e.t, 4)) for e in result.events] == [
         ("moving", "start", 2.2333),
-        ("moving", "stop", 2.6667),
         ("close", "", 2.9667),
-        ("moving", "start", 3.6),
+        ("moving", "stop", 3.4333),
+        ("moving", "start", 3.5667),
     ]
 
 
@@ -861,22 +861,29 @@ def test_a_noisy_tracked_demonstration_gives_the_same_commands() -> None:
     frames = noisy_frames()
     samples, skipped = samples_of(frames, "grip")
     assert (len(frames), len(samples), len(skipped)) == (239, 229, 10)
-    result = recognise(stream_of(samples), load_case("peg-in-hole").layout)
+    result = recognise(stream_of(samples, FIXTURE_RATE), load_case("peg-in-hole").layout)
     assert result.texts() == PEG_COMMANDS
-    # 5 mm of wander is faster than the default "at rest" speed (30 mm/s) now and then:
-    # the first movement starts before the hand does and some rests go unseen.
+    # 5 mm of wander is faster than the default "at rest" speed (30 mm/s): the hand seems
+    # to move from the start and never to rest, yet close and open carry the task.
     assert [(str(e.symbol), e.detail, round(e.t, 4)) for e in result.events] == [
         ("moving", "start", 0.0333),
-        ("moving", "stop", 1.6667),
-        ("moving", "start", 1.8333),
-        ("moving", "stop", 2.9),
         ("close", "", 2.9667),
-        ("moving", "start", 3.6667),
-        ("moving", "stop", 6.0667),
         ("open", "", 6.2),
-        ("moving", "start", 6.8333),
-        ("moving", "stop", 7.4333),
     ]
+    # Thresholds above the jitter (150 / 75 mm/s) see the movements a still tracker shows.
+    clean, _ = samples_of(
+        [{"t": t, "joints": h.payload()} for t, h in demonstration(PEG_IN_HOLE, point="grip")],
+        "grip",
+    )
+    rec = ThresholdRecogniser(ThresholdParams(motion=MotionParams(150.0, 75.0)))
+    layout = load_case("peg-in-hole").layout
+    noisy = recognise(stream_of(samples, FIXTURE_RATE), layout, recogniser=rec)
+    still = recognise(stream_of(clean[::2], FIXTURE_RATE), layout)
+    assert noisy.texts() == still.texts() == PEG_COMMANDS
+    assert [(e.symbol, e.detail) for e in noisy.events] == [
+        (e.symbol, e.detail) for e in still.events
+    ]
+    assert len(noisy.events) == 14
 
 
 # --- the page module ---------------------------------------------------------------------------
@@ -971,6 +978,52 @@ def test_the_page_module_reports_known_joints_per_hand_and_stops(tmp_path: Path)
     assert left["joints"]["thumb-tip"] == {"p": [4, 1.04, -0.5], "q": [0, 0, 0, 1]}
     # stop() ends the session once, cancels the pending frame, and no report follows.
     assert (out["afterOne"], out["ended"], out["endCalls"], out["cancelled"]) == (1, 1, 1, [2])
+
+
+# --- the documentation -------------------------------------------------------------------------
+
+DOC = Path(__file__).resolve().parent.parent / "docs" / "workspace-xr.md"
+
+
+def _doc_rows(first: str) -> list[list[str]]:
+    """The rows of the doc's table whose header starts with ``first``."""
+    text = DOC.read_text(encoding="utf-8")
+    start = text.index(f"| {first} |")
+    rows = []
+    for line in text[start:].splitlines()[2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split("|")])
+    return rows
+
+
+def test_the_docs_bone_table_is_the_mapping() -> None:
+    rows = _doc_rows("sensor")
+    assert [r[0] for r in rows] == list(FINGERS)
+    for (sensor, first, second), (a, b, c) in zip(rows, hj.ANGLE_BONES, strict=True):
+        assert (first, second) == (f"{a} → {b}", f"{b} → {c}"), sensor
+
+
+def test_the_docs_worked_example_numbers_are_what_the_mapping_gives() -> None:
+    text = DOC.read_text(encoding="utf-8")
+    code = re.search(r"## Worked example.*?```python\n(.*?)```", text, re.S)
+    assert code is not None
+    namespace: dict[str, Any] = {"print": lambda *a: None}
+    exec(compile(code.group(1), str(DOC), "exec"), namespace)
+    sample = namespace["sample"]
+    table = {r[0]: r[1] for r in _doc_rows("quantity")}
+    for name, value in [
+        ("index MCP", sample.fingers[2]),
+        ("index PIP", sample.fingers[3]),
+        ("thumb MCP", sample.fingers[0]),
+        ("thumb IP", sample.fingers[1]),
+        ("pos x (mm)", sample.pos[0]),
+        ("pos y (mm)", sample.pos[1]),
+        ("pos z (mm)", sample.pos[2]),
+    ]:
+        assert table[name] == f"{value:.1f}", name
+    assert sample.rot == (1.0, 0.0, 0.0, 0.0) and table["rot"] == "(1, 0, 0, 0)"
+    assert namespace["payload"].keys() == set(JOINT_NAMES)
 
 
 if __name__ == "__main__":  # regenerate the fixture

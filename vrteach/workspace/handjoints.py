@@ -15,8 +15,10 @@ turns a validated hand into one glove sample:
   proximal phalanx, PIP between the proximal and the intermediate phalanx; for
   the thumb, MCP between its metacarpal and proximal phalanx and IP between its
   proximal and distal phalanx (:data:`ANGLE_BONES`).
-* ``pos``: the point midway between the thumb tip and the index tip, in mm in
-  the teaching frame (:class:`XRTableFrame`).
+* ``pos``: the hand's tool point in mm in the teaching frame (:class:`XRTableFrame`):
+  by default the point midway between the thumb tip and the index tip; with
+  ``point="grip"`` a point in the palm that stays put while the fingers close
+  (:func:`tool_point`).
 * ``rot``: the wrist's orientation in the teaching frame, a unit quaternion
   (w, x, y, z) with w ≥ 0.
 
