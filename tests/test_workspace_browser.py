@@ -191,6 +191,8 @@ def _pixel(png: Path, x: float, y: float) -> tuple[int, int, int]:
 def test_peg_in_hole_by_keyboard_undo_save_and_recognise(page: Page) -> None:
     # Gripper at (0, 150, 200); peg green at (-80, 260), 60 tall; hole red at (80, 300).
     page.shot("start")
+    # Headless Chromium has no immersive-vr: no Enter VR button.
+    assert page.eval("document.getElementById('enter-vr').hidden") is True
     # A bad sample is answered in the error panel; the session goes on.
     page.eval("window.vrteach.conn.send({type: 'sample', epoch: 0, sample: {t: 0}})")
     page.page.wait_for_selector("#error:not([hidden])")

@@ -285,15 +285,14 @@ def test_every_message_type_in_one_session(server: ServerThread) -> None:
             for s in stream:
                 await c.send({"type": "sample", "epoch": 0, "sample": s.to_json()})
             sent.add("sample")
-            await c.send(
-                {
-                    "type": "xr_hand",
-                    "epoch": 0,
-                    "hand": {"t": 99.0, "handedness": "right", "joints": {}},
-                }
-            )
+            hand = {"t": 99.0, "handedness": "right", "joints": {"palm": {}}}
+            await c.send({"type": "xr_hand", "epoch": 0, "hand": hand})
             sent.add("xr_hand")
-            await c.next("error")
+            err = await c.next("error")
+            assert (err["code"], err["message"]) == (
+                "xr/unknown-joint",
+                "xr_hand: unknown hand joint 'palm'",
+            )
             await c.send({"type": "undo"})
             sent.add("undo")
             undone = await c.next("undone")

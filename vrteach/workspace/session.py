@@ -17,7 +17,6 @@ live while the commands stay exactly those of ``recognise`` on the saved file.
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 from collections.abc import Callable, Mapping
@@ -43,6 +42,7 @@ from vrteach.teach.glove import (
 )
 from vrteach.teach.recogniser import Event, closure, pose_of
 from vrteach.teach.session import CASES, LiveRecognition, load_case, recognise
+from vrteach.workspace import handjoints
 from vrteach.workspace.errors import ProtocolError, WorkspaceError
 from vrteach.workspace.protocol import SCHEMA, Message, message
 from vrteach.workspace.recording import COMMANDS, Recording, session_dir, write_atomic
@@ -191,8 +191,8 @@ class Session:
         self.source = "keyboard"
         self.xr_hand: str | None = None
         """The handedness that teaches in WebXR (the first one seen)."""
-        self.xr_frame: Any = None
-        """Where the table lies in the XR space (``handjoints.DEFAULT_FRAME`` by default)."""
+        self.xr_frame: handjoints.XRTableFrame = handjoints.DEFAULT_FRAME
+        """Where the table lies in the XR space."""
         self._xr_offset: float | None = None
         self._xr_epoch = 0
         """Where samples come from: ``keyboard`` (the page) or a server-side source."""
@@ -257,14 +257,8 @@ class Session:
             cell=None if self.choice.cell is None else self.choice.cell.name,
         )
 
-    def _xr_frame_json(self) -> dict[str, Any] | None:
-        try:
-            handjoints: Any = importlib.import_module("vrteach.workspace.handjoints")
-        except ImportError:
-            return None
-        frame = self.xr_frame or handjoints.DEFAULT_FRAME
-        out: dict[str, Any] = frame.to_json()
-        return out
+    def _xr_frame_json(self) -> dict[str, Any]:
+        return self.xr_frame.to_json()
 
     # --- input ----------------------------------------------------------------------------
 
@@ -328,14 +322,6 @@ class Session:
         headset's rate and are thinned to about the session's; their clock is re-based
         like a glove's (it starts where the recording is and continues after an undo); a
         frame with a joint missing or a degenerate bone is skipped, as the mapping says."""
-        try:
-            handjoints: Any = importlib.import_module("vrteach.workspace.handjoints")
-        except ImportError:
-            raise ProtocolError(
-                "WebXR hand input is not available in this build",
-                code="workspace/no-xr",
-                in_reply_to="xr_hand",
-            ) from None
         t, side = hand.get("t"), hand.get("handedness")
         if not isinstance(t, (int, float)) or isinstance(t, bool) or not math.isfinite(t):
             raise ProtocolError(
@@ -349,8 +335,7 @@ class Session:
             return []
         try:
             joints = handjoints.joints_from_json(hand.get("joints"))
-            frame = self.xr_frame or handjoints.DEFAULT_FRAME
-            sample = handjoints.sample_from_joints(joints, 0.0, frame)
+            sample = handjoints.sample_from_joints(joints, 0.0, self.xr_frame)
         except UserError as exc:
             if exc.code in ("xr/missing-joint", "xr/degenerate-bone"):
                 return []
