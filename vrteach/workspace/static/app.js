@@ -326,25 +326,19 @@ function startReplay(replay) {
 // WebXR hand tracking: an "Enter VR" button only where an immersive session is possible.
 // The joints go to the server as they are; the server maps them to glove samples.
 async function offerVR() {
-  if (!navigator.xr || !navigator.xr.isSessionSupported) return;
-  let ok = false;
-  try {
-    ok = await navigator.xr.isSessionSupported("immersive-vr");
-  } catch {
-    ok = false;
-  }
-  if (!ok) return;
+  const { xrSupported, startXRHands } = await import("./xr-input.js");
+  if (!(await xrSupported())) return;
   const button = $("enter-vr");
   button.hidden = false;
   button.onclick = async () => {
     try {
-      const { startXRHands } = await import("./xr-input.js");
       if (operator) operator.held.clear();
       view.enterXR(welcome && welcome.xr_frame);
       await startXRHands(view.renderer, (hand) => conn.send({ type: "xr_hand", epoch, hand }), {
         onEnd: () => view.leaveXR(),
       });
     } catch (err) {
+      view.leaveXR();
       showError("Enter VR", String(err));
     }
   };
