@@ -232,6 +232,15 @@ def test_peg_in_hole_by_keyboard_undo_save_and_recognise(page: Page) -> None:
     assert (folder / "commands.txt").read_text() == (
         "pick_up PEG GREEN\nput PEG GREEN into HOLE RED\n"
     )
+    # The mouse: with Shift held the hand heads for the point under the cursor.
+    z = page.eval("window.vrteach.lastFeedback.scene.gripper.position[2]")
+    at = page.eval(f"window.vrteach.project([-150, 120, {z}])")
+    page.page.keyboard.down("Shift")
+    page.page.mouse.move(at["x"], at["y"])
+    page.ticks(150)
+    page.page.keyboard.up("Shift")
+    x, y, _ = page.eval("window.vrteach.lastFeedback.scene.gripper.position")
+    assert abs(x + 150) < 2 and abs(y - 120) < 2, (x, y)
     assert _recognise_cli(folder, "peg-in-hole") == [
         "(pick_up PEG GREEN)",
         "(put PEG GREEN into HOLE RED)",

@@ -122,6 +122,7 @@ function startOperator(m) {
   if (m.layout.gripper) operator.pos = [...m.layout.gripper.position];
   operator.resumeFrom(m.hand);
   operator.attach(window);
+  operator.attachPointer(view.renderer.domElement, view);
   operator.onSample((sample) => conn.send({ type: "sample", epoch, sample }));
   if (params.get("clock") !== "manual") operator.startClock();
 }

@@ -2,6 +2,8 @@
 // turn it; holding Space closes it, the ten finger angles following a smooth 0.2 s profile
 // as a real hand would. It emits vrteach-glove/1 samples at a fixed rate; each sample's t
 // is the tick count over the rate, so the stream is regular whatever the page's timers do.
+// The mouse: with Shift held, the hand heads for the point under the cursor (in the
+// horizontal plane at its height) at the same speed as the keys.
 // With a manual clock (?clock=manual, for tests) nothing ticks until tick(n) is called.
 
 const OPEN_DEG = [6, 7, 5, 8, 6, 9, 8, 7, 9, 8];
@@ -29,6 +31,17 @@ export class KeyboardOperator {
     this.listeners = [];
     this.timer = null;
     this.lastKeyAt = null;
+    this.target = null;
+  }
+
+  /** Shift + mouse move: the hand's target in the table plane (``view.tablePoint``). */
+  attachPointer(element, view) {
+    element.addEventListener("pointermove", (e) => {
+      this.target = e.shiftKey ? view.tablePoint(e.clientX, e.clientY, this.pos[2]) : null;
+    });
+    window.addEventListener("keyup", (e) => {
+      if (e.key === "Shift") this.target = null;
+    });
   }
 
   /** Start from a recorded sample (welcome, undo): pose, fingers, time. */
@@ -93,6 +106,16 @@ export class KeyboardOperator {
     const dy = (h.has("away") ? 1 : 0) - (h.has("near") ? 1 : 0);
     this.pos[0] += dx * this.speed * dt;
     this.pos[1] += dy * this.speed * dt;
+    if (this.target) {
+      const ex = this.target[0] - this.pos[0];
+      const ey = this.target[1] - this.pos[1];
+      const d = Math.hypot(ex, ey);
+      const step = Math.min(d, this.speed * dt);
+      if (d > 1e-6) {
+        this.pos[0] += (ex / d) * step;
+        this.pos[1] += (ey / d) * step;
+      }
+    }
     this.pos[2] += ((h.has("up") ? 1 : 0) - (h.has("down") ? 1 : 0)) * this.lift * dt;
     this.pos[2] = Math.max(this.pos[2], 0);
     this.yaw += ((h.has("ccw") ? 1 : 0) - (h.has("cw") ? 1 : 0)) * this.turn * dt;

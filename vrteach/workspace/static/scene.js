@@ -263,6 +263,17 @@ export class WorkspaceView {
     this.plumb.scale.z = Math.max(z - 0.6, 0.01);
   }
 
+  /** The table-frame point under a screen position, on the horizontal plane at height z. */
+  tablePoint(clientX, clientY, z) {
+    const r = this.renderer.domElement.getBoundingClientRect();
+    const ndc = new THREE.Vector2(((clientX - r.left) / r.width) * 2 - 1, -((clientY - r.top) / r.height) * 2 + 1);
+    const ray = new THREE.Raycaster();
+    ray.setFromCamera(ndc, this.camera);
+    const hit = new THREE.Vector3();
+    const plane = new THREE.Plane(new THREE.Vector3(0, 0, 1), -z);
+    return ray.ray.intersectPlane(plane, hit) ? [hit.x, hit.y] : null;
+  }
+
   /** Where a table-frame point is drawn, in CSS pixels of the canvas. */
   project(point) {
     const v = new THREE.Vector3(...point).project(this.camera);
