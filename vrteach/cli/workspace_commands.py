@@ -55,7 +55,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--glove-format",
         default="csv",
         metavar="FMT",
-        help="the glove's line format: jsonl, csv or csv:FIELDS (see `vrteach recognise`)",
+        help="the glove's line format: jsonl, csv or csv:FIELDS (docs/teaching.md)",
     )
     ws.add_argument("--glove-baud", type=int, default=115200, metavar="N")
     ws.set_defaults(handler=_workspace)
