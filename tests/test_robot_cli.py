@@ -42,7 +42,7 @@ def test_run_on_the_simulated_controller(files: tuple[Path, Path], tmp_path: Pat
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout == (
-        "completed: 38 commands confirmed\n"
+        "completed: 11 program lines, 38 wire commands confirmed\n"
         f"journal: {journal}\n"
         "pose: 100.0,300.0,100.0,-90.0,0.0\n"
         "  peg green: (100.0,300.0,6.0) in hole red\n"
@@ -74,6 +74,8 @@ def test_dry_run_and_rejection(files: tuple[Path, Path]) -> None:
         "program rejected: 1 violation, nothing was sent\n"
         f"  command 9 ({program}:10:1): MS 100.0,300.0,52.0,-90.0,0.0: a guarded motion "
         "needs a force-torque sensor\n"
+        "hint: this robot has no force-torque sensor to watch guarded motions; --allow-unguarded "
+        "runs them anyway, in steps and unwatched (nothing stops the arm on contact)\n"
     )
     done = _vrteach(
         "run",
@@ -85,7 +87,7 @@ def test_dry_run_and_rejection(files: tuple[Path, Path]) -> None:
     )
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert lines[0] == "; 11 primitives checked, nothing sent"
+    assert lines[0] == "; 11 program lines checked, nothing sent"
     assert lines[1:5] == ["NT", "SP 5", "GO", "MP 0.0,300.0,100.0,-90.0,0.0"]
 
 

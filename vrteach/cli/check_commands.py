@@ -19,7 +19,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "files",
         nargs="*",
         metavar="FILE",
-        help="rule files checked together as one ruleset (default: the shipped rulesets)",
+        help="rule files (or shipped names) checked together as one ruleset "
+        "(default: the shipped rulesets)",
     )
     parser.add_argument(
         "--base",
@@ -32,7 +33,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         action="append",
         default=[],
         metavar="LAYOUT_FILE",
-        help="a deflayout file whose parts' attributes (e.g. (bore 22)) answer messages too; "
+        help="a deflayout file (or shipped layout name) whose parts' attributes (e.g. (bore 22)) "
+        "answer messages too; "
         "repeatable (deflayout forms in FILE… count as well)",
     )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
@@ -41,8 +43,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def _check(args: argparse.Namespace) -> int:
     # Imported here so that `vrteach --help` does not load the rule engine.
+    from vrteach.resources import resolve_all
     from vrteach.rules.check import check_files
 
-    report = check_files(args.files, base=args.base, worlds=args.world)
+    files = resolve_all(args.files, "rules")
+    report = check_files(files, base=args.base, worlds=resolve_all(args.world, "layout"))
     sys.stdout.write(report.dumps() if args.json else report.render())
     return report.exit_status

@@ -31,7 +31,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "form, pretty-printed, or as JSON with source spans. Comments are dropped. "
         "'-' reads standard input.",
     )
-    reader.add_argument("files", nargs="+", metavar="FILE", help="source files ('-': stdin)")
+    reader.add_argument(
+        "files", nargs="+", metavar="FILE", help="source files or shipped names ('-': stdin)"
+    )
     reader.add_argument("--json", action="store_true", help="print the forms as JSON with spans")
     reader.add_argument(
         "--width", type=int, default=80, help="line width of the pretty printer (default 80)"
@@ -71,7 +73,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def _read_one_file(name: str) -> tuple[str, list[Form]]:
     if name == "-":
         return "<stdin>", read(sys.stdin.read(), "<stdin>")
-    return name, read_file(name)
+    from vrteach.resources import resolve
+
+    return name, read_file(resolve(name, "rules"))
 
 
 def _read(args: argparse.Namespace) -> int:

@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "vrteach.cli.task_commands",
     "vrteach.cli.robot_commands",
     "vrteach.cli.pipeline_commands",
+    "vrteach.cli.project_commands",
 )
 
 Handler = Callable[[argparse.Namespace], int]
@@ -48,6 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # a group not built yet
             raise
         module.register(sub)
+    from vrteach.cli.help import finish
+
+    for command, subparser in sub.choices.items():
+        finish(command, subparser)
     return parser
 
 

@@ -15,12 +15,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     parser.add_argument(
         "--rules",
-        nargs="+",
-        action="extend",
+        action="append",
         default=[],
         metavar="FILE",
-        help="rule files replacing assembly.vrl (the shipped part classes and primitives stay "
-        "unless --bare)",
+        help="a rule file (or shipped name) replacing assembly.vrl, repeatable (the shipped part "
+        "classes and primitives stay unless --bare; default: the shipped rules)",
     )
     parser.add_argument(
         "--bare",
@@ -31,15 +30,24 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--world",
         metavar="FILE",
         default=None,
-        help="a layout file (deflayout) for the world (default: a built-in workbench)",
+        help="a layout file (deflayout) or shipped layout name for the world "
+        "(default: a built-in workbench)",
     )
-    parser.add_argument("--layout", metavar="NAME", default=None, help="which layout in FILE")
+    parser.add_argument(
+        "--layout",
+        metavar="NAME",
+        default=None,
+        help="which layout in FILE (default: its only one)",
+    )
     parser.set_defaults(handler=_repl)
 
 
 def _repl(args: argparse.Namespace) -> int:
     # Imported here so that `vrteach --help` does not load the rule engine.
     from vrteach.repl import Session, run
+    from vrteach.resources import resolve, resolve_all
 
-    session = Session.open(args.rules, args.world, layout_name=args.layout, bare=args.bare)
+    world = resolve(args.world, "layout") if args.world else None
+    rules = resolve_all(args.rules, "rules")
+    session = Session.open(rules, world, layout_name=args.layout, bare=args.bare)
     return run(session, banner=session.banner())

@@ -7,11 +7,13 @@ import json
 import sys
 from pathlib import Path
 from typing import TextIO
+from urllib.parse import urlsplit
 
-from vrteach.robot.backend import open_robot
+from vrteach.resources import resolve
+from vrteach.robot.backend import backends, open_robot
 from vrteach.robot.check import CheckConfig
 from vrteach.robot.commands import parse_command
-from vrteach.robot.errors import ControllerError, RobotError
+from vrteach.robot.errors import ControllerError, InterruptedRun, ProgramRejected, RobotError
 from vrteach.robot.executor import RunConfig, RunResult, run_program
 from vrteach.rules.program import Program, ProgramError, parse_program, program_from_json
 from vrteach.world.layout import Layout, load_layout
@@ -33,7 +35,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "?time_scale=0 to skip the motion time. Every command is journaled; --resume "
         "continues a stopped run from its journal. See docs/robot.md.",
     )
-    run.add_argument("program", metavar="PROGRAM", help="program file (.prog text or .json)")
+    run.add_argument(
+        "program", metavar="PROGRAM", help="program file (.rvm text, as expand writes it, or .json)"
+    )
     run.add_argument("--robot", required=True, metavar="URL", help="robot URL")
     run.add_argument("--journal", metavar="FILE", help="write the run's journal (JSON Lines)")
     run.add_argument("--resume", metavar="FILE", help="continue the run journaled in FILE")
@@ -41,9 +45,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--dry-run", action="store_true", help="check and print the commands; send nothing"
     )
     run.add_argument(
-        "--layout", metavar="FILE", help="layout of the cell (simulated parts, clearance check)"
+        "--layout",
+        metavar="FILE",
+        help="layout of the cell, a file or a shipped name (simulated parts, clearance check; "
+        "default: none)",
     )
-    run.add_argument("--layout-name", metavar="NAME", help="which layout in FILE")
+    run.add_argument(
+        "--layout-name", metavar="NAME", help="which layout in FILE (default: its only one)"
+    )
     run.add_argument(
         "--renest",
         action="store_true",
@@ -52,7 +61,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     run.add_argument(
         "--allow-unguarded",
         action="store_true",
-        help="run guarded motions without a force-torque sensor (steps, no readings)",
+        help="run guarded motions on a robot without a force-torque sensor: they move in "
+        "steps, unwatched, so nothing stops the arm on contact",
     )
     run.add_argument("--json", action="store_true", help="print the run result as JSON")
     run.set_defaults(handler=_run)
@@ -102,9 +112,38 @@ class _Progress:
         self.stream.flush()
 
 
+def check_robot_url(url: str) -> None:
+    """Refuse a robot URL of an unknown scheme before anything else is read or checked."""
+    scheme = urlsplit(url).scheme.lower()
+    if scheme not in backends():
+        raise RobotCliError(
+            f"unknown robot URL scheme {scheme or url!r}",
+            code="robot/scheme",
+            hint="use movemaster:///dev/ttyUSB0, movemaster+sim:// or sim://",
+        )
+
+
+UNGUARDED_HINT = (
+    "this robot has no force-torque sensor to watch guarded motions; --allow-unguarded runs "
+    "them anyway, in steps and unwatched (nothing stops the arm on contact)"
+)
+
+
+def explain_rejection(exc: ProgramRejected) -> None:
+    """Name ``--allow-unguarded`` in the hint when guarded motions lack a sensor."""
+    if any("force-torque sensor" in v for v in exc.violations) and exc.hint is None:
+        exc.hint = UNGUARDED_HINT
+
+
+def wire_count(result: RunResult) -> str:
+    """What a run sent, counted both ways: program lines and the wire commands they became."""
+    lines = {r["index"] for r in result.records if r.get("index") is not None}
+    wire = sum(1 for r in result.records if r.get("state") == "done")
+    return f"{len(lines)} program lines, {wire} wire commands confirmed"
+
+
 def _summary(result: RunResult) -> str:
-    count = sum(1 for r in result.records if r.get("state") == "done")
-    lines = [f"completed: {count} commands confirmed"]
+    lines = [f"completed: {wire_count(result)}"]
     if result.journal is not None:
         lines.append(f"journal: {result.journal}")
     if result.final_pose is not None:
@@ -121,16 +160,46 @@ def _summary(result: RunResult) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
+    check_robot_url(args.robot)
     program = _program(args.program)
     layout: Layout | None = None
     if args.layout:
-        layout = load_layout(args.layout, args.layout_name)
+        layout = load_layout(resolve(args.layout, "layout"), args.layout_name)
     if args.resume and args.journal:
         raise RobotCliError(
             "--resume appends to its journal; leave out --journal", code="robot/cli"
         )
     progress = None if args.json or args.dry_run else _Progress(sys.stderr)
-    result = run_program(
+    try:
+        result = _run_program(args, program, layout, progress)
+    except ProgramRejected as exc:
+        explain_rejection(exc)
+        raise
+    except InterruptedRun as exc:
+        journal = args.resume or args.journal
+        if journal:
+            where = f" --layout {args.layout}" if args.layout else ""
+            exc.hint = f"resume with: vrteach run {args.program} --robot '{args.robot}'{where} " + (
+                f"--resume {journal}"
+            )
+        else:
+            exc.hint = "the journal was kept in memory only: give --journal FILE to resume"
+        raise
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2, sort_keys=True))
+    elif args.dry_run:
+        print(f"; {len(program)} program lines checked, nothing sent")
+        for record in result.records:
+            print(record["command"])
+    else:
+        print(_summary(result))
+    return 0
+
+
+def _run_program(
+    args: argparse.Namespace, program: Program, layout: Layout | None, progress: _Progress | None
+) -> RunResult:
+    return run_program(
         program,
         args.robot,
         layout=layout,
@@ -142,15 +211,6 @@ def _run(args: argparse.Namespace) -> int:
             check=CheckConfig(require_sensor=not args.allow_unguarded), renest=args.renest
         ),
     )
-    if args.json:
-        print(json.dumps(result.to_json(), indent=2, sort_keys=True))
-    elif args.dry_run:
-        print(f"; {len(program)} primitives checked, nothing sent")
-        for record in result.records:
-            print(record["command"])
-    else:
-        print(_summary(result))
-    return 0
 
 
 def _console(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ from pathlib import Path
 from vrteach.lang.errors import UserError
 from vrteach.lang.forms import Form
 from vrteach.lang.reader import read, read_file
+from vrteach.resources import resolve, resolve_all
 from vrteach.rules import (
     BASE_RULESETS,
     DEFAULT_RULESETS,
@@ -35,8 +36,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         description="Expand task-level commands (pick_up PEG GREEN, put … on …) with the rule "
         "files into MOVEMASTER RV-M1 primitives, interpreting them in order over the world "
         f"of a layout. By default the shipped rules are used ({', '.join(DEFAULT_RULESETS)}); "
-        f"--rules FILE… replaces {DEFAULT_RULESETS[-1]} (the part classes and primitives of "
-        f"{' and '.join(BASE_RULESETS)} stay unless --bare is given).",
+        f"--rules FILE (repeatable) replaces {DEFAULT_RULESETS[-1]} (the part classes and "
+        f"primitives of {' and '.join(BASE_RULESETS)} stay unless --bare is given).",
     )
     expand.add_argument(
         "source",
@@ -44,7 +45,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="a command such as '(pick_up peg green)', or a file of commands ('-': stdin)",
     )
     expand.add_argument(
-        "--rules", nargs="+", action="extend", default=[], metavar="FILE", help="rule files"
+        "--rules",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a rule file or a shipped name (see vrteach list); repeat for more "
+        "(default: the shipped rules)",
     )
     expand.add_argument(
         "--bare",
@@ -52,9 +58,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help=f"do not load {' and '.join(BASE_RULESETS)} before the --rules files",
     )
     expand.add_argument(
-        "--world", metavar="LAYOUT_FILE", help="a deflayout file (default: an empty table)"
+        "--world",
+        metavar="LAYOUT_FILE",
+        help="a deflayout file or a shipped layout name (default: an empty table)",
     )
-    expand.add_argument("--layout", metavar="NAME", help="which layout of the file to use")
+    expand.add_argument(
+        "--layout", metavar="NAME", help="which layout of the file to use (default: its only one)"
+    )
     expand.add_argument(
         "--explain", action="store_true", help="print the derivation tree before the program"
     )
@@ -87,13 +97,13 @@ def build_ruleset(rules: list[str], *, bare: bool = False) -> Ruleset:
     """The ruleset ``vrteach expand`` uses for ``--rules`` (and ``--bare``)."""
     if not rules:
         if bare:
-            raise ExpandError("--bare needs --rules FILE…", code="cli/no-rules")
+            raise ExpandError("--bare needs --rules FILE", code="cli/no-rules")
         return load_ruleset(*shipped_sources(DEFAULT_RULESETS))
     # Imported here so that `vrteach --help` does not load the checker.
     from vrteach.rules.check import load_ruleset_counting
 
     base = [] if bare else shipped_sources(BASE_RULESETS)
-    return load_ruleset_counting(*base, *(Path(r) for r in rules))
+    return load_ruleset_counting(*base, *resolve_all(rules, "rules"))
 
 
 def _commands(source: str) -> list[Form]:
@@ -115,7 +125,7 @@ def _layout(args: argparse.Namespace) -> Layout:
         if args.layout is not None:
             raise ExpandError("--layout needs --world LAYOUT_FILE", code="cli/no-world")
         return Layout("empty", ())
-    return load_layout(args.world, args.layout)
+    return load_layout(resolve(args.world, "layout"), args.layout)
 
 
 def _expand(args: argparse.Namespace) -> int:

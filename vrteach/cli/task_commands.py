@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import cv2
@@ -14,7 +12,9 @@ import numpy as np
 import numpy.typing as npt
 
 from vrteach.lang.forms import Form, List
+from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read_file
+from vrteach.resources import atomic_write, resolve
 from vrteach.task.calibration import Calibration
 from vrteach.task.camera import CameraSpec, render_cell
 from vrteach.task.errors import LocateError, TaskError
@@ -38,8 +38,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "above the table, tilted), with seeded lighting, shadows and noise; optionally a "
         "16-bit depth PNG in mm and the camera's calibration file.",
     )
-    render.add_argument("layout", metavar="LAYOUT", help="a .vrl file with a deflayout")
-    render.add_argument("--name", help="which deflayout, when the file has several")
+    render.add_argument(
+        "layout", metavar="LAYOUT", help="a .vrl file with a deflayout, or a shipped layout name"
+    )
+    render.add_argument(
+        "--name", help="which deflayout, when the file has several (default: its only one)"
+    )
     render.add_argument("-o", "--output", required=True, metavar="PNG", help="colour image out")
     render.add_argument("--depth", metavar="PNG", help="also write the depth image (mm, 16 bit)")
     render.add_argument("--seed", type=int, default=0, help="lighting and noise seed (default 0)")
@@ -56,8 +60,15 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     loc.add_argument("image", metavar="IMG", help="8-bit colour PNG")
     loc.add_argument("--calibration", required=True, metavar="JSON", help="calibration file")
-    loc.add_argument("--parts", required=True, metavar="LAYOUT", help="the expected parts (.vrl)")
-    loc.add_argument("--name", help="which deflayout in --parts, when it has several")
+    loc.add_argument(
+        "--parts",
+        required=True,
+        metavar="LAYOUT",
+        help="the expected parts (.vrl, or a shipped layout name)",
+    )
+    loc.add_argument(
+        "--name", help="which deflayout in --parts, when it has several (default: its only one)"
+    )
     loc.add_argument("--depth", metavar="PNG", help="16-bit depth image in mm")
     loc.add_argument("--palette", metavar="JSON", help="colour palette (default: built in)")
     loc.add_argument("--locator", default="hsv", choices=sorted(LOCATORS), help="locator")
@@ -77,33 +88,36 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "where it cannot, and explain every change. COMMANDS holds (pick_up …) and (put …) "
         "forms, or a (defscript …) of them.",
     )
-    plan.add_argument("commands", metavar="COMMANDS", help="file of command forms")
-    plan.add_argument("--layout", required=True, metavar="TASK", help="task layout (.vrl)")
-    plan.add_argument("--name", help="which deflayout in --layout, when it has several")
+    plan.add_argument(
+        "commands", metavar="COMMANDS", help="file of command forms, or a shipped case name"
+    )
+    plan.add_argument(
+        "--layout", required=True, metavar="TASK", help="task layout (.vrl or shipped name)"
+    )
+    plan.add_argument(
+        "--name", help="which deflayout in --layout, when it has several (default: its only one)"
+    )
     plan.add_argument(
         "--teach",
         metavar="TEACH",
-        help="teaching layout: bind the commands to the task layout first",
+        help="teaching layout: bind the commands to the task layout first (default: the "
+        "commands already name the task layout's parts)",
     )
     plan.add_argument(
         "--robot-model", default="rv-m1", choices=sorted(ROBOT_MODELS), help="robot model"
     )
     plan.add_argument("--graph", metavar="OUT", help="draw the network: OUT.png or OUT.dot")
+    plan.add_argument(
+        "--commands-out",
+        metavar="FILE",
+        help="write the bound, replanned commands, one form a line, for vrteach expand",
+    )
     plan.add_argument("--json", action="store_true", help="print the plan as JSON")
     plan.set_defaults(handler=_plan)
 
 
 def _atomic_write(path: str, data: bytes) -> None:
-    target = Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=target.parent or Path("."), prefix=f".{target.name}.")
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise TaskCliError(
-            f"{path}: cannot write: {exc.strerror or exc}", code="cli/write"
-        ) from None
+    atomic_write(path, data)
 
 
 def _write_png(path: str, image: npt.NDArray[np.generic]) -> None:
@@ -133,9 +147,7 @@ def read_image(path: str, depth: bool = False) -> npt.NDArray[np.generic]:
 
 
 def _load_layout(path: str, name: str | None) -> Layout:
-    if not Path(path).is_file():
-        raise TaskCliError(f"{path}: no such file", code="cli/no-file")
-    return load_layout(path, name)
+    return load_layout(resolve(path, "layout"), name)
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -184,10 +196,8 @@ def _locate(args: argparse.Namespace) -> int:
 
 
 def _commands(path: str) -> list[Form]:
-    if not Path(path).is_file():
-        raise TaskCliError(f"{path}: no such file", code="cli/no-file")
     out: list[Form] = []
-    for form in read_file(path):
+    for form in read_file(resolve(path, "script")):
         if isinstance(form, List) and form.head_key == "defscript":
             out.extend(
                 f
@@ -212,6 +222,9 @@ def _plan(args: argparse.Namespace) -> int:
         binding = bind(commands, teach, layout)
         commands, layout = binding.commands, binding.layout
     plan = replan(commands, layout, args.robot_model)
+    if args.commands_out:
+        text = "".join(to_text(c) + "\n" for c in plan.commands)
+        _atomic_write(args.commands_out, text.encode())
     if args.graph:
         from vrteach.task.graph import draw, to_dot
 

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from vrteach.resources import resolve
 from vrteach.teach.automaton import automaton_names
 from vrteach.teach.errors import AutomatonError, TeachError
 from vrteach.teach.glove import Limits, read_glove
@@ -31,9 +32,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--layout",
         required=True,
         metavar="FILE",
-        help=f"the teaching layout: a .vrl file or a shipped case ({', '.join(CASES)})",
+        help=f"the teaching layout: a .vrl file, a shipped case ({', '.join(CASES)}) or a "
+        "shipped layout name (vrteach list)",
     )
-    rec.add_argument("--layout-name", metavar="NAME", help="which layout, when FILE has several")
+    rec.add_argument(
+        "--layout-name",
+        metavar="NAME",
+        help="which layout, when FILE has several (default: its only one)",
+    )
     rec.add_argument(
         "--automaton",
         default="pick-and-place",
@@ -47,7 +53,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         choices=recogniser_names(),
         help="hand-shape recogniser (default threshold)",
     )
-    rec.add_argument("--storyboard", metavar="OUT.png", help="also write the storyboard PNG")
+    rec.add_argument(
+        "--storyboard", metavar="OUT.png", help="also write the storyboard PNG (default: none)"
+    )
     rec.add_argument("--json", action="store_true", help="print a JSON report")
     rec.add_argument(
         "--drop-bad-lines",
@@ -80,10 +88,18 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "script", metavar="SCRIPT", help=f"a script file or a case ({', '.join(CASES)})"
     )
     sim.add_argument(
-        "--layout", metavar="FILE", help="the teaching layout (default: the one in SCRIPT)"
+        "--layout",
+        metavar="FILE",
+        help="the teaching layout, a file or a shipped name (default: the one in SCRIPT)",
     )
-    sim.add_argument("--layout-name", metavar="NAME", help="which layout, when FILE has several")
-    sim.add_argument("-o", "--output", required=True, metavar="DEMO.glove.jsonl")
+    sim.add_argument(
+        "--layout-name",
+        metavar="NAME",
+        help="which layout, when FILE has several (default: the script's own)",
+    )
+    sim.add_argument(
+        "-o", "--output", required=True, metavar="DEMO.glove.jsonl", help="the glove stream out"
+    )
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     defaults = OperatorParams()
     sim.add_argument(
@@ -93,14 +109,16 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--tremor", type=float, default=defaults.tremor_mm, metavar="MM", help="tremor amplitude"
     )
     sim.add_argument("--speed", type=float, default=defaults.speed, help="speed factor")
-    sim.add_argument("--rate", type=float, default=defaults.rate_hz, metavar="HZ")
+    sim.add_argument(
+        "--rate", type=float, default=defaults.rate_hz, metavar="HZ", help="sample rate"
+    )
     sim.set_defaults(handler=_simulate)
 
 
 def _layout(spec: str, name: str | None) -> Layout:
     if spec.lower() in CASES and not Path(spec).exists():
         return load_case(spec).layout
-    return load_layout(spec, name)
+    return load_layout(resolve(spec, "layout"), name)
 
 
 def _script_layout(path: str, name: str | None, script: Script) -> Layout:
@@ -148,8 +166,10 @@ def _simulate(args: argparse.Namespace) -> int:
         script = case.script
         layout = _layout(args.layout, args.layout_name) if args.layout else case.layout
     else:
-        script = load_script(args.script)
-        layout = _script_layout(args.layout or args.script, args.layout_name, script)
+        path = str(resolve(args.script, "script"))
+        script = load_script(path)
+        layout_path = str(resolve(args.layout, "layout")) if args.layout else path
+        layout = _script_layout(layout_path, args.layout_name, script)
     params = OperatorParams(
         rate_hz=args.rate, noise_mm=args.noise, tremor_mm=args.tremor, speed=args.speed
     )
