@@ -22,14 +22,17 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import cv2
+import numpy as np
+import numpy.typing as npt
 
 from vrteach.lang.errors import UserError, VrteachError
 from vrteach.lang.forms import Float, Int, List, Symbol
-from vrteach.pipeline import Pipeline, PipelineResult, Stage, paper_notation, stage_text
-from vrteach.resources import ruleset_path
+from vrteach.lang.printer import to_text
+from vrteach.pipeline import Pipeline, PipelineResult, Stage, stage_text
+from vrteach.resources import atomic_write, ruleset_path
 from vrteach.robot import RunResult
 from vrteach.rules.program import dumps_json
-from vrteach.task import Plan, render_cell
+from vrteach.task import Calibration, Location, Plan, render_cell
 from vrteach.task.graph import draw as draw_network
 from vrteach.task.graph import to_dot
 from vrteach.teach import CASES, Recognition, demonstrate, load_case
@@ -105,7 +108,7 @@ def final_checks(commands: Sequence[List], scene: dict[str, Any]) -> list[Check]
         if last[moved] != i:
             continue
         state = parts.get(moved)
-        what = paper_notation(command)
+        what = to_text(command)
         if state is None:
             checks.append(Check(what, False, f"{moved} is not in the simulated cell"))
             continue
@@ -191,11 +194,8 @@ def run_case(
     stream = demonstrate(name, seed=seed)
     rendered = render_cell(cell, seed=seed)
     if folder is not None:
-        stream.write(folder / "demo.glove.jsonl")
-        _png(folder / "cell.png", rendered.image)
-        if rendered.depth is not None:
-            _png(folder / "cell-depth.png", rendered.depth)
-        rendered.calibration.save(folder / "calibration.json")
+        atomic_write(folder / "demo.glove.jsonl", stream.to_jsonl())
+        write_cell(folder, rendered.image, rendered.depth, rendered.calibration)
     pipeline = Pipeline(case.layout, robot=robot)
 
     def progress(stage: Stage) -> None:
@@ -206,7 +206,7 @@ def run_case(
         else:
             echo(_indent(stage_text(stage.name, stage.value)))
             if folder is not None:
-                _write_stage(folder, stage)
+                write_stage(folder, stage)
 
     result = pipeline.run(
         stream,
@@ -217,52 +217,157 @@ def run_case(
         journal=folder / "journal.jsonl" if folder is not None else None,
         progress=progress,
     )
-    checks: list[Check] = []
-    run = result["run"] if result.ok else None
-    if isinstance(run, RunResult) and run.scene is not None:
-        plan: Plan = result["plan"]
-        checks = final_checks(plan.commands, run.scene)
-        extra = EXTRA_CHECKS.get(name)
-        if extra is not None:
-            checks.extend(extra(run.scene))
-        for c in checks:
-            echo(f"   {'ok  ' if c.ok else 'FAIL'} {c.what}: {c.detail}")
+    checks = case_checks(result, name)
+    for c in checks:
+        echo(f"   {'ok  ' if c.ok else 'FAIL'} {c.what}: {c.detail}")
     outcome = CaseResult(name, result, checks, time.perf_counter() - started, folder)
     if folder is not None:
-        (folder / "result.json").write_text(
-            json.dumps(outcome.to_json(), indent=2, sort_keys=True, default=str) + "\n", "utf-8"
-        )
+        write_result(folder, f"case {name}", outcome)
     return outcome
+
+
+def case_checks(result: PipelineResult, name: str | None = None) -> list[Check]:
+    """The final-state checks of a finished run (none when it did not finish)."""
+    run = result["run"] if result.ok else None
+    if not isinstance(run, RunResult) or run.scene is None:
+        return []
+    plan: Plan = result["plan"]
+    checks = final_checks(plan.commands, run.scene)
+    extra = EXTRA_CHECKS.get(name or "")
+    if extra is not None:
+        checks.extend(extra(run.scene))
+    return checks
 
 
 def _indent(text: str) -> str:
     return "\n".join("   " + line for line in text.splitlines())
 
 
-def _png(path: Path, image: Any) -> None:
-    if not cv2.imwrite(str(path), image):
-        raise VrteachError(f"could not write {path}")
+def write_png(path: Path, image: Any) -> None:
+    """Write an image (8-bit colour or 16-bit grey) as PNG, atomically, with the umask."""
+    ok, data = cv2.imencode(".png", image)
+    if not ok:
+        raise VrteachError(f"could not encode {path} as PNG")
+    atomic_write(path, data.tobytes())
 
 
-def _write_stage(folder: Path, stage: Stage) -> None:
+def depth_preview(depth: npt.NDArray[np.uint16]) -> npt.NDArray[np.uint8]:
+    """A 16-bit depth image (mm) as a colour picture for people: near is warm, far is cool.
+
+    The range is stretched over the depths present (zeros, no reading, stay
+    black), so the parts' heights show as colour steps against the table.
+    """
+    valid = depth > 0
+    if not valid.any():
+        return np.zeros((*depth.shape, 3), np.uint8)
+    near, far = int(depth[valid].min()), int(depth[valid].max())
+    span = max(far - near, 1)
+    scaled = np.zeros(depth.shape, np.uint8)
+    scaled[valid] = (255 - (depth[valid].astype(np.int64) - near) * 255 // span).astype(np.uint8)
+    picture = cv2.applyColorMap(scaled, cv2.COLORMAP_JET)
+    picture[~valid] = 0
+    return np.asarray(picture, np.uint8)
+
+
+def write_cell(folder: Path, image: Any, depth: Any, calibration: Calibration | None) -> None:
+    """The camera's view of the task cell: ``cell.png``, depth (16 bit and preview), calibration."""
+    write_png(folder / "cell.png", image)
+    if depth is not None:
+        write_png(folder / "cell-depth.png", depth)
+        write_png(folder / "cell-depth-preview.png", depth_preview(depth))
+    if calibration is not None:
+        atomic_write(
+            folder / "calibration.json", json.dumps(calibration.to_json(), indent=2) + "\n"
+        )
+
+
+def write_stage(folder: Path, stage: Stage) -> None:
+    """Write what a finished stage produced into ``folder`` (see :data:`FILES`)."""
     value = stage.value
     if stage.name == "recognise" and isinstance(value, Recognition):
-        (folder / "commands.txt").write_text(
-            "".join(paper_notation(c) + "\n" for c in value.commands), "utf-8"
-        )
+        atomic_write(folder / "commands.txt", "".join(to_text(c) + "\n" for c in value.commands))
         value.storyboard(folder / "storyboard.png")
     elif stage.name == "locate":
         overlay = getattr(value, "overlay", None)
         if overlay is not None:
-            _png(folder / "overlay.png", overlay)
+            write_png(folder / "overlay.png", overlay)
+        layout = value.layout if isinstance(value, Location) else value
+        if isinstance(layout, Layout):
+            atomic_write(folder / "task-layout.vrl", layout.to_text())
     elif stage.name == "plan" and isinstance(value, Plan):
-        (folder / "network.dot").write_text(to_dot(value), "utf-8")
-        _png(folder / "network.png", draw_network(value))
-        (folder / "plan.json").write_text(json.dumps(value.to_json(), indent=2) + "\n", "utf-8")
+        atomic_write(folder / "network.dot", to_dot(value))
+        write_png(folder / "network.png", draw_network(value))
+        atomic_write(folder / "plan.json", json.dumps(value.to_json(), indent=2) + "\n")
+        atomic_write(folder / "planned.vrl", "".join(to_text(c) + "\n" for c in value.commands))
     elif stage.name == "expand":
         program = value.program
-        (folder / "program.rvm").write_text(program.to_text(), "utf-8")
-        (folder / "program.json").write_text(dumps_json(program), "utf-8")
+        atomic_write(folder / "program.rvm", program.to_text())
+        atomic_write(folder / "program.json", dumps_json(program))
+
+
+FILES: tuple[tuple[str, str], ...] = (
+    ("storyboard.png", "storyboard: the demonstration, event by event"),
+    ("cell.png", "the camera's view of the task cell"),
+    ("cell-depth-preview.png", "depth image, colour-mapped (near is warm)"),
+    ("overlay.png", "what the locator found in the camera image"),
+    ("network.png", "the precedence network and both orders"),
+    ("demo.glove.jsonl", "the glove stream"),
+    ("commands.txt", "the recognised commands"),
+    ("cell-depth.png", "depth image, 16 bit, mm (for programs)"),
+    ("calibration.json", "the camera calibration"),
+    ("task-layout.vrl", "the task cell's layout (located or given)"),
+    ("network.dot", "the precedence network (Graphviz)"),
+    ("plan.json", "the plan with its reasons"),
+    ("planned.vrl", "the bound, replanned commands (vrteach expand reads them)"),
+    ("program.rvm", "the RV-M1 program (vrteach run reads it)"),
+    ("program.json", "the RV-M1 program as JSON"),
+    ("journal.jsonl", "the run's journal (vrteach run --resume reads it)"),
+    ("result.json", "every stage and check as JSON"),
+)
+"""The files a case folder may hold, pictures first, with what each is."""
+
+
+def case_summary(title: str, folder: Path, outcome: CaseResult, notes: Sequence[str] = ()) -> str:
+    """``summary.md`` of one folder: the outcome, the checks and a link to every file in it."""
+    result = outcome.result
+    if result.failed_stage:
+        verdict = f"FAILED at {result.failed_stage}"
+    elif not outcome.checks:
+        verdict = "no final-state checks (the run did not finish)"
+    else:
+        passed = sum(c.ok for c in outcome.checks)
+        verdict = f"{passed}/{len(outcome.checks)} checks pass"
+    lines = [f"# {title}", "", f"{verdict}; {outcome.seconds:.1f} s", ""]
+    for stage in result.stages:
+        status = "ok" if stage.error is None else "failed"
+        lines.append(f"- {stage.name}: {status} ({stage.seconds:.2f} s)")
+    if result.error is not None:
+        err = result.error
+        text = err.render() if isinstance(err, UserError) else str(err)
+        lines += ["", "```", text, "```"]
+    if outcome.checks:
+        lines += ["", "## checks", ""]
+        lines += [f"- {'ok' if c.ok else 'FAIL'} `{c.what}`: {c.detail}" for c in outcome.checks]
+    lines += [f"- note: {n}" for n in notes]
+    lines += ["", "## files", ""]
+    for name, what in FILES:
+        if (folder / name).is_file() or name == "result.json":
+            picture = name.endswith(".png") and name != "cell-depth.png"  # 16 bit: dark
+            lines.append(f"- [{name}]({name}): {what}")
+            if picture:
+                lines += ["", f"  ![{what}]({name})", ""]
+    return "\n".join(lines).rstrip("\n") + "\n"
+
+
+def write_result(folder: Path, title: str, outcome: CaseResult, notes: Sequence[str] = ()) -> None:
+    """Write ``result.json`` and ``summary.md`` (linking every file) into ``folder``."""
+    data = outcome.to_json()
+    if notes:
+        data["notes"] = list(notes)
+    atomic_write(
+        folder / "result.json", json.dumps(data, indent=2, sort_keys=True, default=str) + "\n"
+    )
+    atomic_write(folder / "summary.md", case_summary(title, folder, outcome, notes))
 
 
 def summary_table(results: Sequence[CaseResult]) -> str:
@@ -293,6 +398,21 @@ def summary_table(results: Sequence[CaseResult]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def index_page(results: Sequence[CaseResult], table: str) -> str:
+    """``index.md`` (and ``summary.md``) of the output folder: the table, then every case's
+    summary and files."""
+    lines = ["# vrteach demo", "", table.rstrip("\n"), ""]
+    for r in results:
+        lines.append(f"## [{r.name}]({r.name}/summary.md)")
+        lines.append("")
+        if r.folder is not None:
+            for name, what in FILES:
+                if (r.folder / name).is_file():
+                    lines.append(f"- [{what}]({r.name}/{name})")
+        lines.append("")
+    return "\n".join(lines).rstrip("\n") + "\n"
+
+
 def run_demo(
     out: Path | None,
     cases: Sequence[str] = CASES,
@@ -315,8 +435,11 @@ def run_demo(
     ok = sum(r.ok for r in results)
     echo(f"{ok}/{len(results)} cases pass in {total:.1f} s" + (f"; files in {out}/" if out else ""))
     if out is not None:
-        (out / "summary.md").write_text(table, "utf-8")
-        (out / "summary.json").write_text(
+        index = index_page(results, table)
+        atomic_write(out / "summary.md", index)
+        atomic_write(out / "index.md", index)
+        atomic_write(
+            out / "summary.json",
             json.dumps(
                 {"seconds": round(total, 3), "cases": [r.to_json() for r in results]},
                 indent=2,
@@ -324,6 +447,5 @@ def run_demo(
                 default=str,
             )
             + "\n",
-            "utf-8",
         )
     return results

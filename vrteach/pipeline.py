@@ -43,6 +43,8 @@ from vrteach.lang.errors import UserError, VrteachError
 from vrteach.lang.forms import Form
 from vrteach.lang.printer import to_text
 from vrteach.robot import RunResult, run_program
+from vrteach.robot.check import CheckConfig
+from vrteach.robot.executor import RunConfig
 from vrteach.rules import Engine, Expansion, Ruleset, default_ruleset
 from vrteach.rules.program import Program
 from vrteach.task import Binding, Calibration, Location, Plan, bind, locate, replan
@@ -54,6 +56,9 @@ STAGES: tuple[str, ...] = ("recognise", "locate", "bind", "plan", "expand", "run
 """The stages of :meth:`Pipeline.run`, in order."""
 
 Image = npt.NDArray[np.uint8]
+
+RunProgress = Callable[[int, int, str], None]
+"""``progress(done, total, command)``: called before every program line of a run."""
 
 
 class PipelineError(UserError):
@@ -98,7 +103,7 @@ def stage_json(value: Any) -> Any:
 def stage_text(name: str, value: Any) -> str:
     """A stage value as the text a person reads."""
     if name == "recognise" and isinstance(value, Recognition):
-        lines = [paper_notation(c) for c in value.commands]
+        lines = [to_text(c) for c in value.commands]
         if value.problem:
             lines.append(f"warning: {value.problem}")
         return "\n".join(lines)
@@ -112,17 +117,31 @@ def stage_text(name: str, value: Any) -> str:
 
 
 def paper_notation(command: Form) -> str:
-    """A command as the paper writes it: ``pick_up PEG GREEN`` (no brackets)."""
+    """A command as the paper writes it: ``pick_up PEG GREEN`` (no brackets).
+
+    vrteach itself prints commands as forms, ``(pick_up PEG GREEN)``, everywhere
+    (the form ``vrteach expand`` and ``vrteach plan`` read back).
+    """
     text = to_text(command)
     return text[1:-1] if text.startswith("(") and text.endswith(")") else text
 
 
+def run_counts(result: RunResult) -> str:
+    """What a run sent, counted both ways: its program lines and the wire commands they became.
+
+    A program line is one line of the ``.rvm`` program; on the wire it may be
+    several commands (a guarded motion goes in steps, each confirmed by ``ER``),
+    and queries (``WH``) are sent besides.
+    """
+    lines = {r["index"] for r in result.records if r.get("index") is not None}
+    wire = sum(1 for r in result.records if r.get("state") == "done")
+    return f"{len(lines)} program lines, {wire} wire commands confirmed"
+
+
 def run_summary(result: RunResult) -> str:
     """One paragraph: how many commands ran, where the parts ended up."""
-    program = [r for r in result.records if r.get("role") == "program" and r.get("step") == 0]
     lines = [
-        f"{'completed' if result.completed else 'stopped'}: {len(program)} program commands, "
-        f"{len(result.records)} journal records"
+        f"{'completed' if result.completed else 'stopped'}: {run_counts(result)}"
         + (f", journal {result.journal}" if result.journal else "")
     ]
     if result.error is not None:
@@ -202,7 +221,8 @@ class Pipeline:
     yours that is more specific than a shipped one wins, see docs/rules.md);
     with ``assembly=False`` the shipped assembly rules are left out and yours
     supply the task level. A :class:`Ruleset` is used as it is. The other names
-    select plug-ins by their registry names.
+    select plug-ins by their registry names. ``allow_unguarded`` runs guarded
+    motions on a robot without a force-torque sensor (``--allow-unguarded``).
     """
 
     def __init__(
@@ -217,8 +237,10 @@ class Pipeline:
         robot_model: str = "rv-m1",
         robot: str = "movemaster+sim://?time_scale=0",
         assembly: bool = True,
+        allow_unguarded: bool = False,
     ) -> None:
         self.teach_layout = teach_layout
+        self.allow_unguarded = allow_unguarded
         self.automaton = automaton
         self.recogniser = recogniser
         self.locator = locator
@@ -260,10 +282,28 @@ class Pipeline:
         return self.engine.expand(list(commands), world)
 
     def execute(
-        self, program: Program, layout: Layout, journal: str | Path | None = None
+        self,
+        program: Program,
+        layout: Layout,
+        journal: str | Path | None = None,
+        *,
+        resume: str | Path | None = None,
+        progress: RunProgress | None = None,
     ) -> RunResult:
-        """Run a program on the configured robot (a simulated one moves ``layout``'s parts)."""
-        return run_program(program, self.robot, layout=layout, journal=journal)
+        """Run a program on the configured robot (a simulated one moves ``layout``'s parts).
+
+        ``resume`` continues the run journaled in that file instead (``journal``
+        is then not used); ``progress(done, total, command)`` is called before
+        every program line, as ``vrteach run`` shows it.
+        """
+        config = RunConfig(check=CheckConfig(require_sensor=not self.allow_unguarded))
+        if resume is not None:
+            return run_program(
+                program, self.robot, layout=layout, resume=resume, progress=progress, config=config
+            )
+        return run_program(
+            program, self.robot, layout=layout, journal=journal, progress=progress, config=config
+        )
 
     def run(
         self,
@@ -277,12 +317,17 @@ class Pipeline:
         until: str | None = None,
         journal: str | Path | None = None,
         progress: Callable[[Stage], None] | None = None,
+        resume: str | Path | None = None,
+        run_progress: RunProgress | None = None,
     ) -> PipelineResult:
         """Chain the stages, stopping after ``until`` or at the first failure.
 
         Give either a camera ``image`` with its ``calibration`` and the expected
         ``parts`` (kinds, colours and heights of the cell), or an already known
-        ``task_layout`` (the locate stage then passes it through).
+        ``task_layout`` (the locate stage then passes it through). ``progress``
+        is called after every stage (before the next one starts: a program is
+        in hand before the run stage sends anything); ``run_progress`` during
+        the run, and ``resume`` continues the run journaled in that file.
         """
         if until is not None and until not in STAGES:
             raise PipelineError(
@@ -332,5 +377,10 @@ class Pipeline:
         expansion = step("expand", lambda: self.expand(plan.commands, binding.layout))
         if expansion is None or until == "expand":
             return result
-        step("run", lambda: self.execute(expansion.program, binding.layout, journal))
+        step(
+            "run",
+            lambda: self.execute(
+                expansion.program, binding.layout, journal, resume=resume, progress=run_progress
+            ),
+        )
         return result

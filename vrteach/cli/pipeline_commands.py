@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
 from vrteach.lang.errors import UserError
-from vrteach.pipeline import STAGES, Pipeline, Stage, stage_json, stage_text
+from vrteach.pipeline import STAGES, Pipeline, PipelineResult, Stage, stage_json, stage_text
+from vrteach.robot.errors import InterruptedRun
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -37,13 +40,20 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     teach = sub.add_parser(
         "teach",
         help="recognise → locate → bind → plan → expand → run, for your own demonstration",
-        description="Chain every stage for a recorded demonstration and a camera image of the "
-        "task cell, stopping at the first failing stage (or after --until STAGE).",
+        description="Chain every stage for a recorded demonstration: recognise the commands "
+        "over the teaching layout, find the task cell's parts in a camera image (or take a "
+        "known --task-layout), bind, replan, expand into an RV-M1 program and run it, stopping "
+        "at the first failing stage (or after --until STAGE). With --out DIR every stage's "
+        "files go there as they are made (the program before the run sends anything), with a "
+        "summary.md linking them; after Ctrl-C the same command with --resume continues the "
+        "run from its journal. Files may be shipped names (vrteach list).",
     )
     teach.add_argument("--demo", required=True, help="the glove stream (*.glove.jsonl)")
-    teach.add_argument("--layout", required=True, help="the teaching layout (deflayout file)")
+    teach.add_argument(
+        "--layout", required=True, help="the teaching layout (a deflayout file or shipped name)"
+    )
     teach.add_argument("--camera", help="a colour image of the task cell (PNG)")
-    teach.add_argument("--depth", help="a 16-bit depth image in mm (PNG)")
+    teach.add_argument("--depth", help="a 16-bit depth image in mm (PNG; default: none)")
     teach.add_argument("--calibration", help="the camera calibration (JSON)")
     teach.add_argument(
         "--parts",
@@ -51,15 +61,46 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "default: the teaching layout's parts",
     )
     teach.add_argument(
-        "--task-layout", help="a known task layout instead of a camera image (skips locating)"
+        "--task-layout",
+        help="a known task layout instead of a camera image (skips locating; a file or a "
+        "shipped name)",
     )
-    teach.add_argument("--rules", nargs="*", default=None, help="rule files (default: shipped)")
-    teach.add_argument("--automaton", default="pick-and-place")
-    teach.add_argument("--recogniser", default="threshold")
-    teach.add_argument("--robot-model", default="rv-m1")
+    teach.add_argument(
+        "--rules",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a rule file loaded after the shipped ones; repeatable (default: the shipped only)",
+    )
+    teach.add_argument(
+        "--automaton",
+        default="pick-and-place",
+        help="task automaton: a shipped name or a .vrl file",
+    )
+    teach.add_argument("--recogniser", default="threshold", help="hand-shape recogniser")
+    teach.add_argument("--robot-model", default="rv-m1", help="robot model for replanning")
     teach.add_argument("--robot", default="movemaster+sim://?time_scale=0", help="robot URL")
-    teach.add_argument("--journal", help="journal file of the run")
-    teach.add_argument("--until", choices=STAGES, help="stop after this stage")
+    teach.add_argument(
+        "--allow-unguarded",
+        action="store_true",
+        help="run guarded motions without a force-torque sensor (unwatched; see vrteach run)",
+    )
+    teach.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write every stage's files and summary.md here, as vrteach demo does for a case "
+        "(default: write nothing)",
+    )
+    teach.add_argument(
+        "--journal", help="journal file of the run (default: DIR/journal.jsonl with --out)"
+    )
+    teach.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted run of the journal (--journal, or DIR/journal.jsonl)",
+    )
+    teach.add_argument("--seed", type=int, default=1, help="seed of the rendered cell picture")
+    teach.add_argument("--until", choices=STAGES, help="stop after this stage (default: run)")
     teach.add_argument("--json", action="store_true", help="print every stage as JSON")
     teach.set_defaults(handler=_teach)
 
@@ -76,19 +117,32 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _teach(args: argparse.Namespace) -> int:
+    from vrteach.cli.robot_commands import Progress, check_robot_url
     from vrteach.cli.task_commands import read_image
+    from vrteach.demo import CaseResult, case_checks, write_result, write_stage
+    from vrteach.resources import resolve, resolve_all
     from vrteach.task import Calibration
     from vrteach.teach import read_glove
     from vrteach.world.layout import load_layout
 
-    teach_layout = load_layout(args.layout)
+    if args.until in (None, "run"):
+        check_robot_url(args.robot)
+    out = Path(args.out) if args.out else None
+    journal = args.journal or (str(out / "journal.jsonl") if out is not None else None)
+    if args.resume and (journal is None or not Path(journal).is_file()):
+        raise UserError(
+            f"--resume: no journal {journal}" if journal else "--resume needs --out or --journal",
+            code="cli/no-journal",
+            hint="resume with the same --out DIR (or --journal FILE) as the interrupted run",
+        )
+    teach_layout = load_layout(resolve(args.layout, "layout"))
     stream = read_glove(args.demo)
     image: Any = None
     depth: Any = None
     calibration = None
     parts = task_layout = None
     if args.task_layout:
-        task_layout = load_layout(args.task_layout)
+        task_layout = load_layout(resolve(args.task_layout, "layout"))
     elif args.until != "recognise":
         if not (args.camera and args.calibration):
             raise UserError(
@@ -100,23 +154,31 @@ def _teach(args: argparse.Namespace) -> int:
         calibration = Calibration.load(args.calibration)
         if args.depth:
             depth = read_image(args.depth, depth=True)
-        parts = load_layout(args.parts) if args.parts else teach_layout
+        parts = load_layout(resolve(args.parts, "layout")) if args.parts else teach_layout
     pipeline = Pipeline(
         teach_layout,
-        rules=args.rules,
+        rules=resolve_all(args.rules, "rules"),
         automaton=args.automaton,
         recogniser=args.recogniser,
         robot_model=args.robot_model,
         robot=args.robot,
+        allow_unguarded=args.allow_unguarded,
     )
+    if out is not None:
+        _prepare_out(out, image, depth, calibration, task_layout, args.seed)
 
     def progress(stage: Stage) -> None:
+        if out is not None and stage.error is None:
+            write_stage(out, stage)
         if args.json:
             return
         print(f"== {stage.name} ({stage.seconds:.2f} s)", flush=True)
         if stage.error is None:
             print(stage_text(stage.name, stage.value), flush=True)
+        if stage.name == "expand" and stage.error is None and args.until in (None, "run"):
+            print(f"== run on {args.robot}" + (" (resumed)" if args.resume else ""), flush=True)
 
+    started = time.perf_counter()
     result = pipeline.run(
         stream,
         image,
@@ -125,13 +187,32 @@ def _teach(args: argparse.Namespace) -> int:
         depth=depth,
         task_layout=task_layout,
         until=args.until,
-        journal=args.journal,
+        journal=journal,
         progress=progress,
+        resume=journal if args.resume else None,
+        run_progress=None if args.json else Progress(sys.stderr),
     )
+    notes = _notes(args, result)
+    err = result.error
+    if isinstance(err, InterruptedRun):
+        err.hint = (
+            f"resume with: {_command_line(args)} --resume"
+            if journal is not None
+            else "the journal was kept in memory only: give --out DIR or --journal FILE to resume"
+        )
+    if out is not None:
+        outcome = CaseResult("teach", result, case_checks(result), time.perf_counter() - started)
+        write_result(out, f"vrteach teach: {Path(args.demo).name}", outcome, notes)
+        for c in outcome.checks:
+            if not args.json:
+                print(f"   {'ok  ' if c.ok else 'FAIL'} {c.what}: {c.detail}")
     if args.json:
         print(json.dumps(result.to_json(), indent=2, sort_keys=True, default=stage_json))
-    if result.error is not None:
-        err = result.error
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    if out is not None:
+        print(f"files and summary in {out}/summary.md", file=sys.stderr)
+    if err is not None:
         print(
             f"stage {result.failed_stage} failed:\n"
             + (err.render() if isinstance(err, UserError) else str(err)),
@@ -139,3 +220,38 @@ def _teach(args: argparse.Namespace) -> int:
         )
         return 1
     return 0
+
+
+def _prepare_out(
+    out: Path, image: Any, depth: Any, calibration: Any, task_layout: Any, seed: int
+) -> None:
+    from vrteach.demo import write_cell
+    from vrteach.task import render_cell
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"{out}: cannot create: {exc.strerror}", code="cli/write") from None
+    if image is not None:
+        write_cell(out, image, depth, calibration)
+    elif task_layout is not None:
+        # No camera: a picture of the known cell, as the camera would see it.
+        rendered = render_cell(task_layout, seed=seed)
+        write_cell(out, rendered.image, rendered.depth, None)
+
+
+def _notes(args: argparse.Namespace, result: PipelineResult) -> list[str]:
+    notes = []
+    if args.resume and "sim" in args.robot.split(":", 1)[0] and result.ok:
+        notes.append(
+            "a simulated controller does not keep its cell between runs: the resumed run "
+            "started with the parts where the task layout puts them, not where the interrupted "
+            "run left them, so the final positions (and checks) show only what the resumed "
+            "part of the program did"
+        )
+    return notes
+
+
+def _command_line(args: argparse.Namespace) -> str:
+    argv = [a for a in getattr(args, "argv", None) or sys.argv[1:] if a != "--resume"]
+    return shlex.join(["vrteach", *argv])

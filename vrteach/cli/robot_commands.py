@@ -94,7 +94,9 @@ def _program(path: str) -> Program:
     return parse_program(text, path)
 
 
-class _Progress:
+class Progress:
+    """``vrteach run``'s progress: a bar on a terminal, one line per command otherwise."""
+
     def __init__(self, stream: TextIO) -> None:
         self.stream = stream
         self.tty = stream.isatty()
@@ -135,15 +137,10 @@ def explain_rejection(exc: ProgramRejected) -> None:
         exc.hint = UNGUARDED_HINT
 
 
-def wire_count(result: RunResult) -> str:
-    """What a run sent, counted both ways: program lines and the wire commands they became."""
-    lines = {r["index"] for r in result.records if r.get("index") is not None}
-    wire = sum(1 for r in result.records if r.get("state") == "done")
-    return f"{len(lines)} program lines, {wire} wire commands confirmed"
-
-
 def _summary(result: RunResult) -> str:
-    lines = [f"completed: {wire_count(result)}"]
+    from vrteach.pipeline import run_counts
+
+    lines = [f"completed: {run_counts(result)}"]
     if result.journal is not None:
         lines.append(f"journal: {result.journal}")
     if result.final_pose is not None:
@@ -169,7 +166,7 @@ def _run(args: argparse.Namespace) -> int:
         raise RobotCliError(
             "--resume appends to its journal; leave out --journal", code="robot/cli"
         )
-    progress = None if args.json or args.dry_run else _Progress(sys.stderr)
+    progress = None if args.json or args.dry_run else Progress(sys.stderr)
     try:
         result = _run_program(args, program, layout, progress)
     except ProgramRejected as exc:
@@ -197,7 +194,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _run_program(
-    args: argparse.Namespace, program: Program, layout: Layout | None, progress: _Progress | None
+    args: argparse.Namespace, program: Program, layout: Layout | None, progress: Progress | None
 ) -> RunResult:
     return run_program(
         program,
