@@ -35,7 +35,7 @@ def test_demo_runs_every_case_and_every_check_passes(tmp_path: Path) -> None:
         assert f"### {case}:" in out
     for stage in ("recognise", "locate", "bind", "plan", "expand", "run"):
         assert out.count(f"-- {stage} (") == len(CASES)
-    assert "pick_up PEG GREEN\n" in out.replace("   ", "")
+    assert "(pick_up PEG GREEN)\n" in out.replace("   ", "")
     assert "put RING RED on POLE GREEN" in out
     assert "put BLOCK YELLOW on BLOCK RED and BLOCK GREEN" in out
     assert "| bridge | 8 | op1-op2-op4-op3 (replanned) |" in out
@@ -69,7 +69,7 @@ def test_final_checks_catch_a_part_in_the_wrong_place() -> None:
         ]
     }
     (check,) = final_checks(commands, scene)  # type: ignore[arg-type]
-    assert (check.what, check.ok) == ("put peg green into hole red", False)
+    assert (check.what, check.ok) == ("(put peg green into hole red)", False)
 
 
 def test_teach_chains_the_stages_from_files(tmp_path: Path) -> None:

@@ -28,7 +28,10 @@ def test_until_recognise_stops_after_the_first_stage(peg: tuple[Pipeline, object
         "pick_up PEG GREEN",
         "put PEG GREEN into HOLE RED",
     ]
-    assert str(result).splitlines()[1:] == ["pick_up PEG GREEN", "put PEG GREEN into HOLE RED"]
+    assert str(result).splitlines()[1:] == [
+        "(pick_up PEG GREEN)",
+        "(put PEG GREEN into HOLE RED)",
+    ]
 
 
 def test_every_stage_with_a_known_task_layout(peg: tuple[Pipeline, object]) -> None:
@@ -42,7 +45,7 @@ def test_every_stage_with_a_known_task_layout(peg: tuple[Pipeline, object]) -> N
     run = result["run"]
     assert run.completed
     checks = final_checks(result["plan"].commands, run.scene)
-    assert [(c.what, c.ok) for c in checks] == [("put PEG GREEN into HOLE RED", True)]
+    assert [(c.what, c.ok) for c in checks] == [("(put PEG GREEN into HOLE RED)", True)]
     data = json.loads(json.dumps(result.to_json(), default=str))
     assert [s["stage"] for s in data["stages"]] == list(STAGES)
     assert data["ok"] is True
