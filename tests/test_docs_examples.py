@@ -15,6 +15,7 @@
   blanks aside). A line ``…`` stands for any number of lines; a line ending in
   ``…`` for any line that starts with the text before it. A session whose lines
   start with a prompt (``vrteach>``, ``rv-m1>``) is interactive and only run.
+  A ``cd DIR`` line changes the folder the following commands run in.
 """
 
 from __future__ import annotations
@@ -73,6 +74,9 @@ def test_examples_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatc
         elif lang in ("sh", "console", "shell", "bash"):
             for offset, command, shown in commands(code, lang):
                 where = f"{path.name}:{line + 1 + offset}"
+                if command.startswith("cd "):
+                    os.chdir(shlex.split(command)[1])  # monkeypatch.chdir restores the folder
+                    continue
                 expected = 0
                 marker = re.search(r"#\s*exits\s+(\d+)\s*$", command)
                 if marker:
@@ -99,13 +103,14 @@ PROMPTS = ("vrteach> ", "rv-m1> ")
 
 
 def commands(code: str, lang: str) -> list[tuple[int, str, list[str]]]:
-    """The ``vrteach`` commands of a shell block: (line offset, command, output shown)."""
+    """The ``vrteach`` (and ``cd``) commands of a shell block: (line offset, command, output
+    shown)."""
     out: list[tuple[int, str, list[str]]] = []
     shown: list[str] | None = None
     for offset, raw in enumerate(code.splitlines()):
         prompt = raw.startswith("$ ")
         command = raw.strip().removeprefix("$ ").strip()
-        if command.startswith("vrteach ") and (prompt or lang != "console"):
+        if command.startswith(("vrteach ", "cd ")) and (prompt or lang != "console"):
             shown = []
             out.append((offset, command, shown))
         elif prompt:

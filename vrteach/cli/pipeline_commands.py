@@ -78,6 +78,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="task automaton: a shipped name or a .vrl file",
     )
     teach.add_argument("--recogniser", default="threshold", help="hand-shape recogniser")
+    teach.add_argument("--locator", default="hsv", help="how parts are found in the camera image")
+    teach.add_argument("--replanner", default="precedence", help="how the order is replanned")
     teach.add_argument("--robot-model", default="rv-m1", help="robot model for replanning")
     teach.add_argument("--robot", default="movemaster+sim://?time_scale=0", help="robot URL")
     teach.add_argument(
@@ -160,6 +162,8 @@ def _teach(args: argparse.Namespace) -> int:
         rules=resolve_all(args.rules, "rules"),
         automaton=args.automaton,
         recogniser=args.recogniser,
+        locator=args.locator,
+        replanner=args.replanner,
         robot_model=args.robot_model,
         robot=args.robot,
         allow_unguarded=args.allow_unguarded,

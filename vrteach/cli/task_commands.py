@@ -21,7 +21,7 @@ from vrteach.task.errors import LocateError, TaskError
 from vrteach.task.locate import LOCATORS, get_locator
 from vrteach.task.network import ROBOT_MODELS
 from vrteach.task.palette import Palette
-from vrteach.task.plan import replan
+from vrteach.task.plan import REPLANNERS, replan
 from vrteach.world.layout import Layout, load_layout
 
 
@@ -105,6 +105,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     plan.add_argument(
         "--robot-model", default="rv-m1", choices=sorted(ROBOT_MODELS), help="robot model"
+    )
+    plan.add_argument(
+        "--replanner", default="precedence", choices=sorted(REPLANNERS), help="replanner"
     )
     plan.add_argument("--graph", metavar="OUT", help="draw the network: OUT.png or OUT.dot")
     plan.add_argument(
@@ -221,7 +224,7 @@ def _plan(args: argparse.Namespace) -> int:
         teach = _load_layout(args.teach, None)
         binding = bind(commands, teach, layout)
         commands, layout = binding.commands, binding.layout
-    plan = replan(commands, layout, args.robot_model)
+    plan = replan(commands, layout, args.robot_model, replanner=args.replanner)
     if args.commands_out:
         text = "".join(to_text(c) + "\n" for c in plan.commands)
         _atomic_write(args.commands_out, text.encode())
