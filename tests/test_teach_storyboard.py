@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from vrteach.teach.session import Recognition, demonstrate, load_case, recognise
-from vrteach.teach.storyboard import FrameGeometry, FramePainter, frames, render
+from vrteach.teach.storyboard import LEGEND_HEIGHT, FrameGeometry, FramePainter, frames, render
 from vrteach.world.scene import Scene
 
 WHITE = np.array([255, 255, 255], np.uint8)
@@ -32,10 +32,11 @@ def test_png_has_one_frame_per_command(bridge: Recognition, tmp_path: Path) -> N
     painter = FramePainter(Scene.from_layout(bridge.layout), FrameGeometry())
     w, h = FrameGeometry().width, painter.height
     assert (w, h) == (360, 428)
-    assert image.shape == (2 * h + 4, 4 * w + 3 * 4, 3)  # 8 commands, 4 to a row
+    # 8 commands, 4 to a row, the legend of the collision colours below
+    assert image.shape == (2 * h + 4 + LEGEND_HEIGHT, 4 * w + 3 * 4, 3)
     assert np.array_equal(image, render(frames(bridge)))
     one = recognise(demonstrate("peg-in-hole", seed=1), load_case("peg-in-hole").layout)
-    assert render(frames(one), per_row=4).shape == (h, 2 * w + 4, 3)
+    assert render(frames(one), per_row=4).shape == (h + LEGEND_HEIGHT, 2 * w + 4, 3)
 
 
 def test_collision_frame_is_white_where_the_gripper_is_and_grey_where_block_c_is(

@@ -7,7 +7,8 @@ z up), with the command written under it. Parts are drawn in their colours,
 the gripper's fingers and palm in orange; in a collision the gripper or the
 grasped part is drawn pure white (255, 255, 255) and the part it collides
 with mid grey (128, 128, 128), the paper's visual feedback. Nothing else is
-drawn in those two colours, so a test can find them.
+drawn in those two colours, so a test can find them; a legend under the frames
+says what they mean.
 
 Drawing uses OpenCV (no anti-aliasing on filled shapes, so colours are exact).
 """
@@ -218,12 +219,34 @@ def render(
     rows = math.ceil(len(tiles) / cols)
     gap = 4
     h, w = tiles[0].shape[:2]
-    sheet = np.zeros((rows * h + (rows - 1) * gap, cols * w + (cols - 1) * gap, 3), np.uint8)
+    body = rows * h + (rows - 1) * gap
+    sheet = np.zeros((body + LEGEND_HEIGHT, cols * w + (cols - 1) * gap, 3), np.uint8)
     sheet[:] = (20, 16, 12)
     for i, tile in enumerate(tiles):
         r, c = divmod(i, cols)
         sheet[r * (h + gap) : r * (h + gap) + h, c * (w + gap) : c * (w + gap) + w] = tile
+    _legend(sheet, body)
     return sheet
+
+
+LEGEND_HEIGHT = 22
+"""Pixels below the frames for the legend of the collision colours."""
+
+# The swatches are a shade off white and grey: the exact colours stay the collisions' own.
+_LEGEND = (
+    ((250, 250, 250), "collision: the gripper or the held part"),
+    ((136, 136, 136), "the part it collides with"),
+)
+
+
+def _legend(sheet: Image, top: int) -> None:
+    x, y = 8, top + 6
+    for colour, label in _LEGEND:
+        cv2.rectangle(sheet, (x, y), (x + 12, y + 12), colour, thickness=-1)
+        cv2.putText(
+            sheet, label, (x + 18, y + 11), cv2.FONT_HERSHEY_SIMPLEX, 0.4, TEXT, 1, cv2.LINE_AA
+        )
+        x += 18 + cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.4, 1)[0][0] + 16
 
 
 def frame_size(result: Recognition, geometry: FrameGeometry | None = None) -> tuple[int, int]:
