@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import stat
 from pathlib import Path
 
@@ -225,3 +226,71 @@ def test_run_checks_the_robot_url_before_the_program(
         "unknown robot URL scheme 'foo'\n"
         "hint: use movemaster:///dev/ttyUSB0, movemaster+sim:// or sim://\n"
     )
+
+
+# --- vrteach teach --out -----------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("teach") / "proj"
+    assert main(["init", str(folder)]) == 0
+    demo = str(folder / "demo.glove.jsonl")
+    assert main(["simulate-demo", str(folder / "teach.vrl"), "-o", demo, "--seed", "1"]) == 0
+    return folder
+
+
+def _teach(project: Path, *extra: str) -> list[str]:
+    return [
+        "teach",
+        "--demo",
+        str(project / "demo.glove.jsonl"),
+        "--layout",
+        str(project / "teach.vrl"),
+        "--task-layout",
+        str(project / "task.vrl"),
+        "--rules",
+        str(project / "rules.vrl"),
+        *extra,
+    ]
+
+
+def test_the_started_project_teaches_as_it_is(
+    capsys: pytest.CaptureFixture[str], project: Path
+) -> None:
+    out_dir = project / "taught"
+    status, out, err = vrteach(capsys, *_teach(project, "--out", str(out_dir)))
+    assert status == 0, err
+    assert "== run on movemaster+sim://?time_scale=0\n" in out
+    assert "completed: 20 program lines, 263 wire commands confirmed, journal " in out
+    assert "   ok   (put PEG GREEN into HOLE RED): peg green inserted in hole red\n" in out
+    assert "[1/20] MP " in err  # the run's progress, as vrteach run shows it
+    assert err.endswith(f"files and summary in {out_dir}/summary.md\n")
+    assert (out_dir / "commands.txt").read_text().splitlines() == [
+        "(pick_up PEG GREEN)",
+        "(put PEG GREEN into HOLE RED)",
+        "(pick_up BLOCK BLUE)",
+        "(put BLOCK BLUE on TABLE at 200.0 330.0)",
+    ]
+    summary = (out_dir / "summary.md").read_text()
+    assert summary.startswith("# vrteach teach: demo.glove.jsonl\n\n2/2 checks pass; ")
+    links = re.findall(r"\]\(([^)]+)\)", summary)
+    assert {p.name for p in out_dir.glob("*.png")} <= set(links)
+    assert all((out_dir / link).is_file() for link in links)
+
+
+def test_teach_resume_needs_a_journal(capsys: pytest.CaptureFixture[str], project: Path) -> None:
+    status, _, err = vrteach(capsys, *_teach(project, "--resume"))
+    assert status == 1
+    assert err == (
+        "--resume needs --out or --journal\n"
+        "hint: resume with the same --out DIR (or --journal FILE) as the interrupted run\n"
+    )
+
+
+def test_teach_checks_the_robot_url_first(capsys: pytest.CaptureFixture[str]) -> None:
+    status, _, err = vrteach(
+        capsys, "teach", "--demo", "none.jsonl", "--layout", "none.vrl", "--robot", "foo://"
+    )
+    assert status == 1
+    assert err.startswith("unknown robot URL scheme 'foo'\n")

@@ -245,15 +245,12 @@ def _prepare_out(
 
 
 def _notes(args: argparse.Namespace, result: PipelineResult) -> list[str]:
-    notes = []
-    if args.resume and "sim" in args.robot.split(":", 1)[0] and result.ok:
-        notes.append(
-            "a simulated controller does not keep its cell between runs: the resumed run "
-            "started with the parts where the task layout puts them, not where the interrupted "
-            "run left them, so the final positions (and checks) show only what the resumed "
-            "part of the program did"
-        )
-    return notes
+    from vrteach.cli.robot_commands import SIM_RESUME_NOTE, SIMULATED
+
+    simulated = args.robot.split(":", 1)[0].lower() in SIMULATED
+    if args.resume and simulated and result.ok:
+        return [SIM_RESUME_NOTE]
+    return []
 
 
 def _command_line(args: argparse.Namespace) -> str:

@@ -125,6 +125,14 @@ def check_robot_url(url: str) -> None:
         )
 
 
+SIMULATED = ("sim", "movemaster+sim")
+
+SIM_RESUME_NOTE = (
+    "a simulated controller does not keep its cell between runs: the resumed run started "
+    "with the parts where the layout puts them, not where the interrupted run left them, so "
+    "the final positions (and any checks) show only what the resumed part of the program did"
+)
+
 UNGUARDED_HINT = (
     "this robot has no force-torque sensor to watch guarded motions; --allow-unguarded runs "
     "them anyway, in steps and unwatched (nothing stops the arm on contact)"
@@ -190,6 +198,8 @@ def _run(args: argparse.Namespace) -> int:
             print(record["command"])
     else:
         print(_summary(result))
+    if args.resume and urlsplit(args.robot).scheme.lower() in SIMULATED:
+        print(f"note: {SIM_RESUME_NOTE}", file=sys.stderr)
     return 0
 
 

@@ -45,7 +45,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--name", help="which deflayout, when the file has several (default: its only one)"
     )
     render.add_argument("-o", "--output", required=True, metavar="PNG", help="colour image out")
-    render.add_argument("--depth", metavar="PNG", help="also write the depth image (mm, 16 bit)")
+    render.add_argument(
+        "--depth",
+        metavar="PNG",
+        help="also write the depth image (mm, 16 bit, for programs) and beside it "
+        "PNG-preview.png, colour-mapped for people (near is warm)",
+    )
     render.add_argument("--seed", type=int, default=0, help="lighting and noise seed (default 0)")
     render.add_argument("--calibration-out", metavar="JSON", help="write the calibration file")
     render.add_argument("--json", action="store_true", help="print the ground truth as JSON")
@@ -157,8 +162,14 @@ def _render(args: argparse.Namespace) -> int:
     layout = _load_layout(args.layout, args.name)
     rendered = render_cell(layout, CameraSpec(), seed=args.seed, depth=bool(args.depth))
     _write_png(args.output, rendered.image)
+    written = [args.output]
     if args.depth and rendered.depth is not None:
+        from vrteach.demo import depth_preview
+
         _write_png(args.depth, rendered.depth)
+        preview = str(Path(args.depth).with_suffix("")) + "-preview.png"
+        _write_png(preview, depth_preview(rendered.depth))
+        written += [args.depth, preview]
     if args.calibration_out:
         text = json.dumps(rendered.calibration.to_json(), indent=2) + "\n"
         _atomic_write(args.calibration_out, text.encode())
@@ -166,7 +177,8 @@ def _render(args: argparse.Namespace) -> int:
         print(json.dumps(rendered.to_json(), indent=2))
     else:
         print(rendered)
-        written = [args.output, *(p for p in (args.depth, args.calibration_out) if p)]
+        if args.calibration_out:
+            written.append(args.calibration_out)
         print("wrote " + ", ".join(written))
     return 0
 
