@@ -48,11 +48,13 @@ def test_render_locate_plan(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert done.stdout == (
         "rendered 640x480 cell of 'bridge-task' (block blue, block red, block green, "
-        "block yellow)\nwrote cell.png, depth.png, cal.json\n"
+        "block yellow)\nwrote cell.png, depth.png, depth-preview.png, cal.json\n"
     )
     image = cv2.imread(str(tmp_path / "cell.png"))
     depth = cv2.imread(str(tmp_path / "depth.png"), cv2.IMREAD_UNCHANGED)
     assert image.shape == (480, 640, 3) and depth.dtype == np.uint16
+    preview = cv2.imread(str(tmp_path / "depth-preview.png"), cv2.IMREAD_UNCHANGED)
+    assert preview.shape == (480, 640, 3) and preview.dtype == np.uint8
 
     done = run(
         "locate",

@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 
 from vrteach.resources import ruleset_path
+from vrteach.teach.storyboard import LEGEND_HEIGHT
 
 
 def vrteach(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
@@ -42,7 +43,7 @@ def test_simulate_then_recognise_a_case(tmp_path: Path) -> None:
         "(put RING RED on POLE GREEN)\n"
     )
     image = cv2.imread(str(tmp_path / "rings.png"))
-    assert image.shape == (428, 4 * 360 + 3 * 4, 3)
+    assert image.shape == (428 + LEGEND_HEIGHT, 4 * 360 + 3 * 4, 3)  # frames, the legend
 
 
 def test_script_file_with_its_layout_and_json_report(tmp_path: Path) -> None:

@@ -114,6 +114,9 @@ class Progress:
         self.stream.flush()
 
 
+_Progress = Progress  # the name tests and older code import
+
+
 def check_robot_url(url: str) -> None:
     """Refuse a robot URL of an unknown scheme before anything else is read or checked."""
     scheme = urlsplit(url).scheme.lower()
