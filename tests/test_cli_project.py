@@ -7,11 +7,13 @@ import argparse
 import json
 import os
 import re
+import shlex
 import stat
 from pathlib import Path
 
 import pytest
 
+from vrteach.cli.help import EXAMPLES
 from vrteach.cli.main import build_parser, main
 from vrteach.lang.reader import read_file
 from vrteach.resources import (
@@ -294,3 +296,14 @@ def test_teach_checks_the_robot_url_first(capsys: pytest.CaptureFixture[str]) ->
     )
     assert status == 1
     assert err.startswith("unknown robot URL scheme 'foo'\n")
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLES))
+def test_every_example_parses(name: str) -> None:
+    parser = build_parser()
+    for example in EXAMPLES[name]:
+        argv = shlex.split(example, comments=True)
+        assert argv[0] == "vrteach"
+        if argv[1:] and argv[-1] != "--help":
+            args = parser.parse_args(argv[1:])
+            assert args.command == argv[1]

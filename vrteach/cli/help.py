@@ -10,6 +10,11 @@ from __future__ import annotations
 import argparse
 
 EXAMPLES: dict[str, tuple[str, ...]] = {
+    "vrteach": (
+        "vrteach list                  # the shipped cases, layouts and rule files",
+        "vrteach init my-task          # a starting project to edit",
+        "vrteach teach --help          # the whole chain for your own demonstration",
+    ),
     "read": ("vrteach read assembly", "vrteach read --json my-rules.vrl"),
     "eval": ('vrteach eval "(+ 1 2)"', "vrteach eval --bind 'P=(vec 1 2 3)' \"[?P x]\""),
     "expand": (

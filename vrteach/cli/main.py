@@ -53,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     for command, subparser in sub.choices.items():
         finish(command, subparser)
+    finish("vrteach", parser)
     return parser
 
 
