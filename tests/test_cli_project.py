@@ -307,3 +307,22 @@ def test_every_example_parses(name: str) -> None:
         if argv[1:] and argv[-1] != "--help":
             args = parser.parse_args(argv[1:])
             assert args.command == argv[1]
+
+
+def test_a_resumed_simulated_run_meets_the_cell_the_journal_left(tmp_path: Path) -> None:
+    from vrteach.pipeline import resumed_cell
+    from vrteach.robot import run_program
+    from vrteach.rules import Engine, default_ruleset
+    from vrteach.world.layout import load_layout
+    from vrteach.world.state import World
+
+    layout = load_layout(resolve("peg-in-hole-task", "layout"))
+    rules = default_ruleset()
+    commands = ["(pick_up peg green)", "(put peg green into hole red)"]
+    program = Engine(rules).expand(commands, World.from_layout(layout, rules)).program
+    journal = tmp_path / "run.jsonl"
+    done = run_program(program, "sim://", layout=layout, journal=journal)
+    assert done.scene is not None and done.scene["parts"][0]["inserted_in"] == "hole red"
+    options = resumed_cell(journal, "sim://", layout)
+    assert options["controller"].scene_json() == done.scene
+    assert resumed_cell(journal, "movemaster:///dev/ttyUSB0", layout) == {}

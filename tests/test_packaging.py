@@ -231,7 +231,8 @@ def test_own_task_from_the_installed_wheel_interrupted_and_resumed(
     )
     assert done.returncode == 0, done.stderr
     assert "== run on movemaster+sim://?time_scale=0 (resumed)" in done.stdout
-    assert "note: a simulated controller does not keep its cell between runs" in done.stderr
+    # The simulated cell is where the interrupted run left it: the resumed run finishes the task.
+    assert "   ok   (put BLOCK RED on BLOCK BLUE): block red on block blue\n" in done.stdout
     events = [json.loads(line) for line in journal.read_text().splitlines()]
     starts = [e for e in events if e.get("event") == "start"]
     assert [s["resume"] for s in starts] == [False, True]

@@ -35,6 +35,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 import numpy as np
 import numpy.typing as npt
@@ -43,8 +44,10 @@ from vrteach.lang.errors import UserError, VrteachError
 from vrteach.lang.forms import Form
 from vrteach.lang.printer import to_text
 from vrteach.robot import RunResult, run_program
+from vrteach.robot.backend import open_robot
 from vrteach.robot.check import CheckConfig
 from vrteach.robot.executor import RunConfig
+from vrteach.robot.journal import read_journal
 from vrteach.rules import Engine, Expansion, Ruleset, default_ruleset
 from vrteach.rules.program import Program
 from vrteach.task import Binding, Calibration, Location, Plan, bind, locate, replan
@@ -124,6 +127,36 @@ def paper_notation(command: Form) -> str:
     """
     text = to_text(command)
     return text[1:-1] if text.startswith("(") and text.endswith(")") else text
+
+
+SIMULATED_SCHEMES = ("sim", "movemaster+sim")
+"""Robot URL schemes of the simulated controller."""
+
+
+def resumed_cell(journal: str | Path, url: str, layout: Layout | None) -> dict[str, Any]:
+    """The ``run_program`` options that resume a simulated run where the journaled one stopped.
+
+    A simulated controller lives only as long as its run, so a resumed run
+    would find a fresh one: the arm at its origin, the parts where the layout
+    puts them. This builds a simulated controller of the same URL and layout
+    and plays it every command the journal says the controller confirmed, in
+    order (not the ones whose outcome is unknown: the resume decides about
+    those), so the resumed run meets the arm, the hand, the stored positions and
+    the parts as the interrupted run left them. For a real arm: no options.
+    """
+    if urlsplit(url).scheme.lower() not in SIMULATED_SCHEMES:
+        return {}
+    confirmed = read_journal(journal).confirmed_executed()
+    robot = open_robot(url, **({"layout": layout} if layout is not None else {}))
+    try:
+        controller = robot.controller
+    finally:
+        robot.close()
+    if controller is None:  # pragma: no cover - a simulated URL always has one
+        return {}
+    for text in confirmed:
+        controller.handle(text)
+    return {"controller": controller}
 
 
 def run_counts(result: RunResult) -> str:
@@ -294,12 +327,20 @@ class Pipeline:
 
         ``resume`` continues the run journaled in that file instead (``journal``
         is then not used); ``progress(done, total, command)`` is called before
-        every program line, as ``vrteach run`` shows it.
+        every program line, as ``vrteach run`` shows it. A resumed run on a
+        simulated controller starts from the cell the journaled run left
+        (:func:`resumed_cell`).
         """
         config = RunConfig(check=CheckConfig(require_sensor=not self.allow_unguarded))
         if resume is not None:
             return run_program(
-                program, self.robot, layout=layout, resume=resume, progress=progress, config=config
+                program,
+                self.robot,
+                layout=layout,
+                resume=resume,
+                progress=progress,
+                config=config,
+                **resumed_cell(resume, self.robot, layout),
             )
         return run_program(
             program, self.robot, layout=layout, journal=journal, progress=progress, config=config

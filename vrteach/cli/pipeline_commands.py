@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from vrteach.lang.errors import UserError
-from vrteach.pipeline import STAGES, Pipeline, PipelineResult, Stage, stage_json, stage_text
+from vrteach.pipeline import STAGES, Pipeline, Stage, stage_json, stage_text
 from vrteach.robot.errors import InterruptedRun
 
 
@@ -196,7 +196,6 @@ def _teach(args: argparse.Namespace) -> int:
         resume=journal if args.resume else None,
         run_progress=None if args.json else Progress(sys.stderr),
     )
-    notes = _notes(args, result)
     err = result.error
     if isinstance(err, InterruptedRun):
         err.hint = (
@@ -206,14 +205,12 @@ def _teach(args: argparse.Namespace) -> int:
         )
     if out is not None:
         outcome = CaseResult("teach", result, case_checks(result), time.perf_counter() - started)
-        write_result(out, f"vrteach teach: {Path(args.demo).name}", outcome, notes)
+        write_result(out, f"vrteach teach: {Path(args.demo).name}", outcome)
         for c in outcome.checks:
             if not args.json:
                 print(f"   {'ok  ' if c.ok else 'FAIL'} {c.what}: {c.detail}")
     if args.json:
         print(json.dumps(result.to_json(), indent=2, sort_keys=True, default=stage_json))
-    for note in notes:
-        print(f"note: {note}", file=sys.stderr)
     if out is not None:
         print(f"files and summary in {out}/summary.md", file=sys.stderr)
     if err is not None:
@@ -242,15 +239,6 @@ def _prepare_out(
         # No camera: a picture of the known cell, as the camera would see it.
         rendered = render_cell(task_layout, seed=seed)
         write_cell(out, rendered.image, rendered.depth, None)
-
-
-def _notes(args: argparse.Namespace, result: PipelineResult) -> list[str]:
-    from vrteach.cli.robot_commands import SIM_RESUME_NOTE, SIMULATED
-
-    simulated = args.robot.split(":", 1)[0].lower() in SIMULATED
-    if args.resume and simulated and result.ok:
-        return [SIM_RESUME_NOTE]
-    return []
 
 
 def _command_line(args: argparse.Namespace) -> str:

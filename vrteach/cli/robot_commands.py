@@ -128,14 +128,6 @@ def check_robot_url(url: str) -> None:
         )
 
 
-SIMULATED = ("sim", "movemaster+sim")
-
-SIM_RESUME_NOTE = (
-    "a simulated controller does not keep its cell between runs: the resumed run started "
-    "with the parts where the layout puts them, not where the interrupted run left them, so "
-    "the final positions (and any checks) show only what the resumed part of the program did"
-)
-
 UNGUARDED_HINT = (
     "this robot has no force-torque sensor to watch guarded motions; --allow-unguarded runs "
     "them anyway, in steps and unwatched (nothing stops the arm on contact)"
@@ -201,14 +193,18 @@ def _run(args: argparse.Namespace) -> int:
             print(record["command"])
     else:
         print(_summary(result))
-    if args.resume and urlsplit(args.robot).scheme.lower() in SIMULATED:
-        print(f"note: {SIM_RESUME_NOTE}", file=sys.stderr)
     return 0
 
 
 def _run_program(
     args: argparse.Namespace, program: Program, layout: Layout | None, progress: Progress | None
 ) -> RunResult:
+    options = {}
+    if args.resume:
+        # A simulated controller meets the resumed run in the state the journal left it.
+        from vrteach.pipeline import resumed_cell
+
+        options = resumed_cell(args.resume, args.robot, layout)
     return run_program(
         program,
         args.robot,
@@ -220,6 +216,7 @@ def _run_program(
         config=RunConfig(
             check=CheckConfig(require_sensor=not args.allow_unguarded), renest=args.renest
         ),
+        **options,
     )
 
 
