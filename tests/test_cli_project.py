@@ -326,3 +326,38 @@ def test_a_resumed_simulated_run_meets_the_cell_the_journal_left(tmp_path: Path)
     options = resumed_cell(journal, "sim://", layout)
     assert options["controller"].scene_json() == done.scene
     assert resumed_cell(journal, "movemaster:///dev/ttyUSB0", layout) == {}
+
+
+def test_an_interrupted_run_names_the_command_that_resumes_it(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from vrteach.cli import robot_commands
+    from vrteach.robot.errors import InterruptedRun
+
+    def interrupted(*args: object, **kwargs: object) -> None:
+        raise InterruptedRun("interrupted after 'GC'; the journal is intact", code="x")
+
+    monkeypatch.setattr(robot_commands, "run_program", interrupted)
+    program = tmp_path / "p.rvm"
+    program.write_text("; vrteach program/1\nGC\n")
+    journal = str(tmp_path / "j.jsonl")
+    status, _, err = vrteach(
+        capsys,
+        "run",
+        str(program),
+        "--robot",
+        "sim://",
+        "--layout",
+        "bridge-task",
+        "--journal",
+        journal,
+    )
+    assert status == 1
+    assert err.splitlines()[-1] == (
+        f"hint: resume with: vrteach run {program} --robot sim:// --layout bridge-task "
+        f"--resume {journal}"
+    )
+    status, _, err = vrteach(capsys, "run", str(program), "--robot", "sim://")
+    assert err.splitlines()[-1] == (
+        "hint: the journal was kept in memory only: give --journal FILE to resume"
+    )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 from typing import TextIO
@@ -178,10 +179,10 @@ def _run(args: argparse.Namespace) -> int:
     except InterruptedRun as exc:
         journal = args.resume or args.journal
         if journal:
-            where = f" --layout {args.layout}" if args.layout else ""
-            exc.hint = f"resume with: vrteach run {args.program} --robot '{args.robot}'{where} " + (
-                f"--resume {journal}"
-            )
+            layout_args = ["--layout", args.layout] if args.layout else []
+            layout_args += ["--allow-unguarded"] if args.allow_unguarded else []
+            command = ["vrteach", "run", args.program, "--robot", args.robot, *layout_args]
+            exc.hint = "resume with: " + shlex.join([*command, "--resume", journal])
         else:
             exc.hint = "the journal was kept in memory only: give --journal FILE to resume"
         raise
