@@ -33,7 +33,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     expand = sub.add_parser(
         "expand",
         help="expand task-level commands into an RV-M1 program",
-        description="Expand task-level commands (pick_up PEG GREEN, put … on …) with the rule "
+        description="Expand task-level commands such as (pick_up PEG GREEN) with the rule "
         "files into MOVEMASTER RV-M1 primitives, interpreting them in order over the world "
         f"of a layout. By default the shipped rules are used ({', '.join(DEFAULT_RULESETS)}); "
         f"--rules FILE (repeatable) replaces {DEFAULT_RULESETS[-1]} (the part classes and "
