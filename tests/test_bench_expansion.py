@@ -102,9 +102,23 @@ def test_check_same_names_the_first_differing_line() -> None:
         check_same([a, Timing("vrteach", 1, 5, 1.0, 1.0, "GC\nGO\n", {})])
 
 
-def test_implementations_take_turns_until_each_has_run_long_enough() -> None:
+def test_implementations_take_turns_until_each_has_run_long_enough(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     from benchmarks.expansion import bench
 
+    class Clock:
+        """A clock that moves only when a fake runner sleeps (a loaded machine cannot skew it)."""
+
+        now = 0.0
+
+        def perf_counter(self) -> float:
+            return self.now
+
+        def sleep(self, seconds: float) -> None:
+            self.now += seconds
+
+    monkeypatch.setattr(bench, "time", Clock())
     order: list[str] = []
 
     def runner(name: str, seconds: float) -> object:
