@@ -148,7 +148,7 @@ def test_implementations_take_turns_until_each_has_run_long_enough(
     assert order[6:] == ["fast"] * (bench.MAX_REPEAT - 3)
     assert [t.runs for t in timings] == [3, bench.MAX_REPEAT]
     assert [len(t.expand_runs) for t in timings] == [3, bench.MAX_REPEAT]
-    assert timings[0].expand_s >= 0.02 and timings[0].text == "GC\n"
+    assert timings[0].expand_s == pytest.approx(0.02) and timings[0].text == "GC\n"
 
 
 def test_a_ratio_takes_the_best_of_the_rounds_both_ran() -> None:
