@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -18,7 +20,7 @@ from vrteach.lang.evaluator import (
     evaluate_text,
     format_value,
 )
-from vrteach.lang.forms import Int, List, Symbol, Var
+from vrteach.lang.forms import Form, Int, List, Symbol, Var
 from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read, read_one
 from vrteach.lang.registry import CORE, NUMBER, Fail, reference
@@ -373,18 +375,44 @@ def test_depth_limit_stops_endless_recursion(pole: Pole) -> None:
 
 
 def test_depth_limit_on_deeply_nested_text() -> None:
-    text = "(+ 1 " * 5000 + "0" + ")" * 5000
+    text = "(+ 1 " * 90 + "0" + ")" * 90
     with pytest.raises(LimitError) as caught:
-        ev(text)
+        ev(text, limits=Limits(max_depth=50))
     assert caught.value.code == "eval/too-deep"
-    assert ev("(+ 1 " * 150 + "0" + ")" * 150) == 150
+    assert caught.value.message == "evaluation nested deeper than 50 levels (Limits.max_depth)"
+    assert ev(text) == 90
 
 
-def test_a_huge_depth_limit_still_ends_in_a_limit_error_not_a_crash() -> None:
-    text = "(+ 1 " * 20000 + "0" + ")" * 20000
-    with pytest.raises(LimitError) as caught:
-        ev(text, limits=Limits(max_depth=10**6, max_steps=10**7))
-    assert caught.value.code == "eval/too-deep"
+def _built(depth: int) -> Form:
+    """``(+ 1 (+ 1 … 0))`` built in code, deeper than the reader accepts."""
+    form: Form = Int(0)
+    for _ in range(depth):
+        form = List((Symbol("+"), Int(1), form))
+    return form
+
+
+def test_a_depth_limit_beyond_pythons_stack_is_refused() -> None:
+    with pytest.raises(EvalError) as caught:
+        Limits(max_depth=10**6)
+    assert caught.value.code == "eval/bad-limit"
+    assert str(caught.value) == "Limits.max_depth may be at most 400, not 1000000"
+
+
+def test_running_out_of_pythons_stack_is_a_limit_error_with_the_depth_reached() -> None:
+    def deep(frames: int) -> LimitError:
+        if frames:
+            return deep(frames - 1)
+        with pytest.raises(LimitError) as caught:
+            Evaluator(Limits(max_depth=400)).eval(_built(5000), Environment())
+        return caught.value
+
+    error = deep(sys.getrecursionlimit() - 300)  # a caller deep in its own stack already
+    assert error.code == "eval/too-deep"
+    assert re.fullmatch(
+        r"evaluation nested \d+ levels deep and ran out of Python's stack before "
+        r"Limits.max_depth \(400\)",
+        error.message,
+    )
 
 
 def test_limits_must_be_positive() -> None:

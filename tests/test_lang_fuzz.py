@@ -3,13 +3,14 @@ agrees with lark's LALR parser on forms, spans and errors."""
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lang_strategies import near_miss_texts, texts
 
 from vrteach.lang.errors import ReadError
 from vrteach.lang.forms import Form, List, Send
-from vrteach.lang.reader import read_source, read_source_lark
+from vrteach.lang.reader import MAX_NESTING, read_source, read_source_lark
 from vrteach.lang.span import Source
 
 _SETTINGS = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -87,10 +88,17 @@ def test_random_bytes(data: bytes) -> None:
     _check(data.decode("latin-1"))
 
 
-def test_deep_nesting_reads_without_recursion() -> None:
-    depth = 50_000
+def test_nesting_reads_to_the_limit_and_no_deeper() -> None:
+    depth = MAX_NESTING
     (form,) = read_source(Source("deep", "(" * depth + ")" * depth))
     for _ in range(depth - 1):
         assert isinstance(form, List)
         form = form.items[0]
     assert form == List(())
+    for reader in (read_source, read_source_lark):
+        with pytest.raises(ReadError) as caught:
+            reader(Source("deep", "(" * 50_000 + ")" * 50_000))
+        assert caught.value.code == "read/too-deep"
+        assert caught.value.span is not None
+        assert (caught.value.span.start, caught.value.span.end) == (depth, depth + 1)
+        assert "opens level 101" in caught.value.message

@@ -92,6 +92,16 @@ class Limits:
                     f"Limits.{name} must be a positive integer, not {value!r}",
                     code="eval/bad-limit",
                 )
+        if self.max_depth > MAX_EVAL_DEPTH:
+            raise EvalError(
+                f"Limits.max_depth may be at most {MAX_EVAL_DEPTH}, not {self.max_depth}",
+                code="eval/bad-limit",
+                hint="deeper evaluation would run out of Python's own stack first",
+            )
+
+
+MAX_EVAL_DEPTH = 400
+"""The largest :attr:`Limits.max_depth` allowed (Python's stack gives out beyond it)."""
 
 
 class Environment:
@@ -287,7 +297,7 @@ class Evaluator:
                 _add_context(exc, form)
                 raise
             except RecursionError:
-                raise self._too_deep(form) from None
+                raise self._out_of_stack(form) from None
             finally:
                 self.depth -= 1
         if kind is Int or kind is Float or kind is Str or kind is Bool:
@@ -313,7 +323,7 @@ class Evaluator:
                 _add_context(exc, form)
                 raise
             except RecursionError:
-                raise self._too_deep(form) from None
+                raise self._out_of_stack(form) from None
             finally:
                 self.depth -= 1
         raise InternalError(f"cannot evaluate {form!r}: not a form")
@@ -436,6 +446,18 @@ class Evaluator:
             hint="endless recursion through message sends stops here; if the nesting is "
             "meant to be this deep, raise the limit (Limits(max_depth=…), "
             "vrteach eval --max-depth N)",
+        )
+
+    def _out_of_stack(self, form: Form) -> LimitError:
+        # Python's stack ran out before Limits.max_depth: the caller was deep already,
+        # or sends nest several Python calls per level. Say the depth really reached.
+        return LimitError(
+            f"evaluation nested {self.depth} levels deep and ran out of Python's stack "
+            f"before Limits.max_depth ({self._max_depth})",
+            form.span,
+            code="eval/too-deep",
+            hint="endless recursion through message sends stops here; lower the nesting "
+            "(or Limits.max_depth, so that it stops with this error sooner)",
         )
 
     def _unbound(self, form: Var | SegVar, env: Environment) -> EvalError:

@@ -61,6 +61,17 @@ _ESCAPES = {"n": "\n", "t": "\t", "r": "\r", '"': '"', "\\": "\\"}
 _LITERALS: dict[str, type[Bool] | type[Nil]] = {"true": Bool, "false": Bool, "nil": Nil}
 _CLOSER = {"(": ")", "[": "]"}
 
+MAX_NESTING = 100
+"""The deepest nesting of lists and sends the reader accepts (``read/too-deep``).
+
+Every later stage (checker, compiler, evaluator, printers) walks forms
+recursively; bounding the nesting here keeps each of them far below Python's
+own recursion limit, even when called from deep inside a caller's stack."""
+
+MAX_INT_DIGITS = 4300
+"""The most digits an integer literal may have (``read/number-range``): Python's own bound
+on converting text to integers."""
+
 
 def _span(source: Source, token: Token) -> Span:
     return Span(source, token.start_pos or 0, token.end_pos or 0)
@@ -108,15 +119,38 @@ class _Builder(Transformer[Token, Any]):
 
 def _number(text: str, span: Span) -> Int | Float:
     if _INT.match(text):
-        return Int(int(text), span)
+        if len(text) - (text[0] in "+-") <= MAX_INT_DIGITS:
+            return Int(int(text), span)
+        raise ReadError(
+            f"integer literal of {len(text.lstrip('+-'))} digits: {_shorten(text)}",
+            span,
+            code="read/number-range",
+            hint=f"an integer literal has at most {MAX_INT_DIGITS} digits (and the arithmetic "
+            "keeps integers within ±2**63); write a float such as 1e30 for a large magnitude",
+        )
     if _FLOAT.match(text):
-        return Float(float(text), span)
+        number = float(text)
+        if number in (_INF, -_INF):
+            raise ReadError(
+                f"float literal out of range: {_shorten(text)} is too large for a float",
+                span,
+                code="read/number-range",
+                hint="floats lie within about ±1.8e308",
+            )
+        return Float(number, span)
     raise ReadError(
         f"bad number {text!r}",
         span,
         code="read/bad-number",
         hint="numbers look like 12, -3, 0.5, 1e-3; a symbol cannot start with a digit",
     )
+
+
+_INF = float("inf")
+
+
+def _shorten(text: str) -> str:
+    return text if len(text) <= 24 else f"{text[:12]}…{text[-6:]} ({len(text)} characters)"
 
 
 def _variable(text: str, span: Span) -> Var | SegVar:
@@ -203,6 +237,9 @@ def read_source_lark(source: Source) -> list[Form]:
         _BUILDER.source = source
         try:
             forms = cast("list[Form]", parser.parse(source.text))
+            deep = _diagnose(source, None)
+            if deep.code == "read/too-deep":
+                raise deep
         except ReadError:
             raise
         except UnexpectedInput as exc:
@@ -210,6 +247,19 @@ def read_source_lark(source: Source) -> list[Form]:
         finally:
             _BUILDER.source = _NO_SOURCE
     return forms
+
+
+def _too_deep(source: Source, opened: Sequence[int]) -> ReadError:
+    """The error for the bracket that opens level ``MAX_NESTING + 1`` (``opened``: offsets)."""
+    at = opened[MAX_NESTING]
+    return ReadError(
+        f"nesting too deep: this bracket opens level {MAX_NESTING + 1}, and the reader "
+        f"accepts at most {MAX_NESTING} levels of lists and sends",
+        span_of_offsets(source, at, at + 1),
+        code="read/too-deep",
+        hint="flatten the form: name an intermediate value with let or setq",
+        context=[("the outermost form", span_of_offsets(source, opened[0], opened[0] + 1))],
+    )
 
 
 @cache
@@ -272,6 +322,8 @@ def _scan(source: Source) -> list[Form]:
             elif group == 2 or group == 4:
                 stack.append((items, group, match.start(group)))
                 items = []
+                if len(stack) > MAX_NESTING:
+                    raise _too_deep(source, [at for _, _, at in stack])
             elif group == 3 or group == 5:
                 end = match.end(group)
                 if not stack:
@@ -399,6 +451,8 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
             if stack:
                 stack[-1] = (stack[-1][0], stack[-1][1], stack[-1][2] + 1)
             stack.append((match.group(), start, 0))
+            if len(stack) > MAX_NESTING:
+                return _too_deep(source, [at for _, at, _ in stack])
             continue
         if kind == "close":
             closer = match.group()

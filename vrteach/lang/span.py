@@ -52,6 +52,10 @@ class Source:
         return self._line_starts
 
 
+EXCERPT_WIDTH = 240
+"""The most characters of a source line an error excerpt shows (cut with ``…``)."""
+
+
 class Span(NamedTuple):
     """Where a form came from: character offsets into its source.
 
@@ -131,7 +135,17 @@ class Span(NamedTuple):
             width = max(self.end_column - self.column, 1)
         else:
             width = max(len(expanded) - start, 1)
-        marker = " " * start + "^" + "~" * (width - 1)
+        if len(expanded) > EXCERPT_WIDTH:
+            # A long line (a generated file, a huge literal) is shown around the span only.
+            left = max(start - EXCERPT_WIDTH // 4, 0)
+            right = left + EXCERPT_WIDTH
+            shown = expanded[left:right]
+            prefix = "…" if left else ""
+            suffix = "…" if right < len(expanded) else ""
+            start = start - left + len(prefix)
+            width = min(width, EXCERPT_WIDTH - (start - len(prefix)))
+            expanded = prefix + shown + suffix
+        marker = " " * start + "^" + "~" * (max(width, 1) - 1)
         return f"    {expanded}\n    {marker}"
 
 

@@ -382,28 +382,47 @@ def _fits(
     j: int,
     classes: ClassRegistry,
 ) -> bool:
-    if j < len(args) and args[j][0] == tpl.SEG:
-        return True  # a spliced segment may be any number of anything
-    if i == len(els):
-        return j == len(args)
-    e = els[i]
-    if e.op in (SEG, SEG_SAME):
-        return any(_fits(els, i + 1, args, k, classes) for k in range(j, len(args) + 1))
-    if j == len(args):
-        return False
-    kind, payload = args[j]
-    if e.op in (PART, PART_SAME):
-        # A part reference is a part object (one value) or kind colour (two symbols).
-        if kind == tpl.NEST or (kind == tpl.CONST and not isinstance(payload, Symbol)):
-            return False
-        if kind == tpl.CONST and isinstance(payload, Symbol):
-            cls = classes.get(payload.key)
-            if cls is not None and not cls.is_a(str(e.value)):
-                return False
-        return _fits(els, i + 1, args, j + 1, classes) or _fits(els, i + 1, args, j + 2, classes)
-    if not _fits_one(e, kind, payload, classes):
-        return False
-    return _fits(els, i + 1, args, j + 1, classes)
+    # A search over (element, argument) positions, each visited once: without
+    # recursion over the elements, and linear, not exponential, in the segments.
+    todo = [(i, j)]
+    seen = {(i, j)}
+    count = len(args)
+
+    def reach(state: tuple[int, int]) -> None:
+        if state not in seen and state[1] <= count:
+            seen.add(state)
+            todo.append(state)
+
+    while todo:
+        i, j = todo.pop()
+        if j < count and args[j][0] == tpl.SEG:
+            return True  # a spliced segment may be any number of anything
+        if i == len(els):
+            if j == count:
+                return True
+            continue
+        e = els[i]
+        if e.op in (SEG, SEG_SAME):
+            for k in range(j, count + 1):
+                reach((i + 1, k))
+            continue
+        if j == count:
+            continue
+        kind, payload = args[j]
+        if e.op in (PART, PART_SAME):
+            # A part reference is a part object (one value) or kind colour (two symbols).
+            if kind == tpl.NEST or (kind == tpl.CONST and not isinstance(payload, Symbol)):
+                continue
+            if kind == tpl.CONST and isinstance(payload, Symbol):
+                cls = classes.get(payload.key)
+                if cls is not None and not cls.is_a(str(e.value)):
+                    continue
+            reach((i + 1, j + 1))
+            reach((i + 1, j + 2))
+            continue
+        if _fits_one(e, kind, payload, classes):
+            reach((i + 1, j + 1))
+    return False
 
 
 def _fits_one(e: Element, kind: int, payload: object, classes: ClassRegistry) -> bool:

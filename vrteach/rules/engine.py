@@ -65,6 +65,18 @@ class ExpansionLimits:
                     f"ExpansionLimits.{name} must be a positive integer, not {value!r}",
                     code="rule/bad-limit",
                 )
+        if self.max_depth > MAX_EXPANSION_DEPTH:
+            raise RuleError(
+                f"ExpansionLimits.max_depth may be at most {MAX_EXPANSION_DEPTH}, "
+                f"not {self.max_depth}",
+                code="rule/bad-limit",
+                hint="a deeper expansion would run out of Python's own stack first "
+                "(each level is a few Python calls, and where clauses nest below it)",
+            )
+
+
+MAX_EXPANSION_DEPTH = 100
+"""The largest :attr:`ExpansionLimits.max_depth` allowed."""
 
 
 # Internal records, materialised lazily (an object per firing costs more than the firing).
@@ -443,6 +455,8 @@ class Engine:
                         found = self._head_candidates(items[0].name, len(items), table)  # type: ignore[union-attr]
                     firings += self._expand(items, found[1], found[0], 0, None, holder, span, 0)
                 roots = holder[SUBS:]
+            except RecursionError:
+                raise self._out_of_stack(holder) from None
             finally:
                 del holder[SUBS:]  # no cycle of roots and holder for the collector to find
         return Expansion(out, roots, world, firings, first)
@@ -1007,6 +1021,22 @@ class Engine:
         )
         self._chain(error, node)
         return error
+
+    def _out_of_stack(self, holder: Node) -> ExpansionLimitError:
+        """Python's stack ran out (a caller deep already): the depth reached, at its command."""
+        depth = 0
+        node = holder
+        while len(node) > SUBS and type(node[-1]) is list:
+            node = node[-1]
+            depth += 1
+        return ExpansionLimitError(
+            f"expansion nested {depth} levels deep and ran out of Python's stack before "
+            f"ExpansionLimits.max_depth ({self._max_depth})",
+            node[SOURCE] if node is not holder else None,
+            code="rule/depth",
+            hint="lower ExpansionLimits.max_depth (or the nesting of where clauses), so that "
+            "the expansion stops with a limit error sooner",
+        )
 
     def _too_deep(
         self, items: tuple[Value, ...], rule: Rule, parent: Node, source: Span | None

@@ -106,6 +106,7 @@ def _compile_send(form: Send) -> Compiled | None:
         if type(target) is not Part or key not in target._messages:
             raise _FALLBACK
         values = [a(b, ev) for a in args]  # type: ignore[misc]
+        _count_send(ev)
         call = calls.get(id(ev))
         if call is None or call.evaluator is not ev:
             call = calls[id(ev)] = Call(ev, _EMPTY, form)
@@ -137,6 +138,7 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
             return checked(value)
         if key not in part._messages:
             raise _FALLBACK
+        _count_send(ev)
         call = last[0]
         if call is None or call.evaluator is not ev:
             call = last[0] = Call(ev, _EMPTY, form)
@@ -149,6 +151,17 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
         return result if type(result) in _PLAIN else checked(result)
 
     return send0
+
+
+def _count_send(ev: Evaluator) -> None:
+    """A send that runs a method is a step of the evaluator's, as it is evaluated there.
+
+    Compiled bodies count nothing else, so without this a method that recurses through
+    sends would escape :attr:`Limits.max_steps`; past the limit the evaluator takes over
+    and reports it."""
+    ev.steps += 1
+    if ev.steps > ev.limits.max_steps:
+        raise _FALLBACK
 
 
 _MISSING: Any = object()

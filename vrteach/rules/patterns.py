@@ -479,6 +479,33 @@ def _part_at(items: tuple[Value, ...], i: int, n: int, world: World) -> tuple[Pa
     return None, i + 1
 
 
+_BOUNDS: dict[int, tuple[tuple[Op, ...], list[tuple[int, int, bool]]]] = {}
+
+
+def _rest_bounds(ops: tuple[Op, ...]) -> list[tuple[int, int, bool]]:
+    """Per op ``k``: how many items ``ops[k + 1:]`` take at least and at most (-1: any),
+    and whether a later op reads the variable of ``ops[k]`` (then it is bound before)."""
+    known = _BOUNDS.get(id(ops))
+    if known is not None and known[0] is ops:
+        return known[1]
+    out: list[tuple[int, int, bool]] = []
+    low = high = 0
+    for k in range(len(ops) - 1, -1, -1):
+        var = ops[k][2]
+        reused = var is not None and any(later[2] == var for later in ops[k + 1 :])
+        out.append((low, high, reused))
+        op = ops[k][0]
+        if op in (SEG, SEG_SAME):
+            high = -1
+        else:
+            low += 1
+            if high >= 0:
+                high += 2 if op in (PART, PART_SAME) else 1
+    out.reverse()
+    _BOUNDS[id(ops)] = (ops, out)
+    return out
+
+
 def _match_general(
     ops: tuple[Op, ...],
     k: int,
@@ -500,10 +527,18 @@ def _match_general(
                 i += m
                 k += 1
                 continue
-            for j in range(i, n + 1):
+            # Only lengths the rest can take are tried (a rest without segments spans a
+            # known range of items), so a trailing segment costs one trial, not n.
+            low, high, reused = _rest_bounds(ops)[k]
+            first = i if high < 0 else max(i, n - high)
+            last = n - low
+            for j in range(first, last + 1):
                 trial = dict(bindings)
-                trial[var] = tuple(items[i:j])  # type: ignore[index]
+                if reused:
+                    trial[var] = tuple(items[i:j])  # type: ignore[index]
                 if _match_general(ops, k + 1, items, j, trial, world):
+                    if not reused:
+                        trial[var] = tuple(items[i:j])  # type: ignore[index]
                     bindings.clear()
                     bindings.update(trial)
                     return True

@@ -29,7 +29,7 @@ from vrteach.lang.evaluator import Environment, Evaluator
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value
-from vrteach.rules.errors import RuleError, RuleSyntaxError
+from vrteach.rules.errors import ExpansionLimitError, RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import FALLBACK, Compiled, Fallback, compile_expression
 from vrteach.world.parts import Part
 
@@ -543,6 +543,20 @@ def _unbound(name: str, prefix: str, span: Span | None, rule: str) -> RuleError:
     )
 
 
+MAX_COMMAND = 10_000
+"""The most items a command built by splicing segments may have (``rule/command-size``)."""
+
+
+def _too_long(count: int, name: str, span: Span | None, rule: str) -> RuleError:
+    return ExpansionLimitError(
+        f"rule {rule}: splicing $?{name} makes a command of {count} items, more than {MAX_COMMAND}",
+        span,
+        code="rule/command-size",
+        hint="a rule that splices a segment twice doubles the command each time; "
+        "a command has at most 10000 items (vrteach.rules.templates.MAX_COMMAND)",
+    )
+
+
 def _values(
     args: tuple[tuple[int, object], ...],
     bindings: dict[str, Value],
@@ -567,6 +581,8 @@ def _values(
                 raise _unbound(name, "$?", span, rule) from None
             if type(seg) is tuple:
                 out.extend(seg)
+                if len(out) > MAX_COMMAND:
+                    raise _too_long(len(out), name, span, rule)
             else:
                 out.append(seg)
         elif kind == SEND:

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any, Protocol, TypeVar, cast
 
 import numpy as np
 
-from vrteach.lang.errors import EvalError, InternalError, UserError
+from vrteach.lang.errors import EvalError, InternalError, LimitError, UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback, Limits
 from vrteach.lang.forms import Form, Symbol
 from vrteach.lang.span import Span
@@ -699,6 +699,10 @@ class Part:
             evaluator.depth += 1
             try:
                 return fast(local, evaluator)
+            except LimitError:
+                # Evaluated again, a body past a bound would only reach it again, once per
+                # enclosing send: the steps would grow with the square of the depth.
+                raise
             except (Fallback, UserError, RecursionError):
                 pass
             finally:
