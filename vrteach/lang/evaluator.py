@@ -352,6 +352,14 @@ class Evaluator:
             raise EvalError(
                 f"'{builtin.name}': a number is too large", form.span, code="eval/overflow"
             ) from None
+        except (ArithmeticError, ValueError):
+            # Only a non-finite float a receiver answered gets here (math.sin(inf),
+            # Decimal('inf').quantize): literals and the arithmetic never make one.
+            raise EvalError(
+                f"'{builtin.name}': an argument is not a finite number",
+                form.span,
+                code="eval/domain",
+            ) from None
 
     @staticmethod
     def _check_types(builtin: Builtin, args: list[Value], form: List) -> None:

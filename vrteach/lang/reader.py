@@ -405,7 +405,7 @@ _TOKEN = re.compile(
       |(?P<comment>;[^\n]*)
       |(?P<open>[(\[])
       |(?P<close>[)\]])
-      |(?P<string>"(?:[^"\\\n]|\\.)*")
+      |(?P<string>"[^"\\\n]*+(?:\\.[^"\\\n]*+)*+")
       |(?P<badstring>")
       |(?P<word>[^\s()\[\];"]+)
       |(?P<other>.)

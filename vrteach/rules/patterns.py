@@ -643,17 +643,50 @@ def _elements(
     return tuple(out)
 
 
-def item_text(value: Value) -> str:
-    """A command element as text: a part as ``pole red``, a symbol as written."""
+TEXT_LIMIT = 2_000
+"""Characters :func:`item_text` writes before it cuts the text short with ``…``."""
+
+
+def _element_text(value: Value) -> str:
     if type(value) is Part:
         return value.name
     if type(value) is Symbol:
         return value.name
-    if type(value) is tuple:
-        return "(" + " ".join(item_text(v) for v in value) + ")"
-    return format_value(value)
+    return format_value(value, TEXT_LIMIT)
 
 
-def items_text(items: tuple[Value, ...]) -> str:
-    """A whole command as text: ``(move_to pole red)``."""
-    return "(" + " ".join(item_text(v) for v in items) + ")"
+def item_text(value: Value, limit: int = TEXT_LIMIT) -> str:
+    """A command element as text: a part as ``pole red``, a symbol as written.
+
+    Walked without recursion and cut short with ``…`` after ``limit`` characters, so a
+    huge or deeply nested value (parts shared by ``(list ?l ?l)``) prints in bounded time.
+    """
+    if type(value) is not tuple:
+        text = _element_text(value)
+        return text if len(text) <= limit else text[:limit] + "…"
+    out: list[str] = []
+    size = 0
+    work: list[object] = [value]
+    while work:
+        item = work.pop()
+        if type(item) is list:
+            text = item[0]
+        elif type(item) is tuple:
+            work.append([")"])
+            for index in range(len(item) - 1, -1, -1):
+                work.append(item[index])
+                if index:
+                    work.append([" "])
+            text = "("
+        else:
+            text = _element_text(item)  # type: ignore[arg-type]
+        out.append(text)
+        size += len(text)
+        if size > limit:
+            return "".join(out)[:limit] + "…"
+    return "".join(out)
+
+
+def items_text(items: tuple[Value, ...], limit: int = TEXT_LIMIT) -> str:
+    """A whole command as text: ``(move_to pole red)`` (cut short as :func:`item_text`)."""
+    return item_text(items, limit)
