@@ -210,6 +210,24 @@ META_COMMANDS: dict[str, MetaCommand] = {}
 """Every ``:command`` by name, in ``:help`` order; the table ``:help`` prints."""
 
 
+_BRACKETS = re.compile(r'"[^"\\\n]*+(?:\\.[^"\\\n]*+)*+"|;[^\n]*|[()\[\]]|"')
+
+
+def _bracket_change(text: str) -> int | None:
+    """Brackets opened minus closed in ``text`` (strings and comments skipped);
+    ``None`` when a string is left unterminated (the reader reports that at once)."""
+    depth = 0
+    for match in _BRACKETS.finditer(text):
+        token = match.group()
+        if token == "(" or token == "[":
+            depth += 1
+        elif token == ")" or token == "]":
+            depth -= 1
+        elif token == '"':
+            return None
+    return depth
+
+
 def _meta(
     name: str, usage: str, doc: str, arguments: tuple[str, ...] = ()
 ) -> Callable[[Callable[[Repl, list[str]], None]], Callable[[Repl, list[str]], None]]:
@@ -258,6 +276,7 @@ class Repl(code.InteractiveConsole):
         self.stderr = stderr if stderr is not None else sys.stderr
         self.entries = 0
         self.done = False
+        self._open = 0  # brackets the current entry leaves open (0: a new entry)
 
     # code.InteractiveConsole calls write() for its own messages; they are errors.
     def write(self, data: str) -> None:
@@ -282,6 +301,15 @@ class Repl(code.InteractiveConsole):
 
     def runsource(self, source: str, filename: str = "<repl>", symbol: str = "single") -> bool:
         """Handle one entry; ``True`` when more lines are needed to finish it."""
+        if self._open > 0:
+            # An entry still open: only when this line could close it is the whole entry
+            # read again, so a long entry costs one read, not one per line.
+            change = _bracket_change(source[source.rfind("\n") + 1 :])
+            if change is not None:
+                self._open += change
+                if self._open > 0:
+                    return True
+        self._open = 0
         text = source.strip()
         if not text:
             return False
@@ -296,6 +324,7 @@ class Repl(code.InteractiveConsole):
             except ReadError as exc:
                 if exc.code == "read/unclosed":
                     self.entries -= 1  # the same entry continues
+                    self._open = max(_bracket_change(source) or 1, 1)
                     return True
                 raise
             if forms:
