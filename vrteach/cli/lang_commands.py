@@ -18,7 +18,6 @@ from vrteach.lang.reader import MAX_NESTING, read, read_file, read_source
 from vrteach.lang.span import Source
 from vrteach.lang.values import Value, format_value, is_receiver
 
-
 _NEGATIVE_NUMBER = re.compile(r"-\.?[0-9]")
 
 
