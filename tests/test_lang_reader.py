@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -342,7 +343,7 @@ BROKEN: list[tuple[str, str, str, tuple[int, int]]] = [
         "rules.vrl:1:8: unknown escape '\\q' in a string\n"
         '    (say "a\\qb")\n'
         "           ^~\n"
-        'hint: the escapes are \\n \\t \\r \\" and \\\\',
+        'hint: the escapes are \\n \\t \\r \\" \\\\ and \\uXXXX',
         (7, 9),
     ),
     (
@@ -447,3 +448,16 @@ def test_comments_and_empty_text() -> None:
     assert read("") == []
     assert read("; only\n;; comments") == []
     assert _kinds(read("a ; (not read\nb")) == ["Symbol", "Symbol"]
+
+
+@pytest.mark.parametrize("reader", [read_source, read_source_lark])
+def test_block_comments_and_unicode_escapes(reader: Any) -> None:
+    forms = reader(Source("b.vrl", '(a #| x ) (\n ; |# "b\\u00e9\\u0041" #|c|#)'))
+    assert forms == [List((Symbol("a"), Str("béA")))]
+    with pytest.raises(ReadError) as caught:
+        reader(Source("b.vrl", "(a) #| (b)"))
+    assert caught.value.code == "read/unterminated-comment"
+    assert caught.value.span is not None and caught.value.span.start == 4
+    with pytest.raises(ReadError) as caught:
+        reader(Source("b.vrl", '"\\ud800"'))
+    assert caught.value.code == "read/bad-escape"

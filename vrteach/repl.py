@@ -215,7 +215,10 @@ _BRACKETS = re.compile(r'"[^"\\\n]*+(?:\\.[^"\\\n]*+)*+"|;[^\n]*|[()\[\]]|"')
 
 def _bracket_change(text: str) -> int | None:
     """Brackets opened minus closed in ``text`` (strings and comments skipped);
-    ``None`` when a string is left unterminated (the reader reports that at once)."""
+    ``None`` when a string is left unterminated (the reader reports that at once) or a
+    block comment starts or ends (brackets inside one are no brackets: read the entry)."""
+    if "#|" in text or "|#" in text:
+        return None
     depth = 0
     for match in _BRACKETS.finditer(text):
         token = match.group()

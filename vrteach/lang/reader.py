@@ -58,6 +58,7 @@ _FLOAT = re.compile(
 _NUMBERISH = re.compile(r"[+-]?\.?[0-9]")
 _VAR_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
 _ESCAPES = {"n": "\n", "t": "\t", "r": "\r", '"': '"', "\\": "\\"}
+_HEX = frozenset("0123456789abcdefABCDEF")
 _LITERALS: dict[str, type[Bool] | type[Nil]] = {"true": Bool, "false": Bool, "nil": Nil}
 _CLOSER = {"(": ")", "[": "]"}
 
@@ -179,13 +180,28 @@ def _string(token: str, span: Span) -> Str:
         ch = raw[i]
         if ch == "\\":
             nxt = raw[i + 1]
+            if nxt == "u":
+                digits = raw[i + 2 : i + 6]
+                if len(digits) == 4 and all(c in _HEX for c in digits):
+                    code = int(digits, 16)
+                    if not 0xD800 <= code <= 0xDFFF:
+                        out.append(chr(code))
+                        i += 6
+                        continue
+                at = span.start + 1 + i
+                raise ReadError(
+                    f"bad escape '\\u{digits}' in a string: write \\u and four hex digits",
+                    Span(span.source, at, at + 2 + len(digits)),
+                    code="read/bad-escape",
+                    hint="e.g. \\u00e9 for é; surrogates (D800–DFFF) are not characters",
+                )
             if nxt not in _ESCAPES:
                 at = span.start + 1 + i
                 raise ReadError(
                     f"unknown escape '\\{nxt}' in a string",
                     Span(span.source, at, at + 2),
                     code="read/bad-escape",
-                    hint='the escapes are \\n \\t \\r \\" and \\\\',
+                    hint='the escapes are \\n \\t \\r \\" \\\\ and \\uXXXX',
                 )
             out.append(_ESCAPES[nxt])
             i += 2
@@ -402,7 +418,8 @@ def read_file(path: str | Path) -> list[Form]:
 
 _TOKEN = re.compile(
     r"""(?P<ws>[ \t\f\r\n]+)
-      |(?P<comment>;[^\n]*)
+      |(?P<comment>;[^\n]*|\#\|(?s:.)*?\|\#)
+      |(?P<badcomment>\#\|)
       |(?P<open>[(\[])
       |(?P<close>[)\]])
       |(?P<string>"[^"\\\n]*+(?:\\.[^"\\\n]*+)*+")
@@ -491,6 +508,13 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
             stack[-1] = (stack[-1][0], stack[-1][1], stack[-1][2] + 1)
         if kind == "other":
             return _bad_character(source, match.group(), start)
+        if kind == "badcomment":
+            return ReadError(
+                "unterminated block comment: no '|#' closes this '#|'",
+                span_of_offsets(source, start, end),
+                code="read/unterminated-comment",
+                hint="close the comment with |# (block comments do not nest)",
+            )
         if kind == "badstring":
             return ReadError(
                 "unterminated string: no closing '\"' on this line",
