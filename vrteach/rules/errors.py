@@ -18,6 +18,8 @@ code                       meaning
 ``rule/depth``             the expansion nested deeper than the depth limit
 ``rule/steps``             one command needed more rule firings than the step limit
 ``rule/output``            one command produced more primitives than the output limit
+``rule/command-size``      splicing segments made a command longer than MAX_COMMAND items
+``rule/bad-limit``         an ExpansionLimits value out of its range
 ``rule/effect``            an ``effect`` cannot be applied to the world
 =========================  ==================================================
 """
