@@ -286,3 +286,33 @@ def test_errors_in_long_lines_show_an_excerpt_around_the_span() -> None:
     excerpt = caught.value.render().splitlines()[1]
     assert excerpt.startswith("    …") and excerpt.endswith("1e400)")
     assert len(excerpt) < 260
+
+
+# --- what authors reach for ---------------------------------------------------------------
+
+
+def test_check_sees_a_primitive_given_a_constant_list_splices_too_many_values() -> None:
+    text = "(defrule r (pattern (zz)) (into (SP (+ 1 2))))"
+    (finding,) = check_sources([*BASE, ("sp.vrl", text)]).findings
+    assert finding.code == "check/primitive-args"
+    assert finding.message == "SP takes 1 to 2 arguments (SP speed,[accel]), got 3"
+    assert finding.span is not None and finding.span.text() == "(SP (+ 1 2))"
+    assert (
+        check_sources([*BASE, ("sp.vrl", "(defrule r (pattern (zz)) (into (SP (5))))")]).findings
+        == []
+    )
+
+
+def test_json_derivations_give_bindings_as_json_values() -> None:
+    engine, world = _layout_rules(
+        "(defrule r (pattern (zz part ?A ?N $?R)) (into (GO)) (where (setq ?V (vec 1 2))))"
+    )
+    expansion = engine.expand(read("(zz thing green 2.5 a (1 b))"), world)
+    (tree,) = expansion.to_json()["derivations"]
+    assert tree["values"] == {
+        "A": {"part": "thing green"},
+        "N": 2.5,
+        "R": [{"symbol": "a"}, [1, {"symbol": "b"}]],
+        "V": {"vector": [1.0, 2.0]},
+    }
+    assert tree["bindings"]["N"] == "2.5"

@@ -8,15 +8,15 @@ import re
 import sys
 from collections.abc import Sequence
 
-import numpy as np
-
-from vrteach.lang.errors import PrintError, UserError
+from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
-from vrteach.lang.forms import Form, Symbol
+from vrteach.lang.forms import Form
 from vrteach.lang.printer import pretty, to_json
-from vrteach.lang.reader import MAX_NESTING, read, read_file, read_source
+from vrteach.lang.reader import read, read_file, read_source
 from vrteach.lang.span import Source
-from vrteach.lang.values import Value, format_value, is_receiver
+from vrteach.lang.values import format_value, value_to_json
+
+__all__ = ["CliError", "register", "value_to_json"]
 
 _NEGATIVE_NUMBER = re.compile(r"-\.?[0-9]")
 
@@ -135,57 +135,3 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(format_value(value) + "\n")
     return 0
-
-
-JSON_LIMIT = 1_000_000
-"""The most parts :func:`value_to_json` writes (``print/too-large``)."""
-
-
-def value_to_json(value: Value, limit: int = JSON_LIMIT) -> object:
-    """A value as JSON: numbers, strings, booleans and nil as themselves, a symbol as
-    ``{"symbol": name}``, a vector as ``{"vector": [...]}``, a list as an array and an
-    object as ``{"object": text}``.
-
-    Walked without recursion; a value of more than ``limit`` parts (a list that shares
-    its parts, ``(list ?l ?l)`` doubled again and again) is a :class:`PrintError`.
-    """
-    if type(value) is not tuple:
-        return _json_atom(value)
-    root: list[object] = []
-    work: list[tuple[Value, list[object], int]] = [(value, root, 1)]
-    parts = 0
-    while work:
-        item, into, depth = work.pop()
-        parts += 1 if type(item) is not tuple else len(item) + 1
-        if parts > limit:
-            raise PrintError(
-                f"the value has more than {limit} parts to write as JSON",
-                code="print/too-large",
-                hint="print it as text (without --json), which is cut short instead",
-            )
-        if type(item) is tuple:
-            if depth > MAX_NESTING:
-                # JSON encoders and readers recurse: a deeper array is refused here.
-                raise PrintError(
-                    f"the value nests lists more than {MAX_NESTING} deep to write as JSON",
-                    code="print/too-large",
-                    hint="print it as text (without --json), which has no such bound",
-                )
-            made: list[object] = []
-            into.append(made)
-            work.extend((part, made, depth + 1) for part in reversed(item))
-        else:
-            into.append(_json_atom(item))
-    return root[0]
-
-
-def _json_atom(value: Value) -> object:
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    if is_receiver(value):
-        return {"object": format_value(value)}
-    if isinstance(value, Symbol):
-        return {"symbol": value.name}
-    if isinstance(value, np.ndarray):
-        return {"vector": [float(x) for x in value.tolist()]}
-    return {"object": format_value(value)}

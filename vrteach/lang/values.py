@@ -23,7 +23,7 @@ Only ``false`` and ``nil`` are false; every other value (``0``, ``""``,
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
@@ -289,3 +289,65 @@ def _atoms_equal(a: Value, b: Value) -> bool:
     if isinstance(a, str) or a is None:
         return a == b
     return a is b
+
+
+JSON_LIMIT = 1_000_000
+"""The most parts :func:`value_to_json` writes (``print/too-large``)."""
+
+JSON_DEPTH = 100
+"""The deepest nesting of lists :func:`value_to_json` writes (JSON tools recurse)."""
+
+
+def value_to_json(
+    value: Value, limit: int = JSON_LIMIT, receiver: Callable[[object], object] | None = None
+) -> object:
+    """A value as JSON: numbers, strings, booleans and nil as themselves, a symbol as
+    ``{"symbol": name}``, a vector as ``{"vector": [...]}``, a list as an array and an
+    object as ``{"object": text}`` (or what ``receiver`` makes of it: the rule engine
+    writes a part as ``{"part": "peg green"}``).
+
+    Walked without recursion; a value of more than ``limit`` parts (a list that shares
+    its parts, ``(list ?l ?l)`` doubled again and again) is a :class:`PrintError`.
+    """
+    if type(value) is not tuple:
+        return _json_atom(value, receiver)
+    root: list[object] = []
+    work: list[tuple[Value, list[object], int]] = [(value, root, 1)]
+    parts = 0
+    while work:
+        item, into, depth = work.pop()
+        parts += 1 if type(item) is not tuple else len(item) + 1
+        if parts > limit:
+            raise PrintError(
+                f"the value has more than {limit} parts to write as JSON",
+                code="print/too-large",
+                hint="print it as text (without --json), which is cut short instead",
+            )
+        if type(item) is tuple:
+            if depth > JSON_DEPTH:
+                # JSON encoders and readers recurse: a deeper array is refused here.
+                raise PrintError(
+                    f"the value nests lists more than {JSON_DEPTH} deep to write as JSON",
+                    code="print/too-large",
+                    hint="print it as text (without --json), which has no such bound",
+                )
+            made: list[object] = []
+            into.append(made)
+            work.extend((part, made, depth + 1) for part in reversed(item))
+        else:
+            into.append(_json_atom(item, receiver))
+    return root[0]
+
+
+def _json_atom(value: Value, receiver: Callable[[object], object] | None) -> object:
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    if receiver is not None and is_receiver(value):
+        return receiver(value)
+    if is_receiver(value):
+        return {"object": format_value(value)}
+    if isinstance(value, Symbol):
+        return {"symbol": value.name}
+    if isinstance(value, np.ndarray):
+        return {"vector": [float(x) for x in value.tolist()]}
+    return {"object": format_value(value)}

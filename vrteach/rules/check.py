@@ -67,7 +67,7 @@ from vrteach.lang.forms import Form, List, SegVar, Send, Symbol, Var
 from vrteach.lang.reader import read, read_file
 from vrteach.lang.registry import CORE
 from vrteach.lang.span import Span
-from vrteach.lang.values import values_equal
+from vrteach.lang.values import Value, values_equal
 from vrteach.resources import shipped_rulesets
 from vrteach.rules import BASE_RULESETS, shipped_sources
 from vrteach.rules import templates as tpl
@@ -347,10 +347,13 @@ def _pattern_text(rule: Rule) -> str:
 
 def _primitive_args(rule: Rule, t: tpl.Template) -> Iterator[Finding]:
     """Check a primitive whose arguments are all constants against its declaration."""
-    if t.primitive is None or t.constant is None:
+    if t.primitive is None:
+        return
+    values = _constant_values(t.args)
+    if values is None:
         return
     try:
-        t.primitive.build(list(t.constant[1:]))
+        t.primitive.build(values)
     except ArgProblem as problem:
         yield Finding(
             "check/primitive-args",
@@ -361,6 +364,39 @@ def _primitive_args(rule: Rule, t: tpl.Template) -> Iterator[Finding]:
             + (", ".join(p.describe() for p in t.primitive.params) or "no arguments"),
             _rule_context(rule),
         )
+
+
+def _constant_values(args: tuple[tuple[int, object], ...]) -> list[Value] | None:
+    """A primitive's argument values when the template fixes them (nested lists of
+    constants spliced in, as the engine does: ``(SP (+ 1 2))`` gives SP three values);
+    ``None`` when a variable, a send or a segment leaves them open."""
+    out: list[Value] = []
+    for kind, payload in args:
+        if kind == tpl.CONST:
+            out.append(payload)  # type: ignore[arg-type]
+        elif kind == tpl.NEST:
+            nested = _nested_constant(payload)  # type: ignore[arg-type]
+            if nested is None:
+                return None
+            out.extend(nested)
+        else:
+            return None
+    return out
+
+
+def _nested_constant(args: tuple[tuple[int, object], ...]) -> tuple[Value, ...] | None:
+    out: list[Value] = []
+    for kind, payload in args:
+        if kind == tpl.CONST:
+            out.append(payload)  # type: ignore[arg-type]
+        elif kind == tpl.NEST:
+            nested = _nested_constant(payload)  # type: ignore[arg-type]
+            if nested is None:
+                return None
+            out.append(nested)
+        else:
+            return None
+    return tuple(out)
 
 
 def could_match(pattern: Pattern, template: tpl.Template, classes: ClassRegistry) -> bool:

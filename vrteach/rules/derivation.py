@@ -14,10 +14,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from vrteach.lang.errors import PrintError
 from vrteach.lang.span import Span
-from vrteach.lang.values import Value
+from vrteach.lang.values import Value, format_value, value_to_json
 from vrteach.rules.patterns import item_text, items_text
 from vrteach.rules.program import Primitive
+from vrteach.world.parts import Part
 
 if TYPE_CHECKING:
     from vrteach.rules.compiler import Rule
@@ -117,6 +119,7 @@ class Derivation:
             "rule": self.rule.name if self.rule is not None else None,
             "span": self.span.to_json() if self.span is not None else None,
             "bindings": {k: _value_text(v) for k, v in self.bindings.items()},
+            "values": {k: _value_json(v) for k, v in self.bindings.items()},
             "children": [
                 {"primitive": c.command(), "mode": c.mode.to_json() if c.mode else None}
                 if isinstance(c, Primitive)
@@ -129,3 +132,18 @@ class Derivation:
 
 def _value_text(value: Value) -> str:
     return item_text(value)
+
+
+def _part_json(value: object) -> object:
+    if isinstance(value, Part):
+        return {"part": value.name}
+    return {"object": format_value(value)}  # type: ignore[arg-type]
+
+
+def _value_json(value: Value) -> object:
+    """A binding as a JSON value (numbers, lists…; a part as ``{"part": "peg green"}``);
+    a value too large to write is its text, cut short, as ``{"text": …}``."""
+    try:
+        return value_to_json(value, 10_000, _part_json)
+    except PrintError:
+        return {"text": _value_text(value)}

@@ -106,7 +106,9 @@ def _compile_send(form: Send) -> Compiled | None:
         if type(target) is not Part or key not in target._messages:
             raise _FALLBACK
         values = [a(b, ev) for a in args]  # type: ignore[misc]
-        _count_send(ev)
+        ev.steps += 1  # see _count_send (inline: one call less per send)
+        if ev.steps > ev._max_steps:
+            raise _FALLBACK
         call = calls.get(id(ev))
         if call is None or call.evaluator is not ev:
             call = calls[id(ev)] = Call(ev, _EMPTY, form)
@@ -138,7 +140,9 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
             return checked(value)
         if key not in part._messages:
             raise _FALLBACK
-        _count_send(ev)
+        ev.steps += 1  # see _count_send (inline: one call less per send)
+        if ev.steps > ev._max_steps:
+            raise _FALLBACK
         call = last[0]
         if call is None or call.evaluator is not ev:
             call = last[0] = Call(ev, _EMPTY, form)
@@ -153,15 +157,10 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
     return send0
 
 
-def _count_send(ev: Evaluator) -> None:
-    """A send that runs a method is a step of the evaluator's, as it is evaluated there.
-
-    Compiled bodies count nothing else, so without this a method that recurses through
-    sends would escape :attr:`Limits.max_steps`; past the limit the evaluator takes over
-    and reports it."""
-    ev.steps += 1
-    if ev.steps > ev.limits.max_steps:
-        raise _FALLBACK
+# _count_send: a send that runs a method is a step of the evaluator's, as it is
+# evaluated there. Compiled bodies count nothing else, so without it a method that
+# recurses through sends would escape Limits.max_steps; past the limit the evaluator
+# takes over and reports it. Written inline in the two send closures.
 
 
 _MISSING: Any = object()
