@@ -299,7 +299,7 @@ def test_check_sees_a_primitive_given_a_constant_list_splices_too_many_values() 
     assert finding.span is not None and finding.span.text() == "(SP (+ 1 2))"
     assert (
         check_sources([*BASE, ("sp.vrl", "(defrule r (pattern (zz)) (into (SP (5))))")]).findings
-        == []
+        == ()
     )
 
 
