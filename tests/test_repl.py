@@ -413,3 +413,38 @@ ConsoleAgainstAModel.TestCase.settings = settings(
     max_examples=25, stateful_step_count=10, deadline=None
 )
 test_console_against_a_model = ConsoleAgainstAModel.TestCase
+
+
+def test_the_repl_evaluates_expressions_and_sends_beside_commands() -> None:
+    from vrteach.repl import Session
+    from vrteach.rules import DEFAULT_RULESETS, shipped_sources
+    from vrteach.world.layout import read_layouts
+
+    layout = read_layouts("(deflayout t (part peg green (position 10 200 0) (size 20 20 60)))")[0]
+    session = Session(shipped_sources(DEFAULT_RULESETS), [], layout)
+    out, err = io.StringIO(), io.StringIO()
+    repl = Repl(session, stdout=out, stderr=err)
+    for line in ["(+ 1 2)", "[?peg_green position]", "(setq ?x 5)", "(* ?x 2)", "(GO)"]:
+        repl.push(line)
+    assert err.getvalue() == ""
+    assert out.getvalue().splitlines()[:4] == ["3", "(vec 10.0 200.0 0.0)", "5", "10"]
+    assert out.getvalue().splitlines()[4:] == ["(GO)", "└─ GO", "; vrteach program/1", "GO"]
+
+
+def test_a_long_entry_is_read_once_its_brackets_balance() -> None:
+    class Counting:
+        def __init__(self) -> None:
+            self.entered: list[int] = []
+
+        def enter(self, forms: object) -> str:
+            self.entered.append(len(forms))  # type: ignore[arg-type]
+            return "done"
+
+    session = Counting()
+    out, err = io.StringIO(), io.StringIO()
+    repl = Repl(session, stdout=out, stderr=err)  # type: ignore[arg-type]
+    assert repl.push("(a")
+    for i in range(300):
+        assert repl.push(f'  (b {i} "x)") #|(|# ; )')
+    assert not repl.push(")")
+    assert session.entered == [1] and out.getvalue() == "done\n" and err.getvalue() == ""

@@ -43,8 +43,10 @@ from pathlib import Path
 from typing import TextIO
 
 from vrteach.lang.errors import InternalError, ReadError, UserError, VrteachError
-from vrteach.lang.forms import Form, List
+from vrteach.lang.evaluator import Environment, Evaluator
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
+from vrteach.lang.values import format_value
 from vrteach.rules import BASE_RULESETS, DEFAULT_RULESETS, shipped_sources
 from vrteach.rules.check import load_ruleset_counting
 from vrteach.rules.compiler import Ruleset
@@ -512,6 +514,7 @@ class Session(SessionLike):
         self.ruleset = self._compile()
         self.engine = Engine(self.ruleset, limits)
         self.world = World.from_layout(layout, self.ruleset)
+        self._scope = Environment()
 
     @classmethod
     def open(
@@ -553,7 +556,16 @@ class Session(SessionLike):
     # --- entries -------------------------------------------------------------------
 
     def enter(self, forms: Sequence[Form]) -> str:
-        """Expand the commands of one entry over the current world; the tree and the program."""
+        """Expand the commands of one entry over the current world; the tree and the program.
+
+        An entry of expressions instead — a send ``[?peg_green position]``, a call of a
+        builtin or special form that no rule or primitive claims (``(+ 1 2)``), a number,
+        a string or a variable — is evaluated, and its value printed. Each part of the
+        world is bound to a variable named by its kind and colour (``?peg_green``), and
+        what ``setq`` binds stays for the following entries.
+        """
+        if forms and all(self._is_expression(form) for form in forms):
+            return self._evaluate(forms)
         expansion = self.engine.expand(list(forms), self.world)
         self.world = expansion.world
         self.last = expansion
@@ -564,6 +576,27 @@ class Session(SessionLike):
     def set_trace(self, on: bool) -> None:
         """Show bindings in the trees of the following entries (``on``) or not."""
         self.trace = on
+
+    def _is_expression(self, form: Form) -> bool:
+        kind = type(form)
+        if kind is Send or kind in (Int, Float, Str, Bool, Nil, Var):
+            return True
+        if kind is not List or not form.items or type(form.items[0]) is not Symbol:  # type: ignore[union-attr]
+            return False
+        key = form.items[0].key  # type: ignore[union-attr]
+        if key in self.ruleset.index or key in self.ruleset.primitives:
+            return False
+        registry = self.engine.evaluator.registry
+        return key in registry.builtins or key in registry.specials
+
+    def _evaluate(self, forms: Sequence[Form]) -> str:
+        scope = self._scope
+        for part in self.world:
+            # Rebound each time: the world after an entry holds parts of its own.
+            name = f"{part.kind}_{part.color}" if part.color else part.kind
+            scope.vars[name] = part
+        evaluator = Evaluator(self.engine.limits.eval)
+        return format_value(evaluator.eval_body(forms, scope))
 
     # --- listings ------------------------------------------------------------------
 
