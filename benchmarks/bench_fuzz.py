@@ -46,6 +46,13 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
         {**row, "figure": "hangs", "value": counts["hang"], "unit": "inputs", "target": "0"},
         {
             **row,
+            "figure": "check passed, expand failed",
+            "value": round(100 * outcomes.checked_then_failed / max(outcomes.checked, 1), 1),
+            "unit": "%",
+            "target": "",
+        },
+        {
+            **row,
             "figure": "rate",
             "value": round(outcomes.tries / seconds, 1),
             "unit": "inputs/s",
@@ -69,6 +76,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     for stage in STAGES:
         cells = [outcomes.by_stage[(stage, kind)] for kind in ("ok", "error", "traceback", "hang")]
         print(f"| {stage} | " + " | ".join(str(c) for c in cells) + " |")
+    if outcomes.checked:
+        share = outcomes.checked_then_failed / outcomes.checked
+        print(
+            f"\ncheck passed {outcomes.checked} rulesets; {outcomes.checked_then_failed} "
+            f"({share:.1%}) then failed at expand: {dict(outcomes.failed_codes.most_common(8))}"
+        )
     for stage, kind, what, text in outcomes.bad:
         print(f"\n{kind} in {stage}: {what}\n{text[:500]!r}")
     return 1 if outcomes.bad else 0

@@ -168,6 +168,12 @@ class Outcomes:
     counts: Counter[str] = field(default_factory=Counter)
     by_stage: Counter[tuple[str, str]] = field(default_factory=Counter)
     bad: list[tuple[str, str, str, str]] = field(default_factory=list)  # stage, kind, what, input
+    checked: int = 0
+    """Rulesets ``check`` passed (no error)."""
+    checked_then_failed: int = 0
+    """Of those, the ones whose expansion of the shipped commands then failed."""
+    failed_codes: Counter[str] = field(default_factory=Counter)
+    """The error codes of those failures."""
 
     @property
     def tries(self) -> int:
@@ -191,14 +197,27 @@ class Fuzzer:
         read(text, "fuzz.vrl")
 
     def _check(self, text: str) -> None:
-        check_sources([*self.base, ("fuzz.vrl", text)])
+        report = check_sources([*self.base, ("fuzz.vrl", text)])
+        if report.exit_status != 0:
+            return
+        # A ruleset check passed: does it expand? (The share that does not is what check
+        # could still learn to see.)
+        self.outcomes.checked += 1
+        try:
+            self._expand_commands(text, list(COMMANDS[:4]))
+        except UserError as exc:
+            self.outcomes.checked_then_failed += 1
+            self.outcomes.failed_codes[exc.code] += 1
 
     def _expand(self, text: str) -> None:
-        ruleset = load_ruleset(*self.base, ("fuzz.vrl", text))
-        world = World.from_layout(self.layout, ruleset)
         commands = list(COMMANDS[:4])
         if self.rng.random() < 0.3:
             commands.append(mutate(self.rng.choice(COMMANDS), self.rng, 1))
+        self._expand_commands(text, commands)
+
+    def _expand_commands(self, text: str, commands: list[str]) -> None:
+        ruleset = load_ruleset(*self.base, ("fuzz.vrl", text))
+        world = World.from_layout(self.layout, ruleset)
         Engine(ruleset, self._limits).expand([read(c, "<command>")[0] for c in commands], world)
 
     def _eval(self, text: str) -> None:

@@ -33,6 +33,13 @@ class UserError(VrteachError):
     that documentation and tests refer to; ``hint`` says what to do;
     ``context`` lists enclosing places as ``(description, span)`` pairs,
     innermost first.
+
+    Which text to use: ``str(error)`` is the one-line headline
+    (``file:line:col: message``), for logs and one-line summaries;
+    :meth:`render` is what to show a person — the headline, the source line
+    with a caret, every ``context`` line (for ``rule/no-match`` these are the
+    reasons each candidate rule did not apply) and the hint. :meth:`to_json`
+    carries all of it as data.
     """
 
     kind = "error"
