@@ -10,8 +10,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, rule
 
+from vrteach import testing
 from vrteach.lang.forms import List, Symbol
-from vrteach.rules import Engine, Ruleset, default_ruleset, load_ruleset
+from vrteach.rules import (
+    BASE_RULESETS,
+    Engine,
+    Ruleset,
+    default_ruleset,
+    load_ruleset,
+    shipped_sources,
+)
 from vrteach.rules.program import Primitive, Program, parse_program, program_from_json
 from vrteach.testing import (
     KIND_SHAPES,
@@ -241,3 +249,29 @@ def test_a_proposer_of_your_own_verbs(data: st.DataObject) -> None:
     assert {c.items[0] for c in cmds} == {Symbol("wave")}
     program = check_expansion(waving, world, cmds).program
     assert program.to_text().count("GO\nGC\n") == len(cmds)
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    testing.layouts(
+        ["widget", "peg"],
+        shapes={"widget": testing.KindShape((20.0, 30.0), (10.0, 20.0)), **testing.KIND_SHAPES},
+        min_parts=2,
+        max_parts=4,
+    )
+)
+def test_layouts_of_a_part_kind_of_ones_own(layout: object) -> None:
+    rules = load_ruleset(
+        *shipped_sources(BASE_RULESETS), ("widget.vrl", "(defclass widget (part))")
+    )
+    world = World.from_layout(layout, rules)  # type: ignore[arg-type]
+    widths = [p.size[0] for p in layout.parts if p.kind == "widget"]  # type: ignore[attr-defined]
+    assert all(20.0 <= w <= 30.0 for w in widths)
+    names = {f"{s.kind} {s.color}" for s in layout.parts}  # type: ignore[attr-defined]
+    assert names <= {part.name for part in world}
+    assert any(part.cls.is_a("widget") for part in world) == bool(widths)
+
+
+def test_an_unknown_kind_names_the_way_to_give_its_shape() -> None:
+    with pytest.raises(ValueError, match=r"give shapes=\{kind: KindShape"):
+        testing.layouts(["widget"])

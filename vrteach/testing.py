@@ -44,7 +44,7 @@ it, so the properties report the failure with the command that caused it.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 try:
@@ -127,10 +127,15 @@ def _tenth(value: float) -> float:
 
 @st.composite
 def part_specs(
-    draw: st.DrawFn, kind: str, color: str, cell: tuple[float, float] = (0.0, 300.0)
+    draw: st.DrawFn,
+    kind: str,
+    color: str,
+    cell: tuple[float, float] = (0.0, 300.0),
+    shapes: Mapping[str, KindShape] | None = None,
 ) -> PartSpec:
-    """A part of ``kind`` and ``color`` standing on the table near ``cell`` (x, y)."""
-    shape = KIND_SHAPES[kind]
+    """A part of ``kind`` and ``color`` standing on the table near ``cell`` (x, y);
+    its size from ``shapes`` (default :data:`KIND_SHAPES`)."""
+    shape = (shapes if shapes is not None else KIND_SHAPES)[kind]
     w = _tenth(draw(st.floats(*shape.width)))
     h = _tenth(draw(st.floats(*shape.height)))
     dx = _tenth(draw(st.floats(-5.0, 5.0)))
@@ -146,21 +151,28 @@ def layouts(
     min_parts: int = 1,
     max_parts: int = 6,
     name: str = "generated",
+    shapes: Mapping[str, KindShape] | None = None,
 ) -> st.SearchStrategy[Layout]:
     """Layouts of ``min_parts``…``max_parts`` parts on the table, none overlapping.
 
-    Kinds are drawn from ``kinds`` (each must be in :data:`KIND_SHAPES`),
-    colours from ``colors``; every (kind, colour) is unique, every part
-    stands upright on the table in the RV-M1's reach, and all numbers are
-    at the robot's 0.1 mm resolution.
+    Kinds are drawn from ``kinds`` (each must be in ``shapes``: by default
+    :data:`KIND_SHAPES`, the shipped kinds; for a part class of your own give its
+    sizes, e.g. ``layouts(["widget"], shapes={"widget": KindShape((20, 30), (10, 20))})``,
+    and the class must be in the ruleset the world is built with), colours from
+    ``colors``; every (kind, colour) is unique, every part stands upright on the
+    table in the RV-M1's reach, and all numbers are at the robot's 0.1 mm resolution.
     """
-    unknown = [k for k in kinds if k not in KIND_SHAPES]
+    table = dict(shapes) if shapes is not None else KIND_SHAPES
+    unknown = [k for k in kinds if k not in table]
     if unknown:
-        raise ValueError(f"no generated shape for kinds {unknown}; known: {sorted(KIND_SHAPES)}")
+        raise ValueError(
+            f"no generated shape for kinds {unknown}; known: {sorted(table)} "
+            "(give shapes={kind: KindShape(…)} for kinds of your own)"
+        )
     most = min(max_parts, len(_CELLS), len(kinds) * len(colors))
     if not 0 <= min_parts <= most:
         raise ValueError(f"min_parts={min_parts} must be between 0 and {most}")
-    return _layouts(tuple(kinds), tuple(colors), min_parts, most, name)
+    return _layouts(tuple(kinds), tuple(colors), min_parts, most, name, table)
 
 
 @st.composite
@@ -171,6 +183,7 @@ def _layouts(
     min_parts: int,
     max_parts: int,
     name: str,
+    shapes: Mapping[str, KindShape],
 ) -> Layout:
     names = draw(
         st.lists(
@@ -181,7 +194,9 @@ def _layouts(
         )
     )
     cells = draw(st.permutations(list(_CELLS)))
-    parts = [draw(part_specs(k, c, cell)) for (k, c), cell in zip(names, cells, strict=False)]
+    parts = [
+        draw(part_specs(k, c, cell, shapes)) for (k, c), cell in zip(names, cells, strict=False)
+    ]
     return Layout(name, tuple(parts))
 
 
