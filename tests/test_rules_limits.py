@@ -316,3 +316,20 @@ def test_json_derivations_give_bindings_as_json_values() -> None:
         "V": {"vector": [1.0, 2.0]},
     }
     assert tree["bindings"]["N"] == "2.5"
+
+
+def test_check_evaluates_constant_builtin_calls_and_reports_what_always_fails() -> None:
+    text = (
+        "(defrule r (pattern (zz ?A)) (into (GO)) (where (setq ?X (+ 1 (sqrt 1 2))) "
+        '(setq ?Y (/ 1 0)) (setq ?Z (+ 1 "a")) (if false (error "x") (+ 1 2)) (+ ?A 1)))'
+    )
+    findings = check_sources([*BASE, ("c.vrl", text)]).findings
+    assert [(f.code, f.message, f.span.text()) for f in findings if f.span] == [
+        ("check/constant-error", "this always fails: 'sqrt' takes 1 argument, got 2", "(sqrt 1 2)"),
+        ("check/constant-error", "this always fails: '/': division by zero", "0"),
+        (
+            "check/constant-error",
+            "this always fails: '+': argument 2 must be a number, not a string (\"a\")",
+            '"a"',
+        ),
+    ]

@@ -63,7 +63,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vrteach.lang.errors import ReadError, UserError
-from vrteach.lang.forms import Form, List, SegVar, Send, Symbol, Var
+from vrteach.lang.evaluator import Environment, Evaluator, Limits
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
 from vrteach.lang.registry import CORE
 from vrteach.lang.span import Span
@@ -512,6 +513,7 @@ class _Walker:
         self.findings: list[Finding] = []
         self.reported: set[str] = set()
         self.functions = set(CORE.names())
+        self._covered: set[int] = set()  # ids of calls evaluated with an enclosing one
 
     def use(self, form: Var | SegVar, scopes: list[set[str]]) -> None:
         name = form.name
@@ -598,8 +600,39 @@ class _Walker:
                     self.context,
                 )
             )
+        elif isinstance(head, Symbol) and head.key in CORE.builtins:
+            self.constant_call(form)
         for item in items if key is None else items[1:]:
             self.walk(item, scopes)
+
+    def constant_call(self, form: List) -> None:
+        """A builtin call whose arguments are all known (literals, or such calls) is
+        evaluated here, so that what must fail at run time (an arity, a type, a domain:
+        ``(sqrt 1 2)``, ``(+ 1 "a")``, ``(nth (list 1 2) 5)``) is reported now."""
+        if id(form) in self._covered or not _constant_expression(form):
+            return
+        # The calls inside are evaluated with this one: their failure is reported once.
+        stack: list[Form] = [form]
+        while stack:
+            sub = stack.pop()
+            if type(sub) is List:
+                self._covered.add(id(sub))
+                stack.extend(sub.items)
+        try:
+            Evaluator(Limits(max_steps=10_000)).eval(form, Environment())
+        except UserError as exc:
+            if exc.code in ("eval/too-many-steps", "eval/too-deep", "eval/overflow"):
+                return
+            self.findings.append(
+                Finding(
+                    "check/constant-error",
+                    ERROR,
+                    f"this always fails: {exc.message}",
+                    exc.span or form.span,
+                    exc.hint,
+                    self.context,
+                )
+            )
 
     def bind(self, target: Form, scopes: list[set[str]], *, assign: bool) -> None:
         if type(target) is Var:
@@ -711,6 +744,22 @@ class _Walker:
                 self.context,
             )
         )
+
+
+def _constant_expression(form: Form) -> bool:
+    """Whether ``form`` is a literal, or a call of a core builtin (not ``error``) on such."""
+    kind = type(form)
+    if kind in (Int, Float, Str, Bool, Nil):
+        return True
+    if kind is not List:
+        return False
+    items = form.items  # type: ignore[union-attr]
+    if not items or type(items[0]) is not Symbol:
+        return False
+    key = items[0].key
+    if key not in CORE.builtins or key == "error":
+        return False
+    return all(_constant_expression(item) for item in items[1:])
 
 
 def _rule_variables(
