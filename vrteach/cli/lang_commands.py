@@ -4,18 +4,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from collections.abc import Sequence
 
-import numpy as np
-
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
-from vrteach.lang.forms import Form, Symbol
+from vrteach.lang.forms import Form
 from vrteach.lang.printer import pretty, to_json
 from vrteach.lang.reader import read, read_file, read_source
 from vrteach.lang.span import Source
-from vrteach.lang.values import Value, format_value, is_receiver
+from vrteach.lang.values import format_value, value_to_json
+
+__all__ = ["CliError", "register", "value_to_json"]
+
+_NEGATIVE_NUMBER = re.compile(r"-\.?[0-9]")
 
 
 class CliError(UserError):
@@ -68,6 +71,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     evaluator.add_argument("--json", action="store_true", help="print the value as JSON")
     evaluator.set_defaults(handler=_eval)
+    # argparse takes only -1 and -.5 for negative numbers; without this `vrteach eval -1.5e3`
+    # would be an unknown option. No option of eval looks like a number.
+    evaluator._negative_number_matcher = _NEGATIVE_NUMBER
 
 
 def _read_one_file(name: str) -> tuple[str, list[Form]]:
@@ -133,20 +139,3 @@ def _eval(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(format_value(value) + "\n")
     return 0
-
-
-def value_to_json(value: Value) -> object:
-    """A value as JSON: numbers, strings, booleans and nil as themselves, a symbol as
-    ``{"symbol": name}``, a vector as ``{"vector": [...]}``, a list as an array and an
-    object as ``{"object": text}``."""
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    if is_receiver(value):
-        return {"object": format_value(value)}
-    if isinstance(value, tuple):
-        return [value_to_json(item) for item in value]
-    if isinstance(value, Symbol):
-        return {"symbol": value.name}
-    if isinstance(value, np.ndarray):
-        return {"vector": [float(x) for x in value.tolist()]}
-    return {"object": format_value(value)}
