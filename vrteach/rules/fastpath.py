@@ -106,6 +106,9 @@ def _compile_send(form: Send) -> Compiled | None:
         if type(target) is not Part or key not in target._messages:
             raise _FALLBACK
         values = [a(b, ev) for a in args]  # type: ignore[misc]
+        ev.steps += 1  # see _count_send (inline: one call less per send)
+        if ev.steps > ev._max_steps:
+            raise _FALLBACK
         call = calls.get(id(ev))
         if call is None or call.evaluator is not ev:
             call = calls[id(ev)] = Call(ev, _EMPTY, form)
@@ -137,6 +140,9 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
             return checked(value)
         if key not in part._messages:
             raise _FALLBACK
+        ev.steps += 1  # see _count_send (inline: one call less per send)
+        if ev.steps > ev._max_steps:
+            raise _FALLBACK
         call = last[0]
         if call is None or call.evaluator is not ev:
             call = last[0] = Call(ev, _EMPTY, form)
@@ -149,6 +155,12 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
         return result if type(result) in _PLAIN else checked(result)
 
     return send0
+
+
+# _count_send: a send that runs a method is a step of the evaluator's, as it is
+# evaluated there. Compiled bodies count nothing else, so without it a method that
+# recurses through sends would escape Limits.max_steps; past the limit the evaluator
+# takes over and reports it. Written inline in the two send closures.
 
 
 _MISSING: Any = object()
