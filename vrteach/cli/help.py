@@ -55,6 +55,15 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     ),
     "list": ("vrteach list", "vrteach list --json"),
     "init": ("vrteach init my-task",),
+    "workspace": (
+        "vrteach workspace --layout bridge",
+        "vrteach workspace --layout my-teach.vrl --cell my-task.vrl --port 0",
+    ),
+    "workspace-run": ("vrteach workspace-run workspace-output/bridge-teach-001 --layout bridge",),
+    "view": (
+        "vrteach view demo-output/bridge",
+        "vrteach view demo.glove.jsonl --layout peg-in-hole",
+    ),
 }
 """The examples each subcommand's ``--help`` ends with."""
 

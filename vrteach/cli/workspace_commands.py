@@ -35,15 +35,20 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--cell", metavar="NAME|FILE", help="the task cell Run uses (default: the case's)"
     )
     ws.add_argument("--out", default="workspace-output", metavar="DIR", help="recordings folder")
-    ws.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-    ws.add_argument("--port", type=int, default=8765, help="port (default 8765; 0: any free)")
+    ws.add_argument("--host", default="127.0.0.1", help="address to bind")
+    ws.add_argument("--port", type=int, default=8765, help="port (0: any free)")
     ws.add_argument(
         "--automaton",
         default="pick-and-place",
         metavar="NAME",
         help=f"task automaton: {', '.join(automaton_names())} or a .vrl file",
     )
-    ws.add_argument("--recogniser", default="threshold", choices=recogniser_names())
+    ws.add_argument(
+        "--recogniser",
+        default="threshold",
+        choices=recogniser_names(),
+        help="hand-shape recogniser",
+    )
     ws.add_argument("--rate", type=float, default=60.0, metavar="HZ", help="sample rate")
     ws.add_argument(
         "--glove",
@@ -57,7 +62,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         metavar="FMT",
         help="the glove's line format: jsonl, csv or csv:FIELDS (docs/teaching.md)",
     )
-    ws.add_argument("--glove-baud", type=int, default=115200, metavar="N")
+    ws.add_argument(
+        "--glove-baud", type=int, default=115200, metavar="N", help="the glove's baud rate"
+    )
     ws.set_defaults(handler=_workspace)
 
     run = sub.add_parser(
@@ -82,8 +89,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     view.add_argument("folder", metavar="DIR|FILE", help="a run's folder or a .glove.jsonl file")
     view.add_argument("--layout", metavar="NAME|FILE", help="teaching layout (default: guessed)")
-    view.add_argument("--host", default="127.0.0.1")
-    view.add_argument("--port", type=int, default=8765)
+    view.add_argument("--host", default="127.0.0.1", help="address to bind")
+    view.add_argument("--port", type=int, default=8765, help="port (0: any free)")
     view.set_defaults(handler=_view)
 
 
