@@ -8,11 +8,16 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vrteach.lang.forms import List
-from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read
-from vrteach.teach.commands import Command
+from vrteach.teach.commands import Command, same_commands
 from vrteach.teach.errors import ScriptError
-from vrteach.teach.operator import OperatorParams, Script, read_scripts, simulate
+from vrteach.teach.operator import (
+    OperatorParams,
+    Script,
+    ScriptedOperator,
+    read_scripts,
+    simulate,
+)
 from vrteach.teach.session import load_case, recognise
 from vrteach.world.layout import Layout, PartSpec
 
@@ -132,9 +137,12 @@ def test_recognise_simulate_is_the_script(
     if not commands:
         return
     params = OperatorParams(noise_mm=noise, tremor_mm=tremor, speed=speed, noise_deg=2.0)
-    stream = simulate(commands, layout, seed, params)
+    operator = ScriptedOperator(layout, params, seed)
+    stream = operator.perform(commands)
     result = recognise(stream, layout)
-    assert result.texts() == [to_text(c) for c in commands]
+    # The same commands; table placements where the hand let the parts go (1 mm grid).
+    assert same_commands(result.commands, operator.performed, xy_tolerance=3.0)
+    assert same_commands(operator.performed, commands, xy_tolerance=6.0)
     assert result.complete
 
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from vrteach.teach.automaton import automaton_names
 from vrteach.teach.errors import AutomatonError, TeachError
@@ -14,6 +16,7 @@ from vrteach.teach.operator import OperatorParams, Script, load_script, simulate
 from vrteach.teach.recogniser import recogniser_names
 from vrteach.teach.session import CASES, load_case, recognise
 from vrteach.world.layout import Layout, LayoutError, load_layout
+from vrteach.world.scene import SceneConfig
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -62,6 +65,20 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help=f"longest allowed gap between samples in seconds (default {Limits().max_gap})",
     )
     rec.add_argument(
+        "--grid",
+        type=float,
+        metavar="MM",
+        help="snap table placements to this grid (default: the automaton's, 1 mm in "
+        "pick-and-place: the operator's position at the tracker's resolution)",
+    )
+    rec.add_argument(
+        "--tracker-noise",
+        type=float,
+        metavar="MM",
+        help="the tracker's position noise (σ of one sample); the scene's geometric "
+        "tolerances follow from it (default: those of 2 mm)",
+    )
+    rec.add_argument(
         "--allow-incomplete",
         action="store_true",
         help="exit 0 even when the stream ends outside a final state",
@@ -87,13 +104,30 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     defaults = OperatorParams()
     sim.add_argument(
-        "--noise", type=float, default=defaults.noise_mm, metavar="MM", help="position noise σ"
+        "--operator",
+        choices=("careful", "realistic", "hard"),
+        default="careful",
+        help="how hostile the operator and glove are (default careful; realistic: tracker "
+        "σ 1.2 mm, fingers 2.5°, re-grips, dropped samples, jitter; hard: 2 mm, 4°); the "
+        "options below override single values",
     )
     sim.add_argument(
-        "--tremor", type=float, default=defaults.tremor_mm, metavar="MM", help="tremor amplitude"
+        "--noise", type=float, metavar="MM", help=f"position noise σ ({defaults.noise_mm})"
     )
-    sim.add_argument("--speed", type=float, default=defaults.speed, help="speed factor")
-    sim.add_argument("--rate", type=float, default=defaults.rate_hz, metavar="HZ")
+    sim.add_argument(
+        "--finger-noise",
+        type=float,
+        metavar="DEG",
+        help=f"finger sensor noise σ ({defaults.noise_deg})",
+    )
+    sim.add_argument(
+        "--tremor", type=float, metavar="MM", help=f"tremor amplitude ({defaults.tremor_mm})"
+    )
+    sim.add_argument("--speed", type=float, help=f"speed factor ({defaults.speed})")
+    sim.add_argument("--rate", type=float, metavar="HZ", help=f"samples/s ({defaults.rate_hz})")
+    sim.add_argument(
+        "--regrasp", type=float, metavar="P", help=f"re-grip probability ({defaults.regrasp})"
+    )
     sim.set_defaults(handler=_simulate)
 
 
@@ -123,7 +157,12 @@ def _recognise(args: argparse.Namespace) -> int:
     )
     if len(stream) == 0:
         raise TeachError(f"{args.demo}: the stream has no samples", code="teach/empty")
-    result = recognise(stream, layout, args.automaton, args.recogniser)
+    config = (
+        None if args.tracker_noise is None else SceneConfig.from_tracker_noise(args.tracker_noise)
+    )
+    result = recognise(
+        stream, layout, args.automaton, args.recogniser, scene_config=config, grid=args.grid
+    )
     if args.storyboard:
         result.storyboard(args.storyboard)
     if args.json:
@@ -150,13 +189,28 @@ def _simulate(args: argparse.Namespace) -> int:
     else:
         script = load_script(args.script)
         layout = _script_layout(args.layout or args.script, args.layout_name, script)
-    params = OperatorParams(
-        rate_hz=args.rate, noise_mm=args.noise, tremor_mm=args.tremor, speed=args.speed
-    )
+    base = {
+        "careful": OperatorParams(),
+        "realistic": OperatorParams.realistic(),
+        "hard": OperatorParams.hard(),
+    }[args.operator]
+    changes: dict[str, Any] = {
+        field: value
+        for field, value in (
+            ("rate_hz", args.rate),
+            ("noise_mm", args.noise),
+            ("noise_deg", args.finger_noise),
+            ("tremor_mm", args.tremor),
+            ("speed", args.speed),
+            ("regrasp", args.regrasp),
+        )
+        if value is not None
+    }
+    params = replace(base, **changes)
     stream = simulate(script, layout, args.seed, params)
     stream.write(args.output)
     print(
-        f"wrote {len(stream)} samples ({stream.duration:.2f} s at {args.rate:g} Hz) of "
+        f"wrote {len(stream)} samples ({stream.duration:.2f} s at {params.rate_hz:g} Hz) of "
         f"{script.name} over {layout.name} to {args.output}"
     )
     return 0

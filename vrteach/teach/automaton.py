@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +48,7 @@ from vrteach.lang.values import Value, truthy, value_to_form, vector
 from vrteach.resources import ruleset_path
 from vrteach.teach.errors import AutomatonError
 from vrteach.teach.recogniser import Event, Sigma
-from vrteach.world.scene import Key, Scene
+from vrteach.world.scene import TABLE, Key, Scene
 
 # --- receivers ------------------------------------------------------------------------
 
@@ -103,6 +103,15 @@ class SceneReceiver:
     settle on, for a command: ``(BLOCK RED and BLOCK GREEN)``, ``(HOLE RED)``,
     ``(POLE GREEN)``, ``()`` for the table), ``landing-xy`` (its table-frame
     x y snapped to the grid), ``grasp PART``, ``release``.
+
+    Letting go without moving the part (a re-grip): ``unmoved?`` (the held part
+    would settle where it was grasped from, within the scene's ``still_distance``),
+    ``put-back`` (let it go exactly as it was; it becomes ``let-go``), ``let-go``
+    (that part, or nil), ``regrip?`` (the let-go part is the part nearest the hand),
+    ``regrip`` (take it again), ``away?`` (the hand is farther than ``near`` from
+    the let-go part), ``resting PART`` (where a part rests, as the words after the
+    part in a put: ``(on TABLE at X Y)``, ``(into HOLE RED)``, ``(on POLE GREEN)``,
+    ``(on BLOCK RED and BLOCK GREEN)``) and ``forget`` (drop ``let-go``).
     """
 
     MESSAGES = (
@@ -116,13 +125,24 @@ class SceneReceiver:
         "landing-xy",
         "grasp",
         "release",
+        "unmoved?",
+        "put-back",
+        "let-go",
+        "regrip?",
+        "regrip",
+        "away?",
+        "resting",
+        "forget",
     )
+    _ACTIONS = frozenset(("grasp", "release", "put-back", "regrip", "forget", "resting"))
 
     def __init__(self, scene: Scene, near: float, grid: float) -> None:
         self.scene = scene
         self.near_distance = near
         self.grid = grid
         self.last_support: Any = None
+        self.let_go: Key | None = None
+        """The part last let go where it was grasped (``put-back``), until re-gripped."""
         # Queries cached until the scene changes (its version moves on).
         self._near_at: tuple[int, list[Key]] = (-1, [])
         self._support_at: tuple[int, Any] = (-1, None)
@@ -154,7 +174,7 @@ class SceneReceiver:
     def vrteach_send(self, message: str, args: Sequence[Value], call: Call) -> Value:
         """Answer a query about, or act on, the scene."""
         s = self.scene
-        if message in ("grasp", "release"):
+        if message in self._ACTIONS:
             return self._act(message, args, call)
         if args:
             raise AutomatonError(
@@ -171,6 +191,19 @@ class SceneReceiver:
             return PartRef(s, found[0]) if found else None
         if message == "held":
             return PartRef(s, s.holding) if s.holding is not None else None
+        if message == "unmoved?":
+            return s.unmoved()
+        if message == "let-go":
+            return PartRef(s, self.let_go) if self.let_go is not None else None
+        if message == "regrip?":
+            if self.let_go is None or s.holding is not None:
+                return False
+            found = s.near_gripper(self.near_distance)
+            return bool(found) and found[0] == self.let_go
+        if message == "away?":
+            if self.let_go is None:
+                return False
+            return self.let_go not in s.near_gripper(self.near_distance)
         if s.holding is None:
             return None
         support = self._support()
@@ -186,8 +219,51 @@ class SceneReceiver:
         x, y, _ = support.position
         return (_snap(x, self.grid), _snap(y, self.grid))
 
+    def _resting(self, key: Key) -> tuple[Value, ...]:
+        st = self.scene.part(key)
+        if st.inserted_in is not None:
+            return (Symbol("into"), *_ref(st.inserted_in))
+        if st.around is not None:
+            return (Symbol("on"), *_ref(st.around))
+        if st.support == (TABLE,) or not st.support:
+            x, y, _ = st.position
+            at = (_snap(x, self.grid), _snap(y, self.grid))
+            return (Symbol("on"), Symbol("TABLE"), Symbol("at"), *at)
+        out: list[Value] = [Symbol("on")]
+        for i, k in enumerate(st.support):
+            if i:
+                out.append(Symbol("and"))
+            out.extend(_ref(k))
+        return tuple(out)
+
     def _act(self, message: str, args: Sequence[Value], call: Call) -> Value:
         s = self.scene
+        if message == "resting":
+            if len(args) != 1 or not isinstance(args[0], PartRef):
+                raise AutomatonError(
+                    "resting takes one part, e.g. [scene resting ?P]",
+                    call.span,
+                    code="automaton/arguments",
+                )
+            return self._resting(args[0].key)
+        if message in ("put-back", "regrip", "forget"):
+            if args:
+                raise AutomatonError(
+                    f"'{message}' takes no arguments", call.span, code="automaton/arguments"
+                )
+            if message == "forget":
+                self.let_go = None
+                return None
+            if message == "put-back":
+                if s.holding is None:
+                    return None
+                self.let_go = s.put_back()
+                return PartRef(s, self.let_go)
+            if self.let_go is None or s.holding is not None:
+                return None
+            key, self.let_go = self.let_go, None
+            s.grasp(key)
+            return PartRef(s, key)
         if message == "grasp":
             if len(args) != 1 or not isinstance(args[0], PartRef):
                 raise AutomatonError(
@@ -196,6 +272,7 @@ class SceneReceiver:
                     code="automaton/arguments",
                 )
             s.grasp(args[0].key)
+            self.let_go = None
             return args[0]
         if args:
             raise AutomatonError(
@@ -205,7 +282,12 @@ class SceneReceiver:
             return None
         support = s.release()
         self.last_support = support
+        self.let_go = None
         return Symbol(str(support.kind))
+
+
+def _ref(k: Key) -> tuple[Value, Value]:
+    return (Symbol(k[0].upper()), Symbol(k[1].upper()))
 
 
 def _snap(value: float, grid: float) -> float:
@@ -523,7 +605,21 @@ _SYMBOLS = {s: s.value for s in Sigma}
 class Runner:
     """Consumes Σ events over a scene that follows the demonstration; emits commands."""
 
-    def __init__(self, automaton: Automaton, scene: Scene, limits: Limits | None = None) -> None:
+    def __init__(
+        self,
+        automaton: Automaton,
+        scene: Scene,
+        limits: Limits | None = None,
+        *,
+        grid: float | None = None,
+    ) -> None:
+        if grid is not None:
+            if not (math.isfinite(grid) and grid >= 0):
+                raise AutomatonError(
+                    f"the grid must be a non-negative number of mm, not {grid!r}",
+                    code="automaton/grid",
+                )
+            automaton = replace(automaton, grid=float(grid))
         self.automaton = automaton
         self.scene = scene
         self.receiver = SceneReceiver(scene, automaton.near, automaton.grid)

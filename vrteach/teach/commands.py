@@ -14,6 +14,7 @@ table coordinates are table-frame floats at 0.1 mm resolution.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -135,3 +136,31 @@ def parse_command(form: Form) -> Command:
 def texts(commands: Sequence[Form]) -> list[str]:
     """Each command as one line of text."""
     return [to_text(c) for c in commands]
+
+
+def same_commands(
+    recognised: Sequence[Form], expected: Sequence[Form], xy_tolerance: float = 0.0
+) -> bool:
+    """Whether two command lists are the same task: the same commands in the same order,
+    table positions (``put X on TABLE at x y``) within ``xy_tolerance`` mm of each other.
+
+    Since table placements keep the operator's position (no grid), a demonstration is
+    recognised exactly when its table positions are where the operator put the parts,
+    which is the script's position plus the operator's aiming error.
+    """
+    if len(recognised) != len(expected):
+        return False
+    for a, b in zip(recognised, expected, strict=True):
+        try:
+            ca, cb = parse_command(a), parse_command(b)
+        except ScriptError:
+            return False
+        if ca.xy is None or cb.xy is None:
+            if ca != cb:
+                return False
+            continue
+        if (ca.relation, ca.part, ca.targets) != (cb.relation, cb.part, cb.targets):
+            return False
+        if math.hypot(ca.xy[0] - cb.xy[0], ca.xy[1] - cb.xy[1]) > xy_tolerance + 1e-9:
+            return False
+    return True

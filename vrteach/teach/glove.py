@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import json
 import math
+from array import array
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -445,22 +446,72 @@ def _loads(text: str, where: LineRef) -> Any:
         ) from None
 
 
-def read_glove_text(
-    text: str,
-    name: str = "<glove>",
-    *,
-    policy: Policy | str = Policy.RAISE,
-    limits: Limits | None = None,
+class _Columns:
+    """Samples packed as they are read, 18 floats each (t, pos, rot, fingers): memory
+    grows with the samples kept, never with the text read."""
+
+    __slots__ = ("data",)
+
+    def __init__(self) -> None:
+        self.data = array("d")
+
+    def add(self, s: Sample) -> None:
+        d = self.data
+        d.append(s.t)
+        d.extend(s.pos)
+        d.extend(s.rot)
+        d.extend(s.fingers)
+
+    def stream(self, header: GloveHeader, name: str) -> GloveStream:
+        table = np.frombuffer(self.data, dtype=np.float64).reshape(-1, 18)
+        stream = GloveStream(
+            header,
+            table[:, 0].copy(),
+            table[:, 1:4].copy(),
+            table[:, 4:8].copy(),
+            table[:, 8:18].copy(),
+            name,
+        )
+        del table
+        self.data = array("d")
+        return stream
+
+
+def _read_lines(
+    lines: Iterable[tuple[int, str | None, int, str]],
+    name: str,
+    policy: Policy | str,
+    limits: Limits | None,
+    whole: str | None,
 ) -> GloveStream:
-    """Read and validate a stream from its text."""
+    """The reader shared by text and files: ``lines`` yields ``(number, text, column,
+    shown)``; ``text`` is ``None`` for a line that is not UTF-8, ``column`` then the
+    0-based character column of its first bad byte in ``shown`` (the line with the bad
+    bytes replaced)."""
     validator = Validator(policy, limits, name)
     header: GloveHeader | None = None
-    samples: list[Sample] = []
-    for number, line in enumerate(text.split("\n"), start=1):
+    columns = _Columns()
+    for number, line, bad, shown in lines:
+        if line is None:
+            where = LineRef(name, number, shown, whole)
+            whole_line = where.span()
+            at = min(whole_line.start + bad, whole_line.end)
+            error = GloveError(
+                f"line {number} is not UTF-8 text (a bad byte at column {bad + 1})",
+                Span(whole_line.source, at, min(at + 1, whole_line.end)),
+                code="glove/not-utf8",
+                hint="re-export the recording as UTF-8, or drop the line with --drop-bad-lines",
+                line=number,
+            )
+            if header is None or validator.policy is Policy.RAISE:
+                raise error
+            validator.issues.append(GloveIssue(number, error.code, error.message))
+            validator.dropped += 1
+            continue
         stripped = line.strip()
         if not stripped:
             continue
-        where = LineRef(name, number, line.rstrip("\r"), text)
+        where = LineRef(name, number, line.rstrip("\r"), whole)
         if header is None:
             header = parse_header(_loads(stripped, where), where)
             continue
@@ -474,29 +525,54 @@ def read_glove_text(
             continue
         sample = validator.check(obj, where)
         if sample is not None:
-            samples.append(sample)
+            columns.add(sample)
     if header is None:
         raise GloveError(f"{name}: empty glove stream (no header line)", code="glove/empty")
-    stream = GloveStream.from_samples(header, samples, name)
+    stream = columns.stream(header, name)
     stream.dropped = validator.dropped
     stream.issues = tuple(validator.issues)
     return stream
 
 
+def read_glove_text(
+    text: str,
+    name: str = "<glove>",
+    *,
+    policy: Policy | str = Policy.RAISE,
+    limits: Limits | None = None,
+) -> GloveStream:
+    """Read and validate a stream from its text."""
+    lines = ((n, line, 0, "") for n, line in enumerate(text.split("\n"), start=1))
+    return _read_lines(lines, name, policy, limits, text)
+
+
+def _file_lines(f: BinaryIO) -> Iterator[tuple[int, str | None, int, str]]:
+    for number, raw in enumerate(f, start=1):
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            shown = raw.decode("utf-8", "replace").rstrip("\r\n")
+            yield number, None, len(raw[: exc.start].decode("utf-8", "replace")), shown
+            continue
+        yield number, text.rstrip("\n"), 0, ""
+
+
 def read_glove(
     path: str | Path, *, policy: Policy | str = Policy.RAISE, limits: Limits | None = None
 ) -> GloveStream:
-    """Read and validate a ``*.glove.jsonl`` file."""
+    """Read and validate a ``*.glove.jsonl`` file, line by line: memory grows with the
+    samples kept, not with the file (a line that is not UTF-8 is a bad line like any
+    other: an error naming it, or dropped under the ``drop`` policy)."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        with p.open("rb") as f:
+            return _read_lines(_file_lines(f), str(p), policy, limits, None)
     except FileNotFoundError:
         raise GloveError(f"{p}: no such file", code="glove/no-file") from None
-    except UnicodeDecodeError:
-        raise GloveError(f"{p}: not UTF-8 text", code="glove/not-utf8") from None
+    except IsADirectoryError:
+        raise GloveError(f"{p}: is a directory, not a glove stream", code="glove/no-file") from None
     except OSError as exc:
         raise GloveError(f"{p}: cannot read: {exc.strerror}", code="glove/no-file") from None
-    return read_glove_text(text, str(p), policy=policy, limits=limits)
 
 
 def make_stream(

@@ -126,11 +126,15 @@ def load_script(path: str | Path, name: str | None = None) -> Script:
 
 @dataclass(frozen=True, slots=True)
 class OperatorParams:
-    """How the scripted operator moves (mm, degrees, seconds)."""
+    """How the scripted operator moves and what the glove makes of it (mm, degrees, s).
+
+    The defaults are a careful operator with a good glove; :meth:`realistic` and
+    :meth:`hard` are the two ends the recogniser is specified for (``make bench``).
+    """
 
     rate_hz: float = 60.0
     noise_mm: float = 0.5
-    """Position sensor noise (σ)."""
+    """Position sensor noise (σ, each axis)."""
     noise_deg: float = 1.5
     """Finger angle sensor noise (σ)."""
     rot_noise_deg: float = 0.5
@@ -141,19 +145,81 @@ class OperatorParams:
     aim_mm: float = 1.0
     """Aiming error of placements (σ, x and y)."""
     speed: float = 1.0
-    """Mean speed factor (2 = twice as fast)."""
+    """Mean speed factor (2 = twice as fast): reaches, holds and grip changes all scale."""
     speed_jitter: float = 0.2
     """σ of the log speed factor of each reach."""
     hesitation: float = 0.15
     """Probability of a pause part-way through a transport."""
     regrasp: float = 0.15
-    """Probability of a re-grasp after each grasp."""
+    """Probability of a re-grip after each grasp."""
+    full_regrasp: float = 0.5
+    """Share of re-grips that open the hand fully (well past the recogniser's ``open``
+    band, 0.1–0.25 s) and shift it by ``regrasp_shift_mm`` before closing again; the
+    others relax into the hysteresis band or twitch open shorter than the dwell."""
+    regrasp_shift_mm: tuple[float, float] = (1.0, 6.0)
+    """How far the open hand shifts during a full re-grip."""
     clearance: float = 40.0
     """Travel height above the tallest part."""
-    drop: float = 2.0
-    """Height above its resting place from which a part is released."""
+    drop: tuple[float, float] = (0.0, 2.0)
+    """Height range above its support from which a part is released."""
+    bore_depth: tuple[float, float] = (0.0, 3.0)
+    """How far inside a bore (below the hole's top) a peg is let go."""
+    pole_slide: tuple[float, float] = (0.0, 3.0)
+    """How far below the pole's top a ring is let go; the hand is still sliding it down."""
     calibration: Calibration | None = None
     """The user's reference hands (default: drawn from the seed)."""
+    calibration_error_deg: float = 0.0
+    """σ of the error of the header's calibration against the hand's true open and
+    closed angles, per sensor (an old or sloppy calibration)."""
+    time_jitter: float = 0.0
+    """σ of the timestamp jitter, as a share of the sample period."""
+    dropouts: float = 0.0
+    """Runs of dropped samples per second of recording (each 2–12 samples long)."""
+    fidget_mm: float = 0.0
+    """Amplitude of slow (0.3–1.5 Hz) wander of the hand, and of finger fidgeting
+    (up to a 0.25 closure when open) while the hand waits."""
+
+    @classmethod
+    def realistic(cls, **changes: object) -> OperatorParams:
+        """A realistic operator and glove: tracker σ 1.2 mm, fingers σ 2.5°, calibration
+        off by 2°, 4 % timestamp jitter, dropped runs, re-grips (half of them fully
+        open), hesitations and fidgeting."""
+        base = cls(
+            noise_mm=1.2,
+            noise_deg=2.5,
+            tremor_mm=1.0,
+            calibration_error_deg=2.0,
+            time_jitter=0.04,
+            dropouts=0.3,
+            fidget_mm=2.0,
+            regrasp=0.5,
+            hesitation=0.3,
+        )
+        return _replace(base, changes)
+
+    @classmethod
+    def hard(cls, **changes: object) -> OperatorParams:
+        """The hard end: tracker σ 2 mm, fingers σ 4°, calibration off by 3°, 6 % jitter,
+        more dropped runs, a re-grip after most grasps, more tremor and fidgeting."""
+        base = cls(
+            noise_mm=2.0,
+            noise_deg=4.0,
+            tremor_mm=1.5,
+            calibration_error_deg=3.0,
+            time_jitter=0.06,
+            dropouts=0.6,
+            fidget_mm=3.0,
+            regrasp=0.7,
+            hesitation=0.4,
+            aim_mm=1.5,
+        )
+        return _replace(base, changes)
+
+
+def _replace(params: OperatorParams, changes: dict[str, object]) -> OperatorParams:
+    from dataclasses import replace
+
+    return replace(params, **changes)  # type: ignore[arg-type]
 
 
 @dataclass(slots=True)
@@ -164,6 +230,8 @@ class _Track:
     pos: list[Array] = field(default_factory=list)
     closure: list[Array] = field(default_factory=list)
     marks: list[tuple[int, str]] = field(default_factory=list)
+    idle: list[tuple[int, int]] = field(default_factory=list)
+    """Sample ranges where the empty hand waits (and fidgets)."""
 
     @property
     def here(self) -> Array:
@@ -186,6 +254,12 @@ class _Track:
         self.pos.append(np.repeat(self.here[None, :], n, axis=0))
         self.closure.append(np.full(n, self.grip))
 
+    def wait(self, duration: float) -> None:
+        """The empty hand waits (it may fidget: see ``OperatorParams.fidget_mm``)."""
+        start = self.count
+        self.hold(duration)
+        self.idle.append((start, self.count))
+
     def reach(self, target: Sequence[float] | Array, duration: float) -> None:
         n = self._n(duration)
         s = _minjerk(n)
@@ -198,6 +272,16 @@ class _Track:
         s = _minjerk(n)
         c0 = self.grip
         self.pos.append(np.repeat(self.here[None, :], n, axis=0))
+        self.closure.append(c0 + s * (level - c0))
+
+    def reach_closing(self, target: Sequence[float] | Array, level: float, duration: float) -> None:
+        """Move and change the grip at once (a ring let go while it slides down a pole,
+        a hand that drifts while it re-grips)."""
+        n = self._n(duration)
+        s = _minjerk(n)
+        p0, p1 = self.here, np.asarray(target, dtype=np.float64)
+        c0 = self.grip
+        self.pos.append(p0[None, :] + s[:, None] * (p1 - p0)[None, :])
         self.closure.append(c0 + s * (level - c0))
 
 
@@ -215,8 +299,16 @@ class ScriptedOperator:
         self.params = params or OperatorParams()
         self.seed = seed
         self.rng = np.random.default_rng(seed)
+        self.performed: list[Form] = []
+        """What the operator really did in the last :meth:`perform`: the script, with each
+        table placement at the position the part was actually let go (aim included)."""
 
     # --- planning -----------------------------------------------------------------------
+
+    def _wait(self, lo: float, hi: float) -> float:
+        # Holds and grip changes scale less than reaches: a fast operator still has to
+        # let the fingers settle.
+        return float(self.rng.uniform(lo, hi)) / math.sqrt(max(self.params.speed, 0.1))
 
     def _duration(self, distance: float) -> float:
         p = self.params
@@ -255,14 +347,16 @@ class ScriptedOperator:
         relaxed = float(rng.uniform(0.02, 0.08))
         track.pos.append(start[None, :].copy())
         track.closure.append(np.array([relaxed]))
-        track.hold(float(rng.uniform(0.4, 0.7)))
+        track.wait(float(rng.uniform(0.4, 0.7)))
         holding: Command | None = None
+        self.performed = []
         for form in commands:
             cmd = parse_command(form)
             if cmd.relation == "pick_up":
                 if holding is not None:
                     raise _fail(form, f"the hand already holds '{_n(holding.part)}'")
                 self._pick(scene, track, cmd, form)
+                self.performed.append(form)
                 holding = cmd
             else:
                 if holding is None or holding.part != cmd.part:
@@ -272,7 +366,7 @@ class ScriptedOperator:
         up = track.here + np.array([0.0, 0.0, 60.0, 0.0])
         self._move(track, up)
         self._move(track, start)
-        track.hold(float(rng.uniform(0.4, 0.7)))
+        track.wait(float(rng.uniform(0.4, 0.7)))
         return self._render(track)
 
     def _pick(self, scene: Scene, track: _Track, cmd: Command, form: Form) -> None:
@@ -294,12 +388,25 @@ class ScriptedOperator:
             self._move(track, (here[0], here[1], lift, here[3]))
         self._move(track, (grasp[0], grasp[1], max(travel, grasp[2] + 60.0), yaw), hesitate=True)
         self._move(track, grasp)
-        track.hold(float(rng.uniform(0.2, 0.45)))
+        track.hold(self._wait(0.2, 0.45))
         level = float(rng.uniform(0.8, 0.95))
-        track.close_to(level, float(rng.uniform(0.25, 0.45)))
-        track.hold(float(rng.uniform(0.2, 0.4)))
-        if rng.random() < self.params.regrasp:
-            if rng.random() < 0.6:
+        track.close_to(level, self._wait(0.25, 0.45))
+        track.hold(self._wait(0.2, 0.4))
+        p = self.params
+        if rng.random() < p.regrasp:
+            kind = rng.random()
+            if kind < p.full_regrasp:
+                # The hand opens right out, shifts a few mm over the part (which stays
+                # put), and closes on it again.
+                at = track.here.copy()
+                angle = float(rng.uniform(0.0, 2 * math.pi))
+                shift = float(rng.uniform(*p.regrasp_shift_mm))
+                to = at + np.array([shift * math.cos(angle), shift * math.sin(angle), 0.0, 0.0])
+                to[2] += float(rng.uniform(-1.0, 1.0))
+                track.close_to(float(rng.uniform(0.0, 0.2)), float(rng.uniform(0.06, 0.12)))
+                track.reach_closing(to, track.grip, float(rng.uniform(0.1, 0.25)))
+                track.close_to(level, float(rng.uniform(0.1, 0.2)))
+            elif kind < p.full_regrasp + (1.0 - p.full_regrasp) * 0.6:
                 # Loosen into the recogniser's hysteresis band and tighten again.
                 track.close_to(float(rng.uniform(0.42, 0.52)), float(rng.uniform(0.15, 0.25)))
                 track.hold(float(rng.uniform(0.1, 0.25)))
@@ -308,7 +415,7 @@ class ScriptedOperator:
                 # A twitch open and shut, shorter than the recogniser's dwell.
                 track.close_to(float(rng.uniform(0.15, 0.25)), 0.03)
                 track.close_to(level, 0.05)
-            track.hold(float(rng.uniform(0.15, 0.3)))
+            track.hold(self._wait(0.15, 0.3))
         track.marks.append((track.count - 1, "grasp"))
         h = track.here
         scene.move_gripper((float(h[0]), float(h[1]), float(h[2])), float(h[3]))
@@ -324,8 +431,20 @@ class ScriptedOperator:
             rest_xy, rest_z = self._target(scene, cmd)
         except ScriptError as exc:
             raise _fail(form, exc.message) from None
+        p = self.params
         aim = self._aim() if cmd.relation == "table" else self._aim() * 0.5
-        part_at = np.array([rest_xy[0], rest_xy[1], rest_z + self.params.drop]) + aim
+        sliding = self._onto_pole(scene, cmd)
+        if cmd.relation == "into":
+            height = -float(rng.uniform(*p.bore_depth))
+        elif sliding:
+            height = -float(rng.uniform(*p.pole_slide))
+        else:
+            height = float(rng.uniform(*p.drop))
+        part_at = np.array([rest_xy[0], rest_xy[1], rest_z + height]) + aim
+        if sliding:
+            # Brought over the pole's top first, then slid down it while letting go.
+            part_at[2] = rest_z + float(rng.uniform(3.0, 8.0))
+        let_go_at = np.array([part_at[0], part_at[1], rest_z + height])
         tip = np.array([*(part_at - offset), yaw])
         below_tip = -float(offset[2])
         travel = self._travel_z(scene, below_tip)
@@ -342,7 +461,10 @@ class ScriptedOperator:
             track.hold(float(rng.uniform(0.1, 0.3)))
             self._move(track, tip)
         # Check on the operator's own scene that the part lands as the command says.
-        scene.move_gripper((float(tip[0]), float(tip[1]), float(tip[2])), yaw)
+        release_tip = let_go_at - offset
+        scene.move_gripper(
+            (float(release_tip[0]), float(release_tip[1]), float(release_tip[2])), yaw
+        )
         support = scene.predict_release()
         expected = {
             "table": SupportKind.TABLE,
@@ -361,12 +483,46 @@ class ScriptedOperator:
                 else " and ".join(_n(k) for k in support.targets)
             )
             raise _fail(form, f"released there, '{_n(cmd.part)}' would land {support.kind} {got}")
-        track.hold(float(rng.uniform(0.3, 0.5)))
-        track.close_to(relaxed, float(rng.uniform(0.2, 0.4)))
+        if sliding:
+            # The grip gives way about two thirds into the slide (minimum-jerk closure
+            # crosses the recogniser's open band near s = 0.65): end the slide so that
+            # the hand is at the let-go height then.
+            track.hold(self._wait(0.1, 0.3))
+            z0 = float(tip[2])
+            z_let = float(release_tip[2])
+            end = tip.copy()
+            end[2] = max(z0 + (z_let - z0) / 0.65, z_let - 10.0)
+            track.reach_closing(end, relaxed, self._wait(0.3, 0.5))
+        else:
+            track.hold(self._wait(0.3, 0.5))
+            track.close_to(relaxed, self._wait(0.2, 0.4))
         track.marks.append((track.count - 1, "release"))
-        track.hold(float(rng.uniform(0.15, 0.3)))
+        track.hold(self._wait(0.15, 0.3))
         scene.release()
+        if cmd.relation == "table":
+            done = Command(
+                "table",
+                cmd.part,
+                (),
+                (round(float(let_go_at[0]), 1), round(float(let_go_at[1]), 1)),
+            )
+            self.performed.append(done.to_form())
+        else:
+            self.performed.append(form)
         self._move(track, track.here + np.array([0.0, 0.0, float(rng.uniform(50.0, 70.0)), 0.0]))
+        if self.params.fidget_mm > 0:
+            track.wait(self._wait(0.3, 1.2))
+
+    def _onto_pole(self, scene: Scene, cmd: Command) -> bool:
+        if cmd.relation != "on" or len(cmd.targets) != 1:
+            return False
+        target = scene.part(cmd.targets[0])
+        held = scene.part(cmd.part)
+        return bool(
+            held.spec.attr("inner")
+            and target.spec.attr("inner") is None
+            and not target.spec.attr("bore")
+        )
 
     def _target(self, scene: Scene, cmd: Command) -> tuple[tuple[float, float], float]:
         """Where the part's bottom centre should end up (xy) and the height it rests at."""
@@ -427,6 +583,23 @@ class ScriptedOperator:
         )
         o = np.array(cal.open)
         c = np.array(cal.closed)
+        if p.fidget_mm > 0:
+            # Idle fidgeting: the empty hand wanders while it waits (a hand holding a part
+            # does not: the part would move with it); the gate is smoothed over 0.3 s so
+            # fidgeting starts and stops gently.
+            idle = np.zeros(n)
+            for a, b in track.idle:
+                idle[a:b] = 1.0
+            gate = _smooth(idle, round(0.3 * p.rate_hz))
+            wander = np.zeros((n, 3))
+            for axis in range(3):
+                f = float(rng.uniform(0.3, 1.5))
+                phase = float(rng.uniform(0.0, 2 * math.pi))
+                wander[:, axis] = p.fidget_mm * np.sin(2 * math.pi * f * t + phase)
+            pos = pos + wander * gate[:, None]
+            f = float(rng.uniform(0.3, 1.5))
+            twitch = 0.5 + 0.5 * np.sin(2 * math.pi * f * t + float(rng.uniform(0, 6.3)))
+            closure = closure + gate * twitch * min(0.25, 0.25 * p.fidget_mm / 3.0)
         # Each finger follows the closure with its own small lag and gain.
         fingers = np.empty((n, 10))
         for j in range(10):
@@ -448,13 +621,45 @@ class ScriptedOperator:
         pitch = np.radians(rng.normal(0.0, p.rot_noise_deg, n))
         roll = np.radians(rng.normal(0.0, p.rot_noise_deg, n))
         rot = _quaternion(roll, pitch, yaw)
+        if p.time_jitter > 0:
+            t = t + rng.normal(0.0, p.time_jitter / p.rate_hz, n)
+            # Jitter never reorders samples: a clock stamps them in order.
+            t = np.maximum.accumulate(t) + np.arange(n) * 1e-9
+        keep = np.ones(n, dtype=bool)
+        if p.dropouts > 0 and n > 40:
+            runs = int(rng.poisson(p.dropouts * n / p.rate_hz))
+            for _ in range(runs):
+                start = int(rng.integers(10, n - 20))
+                keep[start : start + int(rng.integers(2, 13))] = False
+        told = cal
+        if p.calibration_error_deg > 0:
+            e = p.calibration_error_deg
+            told = Calibration(
+                tuple(round(float(v), 2) for v in o + rng.normal(0.0, e, 10)),
+                tuple(round(float(v), 2) for v in c + rng.normal(0.0, e, 10)),
+            )
         header = GloveHeader(
             p.rate_hz,
             "vrteach-scripted-operator",
-            cal,
+            told,
             (("seed", self.seed), ("layout", self.layout.name)),
         )
-        return make_stream(t, hand, rot, fingers, header, name=f"<operator seed {self.seed}>")
+        return make_stream(
+            t[keep],
+            hand[keep],
+            rot[keep],
+            fingers[keep],
+            header,
+            name=f"<operator seed {self.seed}>",
+        )
+
+
+def _smooth(x: Array, k: int) -> Array:
+    if k <= 1:
+        return x
+    kernel = np.ones(k) / k
+    out: Array = np.convolve(np.pad(x, (k // 2, k - 1 - k // 2), mode="edge"), kernel, "valid")
+    return out
 
 
 def _quaternion(roll: Array, pitch: Array, yaw: Array) -> Array:

@@ -150,14 +150,17 @@ def recognise(
     *,
     strict: bool = False,
     scene_config: SceneConfig | None = None,
+    grid: float | None = None,
 ) -> Recognition:
     """Recognise a demonstration: Σ events from the recogniser, commands from the automaton
     running over a scene of ``layout`` that follows the hand. With ``strict`` a run that
-    ends outside a final state raises :class:`AutomatonError` naming the time and state."""
+    ends outside a final state raises :class:`AutomatonError` naming the time and state.
+    ``scene_config`` sets the scene's tolerances (:meth:`SceneConfig.from_tracker_noise`);
+    ``grid`` (mm) overrides the automaton's grid for table placements."""
     rec = get_recogniser(recogniser) if isinstance(recogniser, str) else recogniser
     machine = get_automaton(automaton)
     events = rec.recognise(stream)
-    runner = Runner(machine, Scene.from_layout(layout, scene_config))
+    runner = Runner(machine, Scene.from_layout(layout, scene_config), grid=grid)
     commands = runner.feed_all(events)
     ended = float(stream.t[-1]) if len(stream) else 0.0
     result = Recognition(
@@ -198,12 +201,15 @@ class LiveRecognition:
         recogniser: str | Recogniser = "threshold",
         *,
         scene_config: SceneConfig | None = None,
+        grid: float | None = None,
     ) -> None:
         self.layout = layout
         self.header = header
         self.recogniser = get_recogniser(recogniser) if isinstance(recogniser, str) else recogniser
         self.online: OnlineRecogniser = self.recogniser.online(header)
-        self.runner = Runner(get_automaton(automaton), Scene.from_layout(layout, scene_config))
+        self.runner = Runner(
+            get_automaton(automaton), Scene.from_layout(layout, scene_config), grid=grid
+        )
         self.events: list[Event] = []
         self.commands: list[List] = []
         self.samples: list[Sample] = []

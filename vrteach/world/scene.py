@@ -221,7 +221,14 @@ class Collision:
 
 @dataclass(slots=True)
 class SceneConfig:
-    """Tolerances of the scene (mm)."""
+    """Tolerances of the scene (mm).
+
+    The geometric tests a release goes through (over a pole's axis, over a bore,
+    above a support, back where it was grasped) compare positions estimated from
+    the tracker, so each carries a tolerance tied to the tracker's noise:
+    :meth:`from_tracker_noise` derives them from the tracker's σ; the defaults are
+    those of σ = 2 mm, the noisiest tracker the recogniser is specified for.
+    """
 
     near_distance: float = 30.0
     """Default distance of :meth:`Scene.near` and the near-queries."""
@@ -238,6 +245,33 @@ class SceneConfig:
     """Footprints sharing less area (mm²) do not support each other."""
     grasp_distance: float = 5.0
     """:meth:`Scene.graspable` takes a part within this distance of the tool tip."""
+    position_tolerance: float = 3.0
+    """How far an estimated position may lie outside a geometric test and still pass:
+    a ring's centre this much beyond its hole's reach of a pole's axis, or its bottom
+    this much below the pole's foot; a part's axis this much beyond a bore's rim."""
+    still_distance: float = 6.0
+    """A part let go within this distance of where it was grasped, on the same support,
+    did not move (:meth:`Scene.unmoved`): a re-grip, not a placement."""
+
+    @classmethod
+    def from_tracker_noise(cls, sigma: float, **overrides: float) -> SceneConfig:
+        """The tolerances for a tracker whose single-sample position noise is ``sigma`` mm.
+
+        An event's pose is a mean over a 0.1 s window (six samples at 60 Hz), so its
+        error is about σ/2.4 plus what tremor leaves; ``position_tolerance`` is 1.5 σ
+        (≥ 1 mm) — over 3σ of a pose — and ``still_distance`` 3 σ (≥ 3 mm) — over 3σ
+        of the difference of two poses (grasp and release) in the plane. ``overrides``
+        set any field directly.
+        """
+        if not (math.isfinite(sigma) and sigma >= 0):
+            raise SceneError(
+                f"the tracker noise must be a non-negative number of mm, not {sigma!r}",
+                code="scene/tolerance",
+            )
+        config = cls(position_tolerance=max(1.0, 1.5 * sigma), still_distance=max(3.0, 3 * sigma))
+        for name, value in overrides.items():
+            setattr(config, name, float(value))
+        return config
 
 
 @dataclass(slots=True)
@@ -250,6 +284,9 @@ class Scene:
     config: SceneConfig = field(default_factory=SceneConfig)
     version: int = 0
     """Counts changes (moves, grasps, releases): a cache key for queries."""
+    grasped_from: PartState | None = None
+    """The held part's state just before it was grasped (``None`` when nothing is held):
+    what :meth:`unmoved` compares with and :meth:`put_back` restores."""
 
     # --- construction -------------------------------------------------------------------
 
@@ -267,17 +304,10 @@ class Scene:
 
     def copy(self) -> Scene:
         """An independent copy (states are immutable; the dicts are copied)."""
-        c = self.config
-        config = SceneConfig(
-            c.near_distance,
-            c.collision_tolerance,
-            c.contact_tolerance,
-            c.settle_tolerance,
-            c.same_height,
-            c.min_overlap,
-            c.grasp_distance,
+        config = replace(self.config)
+        return Scene(
+            self.layout, dict(self.parts), self.gripper, config, self.version, self.grasped_from
         )
-        return Scene(self.layout, dict(self.parts), self.gripper, config, self.version)
 
     # --- look-up -----------------------------------------------------------------------
 
@@ -402,7 +432,44 @@ class Scene:
             grasp_offset=(lx, ly, st.position[2] - z),
             grasp_yaw=wrap_degrees(st.yaw - g.yaw),
         )
+        self.grasped_from = st
         self.parts[k] = replace(st, held=True, support=(), inserted_in=None, around=None)
+        return k
+
+    def unmoved(self) -> bool:
+        """Whether the held part, released now, would settle where it was grasped from: on
+        the same support (the same hole, pole or parts) and within ``still_distance`` of
+        its old position. ``False`` when nothing is held."""
+        k, before = self.gripper.holding, self.grasped_from
+        if k is None or before is None:
+            return False
+        s = self.predict_release()
+        if s.kind is SupportKind.INTO:
+            same = before.inserted_in == s.targets[0]
+        elif s.kind is SupportKind.AROUND:
+            same = before.around == s.targets[0]
+        else:
+            same = before.inserted_in is None and before.around is None
+            same = same and set(s.resting_on) == set(before.support)
+        x, y, z = s.position
+        bx, by, bz = before.position
+        return same and math.sqrt((x - bx) ** 2 + (y - by) ** 2 + (z - bz) ** 2) <= (
+            self.config.still_distance
+        )
+
+    def put_back(self) -> Key:
+        """Open the fingers and leave the held part exactly as it was before the grasp (a
+        re-grip, or a part set down where it came from: see :meth:`unmoved`). Its key."""
+        k, before = self.gripper.holding, self.grasped_from
+        if k is None or before is None:
+            raise SceneError("put back: the gripper holds nothing", code="scene/not-holding")
+        self.version += 1
+        self.parts[k] = before
+        self.grasped_from = None
+        g = self.gripper
+        self.gripper = replace(
+            g, holding=None, opening=g.spec.opening, grasp_offset=(0.0, 0.0, 0.0), grasp_yaw=0.0
+        )
         return k
 
     def release(self) -> Support:
@@ -421,6 +488,7 @@ class Scene:
             inserted_in=support.targets[0] if support.kind is SupportKind.INTO else None,
             around=support.targets[0] if support.kind is SupportKind.AROUND else None,
         )
+        self.grasped_from = None
         g = self.gripper
         self.gripper = replace(
             g, holding=None, opening=g.spec.opening, grasp_offset=(0.0, 0.0, 0.0), grasp_yaw=0.0
@@ -441,6 +509,7 @@ class Scene:
         x, y, z0 = st.position
         box = st.box()
         cfg = self.config
+        tol = cfg.position_tolerance
         others = [o for o in self.parts.values() if o.key != k and not o.held]
         width = max(st.spec.size[0], st.spec.size[1])
         # A ring threads onto a pole whose axis it is over.
@@ -449,7 +518,7 @@ class Scene:
             for pole in others:
                 pw = max(pole.spec.size[0], pole.spec.size[1])
                 dist = math.hypot(pole.position[0] - x, pole.position[1] - y)
-                if pw < inner[0] and dist <= inner[0] / 2.0 and z0 >= pole.position[2]:
+                if pw < inner[0] and dist <= inner[0] / 2.0 + tol and z0 >= pole.position[2] - tol:
                     on = [
                         o
                         for o in others
@@ -477,7 +546,7 @@ class Scene:
             floor = hole.position[2] + 0.2 * hole.spec.size[2]
             occupied = any(o.inserted_in == hole.key for o in others)
             if (
-                dist <= bore[0] / 2.0
+                dist <= bore[0] / 2.0 + tol
                 and z0 >= floor - cfg.settle_tolerance
                 and not occupied
                 and rest <= hole.top + cfg.same_height
