@@ -17,6 +17,7 @@ from vrteach.teach.automaton import (
 from vrteach.teach.commands import same_commands
 from vrteach.teach.errors import AutomatonError
 from vrteach.teach.glove import GloveStream
+from vrteach.teach.operator import OperatorParams, ScriptedOperator
 from vrteach.teach.recogniser import Event, Sigma
 from vrteach.teach.session import CASES, demonstrate, load_case, recognise
 from vrteach.world.layout import read_layouts
@@ -314,3 +315,112 @@ def test_the_dsl_automaton_behaves_as_the_plain_model(
     states, expected = model(events)
     assert [s.target for s in runner.steps] == states
     assert commands == expected
+
+
+# --- re-grips: letting go without moving the part is no put -------------------------------
+
+PEG = load_case("peg-in-hole").layout
+
+
+def _run(events: list[tuple[Sigma, tuple[float, float, float]]]) -> Runner:
+    runner = Runner(get_automaton("pick-and-place"), Scene.from_layout(PEG))
+    runner.feed_all(Event(sym, i * 0.3, i * 18, pos, 0.0) for i, (sym, pos) in enumerate(events))
+    return runner
+
+
+AT_PEG = (-80.0, 260.0, 45.0)
+HOLE_ABOVE = (80.0, 300.0, 95.0)
+
+
+def test_a_regrip_right_after_the_grasp_is_no_operation() -> None:
+    # The hand opens over the peg, shifts 3 mm (the peg stays), and closes again.
+    runner = _run(
+        [
+            (Sigma.MOVING, AT_PEG),
+            (Sigma.CLOSE, AT_PEG),
+            (Sigma.OPEN, (-79.0, 261.0, 45.5)),
+            (Sigma.MOVING, (-78.0, 262.0, 45.0)),
+            (Sigma.CLOSE, (-77.5, 262.0, 45.0)),
+            (Sigma.MOVING, HOLE_ABOVE),
+            (Sigma.OPEN, HOLE_ABOVE),
+        ]
+    )
+    commands = [to_text(c) for s in runner.steps for c in s.emitted]
+    assert commands == ["(pick_up PEG GREEN)", "(put PEG GREEN into HOLE RED)"]
+    assert [s.target for s in runner.steps] == ["q1", "q2", "q4", "q4", "q2", "q3", "q1"]
+    assert runner.complete
+
+
+def test_a_part_let_go_where_it_was_keeps_its_exact_pose() -> None:
+    runner = _run([(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-76.0, 257.0, 46.0))])
+    peg = runner.scene.part("peg green")
+    assert peg.position == (-80.0, 260.0, 0.0) and peg.support == (("table", ""),)
+    assert not peg.held and runner.state == "q4" and not runner.complete
+
+
+def test_set_back_down_and_left_is_a_put_back_where_it_was() -> None:
+    runner = _run(
+        [(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, AT_PEG), (Sigma.MOVING, (-80.0, 260.0, 120.0))]
+    )
+    assert [to_text(c) for s in runner.steps for c in s.emitted] == [
+        "(pick_up PEG GREEN)",
+        "(put PEG GREEN on TABLE at -80.0 260.0)",
+    ]
+    assert runner.state == "q0" and runner.complete
+
+
+def test_set_back_down_then_another_part_grasped_puts_the_first_back() -> None:
+    layout = read_layouts(
+        "(deflayout two (part block red (position 0 300 0) (size 40 40 40))"
+        " (part block blue (position 45 300 0) (size 40 40 40)))"
+    )[0]
+    runner = Runner(get_automaton("pick-and-place"), Scene.from_layout(layout))
+    steps = [
+        (Sigma.CLOSE, (0.0, 300.0, 30.0)),
+        (Sigma.OPEN, (1.0, 300.0, 30.0)),
+        (Sigma.CLOSE, (45.0, 300.0, 30.0)),  # the hand went to the blue block
+    ]
+    runner.feed_all(Event(sym, i * 0.3, i * 18, p, 0.0) for i, (sym, p) in enumerate(steps))
+    assert [to_text(c) for s in runner.steps for c in s.emitted] == [
+        "(pick_up BLOCK RED)",
+        "(put BLOCK RED on TABLE at 0.0 300.0)",
+        "(pick_up BLOCK BLUE)",
+    ]
+    assert runner.scene.holding == ("block", "blue")
+
+
+@pytest.mark.parametrize(
+    ("shift", "regrip"),
+    [(5.9, True), (6.1, False)],  # the scene's still_distance: 6 mm
+)
+def test_a_part_that_moved_more_than_the_still_distance_is_put(shift: float, regrip: bool) -> None:
+    runner = _run([(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-80.0 + shift, 260.0, 45.0))])
+    emitted = [to_text(c) for s in runner.steps for c in s.emitted]
+    if regrip:
+        assert emitted == ["(pick_up PEG GREEN)"] and runner.state == "q4"
+    else:
+        assert emitted == ["(pick_up PEG GREEN)", "(put PEG GREEN on TABLE at -74.0 260.0)"]
+
+
+def test_the_grid_is_an_option() -> None:
+    events = [(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-33.4, 236.6, 45.0))]
+    fine = _run(events)
+    assert to_text(fine.steps[-1].emitted[0]) == "(put PEG GREEN on TABLE at -33.0 237.0)"
+    runner = Runner(get_automaton(), Scene.from_layout(PEG), grid=10.0)
+    runner.feed_all(Event(sym, i * 0.3, i * 18, p, 0.0) for i, (sym, p) in enumerate(events))
+    assert to_text(runner.steps[-1].emitted[0]) == "(put PEG GREEN on TABLE at -30.0 240.0)"
+    with pytest.raises(AutomatonError, match="the grid must be a non-negative number"):
+        Runner(get_automaton(), Scene.from_layout(PEG), grid=-1.0)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_demonstrations_full_of_regrips_are_recognised(case: str) -> None:
+    # Every grasp is followed by a re-grip that opens the hand right out.
+    params = OperatorParams.realistic(regrasp=1.0, full_regrasp=1.0)
+    layout = load_case(case).layout
+    for seed in range(3):
+        operator = ScriptedOperator(layout, params, seed)
+        result = recognise(operator.perform(load_case(case).script), layout)
+        assert same_commands(result.commands, operator.performed, xy_tolerance=4.0)
+        # The re-grips were seen (an open while holding) and were no operation.
+        assert any(s.target == "q4" for s in result.steps)

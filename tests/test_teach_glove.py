@@ -180,3 +180,64 @@ def test_write_then_read_round_trips(tmp_path: Path) -> None:
 def test_calibration_from_recordings() -> None:
     cal = Calibration.from_samples(np.full((5, 10), 4.0), np.full((7, 10), 70.0))
     assert cal == Calibration((4.0,) * 10, (70.0,) * 10)
+
+
+def test_a_line_that_is_not_utf8_is_reported_with_its_line(tmp_path: Path) -> None:
+    path = tmp_path / "latin.glove.jsonl"
+    body = stream_text(*GOOD).encode().split(b"\n")
+    body[2] = body[2].replace(b'"t"', b'"t\xe9"', 1)  # a Latin-1 byte in line 3
+    path.write_bytes(b"\n".join(body))
+    with pytest.raises(GloveError) as info:
+        read_glove(path)
+    err = info.value
+    assert (err.code, err.line) == ("glove/not-utf8", 3)
+    assert str(err) == f"{path}:3:4: line 3 is not UTF-8 text (a bad byte at column 4)"
+    rendered = err.render().splitlines()
+    assert rendered[1].strip() == '{"t\ufffd": 0.016666666666666666, "pos": [0, 250, 100], ' + (
+        '"rot": [1, 0, 0, 0], "fingers": [5, 5, 5, 5, 5, 5, 5, 5, 5, 5]}'
+    )
+    dropped = read_glove(path, policy="drop")
+    assert (len(dropped), dropped.dropped) == (2, 1)
+    assert [i.to_json() for i in dropped.issues] == [
+        {
+            "line": 3,
+            "code": "glove/not-utf8",
+            "message": "line 3 is not UTF-8 text (a bad byte at column 4)",
+        }
+    ]
+    # In the header it is always an error.
+    path.write_bytes(b'{"format": "vrteach-glove/1", "device": "\xff"}\n' + body[1])
+    with pytest.raises(GloveError, match="line 1 is not UTF-8"):
+        read_glove(path, policy="drop")
+
+
+def test_a_file_is_read_as_a_stream_in_bounded_memory(tmp_path: Path) -> None:
+    """Memory grows with the samples kept, not with the text: peak traced memory stays
+    within 2.5 times the arrays read (the whole-file reader held the text, its lines and
+    a Python object per sample: about eight times)."""
+    import tracemalloc
+
+    rng = np.random.default_rng(1)
+    n = 30_000
+    stream = make_stream(
+        np.arange(n) / 60.0,
+        rng.normal(0, 100, (n, 3)),
+        np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+        rng.uniform(0, 90, (n, 10)),
+        GloveHeader(60.0, "big"),
+    )
+    path = tmp_path / "big.glove.jsonl"
+    stream.write(path)
+    size = path.stat().st_size
+    tracemalloc.start()
+    try:
+        got = read_glove(path)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    arrays = got.t.nbytes + got.pos.nbytes + got.rot.nbytes + got.fingers.nbytes
+    assert size > arrays
+    assert peak < 2.5 * arrays + 1_000_000
+    # The same samples as reading the text at once.
+    again = read_glove_text(path.read_text(), str(path))
+    assert got.to_jsonl() == again.to_jsonl() == stream.to_jsonl()

@@ -20,7 +20,7 @@ from vrteach.world.geometry import (
     polygon_area,
 )
 from vrteach.world.layout import read_layouts
-from vrteach.world.scene import TABLE, Scene, SceneConfig, SceneError, SupportKind
+from vrteach.world.scene import TABLE, Scene, SceneConfig, SceneError, Support, SupportKind
 
 LAYOUTS = {
     lay.name: lay
@@ -243,3 +243,117 @@ def test_a_held_part_keeps_its_grasp_offset(moves: list[tuple[float, float, floa
     s = scene.release()
     assert s.position[2] in (0.0, 6.0, 30.0)  # table, the bore's floor, the hole block's top
     assert not scene.part("peg green").held and scene.holding is None
+
+
+# --- tolerances tied to the tracker's noise ------------------------------------------------
+
+
+def release_at(layout: str, part: str, bottom: tuple[float, float, float], **cfg: float) -> Support:
+    """Where ``part`` settles when let go with its bottom centre at ``bottom``."""
+    scene = Scene.from_layout(LAYOUTS[layout], SceneConfig(**cfg) if cfg else None)
+    st = scene.part(part)
+    grip = (st.position[0], st.position[1], st.position[2] + 5.0)
+    scene.move_gripper(grip)
+    scene.grasp(part)
+    scene.move_gripper((bottom[0], bottom[1], bottom[2] + 5.0))
+    return scene.predict_release()
+
+
+def test_the_default_tolerances_are_those_of_a_2_mm_tracker() -> None:
+    assert SceneConfig() == SceneConfig.from_tracker_noise(2.0)
+    quiet = SceneConfig.from_tracker_noise(0.5)
+    assert (quiet.position_tolerance, quiet.still_distance) == (1.0, 3.0)
+    noisy = SceneConfig.from_tracker_noise(3.0, near_distance=40.0)
+    assert (noisy.position_tolerance, noisy.still_distance, noisy.near_distance) == (
+        4.5,
+        9.0,
+        40.0,
+    )
+    with pytest.raises(SceneError, match="the tracker noise must be a non-negative number"):
+        SceneConfig.from_tracker_noise(-1.0)
+
+
+@pytest.mark.parametrize(
+    ("dx", "kind"),
+    # inner 24 mm: a ring's centre within 12 + 3 mm of the pole's axis threads on; let go
+    # 10 mm below the pole's top further out, it falls past it to the table.
+    [(14.9, SupportKind.AROUND), (15.1, SupportKind.TABLE)],
+)
+def test_a_ring_threads_on_within_the_tolerance_of_the_pole(dx: float, kind: SupportKind) -> None:
+    support = release_at("rings", "ring blue", (dx, 300.0, 110.0))
+    assert support.kind is kind
+    # Above the pole's top and off its axis, the ring rests on the pole's top.
+    assert release_at("rings", "ring blue", (15.1, 300.0, 121.0)).targets == (("pole", "green"),)
+
+
+@pytest.mark.parametrize(
+    ("z", "kind"),
+    # Let go a fraction of a mm (or more) below the pole's top, while sliding down it.
+    [(119.7, SupportKind.AROUND), (100.0, SupportKind.AROUND), (-2.9, SupportKind.AROUND)],
+)
+def test_a_ring_let_go_below_the_pole_top_is_on_the_pole(z: float, kind: SupportKind) -> None:
+    support = release_at("rings", "ring blue", (0.8, 299.5, z))
+    assert support.kind is kind
+    assert support.targets == (("pole", "green"),)
+
+
+def test_a_ring_estimated_beyond_the_pole_foot_tolerance_is_not_on_it() -> None:
+    assert release_at("rings", "ring blue", (0.0, 300.0, -3.1)).kind is not (SupportKind.AROUND)
+
+
+@pytest.mark.parametrize(
+    ("dx", "kind"),
+    # bore 22 mm: a peg's axis within 11 + 3 mm of the bore's goes in.
+    [(13.9, SupportKind.INTO), (14.1, SupportKind.PARTS)],
+)
+def test_a_peg_goes_into_a_bore_within_the_tolerance(dx: float, kind: SupportKind) -> None:
+    # Let go 1 mm inside the bore (below the hole's top).
+    support = release_at("peg", "peg green", (100.0 + dx, 250.0, 29.0))
+    assert support.kind is kind
+
+
+@pytest.mark.parametrize(
+    ("z", "on"),
+    # settle_tolerance 5 mm: a block may be estimated up to 5 mm into the one below.
+    [(35.1, True), (34.9, False), (42.0, True)],
+)
+def test_a_block_on_a_block_within_the_settle_tolerance(z: float, on: bool) -> None:
+    support = release_at("blocks", "block yellow", (-30.0, 300.0, z))
+    assert (("block", "red") in support.targets) is on
+
+
+def test_the_tolerances_are_configurable() -> None:
+    strict = {"position_tolerance": 0.0}
+    assert release_at("rings", "ring blue", (12.1, 300.0, 110.0), **strict).kind is (
+        SupportKind.TABLE
+    )
+    assert release_at("rings", "ring blue", (11.9, 300.0, 110.0), **strict).kind is (
+        SupportKind.AROUND
+    )
+
+
+@pytest.mark.parametrize(("shift", "unmoved"), [(5.9, True), (6.1, False)])
+def test_unmoved_is_within_the_still_distance_on_the_same_support(
+    shift: float, unmoved: bool
+) -> None:
+    scene = Scene.from_layout(LAYOUTS["blocks"])
+    scene.move_gripper((-30.0, 300.0, 30.0))
+    scene.grasp("block red")
+    scene.move_gripper((-30.0 + shift * 0.6, 300.0 + shift * 0.8, 30.0))
+    assert scene.unmoved() is unmoved
+    if unmoved:
+        key = scene.put_back()
+        assert key == ("block", "red") and scene.holding is None
+        assert scene.part("block red").position == (-30.0, 300.0, 0.0)
+        assert scene.grasped_from is None
+
+
+def test_a_part_put_elsewhere_at_its_old_spot_height_moved() -> None:
+    # Lifted from the table and let go over the other block: not where it was.
+    scene = Scene.from_layout(LAYOUTS["blocks"])
+    scene.move_gripper((-30.0, 300.0, 30.0))
+    scene.grasp("block red")
+    scene.move_gripper((30.0, 300.0, 75.0))
+    assert not scene.unmoved()
+    with pytest.raises(SceneError, match="holds nothing"):
+        Scene.from_layout(LAYOUTS["blocks"]).put_back()
