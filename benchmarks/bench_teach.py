@@ -8,9 +8,13 @@
   the automaton, p50 / p99 / max; target p99 ≤ 0.2 ms;
 * times are this process's CPU time (``time.process_time``), so other work on a shared
   machine does not count against the figures;
-* accuracy: the fraction of scripted demonstrations (the four cases, several
-  seeds) recognised to exactly their script, against position noise and tremor
-  amplitude (:func:`accuracy_curve`; ``--curve`` prints the whole grid).
+* accuracy: the share of scripted demonstrations (the four cases × 50 seeds per
+  condition) recognised exactly — the same commands as the operator performed, each
+  table position within :func:`position_tolerance` of where the part was let go —
+  for a careful, a realistic and a hard operator (re-grips, dropped samples,
+  timestamp jitter, calibration error, hesitations, fidgeting; fast and slow), and
+  the table position error; ``--curve`` prints the grid over tracker noise and
+  tremor (:func:`accuracy_curve`).
 
     python -m benchmarks.bench_teach [--quick] [--curve]
 """
@@ -19,9 +23,11 @@ from __future__ import annotations
 
 import argparse
 import gc
+import math
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -29,9 +35,9 @@ import numpy as np
 from benchmarks.run import table
 from vrteach.lang.forms import List
 from vrteach.teach.automaton import Runner, get_automaton
-from vrteach.teach.commands import Command
+from vrteach.teach.commands import Command, parse_command, same_commands
 from vrteach.teach.glove import GloveStream
-from vrteach.teach.operator import OperatorParams, simulate
+from vrteach.teach.operator import OperatorParams, ScriptedOperator, simulate
 from vrteach.teach.recogniser import get_recogniser
 from vrteach.teach.session import CASES, load_case, recognise
 from vrteach.world.layout import Layout
@@ -148,27 +154,132 @@ def measure_streaming(moves: int) -> list[dict[str, Any]]:
     ]
 
 
-def accuracy(noise: float, tremor: float, seeds: Sequence[int]) -> float:
-    """Fraction of the four demonstrations × ``seeds`` recognised to exactly their script
-    with position noise σ ``noise`` mm (finger noise 3°/mm of it) and tremor ``tremor`` mm."""
-    good = total = 0
-    params = OperatorParams(noise_mm=noise, noise_deg=3.0 * noise, tremor_mm=tremor)
+def position_tolerance(noise_mm: float) -> float:
+    """How far a recognised table position may be from where the part was let go and
+    still count as exact: 2 mm + 1.5 σ of the tracker — about 3σ of a position
+    estimated from two 0.1 s pose means (the grasp and the release), plus the 1 mm
+    resolution of the command."""
+    return 2.0 + 1.5 * noise_mm
+
+
+@dataclass(frozen=True, slots=True)
+class Score:
+    """How one condition went: demonstrations, exact ones, and table position errors."""
+
+    demos: int
+    exact: int
+    structure: int
+    """Recognised as the right commands, whatever their table positions."""
+    errors: tuple[float, ...]
+    """mm between each recognised table position and where the part was let go."""
+
+    @property
+    def accuracy(self) -> float:
+        """The share of demonstrations recognised exactly."""
+        return self.exact / self.demos if self.demos else 0.0
+
+
+def score(params: OperatorParams, seeds: Sequence[int]) -> Score:
+    """The four shipped demonstrations × ``seeds`` performed by an operator with ``params``
+    and recognised by the default recogniser and automaton; each compared with what the
+    operator really did (:attr:`ScriptedOperator.performed`)."""
+    demos = exact = structure = 0
+    errors: list[float] = []
+    tolerance = position_tolerance(params.noise_mm)
     for name in CASES:
         case = load_case(name)
         for seed in seeds:
-            stream: GloveStream = simulate(case.script, case.layout, seed, params)
+            operator = ScriptedOperator(case.layout, params, seed)
+            stream: GloveStream = operator.perform(case.script)
             result = recognise(stream, case.layout)
-            good += result.commands == list(case.script.commands)
-            total += 1
-    return good / total
+            demos += 1
+            exact += same_commands(result.commands, operator.performed, tolerance)
+            structure += same_commands(result.commands, operator.performed, 1e9)
+            if len(result.commands) == len(operator.performed):
+                for got, want in zip(result.commands, operator.performed, strict=True):
+                    a, b = parse_command(got), parse_command(want)
+                    if a.xy is not None and b.xy is not None:
+                        errors.append(math.hypot(a.xy[0] - b.xy[0], a.xy[1] - b.xy[1]))
+    return Score(demos, exact, structure, tuple(errors))
+
+
+def accuracy(noise: float, tremor: float, seeds: Sequence[int]) -> float:
+    """Share of the four demonstrations × ``seeds`` recognised exactly by a realistic
+    operator with tracker noise σ ``noise`` mm (finger noise 2°/mm of it, at least 1.5°)
+    and tremor amplitude ``tremor`` mm."""
+    params = OperatorParams.realistic(
+        noise_mm=noise, noise_deg=max(1.5, 2.0 * noise), tremor_mm=tremor
+    )
+    return score(params, seeds).accuracy
+
+
+CONDITIONS: tuple[tuple[str, OperatorParams, str | None], ...] = (
+    ("careful operator (tracker σ 0.5 mm, fingers 1.5°)", OperatorParams(), None),
+    (
+        "realistic (tracker 1.2 mm, fingers 2.5°, calibration 2°, re-grips, gaps, jitter)",
+        OperatorParams.realistic(),
+        "100%",
+    ),
+    ("realistic, fast operator (×1.8)", OperatorParams.realistic(speed=1.8), "100%"),
+    ("realistic, slow operator (×0.6)", OperatorParams.realistic(speed=0.6), "100%"),
+    (
+        "realistic, every grasp re-gripped with the hand fully open",
+        OperatorParams.realistic(regrasp=1.0, full_regrasp=1.0),
+        "100%",
+    ),
+    ("realistic, 120 Hz glove", OperatorParams.realistic(rate_hz=120.0), "100%"),
+    (
+        "hard (tracker 2 mm, fingers 4°, calibration 3°, tremor 1.5 mm, more gaps)",
+        OperatorParams.hard(),
+        ">= 98%",
+    ),
+    ("hard, fast operator (×1.8)", OperatorParams.hard(speed=1.8), ">= 98%"),
+    ("hard, slow operator (×0.6)", OperatorParams.hard(speed=0.6), ">= 98%"),
+    (
+        "hard, every grasp re-gripped with the hand fully open",
+        OperatorParams.hard(regrasp=1.0, full_regrasp=1.0),
+        ">= 98%",
+    ),
+    ("beyond: tracker 3 mm, fingers 6°", OperatorParams.hard(noise_mm=3.0, noise_deg=6.0), None),
+)
+"""The conditions of the accuracy table: (what, operator, target)."""
+
+
+def accuracy_rows(seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """One row per condition (exact share), and the table position error at each end."""
+    rows = []
+    for what, params, target in CONDITIONS:
+        got = score(params, seeds)
+        rows.append(
+            _row(
+                f"exactly recognised: {what} ({got.demos} demonstrations; right commands "
+                f"{100 * got.structure / got.demos:.0f}%)",
+                100 * got.accuracy,
+                "%",
+                target,
+            )
+        )
+        if what.startswith(("realistic (", "hard (")) and got.errors:
+            e = np.array(got.errors)
+            rows.append(
+                _row(
+                    f"table position error, {what.split(' (')[0]}: p99 (max "
+                    f"{e.max():.1f} mm over {e.size} placements; counted exact within "
+                    f"{position_tolerance(params.noise_mm):.1f} mm)",
+                    float(np.percentile(e, 99)),
+                    "mm",
+                )
+            )
+    return rows
 
 
 def accuracy_curve(
-    noise_levels: Sequence[float] = (0.5, 1.0, 2.0, 4.0, 8.0),
-    tremor_levels: Sequence[float] = (0.6, 1.0, 2.0, 4.0, 8.0),
+    noise_levels: Sequence[float] = (0.5, 1.2, 2.0, 3.0, 4.0),
+    tremor_levels: Sequence[float] = (0.6, 1.0, 1.5, 3.0),
     seeds: Sequence[int] = tuple(range(10)),
 ) -> list[tuple[float, float, float]]:
-    """``(noise mm, tremor mm, accuracy)`` over the grid; printed as a table by ``--curve``."""
+    """``(noise mm, tremor mm, accuracy)`` over the grid (realistic operator otherwise);
+    printed as a table by ``--curve``."""
     return [(n, t, accuracy(n, t, seeds)) for n in noise_levels for t in tremor_levels]
 
 
@@ -178,7 +289,7 @@ def curve_table(curve: Sequence[tuple[float, float, float]]) -> str:
     tremors = sorted({t for _, t, _ in curve})
     cell = {(n, t): a for n, t, a in curve}
     lines = [
-        "| noise σ (mm) \\ tremor (mm) | " + " | ".join(f"{t:g}" for t in tremors) + " |",
+        "| tracker σ (mm) \\ tremor (mm) | " + " | ".join(f"{t:g}" for t in tremors) + " |",
         "|---" * (len(tremors) + 1) + "|",
     ]
     for n in noises:
@@ -193,20 +304,7 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
     if not quick:
         rows += measure_batch(moves, 3, rate=120.0)[:1]
     rows += measure_streaming(moves)
-    seeds = tuple(range(2 if quick else 10))
-    points = [(0.5, 0.6), (2.0, 2.0)]
-    if not quick:
-        points = [(0.5, 0.6), (1.0, 1.0), (2.0, 2.0), (4.0, 4.0), (8.0, 8.0)]
-    for noise, tremor in points:
-        rows.append(
-            _row(
-                f"exactly recognised, noise σ {noise:g} mm, tremor {tremor:g} mm "
-                f"({len(CASES) * len(seeds)} demonstrations)",
-                100 * accuracy(noise, tremor, seeds),
-                "%",
-                "100% at realistic noise" if noise <= 1.0 else None,
-            )
-        )
+    rows += accuracy_rows(tuple(range(3 if quick else 50)))
     return rows
 
 
