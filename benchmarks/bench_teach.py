@@ -41,7 +41,7 @@ from vrteach.teach.operator import OperatorParams, ScriptedOperator, simulate
 from vrteach.teach.recogniser import get_recogniser
 from vrteach.teach.session import CASES, load_case, recognise
 from vrteach.world.layout import Layout
-from vrteach.world.scene import Scene
+from vrteach.world.scene import Scene, SceneConfig
 
 # Table spots the long demonstration shuttles the bridge's blocks between.
 _SPOTS = [
@@ -179,7 +179,9 @@ class Score:
         return self.exact / self.demos if self.demos else 0.0
 
 
-def score(params: OperatorParams, seeds: Sequence[int]) -> Score:
+def score(
+    params: OperatorParams, seeds: Sequence[int], scene_config: SceneConfig | None = None
+) -> Score:
     """The four shipped demonstrations × ``seeds`` performed by an operator with ``params``
     and recognised by the default recogniser and automaton; each compared with what the
     operator really did (:attr:`ScriptedOperator.performed`)."""
@@ -191,7 +193,7 @@ def score(params: OperatorParams, seeds: Sequence[int]) -> Score:
         for seed in seeds:
             operator = ScriptedOperator(case.layout, params, seed)
             stream: GloveStream = operator.perform(case.script)
-            result = recognise(stream, case.layout)
+            result = recognise(stream, case.layout, scene_config=scene_config)
             demos += 1
             exact += same_commands(result.commands, operator.performed, tolerance)
             structure += same_commands(result.commands, operator.performed, 1e9)
@@ -241,6 +243,7 @@ CONDITIONS: tuple[tuple[str, OperatorParams, str | None], ...] = (
         ">= 98%",
     ),
     ("beyond: tracker 3 mm, fingers 6°", OperatorParams.hard(noise_mm=3.0, noise_deg=6.0), None),
+    ("beyond: tracker 4 mm, fingers 8°", OperatorParams.hard(noise_mm=4.0, noise_deg=8.0), None),
 )
 """The conditions of the accuracy table: (what, operator, target)."""
 
@@ -248,8 +251,17 @@ CONDITIONS: tuple[tuple[str, OperatorParams, str | None], ...] = (
 def accuracy_rows(seeds: Sequence[int]) -> list[dict[str, Any]]:
     """One row per condition (exact share), and the table position error at each end."""
     rows = []
-    for what, params, target in CONDITIONS:
-        got = score(params, seeds)
+    conditions = [(w, p, t, None) for w, p, t in CONDITIONS]
+    conditions.append(
+        (
+            "beyond: tracker 4 mm, fingers 8°, tolerances for it (--tracker-noise 4)",
+            OperatorParams.hard(noise_mm=4.0, noise_deg=8.0),
+            None,
+            SceneConfig.from_tracker_noise(4.0),
+        )
+    )
+    for what, params, target, config in conditions:
+        got = score(params, seeds, config)
         rows.append(
             _row(
                 f"exactly recognised: {what} ({got.demos} demonstrations; right commands "

@@ -175,6 +175,8 @@ def _recognise(args: argparse.Namespace) -> int:
             print(line)
         if stream.dropped:
             print(f"note: dropped {stream.dropped} malformed line(s)", file=sys.stderr)
+        for warning in result.warnings():
+            print(f"note: {args.demo}: {warning}", file=sys.stderr)
     if result.problem is not None and not args.allow_incomplete:
         raise AutomatonError(f"{args.demo}: {result.problem}", code="automaton/incomplete")
     return 0

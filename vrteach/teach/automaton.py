@@ -143,6 +143,9 @@ class SceneReceiver:
         self.last_support: Any = None
         self.let_go: Key | None = None
         """The part last let go where it was grasped (``put-back``), until re-gripped."""
+        self.notes: list[tuple[str, str]] = []
+        """``(code, message)`` of what the user should know (re-grips, tolerances), until
+        the runner collects them."""
         # Queries cached until the scene changes (its version moves on).
         self._near_at: tuple[int, list[Key]] = (-1, [])
         self._support_at: tuple[int, Any] = (-1, None)
@@ -252,17 +255,35 @@ class SceneReceiver:
                     f"'{message}' takes no arguments", call.span, code="automaton/arguments"
                 )
             if message == "forget":
+                if self.let_go is not None:
+                    self.notes.append(
+                        (
+                            "teach/put-back",
+                            f"{_name(self.let_go)} was set down where it had been grasped and "
+                            "left there: it is put back where it was",
+                        )
+                    )
                 self.let_go = None
                 return None
             if message == "put-back":
                 if s.holding is None:
                     return None
                 self.let_go = s.put_back()
+                self.notes.append(
+                    (
+                        "teach/let-go-in-place",
+                        f"{_name(self.let_go)} let go where it was grasped (within "
+                        f"{s.config.still_distance:g} mm): no put",
+                    )
+                )
                 return PartRef(s, self.let_go)
             if self.let_go is None or s.holding is not None:
                 return None
             key, self.let_go = self.let_go, None
             s.grasp(key)
+            self.notes.append(
+                ("teach/regrip", f"{_name(key)} gripped again: a re-grip, no command")
+            )
             return PartRef(s, key)
         if message == "grasp":
             if len(args) != 1 or not isinstance(args[0], PartRef):
@@ -283,7 +304,13 @@ class SceneReceiver:
         support = s.release()
         self.last_support = support
         self.let_go = None
+        if support.note:
+            self.notes.append(("scene/tolerance", support.note))
         return Symbol(str(support.kind))
+
+
+def _name(k: Key) -> str:
+    return f"{k[0]} {k[1]}"
 
 
 def _ref(k: Key) -> tuple[Value, Value]:
@@ -599,6 +626,25 @@ class Emission:
     after: Scene
 
 
+@dataclass(frozen=True, slots=True)
+class Note:
+    """Something a run did that the user should know about: a re-grip taken as no
+    operation, a part put back, a geometric test passed only by its tolerance."""
+
+    event: Event
+    code: str
+    message: str
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready mapping."""
+        return {
+            "t": round(self.event.t, 4),
+            "index": self.event.index,
+            "code": self.code,
+            "message": self.message,
+        }
+
+
 _SYMBOLS = {s: s.value for s in Sigma}
 
 
@@ -628,6 +674,8 @@ class Runner:
         self.state = automaton.initial
         self.steps: list[Step] = []
         self.emissions: list[Emission] = []
+        self.notes: list[Note] = []
+        """Re-grips, put-backs and tolerance decisions, with the event that caused each."""
         self._index = {id(t): i for i, t in enumerate(automaton.transitions)}
         self._table: dict[tuple[str, str], list[Transition]] = {}
         for t in automaton.transitions:
@@ -642,9 +690,16 @@ class Runner:
             if fired is not None:
                 self.state = t.target
                 self.steps.append(Step(event, source, t.target, self._index[id(t)], fired))
+                self._collect(event)
                 return list(fired)
+            self.receiver.notes.clear()  # a guard that failed changed nothing
         self.steps.append(Step(event, source, source, None))
         return []
+
+    def _collect(self, event: Event) -> None:
+        for code, message in self.receiver.notes:
+            self.notes.append(Note(event, code, message))
+        self.receiver.notes.clear()
 
     def feed_all(self, events: Iterable[Event]) -> list[List]:
         """Apply events in order; every command emitted."""

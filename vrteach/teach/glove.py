@@ -152,9 +152,17 @@ class GloveStream:
     name: str = "<glove>"
     dropped: int = 0
     issues: tuple[GloveIssue, ...] = field(default=())
+    lines: NDArray[np.int64] | None = None
+    """The file line of each sample (when read from a file or text), for messages."""
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
+
+    def line_of(self, i: int) -> int | None:
+        """The line sample ``i`` was read from, or ``None`` (a stream made in memory)."""
+        if self.lines is None or not 0 <= i < self.lines.shape[0]:
+            return None
+        return int(self.lines[i])
 
     @property
     def calibration(self) -> Calibration:
@@ -450,12 +458,14 @@ class _Columns:
     """Samples packed as they are read, 18 floats each (t, pos, rot, fingers): memory
     grows with the samples kept, never with the text read."""
 
-    __slots__ = ("data",)
+    __slots__ = ("data", "lines")
 
     def __init__(self) -> None:
         self.data = array("d")
+        self.lines = array("q")
 
-    def add(self, s: Sample) -> None:
+    def add(self, s: Sample, line: int) -> None:
+        self.lines.append(line)
         d = self.data
         d.append(s.t)
         d.extend(s.pos)
@@ -471,9 +481,10 @@ class _Columns:
             table[:, 4:8].copy(),
             table[:, 8:18].copy(),
             name,
+            lines=np.frombuffer(self.lines, dtype=np.int64).copy(),
         )
         del table
-        self.data = array("d")
+        self.data, self.lines = array("d"), array("q")
         return stream
 
 
@@ -525,7 +536,7 @@ def _read_lines(
             continue
         sample = validator.check(obj, where)
         if sample is not None:
-            columns.add(sample)
+            columns.add(sample, number)
     if header is None:
         raise GloveError(f"{name}: empty glove stream (no header line)", code="glove/empty")
     stream = columns.stream(header, name)

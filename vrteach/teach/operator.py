@@ -157,7 +157,9 @@ class OperatorParams:
     band, 0.1–0.25 s) and shift it by ``regrasp_shift_mm`` before closing again; the
     others relax into the hysteresis band or twitch open shorter than the dwell."""
     regrasp_shift_mm: tuple[float, float] = (1.0, 6.0)
-    """How far the open hand shifts during a full re-grip."""
+    """How far the open hand shifts sideways during a full re-grip (it also moves up or
+    down by up to ``regrasp_lift_mm``)."""
+    regrasp_lift_mm: float = 5.0
     clearance: float = 40.0
     """Travel height above the tallest part."""
     drop: tuple[float, float] = (0.0, 2.0)
@@ -174,7 +176,9 @@ class OperatorParams:
     time_jitter: float = 0.0
     """σ of the timestamp jitter, as a share of the sample period."""
     dropouts: float = 0.0
-    """Runs of dropped samples per second of recording (each 2–12 samples long)."""
+    """Runs of dropped samples per second of recording."""
+    dropout_samples: tuple[int, int] = (2, 12)
+    """How many samples a run drops (inclusive range)."""
     fidget_mm: float = 0.0
     """Amplitude of slow (0.3–1.5 Hz) wander of the hand, and of finger fidgeting
     (up to a 0.25 closure when open) while the hand waits."""
@@ -199,8 +203,9 @@ class OperatorParams:
 
     @classmethod
     def hard(cls, **changes: object) -> OperatorParams:
-        """The hard end: tracker σ 2 mm, fingers σ 4°, calibration off by 3°, 6 % jitter,
-        more dropped runs, a re-grip after most grasps, more tremor and fidgeting."""
+        """The hard end: tracker σ 2 mm, fingers σ 4°, orientation 1°, calibration off by
+        3°, 6 % jitter, more and longer dropped runs (up to 0.4 s), a re-grip after most
+        grasps, more tremor and fidgeting."""
         base = cls(
             noise_mm=2.0,
             noise_deg=4.0,
@@ -212,6 +217,9 @@ class OperatorParams:
             regrasp=0.7,
             hesitation=0.4,
             aim_mm=1.5,
+            rot_noise_deg=1.0,
+            dropout_samples=(2, 24),
+            regrasp_lift_mm=8.0,
         )
         return _replace(base, changes)
 
@@ -402,7 +410,7 @@ class ScriptedOperator:
                 angle = float(rng.uniform(0.0, 2 * math.pi))
                 shift = float(rng.uniform(*p.regrasp_shift_mm))
                 to = at + np.array([shift * math.cos(angle), shift * math.sin(angle), 0.0, 0.0])
-                to[2] += float(rng.uniform(-1.0, 1.0))
+                to[2] += float(rng.uniform(-p.regrasp_lift_mm, p.regrasp_lift_mm))
                 track.close_to(float(rng.uniform(0.0, 0.2)), float(rng.uniform(0.06, 0.12)))
                 track.reach_closing(to, track.grip, float(rng.uniform(0.1, 0.25)))
                 track.close_to(level, float(rng.uniform(0.1, 0.2)))
@@ -630,7 +638,8 @@ class ScriptedOperator:
             runs = int(rng.poisson(p.dropouts * n / p.rate_hz))
             for _ in range(runs):
                 start = int(rng.integers(10, n - 20))
-                keep[start : start + int(rng.integers(2, 13))] = False
+                lo, hi = p.dropout_samples
+                keep[start : start + int(rng.integers(lo, hi + 1))] = False
         told = cal
         if p.calibration_error_deg > 0:
             e = p.calibration_error_deg

@@ -13,14 +13,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from vrteach.lang.forms import Form, List
 from vrteach.lang.printer import to_text
 from vrteach.resources import ruleset_path
-from vrteach.teach.automaton import Automaton, Emission, Runner, Step, get_automaton
+from vrteach.teach.automaton import Automaton, Emission, Note, Runner, Step, get_automaton
 from vrteach.teach.errors import AutomatonError, TeachError
 from vrteach.teach.glove import GloveHeader, GloveStream, Sample
 from vrteach.teach.operator import OperatorParams, Script, load_script, simulate
@@ -103,6 +103,18 @@ class Recognition:
     layout: Layout
     stream: GloveStream
     recogniser: str
+    notes: list[Note] = field(default_factory=list)
+    """Re-grips taken as no operation, parts put back, tolerance decisions."""
+
+    def warnings(self) -> list[str]:
+        """The notes as lines for the user: ``line L (t = …s): message`` — the stream line
+        of the sample where it happened (``sample N`` for a stream made in memory)."""
+        out = []
+        for n in self.notes:
+            line = self.stream.line_of(n.event.index)
+            where = f"line {line}" if line is not None else f"sample {n.event.index}"
+            out.append(f"{where} (t = {n.event.t:.2f} s): {n.message}")
+        return out
 
     def texts(self) -> list[str]:
         """The commands as text lines."""
@@ -139,6 +151,9 @@ class Recognition:
             "problem": self.problem,
             "events": [e.to_json() for e in self.events],
             "steps": [s.to_json() for s in self.steps],
+            "notes": [
+                {**n.to_json(), "line": self.stream.line_of(n.event.index)} for n in self.notes
+            ],
         }
 
 
@@ -175,6 +190,7 @@ def recognise(
         layout,
         stream,
         rec.name,
+        runner.notes,
     )
     if strict and result.problem is not None:
         raise AutomatonError(result.problem, code="automaton/incomplete")
@@ -243,4 +259,5 @@ class LiveRecognition:
             self.layout,
             stream,
             self.recogniser.name,
+            runner.notes,
         )

@@ -98,10 +98,12 @@ class Support:
     resting_on: tuple[Key, ...]
     position: Vec3
     yaw: float
+    note: str = ""
+    """Set when a test passed only by its tolerance (what, how far, the tolerance)."""
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready mapping."""
-        return {
+        out: dict[str, Any] = {
             "kind": str(self.kind),
             "part": _name(self.part),
             "targets": [_name(k) for k in self.targets],
@@ -109,6 +111,9 @@ class Support:
             "position": [_r(v) for v in self.position],
             "yaw": _r(self.yaw),
         }
+        if self.note:
+            out["note"] = self.note
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -259,16 +264,20 @@ class SceneConfig:
 
         An event's pose is a mean over a 0.1 s window (six samples at 60 Hz), so its
         error is about σ/2.4 plus what tremor leaves; ``position_tolerance`` is 1.5 σ
-        (≥ 1 mm) — over 3σ of a pose — and ``still_distance`` 3 σ (≥ 3 mm) — over 3σ
-        of the difference of two poses (grasp and release) in the plane. ``overrides``
-        set any field directly.
+        (≥ 1 mm) — over 3σ of a pose — and ``still_distance`` 3 σ (≥ 3 mm) and
+        ``settle_tolerance`` 2.5 σ (≥ 5 mm) — over 3σ and 4σ of the difference of two
+        poses (grasp and release). ``overrides`` set any field directly.
         """
         if not (math.isfinite(sigma) and sigma >= 0):
             raise SceneError(
                 f"the tracker noise must be a non-negative number of mm, not {sigma!r}",
                 code="scene/tolerance",
             )
-        config = cls(position_tolerance=max(1.0, 1.5 * sigma), still_distance=max(3.0, 3 * sigma))
+        config = cls(
+            settle_tolerance=max(5.0, 2.5 * sigma),
+            position_tolerance=max(1.0, 1.5 * sigma),
+            still_distance=max(3.0, 3 * sigma),
+        )
         for name, value in overrides.items():
             setattr(config, name, float(value))
         return config
@@ -526,6 +535,18 @@ class Scene:
                     ]
                     rest = max([pole.position[2], *[o.top for o in on]])
                     resting = tuple(o.key for o in on if o.top >= rest - cfg.same_height)
+                    note = ""
+                    if dist > inner[0] / 2.0:
+                        note = (
+                            f"{st.name} let go {dist:.1f} mm from the axis of {pole.name}, "
+                            f"beyond its hole's {inner[0] / 2.0:g} mm but within the "
+                            f"{tol:g} mm tolerance: threaded on"
+                        )
+                    elif z0 < pole.position[2]:
+                        note = (
+                            f"{st.name} let go {pole.position[2] - z0:.1f} mm below the foot "
+                            f"of {pole.name}, within the {tol:g} mm tolerance: threaded on"
+                        )
                     # With nothing on the pole yet it rests on what the pole stands on.
                     return Support(
                         SupportKind.AROUND,
@@ -534,6 +555,7 @@ class Scene:
                         resting or pole.support,
                         (pole.position[0], pole.position[1], rest),
                         st.yaw,
+                        note,
                     )
         below = self._below(k, box, others)
         rest = max([0.0, *[o.top for o in below]])
@@ -551,6 +573,13 @@ class Scene:
                 and not occupied
                 and rest <= hole.top + cfg.same_height
             ):
+                note = ""
+                if dist > bore[0] / 2.0:
+                    note = (
+                        f"{st.name} let go {dist:.1f} mm from the axis of {hole.name}'s bore, "
+                        f"beyond its {bore[0] / 2.0:g} mm radius but within the {tol:g} mm "
+                        "tolerance: inserted"
+                    )
                 return Support(
                     SupportKind.INTO,
                     k,
@@ -558,6 +587,7 @@ class Scene:
                     (hole.key,),
                     (hole.position[0], hole.position[1], floor),
                     st.yaw,
+                    note,
                 )
         resting = tuple(o.key for o in below if o.top >= rest - cfg.same_height)
         if not resting or rest <= cfg.same_height:
