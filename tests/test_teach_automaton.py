@@ -16,8 +16,8 @@ from vrteach.teach.automaton import (
 )
 from vrteach.teach.commands import same_commands
 from vrteach.teach.errors import AutomatonError
-from vrteach.teach.glove import GloveStream
-from vrteach.teach.operator import OperatorParams, ScriptedOperator
+from vrteach.teach.glove import GloveStream, read_glove_text
+from vrteach.teach.operator import OperatorParams, ScriptedOperator, simulate
 from vrteach.teach.recogniser import Event, Sigma
 from vrteach.teach.session import CASES, demonstrate, load_case, recognise
 from vrteach.world.layout import read_layouts
@@ -424,3 +424,54 @@ def test_demonstrations_full_of_regrips_are_recognised(case: str) -> None:
         assert same_commands(result.commands, operator.performed, xy_tolerance=4.0)
         # The re-grips were seen (an open while holding) and were no operation.
         assert any(s.target == "q4" for s in result.steps)
+
+
+def test_decisions_by_tolerance_and_regrips_are_noted() -> None:
+    layout = load_case("rings-on-pole").layout
+    runner = Runner(get_automaton(), Scene.from_layout(layout))
+    steps = [
+        (Sigma.CLOSE, (-100.0, 240.0, 5.0)),
+        (Sigma.OPEN, (-101.0, 241.0, 5.0)),
+        (Sigma.CLOSE, (-99.0, 242.0, 5.0)),
+        # Re-gripped 1 mm right and 2 mm further: the ring 13.5 mm off the pole's axis.
+        (Sigma.MOVING, (14.5, 322.0, 130.0)),
+        (Sigma.OPEN, (14.5, 322.0, 130.0)),
+    ]
+    runner.feed_all(Event(sym, i * 0.5, i * 30, p, 0.0) for i, (sym, p) in enumerate(steps))
+    assert [to_text(c) for s in runner.steps for c in s.emitted] == [
+        "(pick_up RING BLUE)",
+        "(put RING BLUE on POLE GREEN)",
+    ]
+    assert [(n.event.index, n.code, n.message) for n in runner.notes] == [
+        (
+            30,
+            "teach/let-go-in-place",
+            "ring blue let go where it was grasped (within 6 mm): no put",
+        ),
+        (60, "teach/regrip", "ring blue gripped again: a re-grip, no command"),
+        (
+            120,
+            "scene/tolerance",
+            "ring blue let go 13.5 mm from the axis of pole green, beyond its hole's 12 mm "
+            "but within the 3 mm tolerance: threaded on",
+        ),
+    ]
+
+
+def test_recognition_warnings_name_the_stream_line() -> None:
+    case = load_case("peg-in-hole")
+    params = OperatorParams(regrasp=1.0, full_regrasp=1.0)
+    text = simulate(case.script, case.layout, 5, params).to_jsonl()
+    result = recognise(read_glove_text(text, "p.glove.jsonl"), case.layout)
+    assert result.texts() == EXPECTED["peg-in-hole"]
+    warnings = result.warnings()
+    assert [w.split(": ", 1)[1] for w in warnings] == [
+        "peg green let go where it was grasped (within 6 mm): no put",
+        "peg green gripped again: a re-grip, no command",
+    ]
+    for w, note in zip(warnings, result.notes, strict=True):
+        line = note.event.index + 2  # the header is line 1
+        assert w.startswith(f"line {line} (t = {note.event.t:.2f} s): ")
+    assert [n["line"] for n in result.to_json()["notes"]] == [
+        n.event.index + 2 for n in result.notes
+    ]

@@ -104,3 +104,63 @@ def test_unknown_names_are_user_errors(tmp_path: Path) -> None:
     assert (rec.returncode, rec.stderr) == (1, "x.glove.jsonl: no such file\n")
     sim = vrteach("simulate-demo", "nothing.vrl", "-o", "x.jsonl", cwd=tmp_path)
     assert (sim.returncode, sim.stderr) == (1, "nothing.vrl: no such file\n")
+
+
+def test_regrips_are_noted_with_their_line_and_the_grid_is_an_option(tmp_path: Path) -> None:
+    sim = vrteach(
+        "simulate-demo", "bridge", "-o", "b.glove.jsonl", "--operator", "hard",
+        "--regrasp", "1", "--seed", "2", cwd=tmp_path,
+    )  # fmt: skip
+    assert sim.returncode == 0, sim.stderr
+    rec = vrteach("recognise", "b.glove.jsonl", "--layout", "bridge", cwd=tmp_path)
+    assert rec.returncode == 0, rec.stderr
+    commands = rec.stdout.splitlines()
+    assert len(commands) == 8 and commands[0] == "(pick_up BLOCK BLUE)"
+    notes = rec.stderr.splitlines()
+    assert notes and all(n.startswith("note: b.glove.jsonl: line ") for n in notes)
+    regrips = [n for n in notes if n.endswith("gripped again: a re-grip, no command")]
+    assert regrips, notes
+    # The line named is the sample's line in the file.
+    lines = (tmp_path / "b.glove.jsonl").read_text().splitlines()
+    number = int(regrips[0].split("line ")[1].split(" ")[0])
+    t = float(regrips[0].split("(t = ")[1].split(" s)")[0])
+    assert abs(json.loads(lines[number - 1])["t"] - t) < 0.006
+    table = [c for c in commands if " on TABLE at " in c]
+    assert table and any(not c.endswith("0.0)") for c in table)  # 1 mm, not a 10 mm grid
+    snapped = vrteach(
+        "recognise", "b.glove.jsonl", "--layout", "bridge", "--grid", "10", cwd=tmp_path
+    )
+    assert snapped.returncode == 0, snapped.stderr
+    for c in snapped.stdout.splitlines():
+        if " on TABLE at " in c:
+            x, y = (float(v) for v in c.rstrip(")").split()[-2:])
+            assert x % 10 == 0 and y % 10 == 0
+    bad = vrteach(
+        "recognise", "b.glove.jsonl", "--layout", "bridge", "--tracker-noise", "-1", cwd=tmp_path
+    )
+    assert (bad.returncode, bad.stderr) == (
+        1,
+        "the tracker noise must be a non-negative number of mm, not -1.0\n",
+    )
+
+
+def test_a_byte_that_is_not_utf8_is_a_bad_line(tmp_path: Path) -> None:
+    assert (
+        vrteach("simulate-demo", "peg-in-hole", "-o", "p.glove.jsonl", cwd=tmp_path).returncode == 0
+    )
+    raw = (tmp_path / "p.glove.jsonl").read_bytes().split(b"\n")
+    raw[20] = raw[20].replace(b'"pos"', b'"p\xf6s"')
+    (tmp_path / "latin.glove.jsonl").write_bytes(b"\n".join(raw))
+    rec = vrteach("recognise", "latin.glove.jsonl", "--layout", "peg-in-hole", cwd=tmp_path)
+    assert rec.returncode == 1 and rec.stdout == ""
+    column = raw[20].index(b"\xf6") + 1
+    assert rec.stderr.splitlines()[0] == (
+        f"latin.glove.jsonl:21:{column}: line 21 is not UTF-8 text (a bad byte at column {column})"
+    )
+    dropped = vrteach(
+        "recognise", "latin.glove.jsonl", "--layout", "peg-in-hole", "--drop-bad-lines",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert dropped.returncode == 0
+    assert dropped.stdout == "(pick_up PEG GREEN)\n(put PEG GREEN into HOLE RED)\n"
+    assert dropped.stderr.splitlines()[0] == "note: dropped 1 malformed line(s)"
