@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -442,7 +443,7 @@ def test_decisions_by_tolerance_and_regrips_are_noted() -> None:
         "(pick_up RING BLUE)",
         "(put RING BLUE on POLE GREEN)",
     ]
-    assert [(n.event.index, n.code, n.message) for n in runner.notes] == [
+    assert [(n.index, n.code, n.message) for n in runner.notes] == [
         (
             30,
             "teach/let-go-in-place",
@@ -470,8 +471,34 @@ def test_recognition_warnings_name_the_stream_line() -> None:
         "peg green gripped again: a re-grip, no command",
     ]
     for w, note in zip(warnings, result.notes, strict=True):
-        line = note.event.index + 2  # the header is line 1
-        assert w.startswith(f"line {line} (t = {note.event.t:.2f} s): ")
-    assert [n["line"] for n in result.to_json()["notes"]] == [
-        n.event.index + 2 for n in result.notes
+        line = note.index + 2  # the header is line 1
+        assert w.startswith(f"line {line} (t = {note.t:.2f} s): ")
+    assert [n["line"] for n in result.to_json()["notes"]] == [n.index + 2 for n in result.notes]
+
+
+def test_gaps_where_a_grip_change_could_hide_are_noted() -> None:
+    case = load_case("peg-in-hole")
+    stream = simulate(case.script, case.layout, 1)
+    result = recognise(stream, case.layout)
+    close = next(s.event for s in result.steps if s.emitted)
+    # Cut 0.2 s of samples out just before the grasp's onset, and 0.3 s somewhere idle.
+    keep = np.ones(len(stream), dtype=bool)
+    keep[close.index - 12 : close.index] = False
+    keep[20:38] = False
+    cut = GloveStream(
+        stream.header, stream.t[keep], stream.pos[keep], stream.rot[keep], stream.fingers[keep]
+    )
+    got = recognise(cut, case.layout)
+    assert got.texts() == EXPECTED["peg-in-hole"]
+    assert [(n.code, n.message) for n in got.notes] == [
+        (
+            "glove/gap",
+            "a 0.32 s gap in the stream before this sample: a re-grip or a release inside "
+            "it cannot be seen",
+        ),
+        (
+            "glove/gap-at-event",
+            "the hand closed during a 0.22 s gap in the stream: where it did is uncertain",
+        ),
     ]
+    assert got.warnings()[0].startswith("sample 20 (t = 0.63 s): a 0.32 s gap")

@@ -629,17 +629,21 @@ class Emission:
 @dataclass(frozen=True, slots=True)
 class Note:
     """Something a run did that the user should know about: a re-grip taken as no
-    operation, a part put back, a geometric test passed only by its tolerance."""
+    operation, a part put back, a geometric test passed only by its tolerance, a gap in
+    the stream where a grip change could hide. ``index`` and ``t`` are the sample's."""
 
-    event: Event
+    index: int
+    t: float
     code: str
     message: str
+    event: Event | None = None
+    """The event that caused it (``None`` for a note about the stream itself)."""
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready mapping."""
         return {
-            "t": round(self.event.t, 4),
-            "index": self.event.index,
+            "t": round(self.t, 4),
+            "index": self.index,
             "code": self.code,
             "message": self.message,
         }
@@ -698,7 +702,7 @@ class Runner:
 
     def _collect(self, event: Event) -> None:
         for code, message in self.receiver.notes:
-            self.notes.append(Note(event, code, message))
+            self.notes.append(Note(event.index, event.t, code, message, event))
         self.receiver.notes.clear()
 
     def feed_all(self, events: Iterable[Event]) -> list[List]:

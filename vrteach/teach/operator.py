@@ -636,10 +636,13 @@ class ScriptedOperator:
         keep = np.ones(n, dtype=bool)
         if p.dropouts > 0 and n > 40:
             runs = int(rng.poisson(p.dropouts * n / p.rate_hz))
+            lo, hi = p.dropout_samples
             for _ in range(runs):
                 start = int(rng.integers(10, n - 20))
-                lo, hi = p.dropout_samples
-                keep[start : start + int(rng.integers(lo, hi + 1))] = False
+                stop = min(start + int(rng.integers(lo, hi + 1)), n - 1)
+                # Runs are apart: one gap is never longer than the longest run.
+                if keep[max(0, start - 2) : stop + 2].all():
+                    keep[start:stop] = False
         told = cal
         if p.calibration_error_deg > 0:
             e = p.calibration_error_deg

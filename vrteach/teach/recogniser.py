@@ -3,7 +3,8 @@
 A recogniser is task-independent. It turns a glove stream into a time-ordered
 list of :class:`Event`\\ s over the alphabet Σ = {close, open, moving} (the
 paper's a1, a2, a3). Every event carries its time, its sample index and the
-hand's pose then (mean over a short window, which cancels most tremor):
+hand's pose then (mean over a short window centred on the onset, which cancels
+most tremor and does not lag a hand that is still moving):
 
 * ``close`` when the hand closes, ``open`` when it opens (the hand is taken to
   be open at the start of a stream);
@@ -243,10 +244,19 @@ def pose_of(rows: Sequence[Row]) -> tuple[tuple[float, float, float], float]:
     return (sx / n, sy / n, sz / n), math.degrees(math.atan2(ss / n, sc / n))
 
 
+def pose_span(k: int) -> tuple[int, int]:
+    """How many samples before and after an event's onset its pose averages (``k`` in
+    all with the onset): centred, so that a hand still moving as it closes or opens is
+    not placed where it was a pose window earlier."""
+    after = k // 2
+    return k - 1 - after, after
+
+
 def _pose(stream: GloveStream, i: int, k: int) -> tuple[tuple[float, float, float], float]:
-    lo = max(0, i - k + 1)
-    pos = stream.pos[lo : i + 1].tolist()
-    rot = stream.rot[lo : i + 1].tolist()
+    before, after = pose_span(k)
+    lo, hi = max(0, i - before), min(len(stream), i + after + 1)
+    pos = stream.pos[lo:hi].tolist()
+    rot = stream.rot[lo:hi].tolist()
     return pose_of([(*p, *q) for p, q in zip(pos, rot, strict=True)])
 
 
@@ -329,10 +339,12 @@ class _Online:
         self.index = -1
         self.raw_closed = False
         self.raw_moving = False
-        self.held: list[Event] = []
+        self.before, self.after = pose_span(self.kp)
+        # Confirmed events whose pose still waits for samples after their onset.
+        self.held: list[tuple[int, int, Sigma, str]] = []
 
     def _event(self, symbol: Sigma, onset: int, detail: str = "") -> Event:
-        rows = [r for r in self.poses if onset - self.kp < r[0] <= onset]
+        rows = [r for r in self.poses if onset - self.before <= r[0] <= onset + self.after]
         p, y = pose_of([r[2] for r in rows])
         t = next(r[1] for r in rows if r[0] == onset)
         return Event(symbol, t, onset, p, y, detail)
@@ -362,30 +374,34 @@ class _Online:
         onset = self.hand.push(i, t, self.raw_closed)
         if onset is not None:
             symbol = Sigma.CLOSE if self.hand.confirmed else Sigma.OPEN
-            self.held.append(self._event(symbol, onset))
+            self.held.append((onset, _PRIORITY[""], symbol, ""))
         onset = self.move.push(i, t, self.raw_moving)
         if onset is not None:
             detail = "start" if self.move.confirmed else "stop"
-            self.held.append(self._event(Sigma.MOVING, onset, detail))
-        keep_from = min(self._pending() or [i]) - self.kp
-        while self.poses and self.poses[0][0] <= keep_from:
+            self.held.append((onset, _PRIORITY[detail], Sigma.MOVING, detail))
+        out = self._release(final=False) if self.held else []
+        # Keep the samples a pending or held event's pose may still need.
+        keep_from = min([*self._pending(), *(h[0] for h in self.held), i + 1]) - self.before
+        while self.poses and self.poses[0][0] < keep_from:
             self.poses.popleft()
-        if not self.held:
-            return []
-        return self._release(final=False)
+        return out
 
     def _pending(self) -> list[int]:
         return [d.candidate for d in (self.hand, self.move) if d.candidate is not None]
 
     def _release(self, final: bool) -> list[Event]:
+        self.held.sort()
         pending = self._pending()
-        self.held = _sort(self.held)
-        if final or not pending:
-            out, self.held = self.held, []
-            return out
-        limit = min(pending)
-        out = [e for e in self.held if e.index < limit]
-        self.held = [e for e in self.held if e.index >= limit]
+        limit = min(pending) if pending and not final else None
+        out: list[Event] = []
+        while self.held:
+            onset, _, symbol, detail = self.held[0]
+            if not final and (
+                (limit is not None and onset >= limit) or onset + self.after > self.index
+            ):
+                break
+            self.held.pop(0)
+            out.append(self._event(symbol, onset, detail))
         return out
 
     def finish(self) -> list[Event]:

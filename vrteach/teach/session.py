@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from vrteach.lang.forms import Form, List
 from vrteach.lang.printer import to_text
 from vrteach.resources import ruleset_path
@@ -27,6 +29,12 @@ from vrteach.teach.operator import OperatorParams, Script, load_script, simulate
 from vrteach.teach.recogniser import Event, OnlineRecogniser, Recogniser, get_recogniser
 from vrteach.world.layout import Layout, load_layout
 from vrteach.world.scene import Scene, SceneConfig
+
+GAP_NOTE = 0.1
+"""s: an event right after a gap longer than this is noted (:meth:`Recognition.add_gap_notes`)."""
+HIDDEN_GAP = 0.15
+"""s: any gap longer than this is noted: the open hand of a re-grip (0.1–0.25 s) can
+fall into it with less than the recogniser's 80 ms dwell left to be seen."""
 
 CASES = ("peg-in-hole", "rings-on-pole", "block-on-blocks", "bridge")
 """The shipped demonstrations: the paper's three experiments and its replanning example."""
@@ -106,14 +114,47 @@ class Recognition:
     notes: list[Note] = field(default_factory=list)
     """Re-grips taken as no operation, parts put back, tolerance decisions."""
 
+    def add_gap_notes(self, gap: float = GAP_NOTE, hidden: float = HIDDEN_GAP) -> None:
+        """Note the gaps in the stream that matter: an event that fired a transition right
+        after a gap longer than ``gap`` s (the hand closed or opened somewhere in the gap,
+        so where is uncertain), and every gap longer than ``hidden`` s (a whole re-grip or
+        release could hide in it)."""
+        t = self.stream.t
+        found = []
+        at_event = set()
+        for step in self.steps:
+            e = step.event
+            if step.transition is None or e.index <= 0 or e.index >= t.shape[0]:
+                continue
+            dt = float(t[e.index] - t[e.index - 1])
+            if dt > gap and str(e.symbol) != "moving":
+                what = "closed" if e.symbol == "close" else "opened"
+                at_event.add(e.index)
+                message = (
+                    f"the hand {what} during a {dt:.2f} s gap in the stream: where it did is "
+                    "uncertain"
+                )
+                found.append(Note(e.index, e.t, "glove/gap-at-event", message, e))
+        if t.shape[0] > 1:
+            for i in (np.flatnonzero(np.diff(t) > hidden) + 1).tolist():
+                if i in at_event:
+                    continue
+                dt = float(t[i] - t[i - 1])
+                message = (
+                    f"a {dt:.2f} s gap in the stream before this sample: a re-grip or a "
+                    "release inside it cannot be seen"
+                )
+                found.append(Note(i, float(t[i]), "glove/gap", message))
+        self.notes = sorted([*self.notes, *found], key=lambda n: n.index)
+
     def warnings(self) -> list[str]:
         """The notes as lines for the user: ``line L (t = …s): message`` — the stream line
         of the sample where it happened (``sample N`` for a stream made in memory)."""
         out = []
         for n in self.notes:
-            line = self.stream.line_of(n.event.index)
-            where = f"line {line}" if line is not None else f"sample {n.event.index}"
-            out.append(f"{where} (t = {n.event.t:.2f} s): {n.message}")
+            line = self.stream.line_of(n.index)
+            where = f"line {line}" if line is not None else f"sample {n.index}"
+            out.append(f"{where} (t = {n.t:.2f} s): {n.message}")
         return out
 
     def texts(self) -> list[str]:
@@ -151,9 +192,7 @@ class Recognition:
             "problem": self.problem,
             "events": [e.to_json() for e in self.events],
             "steps": [s.to_json() for s in self.steps],
-            "notes": [
-                {**n.to_json(), "line": self.stream.line_of(n.event.index)} for n in self.notes
-            ],
+            "notes": [{**n.to_json(), "line": self.stream.line_of(n.index)} for n in self.notes],
         }
 
 
@@ -190,8 +229,9 @@ def recognise(
         layout,
         stream,
         rec.name,
-        runner.notes,
+        list(runner.notes),
     )
+    result.add_gap_notes()
     if strict and result.problem is not None:
         raise AutomatonError(result.problem, code="automaton/incomplete")
     return result
@@ -247,7 +287,7 @@ class LiveRecognition:
             self.commands.extend(self.runner.feed(event))
         stream = GloveStream.from_samples(self.header, self.samples, "<live>")
         runner = self.runner
-        return Recognition(
+        result = Recognition(
             self.commands,
             self.events,
             runner.steps,
@@ -259,5 +299,7 @@ class LiveRecognition:
             self.layout,
             stream,
             self.recogniser.name,
-            runner.notes,
+            list(runner.notes),
         )
+        result.add_gap_notes()
+        return result
