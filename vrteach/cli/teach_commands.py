@@ -91,7 +91,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         description="Perform a task script (a (defscript …) form or a file of commands, or a "
         "shipped case name) over a teaching layout and write the glove stream the scripted "
         "operator produces: minimum-jerk reaches, grasp profiles, tremor and sensor noise, "
-        "hesitations and re-grasps, all drawn from --seed.",
+        "hesitations and re-grips, and with --operator realistic or hard calibration error, "
+        "timestamp jitter, dropped samples and fidgeting, all drawn from --seed.",
     )
     sim.add_argument(
         "script", metavar="SCRIPT", help=f"a script file or a case ({', '.join(CASES)})"

@@ -9,7 +9,7 @@ An automaton is the paper's M = <Q, Σ, δ, q0, F>, written in the DSL::
       (initial q0)
       (final q0 q1)
       (near 30.0)                         ; mm: what "near" means to the guards
-      (grid 10.0)                         ; mm: table placements snap to this grid
+      (grid 1.0)                          ; mm: table placements snap to this grid
       (transition q1 close q2
         (when [scene near?])              ; guards: DSL expressions over the scene
         (bind ?P [scene nearest])         ; variables for the emission

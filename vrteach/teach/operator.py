@@ -22,10 +22,21 @@ the hand's motion:
   with its own small delay), a grip of 80–95 % of the user's fist;
 * physiological tremor (8–12 Hz), Gaussian sensor noise on position, angles
   and orientation, aiming errors on placements;
-* hesitations (a pause part-way through a transport) and the occasional
-  re-grasp (the grip relaxes to between the recogniser's bands, or twitches
-  open for a few tens of milliseconds, and tightens again);
+* hesitations (a pause part-way through a transport) and re-grips right after
+  a grasp: the hand opens right out for 0.1–0.25 s and shifts a few mm while
+  the part stays, or the grip relaxes to between the recogniser's bands, or
+  twitches open for a few tens of milliseconds, and tightens again;
+* releases 0–2 mm above the support or slightly inside a bore, rings let go at
+  or just below the pole's top while the hand still slides them down;
+* what a real glove adds: calibration error, timestamp jitter, runs of
+  dropped samples, idle fidgeting of the waiting hand (see
+  :class:`OperatorParams`, with :meth:`~OperatorParams.realistic` and
+  :meth:`~OperatorParams.hard` presets), for fast and slow operators;
 * all drawn from one seeded generator: the same seed gives the same stream.
+
+The recogniser is not tuned to this generator: its tolerances come from the
+tracker's noise (:class:`~vrteach.world.scene.SceneConfig`), and the generator
+only says what a hand does.
 """
 
 from __future__ import annotations
