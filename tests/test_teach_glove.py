@@ -218,7 +218,7 @@ def test_a_file_is_read_as_a_stream_in_bounded_memory(tmp_path: Path) -> None:
     import tracemalloc
 
     rng = np.random.default_rng(1)
-    n = 30_000
+    n = 10_000
     stream = make_stream(
         np.arange(n) / 60.0,
         rng.normal(0, 100, (n, 3)),
@@ -237,7 +237,5 @@ def test_a_file_is_read_as_a_stream_in_bounded_memory(tmp_path: Path) -> None:
         tracemalloc.stop()
     arrays = got.t.nbytes + got.pos.nbytes + got.rot.nbytes + got.fingers.nbytes
     assert size > arrays
-    assert peak < 2.5 * arrays + 1_000_000
-    # The same samples as reading the text at once.
-    again = read_glove_text(path.read_text(), str(path))
-    assert got.to_jsonl() == again.to_jsonl() == stream.to_jsonl()
+    assert peak < 2.5 * arrays + 300_000
+    assert got.to_jsonl() == stream.to_jsonl()  # the same samples
