@@ -357,3 +357,12 @@ def test_a_part_put_elsewhere_at_its_old_spot_height_moved() -> None:
     assert not scene.unmoved()
     with pytest.raises(SceneError, match="holds nothing"):
         Scene.from_layout(LAYOUTS["blocks"]).put_back()
+
+
+@pytest.mark.parametrize(("gap", "near"), [(29.9, True), (30.1, False)])
+def test_near_is_within_the_near_distance_of_a_part(gap: float, near: bool) -> None:
+    # near_distance (30 mm) is an intention, ten times the noisiest tracker's σ: no
+    # tolerance on top; the boundary is the part's surface plus 30 mm.
+    scene = Scene.from_layout(LAYOUTS["peg"])
+    point = (-100.0 + 10.0 + gap, 250.0, 30.0)  # beside the peg's +x face
+    assert (("peg", "green") in scene.near(point)) is near
