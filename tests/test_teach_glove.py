@@ -213,7 +213,7 @@ def test_a_line_that_is_not_utf8_is_reported_with_its_line(tmp_path: Path) -> No
 
 def test_a_file_is_read_as_a_stream_in_bounded_memory(tmp_path: Path) -> None:
     """Memory grows with the samples kept, not with the text: peak traced memory stays
-    within 2.5 times the arrays read (the whole-file reader held the text, its lines and
+    within 1.6 times the arrays read (the whole-file reader held the text, its lines and
     a Python object per sample: about eight times)."""
     import tracemalloc
 
@@ -237,5 +237,5 @@ def test_a_file_is_read_as_a_stream_in_bounded_memory(tmp_path: Path) -> None:
         tracemalloc.stop()
     arrays = got.t.nbytes + got.pos.nbytes + got.rot.nbytes + got.fingers.nbytes
     assert size > arrays
-    assert peak < 2.5 * arrays + 300_000
+    assert peak < 1.6 * arrays + 300_000
     assert got.to_jsonl() == stream.to_jsonl()  # the same samples

@@ -455,37 +455,37 @@ def _loads(text: str, where: LineRef) -> Any:
 
 
 class _Columns:
-    """Samples packed as they are read, 18 floats each (t, pos, rot, fingers): memory
-    grows with the samples kept, never with the text read."""
+    """Samples packed as they are read, one flat array per field: memory grows with the
+    samples kept, never with the text read, and the arrays become the stream's without
+    a copy."""
 
-    __slots__ = ("data", "lines")
+    __slots__ = ("fingers", "lines", "pos", "rot", "t")
 
     def __init__(self) -> None:
-        self.data = array("d")
+        self.t, self.pos, self.rot, self.fingers = array("d"), array("d"), array("d"), array("d")
         self.lines = array("q")
 
     def add(self, s: Sample, line: int) -> None:
         self.lines.append(line)
-        d = self.data
-        d.append(s.t)
-        d.extend(s.pos)
-        d.extend(s.rot)
-        d.extend(s.fingers)
+        self.t.append(s.t)
+        self.pos.extend(s.pos)
+        self.rot.extend(s.rot)
+        self.fingers.extend(s.fingers)
 
     def stream(self, header: GloveHeader, name: str) -> GloveStream:
-        table = np.frombuffer(self.data, dtype=np.float64).reshape(-1, 18)
-        stream = GloveStream(
+        def view(a: array[float], width: int) -> Array:
+            out: Array = np.frombuffer(a, dtype=np.float64).reshape(-1, width)
+            return out
+
+        return GloveStream(
             header,
-            table[:, 0].copy(),
-            table[:, 1:4].copy(),
-            table[:, 4:8].copy(),
-            table[:, 8:18].copy(),
+            view(self.t, 1).reshape(-1),
+            view(self.pos, 3),
+            view(self.rot, 4),
+            view(self.fingers, 10),
             name,
-            lines=np.frombuffer(self.lines, dtype=np.int64).copy(),
+            lines=np.frombuffer(self.lines, dtype=np.int64),
         )
-        del table
-        self.data, self.lines = array("d"), array("q")
-        return stream
 
 
 def _read_lines(
