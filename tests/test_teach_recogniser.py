@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from vrteach.teach.errors import TeachError
 from vrteach.teach.glove import Calibration, GloveHeader, GloveStream, make_stream
+from vrteach.teach.operator import OperatorParams, simulate
 from vrteach.teach.recogniser import (
     CentroidRecogniser,
     Event,
@@ -20,7 +21,7 @@ from vrteach.teach.recogniser import (
     register_recogniser,
     with_calibration,
 )
-from vrteach.teach.session import demonstrate
+from vrteach.teach.session import demonstrate, load_case
 
 CAL = Calibration((10.0,) * 10, (70.0,) * 10)
 RATE = 100.0
@@ -164,3 +165,28 @@ def test_streaming_equals_batch_on_random_streams(
     stream.pos += rng.normal(0, noise, stream.pos.shape)
     for rec in (ThresholdRecogniser(), CentroidRecogniser()):
         assert online_events(rec, stream) == rec.recognise(stream)
+
+
+@pytest.mark.parametrize("name", ["threshold", "centroid"])
+@pytest.mark.parametrize("seed", [1, 2])
+def test_streaming_matches_batch_on_a_hostile_stream(name: str, seed: int) -> None:
+    # Dropped runs, jitter, re-grips: the poses after gaps come from the same samples.
+    case = load_case("bridge")
+    stream = simulate(case.script, case.layout, seed, OperatorParams.hard(dropouts=1.5))
+    assert float(np.diff(stream.t).max()) > 0.2
+    rec = get_recogniser(name)
+    assert online_events(rec, stream) == rec.recognise(stream)
+
+
+def test_a_grip_change_inside_a_gap_takes_its_pose_from_the_quieter_side() -> None:
+    # The hand waits open at x = 0, a 0.4 s gap, then it is closed and moving away.
+    rate = 60.0
+    t = np.concatenate([np.arange(30) / rate, 0.9 + np.arange(30) / rate])
+    x = np.concatenate([np.zeros(30), 20.0 + 200.0 * np.arange(30) / rate])
+    pos = np.stack([x, np.full(60, 250.0), np.full(60, 100.0)], axis=1)
+    fingers = np.concatenate([np.full((30, 10), 8.0), np.full((30, 10), 75.0)])
+    stream = make_stream(t, pos, np.tile([1.0, 0, 0, 0], (60, 1)), fingers)
+    close = next(e for e in ThresholdRecogniser().recognise(stream) if e.symbol is Sigma.CLOSE)
+    assert close.index == 30
+    assert close.pos == pytest.approx((0.0, 250.0, 100.0))  # where it waited, not 20 mm on
+    assert online_events(ThresholdRecogniser(), stream) == ThresholdRecogniser().recognise(stream)

@@ -252,12 +252,50 @@ def pose_span(k: int) -> tuple[int, int]:
     return k - 1 - after, after
 
 
-def _pose(stream: GloveStream, i: int, k: int) -> tuple[tuple[float, float, float], float]:
+PoseRow = tuple[int, float, Row]
+"""index, t and the row of one sample."""
+
+
+def _side_speed(rows: Sequence[PoseRow]) -> float:
+    if len(rows) < 2:
+        return 0.0
+    (_, t0, a), (_, t1, b) = rows[0], rows[-1]
+    d = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
+    return d / (t1 - t0) if t1 > t0 else 0.0
+
+
+def pose_rows(onset: int, rows: Sequence[PoseRow], k: int, gap: float) -> list[PoseRow]:
+    """The samples an event's pose averages, from ``rows`` (in order, covering ``k``
+    samples either side of the onset where the stream has them).
+
+    Normally the :func:`pose_span` window centred on the onset. When the onset comes
+    right after a gap longer than ``gap`` s, the hand changed shape somewhere in the
+    gap: the window is the ``k`` samples on the side of the gap where the hand moved
+    less — hands close and open at rest, and on the other side it was already on its
+    way (a part lifted, a hand withdrawn)."""
     before, after = pose_span(k)
-    lo, hi = max(0, i - before), min(len(stream), i + after + 1)
+    prev = [r for r in rows if r[0] < onset]
+    t_on = next(r[1] for r in rows if r[0] == onset)
+    if prev and t_on - prev[-1][1] > gap:
+        pre = prev[-k:]
+        post = [r for r in rows if onset <= r[0] < onset + k]
+        return pre if _side_speed(pre) < _side_speed(post) else post
+    return [r for r in rows if onset - before <= r[0] <= onset + after]
+
+
+def _gap(rate: float) -> float:
+    # Three sample periods: timestamp jitter never makes one.
+    return 3.0 / rate
+
+
+def _pose(stream: GloveStream, i: int, k: int) -> tuple[tuple[float, float, float], float]:
+    lo, hi = max(0, i - k), min(len(stream), i + k)
+    t = stream.t[lo:hi].tolist()
     pos = stream.pos[lo:hi].tolist()
     rot = stream.rot[lo:hi].tolist()
-    return pose_of([(*p, *q) for p, q in zip(pos, rot, strict=True)])
+    rows = [(lo + j, t[j], (*pos[j], *rot[j])) for j in range(hi - lo)]
+    chosen = pose_rows(i, rows, k, _gap(stream.header.rate_hz))
+    return pose_of([r[2] for r in chosen])
 
 
 _PRIORITY = {"stop": 0, "": 1, "start": 2}
@@ -340,12 +378,24 @@ class _Online:
         self.raw_closed = False
         self.raw_moving = False
         self.before, self.after = pose_span(self.kp)
+        self.gap = _gap(rate)
         # Confirmed events whose pose still waits for samples after their onset.
         self.held: list[tuple[int, int, Sigma, str]] = []
 
+    def _rows(self, onset: int) -> list[PoseRow]:
+        return [r for r in self.poses if onset - self.kp <= r[0] < onset + self.kp]
+
+    def _ready(self, onset: int) -> bool:
+        """Whether every sample the onset's pose may average has arrived."""
+        rows = self._rows(onset)
+        prev = [r for r in rows if r[0] < onset]
+        t_on = next(r[1] for r in rows if r[0] == onset)
+        need = self.kp - 1 if prev and t_on - prev[-1][1] > self.gap else self.after
+        return onset + need <= self.index
+
     def _event(self, symbol: Sigma, onset: int, detail: str = "") -> Event:
-        rows = [r for r in self.poses if onset - self.before <= r[0] <= onset + self.after]
-        p, y = pose_of([r[2] for r in rows])
+        rows = self._rows(onset)
+        p, y = pose_of([r[2] for r in pose_rows(onset, rows, self.kp, self.gap)])
         t = next(r[1] for r in rows if r[0] == onset)
         return Event(symbol, t, onset, p, y, detail)
 
@@ -381,7 +431,7 @@ class _Online:
             self.held.append((onset, _PRIORITY[detail], Sigma.MOVING, detail))
         out = self._release(final=False) if self.held else []
         # Keep the samples a pending or held event's pose may still need.
-        keep_from = min([*self._pending(), *(h[0] for h in self.held), i + 1]) - self.before
+        keep_from = min([*self._pending(), *(h[0] for h in self.held), i + 1]) - self.kp
         while self.poses and self.poses[0][0] < keep_from:
             self.poses.popleft()
         return out
@@ -396,9 +446,7 @@ class _Online:
         out: list[Event] = []
         while self.held:
             onset, _, symbol, detail = self.held[0]
-            if not final and (
-                (limit is not None and onset >= limit) or onset + self.after > self.index
-            ):
+            if not final and ((limit is not None and onset >= limit) or not self._ready(onset)):
                 break
             self.held.pop(0)
             out.append(self._event(symbol, onset, detail))
