@@ -264,22 +264,27 @@ def _side_speed(rows: Sequence[PoseRow]) -> float:
     return d / (t1 - t0) if t1 > t0 else 0.0
 
 
-def pose_rows(onset: int, rows: Sequence[PoseRow], k: int, gap: float) -> list[PoseRow]:
+def pose_rows(
+    onset: int, rows: Sequence[PoseRow], k: int, gap: float, rest_speed: float
+) -> list[PoseRow]:
     """The samples an event's pose averages, from ``rows`` (in order, covering ``k``
     samples either side of the onset where the stream has them).
 
     Normally the :func:`pose_span` window centred on the onset. When the onset comes
     right after a gap longer than ``gap`` s, the hand changed shape somewhere in the
-    gap: the window is the ``k`` samples on the side of the gap where the hand moved
-    less — hands close and open at rest, and on the other side it was already on its
-    way (a part lifted, a hand withdrawn)."""
+    gap. Hands close and open at rest, where they came to rest with the old shape: the
+    window is the ``k`` samples before the gap when the hand was at rest there (slower
+    than ``rest_speed`` mm/s, the motion detector's start speed: the open hand at the
+    part, the closed hand holding the part where it lets go), else those on the quieter
+    side of the gap."""
     before, after = pose_span(k)
     prev = [r for r in rows if r[0] < onset]
     t_on = next(r[1] for r in rows if r[0] == onset)
     if prev and t_on - prev[-1][1] > gap:
         pre = prev[-k:]
         post = [r for r in rows if onset <= r[0] < onset + k]
-        return pre if _side_speed(pre) < _side_speed(post) else post
+        slow = _side_speed(pre)
+        return pre if slow < rest_speed or slow < _side_speed(post) else post
     return [r for r in rows if onset - before <= r[0] <= onset + after]
 
 
@@ -288,13 +293,15 @@ def _gap(rate: float) -> float:
     return 3.0 / rate
 
 
-def _pose(stream: GloveStream, i: int, k: int) -> tuple[tuple[float, float, float], float]:
+def _pose(
+    stream: GloveStream, i: int, k: int, rest_speed: float
+) -> tuple[tuple[float, float, float], float]:
     lo, hi = max(0, i - k), min(len(stream), i + k)
     t = stream.t[lo:hi].tolist()
     pos = stream.pos[lo:hi].tolist()
     rot = stream.rot[lo:hi].tolist()
     rows = [(lo + j, t[j], (*pos[j], *rot[j])) for j in range(hi - lo)]
-    chosen = pose_rows(i, rows, k, _gap(stream.header.rate_hz))
+    chosen = pose_rows(i, rows, k, _gap(stream.header.rate_hz), rest_speed)
     return pose_of([r[2] for r in chosen])
 
 
@@ -317,12 +324,12 @@ def _events(
     kp = _samples(pose_window, rate)
     out: list[Event] = []
     for i, closed in dwell_changes(hand_closed, t, dwell):
-        pos, y = _pose(stream, i, kp)
+        pos, y = _pose(stream, i, kp, motion.start_speed)
         out.append(Event(Sigma.CLOSE if closed else Sigma.OPEN, float(t[i]), i, pos, y))
     speed = hand_speed(t, stream.pos, _samples(motion.window, rate))
     moving = hysteresis(speed > motion.start_speed, speed < motion.stop_speed)
     for i, started in dwell_changes(moving, t, motion.dwell):
-        pos, y = _pose(stream, i, kp)
+        pos, y = _pose(stream, i, kp, motion.start_speed)
         out.append(Event(Sigma.MOVING, float(t[i]), i, pos, y, "start" if started else "stop"))
     return _sort(out)
 
@@ -395,7 +402,8 @@ class _Online:
 
     def _event(self, symbol: Sigma, onset: int, detail: str = "") -> Event:
         rows = self._rows(onset)
-        p, y = pose_of([r[2] for r in pose_rows(onset, rows, self.kp, self.gap)])
+        chosen = pose_rows(onset, rows, self.kp, self.gap, self.motion.start_speed)
+        p, y = pose_of([r[2] for r in chosen])
         t = next(r[1] for r in rows if r[0] == onset)
         return Event(symbol, t, onset, p, y, detail)
 
