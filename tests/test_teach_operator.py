@@ -18,6 +18,7 @@ from vrteach.teach.operator import (
     read_scripts,
     simulate,
 )
+from vrteach.teach.recogniser import closure
 from vrteach.teach.session import load_case, recognise
 from vrteach.world.layout import Layout, PartSpec
 
@@ -213,3 +214,26 @@ def test_infeasible_scripts_name_the_command(script: str, message: str) -> None:
         simulate(read(script, "s.vrl"), case.layout)
     assert info.value.message == "the scripted operator " + message
     assert str(info.value).startswith("s.vrl:1:")
+
+
+def test_the_hard_operator_does_what_it_says() -> None:
+    case = load_case("peg-in-hole")
+    params = OperatorParams.hard(regrasp=1.0, full_regrasp=1.0)
+    operator = ScriptedOperator(case.layout, params, 3)
+    stream = operator.perform(case.script)
+    dt = np.diff(stream.t)
+    period = 1 / 60
+    steady = dt[dt < 1.5 * period]
+    assert 0.03 < float(np.std(steady)) / period < 0.12  # 6 % timestamp jitter
+    assert 0.1 < float(dt.max()) <= 25 * period + 0.01  # dropped runs, never past 0.42 s
+    # The header's calibration is off from the hand's (3° per sensor).
+    exact = OperatorParams.hard(regrasp=1.0, full_regrasp=1.0, calibration_error_deg=0.0)
+    real = ScriptedOperator(case.layout, exact, 3).perform(case.script).calibration
+    told = stream.calibration
+    off = np.array(told.open + told.closed) - np.array(real.open + real.closed)
+    assert 1.0 < float(np.std(off)) < 6.0
+    # The re-grip opens the hand right out between the grasp and the lift.
+    c = closure(stream.fingers, real)
+    first = int(np.flatnonzero(c > 0.6)[0])
+    assert np.flatnonzero(c[first : first + 90] < 0.25).size > 0
+    assert same_commands(operator.performed, case.script.commands)
