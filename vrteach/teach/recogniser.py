@@ -3,8 +3,8 @@
 A recogniser is task-independent. It turns a glove stream into a time-ordered
 list of :class:`Event`\\ s over the alphabet Σ = {close, open, moving} (the
 paper's a1, a2, a3). Every event carries its time, its sample index and the
-hand's pose then (mean over a short window centred on the onset, which cancels
-most tremor and does not lag a hand that is still moving):
+hand's pose then (mean over a short window ending at the onset, which cancels
+most tremor; after a gap in the stream, the quieter side of the gap):
 
 * ``close`` when the hand closes, ``open`` when it opens (the hand is taken to
   be open at the start of a stream);
@@ -246,10 +246,11 @@ def pose_of(rows: Sequence[Row]) -> tuple[tuple[float, float, float], float]:
 
 def pose_span(k: int) -> tuple[int, int]:
     """How many samples before and after an event's onset its pose averages (``k`` in
-    all with the onset): centred, so that a hand still moving as it closes or opens is
-    not placed where it was a pose window earlier."""
-    after = k // 2
-    return k - 1 - after, after
+    all with the onset): the window ends at the onset. Hands close and open at rest
+    and move once the new shape holds (a part lifted, a hand withdrawn, or a tool point
+    between the fingertips that slides as the fingers close), so samples after the
+    onset would place the event where the hand went next."""
+    return k - 1, 0
 
 
 PoseRow = tuple[int, float, Row]
@@ -270,7 +271,7 @@ def pose_rows(
     """The samples an event's pose averages, from ``rows`` (in order, covering ``k``
     samples either side of the onset where the stream has them).
 
-    Normally the :func:`pose_span` window centred on the onset. When the onset comes
+    Normally the :func:`pose_span` window ending at the onset. When the onset comes
     right after a gap longer than ``gap`` s, the hand changed shape somewhere in the
     gap. Hands close and open at rest, where they came to rest with the old shape: the
     window is the ``k`` samples before the gap when the hand was at rest there (slower
