@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "vrteach.cli.task_commands",
     "vrteach.cli.robot_commands",
     "vrteach.cli.pipeline_commands",
+    "vrteach.cli.project_commands",
 )
 
 Handler = Callable[[argparse.Namespace], int]
@@ -48,13 +49,20 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # a group not built yet
             raise
         module.register(sub)
+    from vrteach.cli.help import finish
+
+    for command, subparser in sub.choices.items():
+        finish(command, subparser)
+    finish("vrteach", parser)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``vrteach`` with ``argv`` (default ``sys.argv[1:]``); return the exit status."""
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv  # the command line as given, e.g. for a "resume with: …" hint
     handler: Handler | None = getattr(args, "handler", None)
     if handler is None:
         parser.print_help(sys.stderr)
