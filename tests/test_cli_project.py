@@ -272,7 +272,7 @@ def test_the_started_project_teaches_as_it_is(
         "(pick_up PEG GREEN)",
         "(put PEG GREEN into HOLE RED)",
         "(pick_up BLOCK BLUE)",
-        "(put BLOCK BLUE on TABLE at 200.0 330.0)",
+        "(put BLOCK BLUE on TABLE at 200.0 329.0)",  # where the hand let it go (1 mm)
     ]
     summary = (out_dir / "summary.md").read_text()
     assert summary.startswith("# vrteach teach: demo.glove.jsonl\n\n2/2 checks pass; ")
