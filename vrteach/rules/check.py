@@ -63,11 +63,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vrteach.lang.errors import ReadError, UserError
-from vrteach.lang.forms import Form, List, SegVar, Send, Symbol, Var
+from vrteach.lang.evaluator import Environment, Evaluator, Limits
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
 from vrteach.lang.registry import CORE
 from vrteach.lang.span import Span
-from vrteach.lang.values import values_equal
+from vrteach.lang.values import Value, values_equal
 from vrteach.resources import shipped_rulesets
 from vrteach.rules import BASE_RULESETS, shipped_sources
 from vrteach.rules import templates as tpl
@@ -347,10 +348,13 @@ def _pattern_text(rule: Rule) -> str:
 
 def _primitive_args(rule: Rule, t: tpl.Template) -> Iterator[Finding]:
     """Check a primitive whose arguments are all constants against its declaration."""
-    if t.primitive is None or t.constant is None:
+    if t.primitive is None:
+        return
+    values = _constant_values(t.args)
+    if values is None:
         return
     try:
-        t.primitive.build(list(t.constant[1:]))
+        t.primitive.build(values)
     except ArgProblem as problem:
         yield Finding(
             "check/primitive-args",
@@ -361,6 +365,39 @@ def _primitive_args(rule: Rule, t: tpl.Template) -> Iterator[Finding]:
             + (", ".join(p.describe() for p in t.primitive.params) or "no arguments"),
             _rule_context(rule),
         )
+
+
+def _constant_values(args: tuple[tuple[int, object], ...]) -> list[Value] | None:
+    """A primitive's argument values when the template fixes them (nested lists of
+    constants spliced in, as the engine does: ``(SP (+ 1 2))`` gives SP three values);
+    ``None`` when a variable, a send or a segment leaves them open."""
+    out: list[Value] = []
+    for kind, payload in args:
+        if kind == tpl.CONST:
+            out.append(payload)  # type: ignore[arg-type]
+        elif kind == tpl.NEST:
+            nested = _nested_constant(payload)  # type: ignore[arg-type]
+            if nested is None:
+                return None
+            out.extend(nested)
+        else:
+            return None
+    return out
+
+
+def _nested_constant(args: tuple[tuple[int, object], ...]) -> tuple[Value, ...] | None:
+    out: list[Value] = []
+    for kind, payload in args:
+        if kind == tpl.CONST:
+            out.append(payload)  # type: ignore[arg-type]
+        elif kind == tpl.NEST:
+            nested = _nested_constant(payload)  # type: ignore[arg-type]
+            if nested is None:
+                return None
+            out.append(nested)
+        else:
+            return None
+    return tuple(out)
 
 
 def could_match(pattern: Pattern, template: tpl.Template, classes: ClassRegistry) -> bool:
@@ -382,28 +419,47 @@ def _fits(
     j: int,
     classes: ClassRegistry,
 ) -> bool:
-    if j < len(args) and args[j][0] == tpl.SEG:
-        return True  # a spliced segment may be any number of anything
-    if i == len(els):
-        return j == len(args)
-    e = els[i]
-    if e.op in (SEG, SEG_SAME):
-        return any(_fits(els, i + 1, args, k, classes) for k in range(j, len(args) + 1))
-    if j == len(args):
-        return False
-    kind, payload = args[j]
-    if e.op in (PART, PART_SAME):
-        # A part reference is a part object (one value) or kind colour (two symbols).
-        if kind == tpl.NEST or (kind == tpl.CONST and not isinstance(payload, Symbol)):
-            return False
-        if kind == tpl.CONST and isinstance(payload, Symbol):
-            cls = classes.get(payload.key)
-            if cls is not None and not cls.is_a(str(e.value)):
-                return False
-        return _fits(els, i + 1, args, j + 1, classes) or _fits(els, i + 1, args, j + 2, classes)
-    if not _fits_one(e, kind, payload, classes):
-        return False
-    return _fits(els, i + 1, args, j + 1, classes)
+    # A search over (element, argument) positions, each visited once: without
+    # recursion over the elements, and linear, not exponential, in the segments.
+    todo = [(i, j)]
+    seen = {(i, j)}
+    count = len(args)
+
+    def reach(state: tuple[int, int]) -> None:
+        if state not in seen and state[1] <= count:
+            seen.add(state)
+            todo.append(state)
+
+    while todo:
+        i, j = todo.pop()
+        if j < count and args[j][0] == tpl.SEG:
+            return True  # a spliced segment may be any number of anything
+        if i == len(els):
+            if j == count:
+                return True
+            continue
+        e = els[i]
+        if e.op in (SEG, SEG_SAME):
+            for k in range(j, count + 1):
+                reach((i + 1, k))
+            continue
+        if j == count:
+            continue
+        kind, payload = args[j]
+        if e.op in (PART, PART_SAME):
+            # A part reference is a part object (one value) or kind colour (two symbols).
+            if kind == tpl.NEST or (kind == tpl.CONST and not isinstance(payload, Symbol)):
+                continue
+            if kind == tpl.CONST and isinstance(payload, Symbol):
+                cls = classes.get(payload.key)
+                if cls is not None and not cls.is_a(str(e.value)):
+                    continue
+            reach((i + 1, j + 1))
+            reach((i + 1, j + 2))
+            continue
+        if _fits_one(e, kind, payload, classes):
+            reach((i + 1, j + 1))
+    return False
 
 
 def _fits_one(e: Element, kind: int, payload: object, classes: ClassRegistry) -> bool:
@@ -457,6 +513,7 @@ class _Walker:
         self.findings: list[Finding] = []
         self.reported: set[str] = set()
         self.functions = set(CORE.names())
+        self._covered: set[int] = set()  # ids of calls evaluated with an enclosing one
 
     def use(self, form: Var | SegVar, scopes: list[set[str]]) -> None:
         name = form.name
@@ -543,8 +600,39 @@ class _Walker:
                     self.context,
                 )
             )
+        elif isinstance(head, Symbol) and head.key in CORE.builtins:
+            self.constant_call(form)
         for item in items if key is None else items[1:]:
             self.walk(item, scopes)
+
+    def constant_call(self, form: List) -> None:
+        """A builtin call whose arguments are all known (literals, or such calls) is
+        evaluated here, so that what must fail at run time (an arity, a type, a domain:
+        ``(sqrt 1 2)``, ``(+ 1 "a")``, ``(nth (list 1 2) 5)``) is reported now."""
+        if id(form) in self._covered or not _constant_expression(form):
+            return
+        # The calls inside are evaluated with this one: their failure is reported once.
+        stack: list[Form] = [form]
+        while stack:
+            sub = stack.pop()
+            if type(sub) is List:
+                self._covered.add(id(sub))
+                stack.extend(sub.items)
+        try:
+            Evaluator(Limits(max_steps=10_000)).eval(form, Environment())
+        except UserError as exc:
+            if exc.code in ("eval/too-many-steps", "eval/too-deep", "eval/overflow"):
+                return
+            self.findings.append(
+                Finding(
+                    "check/constant-error",
+                    ERROR,
+                    f"this always fails: {exc.message}",
+                    exc.span or form.span,
+                    exc.hint,
+                    self.context,
+                )
+            )
 
     def bind(self, target: Form, scopes: list[set[str]], *, assign: bool) -> None:
         if type(target) is Var:
@@ -656,6 +744,22 @@ class _Walker:
                 self.context,
             )
         )
+
+
+def _constant_expression(form: Form) -> bool:
+    """Whether ``form`` is a literal, or a call of a core builtin (not ``error``) on such."""
+    kind = type(form)
+    if kind in (Int, Float, Str, Bool, Nil):
+        return True
+    if kind is not List:
+        return False
+    items = form.items  # type: ignore[union-attr]
+    if not items or type(items[0]) is not Symbol:
+        return False
+    key = items[0].key
+    if key not in CORE.builtins or key == "error":
+        return False
+    return all(_constant_expression(item) for item in items[1:])
 
 
 def _rule_variables(
