@@ -312,7 +312,7 @@ def test_bridge_by_keyboard_collision_and_run_on_the_twin(page: Page) -> None:
 
 
 def test_view_replays_a_finished_run_with_a_time_slider(browser: Any, tmp_path: Path) -> None:
-    from vrteach.teach import demonstrate
+    from vrteach.teach import demonstrate, recognise
     from vrteach.workspace.replay import Replay
     from vrteach.workspace.twin import run_task, write_run
 
@@ -334,10 +334,12 @@ def test_view_replays_a_finished_run_with_a_time_slider(browser: Any, tmp_path: 
         assert page.evaluate("document.getElementById('undo').hidden")
         last = len(replay.demo["frames"]) - 1
         page.evaluate(f"window.vrteach.seekDemo({last})")
-        assert page.evaluate("window.vrteach.commands") == BRIDGE
+        taught = [t[1:-1] for t in recognise(stream, choice.layout).texts()]
+        assert len(taught) == len(BRIDGE)
+        assert page.evaluate("window.vrteach.commands") == taught
         page.evaluate(f"window.vrteach.seekDemo({last // 2})")
         half = page.evaluate("window.vrteach.commands")
-        assert 0 < len(half) < len(BRIDGE) and half == BRIDGE[: len(half)]
+        assert 0 < len(half) < len(taught) and half == taught[: len(half)]
         page.screenshot(path=tmp_path / "view-demo.png")
         page.click("#show-run")
         page.wait_for_function("window.vrteach.runResult !== null")

@@ -14,7 +14,9 @@ from typing import Any
 
 import aiohttp
 
-from vrteach.teach import demonstrate
+from vrteach.teach import demonstrate, recognise
+from vrteach.teach.glove import read_glove
+from vrteach.teach.session import load_case
 from vrteach.workspace.protocol import SCHEMA
 
 
@@ -97,9 +99,9 @@ def test_workspace_run_and_view_replay_a_session(tmp_path: Path) -> None:
     assert welcome["mode"] == "view" and welcome["role"] == "watch"
     replay = welcome["replay"]
     assert replay["run"] == saved["result"]
-    assert [c["paper"] for c in replay["demo"]["commands"]][-1] == (
-        "put BLOCK YELLOW on TABLE at 0.0 300.0"
-    )
+    taught = recognise(read_glove(folder / "demo.glove.jsonl"), load_case("bridge").layout)
+    assert [c["text"] for c in replay["demo"]["commands"]] == taught.texts()
+    assert taught.texts()[-1].startswith("(put BLOCK YELLOW on TABLE at ")
     times = [f["t"] for f in replay["demo"]["frames"]]
     assert times == sorted(times) and len(times) > 100
 

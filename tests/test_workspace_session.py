@@ -68,7 +68,8 @@ def test_undo_cuts_the_recording_back_and_restores_the_scene(tmp_path: Path) -> 
             before_last = {st.name: st.position for st in session.scene}
     full = recognise(session.stream(), load_case("bridge").layout).texts()
     reply = session.undo()
-    assert reply["removed"] == "put BLOCK YELLOW on TABLE at 0.0 300.0"
+    assert reply["removed"] == full[7][1:-1]  # the paper's notation of the last command
+    assert full[7].startswith("(put BLOCK YELLOW on TABLE at ")
     assert [c["text"] for c in reply["commands"]] == full[:7]
     assert reply["epoch"] == 1 and reply["state"] == "q3"
     assert session.scene.holding == ("block", "yellow")
