@@ -20,6 +20,7 @@ import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import clips
 
@@ -125,13 +126,15 @@ CONSTRUCTS = """
 class ClipsExpansion:
     """A CLIPS environment with the rules built and the world asserted."""
 
-    def __init__(self, parts: Sequence[Part]) -> None:
+    def __init__(self, parts: Sequence[Part], constructs: str = CONSTRUCTS) -> None:
         env = clips.Environment()
-        for construct in _constructs(CONSTRUCTS):
+        for construct in _constructs(constructs):
             env.build(construct)
         part = env.find_template("part")
+        self.part_facts: dict[tuple[str, str], int] = {}
+        """Each part's fact index by (kind, colour)."""
         for p in parts:
-            part.assert_fact(
+            self.part_facts[p.kind, p.color] = part.assert_fact(
                 kind=clips.Symbol(p.kind),
                 color=clips.Symbol(p.color),
                 x=p.x,
@@ -139,7 +142,7 @@ class ClipsExpansion:
                 z=p.z,
                 height=p.height,
                 width=p.width,
-            )
+            ).index
         method = env.find_template("method")
         for kind, m in METHODS.items():
             method.assert_fact(
@@ -175,6 +178,10 @@ class ClipsExpansion:
         started = time.perf_counter()
         fired: int = self.env.run()
         self.phases["run"] = time.perf_counter() - started
+        return self._read_back(), fired
+
+    def _read_back(self) -> list[str]:
+        """The ``prim`` facts' texts in key order."""
         with tempfile.TemporaryDirectory(prefix="vrteach-clips-") as folder:
             path = Path(folder) / "prims.clp"
             quoted = str(path).replace("\\", "\\\\").replace('"', '\\"')
@@ -184,7 +191,63 @@ class ClipsExpansion:
         if len(prims) != text.count("(prim "):
             raise RuntimeError("could not parse CLIPS's saved prim facts")
         prims.sort()
-        return [line for _, line in prims], fired
+        return [line for _, line in prims]
+
+
+CHANGING_CONSTRUCTS = (
+    CONSTRUCTS.replace("(slot height) (slot width))", "(slot height) (slot width) (slot version))")
+    + """
+(deffunction touch (?part ?version)
+  (modify ?part (version ?version))
+  TRUE)
+"""
+)
+"""The constructs with a ``version`` slot on ``part`` that an effect's ``modify`` changes."""
+
+
+class ClipsChangingWorld(ClipsExpansion):
+    """The same rules, with the command's part facts modified before each command.
+
+    An assembly effect moves the parts its command names; here each of them
+    gets ``(modify ?part (version i))`` before command ``i`` is asserted and
+    run, so CLIPS re-matches those facts against every rule's patterns as it
+    would after a real move (the rules do not test ``version``, so the output
+    stays the benchmark's). Commands are asserted and run one at a time, as
+    the world must change between them: ``load`` only parses.
+    """
+
+    def __init__(self, parts: Sequence[Part]) -> None:
+        super().__init__(parts, CHANGING_CONSTRUCTS)
+        self.steps: list[tuple[Any, ...]] = []
+
+    def load(self, commands: Sequence[str]) -> None:
+        """Parse the command texts; the facts are asserted by ``expand``, one at a time."""
+        sym = clips.Symbol
+        nil = sym("nil")
+        facts = self.part_facts
+        steps: list[tuple[Any, ...]] = []
+        for i, text in enumerate(commands):
+            w = text.strip("()").split()
+            if w[0] == "pick_up":
+                touched: tuple[int, ...] = (facts[w[1], w[2]],)
+                args = (i, sym(w[0]), sym(w[1]), sym(w[2]), nil, nil)
+            else:
+                touched = (facts[w[1], w[2]], facts[w[4], w[5]])
+                args = (i, sym(w[0]), sym(w[1]), sym(w[2]), sym(w[4]), sym(w[5]))
+            steps.append((touched, args))
+        self.steps = steps
+
+    def expand(self) -> tuple[list[str], int]:
+        """Per command: modify its parts, assert it, run; then read the primitives back."""
+        call = self.env.call
+        run = self.env.run
+        fired = 0
+        for touched, args in self.steps:
+            for fact in touched:
+                call("touch", fact, args[0])
+            call("add-command", *args)
+            fired += run()
+        return self._read_back(), fired
 
 
 _PRIM = re.compile(r'\(prim \(key ([\d ]+)\) \(text "([^"]*)"\)\)')
