@@ -16,9 +16,7 @@ import gc
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
-
-from benchmarks.expansion.workload import Part, Workload
+from typing import Any, Protocol
 
 
 class Runner(Protocol):
@@ -31,7 +29,20 @@ class Runner(Protocol):
         """Expand to quiescence; the primitive lines in key order and the firing count."""
 
 
-Factory = Callable[[Sequence[Part]], Runner]
+Factory = Callable[[Sequence[Any]], Runner]
+"""A runner built from a work's parts (workload parts, or layout parts for the assembly)."""
+
+
+class Work(Protocol):
+    """What :func:`compare` measures on: the world's parts and the command texts."""
+
+    @property
+    def parts(self) -> Sequence[Any]:
+        """The parts a runner's world is built from."""
+
+    @property
+    def commands(self) -> Sequence[str]:
+        """The command texts, in order."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,9 +98,7 @@ MAX_REPEAT = 25
 """At most this many runs of each implementation."""
 
 
-def run_once(
-    factory: Factory, wl: Workload
-) -> tuple[float, float, list[str], int, dict[str, float]]:
+def run_once(factory: Factory, wl: Work) -> tuple[float, float, list[str], int, dict[str, float]]:
     """One run from a fresh runner: load and expand seconds, lines, firings, phases."""
     runner = factory(wl.parts)
     # The collector stays on (an engine's garbage is its own cost), but what existed
@@ -127,7 +136,7 @@ def check_same(timings: Sequence[Timing]) -> None:
 
 
 def compare(
-    wl: Workload,
+    wl: Work,
     implementations: Sequence[tuple[str, Factory]],
     repeat: int,
     min_seconds: float = MIN_SECONDS,

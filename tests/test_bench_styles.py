@@ -1,0 +1,105 @@
+"""The expansion benchmark's other rulesets, changing worlds and the generated assembly agree.
+
+Every ruleset style, every changing-world runner and CLIPS's changing world must
+give the reference's primitives byte for byte on the benchmark's workload; the
+shipped rules and the hand-written assembly loop must agree on a generated
+assembly (several station counts, so that rings stack on poles and blocks are
+put on blocks that moved).
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import pytest
+
+from benchmarks.expansion import reference
+from benchmarks.expansion.assembly import STATION, VrteachAssembly, generate
+from benchmarks.expansion.assembly_loop import AssemblyLoop
+from benchmarks.expansion.changing import ChangingReference
+from benchmarks.expansion.styles import STYLES, style_path, style_ruleset
+from benchmarks.expansion.vrteach_expand import VrteachChangingWorld, VrteachExpansion
+from benchmarks.expansion.workload import workload
+
+M = 60
+
+
+def _run(runner: object, commands: tuple[str, ...]) -> tuple[list[str], int]:
+    runner.load(commands)  # type: ignore[attr-defined]
+    return runner.expand()  # type: ignore[attr-defined,no-any-return]
+
+
+@pytest.fixture(scope="module")
+def expected() -> tuple[list[str], int]:
+    wl = workload(M)
+    return reference.expand(wl.parts, wl.commands)
+
+
+@pytest.mark.parametrize("style", STYLES)
+@pytest.mark.parametrize("changing", [False, True])
+def test_style_gives_the_reference_output(
+    expected: tuple[list[str], int], style: str, changing: bool
+) -> None:
+    wl = workload(M)
+    rules = style_ruleset(style)
+    runner = (VrteachChangingWorld if changing else VrteachExpansion)(wl.parts, rules)
+    assert _run(runner, wl.commands) == expected
+
+
+def test_each_style_is_written_its_own_way() -> None:
+    where = style_ruleset("where")
+    for kind in ("part", "peg", "hole", "pole", "ring", "block"):
+        assert not where.classes[kind].own_methods  # slots only: the arithmetic is in the rules
+    assert "(nth ?Pos 2)" in style_path("where").read_text()
+    segments = style_path("segments").read_text()
+    assert "(pattern (put $?P on $?Q))" in segments and "part ?P on" not in segments
+    deep = style_ruleset("deep")
+    assert deep.classes["peg"].depth == 5 and deep.classes["ring"].parent.name == "flat"
+    with pytest.raises(ValueError, match="unknown ruleset style 'nope'"):
+        style_path("nope")
+
+
+def test_changing_loop_gives_the_reference_output(expected: tuple[list[str], int]) -> None:
+    wl = workload(M)
+    runner = ChangingReference(wl.parts)
+    assert _run(runner, wl.commands) == expected
+    assert runner.version == M  # one change per command
+    assert runner.parts == {(p.kind, p.color): p for p in wl.parts}  # its world left as given
+
+
+def test_clips_changing_world_gives_the_reference_output(
+    expected: tuple[list[str], int],
+) -> None:
+    pytest.importorskip("clips")
+    from benchmarks.expansion.clips_expand import ClipsChangingWorld
+
+    wl = workload(M)
+    runner = ClipsChangingWorld(wl.parts)
+    assert _run(runner, wl.commands) == expected
+    versions = {dict(f)["version"] for f in runner.env.facts() if f.template.name == "part"}
+    assert max(v for v in versions if v != "nil") == M - 1  # the last command's parts
+
+
+ASSEMBLY_SHA256 = "6a05ce821098dcd15a5d3541a59c5d89218a12dcfc7a32fd43d7862b5928f507"
+"""sha256 of the command lines of generate(50, 3, seed=7)."""
+
+
+def test_assembly_is_deterministic() -> None:
+    a = generate(50, 3, seed=7)
+    assert a == generate(50, 3, seed=7) and generate(50, 3, seed=8) != a
+    text = "".join(c + "\n" for c in a.commands)
+    assert hashlib.sha256(text.encode()).hexdigest() == ASSEMBLY_SHA256
+    assert a.commands[:3] == ("(pick_up peg c1)", "(put peg c1 into hole c1)", "(pick_up ring c2)")
+    assert len(a.parts) == 3 * len(STATION) and a.parts[0].yaw == 30.8
+    with pytest.raises(ValueError, match="at least one station"):
+        generate(5, 0)
+
+
+@pytest.mark.parametrize(("m", "stations"), [(48, 1), (160, 2), (200, 25)])
+def test_assembly_loop_gives_the_shipped_rules_output(m: int, stations: int) -> None:
+    a = generate(m, stations)
+    lines, firings = _run(VrteachAssembly(a.parts), a.commands)
+    assert _run(AssemblyLoop(a.parts), a.commands) == (lines, firings)
+    picks = sum(c.startswith("(pick_up") for c in a.commands)
+    assert firings == 6 * picks + 3 * (m - picks)
+    assert len(lines) == 5 * picks + 4 * (m - picks)
