@@ -102,10 +102,15 @@ def test_check_same_names_the_first_differing_line() -> None:
         check_same([a, Timing("vrteach", 1, 5, 1.0, 1.0, "GC\nGO\n", {})])
 
 
-def test_implementations_take_turns_until_each_has_run_long_enough() -> None:
+def test_implementations_take_turns_until_each_has_run_long_enough(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     from benchmarks.expansion import bench
 
     order: list[str] = []
+    # A clock that only the runners move: a loaded machine cannot change the count of runs.
+    clock = [0.0]
+    monkeypatch.setattr(bench.time, "perf_counter", lambda: clock[0])
 
     def runner(name: str, seconds: float) -> object:
         class Fake:
@@ -117,7 +122,7 @@ def test_implementations_take_turns_until_each_has_run_long_enough() -> None:
 
             def expand(self) -> tuple[list[str], int]:
                 order.append(name)
-                bench.time.sleep(seconds)
+                clock[0] += seconds
                 return ["GC"], 1
 
         return Fake
@@ -125,16 +130,16 @@ def test_implementations_take_turns_until_each_has_run_long_enough() -> None:
     wl = workload(5)
     timings = bench.compare(
         wl,
-        [("slow", runner("slow", 0.02)), ("fast", runner("fast", 0.0))],
+        [("slow", runner("slow", 0.03125)), ("fast", runner("fast", 0.0))],
         2,
-        0.05,  # type: ignore[list-item]
+        0.08,  # type: ignore[list-item]
     )
-    # slow is done after 3 runs (0.06 s); fast keeps running up to MAX_REPEAT.
+    # slow is done after 3 runs (0.09375 s >= 0.08); fast keeps running up to MAX_REPEAT.
     assert order[:6] == ["slow", "fast"] * 3
     assert order[6:] == ["fast"] * (bench.MAX_REPEAT - 3)
     assert [t.runs for t in timings] == [3, bench.MAX_REPEAT]
     assert [len(t.expand_runs) for t in timings] == [3, bench.MAX_REPEAT]
-    assert timings[0].expand_s >= 0.02 and timings[0].text == "GC\n"
+    assert timings[0].expand_s == 0.03125 and timings[0].text == "GC\n"
 
 
 def test_a_ratio_takes_the_best_of_the_rounds_both_ran() -> None:

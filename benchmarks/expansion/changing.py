@@ -4,10 +4,11 @@
 parts once, in ``load``, and reads them for the whole run: that is only right
 while nothing moves. An assembly effect writes new records for the parts its
 command moved, so a loop that runs beside such a world keeps what vrteach's
-changing world keeps: a world version bumped per command, the moved parts'
-records written again (here with the same values, so the output stays the
-benchmark's), and each command's parts looked up by kind and colour *after*
-the change. The arithmetic and text are the reference's, inline.
+changing world keeps: mutable part records, a world version bumped per
+command, the moved parts' positions written (here with the values they had,
+so the output stays the benchmark's, as ``rest`` writes ``part.position``),
+and each command's parts looked up by kind and colour *after* the change.
+The arithmetic and text are the reference's, inline.
 """
 
 from __future__ import annotations
@@ -19,6 +20,17 @@ from benchmarks.expansion.workload import Part
 
 Step = tuple[str, tuple[str, str], tuple[str, str] | None]
 """A parsed command: verb, its part's key, and the target's key of a put or insert."""
+
+
+class Record:
+    """A part as a changing world keeps it: its fields can be written."""
+
+    __slots__ = ("color", "height", "kind", "width", "x", "y", "z")
+
+    def __init__(self, part: Part) -> None:
+        self.kind, self.color = part.kind, part.color
+        self.x, self.y, self.z = part.x, part.y, part.z
+        self.height, self.width = part.height, part.width
 
 
 class ChangingReference:
@@ -42,20 +54,16 @@ class ChangingReference:
         out: list[str] = []
         emit = out.append
         methods = METHODS
-        parts = dict(self.parts)  # the runner's world is left as it was given
+        parts = {key: Record(p) for key, p in self.parts.items()}  # the given world stays
         firings = 0
         for verb, pk, qk in self.steps:
-            # The effect's bookkeeping: a new version, new records for the moved parts.
+            # The effect's bookkeeping: a new version, the moved parts' positions written.
             self.version += 1
             old = parts[pk]
-            parts[pk] = Part(
-                old.id, old.kind, old.color, old.x, old.y, old.z, old.height, old.width
-            )
+            old.x, old.y, old.z = old.x, old.y, old.z
             if qk is not None:
                 old = parts[qk]
-                parts[qk] = Part(
-                    old.id, old.kind, old.color, old.x, old.y, old.z, old.height, old.width
-                )
+                old.x, old.y, old.z = old.x, old.y, old.z
             p = parts[pk]
             mp = methods[p.kind]
             if qk is None:

@@ -14,8 +14,12 @@ the reference's primitives byte for byte on any workload (the tests check it):
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from benchmarks.expansion.vrteach_expand import VrteachExpansion
+from benchmarks.expansion.workload import Part
 from vrteach.rules import Ruleset, load_ruleset
 
 STYLES: tuple[str, ...] = ("where", "segments", "deep")
@@ -34,3 +38,9 @@ def style_path(style: str) -> Path:
 def style_ruleset(style: str) -> Ruleset:
     """The compiled ruleset of ``style``."""
     return load_ruleset(style_path(style))
+
+
+def factory(style: str) -> Callable[[Sequence[Part]], VrteachExpansion]:
+    """A runner factory (workload parts → runner) for ``style``, static world."""
+    rules = style_ruleset(style)
+    return functools.partial(VrteachExpansion, rules=rules)
