@@ -103,3 +103,29 @@ def test_assembly_loop_gives_the_shipped_rules_output(m: int, stations: int) -> 
     picks = sum(c.startswith("(pick_up") for c in a.commands)
     assert firings == 6 * picks + 3 * (m - picks)
     assert len(lines) == 5 * picks + 4 * (m - picks)
+
+
+def test_each_row_is_compared_with_its_own_loop_and_clips() -> None:
+    from benchmarks import bench_expansion as be
+    from benchmarks.expansion.bench import Timing
+
+    names = list(be.placement())
+    # Firings 100 each; expand seconds differ per implementation, so every ratio is distinct.
+    seconds = {name: 0.01 * (i + 1) for i, name in enumerate(names)}
+    timings = [Timing(n, 10, 100, 1.0, s, "", {}, 1, (s,)) for n, s in seconds.items()]
+    rows = {r["figure"]: r["value"] for r in be.rows({10_000: timings})}
+
+    def ratio(a: str, b: str) -> object:
+        return pytest.approx(seconds[b] / seconds[a], rel=1e-12)  # type: ignore[no-any-return]
+
+    assert rows[f"M=10k (3) {be.CHANGING} / plain loop"] == ratio(be.CHANGING, be.LOOP_CHANGING)
+    assert rows[f"M=10k (3) {be.CHANGING} / CLIPS"] == ratio(be.CHANGING, be.CLIPS_CHANGING)
+    assert rows["M=10k (2) vrteach, style where / plain loop"] == ratio(
+        "vrteach, style where", be.LOOP
+    )
+    assert rows[f"M=10k (4) {be.ASSEMBLY} / plain loop"] == ratio(be.ASSEMBLY, be.LOOP_ASSEMBLY)
+    assert f"M=10k (4) {be.ASSEMBLY} / CLIPS" not in rows  # no CLIPS equivalent
+    table = be.table({10_000: timings})
+    assert [line.split(" | ")[1] for line in table.splitlines()[2:]] == sorted(
+        be.placement()[n].row for n in names
+    )
