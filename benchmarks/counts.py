@@ -39,11 +39,26 @@ import sys
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 
-from benchmarks.expansion.bench import Factory
+from benchmarks.expansion.bench import Factory, Work
 from benchmarks.expansion.workload import workload
 
-IMPLEMENTATIONS = ("loop", "vrteach", "changing")
-"""The plain loop, vrteach, and vrteach with the world changed before every command."""
+IMPLEMENTATIONS = (
+    "loop",
+    "vrteach",
+    "changing",
+    "where",
+    "segments",
+    "deep",
+    "loop-changing",
+    "assembly-loop",
+    "assembly",
+)
+"""The plain loop, vrteach, and vrteach with the world changed before every command; the
+other rule styles (``benchmarks/expansion/styles``); the loop with the effects' bookkeeping;
+the shipped rules with effects on the generated assembly and the loop of their semantics."""
+
+ASSEMBLY = ("assembly-loop", "assembly")
+"""The implementations that run on the generated assembly, not on the benchmark's workload."""
 
 EVENTS = ("Ir", "I1mr", "D1mr", "D1mw", "Bcm", "Bim")
 """The callgrind events read: instructions, L1 misses (code, data read, data write), and
@@ -71,6 +86,23 @@ def factory(name: str) -> Factory:
         from benchmarks.expansion.reference import Reference
 
         return Reference
+    if name == "loop-changing":
+        from benchmarks.expansion.changing import ChangingReference
+
+        return ChangingReference
+    if name == "assembly-loop":
+        from benchmarks.expansion.assembly_loop import AssemblyLoop
+
+        return AssemblyLoop
+    if name == "assembly":
+        from benchmarks.expansion.assembly import VrteachAssembly
+
+        return VrteachAssembly
+    from benchmarks.expansion.styles import STYLES
+    from benchmarks.expansion.styles import factory as style_factory
+
+    if name in STYLES:
+        return style_factory(name)
     from benchmarks.expansion.vrteach_expand import VrteachChangingWorld, VrteachExpansion
 
     return VrteachExpansion if name == "vrteach" else VrteachChangingWorld
@@ -78,7 +110,9 @@ def factory(name: str) -> Factory:
 
 def child(name: str, commands: int) -> None:
     """Build, load, then expand once inside ``functools.reduce`` (what callgrind counts)."""
-    wl = workload(commands)
+    from benchmarks.expansion.assembly import generate
+
+    wl: Work = generate(commands) if name in ASSEMBLY else workload(commands)
     runner = factory(name)(wl.parts)
     runner.load(wl.commands)
     gc.collect()

@@ -129,3 +129,16 @@ def test_each_row_is_compared_with_its_own_loop_and_clips() -> None:
     assert [line.split(" | ")[1] for line in table.splitlines()[2:]] == sorted(
         be.placement()[n].row for n in names
     )
+
+
+def test_counts_knows_every_runner() -> None:
+    from benchmarks import counts
+
+    wl, assembly = workload(20), generate(20, 2)
+    outputs = {}
+    for name in counts.IMPLEMENTATIONS:
+        work = assembly if name in counts.ASSEMBLY else wl
+        outputs[name] = _run(counts.factory(name)(work.parts), work.commands)
+    expected = reference.expand(wl.parts, wl.commands)
+    assert all(outputs[n] == expected for n in counts.IMPLEMENTATIONS if n not in counts.ASSEMBLY)
+    assert outputs["assembly"] == outputs["assembly-loop"] and outputs["assembly"][1] == 90
