@@ -107,10 +107,19 @@ def test_implementations_take_turns_until_each_has_run_long_enough(
 ) -> None:
     from benchmarks.expansion import bench
 
+    class Clock:
+        """A clock that moves only when a fake runner sleeps (a loaded machine cannot skew it)."""
+
+        now = 0.0
+
+        def perf_counter(self) -> float:
+            return self.now
+
+        def sleep(self, seconds: float) -> None:
+            self.now += seconds
+
+    monkeypatch.setattr(bench, "time", Clock())
     order: list[str] = []
-    # A clock that only the runners move: a loaded machine cannot change the count of runs.
-    clock = [0.0]
-    monkeypatch.setattr(bench.time, "perf_counter", lambda: clock[0])
 
     def runner(name: str, seconds: float) -> object:
         class Fake:
@@ -122,7 +131,7 @@ def test_implementations_take_turns_until_each_has_run_long_enough(
 
             def expand(self) -> tuple[list[str], int]:
                 order.append(name)
-                clock[0] += seconds
+                bench.time.sleep(seconds)
                 return ["GC"], 1
 
         return Fake
@@ -130,16 +139,16 @@ def test_implementations_take_turns_until_each_has_run_long_enough(
     wl = workload(5)
     timings = bench.compare(
         wl,
-        [("slow", runner("slow", 0.03125)), ("fast", runner("fast", 0.0))],
+        [("slow", runner("slow", 0.02)), ("fast", runner("fast", 0.0))],
         2,
-        0.08,  # type: ignore[list-item]
+        0.05,  # type: ignore[list-item]
     )
-    # slow is done after 3 runs (0.09375 s >= 0.08); fast keeps running up to MAX_REPEAT.
+    # slow is done after 3 runs (0.06 s); fast keeps running up to MAX_REPEAT.
     assert order[:6] == ["slow", "fast"] * 3
     assert order[6:] == ["fast"] * (bench.MAX_REPEAT - 3)
     assert [t.runs for t in timings] == [3, bench.MAX_REPEAT]
     assert [len(t.expand_runs) for t in timings] == [3, bench.MAX_REPEAT]
-    assert timings[0].expand_s == 0.03125 and timings[0].text == "GC\n"
+    assert timings[0].expand_s == pytest.approx(0.02) and timings[0].text == "GC\n"
 
 
 def test_a_ratio_takes_the_best_of_the_rounds_both_ran() -> None:

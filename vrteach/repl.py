@@ -43,8 +43,10 @@ from pathlib import Path
 from typing import TextIO
 
 from vrteach.lang.errors import InternalError, ReadError, UserError, VrteachError
-from vrteach.lang.forms import Form, List
+from vrteach.lang.evaluator import Environment, Evaluator
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
+from vrteach.lang.values import format_value
 from vrteach.rules import BASE_RULESETS, DEFAULT_RULESETS, shipped_sources
 from vrteach.rules.check import load_ruleset_counting
 from vrteach.rules.compiler import Ruleset
@@ -210,6 +212,27 @@ META_COMMANDS: dict[str, MetaCommand] = {}
 """Every ``:command`` by name, in ``:help`` order; the table ``:help`` prints."""
 
 
+_BRACKETS = re.compile(r'"[^"\\\n]*+(?:\\.[^"\\\n]*+)*+"|;[^\n]*|[()\[\]]|"')
+
+
+def _bracket_change(text: str) -> int | None:
+    """Brackets opened minus closed in ``text`` (strings and comments skipped);
+    ``None`` when a string is left unterminated (the reader reports that at once) or a
+    block comment starts or ends (brackets inside one are no brackets: read the entry)."""
+    if "#|" in text or "|#" in text:
+        return None
+    depth = 0
+    for match in _BRACKETS.finditer(text):
+        token = match.group()
+        if token == "(" or token == "[":
+            depth += 1
+        elif token == ")" or token == "]":
+            depth -= 1
+        elif token == '"':
+            return None
+    return depth
+
+
 def _meta(
     name: str, usage: str, doc: str, arguments: tuple[str, ...] = ()
 ) -> Callable[[Callable[[Repl, list[str]], None]], Callable[[Repl, list[str]], None]]:
@@ -258,6 +281,7 @@ class Repl(code.InteractiveConsole):
         self.stderr = stderr if stderr is not None else sys.stderr
         self.entries = 0
         self.done = False
+        self._open = 0  # brackets the current entry leaves open (0: a new entry)
 
     # code.InteractiveConsole calls write() for its own messages; they are errors.
     def write(self, data: str) -> None:
@@ -282,6 +306,15 @@ class Repl(code.InteractiveConsole):
 
     def runsource(self, source: str, filename: str = "<repl>", symbol: str = "single") -> bool:
         """Handle one entry; ``True`` when more lines are needed to finish it."""
+        if self._open > 0:
+            # An entry still open: only when this line could close it is the whole entry
+            # read again, so a long entry costs one read, not one per line.
+            change = _bracket_change(source[source.rfind("\n") + 1 :])
+            if change is not None:
+                self._open += change
+                if self._open > 0:
+                    return True
+        self._open = 0
         text = source.strip()
         if not text:
             return False
@@ -296,6 +329,7 @@ class Repl(code.InteractiveConsole):
             except ReadError as exc:
                 if exc.code == "read/unclosed":
                     self.entries -= 1  # the same entry continues
+                    self._open = max(_bracket_change(source) or 1, 1)
                     return True
                 raise
             if forms:
@@ -480,6 +514,7 @@ class Session(SessionLike):
         self.ruleset = self._compile()
         self.engine = Engine(self.ruleset, limits)
         self.world = World.from_layout(layout, self.ruleset)
+        self._scope = Environment()
 
     @classmethod
     def open(
@@ -521,7 +556,16 @@ class Session(SessionLike):
     # --- entries -------------------------------------------------------------------
 
     def enter(self, forms: Sequence[Form]) -> str:
-        """Expand the commands of one entry over the current world; the tree and the program."""
+        """Expand the commands of one entry over the current world; the tree and the program.
+
+        An entry of expressions instead — a send ``[?peg_green position]``, a call of a
+        builtin or special form that no rule or primitive claims (``(+ 1 2)``), a number,
+        a string or a variable — is evaluated, and its value printed. Each part of the
+        world is bound to a variable named by its kind and colour (``?peg_green``), and
+        what ``setq`` binds stays for the following entries.
+        """
+        if forms and all(self._is_expression(form) for form in forms):
+            return self._evaluate(forms)
         expansion = self.engine.expand(list(forms), self.world)
         self.world = expansion.world
         self.last = expansion
@@ -532,6 +576,27 @@ class Session(SessionLike):
     def set_trace(self, on: bool) -> None:
         """Show bindings in the trees of the following entries (``on``) or not."""
         self.trace = on
+
+    def _is_expression(self, form: Form) -> bool:
+        kind = type(form)
+        if kind is Send or kind in (Int, Float, Str, Bool, Nil, Var):
+            return True
+        if kind is not List or not form.items or type(form.items[0]) is not Symbol:  # type: ignore[union-attr]
+            return False
+        key = form.items[0].key  # type: ignore[union-attr]
+        if key in self.ruleset.index or key in self.ruleset.primitives:
+            return False
+        registry = self.engine.evaluator.registry
+        return key in registry.builtins or key in registry.specials
+
+    def _evaluate(self, forms: Sequence[Form]) -> str:
+        scope = self._scope
+        for part in self.world:
+            # Rebound each time: the world after an entry holds parts of its own.
+            name = f"{part.kind}_{part.color}" if part.color else part.kind
+            scope.vars[name] = part
+        evaluator = Evaluator(self.engine.limits.eval)
+        return format_value(evaluator.eval_body(forms, scope))
 
     # --- listings ------------------------------------------------------------------
 
