@@ -9,7 +9,7 @@ An automaton is the paper's M = <Q, Σ, δ, q0, F>, written in the DSL::
       (initial q0)
       (final q0 q1)
       (near 30.0)                         ; mm: what "near" means to the guards
-      (grid 10.0)                         ; mm: table placements snap to this grid
+      (grid 1.0)                          ; mm: table placements snap to this grid
       (transition q1 close q2
         (when [scene near?])              ; guards: DSL expressions over the scene
         (bind ?P [scene nearest])         ; variables for the emission
@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +48,7 @@ from vrteach.lang.values import Value, truthy, value_to_form, vector
 from vrteach.resources import ruleset_path
 from vrteach.teach.errors import AutomatonError
 from vrteach.teach.recogniser import Event, Sigma
-from vrteach.world.scene import Key, Scene
+from vrteach.world.scene import TABLE, Key, Scene
 
 # --- receivers ------------------------------------------------------------------------
 
@@ -103,6 +103,15 @@ class SceneReceiver:
     settle on, for a command: ``(BLOCK RED and BLOCK GREEN)``, ``(HOLE RED)``,
     ``(POLE GREEN)``, ``()`` for the table), ``landing-xy`` (its table-frame
     x y snapped to the grid), ``grasp PART``, ``release``.
+
+    Letting go without moving the part (a re-grip): ``unmoved?`` (the held part
+    would settle where it was grasped from, within the scene's ``still_distance``),
+    ``put-back`` (let it go exactly as it was; it becomes ``let-go``), ``let-go``
+    (that part, or nil), ``regrip?`` (the let-go part is the part nearest the hand),
+    ``regrip`` (take it again), ``away?`` (the hand is farther than ``near`` from
+    the let-go part), ``resting PART`` (where a part rests, as the words after the
+    part in a put: ``(on TABLE at X Y)``, ``(into HOLE RED)``, ``(on POLE GREEN)``,
+    ``(on BLOCK RED and BLOCK GREEN)``) and ``forget`` (drop ``let-go``).
     """
 
     MESSAGES = (
@@ -116,13 +125,27 @@ class SceneReceiver:
         "landing-xy",
         "grasp",
         "release",
+        "unmoved?",
+        "put-back",
+        "let-go",
+        "regrip?",
+        "regrip",
+        "away?",
+        "resting",
+        "forget",
     )
+    _ACTIONS = frozenset(("grasp", "release", "put-back", "regrip", "forget", "resting"))
 
     def __init__(self, scene: Scene, near: float, grid: float) -> None:
         self.scene = scene
         self.near_distance = near
         self.grid = grid
         self.last_support: Any = None
+        self.let_go: Key | None = None
+        """The part last let go where it was grasped (``put-back``), until re-gripped."""
+        self.notes: list[tuple[str, str]] = []
+        """``(code, message)`` of what the user should know (re-grips, tolerances), until
+        the runner collects them."""
         # Queries cached until the scene changes (its version moves on).
         self._near_at: tuple[int, list[Key]] = (-1, [])
         self._support_at: tuple[int, Any] = (-1, None)
@@ -154,7 +177,7 @@ class SceneReceiver:
     def vrteach_send(self, message: str, args: Sequence[Value], call: Call) -> Value:
         """Answer a query about, or act on, the scene."""
         s = self.scene
-        if message in ("grasp", "release"):
+        if message in self._ACTIONS:
             return self._act(message, args, call)
         if args:
             raise AutomatonError(
@@ -171,6 +194,19 @@ class SceneReceiver:
             return PartRef(s, found[0]) if found else None
         if message == "held":
             return PartRef(s, s.holding) if s.holding is not None else None
+        if message == "unmoved?":
+            return s.unmoved()
+        if message == "let-go":
+            return PartRef(s, self.let_go) if self.let_go is not None else None
+        if message == "regrip?":
+            if self.let_go is None or s.holding is not None:
+                return False
+            found = s.near_gripper(self.near_distance)
+            return bool(found) and found[0] == self.let_go
+        if message == "away?":
+            if self.let_go is None:
+                return False
+            return self.let_go not in s.near_gripper(self.near_distance)
         if s.holding is None:
             return None
         support = self._support()
@@ -186,8 +222,69 @@ class SceneReceiver:
         x, y, _ = support.position
         return (_snap(x, self.grid), _snap(y, self.grid))
 
+    def _resting(self, key: Key) -> tuple[Value, ...]:
+        st = self.scene.part(key)
+        if st.inserted_in is not None:
+            return (Symbol("into"), *_ref(st.inserted_in))
+        if st.around is not None:
+            return (Symbol("on"), *_ref(st.around))
+        if st.support == (TABLE,) or not st.support:
+            x, y, _ = st.position
+            at = (_snap(x, self.grid), _snap(y, self.grid))
+            return (Symbol("on"), Symbol("TABLE"), Symbol("at"), *at)
+        out: list[Value] = [Symbol("on")]
+        for i, k in enumerate(st.support):
+            if i:
+                out.append(Symbol("and"))
+            out.extend(_ref(k))
+        return tuple(out)
+
     def _act(self, message: str, args: Sequence[Value], call: Call) -> Value:
         s = self.scene
+        if message == "resting":
+            if len(args) != 1 or not isinstance(args[0], PartRef):
+                raise AutomatonError(
+                    "resting takes one part, e.g. [scene resting ?P]",
+                    call.span,
+                    code="automaton/arguments",
+                )
+            return self._resting(args[0].key)
+        if message in ("put-back", "regrip", "forget"):
+            if args:
+                raise AutomatonError(
+                    f"'{message}' takes no arguments", call.span, code="automaton/arguments"
+                )
+            if message == "forget":
+                if self.let_go is not None:
+                    self.notes.append(
+                        (
+                            "teach/put-back",
+                            f"{_name(self.let_go)} was set down where it had been grasped and "
+                            "left there: it is put back where it was",
+                        )
+                    )
+                self.let_go = None
+                return None
+            if message == "put-back":
+                if s.holding is None:
+                    return None
+                self.let_go = s.put_back()
+                self.notes.append(
+                    (
+                        "teach/let-go-in-place",
+                        f"{_name(self.let_go)} let go where it was grasped (within "
+                        f"{s.config.still_distance:g} mm): no put",
+                    )
+                )
+                return PartRef(s, self.let_go)
+            if self.let_go is None or s.holding is not None:
+                return None
+            key, self.let_go = self.let_go, None
+            s.grasp(key)
+            self.notes.append(
+                ("teach/regrip", f"{_name(key)} gripped again: a re-grip, no command")
+            )
+            return PartRef(s, key)
         if message == "grasp":
             if len(args) != 1 or not isinstance(args[0], PartRef):
                 raise AutomatonError(
@@ -196,6 +293,7 @@ class SceneReceiver:
                     code="automaton/arguments",
                 )
             s.grasp(args[0].key)
+            self.let_go = None
             return args[0]
         if args:
             raise AutomatonError(
@@ -205,7 +303,18 @@ class SceneReceiver:
             return None
         support = s.release()
         self.last_support = support
+        self.let_go = None
+        if support.note:
+            self.notes.append(("scene/tolerance", support.note))
         return Symbol(str(support.kind))
+
+
+def _name(k: Key) -> str:
+    return f"{k[0]} {k[1]}"
+
+
+def _ref(k: Key) -> tuple[Value, Value]:
+    return (Symbol(k[0].upper()), Symbol(k[1].upper()))
 
 
 def _snap(value: float, grid: float) -> float:
@@ -517,13 +626,50 @@ class Emission:
     after: Scene
 
 
+@dataclass(frozen=True, slots=True)
+class Note:
+    """Something a run did that the user should know about: a re-grip taken as no
+    operation, a part put back, a geometric test passed only by its tolerance, a gap in
+    the stream where a grip change could hide. ``index`` and ``t`` are the sample's."""
+
+    index: int
+    t: float
+    code: str
+    message: str
+    event: Event | None = None
+    """The event that caused it (``None`` for a note about the stream itself)."""
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready mapping."""
+        return {
+            "t": round(self.t, 4),
+            "index": self.index,
+            "code": self.code,
+            "message": self.message,
+        }
+
+
 _SYMBOLS = {s: s.value for s in Sigma}
 
 
 class Runner:
     """Consumes Σ events over a scene that follows the demonstration; emits commands."""
 
-    def __init__(self, automaton: Automaton, scene: Scene, limits: Limits | None = None) -> None:
+    def __init__(
+        self,
+        automaton: Automaton,
+        scene: Scene,
+        limits: Limits | None = None,
+        *,
+        grid: float | None = None,
+    ) -> None:
+        if grid is not None:
+            if not (math.isfinite(grid) and grid >= 0):
+                raise AutomatonError(
+                    f"the grid must be a non-negative number of mm, not {grid!r}",
+                    code="automaton/grid",
+                )
+            automaton = replace(automaton, grid=float(grid))
         self.automaton = automaton
         self.scene = scene
         self.receiver = SceneReceiver(scene, automaton.near, automaton.grid)
@@ -532,6 +678,8 @@ class Runner:
         self.state = automaton.initial
         self.steps: list[Step] = []
         self.emissions: list[Emission] = []
+        self.notes: list[Note] = []
+        """Re-grips, put-backs and tolerance decisions, with the event that caused each."""
         self._index = {id(t): i for i, t in enumerate(automaton.transitions)}
         self._table: dict[tuple[str, str], list[Transition]] = {}
         for t in automaton.transitions:
@@ -546,9 +694,16 @@ class Runner:
             if fired is not None:
                 self.state = t.target
                 self.steps.append(Step(event, source, t.target, self._index[id(t)], fired))
+                self._collect(event)
                 return list(fired)
+            self.receiver.notes.clear()  # a guard that failed changed nothing
         self.steps.append(Step(event, source, source, None))
         return []
+
+    def _collect(self, event: Event) -> None:
+        for code, message in self.receiver.notes:
+            self.notes.append(Note(event.index, event.t, code, message, event))
+        self.receiver.notes.clear()
 
     def feed_all(self, events: Iterable[Event]) -> list[List]:
         """Apply events in order; every command emitted."""

@@ -3,7 +3,8 @@
 A recogniser is task-independent. It turns a glove stream into a time-ordered
 list of :class:`Event`\\ s over the alphabet Σ = {close, open, moving} (the
 paper's a1, a2, a3). Every event carries its time, its sample index and the
-hand's pose then (mean over a short window, which cancels most tremor):
+hand's pose then (mean over a short window ending at the onset, which cancels
+most tremor; after a gap in the stream, the quieter side of the gap):
 
 * ``close`` when the hand closes, ``open`` when it opens (the hand is taken to
   be open at the start of a stream);
@@ -243,11 +244,66 @@ def pose_of(rows: Sequence[Row]) -> tuple[tuple[float, float, float], float]:
     return (sx / n, sy / n, sz / n), math.degrees(math.atan2(ss / n, sc / n))
 
 
-def _pose(stream: GloveStream, i: int, k: int) -> tuple[tuple[float, float, float], float]:
-    lo = max(0, i - k + 1)
-    pos = stream.pos[lo : i + 1].tolist()
-    rot = stream.rot[lo : i + 1].tolist()
-    return pose_of([(*p, *q) for p, q in zip(pos, rot, strict=True)])
+def pose_span(k: int) -> tuple[int, int]:
+    """How many samples before and after an event's onset its pose averages (``k`` in
+    all with the onset): the window ends at the onset. Hands close and open at rest
+    and move once the new shape holds (a part lifted, a hand withdrawn, or a tool point
+    between the fingertips that slides as the fingers close), so samples after the
+    onset would place the event where the hand went next."""
+    return k - 1, 0
+
+
+PoseRow = tuple[int, float, Row]
+"""index, t and the row of one sample."""
+
+
+def _side_speed(rows: Sequence[PoseRow]) -> float:
+    if len(rows) < 2:
+        return 0.0
+    (_, t0, a), (_, t1, b) = rows[0], rows[-1]
+    d = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
+    return d / (t1 - t0) if t1 > t0 else 0.0
+
+
+def pose_rows(
+    onset: int, rows: Sequence[PoseRow], k: int, gap: float, rest_speed: float
+) -> list[PoseRow]:
+    """The samples an event's pose averages, from ``rows`` (in order, covering ``k``
+    samples either side of the onset where the stream has them).
+
+    Normally the :func:`pose_span` window ending at the onset. When the onset comes
+    right after a gap longer than ``gap`` s, the hand changed shape somewhere in the
+    gap. Hands close and open at rest, where they came to rest with the old shape: the
+    window is the ``k`` samples before the gap when the hand was at rest there (slower
+    than ``rest_speed`` mm/s, the motion detector's start speed: the open hand at the
+    part, the closed hand holding the part where it lets go), else those on the quieter
+    side of the gap."""
+    before, after = pose_span(k)
+    prev = [r for r in rows if r[0] < onset]
+    t_on = next(r[1] for r in rows if r[0] == onset)
+    if prev and t_on - prev[-1][1] > gap:
+        pre = prev[-k:]
+        post = [r for r in rows if onset <= r[0] < onset + k]
+        slow = _side_speed(pre)
+        return pre if slow < rest_speed or slow < _side_speed(post) else post
+    return [r for r in rows if onset - before <= r[0] <= onset + after]
+
+
+def _gap(rate: float) -> float:
+    # Three sample periods: timestamp jitter never makes one.
+    return 3.0 / rate
+
+
+def _pose(
+    stream: GloveStream, i: int, k: int, rest_speed: float
+) -> tuple[tuple[float, float, float], float]:
+    lo, hi = max(0, i - k), min(len(stream), i + k)
+    t = stream.t[lo:hi].tolist()
+    pos = stream.pos[lo:hi].tolist()
+    rot = stream.rot[lo:hi].tolist()
+    rows = [(lo + j, t[j], (*pos[j], *rot[j])) for j in range(hi - lo)]
+    chosen = pose_rows(i, rows, k, _gap(stream.header.rate_hz), rest_speed)
+    return pose_of([r[2] for r in chosen])
 
 
 _PRIORITY = {"stop": 0, "": 1, "start": 2}
@@ -269,12 +325,12 @@ def _events(
     kp = _samples(pose_window, rate)
     out: list[Event] = []
     for i, closed in dwell_changes(hand_closed, t, dwell):
-        pos, y = _pose(stream, i, kp)
+        pos, y = _pose(stream, i, kp, motion.start_speed)
         out.append(Event(Sigma.CLOSE if closed else Sigma.OPEN, float(t[i]), i, pos, y))
     speed = hand_speed(t, stream.pos, _samples(motion.window, rate))
     moving = hysteresis(speed > motion.start_speed, speed < motion.stop_speed)
     for i, started in dwell_changes(moving, t, motion.dwell):
-        pos, y = _pose(stream, i, kp)
+        pos, y = _pose(stream, i, kp, motion.start_speed)
         out.append(Event(Sigma.MOVING, float(t[i]), i, pos, y, "start" if started else "stop"))
     return _sort(out)
 
@@ -329,11 +385,26 @@ class _Online:
         self.index = -1
         self.raw_closed = False
         self.raw_moving = False
-        self.held: list[Event] = []
+        self.before, self.after = pose_span(self.kp)
+        self.gap = _gap(rate)
+        # Confirmed events whose pose still waits for samples after their onset.
+        self.held: list[tuple[int, int, Sigma, str]] = []
+
+    def _rows(self, onset: int) -> list[PoseRow]:
+        return [r for r in self.poses if onset - self.kp <= r[0] < onset + self.kp]
+
+    def _ready(self, onset: int) -> bool:
+        """Whether every sample the onset's pose may average has arrived."""
+        rows = self._rows(onset)
+        prev = [r for r in rows if r[0] < onset]
+        t_on = next(r[1] for r in rows if r[0] == onset)
+        need = self.kp - 1 if prev and t_on - prev[-1][1] > self.gap else self.after
+        return onset + need <= self.index
 
     def _event(self, symbol: Sigma, onset: int, detail: str = "") -> Event:
-        rows = [r for r in self.poses if onset - self.kp < r[0] <= onset]
-        p, y = pose_of([r[2] for r in rows])
+        rows = self._rows(onset)
+        chosen = pose_rows(onset, rows, self.kp, self.gap, self.motion.start_speed)
+        p, y = pose_of([r[2] for r in chosen])
         t = next(r[1] for r in rows if r[0] == onset)
         return Event(symbol, t, onset, p, y, detail)
 
@@ -362,30 +433,32 @@ class _Online:
         onset = self.hand.push(i, t, self.raw_closed)
         if onset is not None:
             symbol = Sigma.CLOSE if self.hand.confirmed else Sigma.OPEN
-            self.held.append(self._event(symbol, onset))
+            self.held.append((onset, _PRIORITY[""], symbol, ""))
         onset = self.move.push(i, t, self.raw_moving)
         if onset is not None:
             detail = "start" if self.move.confirmed else "stop"
-            self.held.append(self._event(Sigma.MOVING, onset, detail))
-        keep_from = min(self._pending() or [i]) - self.kp
-        while self.poses and self.poses[0][0] <= keep_from:
+            self.held.append((onset, _PRIORITY[detail], Sigma.MOVING, detail))
+        out = self._release(final=False) if self.held else []
+        # Keep the samples a pending or held event's pose may still need.
+        keep_from = min([*self._pending(), *(h[0] for h in self.held), i + 1]) - self.kp
+        while self.poses and self.poses[0][0] < keep_from:
             self.poses.popleft()
-        if not self.held:
-            return []
-        return self._release(final=False)
+        return out
 
     def _pending(self) -> list[int]:
         return [d.candidate for d in (self.hand, self.move) if d.candidate is not None]
 
     def _release(self, final: bool) -> list[Event]:
+        self.held.sort()
         pending = self._pending()
-        self.held = _sort(self.held)
-        if final or not pending:
-            out, self.held = self.held, []
-            return out
-        limit = min(pending)
-        out = [e for e in self.held if e.index < limit]
-        self.held = [e for e in self.held if e.index >= limit]
+        limit = min(pending) if pending and not final else None
+        out: list[Event] = []
+        while self.held:
+            onset, _, symbol, detail = self.held[0]
+            if not final and ((limit is not None and onset >= limit) or not self._ready(onset)):
+                break
+            self.held.pop(0)
+            out.append(self._event(symbol, onset, detail))
         return out
 
     def finish(self) -> list[Event]:
