@@ -196,8 +196,11 @@ def test_own_task_from_the_installed_wheel_interrupted_and_resumed(
         "taught",
     ]
     journal = proj / "taught" / "journal.jsonl"
+    # Three times slower than the arm: on a loaded machine the run must still be moving when the
+    # interrupt arrives (at real time the 9-line program sometimes ended first).
+    slow_robot = "movemaster+sim://?time_scale=3"
     slow = subprocess.Popen(
-        [*teach, "--robot", "movemaster+sim://?time_scale=1"],
+        [*teach, "--robot", slow_robot],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -205,12 +208,12 @@ def test_own_task_from_the_installed_wheel_interrupted_and_resumed(
         env=_env(),
     )
     try:
-        for _ in range(1200):  # until the first program line is confirmed (≤ 60 s)
+        for _ in range(3000):  # until the first program line is confirmed (≤ 60 s)
             if journal.is_file() and '"index":0,"state":"complete"' in journal.read_text():
                 break
             if slow.poll() is not None:
                 pytest.fail(f"teach ended before the interrupt:\n{slow.communicate()[1]}")
-            time.sleep(0.05)
+            time.sleep(0.02)
         # The program the resume needs is on disk before the run sends anything.
         assert (proj / "taught" / "program.rvm").is_file()
         slow.send_signal(signal.SIGINT)
@@ -225,7 +228,7 @@ def test_own_task_from_the_installed_wheel_interrupted_and_resumed(
     assert resume[0] == "vrteach" and resume[-1] == "--resume"
     # The hint names a command that exists: run it (without the motion time).
     resume = [vrteach, *resume[1:]]
-    resume[resume.index("movemaster+sim://?time_scale=1")] = "movemaster+sim://?time_scale=0"
+    resume[resume.index(slow_robot)] = "movemaster+sim://?time_scale=0"
     done = subprocess.run(
         resume, capture_output=True, text=True, cwd=proj, env=_env(), timeout=300, check=False
     )
