@@ -122,7 +122,9 @@ def test_bad_file(tmp_path: Path) -> None:
     path.write_text('{"format": "something-else"}')
     with pytest.raises(CalibrationError) as err:
         Calibration.load(path)
-    assert str(err.value) == ("not a calibration file: expected format 'vrteach-calibration/1'")
+    assert str(err.value) == (
+        f"{path}: not a calibration file: expected format 'vrteach-calibration/1'"
+    )
     path.write_text(
         '{"format": "vrteach-calibration/1", "image_size": [640, 480], '
         '"camera_matrix": [[1, 0], [0, 1]], "rotation": [], "translation": []}'
@@ -130,5 +132,19 @@ def test_bad_file(tmp_path: Path) -> None:
     with pytest.raises(CalibrationError) as err:
         Calibration.load(path)
     assert str(err.value) == (
-        "calibration: camera_matrix must be finite numbers of shape (3, 3), got (2, 2)"
+        f"{path}: calibration: camera_matrix must be finite numbers of shape (3, 3), got (2, 2)"
+    )
+
+
+def test_a_missing_field_is_named_with_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "cal.json"
+    path.write_text(
+        '{"format": "vrteach-calibration/1", "image_size": [640, 480], '
+        '"camera_matrix": [[700, 0, 320], [0, 700, 240], [0, 0, 1]], "translation": [0, 0, 1]}'
+    )
+    with pytest.raises(CalibrationError) as err:
+        Calibration.load(path)
+    assert err.value.code == "calibration/missing"
+    assert str(err.value) == (
+        f"{path}: calibration: missing field 'rotation' (numbers of shape (3, 3))"
     )

@@ -138,8 +138,9 @@ def test_locate_error_writes_the_overlay(tmp_path: Path) -> None:
         "debug.png",
         cwd=tmp_path,
     )
-    assert done.returncode == 1
-    assert done.stdout == ""
+    assert done.returncode == 4  # partial: the peg was located, the block was not
+    assert done.stdout.splitlines()[0] == "located 1 of 2 parts of 'expected':"
+    assert done.stdout.splitlines()[2] == "  block orange   NOT LOCATED"
     assert done.stderr == (
         "cannot locate 1 of 2 parts: part 'block orange' not found: no orange blob\n"
         "hint: the debug overlay (masks, blobs, labels) is in debug.png\n"

@@ -156,8 +156,10 @@ def test_location_report_and_json() -> None:
 
 def _fail(expected: Layout) -> LocateError:
     r = render_cell(ERRORS_CELL, seed=2)
+    loc = locate(r.image, r.calibration, expected)
+    assert not loc.complete
     with pytest.raises(LocateError) as err:
-        locate(r.image, r.calibration, expected)
+        loc.check()
     exc = err.value
     assert exc.overlay is not None and exc.overlay.shape == (480, 640, 3)
     assert not np.array_equal(exc.overlay, r.image)
@@ -187,7 +189,7 @@ def test_colour_not_in_palette() -> None:
     assert exc.code == "locate/unknown-color"
     assert str(exc) == (
         "cannot locate 1 of 1 parts: part 'block pink': colour 'pink' is not in the palette "
-        "(it has: red, orange, yellow, green, cyan, blue, purple, magenta)"
+        "(it has: red, orange, yellow, green, cyan, blue, purple, magenta, white, black)"
     )
 
 
@@ -255,6 +257,41 @@ def test_blobs_of_colours_nobody_expects_are_reported_or_refused() -> None:
     assert loc.to_json()["unexpected"][0]["color"] == "red"
     assert not np.array_equal(loc.overlay, r.image)
     with pytest.raises(LocateError) as err:
-        get_locator("hsv", strict=True).locate(r.image, r.calibration, expected)
+        get_locator("hsv", strict=True).locate(r.image, r.calibration, expected).check()
     assert err.value.code == "locate/unexpected-blob"
     assert str(err.value).startswith("something unexpected is in the cell: a red blob at pixel (")
+
+
+def test_a_part_reaching_into_a_neighbours_box_is_traced_once() -> None:
+    # The blue block lies inside the bounding box of the long, turned red block without
+    # touching it; it used to be traced a second time, clipped, inside the red region's
+    # box ("2 blue blobs for 1 blue part").
+    lay = read_layouts(
+        """(deflayout t
+ (part block red (position -40 260 0) (size 160 24 30) (yaw 40))
+ (part block blue (position 20 200 0) (size 30 30 30)))"""
+    )[0]
+    r = render_cell(lay, seed=0)
+    loc = locate(r.image, r.calibration, lay)
+    assert loc.complete and loc.problems == []
+    assert max(_errors(loc.layout, lay)) <= 2.0
+
+
+def test_partial_results_keep_every_part_located() -> None:
+    r = render_cell(ERRORS_CELL, seed=2)
+    expected = ERRORS_CELL.with_parts(
+        [ERRORS_CELL.parts[3], PartSpec("block", "orange", (0, 0, 0), (9, 9, 9))]
+    )
+    loc = locate(r.image, r.calibration, expected)
+    assert not loc.complete
+    assert [(r.part.name, r.found) for r in loc.reports] == [
+        ("block blue", True),
+        ("block orange", False),
+    ]
+    assert [p.name for p in loc.layout.parts] == ["block blue"]
+    assert loc.missing == {("block", "orange"): "part 'block orange' not found: no orange blob"}
+    assert [(p.part, p.code) for p in loc.problems] == [("block orange", "locate/not-found")]
+    data = loc.to_json()
+    assert data["complete"] is False
+    assert data["parts"][1]["robot_position"] is None
+    assert str(loc).splitlines()[0] == "located 1 of 2 parts of 'c':"

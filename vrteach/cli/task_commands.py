@@ -24,6 +24,9 @@ from vrteach.task.palette import Palette
 from vrteach.task.plan import replan
 from vrteach.world.layout import Layout, load_layout
 
+PARTIAL = 4
+"""``vrteach locate``'s exit status when some parts were located and some were not."""
+
 
 class TaskCliError(TaskError):
     """A task command's file or argument that cannot be used."""
@@ -52,7 +55,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="find the parts of a layout in a camera image",
         description="Locate the parts listed by --parts (kinds, colours, heights) in IMG "
         "and print the task layout: positions corrected for each part's height, footprint "
-        "sizes and yaw. On failure the debug overlay shows masks, blobs and labels.",
+        "sizes and yaw. On failure the debug overlay shows masks, blobs and labels. "
+        "Exit status 0: every part located; 4: partial (the parts located are printed, "
+        "each problem with its part on stderr); 1: nothing usable.",
     )
     loc.add_argument("image", metavar="IMG", help="8-bit colour PNG")
     loc.add_argument("--calibration", required=True, metavar="JSON", help="calibration file")
@@ -64,6 +69,20 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     loc.add_argument("--overlay", metavar="PNG", help="write the debug overlay (also on errors)")
     loc.add_argument(
         "--strict", action="store_true", help="fail on blobs of colours no expected part has"
+    )
+    loc.add_argument(
+        "--table-only",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="search only over the table (x in [-w/2, w/2], y in [0, d] of the layout's "
+        "table size, plus 30 mm) and up to the tallest part; --no-table-only searches the "
+        "whole image (default: table only)",
+    )
+    loc.add_argument(
+        "--balance",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="white-balance and flatten the image against the table first (default: on)",
     )
     loc.add_argument("--layout-out", metavar="VRL", help="write the located layout as deflayout")
     loc.add_argument("--json", action="store_true", help="print the reports as JSON")
@@ -121,7 +140,13 @@ def read_image(path: str, depth: bool = False) -> npt.NDArray[np.generic]:
     if not Path(path).is_file():
         raise TaskCliError(f"{path}: no such file", code="cli/no-file")
     flag = cv2.IMREAD_UNCHANGED if depth else cv2.IMREAD_COLOR
-    img = cv2.imread(path, flag)
+    # Decoding from memory keeps libpng's own complaints about a bad file off stderr
+    # (the error below says it instead).
+    try:
+        data = np.fromfile(path, np.uint8)
+    except OSError as exc:
+        raise TaskCliError(f"{path}: cannot read: {exc.strerror or exc}", code="cli/read") from None
+    img = cv2.imdecode(data, flag) if data.size else None
     if img is None:
         raise TaskCliError(f"{path}: not an image OpenCV can read", code="cli/bad-image")
     if depth and (img.dtype != np.uint16 or img.ndim != 2):
@@ -164,18 +189,29 @@ def _locate(args: argparse.Namespace) -> int:
     options: dict[str, object] = {"palette": Palette.load(args.palette)} if args.palette else {}
     if args.strict:
         options["strict"] = True
+    if not args.table_only:
+        options["table_only"] = False
+    if not args.balance:
+        options["balance"] = False
     locator = get_locator(args.locator, **options)
-    try:
-        location = locator.locate(image, calib, parts, depth)
-    except LocateError as exc:
-        if args.overlay and exc.overlay is not None:
-            _write_png(args.overlay, exc.overlay)
-            exc.hint = f"the debug overlay (masks, blobs, labels) is in {args.overlay}"
-        raise
+    location = locator.locate(image, calib, parts, depth)
     if args.overlay:
         _write_png(args.overlay, location.overlay)
     if args.layout_out:
         _atomic_write(args.layout_out, location.layout.to_text().encode())
+    try:
+        location.check()
+    except LocateError as exc:
+        if args.overlay:
+            exc.hint = f"the debug overlay (masks, blobs, labels) is in {args.overlay}"
+        if not any(r.found for r in location.reports):
+            raise
+        if args.json:
+            print(json.dumps(location.to_json(), indent=2))
+        else:
+            print(location)
+        print(exc.render(), file=sys.stderr)
+        return PARTIAL
     if args.json:
         print(json.dumps(location.to_json(), indent=2))
     else:

@@ -43,6 +43,11 @@ FloatArray = npt.NDArray[np.float64]
 
 
 def _array(value: Any, shape: tuple[int, ...], what: str) -> FloatArray:
+    if value is None:
+        raise CalibrationError(
+            f"calibration: missing field {what!r} (numbers of shape {shape})",
+            code="calibration/missing",
+        )
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -66,6 +71,12 @@ class Calibration:
     translation: FloatArray
     image_size: tuple[int, int]
     """(width, height) in pixels."""
+    distortion: FloatArray = field(default_factory=lambda: np.zeros(5))
+    """OpenCV's Brown–Conrady coefficients ``k1, k2, p1, p2[, k3[, k4, k5, k6]]``."""
+    table_color: tuple[float, float, float] | None = None
+    """The table's BGR colour under neutral light: the white-balance reference."""
+    fiducials: tuple[Fiducial, ...] = ()
+    """ArUco markers lying at known places on the table."""
     _cache: dict[str, npt.NDArray[Any]] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
@@ -77,6 +88,7 @@ class Calibration:
         rotation: Any,
         translation: Any,
         image_size: tuple[int, int],
+        distortion: Any = None,
     ) -> Calibration:
         """From intrinsics ``K`` (3×3) and the table→camera rotation (3×3) and translation (3)."""
         k = _array(camera_matrix, (3, 3), "camera_matrix")
@@ -91,7 +103,7 @@ class Calibration:
             raise CalibrationError(
                 "calibration: focal lengths must be positive", code="calibration/intrinsics"
             )
-        return cls(k, r, t, (int(image_size[0]), int(image_size[1])))
+        return cls(k, r, t, (int(image_size[0]), int(image_size[1])), _distortion(distortion))
 
     @classmethod
     def from_points(
@@ -227,13 +239,38 @@ class Calibration:
         out: FloatArray = -self.rotation.T @ self.translation
         return out
 
+    @property
+    def distorted(self) -> bool:
+        """Whether the lens model has any distortion."""
+        return bool(np.any(self.distortion != 0.0))
+
     def project(self, points: Any) -> FloatArray:
-        """Pixels ``(N, 2)`` of table-frame points ``(N, 3)``."""
+        """Pixels ``(N, 2)`` of table-frame points ``(N, 3)`` (through the lens model)."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         cam = pts @ self.rotation.T + self.translation
+        if self.distorted and len(pts):
+            uv, _ = cv2.projectPoints(
+                cam.reshape(-1, 1, 3),
+                np.zeros(3),
+                np.zeros(3),
+                self.camera_matrix,
+                self.distortion,
+            )
+            dist: FloatArray = np.asarray(uv, np.float64).reshape(-1, 2)
+            return dist
         img = cam @ self.camera_matrix.T
         out: FloatArray = img[:, :2] / img[:, 2:3]
         return out
+
+    def undistort(self, pixels: Any) -> FloatArray:
+        """The ideal pinhole pixels ``(N, 2)`` of image pixels (identity without distortion)."""
+        uv = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+        if not self.distorted or not len(uv):
+            return uv
+        out = cv2.undistortPoints(
+            uv.reshape(-1, 1, 2), self.camera_matrix, self.distortion, P=self.camera_matrix
+        )
+        return np.asarray(out, np.float64).reshape(-1, 2)
 
     def plane_homography(self, z: float) -> FloatArray:
         """The 3×3 map from table ``(x, y, 1)`` on the plane at height ``z`` to pixels."""
@@ -248,7 +285,7 @@ class Calibration:
 
     def to_plane(self, pixels: Any, z: float) -> FloatArray:
         """Table ``(x, y)`` ``(N, 2)`` where the rays of ``pixels`` cross the plane at height z."""
-        uv = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+        uv = self.undistort(pixels)
         h_inv = np.linalg.inv(self.plane_homography(z))
         q = np.column_stack([uv, np.ones(len(uv))]) @ h_inv.T
         out: FloatArray = q[:, :2] / q[:, 2:3]
@@ -258,12 +295,19 @@ class Calibration:
         """Like :meth:`to_plane` for an OpenCV point array ``(N, 1, 2)``, as float32 (fast)."""
 
         h_inv = cv2.invert(self.plane_homography(z))[1]
+        if self.distorted:
+            pixels = cv2.undistortPoints(
+                np.ascontiguousarray(pixels, dtype=np.float64).reshape(-1, 1, 2),
+                self.camera_matrix,
+                self.distortion,
+                P=self.camera_matrix,
+            )
         pts = np.ascontiguousarray(pixels, dtype=np.float32).reshape(-1, 1, 2)
         return np.asarray(cv2.perspectiveTransform(pts, h_inv), np.float32)
 
     def ray_directions(self, pixels: Any) -> FloatArray:
         """Table-frame ray directions ``(N, 3)`` scaled so their camera-z component is 1."""
-        uv = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+        uv = self.undistort(pixels)
         cam = np.column_stack([uv, np.ones(len(uv))]) @ np.linalg.inv(self.camera_matrix).T
         out: FloatArray = cam @ self.rotation
         return out
@@ -276,6 +320,10 @@ class Calibration:
             m = self.rotation.T @ np.linalg.inv(self.camera_matrix)
             u = np.arange(w, dtype=np.float64)[None, :]
             v = np.arange(h, dtype=np.float64)[:, None]
+            if self.distorted:
+                grid = np.stack(np.broadcast_arrays(u, v), axis=-1).reshape(-1, 2)
+                ideal = self.undistort(grid).reshape(h, w, 2)
+                u, v = ideal[..., 0], ideal[..., 1]
             cached = (m[2, 0] * u + m[2, 1] * v + m[2, 2]).astype(np.float32)
             self._cache["ray_z"] = cached
         return cached
@@ -296,13 +344,37 @@ class Calibration:
 
     def to_json(self) -> dict[str, object]:
         """The calibration as a JSON-ready mapping."""
-        return {
+        out: dict[str, object] = {
             "format": FORMAT,
             "image_size": list(self.image_size),
             "camera_matrix": np.round(self.camera_matrix, 9).tolist(),
             "rotation": np.round(self.rotation, 12).tolist(),
             "translation": np.round(self.translation, 9).tolist(),
         }
+        if self.distorted:
+            out["distortion"] = np.round(self.distortion, 12).tolist()
+        if self.table_color is not None:
+            out["table_color"] = [round(c, 3) for c in self.table_color]
+        if self.fiducials:
+            out["fiducials"] = [f.to_json() for f in self.fiducials]
+        return out
+
+    def with_extras(
+        self,
+        *,
+        table_color: tuple[float, float, float] | None = None,
+        fiducials: Sequence[Fiducial] | None = None,
+    ) -> Calibration:
+        """The same camera with a table reference colour and/or fiducials."""
+        return Calibration(
+            self.camera_matrix,
+            self.rotation,
+            self.translation,
+            self.image_size,
+            self.distortion,
+            self.table_color if table_color is None else table_color,
+            self.fiducials if fiducials is None else tuple(fiducials),
+        )
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> Calibration:
@@ -322,11 +394,30 @@ class Calibration:
                     'calibration: \'points\' is a list of {"pixel": [u, v], "table": [x, y, z]}',
                     code="calibration/format",
                 )
-            return cls.from_points(
+            calib = cls.from_points(
                 [p["pixel"] for p in points], [p["table"] for p in points], image_size
             )
-        return cls.from_camera(
-            data.get("camera_matrix"), data.get("rotation"), data.get("translation"), image_size
+        else:
+            calib = cls.from_camera(
+                data.get("camera_matrix"),
+                data.get("rotation"),
+                data.get("translation"),
+                image_size,
+                data.get("distortion"),
+            )
+        table = data.get("table_color")
+        colour = (
+            None if table is None else tuple(float(c) for c in _array(table, (3,), "table_color"))
+        )
+        fids = data.get("fiducials", [])
+        if not isinstance(fids, list):
+            raise CalibrationError(
+                'calibration: \'fiducials\' is a list of {"id": N, "center": [x, y], "size": mm}',
+                code="calibration/format",
+            )
+        return calib.with_extras(
+            table_color=colour,  # type: ignore[arg-type]
+            fiducials=[Fiducial.from_json(f) for f in fids],
         )
 
     @classmethod
@@ -340,11 +431,79 @@ class Calibration:
             ) from None
         if not isinstance(data, Mapping):
             raise CalibrationError(f"{path}: not a calibration file", code="calibration/format")
-        return cls.from_json(data)
+        try:
+            return cls.from_json(data)
+        except CalibrationError as exc:
+            raise CalibrationError(f"{path}: {exc.message}", code=exc.code, hint=exc.hint) from None
 
     def save(self, path: str | Path) -> None:
         """Write the calibration as JSON."""
         Path(path).write_text(json.dumps(self.to_json(), indent=2) + "\n", encoding="utf-8")
+
+
+def _distortion(value: Any) -> FloatArray:
+    if value is None:
+        return np.zeros(5)
+    try:
+        arr = np.asarray(value, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        raise CalibrationError(
+            "calibration: distortion is not numeric", code="calibration/format"
+        ) from None
+    if arr.size not in (4, 5, 8) or not np.all(np.isfinite(arr)):
+        raise CalibrationError(
+            "calibration: distortion is OpenCV's k1, k2, p1, p2[, k3[, k4, k5, k6]] "
+            f"(4, 5 or 8 numbers), got {arr.size}",
+            code="calibration/format",
+        )
+    return arr
+
+
+@dataclass(frozen=True, slots=True)
+class Fiducial:
+    """An ArUco marker (OpenCV's 4×4 dictionary) lying flat on the table at a known place."""
+
+    id: int
+    center: tuple[float, float]
+    """Table-frame centre (mm)."""
+    size: float
+    """Side of the black square (mm); a white border of a quarter of it surrounds it."""
+    yaw: float = 0.0
+    """Degrees about the table's z axis."""
+
+    def corners(self) -> FloatArray:
+        """The marker's four corners ``(4, 3)`` in OpenCV's order (top-left first, clockwise)."""
+        c, s = math.cos(math.radians(self.yaw)), math.sin(math.radians(self.yaw))
+        h = self.size / 2.0
+        # Marker "up" is table +y; seen from above, clockwise from the top-left.
+        local = [(-h, h), (h, h), (h, -h), (-h, -h)]
+        x0, y0 = self.center
+        return np.array([(x0 + c * x - s * y, y0 + s * x + c * y, 0.0) for x, y in local])
+
+    def to_json(self) -> dict[str, object]:
+        """The fiducial as a JSON-ready mapping."""
+        return {"id": self.id, "center": list(self.center), "size": self.size, "yaw": self.yaw}
+
+    @classmethod
+    def from_json(cls, data: Any) -> Fiducial:
+        """A fiducial from :meth:`to_json`'s mapping."""
+        if not isinstance(data, Mapping):
+            raise CalibrationError(
+                'calibration: a fiducial is {"id": N, "center": [x, y], "size": mm}',
+                code="calibration/format",
+            )
+        for key in ("id", "center", "size"):
+            if key not in data:
+                raise CalibrationError(
+                    f"calibration: fiducial is missing field {key!r}", code="calibration/missing"
+                )
+        c = _array(data["center"], (2,), "fiducial center")
+        return cls(
+            int(data["id"]),
+            (float(c[0]), float(c[1])),
+            float(data["size"]),
+            float(data.get("yaw", 0.0)),
+        )
 
 
 def look_at(

@@ -21,6 +21,17 @@ through the table plane instead would be off by centimetres for a tall part.
 The top's height comes from the depth image when one is given (the top
 face's camera-z values back-projected into the table frame), else from the
 expected parts' description (their layout sizes).
+
+Before colours are judged the image is balanced against the table
+(:mod:`vrteach.task.balance`); fiducials are masked out; a blob is a
+connected component of one colour (so no pixel is ever traced twice); a blob
+without a saturated core is a look-alike (reported, never bound); a dark blob
+inside another part's blob is a bore or a ring's hole, not a black part; a
+footprint smaller than described is a partly hidden part, completed from its
+visible sides and its known size and flagged.
+
+The result is partial: every part located is returned, every problem with
+its part and reason (:class:`Problem`); :meth:`Location.check` raises them.
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from vrteach.task.balance import DEFAULT_TABLE_BGR, Balance, balance
 from vrteach.task.calibration import Calibration, FloatArray
 from vrteach.task.errors import LocateError, TaskError
 from vrteach.task.palette import Palette, default_palette
@@ -56,6 +68,8 @@ class Blob:
     centroid: tuple[float, float]
     hull: FloatArray
     """The silhouette's convex hull in pixels (through the boundary pixels' centres)."""
+    why: str = "no expected part has this colour"
+    """Why it is not a part, when it is reported as unexpected."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,7 +86,11 @@ class PartReport:
     footprint: FloatArray | None = field(default=None, compare=False)
     """The footprint polygon on the table, ``(N, 2)`` mm."""
     warning: str | None = None
-    """Set when the measured footprint is far from the described one (the wrong part?)."""
+    """Set when the result is uncertain: the footprint is far from the described one (the
+    wrong part?), the part is partly hidden, or its depth height disagrees with the
+    description."""
+    visible: float = 1.0
+    """The fraction of the described footprint that was seen (below 1: partly hidden)."""
 
     def to_json(self) -> dict[str, object]:
         """The report as a JSON-ready mapping."""
@@ -86,12 +104,26 @@ class PartReport:
             "pixel": None if self.pixel is None else [round(v, 2) for v in self.pixel],
             "area_px": self.area_px,
             "height_from": self.height_from,
+            "visible": round(self.visible, 3),
             "warning": self.warning,
         }
 
 
+@dataclass(frozen=True, slots=True)
+class Problem:
+    """One thing the locator could not do: its part (``None`` for the cell), code and reason."""
+
+    part: str | None
+    code: str
+    message: str
+
+    def to_json(self) -> dict[str, object]:
+        """The problem as a JSON-ready mapping."""
+        return {"part": self.part, "code": self.code, "message": self.message}
+
+
 class Location:
-    """The result of locating: the task layout, one report per part and a debug overlay."""
+    """The result of locating: the parts found, one report per part, problems, an overlay."""
 
     def __init__(
         self,
@@ -99,17 +131,57 @@ class Location:
         reports: Sequence[PartReport],
         draw: Callable[[], Image],
         unexpected: Sequence[Blob] = (),
+        problems: Sequence[Problem] = (),
+        balance: Balance | None = None,
     ) -> None:
         self.layout = layout
+        """The task layout of the parts that were located (missing ones are left out)."""
         self.reports = list(reports)
+        """One report per expected part, in the expected order (``found`` says which)."""
         self.unexpected = list(unexpected)
-        """Blobs of palette colours no expected part has: something else is in the cell."""
+        """Blobs no expected part has (other colours, look-alikes, extra blobs): never bound."""
+        self.problems = list(problems)
+        self.balance = balance
+        """The white balance and vignetting correction applied before classifying."""
         self._draw = draw
+
+    @property
+    def complete(self) -> bool:
+        """Every expected part located and nothing refused."""
+        return not self.problems
+
+    @property
+    def missing(self) -> dict[tuple[str, str], str]:
+        """The (kind, colour) of every part not located → why."""
+        out: dict[tuple[str, str], str] = {}
+        for r in self.reports:
+            if not r.found:
+                why = [p.message for p in self.problems if p.part == r.part.name]
+                out[r.part.key] = "; ".join(why) or "not located"
+        return out
 
     @cached_property
     def overlay(self) -> Image:
         """The image with masks, blobs, footprints and labels drawn on it (BGR)."""
         return self._draw()
+
+    def check(self) -> Location:
+        """This location when complete; else :class:`LocateError` listing every problem."""
+        if not self.problems:
+            return self
+        lines = [p.message for p in self.problems]
+        n_bad = len({p.part for p in self.problems if p.part is not None})
+        if n_bad:
+            message = f"cannot locate {n_bad} of {len(self.reports)} parts: " + "; ".join(lines)
+        else:
+            message = "something unexpected is in the cell: " + "; ".join(lines)
+        raise LocateError(
+            message,
+            code=self.problems[0].code,
+            hint="look at the debug overlay (masks, blobs, labels): --overlay OUT.png",
+            overlay=self.overlay,
+            problems=lines,
+        )
 
     def to_json(self) -> dict[str, object]:
         """Every part's report (table and robot frame) and the located layout's text."""
@@ -117,22 +189,37 @@ class Location:
         for r in self.reports:
             data = r.to_json()
             robot = self.layout.table_to_robot(r.part.position)
-            data["robot_position"] = [round(v, 2) for v in robot]
+            data["robot_position"] = [round(v, 2) for v in robot] if r.found else None
             parts.append(data)
         return {
             "layout": self.layout.name,
+            "complete": self.complete,
             "parts": parts,
+            "problems": [p.to_json() for p in self.problems],
             "unexpected": [
-                {"color": b.color, "pixel": [round(c, 1) for c in b.centroid], "area_px": b.area}
+                {
+                    "color": b.color,
+                    "pixel": [round(c, 1) for c in b.centroid],
+                    "area_px": b.area,
+                    "why": b.why,
+                }
                 for b in self.unexpected
             ],
+            "balance": None if self.balance is None else self.balance.to_json(),
             "layout_text": self.layout.to_text(),
         }
 
     def __str__(self) -> str:
-        lines = [f"located {len(self.reports)} parts of {self.layout.name!r}:"]
+        found = sum(r.found for r in self.reports)
+        head = f"located {found} parts of {self.layout.name!r}"
+        if found < len(self.reports):
+            head = f"located {found} of {len(self.reports)} parts of {self.layout.name!r}"
+        lines = [head + ":"]
         for r in self.reports:
             p = r.part
+            if not r.found:
+                lines.append(f"  {p.name:<14} NOT LOCATED")
+                continue
             x, y, z = p.position
             lines.append(
                 f"  {p.name:<14} at ({x:7.1f}, {y:7.1f}, {z:5.1f}) mm  "
@@ -144,8 +231,10 @@ class Location:
         for b in self.unexpected:
             lines.append(
                 f"  unexpected {b.color} blob at pixel ({b.centroid[0]:.0f}, "
-                f"{b.centroid[1]:.0f}), {b.area} px: no expected part has this colour"
+                f"{b.centroid[1]:.0f}), {b.area} px: {b.why}"
             )
+        for pr in self.problems:
+            lines.append(f"  problem: {pr.message}")
         return "\n".join(lines)
 
 
@@ -162,7 +251,11 @@ class Locator(Protocol):
         expected: Layout | Iterable[PartSpec],
         depth: Depth | None = None,
     ) -> Location:
-        """The located parts; :class:`LocateError` (with an overlay) when any is missing."""
+        """The parts located, with a :class:`Problem` for each one that was not.
+
+        :class:`LocateError` only for inputs that cannot be used at all (the
+        image's size or type); :meth:`Location.check` turns problems into one.
+        """
         ...
 
 
@@ -194,8 +287,15 @@ def _expected_parts(expected: Layout | Iterable[PartSpec]) -> tuple[str, list[Pa
     return "located", parts, Layout("located", tuple(parts))
 
 
+MARGIN = 30.0
+"""mm searched beyond the table's edges (and above the tallest part) when ``table_only``."""
+
+DEPTH_TOLERANCE = 10.0
+"""mm: how far the depth image's table may lie from the calibration's before it is refused."""
+
+
 class HsvLocator:
-    """The default locator: HSV colour classes, connected blobs, two-plane footprint."""
+    """The default locator: balance, HSV colour classes, connected blobs, two-plane footprint."""
 
     name = "hsv"
 
@@ -208,6 +308,7 @@ class HsvLocator:
         blur: bool = False,
         strict: bool = False,
         table_only: bool = True,
+        balance: bool = True,
     ) -> None:
         self.palette = palette or default_palette()
         self.min_area = min_area
@@ -215,13 +316,16 @@ class HsvLocator:
         self.noise_area = noise_area
         """Blobs smaller than this are sensor noise and ignored."""
         self.strict = strict
+        """Refuse a blob no expected part has (a problem; else it is only reported)."""
         self.table_only = table_only
-        """Look for parts only over the table (the layout's ``table_size``) and up to the
-        tallest expected part; ``False`` searches the whole image."""
-        """Fail on a blob of a palette colour that no expected part has (else report it)."""
+        """Look for parts only over the table (x in [-w/2, w/2], y in [0, d], plus
+        :data:`MARGIN`) and up to the tallest expected part; ``False`` searches the whole
+        image."""
         self.blur = blur
         """Smooth the image (3×3 Gaussian) before classifying; off by default because it
         widens every blob by a fraction of a pixel and costs more than the noise it removes."""
+        self.balance = balance
+        """Correct white balance, gain and vignetting against the table first."""
 
     def locate(
         self,
@@ -230,15 +334,16 @@ class HsvLocator:
         expected: Layout | Iterable[PartSpec],
         depth: Depth | None = None,
     ) -> Location:
-        """Locate every expected part; raise :class:`LocateError` listing every problem."""
+        """Locate every expected part; a :class:`Problem` for each one that cannot be."""
 
         _name, parts, base = _expected_parts(expected)
         image = _check_image(image, calibration, depth)
-        problems: list[tuple[str, str]] = []  # (code, text)
+        problems: list[Problem] = []
         for p in parts:
             if p.color not in self.palette:
                 problems.append(
-                    (
+                    Problem(
+                        p.name,
                         "locate/unknown-color",
                         f"part '{p.name}': colour {p.color!r} is not in the palette "
                         f"(it has: {', '.join(self.palette.names)})",
@@ -247,7 +352,9 @@ class HsvLocator:
         seen: set[tuple[str, str]] = set()
         for p in parts:
             if p.key in seen:
-                problems.append(("locate/duplicate", f"part '{p.name}' is expected twice"))
+                problems.append(
+                    Problem(p.name, "locate/duplicate", f"part '{p.name}' is expected twice")
+                )
             seen.add(p.key)
         self._tops: dict[tuple[str, tuple[int, int, int, int]], float | None] = {}
         self._planes: dict[tuple[int, float], npt.NDArray[np.float32]] = {}
@@ -256,9 +363,25 @@ class HsvLocator:
         x0, y0, x1, y1 = roi or (0, 0, image.shape[1], image.shape[0])
         view = image[y0:y1, x0:x1]
         src = cv2.GaussianBlur(view, (3, 3), 0) if self.blur else view
+        table_mask, fid_mask = _table_masks(calibration, base, (x0, y0, x1, y1))
+        reference = calibration.table_color or DEFAULT_TABLE_BGR
+        src = np.asarray(src, np.uint8)
+        if self.balance:
+            src, bal = balance(src, table_mask, reference)
+        else:
+            bal = balance(src, None, reference)[1]
         hsv = np.asarray(cv2.cvtColor(src, cv2.COLOR_BGR2HSV), np.uint8)
+        loose = self.palette.classify(hsv, (bal.table_saturation, bal.table_value))
+        if fid_mask is not None:
+            loose[fid_mask > 0] = 0
+        # A part's body is saturated; anti-aliased edges and shaded faces next to it may be
+        # less so. What is coloured but far from any saturated body is a look-alike.
+        near = cv2.dilate(self.palette.core(hsv, loose), _KERNEL5)
+        cls = np.asarray(cv2.bitwise_and(loose, near), np.uint8)
         classes = np.zeros(image.shape[:2], np.uint8)
-        classes[y0:y1, x0:x1] = self.palette.classify(hsv)
+        classes[y0:y1, x0:x1] = cls
+        if depth is not None:
+            depth = self._check_depth(depth, calibration, table_mask, (x0, y0), problems)
         by_color: dict[str, list[PartSpec]] = {}
         for p in parts:
             if p.color in self.palette:
@@ -268,7 +391,8 @@ class HsvLocator:
         all_blobs: list[Blob] = []
         small_blobs: list[Blob] = []
         extra_blobs: list[Blob] = []
-        found = self._all_blobs(classes, (x0, y0, x1, y1)) if by_color else {}
+        found = _blobs(classes, (x0, y0, x1, y1), self.palette.names, self.noise_area)
+        bores = _drop_bores(found, self.palette)
         unexpected = [
             b
             for color, blobs in sorted(found.items())
@@ -276,17 +400,20 @@ class HsvLocator:
             for b in blobs
             if b.area >= self.min_area
         ]
+        unexpected += self._lookalikes(loose, cls, (x0, y0))
         for color, wanted in by_color.items():
             blobs = [b for b in found.get(color, []) if b.area >= self.min_area]
             small = [b for b in found.get(color, []) if b.area < self.min_area]
             all_blobs.extend(blobs)
             small_blobs.extend(small)
             if len(blobs) > len(wanted):
-                extra_blobs.extend(blobs[len(wanted) :])
+                extras = blobs[len(wanted) :]
+                extra_blobs.extend(extras)
                 where = ", ".join(f"({b.centroid[0]:.0f}, {b.centroid[1]:.0f})" for b in blobs)
                 for p in wanted:
                     problems.append(
-                        (
+                        Problem(
+                            p.name,
                             "locate/two-blobs",
                             f"part '{p.name}': {len(blobs)} {color} blobs for "
                             f"{len(wanted)} {color} part{'s' if len(wanted) > 1 else ''} "
@@ -294,14 +421,15 @@ class HsvLocator:
                         )
                     )
                 continue
-            assigned = self._assign(wanted, blobs, classes, calibration, depth)
+            assigned = self._assign(wanted, blobs, classes, calibration, depth, found)
             for p in wanted:
                 report = assigned.get(p.key)
                 if report is None:
                     if small:
                         b = small[0]
                         problems.append(
-                            (
+                            Problem(
+                                p.name,
                                 "locate/too-small",
                                 f"part '{p.name}': the {color} blob at pixel "
                                 f"({b.centroid[0]:.0f}, {b.centroid[1]:.0f}) is too small "
@@ -312,10 +440,26 @@ class HsvLocator:
                         small = small[1:]
                     else:
                         problems.append(
-                            ("locate/not-found", f"part '{p.name}' not found: no {color} blob")
+                            Problem(
+                                p.name,
+                                "locate/not-found",
+                                f"part '{p.name}' not found: no {color} blob",
+                            )
                         )
                     continue
                 reports[p.key] = report
+
+        if self.strict:
+            for b in unexpected:
+                problems.append(
+                    Problem(
+                        None,
+                        "locate/unexpected-blob",
+                        f"a {b.color} blob at pixel ({b.centroid[0]:.0f}, {b.centroid[1]:.0f}) "
+                        f"({b.area} px) belongs to no expected part",
+                    )
+                )
+        problem_lines = [pr.message for pr in problems]
 
         def draw() -> Image:
             return _overlay(
@@ -327,37 +471,13 @@ class HsvLocator:
                 small_blobs,
                 extra_blobs + [b for b in unexpected if not any(b is e for e in extra_blobs)],
                 calibration,
-                [t for _, t in problems],
+                problem_lines,
+                bores,
             )
 
-        if self.strict:
-            for b in unexpected:
-                problems.append(
-                    (
-                        "locate/unexpected-blob",
-                        f"a {b.color} blob at pixel ({b.centroid[0]:.0f}, {b.centroid[1]:.0f}) "
-                        f"({b.area} px) belongs to no expected part",
-                    )
-                )
-            extra_blobs.extend(unexpected)
-        if problems:
-            codes = [c for c, _ in problems]
-            lines = [t for _, t in problems]
-            n_bad = len({t.split("'")[1] for t in lines if t.startswith("part '")})
-            if n_bad:
-                message = f"cannot locate {n_bad} of {len(parts)} parts: " + "; ".join(lines)
-            else:
-                message = "something unexpected is in the cell: " + "; ".join(lines)
-            raise LocateError(
-                message,
-                code=codes[0],
-                hint="look at the debug overlay (masks, blobs, labels): --overlay OUT.png",
-                overlay=draw(),
-                problems=lines,
-            )
-        ordered = [reports[p.key] for p in parts]
-        layout = base.with_parts(r.part for r in ordered)
-        return Location(layout, ordered, draw, unexpected)
+        ordered = [reports.get(p.key) or PartReport(p, False) for p in parts]
+        layout = base.with_parts(r.part for r in ordered if r.found)
+        return Location(layout, ordered, draw, unexpected + extra_blobs, problems, bal)
 
     # -- steps ------------------------------------------------------------------------------
 
@@ -366,11 +486,11 @@ class HsvLocator:
     ) -> tuple[int, int, int, int] | None:
         """The image box of the table and everything up to the tallest part, plus a margin."""
         w, d = layout.table_size
-        m = 30.0
-        top = max((p.top for p in parts), default=0.0) + 30.0
-        corners = [
-            (x, y, z) for x in (-w / 2 - m, w / 2 + m) for y in (-m, d + m) for z in (0.0, top)
-        ]
+        m = MARGIN
+        top = max((p.top for p in parts), default=0.0) + MARGIN
+        xs = np.linspace(-w / 2 - m, w / 2 + m, 5)
+        ys = np.linspace(-m, d + m, 5)
+        corners = [(x, y, z) for x in xs for y in ys for z in (0.0, top)]
         cam = np.asarray(corners) @ calibration.rotation.T + calibration.translation
         if np.any(cam[:, 2] <= 1.0):
             return None  # part of the table is behind the camera: use the whole image
@@ -384,59 +504,76 @@ class HsvLocator:
             return None
         return (x0, y0, x1, y1)
 
-    def _all_blobs(
-        self, classes: Image, window: tuple[int, int, int, int]
-    ) -> dict[str, list[Blob]]:
-
-        # One contour pass over "any colour" finds the regions; each colour's blobs are then
-        # traced inside its region only, so touching parts of different colours stay apart.
-        wx0, wy0, wx1, wy1 = window
-        coloured = cv2.threshold(classes[wy0:wy1, wx0:wx1], 0, 255, cv2.THRESH_BINARY)[1]
-        # Sensor noise on dark surfaces leaves coloured specks by the hundred; opening the
-        # "any colour" mask drops them before the per-region work (the blobs themselves are
-        # traced in the unopened classes, a few pixels round each region).
-        core = cv2.morphologyEx(coloured, cv2.MORPH_OPEN, _KERNEL)
-        regions, _ = cv2.findContours(
-            core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(wx0, wy0)
-        )
-        names = self.palette.names
-        out: dict[str, list[Blob]] = {}
-        rows, cols = classes.shape[:2]
-        for region in regions:
-            x, y, w, h = cv2.boundingRect(region)
-            x0, y0 = max(x - _PAD, 0), max(y - _PAD, 0)
-            x1, y1 = min(x + w + _PAD, cols), min(y + h + _PAD, rows)
-            x, y = x0, y0
-            roi = classes[y0:y1, x0:x1]
-            counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
-            for idx in np.nonzero(counts[1:] >= self.noise_area)[0]:
-                mask = (roi == idx + 1).view(np.uint8)
-                contours, _ = cv2.findContours(
-                    mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x, y)
+    def _check_depth(
+        self,
+        depth: Depth,
+        calibration: Calibration,
+        table_mask: npt.NDArray[np.uint8] | None,
+        origin: tuple[int, int],
+        problems: list[Problem],
+    ) -> Depth | None:
+        """The depth image when its table agrees with the calibration; else a problem."""
+        if table_mask is None:
+            return depth
+        x0, y0 = origin
+        h, w = table_mask.shape
+        sub = (slice(y0, y0 + h, 6), slice(x0, x0 + w, 6))
+        d = depth[sub].astype(np.float32)
+        ok = (table_mask[::6, ::6] > 0) & (d > 0)
+        if ok.sum() < 30:
+            return depth
+        z = calibration.ray_z_map()[sub][ok] * d[ok] + np.float32(calibration.centre[2])
+        # The table is what most of the window shows: the median of the lowest half.
+        low = np.sort(z)[: max(len(z) // 2, 1)]
+        level = float(np.median(low))
+        if abs(level) > DEPTH_TOLERANCE:
+            problems.append(
+                Problem(
+                    None,
+                    "locate/depth-disagrees",
+                    f"the depth image puts the table at z = {level:.1f} mm, the calibration at "
+                    f"0 mm (more than {DEPTH_TOLERANCE:.0f} mm apart): depth not used; is it "
+                    "registered to this camera, in mm, and is the calibration current?",
                 )
-                for c in contours:
-                    blob = self._blob(names[idx], c)
-                    if blob is not None:
-                        out.setdefault(blob.color, []).append(blob)
-        for blobs in out.values():
-            blobs.sort(key=lambda b: -b.area)
-        return out
-
-    def _blob(self, color: str, contour: npt.NDArray[np.int32]) -> Blob | None:
-
-        # A blob's pixel count is its contour's area plus half its perimeter (the contour
-        # runs through the boundary pixels' centres).
-        area = round(cv2.contourArea(contour) + cv2.arcLength(contour, True) / 2.0 + 1.0)
-        if area < self.noise_area:
+            )
             return None
-        x, y, w, h = (int(v) for v in cv2.boundingRect(contour))
-        m = cv2.moments(contour)
-        if m["m00"] > 0:
-            centroid = (m["m10"] / m["m00"], m["m01"] / m["m00"])
-        else:
-            centroid = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
-        hull = cv2.convexHull(contour).reshape(-1, 2).astype(np.float64)
-        return Blob(color, area, (x, y, w, h), centroid, hull)
+        return depth
+
+    def _lookalikes(self, loose: Image, cls: Image, origin: tuple[int, int]) -> list[Blob]:
+        """Blobs of a colour's hue without a saturated core: other materials, not parts."""
+        rest = cv2.compare(loose, cls, cv2.CMP_NE)
+        if cv2.countNonZero(rest) < self.min_area:
+            return []
+        rest = cv2.morphologyEx(rest, cv2.MORPH_OPEN, _KERNEL)
+        _n, labels, stats, cents = cv2.connectedComponentsWithStats(rest, connectivity=8)
+        out = []
+        for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] >= 3 * self.min_area)[0] + 1:
+            x, y, w, h, area = (int(v) for v in stats[k])
+            sub = loose[y : y + h, x : x + w][labels[y : y + h, x : x + w] == k]
+            idx = int(np.bincount(sub, minlength=len(self.palette) + 1)[1:].argmax()) + 1
+            color = self.palette.names[idx - 1]
+            cx, cy = float(cents[k][0]) + origin[0], float(cents[k][1]) + origin[1]
+            box = (x + origin[0], y + origin[1], w, h)
+            hull = np.array(
+                [
+                    (box[0], box[1]),
+                    (box[0] + w, box[1]),
+                    (box[0] + w, box[1] + h),
+                    (box[0], box[1] + h),
+                ],
+                np.float64,
+            )
+            out.append(
+                Blob(
+                    color,
+                    area,
+                    box,
+                    (cx, cy),
+                    hull,
+                    f"{color} hue but not saturated like a {color} part: another material",
+                )
+            )
+        return out
 
     def _assign(
         self,
@@ -445,15 +582,17 @@ class HsvLocator:
         classes: Image,
         calibration: Calibration,
         depth: Depth | None,
+        found: dict[str, list[Blob]],
     ) -> dict[tuple[str, str], PartReport]:
         if len(wanted) == 1:
             if not blobs:
                 return {}
-            return {wanted[0].key: self._measure(wanted[0], blobs[0], classes, calibration, depth)}
+            report = self._measure(wanted[0], blobs[0], classes, calibration, depth, found)
+            return {wanted[0].key: report}
         # Several parts of one colour: measure every blob as every part and keep the pairing
         # whose footprints (and depth heights) best match the described sizes.
         trial = {
-            (i, j): self._measure(p, b, classes, calibration, depth)
+            (i, j): self._measure(p, b, classes, calibration, depth, found)
             for i, p in enumerate(wanted)
             for j, b in enumerate(blobs)
         }
@@ -463,6 +602,7 @@ class HsvLocator:
             want = sorted(p.size[:2])
             got = sorted(max(v, 1e-3) for v in r.part.size[:2])
             c = sum(abs(math.log(g / w)) for g, w in zip(got, want, strict=True))
+            c += 2.0 * (1.0 - r.visible)
             return c + abs(math.log(max(r.part.size[2], 1e-3) / p.size[2]))
 
         best: tuple[float, tuple[int, ...]] | None = None
@@ -500,13 +640,20 @@ class HsvLocator:
         classes: Image,
         calibration: Calibration,
         depth: Depth | None,
+        found: dict[str, list[Blob]],
     ) -> PartReport:
         bottom = p.position[2]
         height = p.size[2]
         source = "description"
+        notes: list[str] = []
         if depth is not None:
             measured = self._depth_top(blob, classes, depth, calibration)
             if measured is not None and measured > bottom + 1.0:
+                if abs(measured - bottom - height) > 15.0:
+                    notes.append(
+                        f"the depth image gives it a height of {measured - bottom:.1f} mm, "
+                        f"described {height:.1f} mm"
+                    )
                 height = measured - bottom
                 source = "depth"
         top_poly = self._on_plane(blob, bottom + height, calibration)
@@ -519,6 +666,22 @@ class HsvLocator:
         m = cv2.moments(poly)
         centre = (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else (cx, cy)
         yaw, w, d = _yaw(float(angle), float(w), float(d), p.size)
+        visible = 1.0
+        want_w, want_d = p.size[0], p.size[1]
+        short = [g < want - max(3.0, 0.1 * want) for g, want in ((w, want_w), (d, want_d))]
+        seen_enough = w >= 0.45 * want_w and d >= 0.45 * want_d
+        if any(short) and seen_enough:
+            # Partly hidden: the sides that are seen are the part's own; the hidden ones lie
+            # towards what hides it (a neighbouring blob, else the camera, in front of it).
+            away = _hidden_direction(blob, found, calibration, bottom, centre)
+            centre, w, d, sure = _complete(centre, yaw, (w, d), (want_w, want_d), away, poly)
+            visible = max(0.0, min(1.0, float(m["m00"]) / max(want_w * want_d, 1e-6)))
+            notes.append(
+                f"partly hidden: about {100 * visible:.0f} % of its footprint seen; placed "
+                f"from its visible sides and its described size "
+                f"{want_w:.1f} x {want_d:.1f} mm"
+                + ("" if sure else " (which side is hidden is unclear: uncertain)")
+            )
         part = PartSpec(
             p.kind,
             p.color,
@@ -530,15 +693,196 @@ class HsvLocator:
         )
         want = sorted(p.size[:2])
         got = sorted(part.size[:2])
-        warning = None
         if any(g > 1.5 * w or g < w / 1.5 for g, w in zip(got, want, strict=True)):
-            warning = (
+            notes.append(
                 f"measured footprint {part.size[0]:.1f} x {part.size[1]:.1f} mm, described "
                 f"{p.size[0]:.1f} x {p.size[1]:.1f} mm: is this blob really '{p.name}'?"
             )
         return PartReport(
-            part, True, blob.centroid, blob.area, source, poly.astype(np.float64), warning
+            part,
+            True,
+            blob.centroid,
+            blob.area,
+            source,
+            poly.astype(np.float64),
+            "; ".join(notes) or None,
+            visible,
         )
+
+
+def _hidden_direction(
+    blob: Blob,
+    found: dict[str, list[Blob]],
+    calibration: Calibration,
+    z: float,
+    centre: tuple[float, float],
+) -> tuple[float, float]:
+    """Unit table direction from the part towards what hides it."""
+    bx, by, bw, bh = blob.bbox
+    best: tuple[float, Blob] | None = None
+    for blobs in found.values():
+        for other in blobs:
+            if other is blob or other.area < 4 * 12:
+                continue
+            ox, oy, ow, oh = other.bbox
+            if ox > bx + bw + 2 or bx > ox + ow + 2 or oy > by + bh + 2 or by > oy + oh + 2:
+                continue
+            # Touching in the image: the nearest hull points are a pixel or two apart.
+            gap = float(
+                np.min(np.linalg.norm(other.hull[:, None, :] - blob.hull[None, :, :], axis=2))
+            )
+            if gap <= 3.0 and (best is None or other.area > best[1].area):
+                best = (gap, other)
+    if best is not None:
+        target = calibration.to_plane([best[1].centroid], z)[0]
+    else:
+        c = calibration.centre
+        target = np.array([c[0], c[1]])
+    v = np.asarray(target, np.float64) - np.asarray(centre, np.float64)
+    n = float(np.linalg.norm(v))
+    return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
+
+
+def _complete(
+    centre: tuple[float, float],
+    yaw: float,
+    seen: tuple[float, float],
+    want: tuple[float, float],
+    away: tuple[float, float],
+    poly: npt.NDArray[Any],
+) -> tuple[tuple[float, float], float, float, bool]:
+    """The centre and size of a partly hidden footprint, kept on its visible sides."""
+    c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
+    axes = (np.array([c, s]), np.array([-s, c]))
+    rel = np.asarray(poly, np.float64).reshape(-1, 2)
+    cx, cy = centre
+    new = np.array([cx, cy])
+    sizes = []
+    sure = True
+    for axis, got, full in zip(axes, seen, want, strict=True):
+        proj = rel @ axis
+        lo, hi = float(proj.min()), float(proj.max())
+        if got >= full - max(3.0, 0.1 * full):
+            sizes.append(got)
+            continue
+        toward = float(axis @ np.asarray(away))
+        if abs(toward) < 0.3:
+            sure = False
+            mid = (lo + hi) / 2.0
+        elif toward > 0:
+            mid = lo + full / 2.0  # the hidden side is +axis: keep the low side
+        else:
+            mid = hi - full / 2.0
+        cur = float(new @ axis)
+        new = new + axis * (mid - cur)
+        sizes.append(full)
+    return (float(new[0]), float(new[1])), sizes[0], sizes[1], sure
+
+
+def _blobs(
+    classes: Image, window: tuple[int, int, int, int], names: Sequence[str], noise: int
+) -> dict[str, list[Blob]]:
+    """Every colour's blobs: one connected region of one colour each, each traced once."""
+    wx0, wy0, wx1, wy1 = window
+    view = classes[wy0:wy1, wx0:wx1]
+    coloured = cv2.threshold(view, 0, 255, cv2.THRESH_BINARY)[1]
+    # Regions of "any colour" first; each pixel belongs to exactly one region (its label),
+    # so a part reaching into a neighbour's box is never traced again, clipped, there.
+    _n, labels, stats, _ = cv2.connectedComponentsWithStats(coloured, connectivity=8)
+    out: dict[str, list[Blob]] = {}
+    for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] >= noise)[0] + 1:
+        x, y, w, h = (int(v) for v in stats[k, :4])
+        own = labels[y : y + h, x : x + w] == k
+        roi = np.where(own, view[y : y + h, x : x + w], 0).astype(np.uint8)
+        counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
+        for idx in np.nonzero(counts[1:] >= noise)[0]:
+            mask = (roi == idx + 1).view(np.uint8)
+            contours, _ = cv2.findContours(
+                mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x + wx0, y + wy0)
+            )
+            for c in contours:
+                blob = _blob(names[int(idx)], c, noise)
+                if blob is not None:
+                    out.setdefault(blob.color, []).append(blob)
+    for blobs in out.values():
+        blobs.sort(key=lambda b: -b.area)
+    return out
+
+
+def _blob(color: str, contour: npt.NDArray[np.int32], noise: int) -> Blob | None:
+    # A blob's pixel count is its contour's area plus half its perimeter (the contour
+    # runs through the boundary pixels' centres).
+    area = round(cv2.contourArea(contour) + cv2.arcLength(contour, True) / 2.0 + 1.0)
+    if area < noise:
+        return None
+    x, y, w, h = (int(v) for v in cv2.boundingRect(contour))
+    m = cv2.moments(contour)
+    if m["m00"] > 0:
+        centroid = (m["m10"] / m["m00"], m["m01"] / m["m00"])
+    else:
+        centroid = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
+    hull = cv2.convexHull(contour).reshape(-1, 2).astype(np.float64)
+    return Blob(color, area, (x, y, w, h), centroid, hull)
+
+
+def _drop_bores(found: dict[str, list[Blob]], palette: Palette) -> list[Blob]:
+    """Take out dark blobs lying inside another colour's blob: bores and rings' holes."""
+    dark = [c.name for c in palette if c.achromatic == "dark"]
+    dropped: list[Blob] = []
+    for name in dark:
+        keep: list[Blob] = []
+        for b in found.get(name, []):
+            inside = any(
+                o.area > b.area
+                and cv2.pointPolygonTest(
+                    o.hull.astype(np.float32).reshape(-1, 1, 2), b.centroid, False
+                )
+                > 0
+                for color, blobs in found.items()
+                if color != name
+                for o in blobs
+            )
+            (dropped if inside else keep).append(b)
+        if name in found:
+            found[name] = keep
+    return dropped
+
+
+def _table_masks(
+    calibration: Calibration, layout: Layout, window: tuple[int, int, int, int]
+) -> tuple[npt.NDArray[np.uint8] | None, npt.NDArray[np.uint8] | None]:
+    """Window masks of the table top (off the fiducials) and of the fiducials."""
+    x0, y0, x1, y1 = window
+    w, d = layout.table_size
+    t = np.linspace(0.0, 1.0, 12)
+    inset = 4.0
+    xa, xb, ya, yb = -w / 2 + inset, w / 2 - inset, inset, d - inset
+    edge = np.concatenate(
+        [
+            np.column_stack([xa + (xb - xa) * t, np.full_like(t, ya)]),
+            np.column_stack([np.full_like(t, xb), ya + (yb - ya) * t]),
+            np.column_stack([xb - (xb - xa) * t, np.full_like(t, yb)]),
+            np.column_stack([np.full_like(t, xa), yb - (yb - ya) * t]),
+        ]
+    )
+    pts = np.column_stack([edge, np.zeros(len(edge))])
+    cam = pts @ calibration.rotation.T + calibration.translation
+    if np.any(cam[:, 2] <= 1.0):
+        return None, None
+    uv = calibration.project(pts) - (x0, y0)
+    table = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    cv2.fillPoly(table, [np.rint(uv).astype(np.int32).reshape(-1, 1, 2)], 255)
+    if not calibration.fiducials:
+        return table, None
+    fid = np.zeros_like(table)
+    for f in calibration.fiducials:
+        # The black square and its white border (a quarter of the side all round), and a
+        # little more for blur.
+        grown = type(f)(f.id, f.center, f.size * 1.7, f.yaw)
+        quad = calibration.project(grown.corners()) - (x0, y0)
+        cv2.fillConvexPoly(fid, np.rint(quad).astype(np.int32).reshape(-1, 1, 2), 255)
+    table[fid > 0] = 0
+    return table, fid
 
 
 def _check_image(image: Any, calibration: Calibration, depth: Depth | None) -> Image:
@@ -618,6 +962,7 @@ def _overlay(
     extra: list[Blob],
     calibration: Calibration,
     problems: list[str],
+    bores: Sequence[Blob] = (),
 ) -> Image:
 
     out = (image.astype(np.uint16) * 3 // 5).astype(np.uint8)
@@ -660,6 +1005,9 @@ def _overlay(
         x, y, w, h = b.bbox
         cv2.rectangle(out, (x - 2, y - 2), (x + w + 1, y + h + 1), (0, 0, 255), 1)
         _label(out, f"{b.color} {b.area}px: too small", (x + w + 4, y + h // 2), (0, 0, 255))
+    for b in bores:
+        pts = np.rint(b.hull).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(out, [pts], True, (128, 128, 128), 1, cv2.LINE_AA)
     for k, text in enumerate(problems[:8]):
         _label(out, text[:100], (6, 16 + 14 * k), (0, 0, 255), scale=0.38)
     return out
@@ -676,7 +1024,7 @@ def _label(
 
 
 _KERNEL = np.ones((3, 3), np.uint8)
-_PAD = 3
+_KERNEL5 = np.ones((5, 5), np.uint8)
 
 register_locator("hsv", HsvLocator)
 
@@ -689,6 +1037,9 @@ def locate(
     palette: Palette | None = None,
     locator: str = "hsv",
 ) -> Location:
-    """Locate the expected parts (kinds, colours, heights) in ``image`` with ``calibration``."""
+    """Locate the expected parts (kinds, colours, heights) in ``image`` with ``calibration``.
+
+    The result is partial: see :attr:`Location.problems`, :meth:`Location.check`.
+    """
     options: dict[str, Any] = {} if palette is None else {"palette": palette}
     return get_locator(locator, **options).locate(image, calibration, expected_parts, depth)

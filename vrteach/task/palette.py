@@ -1,17 +1,36 @@
-"""Named colours as HSV ranges, for finding parts by colour in a camera image.
+"""Named colours, chromatic and achromatic, for finding parts by colour in a camera image.
 
-Hues follow OpenCV's 8-bit convention (0–179, red wraps around 0). A colour
-is one or more hue intervals plus a floor on saturation and value; the
-floors are low on purpose so that a part's shaded side faces and shadowed
-patches still count as its colour, while the grey table (low saturation)
-never does. Hue intervals of different colours must not overlap, so every
-pixel belongs to at most one colour and the whole image is classified with a
-single look-up table.
+Hues follow OpenCV's 8-bit convention (0–179, red wraps around 0).
+
+A *chromatic* colour is one or more hue intervals plus a floor on saturation
+and value. Two saturation levels matter: ``min_saturation`` is the floor a
+pixel needs to count at all (low, so anti-aliased edges and shaded side faces
+still count), ``core_saturation`` the level a blob's body must reach. A
+look-alike material — a brown cardboard box beside an orange part: the same
+hue, much less saturated — has no core and is reported as a look-alike blob,
+never as the part. Both floors are raised to stay clear of the table's own
+saturation (``table_margin`` above it), so a tinted table is never a part.
+
+An *achromatic* colour (``"achromatic": "light"`` or ``"dark"``) has no hue
+and is judged against the table's own saturation and value, measured in
+every image:
+
+* light (white): a pixel whose saturation is at most ``saturation_ratio``
+  times the table's and whose value is at least ``min_value_ratio`` times the
+  table's (a white part's shaded faces on a tinted table), or any pixel of at
+  most ``max_saturation`` brighter than ``value_ratio`` times the table (a
+  white top face on a neutral table);
+* dark (black): a pixel darker than ``value_ratio`` times the table. Shadows
+  on the table keep about half the table's light, so they stay above it.
+
+Hue intervals of different colours must not overlap and there is at most one
+light and one dark colour, so every pixel belongs to at most one colour.
 
 A palette reads from and writes to JSON::
 
     {"format": "vrteach-palette/1",
-     "colors": {"red": {"hue": [[0, 9], [170, 179]], "min_saturation": 90, "min_value": 35}, …}}
+     "colors": {"red": {"hue": [[0, 9], [170, 179]], "min_saturation": 90, "min_value": 35},
+                "white": {"achromatic": "light"}, "black": {"achromatic": "dark"}, …}}
 """
 
 from __future__ import annotations
@@ -20,6 +39,7 @@ import json
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -29,10 +49,13 @@ from vrteach.task.errors import TaskError
 
 FORMAT = "vrteach-palette/1"
 
+NEUTRAL_TABLE = (16.0, 155.0)
+"""(saturation, value) assumed for the table when it cannot be measured."""
+
 
 @dataclass(frozen=True, slots=True)
 class ColorRange:
-    """One named colour: hue intervals (inclusive, 0–179) and saturation/value floors."""
+    """One named colour: hue intervals and saturation/value floors, or an achromatic band."""
 
     name: str
     hue: tuple[tuple[int, int], ...]
@@ -41,28 +64,87 @@ class ColorRange:
     max_value: int = 255
     display: tuple[int, int, int] = (255, 255, 255)
     """BGR colour used to draw this colour's mask and labels in overlays."""
+    core_saturation: int = 165
+    """A chromatic blob must have pixels at least this saturated (look-alikes have none)."""
+    achromatic: str | None = None
+    """``None`` (chromatic), ``"light"`` (white) or ``"dark"`` (black)."""
+    value_ratio: float = 0.0
+    """Light: bright-rule floor; dark: ceiling; both times the table's value."""
+    max_saturation: int = 255
+    """Light, bright rule: the saturation ceiling."""
+    saturation_ratio: float = 0.0
+    """Light, tinted-table rule: saturation at most this times the table's (0 = off)."""
+    min_value_ratio: float = 0.0
+    """Light, tinted-table rule: value at least this times the table's."""
 
     def to_json(self) -> dict[str, object]:
         """The colour as a JSON-ready mapping."""
+        if self.achromatic is not None:
+            return {
+                "achromatic": self.achromatic,
+                "value_ratio": self.value_ratio,
+                "max_saturation": self.max_saturation,
+                "saturation_ratio": self.saturation_ratio,
+                "min_value_ratio": self.min_value_ratio,
+                "display": list(self.display),
+            }
         return {
             "hue": [list(h) for h in self.hue],
             "min_saturation": self.min_saturation,
+            "core_saturation": self.core_saturation,
             "min_value": self.min_value,
             "max_value": self.max_value,
             "display": list(self.display),
         }
 
 
+def white(name: str = "white", display: tuple[int, int, int] = (255, 255, 255)) -> ColorRange:
+    """The default light achromatic colour."""
+    return ColorRange(
+        name,
+        (),
+        display=display,
+        achromatic="light",
+        value_ratio=1.18,
+        max_saturation=40,
+        saturation_ratio=0.45,
+        min_value_ratio=0.4,
+    )
+
+
+def black(name: str = "black", display: tuple[int, int, int] = (90, 90, 90)) -> ColorRange:
+    """The default dark achromatic colour."""
+    return ColorRange(name, (), display=display, achromatic="dark", value_ratio=0.33)
+
+
 class Palette:
     """An ordered set of named colours with non-overlapping hue intervals."""
+
+    table_margin: float = 12.0
+    """Chromatic floors stay this far above the table's saturation (a tinted table)."""
 
     def __init__(self, colors: Iterable[ColorRange]) -> None:
         self._colors: dict[str, ColorRange] = {}
         owner = [""] * 180
+        kinds: dict[str, str] = {}
         for color in colors:
             key = color.name.lower()
             if key in self._colors:
                 raise TaskError(f"palette: colour {key!r} is defined twice", code="palette/twice")
+            if color.achromatic is not None:
+                if color.achromatic not in ("light", "dark"):
+                    raise TaskError(
+                        f'palette: colour {key!r}: \'achromatic\' is "light" or "dark", '
+                        f"not {color.achromatic!r}",
+                        code="palette/achromatic",
+                    )
+                if color.achromatic in kinds:
+                    raise TaskError(
+                        f"palette: colours {kinds[color.achromatic]!r} and {key!r} are both "
+                        f"{color.achromatic} achromatic colours",
+                        code="palette/overlap",
+                    )
+                kinds[color.achromatic] = key
             for lo, hi in color.hue:
                 if not (0 <= lo <= hi <= 179):
                     raise TaskError(
@@ -85,6 +167,9 @@ class Palette:
             if name:
                 lut[h] = self._names.index(name) + 1
         self.hue_lut: npt.NDArray[np.uint8] = lut
+        self._core_lut = np.zeros(256, np.uint8)
+        for i, c in enumerate(self._colors.values(), start=1):
+            self._core_lut[i] = 0 if c.achromatic else c.core_saturation
 
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and name.lower() in self._colors
@@ -114,26 +199,50 @@ class Palette:
                 code="palette/unknown-color",
             ) from None
 
-    def classify(self, hsv: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
-        """Per-pixel colour index (0 = none) of an OpenCV HSV image."""
+    def classify(
+        self, hsv: npt.NDArray[np.uint8], table: tuple[float, float] | None = None
+    ) -> npt.NDArray[np.uint8]:
+        """Per-pixel colour index (0 = none) of an OpenCV HSV image.
 
-        classes = np.asarray(cv2.LUT(cv2.extractChannel(hsv, 0), self.hue_lut), np.uint8)
-        floors = {(c.min_saturation, c.min_value, c.max_value) for c in self._colors.values()}
-        if len(floors) == 1:
-            # The usual case: one saturation/value window for every colour, one pass.
-            ((smin, vmin, vmax),) = floors
-            valid = cv2.inRange(hsv, (0, smin, vmin), (255, 255, vmax))
-            return np.asarray(cv2.bitwise_and(classes, valid), np.uint8)
-        s, v = cv2.extractChannel(hsv, 1), cv2.extractChannel(hsv, 2)
+        ``table`` is the table's (saturation, value) in this image; achromatic
+        colours and the chromatic floors are judged against it.
+        """
+        ts, tv = table or NEUTRAL_TABLE
+        h, s, v = cv2.split(hsv)
+        classes = np.asarray(cv2.LUT(h, self.hue_lut), np.uint8)
         s_floor = np.zeros(256, np.uint8)
         v_floor = np.zeros(256, np.uint8)
         v_ceil = np.full(256, 255, np.uint8)
         for i, c in enumerate(self._colors.values(), start=1):
-            s_floor[i], v_floor[i], v_ceil[i] = c.min_saturation, c.min_value, c.max_value
-        ok = (s >= cv2.LUT(classes, s_floor)) & (v >= cv2.LUT(classes, v_floor))
-        ok &= v <= cv2.LUT(classes, v_ceil)
-        classes[~ok] = 0
+            if c.achromatic is None:
+                s_floor[i] = min(255, max(c.min_saturation, round(ts + self.table_margin)))
+                v_floor[i], v_ceil[i] = c.min_value, c.max_value
+        ok = np.asarray(cv2.compare(s, cv2.LUT(classes, s_floor), cv2.CMP_GE), np.uint8)
+        ok &= np.asarray(cv2.compare(v, cv2.LUT(classes, v_floor), cv2.CMP_GE), np.uint8)
+        ok &= np.asarray(cv2.compare(v, cv2.LUT(classes, v_ceil), cv2.CMP_LE), np.uint8)
+        classes &= ok
+        achromatic = [(i, c) for i, c in enumerate(self._colors.values(), 1) if c.achromatic]
+        if achromatic:
+            # Single pixels' saturation is noisy on grey surfaces: judge a 3×3 mean.
+            sm = cv2.blur(s, (3, 3))
+            free = classes == 0
+            for i, c in achromatic:
+                if c.achromatic == "dark":
+                    sel = v <= c.value_ratio * tv
+                else:
+                    sel = (v >= c.value_ratio * tv) & (sm <= c.max_saturation)
+                    if c.saturation_ratio > 0 and ts * c.saturation_ratio >= 8.0:
+                        sel |= (sm <= c.saturation_ratio * ts) & (v >= c.min_value_ratio * tv)
+                sel &= free
+                classes[sel] = i
+                free &= ~sel
         return classes
+
+    def core(self, hsv: npt.NDArray[np.uint8], classes: npt.NDArray[np.uint8]) -> Any:
+        """Mask (255 = yes) of pixels saturated enough to be a part's body (achromatic: all)."""
+        s = cv2.extractChannel(hsv, 1)
+        ok = cv2.compare(s, cv2.LUT(classes, self._core_lut), cv2.CMP_GE)
+        return cv2.bitwise_and(ok, np.asarray(classes > 0, np.uint8) * np.uint8(255))
 
     def to_json(self) -> dict[str, object]:
         """The palette as a JSON-ready mapping."""
@@ -150,9 +259,33 @@ class Palette:
             )
         out = []
         for name, spec in colors.items():
-            if not isinstance(spec, Mapping) or "hue" not in spec:
-                raise TaskError(f"palette colour {name!r} needs a 'hue'", code="palette/format")
+            if not isinstance(spec, Mapping) or ("hue" not in spec and "achromatic" not in spec):
+                raise TaskError(
+                    f"palette colour {name!r} needs a 'hue' or 'achromatic'",
+                    code="palette/format",
+                )
             try:
+                display = tuple(int(x) for x in spec.get("display", (255, 255, 255)))[:3]
+                if "achromatic" in spec:
+                    kind = str(spec["achromatic"])
+                    base = white(str(name).lower()) if kind == "light" else black(str(name))
+                    out.append(
+                        ColorRange(
+                            str(name).lower(),
+                            (),
+                            display=display,  # type: ignore[arg-type]
+                            achromatic=kind,
+                            value_ratio=float(spec.get("value_ratio", base.value_ratio)),
+                            max_saturation=int(spec.get("max_saturation", base.max_saturation)),
+                            saturation_ratio=float(
+                                spec.get("saturation_ratio", base.saturation_ratio)
+                            ),
+                            min_value_ratio=float(
+                                spec.get("min_value_ratio", base.min_value_ratio)
+                            ),
+                        )
+                    )
+                    continue
                 hue = tuple((int(lo), int(hi)) for lo, hi in spec["hue"])
                 out.append(
                     ColorRange(
@@ -161,7 +294,8 @@ class Palette:
                         int(spec.get("min_saturation", 90)),
                         int(spec.get("min_value", 35)),
                         int(spec.get("max_value", 255)),
-                        tuple(int(x) for x in spec.get("display", (255, 255, 255)))[:3],  # type: ignore[arg-type]
+                        display,  # type: ignore[arg-type]
+                        int(spec.get("core_saturation", 165)),
                     )
                 )
             except (TypeError, ValueError) as exc:
@@ -185,7 +319,7 @@ class Palette:
 
 
 def default_palette() -> Palette:
-    """Red, orange, yellow, green, cyan, blue, purple and magenta for saturated plastic parts."""
+    """Eight chromatic colours for saturated plastic parts, plus white and black."""
     return Palette(
         [
             ColorRange("red", ((0, 6), (172, 179)), display=(0, 0, 255)),
@@ -196,5 +330,7 @@ def default_palette() -> Palette:
             ColorRange("blue", ((98, 128),), display=(255, 80, 0)),
             ColorRange("purple", ((129, 150),), display=(200, 0, 150)),
             ColorRange("magenta", ((151, 171),), display=(200, 0, 255)),
+            white(),
+            black(),
         ]
     )

@@ -1,0 +1,139 @@
+"""White balance, gain and vignetting correction against the table, before colours are judged.
+
+The table is a known reference: its colour under neutral light (the
+calibration's ``table_color``, BGR; neutral grey when not given) fills most
+of the window the locator searches. :func:`balance` samples the table at a
+low resolution, fits the brightness over the image as a smooth quadratic
+field (vignetting, a light gradient, the overall gain) and the colour cast
+as one gain per channel, rejecting everything that does not look like the
+table (parts, shadows, fiducials) by robust re-fitting, and returns the
+image corrected so that the table reads as its reference colour everywhere.
+A warm or cold cast of ±20 % on red/blue, an exposure gain of 0.8–1.2 and
+vignetting of 30 % at the corners are taken out to within a few grey levels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+Image = npt.NDArray[np.uint8]
+
+DEFAULT_TABLE_BGR = (155.0, 155.0, 155.0)
+"""The table's reference colour when the calibration gives none."""
+
+_STEP = 8  # sampling step of the table fit (pixels)
+
+
+@dataclass(frozen=True, slots=True)
+class Balance:
+    """What :func:`balance` measured and applied."""
+
+    gains: tuple[float, float, float]
+    """Per-channel (BGR) gains at the window's centre."""
+    vignetting: float
+    """Brightness at the darkest window corner relative to the centre, before correction."""
+    table_saturation: float
+    """The table's saturation after correction (OpenCV 0–255)."""
+    table_value: float
+    """The table's value after correction (OpenCV 0–255)."""
+    samples: int
+    """Table samples the fit kept."""
+
+    def to_json(self) -> dict[str, object]:
+        """The balance as a JSON-ready mapping."""
+        return {
+            "gains": [round(g, 4) for g in self.gains],
+            "vignetting": round(self.vignetting, 4),
+            "table_saturation": round(self.table_saturation, 2),
+            "table_value": round(self.table_value, 2),
+            "samples": self.samples,
+        }
+
+
+IDENTITY = Balance((1.0, 1.0, 1.0), 1.0, 16.0, 155.0, 0)
+
+
+def _design(u: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    return np.column_stack([np.ones_like(u), u, v, u * u, u * v, v * v])
+
+
+def balance(
+    view: Image,
+    table_mask: npt.NDArray[np.uint8] | None,
+    reference: tuple[float, float, float] = DEFAULT_TABLE_BGR,
+) -> tuple[Image, Balance]:
+    """``view`` corrected so that its table pixels read as ``reference``; what was applied.
+
+    ``table_mask`` (same size as ``view``, non-zero on the table, off the
+    fiducials) says where the table may be; ``None`` or too few table samples
+    leave the image as it is.
+    """
+    h, w = view.shape[:2]
+    sw, sh = max(w // _STEP, 1), max(h // _STEP, 1)
+    small = np.asarray(cv2.resize(view, (sw, sh), interpolation=cv2.INTER_AREA), np.float64)
+    if table_mask is None:
+        return view, _stats(small, np.ones((sh, sw), bool), IDENTITY)
+    mask = cv2.resize(table_mask, (sw, sh), interpolation=cv2.INTER_NEAREST) > 0
+    lum = small.mean(axis=2) + 1.0
+    keep = mask & (lum > 8.0)
+    if keep.sum() < 24:
+        return view, _stats(small, mask, IDENTITY)
+    # Chromaticity first: the table is the dominant colour; saturated parts are not it.
+    chroma = small / lum[..., None]
+    med = np.median(chroma[keep], axis=0)
+    keep &= np.abs(chroma - med).max(axis=2) < 0.12
+    vv, uu = np.mgrid[0:sh, 0:sw].astype(np.float64)
+    un, vn = (uu + 0.5) / sw - 0.5, (vv + 0.5) / sh - 0.5
+    design = _design(un.ravel(), vn.ravel())
+    log_lum = np.log(lum).ravel()
+    sel = keep.ravel()
+    coef = np.zeros(6)
+    # Robust re-fitting: shadows (darker) and light parts of the table's hue fall away.
+    for tol in (0.5, 0.25, 0.12, 0.08):
+        if sel.sum() < 24:
+            break
+        coef = np.linalg.lstsq(design[sel], log_lum[sel], rcond=None)[0]
+        resid = log_lum - design @ coef
+        sel = keep.ravel() & (np.abs(resid) < tol)
+    if sel.sum() < 24:
+        return view, _stats(small, mask, IDENTITY)
+    fitted = np.exp(design @ coef).reshape(sh, sw)
+    centre = float(np.exp(coef[0]))
+    field = (centre / fitted).astype(np.float32)
+    inl = sel.reshape(sh, sw)
+    colour = np.median((small * field[..., None])[inl], axis=0)
+    gains = np.asarray(reference, np.float64) / np.maximum(colour, 1e-3)
+    corner_lum = np.exp(
+        _design(np.array([-0.5, 0.5, -0.5, 0.5]), np.array([-0.5, -0.5, 0.5, 0.5])) @ coef
+    )
+    field_full = cv2.resize(field, (w, h), interpolation=cv2.INTER_LINEAR)
+    gain_map = cv2.merge([field_full * np.float32(g) for g in gains])
+    out = cv2.multiply(view, gain_map, dtype=cv2.CV_8U)
+    applied = Balance(
+        (float(gains[0]), float(gains[1]), float(gains[2])),
+        float(corner_lum.min() / centre),
+        0.0,
+        0.0,
+        int(sel.sum()),
+    )
+    corrected = small * field[..., None] * gains[None, None, :]
+    return np.asarray(out, np.uint8), _stats(corrected, inl, applied)
+
+
+def _stats(small: npt.NDArray[Any], where: npt.NDArray[np.bool_], b: Balance) -> Balance:
+    px = np.clip(small[where], 0, 255).astype(np.uint8).reshape(-1, 1, 3)
+    if px.size == 0:
+        return b
+    hsv = cv2.cvtColor(px, cv2.COLOR_BGR2HSV).reshape(-1, 3)
+    return Balance(
+        b.gains,
+        b.vignetting,
+        float(np.median(hsv[:, 1])),
+        float(np.median(hsv[:, 2])),
+        b.samples,
+    )
