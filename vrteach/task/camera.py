@@ -2,13 +2,18 @@
 
 Parts are drawn as the boxes their layout gives (footprint ``size`` w × d at
 ``position``, height h, turned by ``yaw``) in a flat matte colour per named
-colour, on a grey table, by ray casting with a pinhole camera (``K [R|t]``,
-no distortion). To make the images honest test material for the locator the
-renderer varies what a real cell varies: a directional light from a random
-direction above the table (shading the faces, casting shadows onto the
-table), overall brightness and colour temperature, a brightness gradient
-across the image, sensor noise, and anti-aliased edges (supersampling).
-Every variation comes from one seed, so a seed reproduces an image exactly.
+colour, on a table, by ray casting with a pinhole camera (``K [R|t]``) and
+then, when the camera has one, through OpenCV's Brown–Conrady lens
+distortion. A hole's bore and a ring's hole are dark discs on the top face.
+To make the images honest test material for the locator the renderer varies
+what a real cell varies: a directional lamp from any azimuth (shading the
+faces, casting soft shadows onto the table), overall gain, colour casts,
+vignetting, a brightness gradient, a textured (wood-grained) table, ArUco
+fiducials lying on it, distractor objects of other colours and look-alike
+materials (:data:`MATERIALS`), lens blur, sensor noise, JPEG artefacts and
+anti-aliased edges (supersampling). :meth:`Lighting.hostile` and
+:func:`hostile_cell` draw all of it from one seed; every variation comes from
+the seed, so a seed reproduces an image exactly.
 
 The optional depth image holds, per pixel, the camera-frame z of the surface
 seen (mm, ``uint16``, 0 = no reading) with Gaussian noise — what a
@@ -18,6 +23,7 @@ structured-light sensor registered to the colour camera reports.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,7 +31,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from vrteach.task.calibration import Calibration, FloatArray, look_at
+from vrteach.task.calibration import Calibration, Fiducial, FloatArray, look_at
 from vrteach.world.layout import Layout, PartSpec
 
 ALBEDO: dict[str, tuple[int, int, int]] = {
@@ -43,6 +49,19 @@ ALBEDO: dict[str, tuple[int, int, int]] = {
 }
 """BGR colour of each named colour under white light, full intensity."""
 
+MATERIALS: dict[str, tuple[int, int, int]] = {
+    "cardboard": (75, 120, 165),
+    "dark-cardboard": (45, 70, 100),
+    "pale-wood": (120, 165, 200),
+    "pink": (185, 165, 235),
+    "olive": (50, 105, 115),
+    "grey-plastic": (125, 128, 130),
+    "teal": (150, 140, 40),
+    "magenta-foam": (170, 60, 190),
+}
+"""BGR colour of distractor materials: look-alikes (cardboard beside orange, olive beside
+yellow, pink beside red: the same hue, much less saturated) and colours no part has."""
+
 TABLE_BGR = (150.0, 155.0, 160.0)
 FLOOR_BGR = (60.0, 62.0, 66.0)
 
@@ -57,9 +76,11 @@ class CameraSpec:
     """Focal length in pixels (square pixels, principal point at the image centre)."""
     position: tuple[float, float, float] = (0.0, -280.0, 850.0)
     target: tuple[float, float, float] = (0.0, 270.0, 0.0)
+    distortion: tuple[float, ...] = ()
+    """OpenCV's ``k1, k2, p1, p2, k3`` (empty: none)."""
 
     def calibration(self) -> Calibration:
-        """The exact calibration of this camera."""
+        """The exact calibration of this camera (with its lens distortion)."""
         k = np.array(
             [
                 [self.focal, 0.0, (self.width - 1) / 2.0],
@@ -68,7 +89,8 @@ class CameraSpec:
             ]
         )
         r, t = look_at(self.position, self.target)
-        return Calibration.from_camera(k, r, t, (self.width, self.height))
+        dist = self.distortion or None
+        return Calibration.from_camera(k, r, t, (self.width, self.height), dist)
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,6 +111,18 @@ class Lighting:
     """Standard deviation of the colour noise (grey levels)."""
     depth_noise: float = 0.8
     """Standard deviation of the depth noise (mm)."""
+    vignetting: float = 0.0
+    """Relative brightness lost at the image corners (radial, quadratic)."""
+    blur: float = 0.0
+    """Lens blur: Gaussian sigma in pixels (0 = none)."""
+    jpeg: int = 0
+    """JPEG quality the image is compressed with (0 = none)."""
+    penumbra: float = 0.0
+    """Soft shadow edges: Gaussian sigma of the shadow's edge in pixels."""
+    table: tuple[float, float, float] = TABLE_BGR
+    """The table's BGR colour under neutral light."""
+    grain: float = 0.0
+    """Wood-grain contrast of the table texture (relative)."""
 
     @classmethod
     def random(cls, rng: np.random.Generator) -> Lighting:
@@ -111,6 +145,54 @@ class Lighting:
             noise=float(rng.uniform(1.5, 4.0)),
         )
 
+    @classmethod
+    def hostile(cls, rng: np.random.Generator) -> Lighting:
+        """A hard but real cell: lamp at any azimuth 40–75° up, red/blue casts of ±20 %,
+        gain 0.8–1.2, vignetting up to 35 %, soft shadows, blur, noise, JPEG 70–95 and a
+        wood-grained tinted table."""
+        elevation = math.radians(rng.uniform(40.0, 75.0))
+        azimuth = rng.uniform(0.0, 2.0 * math.pi)
+        direction = (
+            math.cos(elevation) * math.cos(azimuth),
+            math.cos(elevation) * math.sin(azimuth),
+            math.sin(elevation),
+        )
+        cast = float(rng.uniform(-0.2, 0.2))
+        beige = float(rng.uniform(0.0, 1.0))
+        table = (
+            float(150.0 - 35.0 * beige + rng.uniform(-5, 5)),
+            float(155.0 - 5.0 * beige + rng.uniform(-5, 5)),
+            float(160.0 + 15.0 * beige + rng.uniform(-5, 5)),
+        )
+        return cls(
+            direction=direction,
+            ambient=float(rng.uniform(0.3, 0.5)),
+            gain=float(rng.uniform(0.8, 1.2)),
+            tint=(1.0 - cast, 1.0 + float(rng.uniform(-0.05, 0.05)), 1.0 + cast),
+            gradient=(float(rng.uniform(-0.1, 0.1)), float(rng.uniform(-0.1, 0.1))),
+            shadow=float(rng.uniform(0.3, 0.55)),
+            noise=float(rng.uniform(1.5, 4.5)),
+            vignetting=float(rng.uniform(0.0, 0.35)),
+            blur=float(rng.uniform(0.0, 0.9)),
+            jpeg=int(rng.integers(70, 96)),
+            penumbra=float(rng.uniform(0.5, 4.0)),
+            table=table,
+            grain=float(rng.uniform(0.0, 0.08)),
+        )
+
+    def to_json(self) -> dict[str, object]:
+        """Every parameter, rounded, as a JSON-ready mapping."""
+        out: dict[str, object] = {}
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            if isinstance(value, tuple):
+                out[name] = [round(float(v), 6) for v in value]
+            elif isinstance(value, float):
+                out[name] = round(value, 6)
+            else:
+                out[name] = value
+        return out
+
 
 @dataclass(frozen=True)
 class Rendered:
@@ -121,6 +203,10 @@ class Rendered:
     calibration: Calibration
     truth: Layout
     lighting: Lighting = field(default_factory=Lighting)
+    visible: dict[str, float] = field(default_factory=dict)
+    """Per part name, the fraction of its silhouette the camera sees (others hide the rest)."""
+    distractors: tuple[PartSpec, ...] = ()
+    """Objects that are not parts (their ``color`` is a :data:`MATERIALS` or colour name)."""
 
     def to_json(self) -> dict[str, object]:
         """Sizes, the calibration, the lighting and the ground-truth parts (not the pixels)."""
@@ -128,12 +214,12 @@ class Rendered:
             "image_size": [int(self.image.shape[1]), int(self.image.shape[0])],
             "depth": self.depth is not None,
             "calibration": self.calibration.to_json(),
-            "lighting": {
-                "direction": [round(v, 6) for v in self.lighting.direction],
-                "ambient": round(self.lighting.ambient, 6),
-                "gain": round(self.lighting.gain, 6),
-            },
-            "truth": [_part_json(p) for p in self.truth.parts],
+            "lighting": self.lighting.to_json(),
+            "truth": [
+                {**_part_json(p), "visible": round(self.visible.get(p.name, 1.0), 4)}
+                for p in self.truth.parts
+            ],
+            "distractors": [_part_json(p) for p in self.distractors],
         }
 
     def __str__(self) -> str:
@@ -160,20 +246,34 @@ def render_cell(
     lighting: Lighting | None = None,
     depth: bool = True,
     supersample: int = 3,
+    fiducials: Sequence[Fiducial] = (),
+    distractors: Sequence[PartSpec] = (),
 ) -> Rendered:
-    """Render ``layout`` as the camera sees it; ``seed`` fixes lighting and noise."""
+    """Render ``layout`` as the camera sees it; ``seed`` fixes lighting and noise.
+
+    ``fiducials`` are ArUco markers printed on the table (they go into the
+    returned calibration); ``distractors`` are boxes that are not parts, drawn
+    in a :data:`MATERIALS` or :data:`ALBEDO` colour.
+    """
     cam = camera or CameraSpec()
     rng = np.random.default_rng(seed)
     light = lighting or Lighting.random(rng)
-    calib = cam.calibration()
+    calib = cam.calibration().with_extras(table_color=light.table, fiducials=fiducials)
     ss = max(1, int(supersample))
-    w, h = cam.width * ss, cam.height * ss
+    # With a lens the ideal (pinhole) picture must reach beyond the frame: render a canvas
+    # with a margin and let the distortion pull it in.
+    margin = _margin(calib) if calib.distorted else 0
+    cw, ch = cam.width + 2 * margin, cam.height + 2 * margin
+    k = calib.camera_matrix.copy()
+    k[0, 2] += margin
+    k[1, 2] += margin
+    ideal = Calibration(k, calib.rotation, calib.translation, (cw, ch))
+    w, h = cw * ss, ch * ss
     # Sample positions in native pixel coordinates (pixel centres are integers).
     us = (np.arange(w, dtype=np.float64) + 0.5) / ss - 0.5
     vs = (np.arange(h, dtype=np.float64) + 0.5) / ss - 0.5
-    k_inv = np.linalg.inv(calib.camera_matrix)
-    m = calib.rotation.T @ k_inv  # pixel (u, v, 1) -> table-frame ray with camera-z = 1
-    centre = calib.centre
+    m = ideal.rotation.T @ np.linalg.inv(k)  # pixel (u, v, 1) -> table ray with camera-z = 1
+    centre = ideal.centre
     lvec = np.asarray(light.direction, dtype=np.float64)
     lvec /= np.linalg.norm(lvec)
 
@@ -187,45 +287,162 @@ def render_cell(
     on_table = (np.abs(tx) <= half_w) & (ty >= 0.0) & (ty <= layout.table_size[1])
     texture = rng.normal(0.0, 1.0, (h // (4 * ss) + 2, w // (4 * ss) + 2)).astype(np.float32)
     texture = _upsample(texture, w, h) * 4.0
+    if light.grain > 0:
+        phase = rng.uniform(0, 2 * np.pi)
+        wiggle = np.sin(np.nan_to_num(ty, posinf=0.0, neginf=0.0) / 37.0 + phase) * 6.0
+        grain = np.sin(np.nan_to_num(tx, posinf=0.0, neginf=0.0) / 2.3 + wiggle)
+        grain_f = (1.0 + light.grain * grain).astype(np.float32)
+    else:
+        grain_f = np.ones((h, w), np.float32)
     lit_table = 0.55 + 0.45 * max(lvec[2], 0.0)
     img = np.empty((h, w, 3), np.float32)
-    for ch in range(3):
-        base = np.where(on_table, TABLE_BGR[ch], FLOOR_BGR[ch]).astype(np.float32)
-        img[..., ch] = (base + texture) * lit_table
+    for c in range(3):
+        base = np.where(on_table, light.table[c] * grain_f, FLOOR_BGR[c]).astype(np.float32)
+        img[..., c] = (base + texture) * lit_table
+    for f in fiducials:
+        _draw_fiducial(f, tx, ty, img, lit_table)
     zbuf = t_table.astype(np.float64)
+    ids = np.full((h, w), -1, np.int16)
 
+    boxes = list(layout.parts) + list(distractors)
     shadow = np.zeros((h, w), np.uint8)
-    for part in layout.parts:
-        _shadow_polygon(part, lvec, calib, ss, shadow)
-    img[shadow > 0] *= 1.0 - light.shadow
+    for part in boxes:
+        _shadow_polygon(part, lvec, ideal, ss, shadow)
+    shade_f = shadow.astype(np.float32)
+    if light.penumbra > 0:
+        shade_f = cv2.GaussianBlur(shade_f, (0, 0), light.penumbra * ss)
+    img *= (1.0 - light.shadow * shade_f)[..., None]
 
-    for part in layout.parts:
-        _draw_box(part, calib, m, centre, us, vs, lvec, light, img, zbuf, ss)
+    for i, part in enumerate(boxes):
+        albedo = ALBEDO.get(part.color) or MATERIALS.get(part.color) or ALBEDO["grey"]
+        _draw_box(part, ideal, m, centre, us, vs, lvec, light, img, zbuf, ss, albedo, ids, i)
+    visible = _visibility(layout.parts, ideal, ss, ids)
 
-    # Light level, colour temperature and the brightness gradient.
-    gx = np.linspace(-1.0, 1.0, w, dtype=np.float32)[None, :] * light.gradient[0]
-    gy = np.linspace(-1.0, 1.0, h, dtype=np.float32)[:, None] * light.gradient[1]
-    field_gain = (1.0 + gx + gy) * light.gain
-    for ch in range(3):
-        img[..., ch] *= field_gain * light.tint[ch]
-
-    small = np.asarray(
-        cv2.resize(img, (cam.width, cam.height), interpolation=cv2.INTER_AREA), np.float32
-    )
-    small += rng.normal(0.0, light.noise, small.shape).astype(np.float32)
-    image = np.clip(np.rint(small), 0, 255).astype(np.uint8)
-
-    depth_img: npt.NDArray[np.uint16] | None = None
+    small = np.asarray(cv2.resize(img, (cw, ch), interpolation=cv2.INTER_AREA), np.float32)
+    zsmall: npt.NDArray[np.float64] | None = None
     if depth:
-        z = zbuf.reshape(cam.height, ss, cam.width, ss)
+        z = zbuf.reshape(ch, ss, cw, ss)
         finite = np.isfinite(z)
         zsum = np.where(finite, z, 0.0).sum(axis=(1, 3))
         count = finite.sum(axis=(1, 3))
         with np.errstate(invalid="ignore", divide="ignore"):
-            zmean = np.where(count == ss * ss, zsum / np.maximum(count, 1), 0.0)
-        zmean = zmean + rng.normal(0.0, light.depth_noise, zmean.shape) * (zmean > 0)
+            zsmall = np.where(count == ss * ss, zsum / np.maximum(count, 1), 0.0)
+    if margin:
+        mapx, mapy = _distortion_maps(calib, margin)
+        small = np.asarray(cv2.remap(small, mapx, mapy, cv2.INTER_LINEAR), np.float32)
+        if zsmall is not None:
+            zsmall = np.asarray(
+                cv2.remap(zsmall.astype(np.float32), mapx, mapy, cv2.INTER_NEAREST), np.float64
+            )
+
+    # The lens and the sensor: vignetting, the light gradient, gain, cast, blur, noise, JPEG.
+    gx = np.linspace(-1.0, 1.0, cam.width, dtype=np.float32)[None, :]
+    gy = np.linspace(-1.0, 1.0, cam.height, dtype=np.float32)[:, None]
+    field_gain = 1.0 + gx * light.gradient[0] + gy * light.gradient[1]
+    field_gain = field_gain * (1.0 - light.vignetting * (gx * gx + gy * gy) / 2.0)
+    field_gain = field_gain * light.gain
+    for c in range(3):
+        small[..., c] *= field_gain * light.tint[c]
+    if light.blur > 0:
+        small = np.asarray(cv2.GaussianBlur(small, (0, 0), light.blur), np.float32)
+    small += rng.normal(0.0, light.noise, small.shape).astype(np.float32)
+    image = np.clip(np.rint(small), 0, 255).astype(np.uint8)
+    if light.jpeg:
+        ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, light.jpeg])
+        if ok:
+            image = np.asarray(cv2.imdecode(buf, cv2.IMREAD_COLOR), np.uint8)
+
+    depth_img: npt.NDArray[np.uint16] | None = None
+    if zsmall is not None:
+        zmean = zsmall + rng.normal(0.0, light.depth_noise, zsmall.shape) * (zsmall > 0)
         depth_img = np.clip(np.rint(zmean), 0, 65535).astype(np.uint16)
-    return Rendered(image, depth_img, calib, layout, light)
+    return Rendered(image, depth_img, calib, layout, light, visible, tuple(distractors))
+
+
+def _margin(calib: Calibration) -> int:
+    w, h = calib.image_size
+    edge = [(x, y) for x in np.linspace(0, w - 1, 9) for y in (0.0, h - 1.0)]
+    edge += [(x, y) for x in (0.0, w - 1.0) for y in np.linspace(0, h - 1, 9)]
+    ideal = calib.undistort(edge)
+    over = max(
+        float(-ideal[:, 0].min()),
+        float(ideal[:, 0].max() - (w - 1)),
+        float(-ideal[:, 1].min()),
+        float(ideal[:, 1].max() - (h - 1)),
+        0.0,
+    )
+    return math.ceil(over) + 4
+
+
+def _distortion_maps(
+    calib: Calibration, margin: int
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    w, h = calib.image_size
+    grid = np.stack(np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64)), -1)
+    ideal = calib.undistort(grid.reshape(-1, 2)).reshape(h, w, 2) + margin
+    return ideal[..., 0].astype(np.float32), ideal[..., 1].astype(np.float32)
+
+
+def _draw_fiducial(
+    f: Fiducial,
+    tx: FloatArray,
+    ty: FloatArray,
+    img: npt.NDArray[np.float32],
+    lit: float,
+) -> None:
+    bits = _marker_bits(f.id)
+    n = bits.shape[0]
+    c, s = math.cos(math.radians(f.yaw)), math.sin(math.radians(f.yaw))
+    dx, dy = tx - f.center[0], ty - f.center[1]
+    with np.errstate(invalid="ignore"):
+        lx = c * dx + s * dy
+        ly = -s * dx + c * dy
+    half = f.size / 2.0
+    border = half * 1.5
+    paper = (np.abs(lx) <= border) & (np.abs(ly) <= border)
+    if not paper.any():
+        return
+    img[paper] = np.float32(235.0 * lit)
+    inside = (np.abs(lx) < half) & (np.abs(ly) < half)
+    col = np.clip(((lx + half) / f.size * n).astype(np.int64, copy=False), 0, n - 1)
+    row = np.clip(((half - ly) / f.size * n).astype(np.int64, copy=False), 0, n - 1)
+    dark = inside & (bits[row, col] == 0)
+    img[dark] = np.float32(25.0 * lit)
+
+
+def _marker_bits(marker: int) -> npt.NDArray[np.uint8]:
+    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    return np.asarray(cv2.aruco.generateImageMarker(dictionary, int(marker), 6), np.uint8)
+
+
+def _visibility(
+    parts: Sequence[PartSpec], calib: Calibration, ss: int, ids: npt.NDArray[np.int16]
+) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for i, part in enumerate(parts):
+        uv = calib.project(box_corners(part))
+        hull = cv2.convexHull(((uv + 0.5) * ss - 0.5).astype(np.float32))
+        mask = np.zeros(ids.shape, np.uint8)
+        cv2.fillConvexPoly(mask, np.rint(hull * 16).astype(np.int32), 1, shift=4)
+        total = int(mask.sum())
+        seen = int(np.count_nonzero(ids == i))
+        frac = 1.0 if total == 0 else min(1.0, seen / total)
+        # The base decides the footprint: points of it hidden by *another* object (not by
+        # the part itself) count as much as area.
+        base = box_corners(part)[:4]
+        ring = np.concatenate(
+            [base + (base[[1, 2, 3, 0]] - base) * t for t in np.linspace(0, 1, 6)[:-1]]
+        )
+        ring[:, 2] = 0.5
+        buv = np.rint((calib.project(ring) + 0.5) * ss - 0.5).astype(np.int64)
+        h, w = ids.shape
+        ok = (buv[:, 0] >= 0) & (buv[:, 0] < w) & (buv[:, 1] >= 0) & (buv[:, 1] < h)
+        if ok.any():
+            hit = ids[buv[ok, 1], buv[ok, 0]]
+            hidden = float(np.mean((hit >= 0) & (hit != i)))
+            frac = min(frac, 1.0 - hidden)
+        out[part.name] = frac
+    return out
 
 
 def _upsample(a: npt.NDArray[np.float32], w: int, h: int) -> npt.NDArray[np.float32]:
@@ -272,6 +489,9 @@ def _draw_box(
     img: npt.NDArray[np.float32],
     zbuf: npt.NDArray[np.float64],
     ss: int,
+    albedo: tuple[int, int, int],
+    ids: npt.NDArray[np.int16],
+    index: int,
 ) -> None:
     h, w = zbuf.shape
     uv = calib.project(box_corners(part))
@@ -312,11 +532,29 @@ def _draw_box(
     normals = normals_local @ rot  # box -> table (rot is orthonormal)
     diffuse = np.clip(normals @ lvec, 0.0, None)
     shade = (light.ambient + (1.0 - light.ambient) * diffuse).astype(np.float32)
-    albedo = ALBEDO.get(part.color, ALBEDO["grey"])
+    bore = _bore(part)
+    if bore > 0:
+        # A bore or a ring's hole: dark inside, seen on the top face as a disc.
+        top = (face_axis == 2) & (sign > 0)
+        px = o[None, None, :] + dl * tnear[..., None]
+        inside = top & (px[..., 0] ** 2 + px[..., 1] ** 2 <= (bore / 2.0) ** 2)
+        shade = np.where(inside, shade * np.float32(0.12), shade)
     region = img[y0:y1, x0:x1]
     for ch in range(3):
         region[..., ch] = np.where(hit, albedo[ch] * shade, region[..., ch])
     zbuf[y0:y1, x0:x1] = np.where(hit, tnear, zbuf[y0:y1, x0:x1])
+    ids[y0:y1, x0:x1] = np.where(hit, np.int16(index), ids[y0:y1, x0:x1])
+
+
+def _bore(part: PartSpec) -> float:
+    """The diameter of a part's dark opening seen from above (0 = none)."""
+    for name in ("bore", "inner"):
+        value = part.attr(name)
+        if value:
+            return float(value[0])
+    if part.kind == "ring":
+        return 0.5 * min(part.size[:2])
+    return 0.0
 
 
 def truth_json(layout: Layout) -> list[dict[str, Any]]:

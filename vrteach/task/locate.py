@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from itertools import permutations
 from typing import Any, Protocol, runtime_checkable
@@ -290,6 +290,10 @@ def _expected_parts(expected: Layout | Iterable[PartSpec]) -> tuple[str, list[Pa
 MARGIN = 30.0
 """mm searched beyond the table's edges (and above the tallest part) when ``table_only``."""
 
+FIT_MM, FIT_RATIO = 2.5, 0.06
+"""A measured footprint side within this (mm, or this fraction) of the described one fits;
+beyond it the part is treated as partly hidden (or not this part)."""
+
 DEPTH_TOLERANCE = 10.0
 """mm: how far the depth image's table may lie from the calibration's before it is refused."""
 
@@ -359,7 +363,9 @@ class HsvLocator:
         self._tops: dict[tuple[str, tuple[int, int, int, int]], float | None] = {}
         self._planes: dict[tuple[int, float], npt.NDArray[np.float32]] = {}
         # Only the table (and what stands on it) can hold parts: classify just that window.
-        roi = self._table_window(calibration, base, parts) if self.table_only else None
+        roi, search = (
+            self._table_window(calibration, base, parts) if self.table_only else (None, None)
+        )
         x0, y0, x1, y1 = roi or (0, 0, image.shape[1], image.shape[0])
         view = image[y0:y1, x0:x1]
         src = cv2.GaussianBlur(view, (3, 3), 0) if self.blur else view
@@ -371,13 +377,14 @@ class HsvLocator:
         else:
             bal = balance(src, None, reference)[1]
         hsv = np.asarray(cv2.cvtColor(src, cv2.COLOR_BGR2HSV), np.uint8)
-        loose = self.palette.classify(hsv, (bal.table_saturation, bal.table_value))
+        table = (bal.table_saturation, bal.table_value)
+        smooth = np.asarray(cv2.cvtColor(cv2.blur(src, (3, 3)), cv2.COLOR_BGR2HSV), np.uint8)
+        loose = self.palette.classify(hsv, table, smooth)
         if fid_mask is not None:
             loose[fid_mask > 0] = 0
-        # A part's body is saturated; anti-aliased edges and shaded faces next to it may be
-        # less so. What is coloured but far from any saturated body is a look-alike.
-        near = cv2.dilate(self.palette.core(hsv, loose), _KERNEL5)
-        cls = np.asarray(cv2.bitwise_and(loose, near), np.uint8)
+        if search is not None:
+            loose &= search
+        cls = _with_cores(loose, self.palette.core(hsv, loose, table), self.palette.light_index())
         classes = np.zeros(image.shape[:2], np.uint8)
         classes[y0:y1, x0:x1] = cls
         if depth is not None:
@@ -391,8 +398,11 @@ class HsvLocator:
         all_blobs: list[Blob] = []
         small_blobs: list[Blob] = []
         extra_blobs: list[Blob] = []
-        found = _blobs(classes, (x0, y0, x1, y1), self.palette.names, self.noise_area)
-        bores = _drop_bores(found, self.palette)
+        # A part stands on the table: a blob must reach down onto it (the floor around the
+        # table, seen beside it, holds no parts).
+        seed = _table_polygon(calibration, base, (x0, y0, x1, y1), 3.0) if self.table_only else None
+        found = _blobs(classes, (x0, y0, x1, y1), self.palette.names, self.noise_area, seed)
+        bores = _drop_bores(found, self.palette, classes)
         unexpected = [
             b
             for color, blobs in sorted(found.items())
@@ -401,6 +411,11 @@ class HsvLocator:
             if b.area >= self.min_area
         ]
         unexpected += self._lookalikes(loose, cls, (x0, y0))
+        unexpected += _coloured_darks(found, self.palette, src, (x0, y0))
+        pieces: dict[int, int] = {}
+        for color, wanted in by_color.items():
+            if len(found.get(color, [])) > len(wanted):
+                found[color] = _join_pieces(found[color], len(wanted), classes, pieces)
         for color, wanted in by_color.items():
             blobs = [b for b in found.get(color, []) if b.area >= self.min_area]
             small = [b for b in found.get(color, []) if b.area < self.min_area]
@@ -447,6 +462,15 @@ class HsvLocator:
                             )
                         )
                     continue
+                if id(report_blob := _blob_of(report, blobs)) in pieces:
+                    n = pieces[id(report_blob)]
+                    note = (
+                        f"seen in {n} pieces (something in front of it): placed from their "
+                        "outline (uncertain)"
+                    )
+                    report = replace(
+                        report, warning="; ".join(x for x in (report.warning, note) if x)
+                    )
                 reports[p.key] = report
 
         if self.strict:
@@ -483,8 +507,9 @@ class HsvLocator:
 
     def _table_window(
         self, calibration: Calibration, layout: Layout, parts: Sequence[PartSpec]
-    ) -> tuple[int, int, int, int] | None:
-        """The image box of the table and everything up to the tallest part, plus a margin."""
+    ) -> tuple[tuple[int, int, int, int] | None, npt.NDArray[np.uint8] | None]:
+        """The image box of the table and everything up to the tallest part, plus a margin,
+        and the mask (1 = searched) of that volume's outline inside the box."""
         w, d = layout.table_size
         m = MARGIN
         top = max((p.top for p in parts), default=0.0) + MARGIN
@@ -493,7 +518,7 @@ class HsvLocator:
         corners = [(x, y, z) for x in xs for y in ys for z in (0.0, top)]
         cam = np.asarray(corners) @ calibration.rotation.T + calibration.translation
         if np.any(cam[:, 2] <= 1.0):
-            return None  # part of the table is behind the camera: use the whole image
+            return None, None  # part of the table is behind the camera: use the whole image
         uv = calibration.project(corners)
         width, height = calibration.image_size
         x0 = max(int(np.floor(uv[:, 0].min())) - 4, 0)
@@ -501,8 +526,12 @@ class HsvLocator:
         x1 = min(int(np.ceil(uv[:, 0].max())) + 5, width)
         y1 = min(int(np.ceil(uv[:, 1].max())) + 5, height)
         if x0 >= x1 or y0 >= y1:
-            return None
-        return (x0, y0, x1, y1)
+            return None, None
+        mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        hull = cv2.convexHull(np.rint(uv - (x0, y0)).astype(np.int32).reshape(-1, 1, 2))
+        cv2.fillConvexPoly(mask, hull, 255)
+        cv2.dilate(mask, _KERNEL5, dst=mask)
+        return (x0, y0, x1, y1), mask
 
     def _check_depth(
         self,
@@ -661,27 +690,61 @@ class HsvLocator:
         area, inter = cv2.intersectConvexConvex(top_poly, bottom_poly)
         if inter is None or area <= 0:
             inter = top_poly
-        poly = inter.reshape(-1, 2)
-        (cx, cy), (w, d), angle = cv2.minAreaRect(poly)
-        m = cv2.moments(poly)
-        centre = (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else (cx, cy)
-        yaw, w, d = _yaw(float(angle), float(w), float(d), p.size)
-        visible = 1.0
         want_w, want_d = p.size[0], p.size[1]
-        short = [g < want - max(3.0, 0.1 * want) for g, want in ((w, want_w), (d, want_d))]
-        seen_enough = w >= 0.45 * want_w and d >= 0.45 * want_d
-        if any(short) and seen_enough:
-            # Partly hidden: the sides that are seen are the part's own; the hidden ones lie
-            # towards what hides it (a neighbouring blob, else the camera, in front of it).
-            away = _hidden_direction(blob, found, calibration, bottom, centre)
-            centre, w, d, sure = _complete(centre, yaw, (w, d), (want_w, want_d), away, poly)
-            visible = max(0.0, min(1.0, float(m["m00"]) / max(want_w * want_d, 1e-6)))
-            notes.append(
-                f"partly hidden: about {100 * visible:.0f} % of its footprint seen; placed "
-                f"from its visible sides and its described size "
-                f"{want_w:.1f} x {want_d:.1f} mm"
-                + ("" if sure else " (which side is hidden is unclear: uncertain)")
+
+        def measure(
+            poly: npt.NDArray[Any],
+        ) -> tuple[tuple[float, float], float, float, float, float]:
+            (cx, cy), (w, d), angle = cv2.minAreaRect(poly)
+            m = cv2.moments(poly)
+            centre = (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else (cx, cy)
+            yaw, w, d = _yaw(float(angle), float(w), float(d), p.size)
+            return (float(centre[0]), float(centre[1])), yaw, w, d, float(m["m00"])
+
+        def fits(w: float, d: float) -> bool:
+            return all(
+                abs(g - want) <= max(FIT_MM, FIT_RATIO * want)
+                for g, want in ((w, want_w), (d, want_d))
             )
+
+        poly = inter.reshape(-1, 2)
+        centre, yaw, w, d, area_mm = measure(poly)
+        visible = 1.0
+        if not fits(w, d):
+            top = top_poly.reshape(-1, 2)
+            t_centre, t_yaw, t_w, t_d, _t_area = measure(top)
+            seen_enough = w >= 0.45 * want_w and d >= 0.45 * want_d
+            if fits(t_w, t_d):
+                # Only the top face has the colour (a white part's shaded sides on a grey
+                # table read as table): its mapping through the top plane is the footprint.
+                poly, centre, yaw, w, d = top, t_centre, t_yaw, t_w, t_d
+            elif w <= want_w + 3.0 and d <= want_d + 3.0 and seen_enough:
+                # Partly hidden: the sides that are seen are the part's own; the hidden
+                # ones lie towards what hides it (a neighbouring blob, else the camera).
+                away = _hidden_direction(blob, found, calibration, bottom, centre)
+                centre, w, d, sure = _complete(centre, yaw, (w, d), (want_w, want_d), away, poly)
+                visible = max(0.0, min(1.0, area_mm / max(want_w * want_d, 1e-6)))
+                notes.append(
+                    f"partly hidden: about {100 * visible:.0f} % of its footprint seen; placed "
+                    f"from its visible sides and its described size "
+                    f"{want_w:.1f} x {want_d:.1f} mm"
+                    + ("" if sure else " (which side is hidden is unclear: uncertain)")
+                )
+            elif t_w >= 0.45 * want_w and t_d >= 0.45 * want_d and not seen_enough:
+                # The base is hidden (behind a nearer part): the top face's far side is
+                # the part's own; the rest of the top-plane mapping is its near side faces.
+                c = calibration.centre
+                v = np.array([c[0] - t_centre[0], c[1] - t_centre[1]])
+                v /= max(float(np.linalg.norm(v)), 1e-9)
+                centre, w, d, _sure = _complete(
+                    t_centre, t_yaw, (t_w, t_d), (want_w, want_d), (float(v[0]), float(v[1])), top
+                )
+                poly, yaw = top, t_yaw
+                visible = 0.5
+                notes.append(
+                    "its base is hidden: placed from its top face and its described size "
+                    f"{want_w:.1f} x {want_d:.1f} mm (uncertain)"
+                )
         part = PartSpec(
             p.kind,
             p.color,
@@ -708,6 +771,125 @@ class HsvLocator:
             "; ".join(notes) or None,
             visible,
         )
+
+
+def _blob_of(report: PartReport, blobs: Sequence[Blob]) -> Blob | None:
+    for b in blobs:
+        if b.centroid == report.pixel and b.area == report.area_px:
+            return b
+    return None
+
+
+def _join_pieces(
+    blobs: list[Blob], wanted: int, classes: Image, pieces: dict[int, int]
+) -> list[Blob]:
+    """Blobs of one colour with pieces of one part (split by a nearer part) joined."""
+    out = sorted(blobs, key=lambda b: -b.area)
+    count = {id(b): 1 for b in out}
+    while len(out) > wanted:
+        best: tuple[float, int, int] | None = None
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                gap = float(
+                    np.min(np.linalg.norm(out[i].hull[:, None, :] - out[j].hull[None], axis=2))
+                )
+                if best is None or gap < best[0]:
+                    best = (gap, i, j)
+        if best is None or best[0] > 40.0:
+            break
+        _gap, i, j = best
+        a, b = out[i], out[j]
+        hull = cv2.convexHull(np.vstack([a.hull, b.hull]).astype(np.float32)).reshape(-1, 2)
+        # Only a part in front may split a part: the gap between the pieces must be
+        # another colour, not the table.
+        mask = np.zeros(classes.shape, np.uint8)
+        cv2.fillConvexPoly(mask, np.rint(hull).astype(np.int32), 1)
+        inside = classes[mask > 0]
+        own = np.count_nonzero(inside == classes[int(a.centroid[1]), int(a.centroid[0])])
+        other = np.count_nonzero(inside) - own
+        between = max(len(inside) - a.area - b.area, 1)
+        if other < 0.5 * between:
+            break
+        x, y, w, h = cv2.boundingRect(hull.astype(np.float32))
+        total = a.area + b.area
+        centroid = (
+            (a.centroid[0] * a.area + b.centroid[0] * b.area) / total,
+            (a.centroid[1] * a.area + b.centroid[1] * b.area) / total,
+        )
+        joined = Blob(a.color, total, (x, y, w, h), centroid, hull.astype(np.float64))
+        count[id(joined)] = count.pop(id(a)) + count.pop(id(b))
+        out = [o for k, o in enumerate(out) if k not in (i, j)] + [joined]
+        out.sort(key=lambda o: -o.area)
+    for o in out:
+        if count.get(id(o), 1) > 1:
+            pieces[id(o)] = count[id(o)]
+    return out
+
+
+def _coloured_darks(
+    found: dict[str, list[Blob]], palette: Palette, src: Image, origin: tuple[int, int]
+) -> list[Blob]:
+    """Take out dark blobs whose mean colour is not grey: a dark material's shaded face."""
+    out: list[Blob] = []
+    for c in palette:
+        if c.achromatic != "dark" or c.name not in found:
+            continue
+        keep: list[Blob] = []
+        for b in found[c.name]:
+            x, y, w, h = b.bbox
+            x, y = x - origin[0], y - origin[1]
+            mask = np.zeros((h, w), np.uint8)
+            hull = np.rint(b.hull - (b.bbox[0], b.bbox[1])).astype(np.int32)
+            cv2.fillConvexPoly(mask, hull, 1)
+            sub = src[y : y + h, x : x + w]
+            if sub.shape[:2] != mask.shape:
+                keep.append(b)
+                continue
+            mean = np.asarray(cv2.mean(sub, mask)[:3])
+            sat = (mean.max() - mean.min()) / max(float(mean.max()), 1.0)
+            if sat > DARK_MAX_SATURATION and b.area >= 12:
+                out.append(
+                    replace(
+                        b, why=f"dark but not grey (mean saturation {sat:.2f}): another material"
+                    )
+                )
+            else:
+                keep.append(b)
+        found[c.name] = keep
+    return out
+
+
+DARK_MAX_SATURATION = 0.3
+"""A dark blob whose mean colour is more saturated than this is not a black part."""
+
+
+def _with_cores(loose: Image, core: Image, light: int) -> Image:
+    """The colour classes of part bodies and the edges next to them.
+
+    A part's body is saturated (``core``); its anti-aliased edges and shaded faces may
+    be less so and, mixed with the table, take a neighbouring hue (a red part's edge
+    reads orange). Every coloured pixel within 2 px of a body keeps its class when that
+    body has it, takes the body's class when only one body is near, and is dropped
+    otherwise: what is coloured but far from any body is a look-alike. A white part's
+    shaded faces are far from its lit top: they count when connected to it.
+    """
+    solid = cv2.morphologyEx(core, cv2.MORPH_OPEN, _KERNEL)
+    core_cls = np.where(solid > 0, loose, 0).astype(np.uint8)
+    hi = cv2.dilate(core_cls, _KERNEL5)
+    lo = cv2.erode(np.where(core_cls > 0, core_cls, 255).astype(np.uint8), _KERNEL5)
+    coloured = loose > 0
+    same = coloured & ((loose == hi) | (loose == lo))
+    cls = np.where(same, loose, 0).astype(np.uint8)
+    retake = coloured & ~same & (hi == lo) & (hi > 0)
+    cls[retake] = hi[retake]
+    if light:
+        mask = (loose == light).view(np.uint8)
+        n, labels = cv2.connectedComponents(mask, connectivity=8)
+        if n > 1:
+            lit = np.bincount(labels[solid > 0], minlength=n) > 0
+            lit[0] = False
+            cls[lit[labels]] = light
+    return cls
 
 
 def _hidden_direction(
@@ -762,7 +944,7 @@ def _complete(
     for axis, got, full in zip(axes, seen, want, strict=True):
         proj = rel @ axis
         lo, hi = float(proj.min()), float(proj.max())
-        if got >= full - max(3.0, 0.1 * full):
+        if abs(got - full) <= max(FIT_MM, FIT_RATIO * full):
             sizes.append(got)
             continue
         toward = float(axis @ np.asarray(away))
@@ -780,7 +962,11 @@ def _complete(
 
 
 def _blobs(
-    classes: Image, window: tuple[int, int, int, int], names: Sequence[str], noise: int
+    classes: Image,
+    window: tuple[int, int, int, int],
+    names: Sequence[str],
+    noise: int,
+    seed: npt.NDArray[np.uint8] | None = None,
 ) -> dict[str, list[Blob]]:
     """Every colour's blobs: one connected region of one colour each, each traced once."""
     wx0, wy0, wx1, wy1 = window
@@ -793,6 +979,8 @@ def _blobs(
     for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] >= noise)[0] + 1:
         x, y, w, h = (int(v) for v in stats[k, :4])
         own = labels[y : y + h, x : x + w] == k
+        if seed is not None and not np.any(seed[y : y + h, x : x + w][own]):
+            continue
         roi = np.where(own, view[y : y + h, x : x + w], 0).astype(np.uint8)
         counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
         for idx in np.nonzero(counts[1:] >= noise)[0]:
@@ -825,37 +1013,42 @@ def _blob(color: str, contour: npt.NDArray[np.int32], noise: int) -> Blob | None
     return Blob(color, area, (x, y, w, h), centroid, hull)
 
 
-def _drop_bores(found: dict[str, list[Blob]], palette: Palette) -> list[Blob]:
-    """Take out dark blobs lying inside another colour's blob: bores and rings' holes."""
-    dark = [c.name for c in palette if c.achromatic == "dark"]
+def _drop_bores(found: dict[str, list[Blob]], palette: Palette, classes: Image) -> list[Blob]:
+    """Take out dark blobs ringed by another colour's blob: bores and rings' holes."""
+    dark = [(c.name, palette.index(c.name)) for c in palette if c.achromatic == "dark"]
     dropped: list[Blob] = []
-    for name in dark:
+    rows, cols = classes.shape[:2]
+    for name, index in dark:
         keep: list[Blob] = []
         for b in found.get(name, []):
-            inside = any(
-                o.area > b.area
-                and cv2.pointPolygonTest(
-                    o.hull.astype(np.float32).reshape(-1, 1, 2), b.centroid, False
-                )
-                > 0
-                for color, blobs in found.items()
-                if color != name
-                for o in blobs
+            x, y, w, h = b.bbox
+            x0, y0, x1, y1 = (
+                max(x - 3, 0),
+                max(y - 3, 0),
+                min(x + w + 3, cols),
+                min(y + h + 3, rows),
             )
+            mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+            cv2.fillConvexPoly(mask, np.rint(b.hull - (x0, y0)).astype(np.int32), 1)
+            ring = (cv2.dilate(mask, _KERNEL5) > 0) & (mask == 0)
+            around = classes[y0:y1, x0:x1][ring]
+            around = around[around != index]
+            counts = np.bincount(around, minlength=len(palette) + 1)
+            counts[0] = 0
+            inside = ring.sum() > 0 and counts.max() >= 0.6 * ring.sum()
             (dropped if inside else keep).append(b)
         if name in found:
             found[name] = keep
     return dropped
 
 
-def _table_masks(
-    calibration: Calibration, layout: Layout, window: tuple[int, int, int, int]
-) -> tuple[npt.NDArray[np.uint8] | None, npt.NDArray[np.uint8] | None]:
-    """Window masks of the table top (off the fiducials) and of the fiducials."""
+def _table_polygon(
+    calibration: Calibration, layout: Layout, window: tuple[int, int, int, int], inset: float
+) -> npt.NDArray[np.uint8] | None:
+    """Window mask of the table top, shrunk by ``inset`` mm (grown when negative)."""
     x0, y0, x1, y1 = window
     w, d = layout.table_size
     t = np.linspace(0.0, 1.0, 12)
-    inset = 4.0
     xa, xb, ya, yb = -w / 2 + inset, w / 2 - inset, inset, d - inset
     edge = np.concatenate(
         [
@@ -868,10 +1061,21 @@ def _table_masks(
     pts = np.column_stack([edge, np.zeros(len(edge))])
     cam = pts @ calibration.rotation.T + calibration.translation
     if np.any(cam[:, 2] <= 1.0):
-        return None, None
+        return None
     uv = calibration.project(pts) - (x0, y0)
     table = np.zeros((y1 - y0, x1 - x0), np.uint8)
     cv2.fillPoly(table, [np.rint(uv).astype(np.int32).reshape(-1, 1, 2)], 255)
+    return table
+
+
+def _table_masks(
+    calibration: Calibration, layout: Layout, window: tuple[int, int, int, int]
+) -> tuple[npt.NDArray[np.uint8] | None, npt.NDArray[np.uint8] | None]:
+    """Window masks of the table top (off the fiducials) and of the fiducials."""
+    x0, y0, _x1, _y1 = window
+    table = _table_polygon(calibration, layout, window, 4.0)
+    if table is None:
+        return None, None
     if not calibration.fiducials:
         return table, None
     fid = np.zeros_like(table)

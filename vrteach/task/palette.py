@@ -20,8 +20,10 @@ every image:
   table's (a white part's shaded faces on a tinted table), or any pixel of at
   most ``max_saturation`` brighter than ``value_ratio`` times the table (a
   white top face on a neutral table);
-* dark (black): a pixel darker than ``value_ratio`` times the table. Shadows
-  on the table keep about half the table's light, so they stay above it.
+* dark (black): a pixel darker than ``value_ratio`` times the table and, in
+  the smoothed image, no more saturated than ``max_saturation`` (a dark blue
+  bore or the shaded face of a brown box is dark but not grey). Shadows on
+  the table keep about half the table's light, so they stay above it.
 
 Hue intervals of different colours must not overlap and there is at most one
 light and one dark colour, so every pixel belongs to at most one colour.
@@ -114,7 +116,9 @@ def white(name: str = "white", display: tuple[int, int, int] = (255, 255, 255)) 
 
 def black(name: str = "black", display: tuple[int, int, int] = (90, 90, 90)) -> ColorRange:
     """The default dark achromatic colour."""
-    return ColorRange(name, (), display=display, achromatic="dark", value_ratio=0.33)
+    return ColorRange(
+        name, (), display=display, achromatic="dark", value_ratio=0.33, max_saturation=120
+    )
 
 
 class Palette:
@@ -200,12 +204,16 @@ class Palette:
             ) from None
 
     def classify(
-        self, hsv: npt.NDArray[np.uint8], table: tuple[float, float] | None = None
+        self,
+        hsv: npt.NDArray[np.uint8],
+        table: tuple[float, float] | None = None,
+        smooth: npt.NDArray[np.uint8] | None = None,
     ) -> npt.NDArray[np.uint8]:
         """Per-pixel colour index (0 = none) of an OpenCV HSV image.
 
         ``table`` is the table's (saturation, value) in this image; achromatic
-        colours and the chromatic floors are judged against it.
+        colours and the chromatic floors are judged against it. ``smooth`` is the
+        HSV of the image smoothed (3×3): a single dark pixel's saturation is noise.
         """
         ts, tv = table or NEUTRAL_TABLE
         h, s, v = cv2.split(hsv)
@@ -224,11 +232,11 @@ class Palette:
         achromatic = [(i, c) for i, c in enumerate(self._colors.values(), 1) if c.achromatic]
         if achromatic:
             # Single pixels' saturation is noisy on grey surfaces: judge a 3×3 mean.
-            sm = cv2.blur(s, (3, 3))
+            sm = cv2.blur(s, (3, 3)) if smooth is None else cv2.extractChannel(smooth, 1)
             free = classes == 0
             for i, c in achromatic:
                 if c.achromatic == "dark":
-                    sel = v <= c.value_ratio * tv
+                    sel = (v <= c.value_ratio * tv) & (sm <= c.max_saturation)
                 else:
                     sel = (v >= c.value_ratio * tv) & (sm <= c.max_saturation)
                     if c.saturation_ratio > 0 and ts * c.saturation_ratio >= 8.0:
@@ -238,11 +246,34 @@ class Palette:
                 free &= ~sel
         return classes
 
-    def core(self, hsv: npt.NDArray[np.uint8], classes: npt.NDArray[np.uint8]) -> Any:
-        """Mask (255 = yes) of pixels saturated enough to be a part's body (achromatic: all)."""
+    def core(
+        self,
+        hsv: npt.NDArray[np.uint8],
+        classes: npt.NDArray[np.uint8],
+        table: tuple[float, float] | None = None,
+    ) -> Any:
+        """Mask (255 = yes) of the pixels that can be a part's body, not only its edge.
+
+        Chromatic: at least ``core_saturation``; light: the bright rule (a lit white
+        face, not a grey surface); dark: every pixel of the colour.
+        """
+        _ts, tv = table or NEUTRAL_TABLE
         s = cv2.extractChannel(hsv, 1)
-        ok = cv2.compare(s, cv2.LUT(classes, self._core_lut), cv2.CMP_GE)
-        return cv2.bitwise_and(ok, np.asarray(classes > 0, np.uint8) * np.uint8(255))
+        ok = np.asarray(cv2.compare(s, cv2.LUT(classes, self._core_lut), cv2.CMP_GE), np.uint8)
+        ok &= np.asarray(classes > 0, np.uint8) * np.uint8(255)
+        for i, c in enumerate(self._colors.values(), start=1):
+            if c.achromatic == "light":
+                v = cv2.extractChannel(hsv, 2)
+                sel = classes == i
+                ok[sel] = np.where(v[sel] >= c.value_ratio * tv, 255, 0).astype(np.uint8)
+        return ok
+
+    def light_index(self) -> int:
+        """The class index of the light achromatic colour (0 when there is none)."""
+        for i, c in enumerate(self._colors.values(), start=1):
+            if c.achromatic == "light":
+                return i
+        return 0
 
     def to_json(self) -> dict[str, object]:
         """The palette as a JSON-ready mapping."""
