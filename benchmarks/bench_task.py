@@ -9,6 +9,20 @@ footprint centres. The CPU time beside it counts OpenCV's worker threads too
 (so it can exceed the wall time); it shows what the frame costs when the
 machine is busy with other work.
 
+Robustness runs the locator on seeded hostile cells
+(:func:`vrteach.task.cells.hostile_cell`: eight parts of eight colours, each
+condition's parameters randomised per seed — casts, gain, vignetting, soft
+shadows, grain, JPEG; oblique cameras 45–70° below the horizontal from any
+side with lens distortion; touching parts; parts 60–95 % visible behind
+poles; look-alike and off-palette distractors; ArUco fiducials) and reports
+per condition: fully visible parts' mean and max error, partly visible
+parts' max error and how many were flagged, misses (parts not located),
+false parts (located more than 10 mm from the truth without a warning) and
+silent errors (a part more than 5 mm off without a warning). The time per
+frame (640×480, 8 parts, balancing and undistortion included) is measured on
+the hostile cells, wall and CPU, with OpenCV on one thread and on its
+default threads.
+
 Replanning runs the precedence replanner (network, stable order,
 feasibility simulation) on random stacking tasks of 10 to 2000 operations
 and prints the time per operation, which stays near constant: growth is
@@ -27,13 +41,21 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import cv2
 import numpy as np
 
 from vrteach.task import HsvLocator, render_cell, replan
 from vrteach.task.camera import random_camera, random_layout
+from vrteach.task.cells import CONDITIONS, hostile_cell
 from vrteach.task.workload import random_workload
 
+FULL = 0.97
+"""A part at least this visible counts as fully visible."""
+HIDDEN = 0.6
+"""Below this visible fraction a part is outside the targets (reported, not judged)."""
+
 CELLS, QUICK_CELLS = 20, 5
+HOSTILE_CELLS, QUICK_HOSTILE_CELLS = 6, 2
 REPEAT, QUICK_REPEAT = 15, 5
 SIZES = (10, 30, 100, 300, 1000, 2000)
 QUICK_SIZES = (10, 100, 500)
@@ -74,6 +96,93 @@ def localisation(cells: int, repeat: int) -> dict[str, dict[str, float]]:
             "parts": float(parts),
         }
     return out
+
+
+def robustness(cells: int, repeat: int = 3) -> dict[str, dict[str, float]]:
+    """Per condition (and ``"all"``): accuracy, misses, false parts, flags; ms per frame."""
+    locator = HsvLocator()
+    out: dict[str, dict[str, float]] = {}
+    totals: dict[str, list[float]] = {k: [] for k in ("full", "partial")}
+    counts = {"parts": 0, "misses": 0, "false": 0, "silent": 0, "flagged": 0, "partial_n": 0}
+    counts["partial_flagged"] = 0
+    counts["cells_complete"] = 0
+    counts["cells"] = 0
+    hostile_frames = []
+    for condition in CONDITIONS:
+        full: list[float] = []
+        partial: list[float] = []
+        c = {k: 0 for k in counts}
+        for seed in range(cells):
+            cell = hostile_cell(seed, condition, depth=False)
+            r = cell.rendered
+            if condition == "hostile":
+                hostile_frames.append(cell)
+            loc = locator.locate(r.image, r.calibration, cell.expected)
+            c["cells"] += 1
+            c["cells_complete"] += int(all(rep.found for rep in loc.reports))
+            for rep, truth in zip(loc.reports, cell.expected.parts, strict=True):
+                seen = r.visible.get(truth.name, 1.0)
+                c["parts"] += 1
+                if not rep.found:
+                    c["misses"] += 1
+                    continue
+                err = float(
+                    np.hypot(
+                        rep.part.position[0] - truth.position[0],
+                        rep.part.position[1] - truth.position[1],
+                    )
+                )
+                flagged = rep.warning is not None
+                c["flagged"] += int(flagged)
+                c["false"] += int(err > 10.0 and not flagged)
+                c["silent"] += int(err > 5.0 and not flagged)
+                if seen >= FULL:
+                    full.append(err)
+                elif seen >= HIDDEN:
+                    partial.append(err)
+                    c["partial_n"] += 1
+                    c["partial_flagged"] += int(flagged)
+        out[condition] = {
+            **{k: float(v) for k, v in c.items()},
+            "full_mean_mm": statistics.fmean(full) if full else 0.0,
+            "full_max_mm": max(full, default=0.0),
+            "partial_max_mm": max(partial, default=0.0),
+        }
+        totals["full"] += full
+        totals["partial"] += partial
+        for k in counts:
+            counts[k] += c[k]
+    out["all"] = {
+        **{k: float(v) for k, v in counts.items()},
+        "full_mean_mm": statistics.fmean(totals["full"]) if totals["full"] else 0.0,
+        "full_max_mm": max(totals["full"], default=0.0),
+        "partial_max_mm": max(totals["partial"], default=0.0),
+    }
+    out["time"] = frame_time(hostile_frames, repeat)
+    return out
+
+
+def frame_time(frames: Sequence[Any], repeat: int) -> dict[str, float]:
+    """Median wall and CPU ms per frame, OpenCV on one thread and on its default threads."""
+    locator = HsvLocator()
+    result: dict[str, float] = {}
+    default = cv2.getNumThreads()
+    for label, threads in (("one_thread", 1), ("threads", default)):
+        cv2.setNumThreads(threads)
+        wall: list[float] = []
+        cpu: list[float] = []
+        for cell in frames:
+            r = cell.rendered
+            locator.locate(r.image, r.calibration, cell.expected)
+            for _ in range(repeat):
+                t0, c0 = time.perf_counter(), time.process_time()
+                locator.locate(r.image, r.calibration, cell.expected)
+                wall.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
+        result[f"{label}_ms"] = statistics.median(wall) * 1e3 if wall else 0.0
+        result[f"{label}_cpu_ms"] = statistics.median(cpu) * 1e3 if cpu else 0.0
+    cv2.setNumThreads(default)
+    return result
 
 
 def replanning(sizes: Sequence[int], repeat: int = 3) -> list[dict[str, float]]:
@@ -140,6 +249,55 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
                 "target": "≤ 2 mm",
             },
         ]
+    rob = robustness(QUICK_HOSTILE_CELLS if quick else HOSTILE_CELLS)
+    for cond in (*CONDITIONS, "all"):
+        m = rob[cond]
+        rows += [
+            {
+                "benchmark": "locate-robust",
+                "figure": f"{cond}: fully visible parts, mean error",
+                "value": m["full_mean_mm"],
+                "unit": "mm",
+                "anchor": None,
+                "target": "≤ 0.5 mm",
+            },
+            {
+                "benchmark": "locate-robust",
+                "figure": f"{cond}: fully visible parts, max error",
+                "value": m["full_max_mm"],
+                "unit": "mm",
+                "anchor": None,
+                "target": "≤ 2 mm",
+            },
+            {
+                "benchmark": "locate-robust",
+                "figure": f"{cond}: ≥ 60 % visible parts, max error",
+                "value": m["partial_max_mm"],
+                "unit": "mm",
+                "anchor": None,
+                "target": "≤ 5 mm",
+            },
+            {
+                "benchmark": "locate-robust",
+                "figure": f"{cond}: misses + false parts + silent errors of "
+                f"{int(m['parts'])} parts",
+                "value": m["misses"] + m["false"] + m["silent"],
+                "unit": "parts",
+                "anchor": None,
+                "target": "0",
+            },
+        ]
+    t = rob["time"]
+    rows.append(
+        {
+            "benchmark": "locate-robust",
+            "figure": "hostile 640x480 frame, 8 parts, balance + undistortion, one thread",
+            "value": t["one_thread_ms"],
+            "unit": "ms",
+            "anchor": None,
+            "target": "≤ 10 ms",
+        }
+    )
     for r in replanning(QUICK_SIZES if quick else SIZES):
         rows.append(
             {
@@ -174,6 +332,29 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"| {mode} | {m['median_ms']:.2f} | {m['cpu_ms']:.2f} | {m['mean_mm']:.2f} "
             f"| {m['max_mm']:.2f} |"
         )
+    print()
+    rob = robustness(QUICK_HOSTILE_CELLS if a.quick else HOSTILE_CELLS)
+    print(
+        "| condition | cells (all found) | parts | full mean mm | full max mm "
+        "| ≥60 % max mm | partly visible (flagged) | misses | false | silent >5 mm | flagged |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for cond in (*CONDITIONS, "all"):
+        m = rob[cond]
+        print(
+            f"| {cond} | {int(m['cells'])} ({int(m['cells_complete'])}) | {int(m['parts'])} "
+            f"| {m['full_mean_mm']:.2f} | {m['full_max_mm']:.2f} | {m['partial_max_mm']:.2f} "
+            f"| {int(m['partial_n'])} ({int(m['partial_flagged'])}) | {int(m['misses'])} "
+            f"| {int(m['false'])} | {int(m['silent'])} | {int(m['flagged'])} |"
+        )
+    t = rob["time"]
+    print()
+    print(
+        f"hostile frame (640x480, 8 parts, balance + undistortion): "
+        f"{t['one_thread_ms']:.1f} ms wall / {t['one_thread_cpu_ms']:.1f} ms CPU on one "
+        f"thread, {t['threads_ms']:.1f} ms wall / {t['threads_cpu_ms']:.1f} ms CPU on "
+        f"OpenCV's default threads"
+    )
     print()
     print("| operations | edges | moved | ms per plan | µs per operation | CPU µs per operation |")
     print("|---:|---:|---:|---:|---:|---:|")

@@ -31,7 +31,7 @@ together.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -246,9 +246,15 @@ class Pipeline:
         """The task cell's parts found in a camera image (``parts``: kinds, colours, heights)."""
         return locate(image, calibration, parts, depth=depth, locator=self.locator)
 
-    def bind(self, commands: Sequence[Form], task_layout: Layout) -> Binding:
-        """The taught commands bound to the task cell's parts."""
-        return bind(commands, self.teach_layout, task_layout)
+    def bind(
+        self,
+        commands: Sequence[Form],
+        task_layout: Layout,
+        unlocated: Mapping[tuple[str, str], str] | None = None,
+    ) -> Binding:
+        """The taught commands bound to the task cell's parts (``unlocated``: what the
+        camera missed and why; only the parts the commands need matter)."""
+        return bind(commands, self.teach_layout, task_layout, unlocated=unlocated)
 
     def plan(self, binding: Binding) -> Plan:
         """The bound commands in an order the robot can follow, with the reasons."""
@@ -323,7 +329,8 @@ class Pipeline:
         if location is None or until == "locate":
             return result
         cell = location.layout if isinstance(location, Location) else location
-        binding = step("bind", lambda: self.bind(recognition.commands, cell))
+        missing = location.missing if isinstance(location, Location) else None
+        binding = step("bind", lambda: self.bind(recognition.commands, cell, missing))
         if binding is None or until == "bind":
             return result
         plan = step("plan", lambda: self.plan(binding))

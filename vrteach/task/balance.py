@@ -66,29 +66,36 @@ def balance(
     view: Image,
     table_mask: npt.NDArray[np.uint8] | None,
     reference: tuple[float, float, float] = DEFAULT_TABLE_BGR,
-) -> tuple[Image, Balance]:
-    """``view`` corrected so that its table pixels read as ``reference``; what was applied.
+) -> tuple[Image, Balance, npt.NDArray[np.float32] | None]:
+    """``view`` with the colour cast taken out, what was measured, and the brightness field.
 
+    The returned image has the per-channel gains applied (so its table reads as
+    ``reference`` at the window's centre); the field (float32, the size of
+    ``view``, ``None`` when flat) is what every pixel's brightness must still
+    be multiplied by to take out vignetting and gradients. Hue and saturation
+    do not depend on it, so a caller corrects only the value channel (cheap).
     ``table_mask`` (same size as ``view``, non-zero on the table, off the
     fiducials) says where the table may be; ``None`` or too few table samples
     leave the image as it is.
     """
     h, w = view.shape[:2]
     sw, sh = max(w // _STEP, 1), max(h // _STEP, 1)
-    small = np.asarray(cv2.resize(view, (sw, sh), interpolation=cv2.INTER_AREA), np.float64)
+    # An exact multiple of the step takes OpenCV's fast block-averaging path.
+    block = view[: sh * _STEP, : sw * _STEP]
+    small = np.asarray(cv2.resize(block, (sw, sh), interpolation=cv2.INTER_AREA), np.float64)
     if table_mask is None:
-        return view, _stats(small, np.ones((sh, sw), bool), IDENTITY)
-    mask = cv2.resize(table_mask, (sw, sh), interpolation=cv2.INTER_NEAREST) > 0
+        return view, _stats(small, np.ones((sh, sw), bool), IDENTITY), None
+    mask = table_mask[_STEP // 2 : sh * _STEP : _STEP, _STEP // 2 : sw * _STEP : _STEP] > 0
     lum = small.mean(axis=2) + 1.0
     keep = mask & (lum > 8.0)
     if keep.sum() < 24:
-        return view, _stats(small, mask, IDENTITY)
+        return view, _stats(small, mask, IDENTITY), None
     # Chromaticity first: the table is the dominant colour; saturated parts are not it.
     chroma = small / lum[..., None]
     med = np.median(chroma[keep], axis=0)
     keep &= np.abs(chroma - med).max(axis=2) < 0.12
     vv, uu = np.mgrid[0:sh, 0:sw].astype(np.float64)
-    un, vn = (uu + 0.5) / sw - 0.5, (vv + 0.5) / sh - 0.5
+    un, vn = (uu + 0.5) * _STEP / w - 0.5, (vv + 0.5) * _STEP / h - 0.5
     design = _design(un.ravel(), vn.ravel())
     log_lum = np.log(lum).ravel()
     sel = keep.ravel()
@@ -101,7 +108,7 @@ def balance(
         resid = log_lum - design @ coef
         sel = keep.ravel() & (np.abs(resid) < tol)
     if sel.sum() < 24:
-        return view, _stats(small, mask, IDENTITY)
+        return view, _stats(small, mask, IDENTITY), None
     fitted = np.exp(design @ coef).reshape(sh, sw)
     centre = float(np.exp(coef[0]))
     field = (centre / fitted).astype(np.float32)
@@ -111,9 +118,8 @@ def balance(
     corner_lum = np.exp(
         _design(np.array([-0.5, 0.5, -0.5, 0.5]), np.array([-0.5, -0.5, 0.5, 0.5])) @ coef
     )
-    field_full = cv2.resize(field, (w, h), interpolation=cv2.INTER_LINEAR)
-    gain_map = cv2.merge([field_full * np.float32(g) for g in gains])
-    out = cv2.multiply(view, gain_map, dtype=cv2.CV_8U)
+    field_full = np.asarray(cv2.resize(field, (w, h), interpolation=cv2.INTER_LINEAR), np.float32)
+    out = cv2.transform(view, np.diag(gains).astype(np.float32))
     applied = Balance(
         (float(gains[0]), float(gains[1]), float(gains[2])),
         float(corner_lum.min() / centre),
@@ -122,7 +128,7 @@ def balance(
         int(sel.sum()),
     )
     corrected = small * field[..., None] * gains[None, None, :]
-    return np.asarray(out, np.uint8), _stats(corrected, inl, applied)
+    return np.asarray(out, np.uint8), _stats(corrected, inl, applied), field_full
 
 
 def _stats(small: npt.NDArray[Any], where: npt.NDArray[np.bool_], b: Balance) -> Balance:

@@ -22,7 +22,7 @@ coordinates.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from vrteach.lang.forms import Float, Form, List
@@ -121,9 +121,19 @@ def _check_unique(layout: Layout, what: str) -> dict[Key, PartSpec]:
 
 
 def bind(
-    commands: Sequence[Form], teach_layout: Layout, task_layout: Layout, *, radius: float = RADIUS
+    commands: Sequence[Form],
+    teach_layout: Layout,
+    task_layout: Layout,
+    *,
+    radius: float = RADIUS,
+    unlocated: Mapping[Key, str] | None = None,
 ) -> Binding:
-    """Bind the taught ``commands`` to the parts of ``task_layout``."""
+    """Bind the taught ``commands`` to the parts of ``task_layout``.
+
+    ``unlocated`` (a partial location's :attr:`~vrteach.task.locate.Location.missing`)
+    names the parts the camera could not locate and why: one the commands need is a
+    ``bind/missing-part`` error with that reason; one they do not need is no matter.
+    """
     ops = operations(commands)
     teach = _check_unique(teach_layout, "teaching")
     task = _check_unique(task_layout, "task")
@@ -140,6 +150,14 @@ def bind(
                 f"layout {teach_layout.name!r} does not have",
                 span,
                 code="bind/unexpected-part",
+            )
+        if key not in task and unlocated and key in unlocated:
+            raise BindError(
+                f"missing part: the commands need {part_label(key)}, but the camera did not "
+                f"locate it in the task cell {task_layout.name!r}: {unlocated[key]}",
+                span,
+                code="bind/missing-part",
+                hint="look at the locator's debug overlay (vrteach locate --overlay OUT.png)",
             )
         if key not in task:
             raise BindError(

@@ -310,7 +310,7 @@ def render_cell(
         _shadow_polygon(part, lvec, ideal, ss, shadow)
     shade_f = shadow.astype(np.float32)
     if light.penumbra > 0:
-        shade_f = cv2.GaussianBlur(shade_f, (0, 0), light.penumbra * ss)
+        shade_f = np.asarray(cv2.GaussianBlur(shade_f, (0, 0), light.penumbra * ss), np.float32)
     img *= (1.0 - light.shadow * shade_f)[..., None]
 
     for i, part in enumerate(boxes):
@@ -594,6 +594,7 @@ def random_layout(
     *,
     colors: tuple[str, ...] = ("red", "orange", "yellow", "green", "cyan", "blue", "purple"),
     name: str = "random-cell",
+    per_color: int = 2,
 ) -> Layout:
     """``n_parts`` parts of random kinds, sizes and yaws standing apart on the table.
 
@@ -611,7 +612,7 @@ def random_layout(
         if len(parts) == n_parts:
             break
         kind, color = pairs[int(idx)]
-        if used_colors.get(color, 0) >= 2:
+        if used_colors.get(color, 0) >= per_color:
             continue
         (side_lo, side_hi), (h_lo, h_hi) = KINDS[kind]
         for _ in range(200):

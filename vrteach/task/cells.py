@@ -211,7 +211,7 @@ def hostile_cell(seed: int, condition: str = "hostile", *, depth: bool = True) -
     rng = np.random.default_rng([seed, CONDITIONS.index(condition)])
     if condition == "ordinary":
         cam = random_camera(rng)
-        lay = random_layout(rng, 8, cam, colors=EIGHT, name=f"ordinary-{seed}")
+        lay = random_layout(rng, 8, cam, colors=EIGHT, name=f"ordinary-{seed}", per_color=1)
         return Cell(condition, seed, render_cell(lay, cam, seed=seed, depth=depth))
     every = condition == "hostile"
     lens = every or condition == "oblique"

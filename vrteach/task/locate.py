@@ -53,6 +53,8 @@ from vrteach.task.errors import LocateError, TaskError
 from vrteach.task.palette import Palette, default_palette
 from vrteach.world.layout import Layout, PartSpec
 
+_cv: Any = cv2  # OpenCV's stubs do not admit scalar operands
+
 Image = npt.NDArray[np.uint8]
 Depth = npt.NDArray[np.uint16]
 
@@ -290,6 +292,9 @@ def _expected_parts(expected: Layout | Iterable[PartSpec]) -> tuple[str, list[Pa
 MARGIN = 30.0
 """mm searched beyond the table's edges (and above the tallest part) when ``table_only``."""
 
+MIN_FILL = 0.9
+"""A footprint polygon filling less of its rectangle than this has a corner hidden."""
+
 FIT_MM, FIT_RATIO = 2.5, 0.06
 """A measured footprint side within this (mm, or this fraction) of the described one fits;
 beyond it the part is treated as partly hidden (or not this part)."""
@@ -372,11 +377,16 @@ class HsvLocator:
         table_mask, fid_mask = _table_masks(calibration, base, (x0, y0, x1, y1))
         reference = calibration.table_color or DEFAULT_TABLE_BGR
         src = np.asarray(src, np.uint8)
+        field_v = None
         if self.balance:
-            src, bal = balance(src, table_mask, reference)
+            src, bal, field_v = balance(src, table_mask, reference)
         else:
             bal = balance(src, None, reference)[1]
         hsv = np.asarray(cv2.cvtColor(src, cv2.COLOR_BGR2HSV), np.uint8)
+        if field_v is not None:
+            # Vignetting and gradients change brightness only: correct the value channel.
+            value = cv2.multiply(cv2.extractChannel(hsv, 2), field_v, dtype=cv2.CV_8U)
+            cv2.insertChannel(value, hsv, 2)
         table = (bal.table_saturation, bal.table_value)
         smooth = np.asarray(cv2.cvtColor(cv2.blur(src, (3, 3)), cv2.COLOR_BGR2HSV), np.uint8)
         loose = self.palette.classify(hsv, table, smooth)
@@ -384,7 +394,7 @@ class HsvLocator:
             loose[fid_mask > 0] = 0
         if search is not None:
             loose &= search
-        cls = _with_cores(loose, self.palette.core(hsv, loose, table), self.palette.light_index())
+        cls = _with_cores(loose, self.palette.core(hsv, loose, table), self.palette)
         classes = np.zeros(image.shape[:2], np.uint8)
         classes[y0:y1, x0:x1] = cls
         if depth is not None:
@@ -570,34 +580,33 @@ class HsvLocator:
 
     def _lookalikes(self, loose: Image, cls: Image, origin: tuple[int, int]) -> list[Blob]:
         """Blobs of a colour's hue without a saturated core: other materials, not parts."""
-        rest = cv2.compare(loose, cls, cv2.CMP_NE)
+        rest = _cv.compare(loose, cls, cv2.CMP_NE)
         if cv2.countNonZero(rest) < self.min_area:
             return []
         rest = cv2.morphologyEx(rest, cv2.MORPH_OPEN, _KERNEL)
-        _n, labels, stats, cents = cv2.connectedComponentsWithStats(rest, connectivity=8)
+        contours, _ = cv2.findContours(rest, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         out = []
-        for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] >= 3 * self.min_area)[0] + 1:
-            x, y, w, h, area = (int(v) for v in stats[k])
-            sub = loose[y : y + h, x : x + w][labels[y : y + h, x : x + w] == k]
-            idx = int(np.bincount(sub, minlength=len(self.palette) + 1)[1:].argmax()) + 1
+        for c in contours:
+            area = cv2.contourArea(c) + cv2.arcLength(c, True) / 2.0 + 1.0
+            if area < 3 * self.min_area:
+                continue
+            x, y, w, h = cv2.boundingRect(c)
+            sub = np.zeros((h, w), np.uint8)
+            cv2.drawContours(sub, [c - (x, y)], -1, 1, -1)
+            pix = loose[y : y + h, x : x + w][sub > 0]
+            idx = int(np.bincount(pix, minlength=len(self.palette) + 1)[1:].argmax()) + 1
             color = self.palette.names[idx - 1]
-            cx, cy = float(cents[k][0]) + origin[0], float(cents[k][1]) + origin[1]
+            m = cv2.moments(c)
+            cx = m["m10"] / m["m00"] if m["m00"] else x + w / 2
+            cy = m["m01"] / m["m00"] if m["m00"] else y + h / 2
             box = (x + origin[0], y + origin[1], w, h)
-            hull = np.array(
-                [
-                    (box[0], box[1]),
-                    (box[0] + w, box[1]),
-                    (box[0] + w, box[1] + h),
-                    (box[0], box[1] + h),
-                ],
-                np.float64,
-            )
+            hull = cv2.convexHull(c).reshape(-1, 2).astype(np.float64) + origin
             out.append(
                 Blob(
                     color,
-                    area,
+                    round(area),
                     box,
-                    (cx, cy),
+                    (cx + origin[0], cy + origin[1]),
                     hull,
                     f"{color} hue but not saturated like a {color} part: another material",
                 )
@@ -710,7 +719,18 @@ class HsvLocator:
         poly = inter.reshape(-1, 2)
         centre, yaw, w, d, area_mm = measure(poly)
         visible = 1.0
-        if not fits(w, d):
+        fill = area_mm / max(w * d, 1e-6)
+        if fits(w, d) and fill < MIN_FILL:
+            # The right size but a corner cut off: something in front hides it. Its
+            # extreme sides are still seen; their rectangle's centre is the part's.
+            (rx, ry), _size, _angle = cv2.minAreaRect(poly)
+            centre = (float(rx), float(ry))
+            visible = fill
+            notes.append(
+                f"partly hidden: its outline fills {100 * fill:.0f} % of its rectangle; "
+                "placed from its extreme sides (uncertain)"
+            )
+        elif not fits(w, d):
             top = top_poly.reshape(-1, 2)
             t_centre, t_yaw, t_w, t_d, _t_area = measure(top)
             seen_enough = w >= 0.45 * want_w and d >= 0.45 * want_d
@@ -754,9 +774,7 @@ class HsvLocator:
             p.attrs,
             span=p.span,
         )
-        want = sorted(p.size[:2])
-        got = sorted(part.size[:2])
-        if any(g > 1.5 * w or g < w / 1.5 for g, w in zip(got, want, strict=True)):
+        if not notes and not fits(part.size[0], part.size[1]):
             notes.append(
                 f"measured footprint {part.size[0]:.1f} x {part.size[1]:.1f} mm, described "
                 f"{p.size[0]:.1f} x {p.size[1]:.1f} mm: is this blob really '{p.name}'?"
@@ -863,33 +881,47 @@ DARK_MAX_SATURATION = 0.3
 """A dark blob whose mean colour is more saturated than this is not a black part."""
 
 
-def _with_cores(loose: Image, core: Image, light: int) -> Image:
+def _with_cores(loose: Image, core: Image, palette: Palette) -> Image:
     """The colour classes of part bodies and the edges next to them.
 
     A part's body is saturated (``core``); its anti-aliased edges and shaded faces may
     be less so and, mixed with the table, take a neighbouring hue (a red part's edge
     reads orange). Every coloured pixel within 2 px of a body keeps its class when that
-    body has it, takes the body's class when only one body is near, and is dropped
-    otherwise: what is coloured but far from any body is a look-alike. A white part's
-    shaded faces are far from its lit top: they count when connected to it.
+    body has it, takes the body's class when only one body is near and the two hues are
+    neighbours, and is dropped otherwise: what is coloured but far from any body is a
+    look-alike. A white part's shaded faces are far from its lit top: they count when
+    connected to it.
     """
     solid = cv2.morphologyEx(core, cv2.MORPH_OPEN, _KERNEL)
-    core_cls = np.where(solid > 0, loose, 0).astype(np.uint8)
+    core_cls = cv2.bitwise_and(loose, loose, mask=solid)
     hi = cv2.dilate(core_cls, _KERNEL5)
-    lo = cv2.erode(np.where(core_cls > 0, core_cls, 255).astype(np.uint8), _KERNEL5)
-    coloured = loose > 0
-    same = coloured & ((loose == hi) | (loose == lo))
-    cls = np.where(same, loose, 0).astype(np.uint8)
-    retake = coloured & ~same & (hi == lo) & (hi > 0)
-    cls[retake] = hi[retake]
+    lo = cv2.erode(cv2.bitwise_or(core_cls, cv2.bitwise_not(solid)), _KERNEL5)
+    coloured = _cv.compare(loose, 0, cv2.CMP_GT)
+    same = cv2.bitwise_or(_cv.compare(loose, hi, cv2.CMP_EQ), _cv.compare(loose, lo, cv2.CMP_EQ))
+    same = cv2.bitwise_and(same, coloured)
+    cls = cv2.bitwise_and(loose, loose, mask=same)
+    retake = cv2.bitwise_and(coloured, cv2.bitwise_not(same))
+    retake = cv2.bitwise_and(retake, _cv.compare(hi, lo, cv2.CMP_EQ))
+    retake = cv2.bitwise_and(retake, _cv.compare(hi, 0, cv2.CMP_GT))
+    out = np.asarray(cls, np.uint8)
+    ys, xs = np.nonzero(retake)
+    if len(ys):
+        hi_u8 = np.asarray(hi, np.uint8)
+        near = palette.adjacent[loose[ys, xs], hi_u8[ys, xs]]
+        out[ys[near], xs[near]] = hi_u8[ys[near], xs[near]]
+    light = palette.light_index()
     if light:
-        mask = (loose == light).view(np.uint8)
-        n, labels = cv2.connectedComponents(mask, connectivity=8)
-        if n > 1:
-            lit = np.bincount(labels[solid > 0], minlength=n) > 0
-            lit[0] = False
-            cls[lit[labels]] = light
-    return cls
+        mask = _cv.compare(loose, light, cv2.CMP_EQ)
+        if cv2.countNonZero(mask):
+            x, y, w, h = cv2.boundingRect(mask)
+            sub = mask[y : y + h, x : x + w]
+            n, labels = cv2.connectedComponents(sub, connectivity=8)
+            if n > 1:
+                lit = np.bincount(labels[solid[y : y + h, x : x + w] > 0], minlength=n) > 0
+                lit[0] = False
+                view = out[y : y + h, x : x + w]
+                view[lit[labels]] = light
+    return out
 
 
 def _hidden_direction(
@@ -909,20 +941,36 @@ def _hidden_direction(
             ox, oy, ow, oh = other.bbox
             if ox > bx + bw + 2 or bx > ox + ow + 2 or oy > by + bh + 2 or by > oy + oh + 2:
                 continue
-            # Touching in the image: the nearest hull points are a pixel or two apart.
-            gap = float(
-                np.min(np.linalg.norm(other.hull[:, None, :] - blob.hull[None, :, :], axis=2))
-            )
+            # Touching in the image: a corner of either hull within a few pixels of (or
+            # inside) the other.
+            gap = min(_hull_gap(other.hull, blob.hull), _hull_gap(blob.hull, other.hull))
             if gap <= 3.0 and (best is None or other.area > best[1].area):
                 best = (gap, other)
     if best is not None:
-        target = calibration.to_plane([best[1].centroid], z)[0]
+        # Towards where the nearer part touches this one (its contact with this blob,
+        # mapped through this part's base plane; a tall occluder's centroid is far off).
+        corners = best[1].hull
+        d = np.linalg.norm(corners[:, None, :] - blob.hull[None, :, :], axis=2)
+        contact = corners[d.min(axis=1) <= d.min() + 2.0].mean(axis=0)
+        mine = np.asarray(blob.centroid)
+        step = (contact - mine) / max(float(np.linalg.norm(contact - mine)), 1e-9)
+        ends = calibration.to_plane([mine, mine + 5.0 * step], z)
+        v = ends[1] - ends[0]
+        n = float(np.linalg.norm(v))
+        return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
     else:
         c = calibration.centre
         target = np.array([c[0], c[1]])
     v = np.asarray(target, np.float64) - np.asarray(centre, np.float64)
     n = float(np.linalg.norm(v))
     return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
+
+
+def _hull_gap(a: FloatArray, b: FloatArray) -> float:
+    """The smallest distance from a corner of ``a`` to polygon ``b`` (0 inside it)."""
+    poly = b.astype(np.float32).reshape(-1, 1, 2)
+    d = [cv2.pointPolygonTest(poly, (float(x), float(y)), True) for x, y in a]
+    return max(0.0, -max(d))
 
 
 def _complete(
@@ -972,16 +1020,20 @@ def _blobs(
     wx0, wy0, wx1, wy1 = window
     view = classes[wy0:wy1, wx0:wx1]
     coloured = cv2.threshold(view, 0, 255, cv2.THRESH_BINARY)[1]
-    # Regions of "any colour" first; each pixel belongs to exactly one region (its label),
-    # so a part reaching into a neighbour's box is never traced again, clipped, there.
-    _n, labels, stats, _ = cv2.connectedComponentsWithStats(coloured, connectivity=8)
+    # Regions of "any colour" first: outer contours never nest, so each pixel belongs to
+    # exactly one filled region and a part reaching into a neighbour's box is never traced
+    # again, clipped, there.
+    regions, _ = cv2.findContours(coloured, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     out: dict[str, list[Blob]] = {}
-    for k in np.nonzero(stats[1:, cv2.CC_STAT_AREA] >= noise)[0] + 1:
-        x, y, w, h = (int(v) for v in stats[k, :4])
-        own = labels[y : y + h, x : x + w] == k
-        if seed is not None and not np.any(seed[y : y + h, x : x + w][own]):
+    for region in regions:
+        x, y, w, h = cv2.boundingRect(region)
+        if w * h < noise or cv2.contourArea(region) + cv2.arcLength(region, True) < noise:
             continue
-        roi = np.where(own, view[y : y + h, x : x + w], 0).astype(np.uint8)
+        own = np.zeros((h, w), np.uint8)
+        cv2.drawContours(own, [region - (x, y)], -1, 1, -1)
+        if seed is not None and not np.any(seed[y : y + h, x : x + w][own > 0]):
+            continue
+        roi = cv2.bitwise_and(view[y : y + h, x : x + w], view[y : y + h, x : x + w], mask=own)
         counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
         for idx in np.nonzero(counts[1:] >= noise)[0]:
             mask = (roi == idx + 1).view(np.uint8)

@@ -49,6 +49,8 @@ import numpy.typing as npt
 
 from vrteach.task.errors import TaskError
 
+_cv: Any = cv2  # OpenCV's stubs do not admit scalar operands
+
 FORMAT = "vrteach-palette/1"
 
 NEUTRAL_TABLE = (16.0, 155.0)
@@ -124,7 +126,7 @@ def black(name: str = "black", display: tuple[int, int, int] = (90, 90, 90)) -> 
 class Palette:
     """An ordered set of named colours with non-overlapping hue intervals."""
 
-    table_margin: float = 12.0
+    table_margin: float = 20.0
     """Chromatic floors stay this far above the table's saturation (a tinted table)."""
 
     def __init__(self, colors: Iterable[ColorRange]) -> None:
@@ -171,6 +173,15 @@ class Palette:
             if name:
                 lut[h] = self._names.index(name) + 1
         self.hue_lut: npt.NDArray[np.uint8] = lut
+        # adjacent[a, b]: colours a and b have touching hue intervals (an edge of one,
+        # mixed with the table, may read as the other).
+        self.adjacent = np.zeros((256, 256), bool)
+        for i, name in enumerate(self._names, start=1):
+            for h in range(180):
+                if owner[h] == name:
+                    for n in (owner[(h + 1) % 180], owner[(h - 1) % 180]):
+                        if n and n != name:
+                            self.adjacent[i, self._names.index(n) + 1] = True
         self._core_lut = np.zeros(256, np.uint8)
         for i, c in enumerate(self._colors.values(), start=1):
             self._core_lut[i] = 0 if c.achromatic else c.core_saturation
@@ -225,25 +236,30 @@ class Palette:
             if c.achromatic is None:
                 s_floor[i] = min(255, max(c.min_saturation, round(ts + self.table_margin)))
                 v_floor[i], v_ceil[i] = c.min_value, c.max_value
-        ok = np.asarray(cv2.compare(s, cv2.LUT(classes, s_floor), cv2.CMP_GE), np.uint8)
-        ok &= np.asarray(cv2.compare(v, cv2.LUT(classes, v_floor), cv2.CMP_GE), np.uint8)
-        ok &= np.asarray(cv2.compare(v, cv2.LUT(classes, v_ceil), cv2.CMP_LE), np.uint8)
+        ok = np.asarray(_cv.compare(s, cv2.LUT(classes, s_floor), cv2.CMP_GE), np.uint8)
+        ok &= np.asarray(_cv.compare(v, cv2.LUT(classes, v_floor), cv2.CMP_GE), np.uint8)
+        ok &= np.asarray(_cv.compare(v, cv2.LUT(classes, v_ceil), cv2.CMP_LE), np.uint8)
         classes &= ok
         achromatic = [(i, c) for i, c in enumerate(self._colors.values(), 1) if c.achromatic]
         if achromatic:
             # Single pixels' saturation is noisy on grey surfaces: judge a 3×3 mean.
             sm = cv2.blur(s, (3, 3)) if smooth is None else cv2.extractChannel(smooth, 1)
-            free = classes == 0
+            free = _cv.compare(classes, 0, cv2.CMP_EQ)
             for i, c in achromatic:
+                grey = _cv.compare(sm, c.max_saturation, cv2.CMP_LE)
                 if c.achromatic == "dark":
-                    sel = (v <= c.value_ratio * tv) & (sm <= c.max_saturation)
+                    sel = cv2.bitwise_and(_cv.compare(v, c.value_ratio * tv, cv2.CMP_LE), grey)
                 else:
-                    sel = (v >= c.value_ratio * tv) & (sm <= c.max_saturation)
+                    sel = cv2.bitwise_and(_cv.compare(v, c.value_ratio * tv, cv2.CMP_GE), grey)
                     if c.saturation_ratio > 0 and ts * c.saturation_ratio >= 8.0:
-                        sel |= (sm <= c.saturation_ratio * ts) & (v >= c.min_value_ratio * tv)
-                sel &= free
-                classes[sel] = i
-                free &= ~sel
+                        pale = cv2.bitwise_and(
+                            _cv.compare(sm, c.saturation_ratio * ts, cv2.CMP_LE),
+                            _cv.compare(v, c.min_value_ratio * tv, cv2.CMP_GE),
+                        )
+                        sel = cv2.bitwise_or(sel, pale)
+                sel = cv2.bitwise_and(sel, free)
+                _cv.bitwise_or(classes, i, dst=classes, mask=sel)
+                free = cv2.bitwise_and(free, cv2.bitwise_not(sel))
         return classes
 
     def core(
@@ -259,13 +275,14 @@ class Palette:
         """
         _ts, tv = table or NEUTRAL_TABLE
         s = cv2.extractChannel(hsv, 1)
-        ok = np.asarray(cv2.compare(s, cv2.LUT(classes, self._core_lut), cv2.CMP_GE), np.uint8)
+        ok = np.asarray(_cv.compare(s, cv2.LUT(classes, self._core_lut), cv2.CMP_GE), np.uint8)
         ok &= np.asarray(classes > 0, np.uint8) * np.uint8(255)
         for i, c in enumerate(self._colors.values(), start=1):
             if c.achromatic == "light":
                 v = cv2.extractChannel(hsv, 2)
-                sel = classes == i
-                ok[sel] = np.where(v[sel] >= c.value_ratio * tv, 255, 0).astype(np.uint8)
+                sel = _cv.compare(classes, i, cv2.CMP_EQ)
+                dim = cv2.bitwise_and(sel, _cv.compare(v, c.value_ratio * tv, cv2.CMP_LT))
+                ok = np.asarray(cv2.bitwise_and(ok, cv2.bitwise_not(dim)), np.uint8)
         return ok
 
     def light_index(self) -> int:
