@@ -9,10 +9,11 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 from vrteach.lang.reader import read
 from vrteach.resources import data_dir
-from vrteach.task import replan
+from vrteach.task import Calibration, CameraSpec, replan
 from vrteach.task.graph import draw, to_dot
 from vrteach.world.layout import load_layout
 
@@ -196,3 +197,159 @@ def test_graph_pictures() -> None:
     img = draw(plan)
     assert img.ndim == 3 and img.shape[2] == 3 and img.shape[0] > 200
     assert (img != 255).any()
+
+
+def test_locate_partial_and_options(tmp_path: Path) -> None:
+    task = str(LAYOUTS / "bridge-task.vrl")
+    assert (
+        run(
+            "render-cell",
+            task,
+            "-o",
+            "c.png",
+            "--hostile",
+            "--seed",
+            "3",
+            "--calibration-out",
+            "cal.json",
+            cwd=tmp_path,
+        ).returncode
+        == 0
+    )
+    cal = json.loads((tmp_path / "cal.json").read_text())
+    assert len(cal["fiducials"]) == 4 and len(cal["distortion"]) == 5
+    done = run(
+        "locate",
+        "c.png",
+        "--calibration",
+        "cal.json",
+        "--parts",
+        task,
+        "--pose",
+        "fiducials",
+        "--json",
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["complete"] is True
+    assert [p["found"] for p in data["parts"]] == [True] * 4
+    done = run(
+        "locate",
+        "c.png",
+        "--calibration",
+        "cal.json",
+        "--parts",
+        task,
+        "--no-table-only",
+        "--no-balance",
+        cwd=tmp_path,
+    )
+    assert done.returncode in (0, 4)
+    assert done.stdout.startswith("located ")
+
+
+def test_a_broken_png_is_one_clear_line(tmp_path: Path) -> None:
+    (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"\0" * 40)
+    (tmp_path / "cal.json").write_text(json.dumps(CameraSpec().calibration().to_json()))
+    done = run(
+        "locate",
+        "bad.png",
+        "--calibration",
+        "cal.json",
+        "--parts",
+        str(LAYOUTS / "bridge-task.vrl"),
+        cwd=tmp_path,
+    )
+    assert done.returncode == 1
+    assert done.stderr == "bad.png: not an image OpenCV can read\n"
+
+
+def test_calibrate_camera_from_chessboard_images(tmp_path: Path) -> None:
+    calib = CameraSpec(distortion=(-0.2, 0.05, 0.0, 0.0, 0.0)).calibration()
+    names = []
+    for k, (rx, ry, dx, dy) in enumerate(
+        [
+            (0.0, 0.0, 0, 0),
+            (0.3, 0.0, -60, -45),
+            (-0.3, 0.1, 60, 45),
+            (0.1, 0.35, -60, 45),
+            (0.2, -0.3, 60, -45),
+            (-0.2, -0.2, 0, 40),
+            (0.25, 0.25, 50, 0),
+        ]
+    ):
+        img = _board_view(calib, rx, ry, dx, dy)
+        names.append(f"b{k}.png")
+        cv2.imwrite(str(tmp_path / names[-1]), img)
+    (tmp_path / "markers.json").write_text('[{"id": 0, "center": [-255, 30], "size": 30}]')
+    done = run(
+        "calibrate-camera",
+        *names,
+        "--board",
+        "9x6",
+        "--square",
+        "25",
+        "--fiducials",
+        "markers.json",
+        "--table-color",
+        "125,150,172",
+        "-o",
+        "intr.json",
+        cwd=tmp_path,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("board found in 7 of 7 images; reprojection error 0.")
+    got = Calibration.load(tmp_path / "intr.json")
+    assert not got.posed
+    assert got.fiducials[0].id == 0 and got.table_color == (125.0, 150.0, 172.0)
+    assert got.camera_matrix[0, 0] == pytest.approx(760.0, rel=0.01)
+    assert got.distortion[0] == pytest.approx(-0.2, abs=0.03)
+    done = run(
+        "calibrate-camera",
+        names[0],
+        "--board",
+        "9x6",
+        "--square",
+        "25",
+        "-o",
+        "x.json",
+        cwd=tmp_path,
+    )
+    assert done.returncode == 1
+    assert done.stderr.startswith(
+        "the 9x6 chessboard was found in 1 of 1 images; at least 3 views are needed"
+    )
+
+
+def _board_view(calib: Calibration, rx: float, ry: float, dx: float, dy: float) -> np.ndarray:
+    # A 10x7-square board of 25 mm squares, turned and moved in front of the camera,
+    # drawn through the lens (each square's corners projected with the distortion).
+    rvec = np.array([rx, ry, 0.0])
+    t = np.array([-125.0 + dx, -87.5 + dy, 430.0])
+    img = np.full((480, 640, 3), 235, np.uint8)
+    k, d = calib.camera_matrix, calib.distortion
+    for i in range(10):
+        for j in range(7):
+            if (i + j) % 2:
+                continue
+            sq = np.array([(i, j, 0), (i + 1, j, 0), (i + 1, j + 1, 0), (i, j + 1, 0)], float)
+            edge = (
+                np.vstack(
+                    [
+                        sq[a] + (sq[(a + 1) % 4] - sq[a]) * s
+                        for a in range(4)
+                        for s in np.linspace(0, 1, 6)[:-1]
+                    ]
+                )
+                * 25.0
+            )
+            uv, _ = cv2.projectPoints(edge, rvec, t, k, d)
+            cv2.fillPoly(
+                img,
+                [np.rint(uv.reshape(-1, 2) * 4).astype(np.int32)],
+                (20, 20, 20),
+                lineType=cv2.LINE_AA,
+                shift=2,
+            )
+    return cv2.GaussianBlur(img, (3, 3), 0)

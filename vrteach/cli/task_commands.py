@@ -17,6 +17,7 @@ from vrteach.lang.forms import Form, List
 from vrteach.lang.reader import read_file
 from vrteach.task.calibration import Calibration
 from vrteach.task.camera import CameraSpec, render_cell
+from vrteach.task.cells import hostile_render
 from vrteach.task.errors import LocateError, TaskError
 from vrteach.task.locate import LOCATORS, get_locator
 from vrteach.task.network import ROBOT_MODELS
@@ -48,7 +49,36 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     render.add_argument("--seed", type=int, default=0, help="lighting and noise seed (default 0)")
     render.add_argument("--calibration-out", metavar="JSON", help="write the calibration file")
     render.add_argument("--json", action="store_true", help="print the ground truth as JSON")
+    render.add_argument(
+        "--hostile",
+        action="store_true",
+        help="a hard cell, all seeded: an oblique camera 45-70 degrees below the horizontal "
+        "from any side with lens distortion, colour casts, gain, vignetting, soft shadows, "
+        "blur, noise, JPEG, a textured table, ArUco fiducials and look-alike distractors",
+    )
     render.set_defaults(handler=_render)
+
+    cal = sub.add_parser(
+        "calibrate-camera",
+        help="measure a camera's intrinsics and lens distortion from chessboard images",
+        description="Find a chessboard in each IMAGE, measure the camera matrix and OpenCV's "
+        "Brown-Conrady distortion, and write a vrteach-calibration/1 file with intrinsics "
+        "only. Add the table's fiducials (--fiducials) and `vrteach locate` finds the "
+        "camera's pose in every image by itself.",
+    )
+    cal.add_argument("images", nargs="+", metavar="IMAGE", help="views of the chessboard")
+    cal.add_argument("--board", required=True, metavar="COLSxROWS", help="inner corners, e.g. 9x6")
+    cal.add_argument("--square", required=True, type=float, metavar="MM", help="square side")
+    cal.add_argument(
+        "--fiducials",
+        metavar="JSON",
+        help='the table\'s ArUco markers: [{"id": 0, "center": [x, y], "size": mm}, ...]',
+    )
+    cal.add_argument(
+        "--table-color", metavar="B,G,R", help="the table's colour under neutral light"
+    )
+    cal.add_argument("-o", "--output", required=True, metavar="JSON", help="calibration out")
+    cal.set_defaults(handler=_calibrate)
 
     loc = sub.add_parser(
         "locate",
@@ -77,6 +107,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         help="search only over the table (x in [-w/2, w/2], y in [0, d] of the layout's "
         "table size, plus 30 mm) and up to the tallest part; --no-table-only searches the "
         "whole image (default: table only)",
+    )
+    loc.add_argument(
+        "--pose",
+        default="auto",
+        choices=("auto", "fiducials", "calibration"),
+        help="the camera's pose: the calibration's, or solved from the fiducials found in "
+        "the image (auto: from the fiducials when the calibration has intrinsics only)",
     )
     loc.add_argument(
         "--balance",
@@ -146,7 +183,7 @@ def read_image(path: str, depth: bool = False) -> npt.NDArray[np.generic]:
         data = np.fromfile(path, np.uint8)
     except OSError as exc:
         raise TaskCliError(f"{path}: cannot read: {exc.strerror or exc}", code="cli/read") from None
-    img = cv2.imdecode(data, flag) if data.size else None
+    img = _quiet_decode(data, flag) if data.size else None
     if img is None:
         raise TaskCliError(f"{path}: not an image OpenCV can read", code="cli/bad-image")
     if depth and (img.dtype != np.uint16 or img.ndim != 2):
@@ -157,6 +194,23 @@ def read_image(path: str, depth: bool = False) -> npt.NDArray[np.generic]:
     return np.asarray(img)
 
 
+def _quiet_decode(data: npt.NDArray[np.uint8], flag: int) -> npt.NDArray[np.generic] | None:
+    """``cv2.imdecode`` with OpenCV's and libpng's own stderr lines kept out of the
+    user's terminal (the caller reports a bad image in one line of its own)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+            try:
+                img = cv2.imdecode(data, flag)
+            finally:
+                os.dup2(saved, 2)
+    finally:
+        os.close(saved)
+    return None if img is None else np.asarray(img)
+
+
 def _load_layout(path: str, name: str | None) -> Layout:
     if not Path(path).is_file():
         raise TaskCliError(f"{path}: no such file", code="cli/no-file")
@@ -165,7 +219,10 @@ def _load_layout(path: str, name: str | None) -> Layout:
 
 def _render(args: argparse.Namespace) -> int:
     layout = _load_layout(args.layout, args.name)
-    rendered = render_cell(layout, CameraSpec(), seed=args.seed, depth=bool(args.depth))
+    if args.hostile:
+        rendered = hostile_render(layout, args.seed, depth=bool(args.depth))
+    else:
+        rendered = render_cell(layout, CameraSpec(), seed=args.seed, depth=bool(args.depth))
     _write_png(args.output, rendered.image)
     if args.depth and rendered.depth is not None:
         _write_png(args.depth, rendered.depth)
@@ -193,6 +250,8 @@ def _locate(args: argparse.Namespace) -> int:
         options["table_only"] = False
     if not args.balance:
         options["balance"] = False
+    if args.pose != "auto":
+        options["pose"] = args.pose
     locator = get_locator(args.locator, **options)
     location = locator.locate(image, calib, parts, depth)
     if args.overlay:
@@ -216,6 +275,49 @@ def _locate(args: argparse.Namespace) -> int:
         print(json.dumps(location.to_json(), indent=2))
     else:
         print(location)
+    return 0
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from vrteach.task.calibration import Fiducial
+    from vrteach.task.fiducials import calibrate_chessboard
+
+    try:
+        cols, rows = (int(v) for v in args.board.lower().split("x"))
+    except ValueError:
+        raise TaskCliError(
+            f"--board {args.board}: inner corners as COLSxROWS, e.g. 9x6", code="cli/board"
+        ) from None
+    images = [np.asarray(read_image(p), np.uint8) for p in args.images]
+    result = calibrate_chessboard(images, (cols, rows), args.square)
+    calib = result.calibration
+    if args.fiducials:
+        try:
+            data = json.loads(Path(args.fiducials).read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise TaskCliError(f"{args.fiducials}: cannot read: {exc}", code="cli/read") from None
+        if not isinstance(data, list):
+            raise TaskCliError(
+                f"{args.fiducials}: a list of fiducials expected", code="cli/fiducials"
+            )
+        calib = calib.with_extras(fiducials=[Fiducial.from_json(f) for f in data])
+    if args.table_color:
+        try:
+            b, g, r = (float(v) for v in args.table_color.split(","))
+        except ValueError:
+            raise TaskCliError(
+                f"--table-color {args.table_color}: three numbers B,G,R", code="cli/colour"
+            ) from None
+        calib = calib.with_extras(table_color=(b, g, r))
+    _atomic_write(args.output, (json.dumps(calib.to_json(), indent=2) + "\n").encode())
+    k = calib.camera_matrix
+    print(
+        f"board found in {len(result.used)} of {len(images)} images; reprojection error "
+        f"{result.rms_px:.3f} px; focal {k[0, 0]:.1f} x {k[1, 1]:.1f} px, principal point "
+        f"({k[0, 2]:.1f}, {k[1, 2]:.1f}), distortion "
+        + ", ".join(f"{v:.4f}" for v in calib.distortion)
+    )
+    print(f"wrote {args.output}")
     return 0
 
 

@@ -12,7 +12,7 @@ Plug points: :class:`Locator` (``"hsv"``), :class:`Replanner` (``"precedence"``)
 """
 
 from vrteach.task.bind import Binding, Placement, bind
-from vrteach.task.calibration import Calibration, look_at
+from vrteach.task.calibration import Calibration, Fiducial, look_at
 from vrteach.task.camera import CameraSpec, Lighting, Rendered, render_cell
 from vrteach.task.errors import (
     BindError,
@@ -27,6 +27,7 @@ from vrteach.task.locate import (
     Location,
     Locator,
     PartReport,
+    Problem,
     get_locator,
     locate,
     register_locator,
@@ -69,6 +70,7 @@ __all__ = [
     "Change",
     "ColorRange",
     "Edge",
+    "Fiducial",
     "HsvLocator",
     "Lighting",
     "LocateError",
@@ -82,6 +84,7 @@ __all__ = [
     "Plan",
     "PlanError",
     "PrecedenceReplanner",
+    "Problem",
     "Rendered",
     "Replanner",
     "RobotModel",

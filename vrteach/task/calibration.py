@@ -77,6 +77,9 @@ class Calibration:
     """The table's BGR colour under neutral light: the white-balance reference."""
     fiducials: tuple[Fiducial, ...] = ()
     """ArUco markers lying at known places on the table."""
+    posed: bool = True
+    """``False`` for intrinsics only (a chessboard calibration): the pose comes from the
+    fiducials found in each image (:func:`vrteach.task.fiducials.solve_pose`)."""
     _cache: dict[str, npt.NDArray[Any]] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
@@ -348,9 +351,10 @@ class Calibration:
             "format": FORMAT,
             "image_size": list(self.image_size),
             "camera_matrix": np.round(self.camera_matrix, 9).tolist(),
-            "rotation": np.round(self.rotation, 12).tolist(),
-            "translation": np.round(self.translation, 9).tolist(),
         }
+        if self.posed:
+            out["rotation"] = np.round(self.rotation, 12).tolist()
+            out["translation"] = np.round(self.translation, 9).tolist()
         if self.distorted:
             out["distortion"] = np.round(self.distortion, 12).tolist()
         if self.table_color is not None:
@@ -374,6 +378,27 @@ class Calibration:
             self.distortion,
             self.table_color if table_color is None else table_color,
             self.fiducials if fiducials is None else tuple(fiducials),
+            self.posed,
+        )
+
+    def with_pose(self, rotation: Any, translation: Any) -> Calibration:
+        """The same camera (intrinsics, lens, extras) at another pose."""
+        posed = Calibration.from_camera(
+            self.camera_matrix, rotation, translation, self.image_size, self.distortion
+        )
+        return posed.with_extras(table_color=self.table_color, fiducials=self.fiducials)
+
+    def intrinsics_only(self) -> Calibration:
+        """The same camera with its pose forgotten (to be found from the fiducials)."""
+        return Calibration(
+            self.camera_matrix,
+            np.eye(3),
+            np.array([0.0, 0.0, 1000.0]),
+            self.image_size,
+            self.distortion,
+            self.table_color,
+            self.fiducials,
+            False,
         )
 
     @classmethod
@@ -398,13 +423,16 @@ class Calibration:
                 [p["pixel"] for p in points], [p["table"] for p in points], image_size
             )
         else:
+            unposed = "rotation" not in data and "translation" not in data
             calib = cls.from_camera(
                 data.get("camera_matrix"),
-                data.get("rotation"),
-                data.get("translation"),
+                np.eye(3) if unposed else data.get("rotation"),
+                (0.0, 0.0, 1000.0) if unposed else data.get("translation"),
                 image_size,
                 data.get("distortion"),
             )
+            if unposed:
+                calib = calib.intrinsics_only()
         table = data.get("table_color")
         colour = (
             None if table is None else tuple(float(c) for c in _array(table, (3,), "table_color"))

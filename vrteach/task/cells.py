@@ -297,6 +297,32 @@ def hostile_cell(seed: int, condition: str = "hostile", *, depth: bool = True) -
     return Cell(condition, seed, rendered)
 
 
+def hostile_render(layout: Layout, seed: int, *, depth: bool = True) -> Rendered:
+    """``layout`` rendered the hostile way: an oblique camera with a lens, hostile light,
+    fiducials and a look-alike beside each part that has one (all from ``seed``)."""
+    rng = np.random.default_rng([seed, 99])
+    cam = oblique_camera(rng, True)
+    light = Lighting.hostile(rng)
+    placed = list(layout.parts)
+    distractors: list[PartSpec] = []
+    for p in layout.parts:
+        material = LOOK_ALIKES.get(p.color)
+        if material is not None:
+            box = PartSpec("box", material, (0, 0, 0), _box_size(rng), 0.0)
+            q = _beside(rng, p, box, float(rng.uniform(12, 30)), placed + distractors)
+            if q is not None:
+                distractors.append(q)
+    return render_cell(
+        layout,
+        cam,
+        seed=seed,
+        lighting=light,
+        depth=depth,
+        fiducials=_fiducials(rng),
+        distractors=distractors,
+    )
+
+
 def _box_size(rng: np.random.Generator) -> tuple[float, float, float]:
     return (
         round(float(rng.uniform(40, 90)), 1),

@@ -49,7 +49,8 @@ import numpy.typing as npt
 
 from vrteach.task.balance import DEFAULT_TABLE_BGR, Balance, balance
 from vrteach.task.calibration import Calibration, FloatArray
-from vrteach.task.errors import LocateError, TaskError
+from vrteach.task.errors import CalibrationError, LocateError, TaskError
+from vrteach.task.fiducials import solve_pose
 from vrteach.task.palette import Palette, default_palette
 from vrteach.world.layout import Layout, PartSpec
 
@@ -145,6 +146,8 @@ class Location:
         self.problems = list(problems)
         self.balance = balance
         """The white balance and vignetting correction applied before classifying."""
+        self.calibration: Calibration | None = None
+        """The calibration used (with the pose solved from the fiducials, when it was)."""
         self._draw = draw
 
     @property
@@ -289,6 +292,9 @@ def _expected_parts(expected: Layout | Iterable[PartSpec]) -> tuple[str, list[Pa
     return "located", parts, Layout("located", tuple(parts))
 
 
+POSES = ("auto", "fiducials", "calibration")
+"""Where :class:`HsvLocator` takes the camera's pose from."""
+
 MARGIN = 30.0
 """mm searched beyond the table's edges (and above the tallest part) when ``table_only``."""
 
@@ -318,6 +324,7 @@ class HsvLocator:
         strict: bool = False,
         table_only: bool = True,
         balance: bool = True,
+        pose: str = "auto",
     ) -> None:
         self.palette = palette or default_palette()
         self.min_area = min_area
@@ -335,6 +342,12 @@ class HsvLocator:
         widens every blob by a fraction of a pixel and costs more than the noise it removes."""
         self.balance = balance
         """Correct white balance, gain and vignetting against the table first."""
+        if pose not in POSES:
+            raise TaskError(f"pose {pose!r}: one of {', '.join(POSES)}", code="locate/pose")
+        self.pose = pose
+        """Where the camera's pose comes from: ``"auto"`` (the calibration's, or the
+        fiducials' when the calibration has intrinsics only), ``"fiducials"`` (found in
+        every image) or ``"calibration"``."""
 
     def locate(
         self,
@@ -348,6 +361,17 @@ class HsvLocator:
         _name, parts, base = _expected_parts(expected)
         image = _check_image(image, calibration, depth)
         problems: list[Problem] = []
+        if self.pose == "fiducials" or (self.pose == "auto" and not calibration.posed):
+            try:
+                calibration = solve_pose(image, calibration).calibration
+            except CalibrationError as exc:
+                if not calibration.posed:
+                    raise LocateError(
+                        f"the camera's pose is unknown: {exc.message}",
+                        code=exc.code,
+                        hint=exc.hint,
+                    ) from None
+                problems.append(Problem(None, exc.code, f"pose from fiducials: {exc.message}"))
         for p in parts:
             if p.color not in self.palette:
                 problems.append(
@@ -511,7 +535,9 @@ class HsvLocator:
 
         ordered = [reports.get(p.key) or PartReport(p, False) for p in parts]
         layout = base.with_parts(r.part for r in ordered if r.found)
-        return Location(layout, ordered, draw, unexpected + extra_blobs, problems, bal)
+        out = Location(layout, ordered, draw, unexpected + extra_blobs, problems, bal)
+        out.calibration = calibration
+        return out
 
     # -- steps ------------------------------------------------------------------------------
 

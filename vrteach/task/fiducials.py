@@ -1,0 +1,150 @@
+"""Fiducials and lens calibration: the camera's pose from ArUco markers, intrinsics from a board.
+
+The cell's table carries ArUco markers (OpenCV's 4×4 dictionary, ids 0–49)
+at known places, declared in the calibration file (``"fiducials": [{"id": 0,
+"center": [x, y], "size": 30}, …]``, table frame, mm, the side of the black
+square). :func:`solve_pose` finds them in an image with ``cv2.aruco`` and
+solves the camera's pose with the known intrinsics and lens distortion
+(``cv2.solvePnP``): the user never clicks pixels. :func:`calibrate_chessboard`
+measures the intrinsics and the Brown–Conrady distortion from images of a
+chessboard (``cv2.findChessboardCorners``, ``cv2.calibrateCamera``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from vrteach.task.calibration import Calibration, FloatArray
+from vrteach.task.errors import CalibrationError
+
+Image = npt.NDArray[np.uint8]
+
+
+def _detector() -> cv2.aruco.ArucoDetector:
+    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    return cv2.aruco.ArucoDetector(dictionary, params)
+
+
+def detect_markers(image: Image) -> dict[int, FloatArray]:
+    """Every ArUco marker seen: id → its four corners ``(4, 2)`` in pixels."""
+    grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+    found: Any = _detector().detectMarkers(grey)
+    corners, ids = found[0], found[1]
+    out: dict[int, FloatArray] = {}
+    if ids is None:
+        return out
+    for c, i in zip(corners, np.asarray(ids).ravel(), strict=True):
+        out[int(i)] = np.asarray(c, np.float64).reshape(4, 2)
+    return out
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A camera pose solved from fiducials."""
+
+    calibration: Calibration
+    used: tuple[int, ...]
+    """The marker ids the pose rests on."""
+    rms_px: float
+    """Root-mean-square reprojection error of their corners (pixels)."""
+
+
+def solve_pose(image: Image, calibration: Calibration) -> Pose:
+    """The camera's pose from the calibration's fiducials found in ``image``."""
+    if not calibration.fiducials:
+        raise CalibrationError(
+            "calibration: no fiducials are declared, so the camera's pose cannot be found",
+            code="calibration/no-fiducials",
+            hint='declare the markers on the table: "fiducials": [{"id": 0, "center": '
+            '[x, y], "size": mm}, …], or give rotation and translation',
+        )
+    seen = detect_markers(image)
+    known = {f.id: f for f in calibration.fiducials}
+    used = sorted(i for i in seen if i in known)
+    if not used:
+        raise CalibrationError(
+            f"none of the fiducials {sorted(known)} was found in the image "
+            f"(markers seen: {sorted(seen) or 'none'})",
+            code="calibration/fiducials-not-found",
+            hint="are the markers in view, printed from OpenCV's 4x4_50 dictionary, unoccluded?",
+        )
+    obj = np.vstack([known[i].corners() for i in used])
+    img = np.vstack([seen[i] for i in used])
+    flags = cv2.SOLVEPNP_IPPE if len(used) == 1 else cv2.SOLVEPNP_ITERATIVE
+    ok, rvec, tvec = cv2.solvePnP(
+        obj, img, calibration.camera_matrix, calibration.distortion, flags=flags
+    )
+    if not ok:
+        raise CalibrationError(
+            "the camera's pose cannot be solved from the fiducials found",
+            code="calibration/pose",
+        )
+    if len(used) > 1:
+        rvec, tvec = cv2.solvePnPRefineLM(
+            obj, img, calibration.camera_matrix, calibration.distortion, rvec, tvec
+        )
+    rot = cv2.Rodrigues(rvec)[0]
+    posed = calibration.with_pose(rot, np.asarray(tvec, np.float64).ravel())
+    err = posed.project(obj) - img
+    return Pose(posed, tuple(used), float(np.sqrt(np.mean(np.sum(err**2, axis=1)))))
+
+
+@dataclass(frozen=True)
+class BoardCalibration:
+    """Intrinsics and lens distortion measured from chessboard images."""
+
+    calibration: Calibration
+    """Intrinsics only (``posed`` is ``False``): add fiducials or a pose to use it in a cell."""
+    rms_px: float
+    used: tuple[int, ...]
+    """Indexes of the images in which the board was found."""
+
+
+def calibrate_chessboard(
+    images: Sequence[Image], board: tuple[int, int], square_mm: float
+) -> BoardCalibration:
+    """Intrinsics and distortion from views of a chessboard with ``board`` inner corners."""
+    cols, rows = board
+    pattern = np.zeros((cols * rows, 3), np.float32)
+    pattern[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_mm
+    obj_pts: list[npt.NDArray[np.float32]] = []
+    img_pts: list[npt.NDArray[np.float32]] = []
+    used: list[int] = []
+    size: tuple[int, int] | None = None
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 40, 1e-3)
+    for k, image in enumerate(images):
+        grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image
+        here = (int(grey.shape[1]), int(grey.shape[0]))
+        if size is not None and here != size:
+            raise CalibrationError(
+                f"image {k + 1} is {here[0]}x{here[1]} but image 1 is {size[0]}x{size[1]}",
+                code="calibration/image-size",
+            )
+        size = here
+        found, corners = cv2.findChessboardCorners(grey, (cols, rows))
+        if not found:
+            continue
+        corners = cv2.cornerSubPix(grey, corners, (5, 5), (-1, -1), criteria)
+        obj_pts.append(pattern)
+        img_pts.append(np.asarray(corners, np.float32))
+        used.append(k)
+    if size is None or len(used) < 3:
+        raise CalibrationError(
+            f"the {cols}x{rows} chessboard was found in {len(used)} of {len(images)} images; "
+            "at least 3 views are needed",
+            code="calibration/board",
+            hint="--board counts inner corners (a board of 10x7 squares has 9x6)",
+        )
+    rms, k_mat, dist, _r, _t = cv2.calibrateCamera(obj_pts, img_pts, size, None, None)
+    calib = Calibration.from_camera(
+        k_mat, np.eye(3), (0.0, 0.0, 1000.0), size, np.asarray(dist).ravel()[:5]
+    ).intrinsics_only()
+    return BoardCalibration(calib, float(rms), tuple(used))
