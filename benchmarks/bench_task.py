@@ -98,8 +98,11 @@ def localisation(cells: int, repeat: int) -> dict[str, dict[str, float]]:
     return out
 
 
-def robustness(cells: int, repeat: int = 3) -> dict[str, dict[str, float]]:
-    """Per condition (and ``"all"``): accuracy, misses, false parts, flags; ms per frame."""
+def robustness(
+    cells: int, repeat: int = 3, conditions: Sequence[str] = CONDITIONS
+) -> dict[str, dict[str, float]]:
+    """Per condition (and ``"all"``): accuracy, misses, false parts, flags; ms per frame
+    (on the ``hostile`` cells, else on the last condition's)."""
     locator = HsvLocator()
     out: dict[str, dict[str, float]] = {}
     totals: dict[str, list[float]] = {k: [] for k in ("full", "partial")}
@@ -108,14 +111,15 @@ def robustness(cells: int, repeat: int = 3) -> dict[str, dict[str, float]]:
     counts["cells_complete"] = 0
     counts["cells"] = 0
     hostile_frames = []
-    for condition in CONDITIONS:
+    timed = "hostile" if "hostile" in conditions else conditions[-1]
+    for condition in conditions:
         full: list[float] = []
         partial: list[float] = []
         c = {k: 0 for k in counts}
         for seed in range(cells):
             cell = hostile_cell(seed, condition, depth=False)
             r = cell.rendered
-            if condition == "hostile":
+            if condition == timed:
                 hostile_frames.append(cell)
             loc = locator.locate(r.image, r.calibration, cell.expected)
             c["cells"] += 1

@@ -22,3 +22,15 @@ def test_replanning_figures() -> None:
     for r in rows:
         assert r["us_per_op"] == pytest.approx(r["ms"] * 1e3 / r["ops"])
         assert r["edges"] > 0
+
+
+def test_robustness_figures() -> None:
+    rob = bench_task.robustness(1, repeat=1, conditions=("ordinary", "touching"))
+    assert list(rob) == ["ordinary", "touching", "all", "time"]
+    for cond in ("ordinary", "touching"):
+        m = rob[cond]
+        assert m["cells"] == 1.0 and m["parts"] == 8.0
+        assert m["misses"] + m["false"] + m["silent"] == 0.0
+        assert 0.0 <= m["full_mean_mm"] <= m["full_max_mm"]
+    assert rob["all"]["parts"] == 16.0
+    assert rob["time"]["one_thread_ms"] > 0.0
