@@ -415,7 +415,12 @@ class HsvLocator:
         smooth = np.asarray(cv2.cvtColor(cv2.blur(src, (3, 3)), cv2.COLOR_BGR2HSV), np.uint8)
         loose = self.palette.classify(hsv, table, smooth)
         if fid_mask is not None:
-            loose[fid_mask > 0] = 0
+            # A marker's checkers and border are black and white; a coloured part standing
+            # in front of a marker keeps its colour.
+            grey = [c.name for c in self.palette if c.achromatic]
+            marker = fid_mask > 0
+            for name in grey:
+                loose[marker & (loose == self.palette.index(name))] = 0
         if search is not None:
             loose &= search
         cls = _with_cores(loose, self.palette.core(hsv, loose, table), self.palette)
