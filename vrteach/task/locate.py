@@ -773,12 +773,17 @@ class HsvLocator:
                 # Partly hidden: the sides that are seen are the part's own; the hidden
                 # ones lie towards what hides it (a neighbouring blob, else the camera).
                 away = _hidden_direction(blob, found, calibration, bottom, centre)
+                w_seen, d_seen = w, d
                 centre, w, d, sure = _complete(centre, yaw, (w, d), (want_w, want_d), away, poly)
                 visible = max(0.0, min(1.0, area_mm / max(want_w * want_d, 1e-6)))
+                seen = (
+                    f"about {100 * visible:.0f} % of its footprint seen"
+                    if visible < 0.95
+                    else f"its footprint measured {w_seen:.1f} x {d_seen:.1f} mm"
+                )
                 notes.append(
-                    f"partly hidden: about {100 * visible:.0f} % of its footprint seen; placed "
-                    f"from its visible sides and its described size "
-                    f"{want_w:.1f} x {want_d:.1f} mm"
+                    f"partly hidden: {seen}; placed from its visible sides and its described "
+                    f"size {want_w:.1f} x {want_d:.1f} mm"
                     + ("" if sure else " (which side is hidden is unclear: uncertain)")
                 )
             elif t_w >= 0.45 * want_w and t_d >= 0.45 * want_d and not seen_enough:
