@@ -73,6 +73,8 @@ class Blob:
     """The silhouette's convex hull in pixels (through the boundary pixels' centres)."""
     why: str = "no expected part has this colour"
     """Why it is not a part, when it is reported as unexpected."""
+    grounded: bool = True
+    """Whether its region reaches down onto the table in the image."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -298,6 +300,9 @@ POSES = ("auto", "fiducials", "calibration")
 MARGIN = 30.0
 """mm searched beyond the table's edges (and above the tallest part) when ``table_only``."""
 
+EXTRA_RATIO = 0.3
+"""Extra blobs of a colour smaller than this fraction of its parts' blobs are set aside."""
+
 MIN_FILL = 0.9
 """A footprint polygon filling less of its rectangle than this has a corner hidden."""
 
@@ -417,10 +422,10 @@ class HsvLocator:
         if fid_mask is not None:
             # A marker's checkers and border are black and white; a coloured part standing
             # in front of a marker keeps its colour.
-            grey = [c.name for c in self.palette if c.achromatic]
-            marker = fid_mask > 0
-            for name in grey:
-                loose[marker & (loose == self.palette.index(name))] = 0
+            grey = [self.palette.index(c.name) for c in self.palette if c.achromatic]
+            ys, xs = np.nonzero(fid_mask)
+            drop = np.isin(loose[ys, xs], grey)
+            loose[ys[drop], xs[drop]] = 0
         if search is not None:
             loose &= search
         cls = _with_cores(loose, self.palette.core(hsv, loose, table), self.palette)
@@ -439,8 +444,18 @@ class HsvLocator:
         extra_blobs: list[Blob] = []
         # A part stands on the table: a blob must reach down onto it (the floor around the
         # table, seen beside it, holds no parts).
-        seed = _table_polygon(calibration, base, (x0, y0, x1, y1), 3.0) if self.table_only else None
+        seed = None
+        if self.table_only and table_mask is not None:
+            seed = table_mask if fid_mask is None else np.maximum(table_mask, fid_mask)
         found = _blobs(classes, (x0, y0, x1, y1), self.palette.names, self.noise_area, seed)
+        # A part stands on the table: a blob not reaching down onto it counts only when it
+        # is the top face of an expected part of its colour standing on the table (a white
+        # pole's lit top beyond the table's far edge); the floor beside the table holds none.
+        for color, blobs in found.items():
+            tops = [p.top for p in parts if p.color == color]
+            found[color] = [
+                b for b in blobs if b.grounded or _top_on_table(b, tops, calibration, base)
+            ]
         bores = _drop_bores(found, self.palette, classes)
         unexpected = [
             b
@@ -461,7 +476,23 @@ class HsvLocator:
             all_blobs.extend(blobs)
             small_blobs.extend(small)
             if len(blobs) > len(wanted):
-                extras = blobs[len(wanted) :]
+                # Small extra pieces (a look-alike's brightest patch) beside parts that fit
+                # their description are reported, not bound; anything bigger is a problem.
+                big, extras = blobs[: len(wanted)], blobs[len(wanted) :]
+                if all(e.area < EXTRA_RATIO * min(b.area for b in big) for e in extras):
+                    trial = self._assign(wanted, big, classes, calibration, depth, found)
+                    if len(trial) == len(wanted) and all(r.warning is None for r in trial.values()):
+                        unexpected += [
+                            replace(
+                                e,
+                                why=f"a small extra {color} blob beside the {color} part "
+                                "(another material?)",
+                            )
+                            for e in extras
+                        ]
+                        all_blobs[-len(blobs) :] = big
+                        reports.update(trial)
+                        continue
                 extra_blobs.extend(extras)
                 where = ", ".join(f"({b.centroid[0]:.0f}, {b.centroid[1]:.0f})" for b in blobs)
                 for p in wanted:
@@ -1002,6 +1033,18 @@ def _hidden_direction(
     return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
 
 
+def _top_on_table(
+    blob: Blob, tops: Sequence[float], calibration: Calibration, layout: Layout
+) -> bool:
+    """Whether the blob, seen as the top face of a part ``top`` mm high, lies on the table."""
+    w, d = layout.table_size
+    for z in tops:
+        x, y = calibration.to_plane([blob.centroid], z)[0]
+        if abs(x) <= w / 2 and 0.0 <= y <= d:
+            return True
+    return False
+
+
 def _hull_gap(a: FloatArray, b: FloatArray) -> float:
     """The smallest distance from a corner of ``a`` to polygon ``b`` (0 inside it)."""
     poly = b.astype(np.float32).reshape(-1, 1, 2)
@@ -1067,8 +1110,7 @@ def _blobs(
             continue
         own = np.zeros((h, w), np.uint8)
         cv2.drawContours(own, [region - (x, y)], -1, 1, -1)
-        if seed is not None and not np.any(seed[y : y + h, x : x + w][own > 0]):
-            continue
+        grounded = seed is None or bool(np.any(seed[y : y + h, x : x + w][own > 0]))
         roi = cv2.bitwise_and(view[y : y + h, x : x + w], view[y : y + h, x : x + w], mask=own)
         counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
         for idx in np.nonzero(counts[1:] >= noise)[0]:
@@ -1079,7 +1121,7 @@ def _blobs(
             for c in contours:
                 blob = _blob(names[int(idx)], c, noise)
                 if blob is not None:
-                    out.setdefault(blob.color, []).append(blob)
+                    out.setdefault(blob.color, []).append(replace(blob, grounded=grounded))
     for blobs in out.values():
         blobs.sort(key=lambda b: -b.area)
     return out

@@ -276,7 +276,7 @@ class Palette:
         _ts, tv = table or NEUTRAL_TABLE
         s = cv2.extractChannel(hsv, 1)
         ok = np.asarray(_cv.compare(s, cv2.LUT(classes, self._core_lut), cv2.CMP_GE), np.uint8)
-        ok &= np.asarray(classes > 0, np.uint8) * np.uint8(255)
+        ok &= np.asarray(_cv.compare(classes, 0, cv2.CMP_GT), np.uint8)
         for i, c in enumerate(self._colors.values(), start=1):
             if c.achromatic == "light":
                 v = cv2.extractChannel(hsv, 2)
