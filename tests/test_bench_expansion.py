@@ -102,9 +102,23 @@ def test_check_same_names_the_first_differing_line() -> None:
         check_same([a, Timing("vrteach", 1, 5, 1.0, 1.0, "GC\nGO\n", {})])
 
 
-def test_implementations_take_turns_until_each_has_run_long_enough() -> None:
+def test_implementations_take_turns_until_each_has_run_long_enough(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     from benchmarks.expansion import bench
 
+    class Clock:
+        """A clock that moves only when a fake runner sleeps (a loaded machine cannot skew it)."""
+
+        now = 0.0
+
+        def perf_counter(self) -> float:
+            return self.now
+
+        def sleep(self, seconds: float) -> None:
+            self.now += seconds
+
+    monkeypatch.setattr(bench, "time", Clock())
     order: list[str] = []
 
     def runner(name: str, seconds: float) -> object:
@@ -134,7 +148,7 @@ def test_implementations_take_turns_until_each_has_run_long_enough() -> None:
     assert order[6:] == ["fast"] * (bench.MAX_REPEAT - 3)
     assert [t.runs for t in timings] == [3, bench.MAX_REPEAT]
     assert [len(t.expand_runs) for t in timings] == [3, bench.MAX_REPEAT]
-    assert timings[0].expand_s >= 0.02 and timings[0].text == "GC\n"
+    assert timings[0].expand_s == pytest.approx(0.02) and timings[0].text == "GC\n"
 
 
 def test_a_ratio_takes_the_best_of_the_rounds_both_ran() -> None:

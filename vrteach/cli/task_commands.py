@@ -6,7 +6,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 import cv2
@@ -14,7 +13,9 @@ import numpy as np
 import numpy.typing as npt
 
 from vrteach.lang.forms import Form, List
+from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read_file
+from vrteach.resources import atomic_write, resolve
 from vrteach.task.calibration import Calibration
 from vrteach.task.camera import CameraSpec, render_cell
 from vrteach.task.cells import hostile_render
@@ -22,7 +23,7 @@ from vrteach.task.errors import LocateError, TaskError
 from vrteach.task.locate import LOCATORS, get_locator
 from vrteach.task.network import ROBOT_MODELS
 from vrteach.task.palette import Palette
-from vrteach.task.plan import replan
+from vrteach.task.plan import REPLANNERS, replan
 from vrteach.world.layout import Layout, load_layout
 
 PARTIAL = 4
@@ -42,10 +43,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "above the table, tilted), with seeded lighting, shadows and noise; optionally a "
         "16-bit depth PNG in mm and the camera's calibration file.",
     )
-    render.add_argument("layout", metavar="LAYOUT", help="a .vrl file with a deflayout")
-    render.add_argument("--name", help="which deflayout, when the file has several")
+    render.add_argument(
+        "layout", metavar="LAYOUT", help="a .vrl file with a deflayout, or a shipped layout name"
+    )
+    render.add_argument(
+        "--name", help="which deflayout, when the file has several (default: its only one)"
+    )
     render.add_argument("-o", "--output", required=True, metavar="PNG", help="colour image out")
-    render.add_argument("--depth", metavar="PNG", help="also write the depth image (mm, 16 bit)")
+    render.add_argument(
+        "--depth",
+        metavar="PNG",
+        help="also write the depth image (mm, 16 bit, for programs) and beside it "
+        "PNG-preview.png, colour-mapped for people (near is warm)",
+    )
     render.add_argument("--seed", type=int, default=0, help="lighting and noise seed (default 0)")
     render.add_argument("--calibration-out", metavar="JSON", help="write the calibration file")
     render.add_argument("--json", action="store_true", help="print the ground truth as JSON")
@@ -91,8 +101,15 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     loc.add_argument("image", metavar="IMG", help="8-bit colour PNG")
     loc.add_argument("--calibration", required=True, metavar="JSON", help="calibration file")
-    loc.add_argument("--parts", required=True, metavar="LAYOUT", help="the expected parts (.vrl)")
-    loc.add_argument("--name", help="which deflayout in --parts, when it has several")
+    loc.add_argument(
+        "--parts",
+        required=True,
+        metavar="LAYOUT",
+        help="the expected parts (.vrl, or a shipped layout name)",
+    )
+    loc.add_argument(
+        "--name", help="which deflayout in --parts, when it has several (default: its only one)"
+    )
     loc.add_argument("--depth", metavar="PNG", help="16-bit depth image in mm")
     loc.add_argument("--palette", metavar="JSON", help="colour palette (default: built in)")
     loc.add_argument("--locator", default="hsv", choices=sorted(LOCATORS), help="locator")
@@ -133,33 +150,39 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "where it cannot, and explain every change. COMMANDS holds (pick_up …) and (put …) "
         "forms, or a (defscript …) of them.",
     )
-    plan.add_argument("commands", metavar="COMMANDS", help="file of command forms")
-    plan.add_argument("--layout", required=True, metavar="TASK", help="task layout (.vrl)")
-    plan.add_argument("--name", help="which deflayout in --layout, when it has several")
+    plan.add_argument(
+        "commands", metavar="COMMANDS", help="file of command forms, or a shipped case name"
+    )
+    plan.add_argument(
+        "--layout", required=True, metavar="TASK", help="task layout (.vrl or shipped name)"
+    )
+    plan.add_argument(
+        "--name", help="which deflayout in --layout, when it has several (default: its only one)"
+    )
     plan.add_argument(
         "--teach",
         metavar="TEACH",
-        help="teaching layout: bind the commands to the task layout first",
+        help="teaching layout: bind the commands to the task layout first (default: the "
+        "commands already name the task layout's parts)",
     )
     plan.add_argument(
         "--robot-model", default="rv-m1", choices=sorted(ROBOT_MODELS), help="robot model"
     )
+    plan.add_argument(
+        "--replanner", default="precedence", choices=sorted(REPLANNERS), help="replanner"
+    )
     plan.add_argument("--graph", metavar="OUT", help="draw the network: OUT.png or OUT.dot")
+    plan.add_argument(
+        "--commands-out",
+        metavar="FILE",
+        help="write the bound, replanned commands, one form a line, for vrteach expand",
+    )
     plan.add_argument("--json", action="store_true", help="print the plan as JSON")
     plan.set_defaults(handler=_plan)
 
 
 def _atomic_write(path: str, data: bytes) -> None:
-    target = Path(path)
-    try:
-        fd, tmp = tempfile.mkstemp(dir=target.parent or Path("."), prefix=f".{target.name}.")
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise TaskCliError(
-            f"{path}: cannot write: {exc.strerror or exc}", code="cli/write"
-        ) from None
+    atomic_write(path, data)
 
 
 def _write_png(path: str, image: npt.NDArray[np.generic]) -> None:
@@ -212,9 +235,7 @@ def _quiet_decode(data: npt.NDArray[np.uint8], flag: int) -> npt.NDArray[np.gene
 
 
 def _load_layout(path: str, name: str | None) -> Layout:
-    if not Path(path).is_file():
-        raise TaskCliError(f"{path}: no such file", code="cli/no-file")
-    return load_layout(path, name)
+    return load_layout(resolve(path, "layout"), name)
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -224,8 +245,14 @@ def _render(args: argparse.Namespace) -> int:
     else:
         rendered = render_cell(layout, CameraSpec(), seed=args.seed, depth=bool(args.depth))
     _write_png(args.output, rendered.image)
+    written = [args.output]
     if args.depth and rendered.depth is not None:
+        from vrteach.demo import depth_preview
+
         _write_png(args.depth, rendered.depth)
+        preview = str(Path(args.depth).with_suffix("")) + "-preview.png"
+        _write_png(preview, depth_preview(rendered.depth))
+        written += [args.depth, preview]
     if args.calibration_out:
         text = json.dumps(rendered.calibration.to_json(), indent=2) + "\n"
         _atomic_write(args.calibration_out, text.encode())
@@ -233,7 +260,8 @@ def _render(args: argparse.Namespace) -> int:
         print(json.dumps(rendered.to_json(), indent=2))
     else:
         print(rendered)
-        written = [args.output, *(p for p in (args.depth, args.calibration_out) if p)]
+        if args.calibration_out:
+            written.append(args.calibration_out)
         print("wrote " + ", ".join(written))
     return 0
 
@@ -322,10 +350,8 @@ def _calibrate(args: argparse.Namespace) -> int:
 
 
 def _commands(path: str) -> list[Form]:
-    if not Path(path).is_file():
-        raise TaskCliError(f"{path}: no such file", code="cli/no-file")
     out: list[Form] = []
-    for form in read_file(path):
+    for form in read_file(resolve(path, "script")):
         if isinstance(form, List) and form.head_key == "defscript":
             out.extend(
                 f
@@ -349,7 +375,10 @@ def _plan(args: argparse.Namespace) -> int:
         teach = _load_layout(args.teach, None)
         binding = bind(commands, teach, layout)
         commands, layout = binding.commands, binding.layout
-    plan = replan(commands, layout, args.robot_model)
+    plan = replan(commands, layout, args.robot_model, replanner=args.replanner)
+    if args.commands_out:
+        text = "".join(to_text(c) + "\n" for c in plan.commands)
+        _atomic_write(args.commands_out, text.encode())
     if args.graph:
         from vrteach.task.graph import draw, to_dot
 
