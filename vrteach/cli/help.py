@@ -36,6 +36,10 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "locate": (
         "vrteach locate cell.png --calibration cal.json --parts bridge-task --overlay overlay.png",
     ),
+    "calibrate-camera": (
+        "vrteach calibrate-camera board-*.png --board 9x6 --square 20 --fiducials markers.json "
+        "-o intrinsics.json",
+    ),
     "plan": (
         "vrteach plan bridge --layout bridge-task --teach bridge --graph network.png",
         "vrteach plan bridge --layout bridge-task --teach bridge --commands-out planned.vrl",
