@@ -2,19 +2,23 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vrteach.lang.printer import to_text
+from vrteach.lang.reader import read
 from vrteach.teach.automaton import (
     Runner,
     automaton_names,
     get_automaton,
     read_automata,
 )
+from vrteach.teach.commands import same_commands
 from vrteach.teach.errors import AutomatonError
-from vrteach.teach.glove import GloveStream
+from vrteach.teach.glove import GloveStream, read_glove_text
+from vrteach.teach.operator import OperatorParams, ScriptedOperator, simulate
 from vrteach.teach.recogniser import Event, Sigma
 from vrteach.teach.session import CASES, demonstrate, load_case, recognise
 from vrteach.world.layout import read_layouts
@@ -53,14 +57,15 @@ def test_the_four_demonstrations_are_recognised_exactly(
 ) -> None:
     layout = load_case(case).layout
     result = recognise(demonstrate(case, seed=seed), layout, recogniser=recogniser)
-    assert result.texts() == EXPECTED[case]
+    # Table placements keep the operator's position (1 mm): within the aim of the hand.
+    assert same_commands(result.commands, read(" ".join(EXPECTED[case])), xy_tolerance=4.0)
     assert result.complete and result.problem is None
     # The emitted forms are the script's forms (symbols compare case-insensitively by key).
     assert [to_text(c) for c in load_case(case).script.commands] == EXPECTED[case]
 
 
 def test_commands_are_forms_of_symbols_and_floats() -> None:
-    result = recognise(demonstrate("bridge", seed=4), load_case("bridge").layout)
+    result = recognise(demonstrate("bridge", seed=3), load_case("bridge").layout)
     last = result.commands[-1]
     assert [type(i).__name__ for i in last.items] == [
         "Symbol", "Symbol", "Symbol", "Symbol", "Symbol", "Symbol", "Float", "Float",
@@ -108,7 +113,7 @@ def test_a_stream_that_ends_holding_a_part_is_reported_with_time_and_state() -> 
 
 def test_shipped_automaton_is_the_papers_m() -> None:
     m = get_automaton("pick-and-place")
-    assert [s for s, _ in m.states] == ["q0", "q1", "q2", "q3"]
+    assert [s for s, _ in m.states] == ["q0", "q1", "q2", "q3", "q4"]
     assert m.describe("q0") == "empty hand in open space"
     assert m.alphabet == ("close", "open", "moving")
     assert (m.initial, m.final) == ("q0", ("q0", "q1"))
@@ -228,11 +233,43 @@ def model(events: list[Event]) -> tuple[list[str], list[str]]:
     """The paper's pick-and-place δ written out in Python over the same scene."""
     scene = Scene.from_layout(MIXED)
     state, states, out = "q0", [], []
+    let_go: tuple[str, str] | None = None
+
+    def resting(key: tuple[str, str]) -> str:
+        st_ = scene.part(key)
+        part = f"{key[0].upper()} {key[1].upper()}"
+        if st_.inserted_in is not None:
+            return f"(put {part} into {_up(st_.inserted_in)})"
+        if st_.around is not None:
+            return f"(put {part} on {_up(st_.around)})"
+        if st_.support == (("table", ""),):
+            x, y = (round(v) + 0.0 for v in st_.position[:2])
+            return f"(put {part} on TABLE at {x:.1f} {y:.1f})"
+        return f"(put {part} on {' and '.join(_up(k) for k in st_.support)})"
+
     for e in events:
         scene.move_gripper(e.pos, e.yaw)
         holding = scene.holding is not None
         near = bool(scene.near_held(30.0) if holding else scene.near_gripper(30.0))
-        if e.symbol is Sigma.MOVING:
+        if state == "q4":
+            assert let_go is not None
+            around = scene.near_gripper(30.0)
+            if e.symbol is Sigma.CLOSE and around and around[0] == let_go:
+                scene.grasp(let_go)
+                let_go, state = None, "q2"
+            elif e.symbol is Sigma.CLOSE and around:
+                out.append(resting(let_go))
+                scene.grasp(around[0])
+                out.append(f"(pick_up {_up(around[0])})")
+                let_go, state = None, "q2"
+            elif e.symbol is Sigma.MOVING and let_go not in around:
+                out.append(resting(let_go))
+                let_go, state = None, ("q1" if around else "q0")
+            states.append(state)
+            continue
+        if e.symbol is Sigma.OPEN and holding and scene.unmoved():
+            let_go, state = scene.put_back(), "q4"
+        elif e.symbol is Sigma.MOVING:
             state = ("q3" if near else "q2") if holding else ("q1" if near else "q0")
         elif e.symbol is Sigma.CLOSE and not holding and near:
             key = scene.near_gripper(30.0)[0]
@@ -246,7 +283,7 @@ def model(events: list[Event]) -> tuple[list[str], list[str]]:
             part = f"{held[0].upper()} {held[1].upper()}"
             names = " and ".join(f"{k[0].upper()} {k[1].upper()}" for k in s.targets)
             if s.kind is SupportKind.TABLE:
-                x, y = (round(v / 10.0) * 10.0 + 0.0 for v in s.position[:2])
+                x, y = (round(v) + 0.0 for v in s.position[:2])
                 out.append(f"(put {part} on TABLE at {x:.1f} {y:.1f})")
             elif s.kind is SupportKind.INTO:
                 out.append(f"(put {part} into {names})")
@@ -255,6 +292,10 @@ def model(events: list[Event]) -> tuple[list[str], list[str]]:
             state = "q1"
         states.append(state)
     return states, out
+
+
+def _up(key: tuple[str, str]) -> str:
+    return f"{key[0].upper()} {key[1].upper()}"
 
 
 spots = st.one_of(
@@ -275,3 +316,189 @@ def test_the_dsl_automaton_behaves_as_the_plain_model(
     states, expected = model(events)
     assert [s.target for s in runner.steps] == states
     assert commands == expected
+
+
+# --- re-grips: letting go without moving the part is no put -------------------------------
+
+PEG = load_case("peg-in-hole").layout
+
+
+def _run(events: list[tuple[Sigma, tuple[float, float, float]]]) -> Runner:
+    runner = Runner(get_automaton("pick-and-place"), Scene.from_layout(PEG))
+    runner.feed_all(Event(sym, i * 0.3, i * 18, pos, 0.0) for i, (sym, pos) in enumerate(events))
+    return runner
+
+
+AT_PEG = (-80.0, 260.0, 45.0)
+HOLE_ABOVE = (80.0, 300.0, 95.0)
+
+
+def test_a_regrip_right_after_the_grasp_is_no_operation() -> None:
+    # The hand opens over the peg, shifts 3 mm (the peg stays), and closes again.
+    runner = _run(
+        [
+            (Sigma.MOVING, AT_PEG),
+            (Sigma.CLOSE, AT_PEG),
+            (Sigma.OPEN, (-79.0, 261.0, 45.5)),
+            (Sigma.MOVING, (-78.0, 262.0, 45.0)),
+            (Sigma.CLOSE, (-77.5, 262.0, 45.0)),
+            (Sigma.MOVING, HOLE_ABOVE),
+            (Sigma.OPEN, HOLE_ABOVE),
+        ]
+    )
+    commands = [to_text(c) for s in runner.steps for c in s.emitted]
+    assert commands == ["(pick_up PEG GREEN)", "(put PEG GREEN into HOLE RED)"]
+    assert [s.target for s in runner.steps] == ["q1", "q2", "q4", "q4", "q2", "q3", "q1"]
+    assert runner.complete
+
+
+def test_a_part_let_go_where_it_was_keeps_its_exact_pose() -> None:
+    runner = _run([(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-76.0, 257.0, 46.0))])
+    peg = runner.scene.part("peg green")
+    assert peg.position == (-80.0, 260.0, 0.0) and peg.support == (("table", ""),)
+    assert not peg.held and runner.state == "q4" and not runner.complete
+
+
+def test_set_back_down_and_left_is_a_put_back_where_it_was() -> None:
+    runner = _run(
+        [(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, AT_PEG), (Sigma.MOVING, (-80.0, 260.0, 120.0))]
+    )
+    assert [to_text(c) for s in runner.steps for c in s.emitted] == [
+        "(pick_up PEG GREEN)",
+        "(put PEG GREEN on TABLE at -80.0 260.0)",
+    ]
+    assert runner.state == "q0" and runner.complete
+
+
+def test_set_back_down_then_another_part_grasped_puts_the_first_back() -> None:
+    layout = read_layouts(
+        "(deflayout two (part block red (position 0 300 0) (size 40 40 40))"
+        " (part block blue (position 45 300 0) (size 40 40 40)))"
+    )[0]
+    runner = Runner(get_automaton("pick-and-place"), Scene.from_layout(layout))
+    steps = [
+        (Sigma.CLOSE, (0.0, 300.0, 30.0)),
+        (Sigma.OPEN, (1.0, 300.0, 30.0)),
+        (Sigma.CLOSE, (45.0, 300.0, 30.0)),  # the hand went to the blue block
+    ]
+    runner.feed_all(Event(sym, i * 0.3, i * 18, p, 0.0) for i, (sym, p) in enumerate(steps))
+    assert [to_text(c) for s in runner.steps for c in s.emitted] == [
+        "(pick_up BLOCK RED)",
+        "(put BLOCK RED on TABLE at 0.0 300.0)",
+        "(pick_up BLOCK BLUE)",
+    ]
+    assert runner.scene.holding == ("block", "blue")
+
+
+@pytest.mark.parametrize(
+    ("shift", "regrip"),
+    [(5.9, True), (6.1, False)],  # the scene's still_distance: 6 mm
+)
+def test_a_part_that_moved_more_than_the_still_distance_is_put(shift: float, regrip: bool) -> None:
+    runner = _run([(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-80.0 + shift, 260.0, 45.0))])
+    emitted = [to_text(c) for s in runner.steps for c in s.emitted]
+    if regrip:
+        assert emitted == ["(pick_up PEG GREEN)"] and runner.state == "q4"
+    else:
+        assert emitted == ["(pick_up PEG GREEN)", "(put PEG GREEN on TABLE at -74.0 260.0)"]
+
+
+def test_the_grid_is_an_option() -> None:
+    events = [(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-33.4, 236.6, 45.0))]
+    fine = _run(events)
+    assert to_text(fine.steps[-1].emitted[0]) == "(put PEG GREEN on TABLE at -33.0 237.0)"
+    runner = Runner(get_automaton(), Scene.from_layout(PEG), grid=10.0)
+    runner.feed_all(Event(sym, i * 0.3, i * 18, p, 0.0) for i, (sym, p) in enumerate(events))
+    assert to_text(runner.steps[-1].emitted[0]) == "(put PEG GREEN on TABLE at -30.0 240.0)"
+    with pytest.raises(AutomatonError, match="the grid must be a non-negative number"):
+        Runner(get_automaton(), Scene.from_layout(PEG), grid=-1.0)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_demonstrations_full_of_regrips_are_recognised(case: str) -> None:
+    # Every grasp is followed by a re-grip that opens the hand right out.
+    params = OperatorParams.realistic(regrasp=1.0, full_regrasp=1.0)
+    layout = load_case(case).layout
+    for seed in range(3):
+        operator = ScriptedOperator(layout, params, seed)
+        result = recognise(operator.perform(load_case(case).script), layout)
+        assert same_commands(result.commands, operator.performed, xy_tolerance=4.0)
+        # The re-grips were seen (an open while holding) and were no operation.
+        assert any(s.target == "q4" for s in result.steps)
+
+
+def test_decisions_by_tolerance_and_regrips_are_noted() -> None:
+    layout = load_case("rings-on-pole").layout
+    runner = Runner(get_automaton(), Scene.from_layout(layout))
+    steps = [
+        (Sigma.CLOSE, (-100.0, 240.0, 5.0)),
+        (Sigma.OPEN, (-101.0, 241.0, 5.0)),
+        (Sigma.CLOSE, (-99.0, 242.0, 5.0)),
+        # Re-gripped 1 mm right and 2 mm further: the ring 13.5 mm off the pole's axis.
+        (Sigma.MOVING, (14.5, 322.0, 130.0)),
+        (Sigma.OPEN, (14.5, 322.0, 130.0)),
+    ]
+    runner.feed_all(Event(sym, i * 0.5, i * 30, p, 0.0) for i, (sym, p) in enumerate(steps))
+    assert [to_text(c) for s in runner.steps for c in s.emitted] == [
+        "(pick_up RING BLUE)",
+        "(put RING BLUE on POLE GREEN)",
+    ]
+    assert [(n.index, n.code, n.message) for n in runner.notes] == [
+        (
+            30,
+            "teach/let-go-in-place",
+            "ring blue let go where it was grasped (within 6 mm): no put",
+        ),
+        (60, "teach/regrip", "ring blue gripped again: a re-grip, no command"),
+        (
+            120,
+            "scene/tolerance",
+            "ring blue let go 13.5 mm from the axis of pole green, beyond its hole's 12 mm "
+            "but within the 3 mm tolerance: threaded on",
+        ),
+    ]
+
+
+def test_recognition_warnings_name_the_stream_line() -> None:
+    case = load_case("peg-in-hole")
+    params = OperatorParams(regrasp=1.0, full_regrasp=1.0)
+    text = simulate(case.script, case.layout, 5, params).to_jsonl()
+    result = recognise(read_glove_text(text, "p.glove.jsonl"), case.layout)
+    assert result.texts() == EXPECTED["peg-in-hole"]
+    warnings = result.warnings()
+    assert [w.split(": ", 1)[1] for w in warnings] == [
+        "peg green let go where it was grasped (within 6 mm): no put",
+        "peg green gripped again: a re-grip, no command",
+    ]
+    for w, note in zip(warnings, result.notes, strict=True):
+        line = note.index + 2  # the header is line 1
+        assert w.startswith(f"line {line} (t = {note.t:.2f} s): ")
+    assert [n["line"] for n in result.to_json()["notes"]] == [n.index + 2 for n in result.notes]
+
+
+def test_gaps_where_a_grip_change_could_hide_are_noted() -> None:
+    case = load_case("peg-in-hole")
+    stream = simulate(case.script, case.layout, 1)
+    result = recognise(stream, case.layout)
+    close = next(s.event for s in result.steps if s.emitted)
+    # Cut 0.2 s of samples out just before the grasp's onset, and 0.3 s somewhere idle.
+    keep = np.ones(len(stream), dtype=bool)
+    keep[close.index - 12 : close.index] = False
+    keep[20:38] = False
+    cut = GloveStream(
+        stream.header, stream.t[keep], stream.pos[keep], stream.rot[keep], stream.fingers[keep]
+    )
+    got = recognise(cut, case.layout)
+    assert got.texts() == EXPECTED["peg-in-hole"]
+    assert [(n.code, n.message) for n in got.notes] == [
+        (
+            "glove/gap",
+            "a 0.32 s gap in the stream before this sample: a re-grip or a release inside "
+            "it cannot be seen",
+        ),
+        (
+            "glove/gap-at-event",
+            "the hand closed during a 0.22 s gap in the stream: where it did is uncertain",
+        ),
+    ]
+    assert got.warnings()[0].startswith("sample 20 (t = 0.63 s): a 0.32 s gap")

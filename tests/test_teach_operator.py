@@ -8,11 +8,17 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vrteach.lang.forms import List
-from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read
-from vrteach.teach.commands import Command
+from vrteach.teach.commands import Command, same_commands
 from vrteach.teach.errors import ScriptError
-from vrteach.teach.operator import OperatorParams, Script, read_scripts, simulate
+from vrteach.teach.operator import (
+    OperatorParams,
+    Script,
+    ScriptedOperator,
+    read_scripts,
+    simulate,
+)
+from vrteach.teach.recogniser import closure
 from vrteach.teach.session import load_case, recognise
 from vrteach.world.layout import Layout, PartSpec
 
@@ -132,9 +138,12 @@ def test_recognise_simulate_is_the_script(
     if not commands:
         return
     params = OperatorParams(noise_mm=noise, tremor_mm=tremor, speed=speed, noise_deg=2.0)
-    stream = simulate(commands, layout, seed, params)
+    operator = ScriptedOperator(layout, params, seed)
+    stream = operator.perform(commands)
     result = recognise(stream, layout)
-    assert result.texts() == [to_text(c) for c in commands]
+    # The same commands; table placements where the hand let the parts go (1 mm grid).
+    assert same_commands(result.commands, operator.performed, xy_tolerance=3.0)
+    assert same_commands(operator.performed, commands, xy_tolerance=6.0)
     assert result.complete
 
 
@@ -208,8 +217,6 @@ def test_infeasible_scripts_name_the_command(script: str, message: str) -> None:
 
 
 def test_the_hard_operator_does_what_it_says() -> None:
-    from vrteach.teach.recogniser import closure
-
     case = load_case("peg-in-hole")
     params = OperatorParams.hard(regrasp=1.0, full_regrasp=1.0)
     operator = ScriptedOperator(case.layout, params, 3)
@@ -220,15 +227,13 @@ def test_the_hard_operator_does_what_it_says() -> None:
     assert 0.03 < float(np.std(steady)) / period < 0.12  # 6 % timestamp jitter
     assert 0.1 < float(dt.max()) <= 25 * period + 0.01  # dropped runs, never past 0.42 s
     # The header's calibration is off from the hand's (3° per sensor).
-    true = ScriptedOperator(case.layout, OperatorParams.hard(calibration_error_deg=0.0), 3)
+    exact = OperatorParams.hard(regrasp=1.0, full_regrasp=1.0, calibration_error_deg=0.0)
+    real = ScriptedOperator(case.layout, exact, 3).perform(case.script).calibration
     told = stream.calibration
-    real = true.perform(case.script).calibration
     off = np.array(told.open + told.closed) - np.array(real.open + real.closed)
     assert 1.0 < float(np.std(off)) < 6.0
     # The re-grip opens the hand right out between the grasp and the lift.
     c = closure(stream.fingers, real)
-    closed = np.flatnonzero(c > 0.6)
-    first = int(closed[0])
-    reopened = np.flatnonzero(c[first : first + 90] < 0.25)
-    assert reopened.size > 0
+    first = int(np.flatnonzero(c > 0.6)[0])
+    assert np.flatnonzero(c[first : first + 90] < 0.25).size > 0
     assert same_commands(operator.performed, case.script.commands)

@@ -13,20 +13,28 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from vrteach.lang.forms import Form, List
 from vrteach.lang.printer import to_text
 from vrteach.resources import ruleset_path
-from vrteach.teach.automaton import Automaton, Emission, Runner, Step, get_automaton
+from vrteach.teach.automaton import Automaton, Emission, Note, Runner, Step, get_automaton
 from vrteach.teach.errors import AutomatonError, TeachError
 from vrteach.teach.glove import GloveHeader, GloveStream, Sample
 from vrteach.teach.operator import OperatorParams, Script, load_script, simulate
 from vrteach.teach.recogniser import Event, OnlineRecogniser, Recogniser, get_recogniser
 from vrteach.world.layout import Layout, load_layout
 from vrteach.world.scene import Scene, SceneConfig
+
+GAP_NOTE = 0.1
+"""s: an event right after a gap longer than this is noted (:meth:`Recognition.add_gap_notes`)."""
+HIDDEN_GAP = 0.15
+"""s: any gap longer than this is noted: the open hand of a re-grip (0.1–0.25 s) can
+fall into it with less than the recogniser's 80 ms dwell left to be seen."""
 
 CASES = ("peg-in-hole", "rings-on-pole", "block-on-blocks", "bridge")
 """The shipped demonstrations: the paper's three experiments and its replanning example."""
@@ -103,6 +111,51 @@ class Recognition:
     layout: Layout
     stream: GloveStream
     recogniser: str
+    notes: list[Note] = field(default_factory=list)
+    """Re-grips taken as no operation, parts put back, tolerance decisions."""
+
+    def add_gap_notes(self, gap: float = GAP_NOTE, hidden: float = HIDDEN_GAP) -> None:
+        """Note the gaps in the stream that matter: an event that fired a transition right
+        after a gap longer than ``gap`` s (the hand closed or opened somewhere in the gap,
+        so where is uncertain), and every gap longer than ``hidden`` s (a whole re-grip or
+        release could hide in it)."""
+        t = self.stream.t
+        found = []
+        at_event = set()
+        for step in self.steps:
+            e = step.event
+            if step.transition is None or e.index <= 0 or e.index >= t.shape[0]:
+                continue
+            dt = float(t[e.index] - t[e.index - 1])
+            if dt > gap and str(e.symbol) != "moving":
+                what = "closed" if e.symbol == "close" else "opened"
+                at_event.add(e.index)
+                message = (
+                    f"the hand {what} during a {dt:.2f} s gap in the stream: where it did is "
+                    "uncertain"
+                )
+                found.append(Note(e.index, e.t, "glove/gap-at-event", message, e))
+        if t.shape[0] > 1:
+            for i in (np.flatnonzero(np.diff(t) > hidden) + 1).tolist():
+                if i in at_event:
+                    continue
+                dt = float(t[i] - t[i - 1])
+                message = (
+                    f"a {dt:.2f} s gap in the stream before this sample: a re-grip or a "
+                    "release inside it cannot be seen"
+                )
+                found.append(Note(i, float(t[i]), "glove/gap", message))
+        self.notes = sorted([*self.notes, *found], key=lambda n: n.index)
+
+    def warnings(self) -> list[str]:
+        """The notes as lines for the user: ``line L (t = …s): message`` — the stream line
+        of the sample where it happened (``sample N`` for a stream made in memory)."""
+        out = []
+        for n in self.notes:
+            line = self.stream.line_of(n.index)
+            where = f"line {line}" if line is not None else f"sample {n.index}"
+            out.append(f"{where} (t = {n.t:.2f} s): {n.message}")
+        return out
 
     def texts(self) -> list[str]:
         """The commands as text lines."""
@@ -139,6 +192,7 @@ class Recognition:
             "problem": self.problem,
             "events": [e.to_json() for e in self.events],
             "steps": [s.to_json() for s in self.steps],
+            "notes": [{**n.to_json(), "line": self.stream.line_of(n.index)} for n in self.notes],
         }
 
 
@@ -150,14 +204,17 @@ def recognise(
     *,
     strict: bool = False,
     scene_config: SceneConfig | None = None,
+    grid: float | None = None,
 ) -> Recognition:
     """Recognise a demonstration: Σ events from the recogniser, commands from the automaton
     running over a scene of ``layout`` that follows the hand. With ``strict`` a run that
-    ends outside a final state raises :class:`AutomatonError` naming the time and state."""
+    ends outside a final state raises :class:`AutomatonError` naming the time and state.
+    ``scene_config`` sets the scene's tolerances (:meth:`SceneConfig.from_tracker_noise`);
+    ``grid`` (mm) overrides the automaton's grid for table placements."""
     rec = get_recogniser(recogniser) if isinstance(recogniser, str) else recogniser
     machine = get_automaton(automaton)
     events = rec.recognise(stream)
-    runner = Runner(machine, Scene.from_layout(layout, scene_config))
+    runner = Runner(machine, Scene.from_layout(layout, scene_config), grid=grid)
     commands = runner.feed_all(events)
     ended = float(stream.t[-1]) if len(stream) else 0.0
     result = Recognition(
@@ -172,7 +229,9 @@ def recognise(
         layout,
         stream,
         rec.name,
+        list(runner.notes),
     )
+    result.add_gap_notes()
     if strict and result.problem is not None:
         raise AutomatonError(result.problem, code="automaton/incomplete")
     return result
@@ -198,12 +257,15 @@ class LiveRecognition:
         recogniser: str | Recogniser = "threshold",
         *,
         scene_config: SceneConfig | None = None,
+        grid: float | None = None,
     ) -> None:
         self.layout = layout
         self.header = header
         self.recogniser = get_recogniser(recogniser) if isinstance(recogniser, str) else recogniser
         self.online: OnlineRecogniser = self.recogniser.online(header)
-        self.runner = Runner(get_automaton(automaton), Scene.from_layout(layout, scene_config))
+        self.runner = Runner(
+            get_automaton(automaton), Scene.from_layout(layout, scene_config), grid=grid
+        )
         self.events: list[Event] = []
         self.commands: list[List] = []
         self.samples: list[Sample] = []
@@ -225,7 +287,7 @@ class LiveRecognition:
             self.commands.extend(self.runner.feed(event))
         stream = GloveStream.from_samples(self.header, self.samples, "<live>")
         runner = self.runner
-        return Recognition(
+        result = Recognition(
             self.commands,
             self.events,
             runner.steps,
@@ -237,4 +299,7 @@ class LiveRecognition:
             self.layout,
             stream,
             self.recogniser.name,
+            list(runner.notes),
         )
+        result.add_gap_notes()
+        return result
