@@ -42,7 +42,7 @@ def test_run_on_the_simulated_controller(files: tuple[Path, Path], tmp_path: Pat
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout == (
-        "completed: 38 commands confirmed\n"
+        "completed: 41 commands confirmed\n"
         f"journal: {journal}\n"
         "pose: 100.0,300.0,100.0,-90.0,0.0\n"
         "  peg green: (100.0,300.0,6.0) in hole red\n"
@@ -86,7 +86,26 @@ def test_dry_run_and_rejection(files: tuple[Path, Path]) -> None:
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
     assert lines[0] == "; 11 primitives checked, nothing sent"
-    assert lines[1:5] == ["NT", "SP 5", "GO", "MP 0.0,300.0,100.0,-90.0,0.0"]
+    assert lines[1:5] == [
+        "NT",
+        "TL 150.0  ; preamble: the model assumes it (--tool-length)",
+        "SP 5",
+        "GO",
+    ]
+    done = _vrteach(
+        "run",
+        str(program),
+        "--robot",
+        "movemaster:///dev/ttyUSB9",
+        "--dry-run",
+        "--allow-unguarded",
+        "--tool-length",
+        "120",
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[2] == (
+        "TL 120.0  ; preamble: the model assumes it (--tool-length)"
+    )
 
 
 def test_resume_after_a_bad_port(files: tuple[Path, Path], tmp_path: Path) -> None:

@@ -96,12 +96,16 @@ def test_dry_run_sends_nothing() -> None:
     )
     assert not result.completed
     assert [r["command"] for r in result.records] == plan_program(PEG_PROGRAM)
-    assert plan_program(PEG_PROGRAM)[3:6] == [
+    assert plan_program(PEG_PROGRAM)[:2] == [
+        "NT",
+        "TL 150.0  ; preamble: the model assumes it (--tool-length)",
+    ]
+    assert plan_program(PEG_PROGRAM)[4:7] == [
         "MP 0.0,300.0,100.0,-90.0,0.0",
         "PD 629,0.0,300.0,40.0,-90.0,0.0",
         "MS 629,10",
     ]
-    assert plan_program(PEG_PROGRAM)[10] == (
+    assert plan_program(PEG_PROGRAM)[11] == (
         "MS 100.0,300.0,52.0,-90.0,0.0  ; guarded (fz=-20.0..2.0): MP steps"
     )
 
@@ -124,19 +128,30 @@ def test_journal_records(tmp_path: Path) -> None:
         "state": "sent",
         "step": 0,
     }
-    assert lines[5] == {
+    # Where NT ends is not taken from the model: it is read back with WH.
+    assert lines[5] == {"error": 0, "pose": None, "reply": None, "seq": 2, "state": "done"}
+    assert lines[6]["command"] == "WH" and lines[6]["role"] == "query"
+    assert lines[7] == {
         "error": 0,
         "pose": [0.0, 160.0, 328.0, -90.0, 0.0],
-        "reply": None,
-        "seq": 2,
+        "reply": "+.0,+160.0,+328.0,-90.0,+.0",
+        "seq": 3,
         "state": "done",
     }
-    assert lines[6] == {"index": 0, "state": "complete"}
+    assert lines[8] == {"index": 0, "state": "complete"}
     readings = [r for r in lines if "reading" in r]
     assert len(readings) == 24  # 48 mm down in 2 mm steps, a reading after each
     assert readings[-1]["reading"]["fz"] == 0.0  # the peg hangs free in the bore
     assert lines[-1] == {"event": "finished", "run": 1}
-    assert [r["command"] for r in result.records][:3] == ["WH", "NT", "SP 5"]
+    assert [r["command"] for r in result.records][:6] == [
+        "WH",
+        "NT",
+        "WH",
+        "TL 150.0",
+        "WH",
+        "SP 5",
+    ]
+    assert result.records[3]["role"] == "prepare"
 
 
 def test_truncated_last_line_is_tolerated(tmp_path: Path) -> None:

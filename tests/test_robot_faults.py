@@ -127,7 +127,7 @@ def _stopped(journal: Path, code: str) -> JournalData:
 
 def test_link_cut_mid_program(shm: Path, reference: list[str]) -> None:
     journal = shm / "run.jsonl"
-    controller = _controller(Fault(FaultKind.CUT, at=10))
+    controller = _controller(Fault(FaultKind.CUT, at=11))
     with pytest.raises(LinkError) as info:
         _run(controller, journal)
     assert info.value.code == "robot/link-cut"
@@ -144,18 +144,22 @@ def test_link_cut_mid_program(shm: Path, reference: list[str]) -> None:
 
 
 def test_garbled_reply_is_asked_again(shm: Path, reference: list[str]) -> None:
-    controller = _controller(Fault(FaultKind.GARBAGE, at=4, count=1))
+    controller = _controller(Fault(FaultKind.GARBAGE, at=5, count=1))
     result = run_program(PEG_PROGRAM, URL, layout=PEG_LAYOUT, controller=controller)
     assert result.completed
     assert [r["command"] for r in result.records if r["role"] == "program"] == reference
-    # One ER more than commands and queries: the garbled one was asked again.
-    ers = controller.received.count("ER")
-    assert ers == len(controller.received) - ers + 1
+    # The garbled ER was followed by a marker WH (its reply cannot pass for a late digit),
+    # then asked again: one ER and one WH more than commands and queries.
+    received = controller.received
+    ers = received.count("ER")
+    assert ers == len(received) - ers
+    at = received.index("MP 0.0,300.0,100.0,-90.0,0.0")
+    assert received[at : at + 4] == ["MP 0.0,300.0,100.0,-90.0,0.0", "ER", "WH", "ER"]
 
 
 def test_garbage_replies_stop_then_resume(shm: Path, reference: list[str]) -> None:
     journal = shm / "run.jsonl"
-    controller = _controller(Fault(FaultKind.GARBAGE, at=4, count=3))
+    controller = _controller(Fault(FaultKind.GARBAGE, at=5, count=3))
     with pytest.raises(LinkError) as info:
         _run(controller, journal)
     assert info.value.message == (
@@ -173,7 +177,7 @@ def test_garbage_replies_stop_then_resume(shm: Path, reference: list[str]) -> No
 
 def test_late_reply_times_out_then_resume(shm: Path, reference: list[str]) -> None:
     journal = shm / "run.jsonl"
-    controller = _controller(Fault(FaultKind.LATE, at=6, delay=1.0))
+    controller = _controller(Fault(FaultKind.LATE, at=7, delay=1.0))
     with pytest.raises(LinkError) as info:
         _run(controller, journal, motion_timeout=0.3)
     assert info.value.message == "no reply within 0.3 s (after 'MS 629,10')"
@@ -185,7 +189,7 @@ def test_late_reply_times_out_then_resume(shm: Path, reference: list[str]) -> No
 
 def test_error_mode_2_mid_program(shm: Path, reference: list[str]) -> None:
     journal = shm / "run.jsonl"
-    controller = _controller(Fault(FaultKind.ERROR, at=7))
+    controller = _controller(Fault(FaultKind.ERROR, at=8))
     with pytest.raises(ControllerError) as info:
         _run(controller, journal)
     assert info.value.render() == (
@@ -244,7 +248,7 @@ def test_force_torque_violation(shm: Path, reference: list[str]) -> None:
 
 def test_power_cycle_mid_run(shm: Path, reference: list[str]) -> None:
     journal = shm / "run.jsonl"
-    controller = _controller(Fault(FaultKind.POWER, at=12))
+    controller = _controller(Fault(FaultKind.POWER, at=13))
     with pytest.raises(ControllerError) as info:
         _run(controller, journal)
     assert info.value.message == (
@@ -261,6 +265,7 @@ def test_power_cycle_mid_run(shm: Path, reference: list[str]) -> None:
     assert restore == [
         "RS",
         "NT",
+        "TL 150.0",
         "SP 5",
         "PD 629,0.0,300.0,100.0,-90.0,0.0",
         "MP 100.0,300.0,98.0,-90.0,0.0",
@@ -351,7 +356,7 @@ def test_interrupt_at_any_primitive_resumes_exactly_once(shm: Path, reference: l
 
 def test_error_mode_1_needs_a_power_cycle_before_resume(shm: Path, reference: list[str]) -> None:
     journal = shm / "run.jsonl"
-    controller = _controller(Fault(FaultKind.ERROR, at=9, mode=1))
+    controller = _controller(Fault(FaultKind.ERROR, at=10, mode=1))
     with pytest.raises(ControllerError) as info:
         _run(controller, journal)
     assert info.value.message == "Error Mode I (hardware error) after 'MS 629,10'"

@@ -13,6 +13,7 @@ from vrteach.robot.check import CheckConfig
 from vrteach.robot.commands import parse_command
 from vrteach.robot.errors import ControllerError, RobotError
 from vrteach.robot.executor import RunConfig, RunResult, run_program
+from vrteach.robot.kinematics import DEFAULT_TOOL_LENGTH
 from vrteach.rules.program import Program, ProgramError, parse_program, program_from_json
 from vrteach.world.layout import Layout, load_layout
 
@@ -35,8 +36,26 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     run.add_argument("program", metavar="PROGRAM", help="program file (.prog text or .json)")
     run.add_argument("--robot", required=True, metavar="URL", help="robot URL")
-    run.add_argument("--journal", metavar="FILE", help="write the run's journal (JSON Lines)")
+    run.add_argument(
+        "--journal",
+        metavar="FILE",
+        help="write the run's journal (JSON Lines); an existing FILE is refused (it may hold "
+        "an interrupted run: --resume it, or replace it with --new-journal)",
+    )
+    run.add_argument(
+        "--new-journal",
+        action="store_true",
+        help="let --journal replace an existing FILE",
+    )
     run.add_argument("--resume", metavar="FILE", help="continue the run journaled in FILE")
+    run.add_argument(
+        "--tool-length",
+        type=float,
+        default=DEFAULT_TOOL_LENGTH,
+        metavar="MM",
+        help="tool length (hand mounting surface to tool tip) the checks assume and the "
+        f"run sends as TL before the program (default {DEFAULT_TOOL_LENGTH:g})",
+    )
     run.add_argument(
         "--dry-run", action="store_true", help="check and print the commands; send nothing"
     )
@@ -129,6 +148,8 @@ def _run(args: argparse.Namespace) -> int:
         raise RobotCliError(
             "--resume appends to its journal; leave out --journal", code="robot/cli"
         )
+    if args.new_journal and not args.journal:
+        raise RobotCliError("--new-journal needs --journal FILE", code="robot/cli")
     progress = None if args.json or args.dry_run else _Progress(sys.stderr)
     result = run_program(
         program,
@@ -136,10 +157,13 @@ def _run(args: argparse.Namespace) -> int:
         layout=layout,
         journal=args.journal,
         resume=args.resume,
+        new_journal=args.new_journal,
         dry_run=args.dry_run,
         progress=progress,
         config=RunConfig(
-            check=CheckConfig(require_sensor=not args.allow_unguarded), renest=args.renest
+            check=CheckConfig(require_sensor=not args.allow_unguarded),
+            renest=args.renest,
+            tool_length=args.tool_length,
         ),
     )
     if args.json:

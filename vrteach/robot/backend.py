@@ -41,11 +41,17 @@ class Backend(Protocol):
     url: str
     sensor: ForceSensor | None
 
-    def execute(self, command: Command, *, timeout: float | None = None) -> Exchange:
+    def execute(
+        self, command: Command, *, timeout: float | None = None, busy: float | None = None
+    ) -> Exchange:
         """Send one command and read its reply and ``ER``."""
 
     def where(self) -> Pose:
         """The current pose by ``WH``."""
+
+    @property
+    def link(self) -> Link:
+        """The protocol link (its waits, :meth:`Link.queue`)."""
 
     def read_force(self) -> Reading | None:
         """A force-torque reading, or ``None`` without a sensor."""
@@ -83,9 +89,12 @@ class Robot:
         """Whether the arm is the simulated controller."""
         return self.controller is not None
 
-    def execute(self, command: Command, *, timeout: float | None = None) -> Exchange:
-        """Send one command and read ``ER`` (see :meth:`Link.exchange`)."""
-        return self.link.exchange(command, timeout=timeout)
+    def execute(
+        self, command: Command, *, timeout: float | None = None, busy: float | None = None
+    ) -> Exchange:
+        """Send one command and read ``ER`` (see :meth:`Link.exchange`); ``busy`` is the
+        expected busy time in seconds (``None``: unknown)."""
+        return self.link.exchange(command, timeout=timeout, busy=busy)
 
     def where(self) -> Pose:
         """The current pose by ``WH``."""
@@ -115,13 +124,30 @@ class Robot:
 Factory = Callable[[str, dict[str, Any]], Robot]
 _BACKENDS: dict[str, Factory] = {}
 
+BAUDRATES = (300, 600, 1200, 2400, 4800, 9600)
+"""The rates the RV-M1 drive unit's switches offer ([U]: 9600 is confirmed, 4800 seen on one
+unit; the others are the usual steps of its generation)."""
+
+_TRUE = ("1", "true", "yes", "on")
+_FALSE = ("0", "false", "no", "off")
+
+
+def _boolean(text: str) -> bool:
+    value = text.strip().lower()
+    if value in _TRUE:
+        return True
+    if value in _FALSE:
+        return False
+    raise ValueError(text)
+
+
 _TYPES: dict[str, Callable[[str], Any]] = {
     "baudrate": int,
     "bytesize": int,
     "parity": str.upper,
     "stopbits": float,
-    "rtscts": lambda v: v.lower() in ("1", "true", "yes", "on"),
-    "xonxoff": lambda v: v.lower() in ("1", "true", "yes", "on"),
+    "rtscts": _boolean,
+    "xonxoff": _boolean,
     "timeout": float,
     "motion_timeout": float,
     "er_retries": int,
@@ -178,8 +204,9 @@ def open_robot(url: str, **options: Any) -> Robot:
         try:
             merged[key] = convert(value)
         except ValueError:
+            want = " (a boolean: 1/0, true/false, yes/no, on/off)" if convert is _boolean else ""
             raise BackendError(
-                f"option {key}={value!r} in robot URL {url!r} is not a valid value",
+                f"option {key}={value!r} in robot URL {url!r} is not a valid value{want}",
                 code="robot/option",
             ) from None
     merged.update(options)
@@ -202,10 +229,27 @@ def _check(scheme: str, options: Mapping[str, Any], allowed: tuple[str, ...]) ->
 
 def _settings(options: Mapping[str, Any]) -> LineSettings:
     settings = LineSettings(**_pick(options, LINE_OPTIONS))
-    if settings.bytesize not in (5, 6, 7, 8) or settings.parity not in ("N", "E", "O", "M", "S"):
+    for name in ("rtscts", "xonxoff"):
+        if not isinstance(getattr(settings, name), bool):
+            raise BackendError(
+                f"option {name} must be a boolean, got {getattr(settings, name)!r}",
+                code="robot/option",
+            )
+    if isinstance(settings.baudrate, bool) or settings.baudrate not in BAUDRATES:
+        raise BackendError(
+            f"baudrate={settings.baudrate!r} is not a rate the RV-M1 offers",
+            code="robot/option",
+            hint="use one of " + ", ".join(map(str, BAUDRATES)) + " (9600 is the default)",
+        )
+    if (
+        settings.bytesize not in (7, 8)
+        or settings.parity not in ("N", "E", "O")
+        or settings.stopbits not in (1, 2)
+    ):
         raise BackendError(
             f"bad line settings {settings.bytesize}{settings.parity}{settings.stopbits:g}",
             code="robot/option",
+            hint="the RV-M1 uses 7 or 8 data bits, parity N, E or O, 1 or 2 stop bits (7E2)",
         )
     return settings
 
@@ -255,7 +299,8 @@ def _open_serial(url: str, options: dict[str, Any]) -> Robot:
         )
     settings = _settings(options)
     transport = SerialTransport(port, settings)
-    return Robot(url, Link(transport, **_pick(options, LINK_OPTIONS)), settings=settings)
+    link = Link(transport, settings=settings, **_pick(options, LINK_OPTIONS))
+    return Robot(url, link, settings=settings)
 
 
 def _open_pty_sim(url: str, options: dict[str, Any]) -> Robot:
@@ -268,7 +313,7 @@ def _open_pty_sim(url: str, options: dict[str, Any]) -> Robot:
     except BaseException:
         server.stop()
         raise
-    link = Link(transport, **_pick(options, LINK_OPTIONS))
+    link = Link(transport, settings=settings, **_pick(options, LINK_OPTIONS))
     return Robot(
         url,
         link,

@@ -23,7 +23,7 @@ pipeline use it):
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -49,9 +49,10 @@ from vrteach.robot.errors import (
     RobotError,
 )
 from vrteach.robot.journal import Journal, JournalData, read_journal
-from vrteach.robot.kinematics import Pose, format_pose
+from vrteach.robot.kinematics import DEFAULT_TOOL_LENGTH, RV_M1, Pose, format_pose
 from vrteach.robot.model import Tracker
 from vrteach.robot.movemaster.simulator import Controller
+from vrteach.robot.timing import DEFAULT_TIMING, Timing, expected_time
 from vrteach.rules.program import Primitive, Program, program_from_json, programs_equal
 from vrteach.world.layout import Layout
 
@@ -75,6 +76,20 @@ class RunConfig:
     nest: bool = True
     """Send NT first when the controller is not nested (WH reads all zeros) and the
     program's first motion is not NT."""
+    tool_length: float = DEFAULT_TOOL_LENGTH
+    """mm from the hand mounting surface to the tool tip: what the checks and the model
+    assume, sent as ``TL`` in the program's preamble (the RV-M1's power-on value is not
+    known for certain, so it is always set). The CLI's ``--tool-length``."""
+    timing: Timing = DEFAULT_TIMING
+    """The speeds behind the expected busy time of each command (the link's waits)."""
+
+    def preamble(self) -> list[Command]:
+        """The commands sent before the program: every setting the model assumes."""
+        return [make_command("TL", [round(self.tool_length, 1)], limits=self.check.limits)]
+
+    def tracker(self) -> Tracker:
+        """A fresh host model with this configuration's tool length."""
+        return Tracker(arm=RV_M1.with_tool(self.tool_length))
 
 
 @dataclass
@@ -135,13 +150,14 @@ class Executor:
         self.journal = journal
         self.config = config or RunConfig()
         self.progress = progress
-        self.tracker = Tracker()
+        self.tracker = self.config.tracker()
         self.seq = 0
         self.run_number = 1
         self.records: dict[int, dict[str, Any]] = {}
         self._skip: set[tuple[int, int]] = set()
         self._attempt: dict[int, int] = {}
         self._repeat: dict[tuple[int, int], int] = {}
+        self._repeat_prepare: dict[str, int] = {}
         self._last_command = ""
 
     # --- journaled exchanges ------------------------------------------------------------
@@ -152,7 +168,14 @@ class Executor:
         if isinstance(seq, int):
             self.records.setdefault(seq, {}).update(record)
 
-    def _send(self, command: Command, role: str, index: int | None, step: int = 0) -> int:
+    def _send(
+        self,
+        command: Command,
+        role: str,
+        index: int | None,
+        step: int = 0,
+        note: dict[str, int] | None = None,
+    ) -> int:
         self.seq += 1
         seq = self.seq
         text = command.text()
@@ -168,10 +191,12 @@ class Executor:
                 "command": text,
                 "state": "sent",
                 **self._repeat_note(index, step),
+                **(note or {}),
             }
         )
+        busy = expected_time(command, self.tracker, self.config.timing)
         try:
-            exchange = self.robot.execute(command)
+            exchange = self.robot.execute(command, busy=busy)
         except ControllerError as exc:
             self._write({"seq": seq, "state": "failed", "error": exc.mode, "message": exc.message})
             raise
@@ -187,6 +212,10 @@ class Executor:
                 pose = None  # all zeros: the controller does not know (not nested)
         else:
             self.tracker.apply(command)
+            if command.kind is Kind.MOTION and not _explicit(command):
+                # The model's idea of where NT, DW, MJ… end is not a confirmed pose: it is
+                # read back with WH below, and the journal keeps no modelled pose for it.
+                self.tracker.pose = None
             pose = self.tracker.pose
         done: dict[str, Any] = {
             "seq": seq,
@@ -197,7 +226,8 @@ class Executor:
         }
         # Durable with the next command's "sent" record, before that command goes out.
         self._write(done, sync=False)
-        if command.kind is Kind.MOTION and self.tracker.pose is None:
+        if command.name == "TL" or (command.kind is Kind.MOTION and self.tracker.pose is None):
+            # After TL the joints stay and the reported tool tip moves: read where it is.
             self.tracker.pose = self._where()
         return seq
 
@@ -207,6 +237,8 @@ class Executor:
         return {"repeats": self._repeat.pop((index, step))}
 
     def _where(self, role: str = "query") -> Pose | None:
+        """The pose read by WH (``None``: all zeros, not nested). ``role`` ``check`` is the
+        resume's comparison reading, which never becomes the journal's confirmed pose."""
         seq = self._send(Command("WH"), role, None)
         reply = self.records[seq].get("reply")
         pose = parse_pose(str(reply))
@@ -234,8 +266,11 @@ class Executor:
                 primitive = self.program[index]
                 if self.progress is not None:
                     self.progress(index, total, primitive.command())
+                if primitive.name.upper() != "NT":
+                    self._preamble()
                 self._primitive(index, primitive)
                 self.journal.write({"index": index, "state": "complete"}, sync=False)
+            self._preamble()
             if self.progress is not None:
                 self.progress(total, total, "done")
             self.journal.write({"event": "finished", "run": self.run_number})
@@ -264,6 +299,16 @@ class Executor:
                 hint=f"resume with --resume {self.journal.path}",
             ) from None
         return self.result(completed=True)
+
+    def _preamble(self) -> None:
+        """Send the settings the model assumes, once, before the first primitive that is
+        not NT: after a nest, so that a power cycle before it is harmless and one after
+        it is caught (the next motion meets Error Mode II) and restored on resume."""
+        for command in self.config.preamble():
+            if command.name not in self.tracker.settings:
+                first = self._repeat_prepare.pop(command.name, None)
+                note = {"repeats": first} if first is not None else None
+                self._send(command, "prepare", None, note=note)
 
     def _nests_first(self) -> bool:
         """Whether the program nests before it moves (or never moves)."""
@@ -372,29 +417,35 @@ class Executor:
     # --- resume -------------------------------------------------------------------------------
 
     def _recover(self, data: JournalData) -> int:
+        """Rebuild the model from the journal, check the arm, settle the unconfirmed
+        command; returns the index of the first primitive still to run."""
         commands = data.commands()
         self.seq = max((c["seq"] for c in commands), default=0)
         complete = {r["index"] for r in data.records if r.get("state") == "complete"}
         start_index = next(
             (i for i in range(len(self.program)) if i not in complete), len(self.program)
         )
-        pending: dict[str, Any] | None = None
+        moved = False  # whether any motion was ever confirmed
         for c in commands:
             index = c.get("index")
             if isinstance(index, int):
                 self._attempt[index] = max(self._attempt.get(index, 0), int(c.get("attempt", 0)))
-            if c["state"] == "done":
-                if c["role"] != "query":
-                    self.tracker.apply(parse_command(c["command"]))
-                if c.get("pose") is not None:
-                    self.tracker.pose = Pose(*c["pose"])
-                same_attempt = isinstance(index, int) and c.get("attempt", 0) == self._attempt.get(
-                    index, 0
-                )
-                if c["role"] == "program" and index == start_index and same_attempt:
-                    self._skip.add((index, int(c["step"])))
-            elif c["state"] in ("sent", "unknown"):
-                pending = c
+            if c["state"] != "done" or c["role"] == "check":
+                # A resume's own WH reading is a comparison, never a confirmed pose: a
+                # refused resume must leave the last confirmed pose as it was.
+                continue
+            if c["role"] != "query":
+                command = parse_command(c["command"])
+                self.tracker.apply(command)
+                moved = moved or command.kind is Kind.MOTION
+            if "pose" in c:
+                self.tracker.pose = Pose(*c["pose"]) if c["pose"] is not None else None
+            same_attempt = isinstance(index, int) and c.get("attempt", 0) == self._attempt.get(
+                index, 0
+            )
+            if c["role"] == "program" and index == start_index and same_attempt:
+                self._skip.add((index, int(c["step"])))
+        pending = _pending(commands)
         if self.program and start_index < len(self.program):
             primitive = self.program[start_index]
             if primitive.mode is not None and primitive.mode.ranges:
@@ -402,13 +453,19 @@ class Executor:
                 self._attempt[start_index] = self._attempt.get(start_index, 0) + 1
                 self._skip.clear()
         before = self.tracker.pose
+        pending_command = parse_command(pending["command"]) if pending is not None else None
+        if pending_command is not None:
+            # The arm may still be busy with it: the first replies wait behind it.
+            self.robot.link.queue(expected_time(pending_command, self.tracker, self.config.timing))
         self._send(Command("RS"), "recover", None)
-        now = self._where()
+        now = self._where("check")
         tol = self.config.pose_tolerance
-        if pending is not None and pending["role"] != "query":
-            command = parse_command(pending["command"])
-            after = self.tracker.target(command) if command.kind is Kind.MOTION else None
+        resend: Command | None = None
+        if pending is not None and pending_command is not None:
+            command = pending_command
+            after = self.tracker.target(command) if _explicit(command) else None
             key = (pending["index"], int(pending["step"]))
+            in_program = pending["role"] == "program" and pending["index"] == start_index
             if command.name == "PD" and command.line is None and now is not None:
                 # A position can be read back: PR tells whether the PD arrived.
                 seq = self._send(Command("PR", (command.args[0],)), "query", None)
@@ -419,51 +476,59 @@ class Executor:
                     self._write(
                         {"seq": pending["seq"], "state": "done", "error": 0, "confirmed": "PR"}
                     )
-                    if pending["role"] == "program" and pending["index"] == start_index:
+                    if in_program:
                         self._skip.add(key)
             elif command.kind is not Kind.MOTION and pending["role"] == "program":
                 # Nothing reads back a hand or setting command: it is sent again (they are
                 # idempotent), and the journal says the first one may have run.
                 self._repeat[key] = int(pending["seq"])
-            if (
-                after is not None
-                and now is not None
-                and _close(now, after, tol)
-                and not (
-                    before is not None
-                    and _close(now, before, tol)
-                    and not _close(after, before, tol)
-                )
-            ):
-                self.tracker.apply(command)
-                self.tracker.pose = after
-                self._write(
-                    {
-                        "seq": pending["seq"],
-                        "state": "done",
-                        "error": 0,
-                        "confirmed": "WH",
-                        "pose": [round(v, 2) + 0.0 for v in after],
-                    }
-                )
-                if pending["role"] == "program" and pending["index"] == start_index:
-                    self._skip.add((start_index, int(pending["step"])))
-                before = after
-        if now is None or (before is not None and not _close(now, before, tol)):
-            if now is None or self.config.renest:
-                self._renest(before)
-            else:
-                raise JournalError(
-                    f"the arm is at {format_pose(now)} but the journal left it at "
-                    f"{format_pose(before) if before else '?'}; nothing was sent",
-                    code="robot/pose-mismatch",
-                    hint="move the arm back, or resume with --renest to nest and restore",
-                )
-        elif now is not None:
+            elif command.kind is not Kind.MOTION and pending["role"] == "prepare":
+                self._repeat_prepare[command.name] = int(pending["seq"])
+            if command.kind is Kind.MOTION:
+                ran, not_run = _settle(command, self.tracker.target(command), before, now, tol)
+                if ran:
+                    self.tracker.apply(command)
+                    # Only a stated pose is taken as it is; any other end is the reading.
+                    self.tracker.pose = after if after is not None else now
+                    pose = self.tracker.pose
+                    self._write(
+                        {
+                            "seq": pending["seq"],
+                            "state": "done",
+                            "error": 0,
+                            "confirmed": "WH",
+                            "pose": [round(v, 2) + 0.0 for v in pose] if pose else None,
+                        }
+                    )
+                    if in_program:
+                        self._skip.add(key)
+                    before = pose
+                    moved = True
+                elif not_run:
+                    # The arm is where the command found it: it did not run (sent again).
+                    self._write({"seq": pending["seq"], "state": "not-run", "by": "WH"})
+                    if pending["role"] == "restore":
+                        resend = command
+        if now is None or (before is None and moved) or self.config.renest:
+            # Not nested (a power cycle), or the last motion's end was never read back:
+            # nest again, read the pose, restore what the journal confirmed.
+            self._renest(before)
+        elif before is not None and not _close(now, before, tol):
+            raise JournalError(
+                f"the arm is at {format_pose(now)} but the journal left it at "
+                f"{format_pose(before)}; nothing was sent",
+                code="robot/pose-mismatch",
+                hint="move the arm back, or resume with --renest to nest and restore",
+            )
+        else:
             self.tracker.pose = now
+            if resend is not None:
+                self._send(resend, "restore", None)
         return start_index
 
     def _renest(self, before: Pose | None) -> None:
+        """NT, the settings and positions the journal confirmed, then back to ``before`` —
+        a pose that was confirmed or read, never a modelled one — unless already there."""
         settings = dict(self.tracker.settings)
         positions = dict(self.tracker.positions)
         self._send(Command("NT"), "recover", None)
@@ -472,8 +537,52 @@ class Executor:
                 self._send(settings[name], "restore", None)
         for number in sorted(positions):
             self._send(make_command("PD", [number, *positions[number].rounded()]), "restore", None)
-        if before is not None:
+        here = self.tracker.pose
+        if before is not None and (here is None or not _close(here, before, 0.05)):
             self._send(make_command("MP", list(before.rounded())), "restore", None)
+
+
+def _settle(
+    command: Command, modelled: Pose | None, before: Pose | None, now: Pose | None, tol: float
+) -> tuple[bool, bool]:
+    """Whether an unconfirmed motion ran (``now`` read by WH shows it) or did not (the arm
+    is still at ``before``); both ``False`` when the pose cannot tell."""
+    if now is None:
+        return False, False
+    if command.name == "NT" and before is None:
+        return True, False  # only a nest tells an un-nested controller where it is
+    if (
+        modelled is not None
+        and _close(now, modelled, tol)
+        and not (
+            before is not None and _close(now, before, tol) and not _close(modelled, before, tol)
+        )
+    ):
+        return True, False
+    if before is not None and _close(now, before, tol):
+        return False, modelled is None or not _close(modelled, before, tol)
+    return False, False
+
+
+def _explicit(command: Command) -> bool:
+    """Whether a motion's end pose is stated by the command itself (MP) or by position
+    data the host defined (MO, MS): a confirmed ``ER`` then confirms that pose too."""
+    return command.line is None and command.name in ("MP", "MO", "MS")
+
+
+_TRACKED = ("program", "prepare", "backoff", "restore")
+
+
+def _pending(commands: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The unconfirmed command a resume must settle: the last command that changes the
+    arm or the controller, while it is neither confirmed nor shown not to have run.
+    Queries and a resume's own RS and readings never take its place."""
+    last: dict[str, Any] | None = next(
+        (c for c in reversed(commands) if c["role"] in _TRACKED), None
+    )
+    if last is None or last["state"] not in ("sent", "unknown"):
+        return None
+    return last
 
 
 def _simulated(url: str) -> bool:
@@ -489,16 +598,29 @@ def _roll_frame(url: str, options: dict[str, Any]) -> str:
     return str(options.get("roll", query.get("roll", "arm")))
 
 
-def plan_program(program: Program, config: CheckConfig | None = None) -> list[str]:
-    """The RV-M1 commands of the unguarded primitives, guarded ones as one line each
-    (``--dry-run`` output)."""
+def plan_program(
+    program: Program, config: CheckConfig | None = None, preamble: Sequence[Command] | None = None
+) -> list[str]:
+    """The RV-M1 commands of the unguarded primitives, guarded ones as one line each, and
+    the preamble (``RunConfig().preamble()`` unless given) where the run sends it: before
+    the first primitive that is not NT (``--dry-run`` output)."""
     config = config or CheckConfig()
+    due = list(RunConfig(check=config).preamble() if preamble is None else preamble)
     out = []
+
+    def settings() -> None:
+        for command in due:
+            out.append(f"{command.text()}  ; preamble: the model assumes it (--tool-length)")
+        due.clear()
+
     for primitive in program:
+        if primitive.name.upper() != "NT":
+            settings()
         if primitive.mode is not None and primitive.mode.ranges:
             out.append(f"{primitive.command()}  ; guarded ({primitive.mode.to_text()}): MP steps")
         else:
             out.extend(c.text() for c in to_commands(primitive, config))
+    settings()
     return out
 
 
@@ -509,6 +631,7 @@ def run_program(
     layout: Layout | None = None,
     journal: str | Path | None = None,
     resume: str | Path | None = None,
+    new_journal: bool = False,
     dry_run: bool = False,
     progress: Progress | None = None,
     config: RunConfig | None = None,
@@ -517,10 +640,11 @@ def run_program(
     """Check ``program``, then run it on the robot at ``url`` (or resume it).
 
     ``layout`` drives the simulated parts on a simulated backend and the clearance
-    check. ``journal`` is the journal file to write (kept in memory when ``None``);
-    ``resume`` a journal to continue (it is appended to). Raises :class:`RobotError`
-    subclasses when the run stops; the exception's ``result`` attribute then holds
-    the :class:`RunResult` so far.
+    check. ``journal`` is the journal file to write (kept in memory when ``None``): an
+    existing file is refused unless ``new_journal``, and the file is only created when
+    the first command goes out. ``resume`` is a journal to continue (appended to).
+    Raises :class:`RobotError` subclasses when the run stops; the exception's
+    ``result`` attribute then holds the :class:`RunResult` so far.
     """
     config = config or RunConfig()
     data: JournalData | None = None
@@ -537,13 +661,18 @@ def run_program(
         # The clearance model turns the fingers the way the simulated controller will.
         check = replace(check, roll_frame=_roll_frame(url, options))
     violations = check_program(
-        program, layout=layout, has_sensor=simulated or "sensor" in options, config=check
+        program,
+        tracker=config.tracker(),
+        layout=layout,
+        has_sensor=simulated or "sensor" in options,
+        config=check,
     )
     if violations:
         raise ProgramRejected(violations)
     if dry_run:
         records = [
-            {"command": text, "state": "planned"} for text in plan_program(program, config.check)
+            {"command": text, "state": "planned"}
+            for text in plan_program(program, config.check, config.preamble())
         ]
         return RunResult(None, False, records, None, None)
     if layout is not None and simulated and "controller" not in options:
@@ -552,7 +681,7 @@ def run_program(
     if data is not None and resume is not None:
         target = Journal(resume)
     elif journal is not None:
-        target = Journal(journal, {"program": program.to_json(), "url": url})
+        target = Journal(journal, {"program": program.to_json(), "url": url}, overwrite=new_journal)
     else:
         target = _MemoryJournal()
     robot = open_robot(url, **options)

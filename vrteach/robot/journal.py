@@ -14,10 +14,14 @@ previous command's outcome — *before* the command goes on the wire, and a
     ...
     {"event": "finished", "run": 1}
 
-``role`` is ``program`` (a command of the program), ``query`` (a WH the host
-asked), ``recover`` (RS, NT while resuming), ``restore`` (settings, positions
-and the pose re-established after a power cycle) or ``backoff`` (the retreat
-after a force-torque guard tripped). A crash can at worst leave a partial
+``role`` is ``program`` (a command of the program), ``prepare`` (the preamble's
+settings, such as ``TL``, and an ``NT`` the program lacks), ``query`` (a WH the
+host asked: its ``pose`` is a reading), ``check`` (a resume's WH comparison
+reading, never taken as the last confirmed pose), ``recover`` (RS, NT while
+resuming), ``restore`` (settings, positions and the pose re-established after
+a power cycle) or ``backoff`` (the retreat after a force-torque guard tripped).
+A resume settles an unconfirmed command by writing ``done`` (``confirmed``:
+``WH`` or ``PR``) or ``not-run`` for its ``seq``. A crash can at worst leave a partial
 last line; :func:`read_journal` ignores it and says so.
 """
 
@@ -35,29 +39,74 @@ FORMAT = "vrteach-robot-journal/1"
 
 
 class Journal:
-    """An open journal file; every :meth:`write` reaches the disk before it returns."""
+    """A journal file; every :meth:`write` reaches the disk before it returns.
 
-    def __init__(self, path: str | Path, header: dict[str, Any] | None = None) -> None:
+    A new journal (``header`` given) is only *created* when the first command is about
+    to go out (the first ``sent`` record): until then its records are held in memory, so
+    a run that fails before sending anything (a wrong port, a refusal) leaves no file.
+    It never replaces an existing file unless ``overwrite`` (the CLI's ``--new-journal``);
+    without it an existing path is refused at once, before any port is opened. A journal
+    opened to resume (no ``header``) is appended to. Nothing is ever rewritten.
+    """
+
+    def __init__(
+        self, path: str | Path, header: dict[str, Any] | None = None, *, overwrite: bool = False
+    ) -> None:
         self.path = Path(path)
+        self.overwrite = overwrite
+        self._file: IO[str] | None = None
+        self._pending: list[str] = []
+        if header is None:
+            self._file = self._open("a")
+            return
+        if self.path.exists() and not overwrite:
+            raise JournalError(
+                f"journal {str(self.path)!r} already exists; it may hold an interrupted run",
+                code="robot/journal-exists",
+                hint=f"continue that run with --resume {self.path}, or start afresh "
+                "with --new-journal (the old journal is then replaced)",
+            )
+        if not self.path.parent.is_dir():
+            raise JournalError(
+                f"cannot create journal {str(self.path)!r}: no folder {str(self.path.parent)!r}",
+                code="robot/journal",
+            )
+        self._pending.append(self._line({"format": FORMAT, **header}))
+
+    @property
+    def created(self) -> bool:
+        """Whether the file exists (a new journal: once a command was about to be sent)."""
+        return self._file is not None
+
+    def _open(self, mode: str) -> IO[str]:
         try:
-            if header is not None:
-                self._file: IO[str] = self.path.open("w", encoding="utf-8")
-            else:
-                self._file = self.path.open("a", encoding="utf-8")
+            return self.path.open(mode, encoding="utf-8")
         except OSError as exc:
             raise JournalError(
                 f"cannot open journal {str(self.path)!r}: {exc.strerror}", code="robot/journal"
             ) from None
-        if header is not None:
-            self.write({"format": FORMAT, **header})
+
+    @staticmethod
+    def _line(record: dict[str, Any]) -> str:
+        return json.dumps(record, sort_keys=True, separators=(",", ":")) + "\n"
 
     def write(self, record: dict[str, Any], *, sync: bool = True) -> None:
         """Append one record, flushed to the OS; with ``sync`` also fsynced (with every
         record before it). The executor syncs before each command goes out, so a
         command's outcome and the next command's ``sent`` reach the disk in one fsync."""
-        line = json.dumps(record, sort_keys=True, separators=(",", ":"))
+        if self._file is None:
+            self._pending.append(self._line(record))
+            if record.get("state") != "sent":
+                return
+            # The first command is about to go out: now the journal exists.
+            self._file = self._open("w" if self.overwrite else "x")
+            text = "".join(self._pending)
+            self._pending = []
+            sync = True
+        else:
+            text = self._line(record)
         try:
-            self._file.write(line + "\n")
+            self._file.write(text)
             self._file.flush()
             if sync:
                 os.fsync(self._file.fileno())
@@ -67,14 +116,15 @@ class Journal:
             ) from None
 
     def close(self) -> None:
-        """Sync and close the file (idempotent)."""
-        if not self._file.closed:
+        """Sync and close the file (idempotent); a journal never created stays uncreated."""
+        if self._file is not None and not self._file.closed:
             try:
                 self._file.flush()
                 os.fsync(self._file.fileno())
             except OSError:
                 pass
             self._file.close()
+        self._pending = []
 
 
 @dataclass
@@ -105,7 +155,9 @@ class JournalData:
     def confirmed_executed(self) -> list[str]:
         """The confirmed commands a controller carries out (queries left out), in order."""
         return [
-            c["command"] for c in self.commands() if c["state"] == "done" and c["role"] != "query"
+            c["command"]
+            for c in self.commands()
+            if c["state"] == "done" and c["role"] not in ("query", "check")
         ]
 
     def runs(self) -> int:

@@ -28,7 +28,7 @@ from typing import Any, Protocol
 
 import serial
 
-from vrteach.robot.commands import Command, parse_error_state, parse_pose
+from vrteach.robot.commands import Command, Kind, parse_error_state, parse_pose
 from vrteach.robot.errors import ControllerError, LinkError, ReplyError
 from vrteach.robot.kinematics import Pose
 from vrteach.robot.movemaster.simulator import Controller
@@ -241,31 +241,88 @@ ERROR_TEXT = {
 
 
 class Link:
-    """The RV-M1 protocol over a transport: command, optional reply, ``ER``."""
+    """The RV-M1 protocol over a transport: command, optional reply, ``ER``.
+
+    Every reply is paired with its request. A reply line that does not have the shape
+    asked for (line noise, or a late reply to an earlier request) is never taken for the
+    next one: the link *resynchronises* — it sends a marker query whose reply has the
+    other shape (``WH`` when a digit was awaited, ``ER`` when a pose was), reads and drops
+    every line until the marker's reply, and only then asks the question again. At most
+    ``er_retries`` resynchronisations per reply.
+
+    Waits follow what is queued ahead of a reply: a command sent with its expected busy
+    time (``busy``, seconds, from the speed and the distance) adds it, and the next reply
+    is awaited for ``timeout`` + ``slack`` × that (at most ``motion_timeout``). A motion
+    whose time is unknown is awaited for ``motion_timeout``.
+    """
 
     def __init__(
         self,
         transport: Transport,
         *,
         timeout: float = 2.0,
-        motion_timeout: float = 60.0,
+        motion_timeout: float = 120.0,
         er_retries: int = 2,
+        slack: float = 2.0,
+        settings: LineSettings | None = None,
     ) -> None:
         self.transport = transport
         self.timeout = timeout
         self.motion_timeout = motion_timeout
         self.er_retries = er_retries
+        self.slack = slack
+        self.settings = settings
         self.closed = False
         self._flushed = False
+        self._queued = 0.0
+        self._unknown = False
+        self._override: float | None = None
+        self.heard = False
+        """Whether any line at all has come from the controller on this link."""
+        self.resyncs = 0
+        """How many times replies were resynchronised (a marker query sent)."""
+
+    def queue(self, seconds: float | None) -> None:
+        """Note that the controller may still be busy for ``seconds`` (``None``: unknown),
+        e.g. with a motion sent before this link was opened."""
+        if seconds is None:
+            self._unknown = True
+        else:
+            self._queued += seconds
+
+    def _wait(self) -> float:
+        if self._override is not None:
+            return self._override
+        if self._unknown:
+            return self.motion_timeout
+        if self._queued <= 0.0:
+            return self.timeout
+        return min(self.motion_timeout, self.timeout + self.slack * self._queued)
+
+    def _line_hint(self) -> str:
+        settings = self.settings or LineSettings()
+        parity = {"N": "no", "E": "even", "O": "odd", "M": "mark", "S": "space"}.get(
+            settings.parity, settings.parity
+        )
+        return (
+            "no reply at all came on this line: check the line settings "
+            f"(baud rate {settings.baudrate}, {settings.bytesize} data bits, {parity} parity, "
+            f"{settings.stopbits:g} stop bits, rtscts={'on' if settings.rtscts else 'off'}) "
+            "against the drive unit's switches, the cable, and that the unit is on "
+            "with the teaching box switched OFF; then `vrteach run --resume JOURNAL`"
+        )
 
     def _fail(self, exc: LinkError, command: str) -> LinkError:
         self.close()
+        if exc.code == "robot/timeout" and not self.heard:
+            hint = self._line_hint()
+        else:
+            hint = (
+                "the command may or may not have run; `vrteach run --resume JOURNAL` "
+                "checks the pose with WH and continues"
+            )
         return LinkError(
-            f"{exc.message} (after {command!r})",
-            command=command,
-            code=exc.code,
-            hint="the command may or may not have run; `vrteach run --resume JOURNAL` "
-            "checks the pose with WH and continues",
+            f"{exc.message} (after {command!r})", command=command, code=exc.code, hint=hint
         )
 
     def _send(self, text: str) -> None:
@@ -277,44 +334,55 @@ class Link:
             self._flushed = True
         self.transport.send(text)
 
+    def _receive(self) -> str:
+        line = self.transport.receive(self._wait())
+        self.heard = True
+        # The controller answers in order: a reply means all before it has finished.
+        self._queued = 0.0
+        self._unknown = False
+        return line
+
     def raw(self, text: str, *, reply: bool, timeout: float | None = None) -> str | None:
         """Send one line; read one reply line when ``reply``. No ER, no checks (the console)."""
         try:
             self._send(text)
-            return self.transport.receive(timeout or self.timeout) if reply else None
+            if not reply:
+                return None
+            line = self.transport.receive(timeout or self._wait())
+            self.heard = True
+            return line
         except LinkError as exc:
             raise self._fail(exc, text) from None
 
-    def exchange(self, command: Command, *, timeout: float | None = None) -> Exchange:
+    def exchange(
+        self, command: Command, *, timeout: float | None = None, busy: float | None = None
+    ) -> Exchange:
         """Send ``command``, read its reply if it is a query, then ``ER``.
 
-        Raises :class:`ControllerError` when ``ER`` is not 0 and :class:`LinkError`
-        on a timeout, a dead port or replies that stay garbled.
+        ``busy`` is how long the controller is expected to be busy with it (seconds;
+        ``None``: unknown, which for a motion means waiting up to ``motion_timeout``). Raises
+        :class:`ControllerError` when ``ER`` is not 0 and :class:`LinkError` on a
+        timeout, a dead port or replies that stay garbled.
         """
         text = command.text()
-        wait = (
-            timeout
-            if timeout is not None
-            else (self.motion_timeout if command.spec.reply is None else self.timeout)
-        )
         try:
             self._send(text)
+            self._override = timeout
+            if command.kind is Kind.MOTION and busy is None:
+                self._unknown = True
+            else:
+                self.queue(busy or 0.0)
             reply: str | None = None
             if command.spec.reply is not None and command.line is None:
-                reply = self.transport.receive(self.timeout)
-                if command.spec.reply == "pose":
-                    try:
-                        parse_pose(reply, command.name)
-                    except ReplyError as exc:
-                        self.close()
-                        raise LinkError(
-                            f"{exc.message} (after {text!r})", command=text, code="robot/bad-reply"
-                        ) from None
-            error = self._error_state(text, wait)
+                shape = "pose" if command.spec.reply == "pose" else "digit"
+                reply = self._ask(text, shape, text, send=False)
+            error = int(self._ask("ER", "digit", text, send=True))
         except LinkError as exc:
             if exc.command is not None:
                 raise
             raise self._fail(exc, text) from None
+        finally:
+            self._override = None
         if error:
             hint = (
                 "send RS to reset Error Mode II (the run stops; resume continues after RS)"
@@ -327,26 +395,54 @@ class Link:
             )
         return Exchange(text, reply, error)
 
-    def _error_state(self, text: str, wait: float) -> int:
-        self._send("ER")
-        line = self.transport.receive(wait)
+    def _ask(self, request: str, shape: str, context: str, *, send: bool) -> str:
+        """Send ``request`` (when ``send``; else it was just sent) and read its
+        reply of ``shape`` (``"pose"`` or ``"digit"``), resynchronising on a bad one."""
+        if send:
+            self._send(request)
         for attempt in range(self.er_retries + 1):
+            line = self._receive()
             try:
-                return parse_error_state(line)
+                return _parsed(line, shape, request)
             except ReplyError as exc:
                 if attempt == self.er_retries:
                     self.close()
                     raise LinkError(
-                        f"{exc.message} (after {text!r})",
-                        command=text,
+                        f"{exc.message} (after {context!r})",
+                        command=context,
                         code="robot/bad-reply",
-                        hint="check the line settings (baud rate, 7E2) and the cable",
+                        hint="the replies stay garbled: check the line settings (baud rate, "
+                        "data bits, parity, stop bits) and the cable, then resume",
                     ) from None
-                log.warning("garbled ER reply %r after %r; asking again", line, text)
-                self.transport.discard()
-                self._send("ER")
-                line = self.transport.receive(self.timeout)
+                log.warning(
+                    "garbled reply %r to %r (after %r); resynchronising", line, request, context
+                )
+                self._resync(shape, context)
+                self._send(request)
         raise AssertionError("unreachable")  # pragma: no cover
+
+    def _resync(self, stale: str, context: str) -> None:
+        """Send a marker query whose reply cannot be mistaken for a late ``stale`` one and
+        drop every line up to its reply: afterwards no reply is outstanding."""
+        self.resyncs += 1
+        marker, shape = ("WH", "pose") if stale == "digit" else ("ER", "digit")
+        for _attempt in range(self.er_retries + 1):
+            self._send(marker)
+            for _line in range(8):
+                line = self._receive()
+                try:
+                    _parsed(line, shape, marker)
+                except ReplyError:
+                    continue
+                return
+        self.close()
+        raise LinkError(
+            f"the replies do not come back in step (after {context!r})",
+            command=context,
+            code="robot/bad-reply",
+            hint="check the line settings (baud rate, data bits, parity, stop bits) and the "
+            "cable, then resume",
+        )
 
     def where(self) -> Pose:
         """The current pose, by ``WH``."""
@@ -359,3 +455,11 @@ class Link:
         if not self.closed:
             self.closed = True
             self.transport.close()
+
+
+def _parsed(line: str, shape: str, command: str) -> str:
+    """``line`` when it is a reply of ``shape``; :class:`ReplyError` otherwise."""
+    if shape == "pose":
+        parse_pose(line, command.split()[0] if command else "WH")
+        return line
+    return str(parse_error_state(line))
