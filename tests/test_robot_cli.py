@@ -88,7 +88,7 @@ def test_dry_run_and_rejection(files: tuple[Path, Path]) -> None:
     assert lines[0] == "; 11 primitives checked, nothing sent"
     assert lines[1:5] == [
         "NT",
-        "TL 150.0  ; preamble: the model assumes it (--tool-length)",
+        "TL 150  ; preamble: the model assumes it (--tool-length)",
         "SP 5",
         "GO",
     ]
@@ -104,7 +104,7 @@ def test_dry_run_and_rejection(files: tuple[Path, Path]) -> None:
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines()[2] == (
-        "TL 120.0  ; preamble: the model assumes it (--tool-length)"
+        "TL 120  ; preamble: the model assumes it (--tool-length)"
     )
 
 

@@ -34,7 +34,9 @@ from vrteach.robot.kinematics import Pose
         ("MJ 10,-5.5,0,0,90", "MJ 10.0,-5.5,0.0,0.0,90.0"),
         ("DW 0,0,-10.5", "DW 0.0,0.0,-10.5"),
         ("PD 1,0,300,50,-90,0", "PD 1,0.0,300.0,50.0,-90.0,0.0"),
-        ("TL 150", "TL 150.0"),
+        ("TL 150", "TL 150"),
+        ("TL 150.0", "TL 150"),
+        ("TL 72.5", "TL 72.5"),
         ("10 MO 5,C", "10 MO 5,C"),
         ("RN 1,20", "RN 1,20"),
         ("  nt  ", "NT"),
@@ -107,7 +109,7 @@ def test_kinds_and_replies() -> None:
 
 def test_limits_are_configurable() -> None:
     wide = Limits(tool_length=(0.0, 400.0), positions=(0, 999))
-    assert make_command("TL", [350.0], limits=wide).text() == "TL 350.0"
+    assert make_command("TL", [350.0], limits=wide).text() == "TL 350"
     assert parse_command("MO 0", wide).text() == "MO 0"
 
 

@@ -98,7 +98,7 @@ def test_dry_run_sends_nothing() -> None:
     assert [r["command"] for r in result.records] == plan_program(PEG_PROGRAM)
     assert plan_program(PEG_PROGRAM)[:2] == [
         "NT",
-        "TL 150.0  ; preamble: the model assumes it (--tool-length)",
+        "TL 150  ; preamble: the model assumes it (--tool-length)",
     ]
     assert plan_program(PEG_PROGRAM)[4:7] == [
         "MP 0.0,300.0,100.0,-90.0,0.0",
@@ -147,7 +147,7 @@ def test_journal_records(tmp_path: Path) -> None:
         "WH",
         "NT",
         "WH",
-        "TL 150.0",
+        "TL 150",
         "WH",
         "SP 5",
     ]

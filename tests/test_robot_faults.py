@@ -265,7 +265,7 @@ def test_power_cycle_mid_run(shm: Path, reference: list[str]) -> None:
     assert restore == [
         "RS",
         "NT",
-        "TL 150.0",
+        "TL 150",
         "SP 5",
         "PD 629,0.0,300.0,100.0,-90.0,0.0",
         "MP 100.0,300.0,98.0,-90.0,0.0",

@@ -48,7 +48,9 @@ class Kind(Enum):
 
 @dataclass(frozen=True, slots=True)
 class ArgSpec:
-    """One argument: ``kind`` is ``"num"`` (0.1 resolution), ``"int"`` or ``"flag"``."""
+    """One argument: ``kind`` is ``"num"`` (0.1 resolution), ``"int"``, ``"flag"`` or
+    ``"len"`` (0.1 resolution, sent as a whole number when it is one: ``TL 150``, the form
+    every RV-M1 driver the reference saw sends)."""
 
     name: str
     kind: str
@@ -170,7 +172,7 @@ def specs(limits: Limits = DEFAULT_LIMITS) -> dict[str, Spec]:
         ),
         Spec(
             "TL",
-            (ArgSpec("length", "num", limits.tool_length[0], limits.tool_length[1]),),
+            (ArgSpec("length", "len", limits.tool_length[0], limits.tool_length[1]),),
             1,
             s,
             "tool length in mm",
@@ -279,6 +281,8 @@ def _check_arg(name: str, spec: ArgSpec, value: Value) -> Value:
                 code="robot/resolution",
             )
         result = round(number, 1) + 0.0
+        if spec.kind == "len" and result == int(result):
+            result = int(result)
     if not (spec.low <= number <= spec.high):
         raise CommandError(
             f"{where} = {shown} is out of range {_show(spec.low)}..{_show(spec.high)}",

@@ -337,10 +337,13 @@ class Link:
     def _receive(self) -> str:
         line = self.transport.receive(self._wait())
         self.heard = True
-        # The controller answers in order: a reply means all before it has finished.
+        return line
+
+    def _answered(self) -> None:
+        # The controller answers in order: a valid reply means all before it has finished
+        # (line noise proves nothing, so only a parsed reply clears the queue).
         self._queued = 0.0
         self._unknown = False
-        return line
 
     def raw(self, text: str, *, reply: bool, timeout: float | None = None) -> str | None:
         """Send one line; read one reply line when ``reply``. No ER, no checks (the console)."""
@@ -403,7 +406,7 @@ class Link:
         for attempt in range(self.er_retries + 1):
             line = self._receive()
             try:
-                return _parsed(line, shape, request)
+                parsed = _parsed(line, shape, request)
             except ReplyError as exc:
                 if attempt == self.er_retries:
                     self.close()
@@ -419,6 +422,9 @@ class Link:
                 )
                 self._resync(shape, context)
                 self._send(request)
+                continue
+            self._answered()
+            return parsed
         raise AssertionError("unreachable")  # pragma: no cover
 
     def _resync(self, stale: str, context: str) -> None:
@@ -434,6 +440,7 @@ class Link:
                     _parsed(line, shape, marker)
                 except ReplyError:
                     continue
+                self._answered()
                 return
         self.close()
         raise LinkError(
