@@ -109,11 +109,19 @@ class Injected:
     """One fault at the ``at``-th command (non-query line, 1-based; bytes for CUT_BYTES)."""
 
     kind: Fault
-    at: int
+    at: int = 0
     count: int = 1
     delay: float = 0.0
     gap: float = 0.03
+    match: str | None = None
+    """Fire at the first command with exactly this text instead of at the ``at``-th."""
     fired: bool = False
+
+    def due(self, ordinal: int, text: str) -> bool:
+        """Whether this command fault fires at command ``ordinal`` with ``text``."""
+        if self.fired or self.kind in (Fault.CUT_BYTES, Fault.WH_NOISE):
+            return False
+        return text == self.match if self.match is not None else ordinal == self.at
 
 
 @dataclass
@@ -286,8 +294,7 @@ class StrictUnit:
                     return Out([(0.0, GARBAGE + b"\r\n")])
             return self._query(text)
         self.commands += 1
-        fault = next((f for f in self.faults if f.at == self.commands and not f.fired
-                      and f.kind not in (Fault.CUT_BYTES, Fault.WH_NOISE)), None)  # fmt: skip
+        fault = next((f for f in self.faults if f.due(self.commands, text)), None)
         if fault is not None:
             fault.fired = True
             if fault.kind is Fault.POWER:
