@@ -219,6 +219,8 @@ class StrictUnit:
         self.log: list[tuple[str, bytes]] = []
         """Every byte in (``"in"``) and out (``"out"``), and ``"power"``/``"cut"`` events."""
         self.executed: list[Executed] = []
+        self.history: list[Executed] = []
+        """What the unit carried out, with a ``<power>`` entry at each power cycle."""
         self.errors: list[tuple[str, int, str]] = []
         self.commands = 0
         self.whs = 0
@@ -244,6 +246,7 @@ class StrictUnit:
         """Switch off and on: the arm stays, the unit forgets where it is."""
         self.power_cycles += 1
         self.log.append(("power", b""))
+        self.history.append(Executed("<power>", False, None))
         self._power_on()
 
     def jog(self, dz: float) -> None:
@@ -367,6 +370,7 @@ class StrictUnit:
             return
         moved = name in MOTIONS
         self.executed.append(Executed(text, moved, self.tip if moved else None))
+        self.history.append(self.executed[-1])
         if busy > 0:
             self.busy_until = time.monotonic() + busy * self.config.time_scale
 
