@@ -1,6 +1,13 @@
-"""Robot backend: host-side overhead per command against the RV-M1's line time.
+"""Robot backend: host-side overhead per command against the RV-M1's line time, and the
+exhaustive exactly-once fault matrix.
 
-    python -m benchmarks.bench_robot [--quick]
+    python -m benchmarks.bench_robot [--quick] [--matrix-only] [--jobs N] [--pty-stride S]
+
+The matrix (tests/robot_matrix.py) runs every fault at every command position of the four
+demo programs on both simulators — in-process (the same link, executor and journal without
+a pty's latency) for every position, and over real pseudo-terminals for every ``S``-th one —
+and reports its size, its time and every case the oracle rejects. ``--quick`` runs every
+50th position only.
 
 A program of unguarded moves, hand and setting commands runs on the
 simulated controller over a real pseudo-terminal (``movemaster+sim://``,
@@ -17,6 +24,9 @@ compared with the time the same bytes take on the wire at 9600 baud 7E2
 from __future__ import annotations
 
 import argparse
+import logging
+import multiprocessing
+import os
 import sys
 import tempfile
 import threading
@@ -104,8 +114,97 @@ def _measure(cycles: int) -> dict[str, float]:
     }
 
 
+_TESTS = Path(__file__).resolve().parent.parent / "tests"
+
+
+def _matrix_module() -> Any:
+    if str(_TESTS) not in sys.path:
+        sys.path.insert(0, str(_TESTS))
+    import robot_matrix
+
+    return robot_matrix
+
+
+def _run_cases(batch: list[Any]) -> list[tuple[str, str | None, int]]:
+    logging.disable(logging.WARNING)  # the resynchronisations are expected here
+    m = _matrix_module()
+    out = []
+    with m.scratch() as folder:
+        for case in batch:
+            try:
+                outcome = m.run_case(case, folder)
+                out.append((str(case), outcome.problem, outcome.runs))
+            except Exception as exc:  # a crash is a failed case, reported with the rest
+                out.append((str(case), f"crashed: {exc!r}", 0))
+    return out
+
+
+def matrix(stride: int = 1, pty_stride: int = 25, jobs: int = 2) -> dict[str, Any]:
+    """Run the fault matrix; its size, time, runs and the cases the oracle rejected."""
+    m = _matrix_module()
+    logging.disable(logging.WARNING)
+    m.demo_programs()
+    for sim in m.SIMULATORS:
+        for program in m.demo_programs():
+            m.reference(sim, program)
+            m.reference(sim, program, True)
+    loop = m.cases(stride=stride, loop=True)
+    pty = m.cases(stride=pty_stride)
+    everything = loop + pty
+    batches = [everything[i :: jobs * 8] for i in range(jobs * 8)]
+    start = time.perf_counter()
+    with multiprocessing.get_context("fork").Pool(jobs) as pool:
+        results = [r for part in pool.map(_run_cases, batches) for r in part]
+    seconds = time.perf_counter() - start
+    failed = [(name, problem) for name, problem, _ in results if problem is not None]
+    return {
+        "cases": len(loop),
+        "pty_cases": len(pty),
+        "seconds": seconds,
+        "runs": sum(runs for _, _, runs in results),
+        "failed": failed,
+        "jobs": jobs,
+    }
+
+
+def matrix_rows(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """The matrix as rows for ``benchmarks/run.py``."""
+    name = "robot: exactly-once fault matrix (13 faults, every position, 4 programs, 2 sims)"
+    total = result["cases"] + result["pty_cases"]
+
+    def row(figure: str, value: float, unit: str, target: str | None = None) -> dict[str, Any]:
+        return {
+            "benchmark": name,
+            "figure": figure,
+            "value": value,
+            "unit": unit,
+            "anchor": None,
+            "target": target,
+        }
+
+    return [
+        row("cases in-process (every position)", float(result["cases"]), "cases"),
+        row("cases over pseudo-terminals (a stride)", float(result["pty_cases"]), "cases"),
+        row("runs (first run + resumes)", float(result["runs"]), "runs"),
+        row(f"wall time ({result['jobs']} workers)", result["seconds"], "s"),
+        row("wall time per case", result["seconds"] / max(total, 1) * 1e3, "ms"),
+        row("cases the oracle rejected", float(len(result["failed"])), "cases", "0"),
+    ]
+
+
 def run(quick: bool = False) -> list[dict[str, Any]]:
-    """Rows for ``benchmarks/run.py``: per-command line time, host CPU, their ratio."""
+    """Rows for ``benchmarks/run.py``: per-command line time, host CPU, their ratio, and
+    the fault matrix (every 50th position with ``quick``)."""
+    rows = overhead_rows(quick)
+    jobs = max(1, min(4, (os.cpu_count() or 1)))
+    result = matrix(stride=50 if quick else 1, pty_stride=500 if quick else 25, jobs=jobs)
+    for name, problem in result["failed"]:
+        print(f"matrix: {name}: {problem}", file=sys.stderr)
+    return rows + matrix_rows(result)
+
+
+def overhead_rows(quick: bool = False) -> list[dict[str, Any]]:
+    """Per-command line time, host CPU and their ratio (the overhead benchmark's rows)."""
     best: dict[str, float] | None = None
     for _ in range(1 if quick else 3):
         m = _measure(20 if quick else 100)
@@ -170,8 +269,18 @@ def main(argv: list[str] | None = None) -> int:
     """Print the rows as a markdown table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] if __doc__ else None)
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--matrix-only", action="store_true", help="only the fault matrix")
+    parser.add_argument("--jobs", type=int, default=2, help="matrix worker processes")
+    parser.add_argument("--stride", type=int, default=1, help="every Nth position in-process")
+    parser.add_argument("--pty-stride", type=int, default=25, help="every Nth over a pty")
     args = parser.parse_args(argv)
-    rows = run(quick=args.quick)
+    if args.matrix_only:
+        result = matrix(args.stride, args.pty_stride, args.jobs)
+        for name, problem in result["failed"]:
+            print(f"matrix: {name}: {problem}", file=sys.stderr)
+        rows = matrix_rows(result)
+    else:
+        rows = run(quick=args.quick)
     print("| figure | value | unit | target |")
     print("|---|---|---|---|")
     for row in rows:

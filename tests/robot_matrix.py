@@ -34,12 +34,13 @@ from typing import Any
 
 from strict_rvm1 import GARBAGE, Fault, Injected, StrictServer, StrictUnit
 
-from vrteach.robot.backend import Robot
+from vrteach.robot.backend import Robot, register_backend
 from vrteach.robot.check import CheckConfig
-from vrteach.robot.errors import ControllerError, JournalError, RobotError
+from vrteach.robot.errors import ControllerError, JournalError, LinkError, RobotError
 from vrteach.robot.executor import RunConfig, run_program
 from vrteach.robot.journal import read_journal
 from vrteach.robot.kinematics import Pose, solve
+from vrteach.robot.link import Link
 from vrteach.robot.movemaster.simulator import Controller, Response, SimConfig
 from vrteach.rules.program import Program
 
@@ -148,11 +149,89 @@ class _FaultyController(Controller):
         self.joints = joints
 
 
-class Rig:
-    """One simulator, its state kept across the runs of a case."""
+class _Loop:
+    """An in-process line transport to either simulator (the exhaustive matrix's fast path:
+    the same link, executor and journal as over a pty, without the pty's latency). Bytes go
+    to the strict unit one by one, so a cut after N bytes falls where it would on a line."""
 
-    def __init__(self, kind: str) -> None:
+    def __init__(self, unit: StrictUnit | None, controller: _FaultyController | None) -> None:
+        self.unit = unit
+        self.controller = controller
+        self.lines: list[tuple[float, str]] = []
+        self.partial = b""
+        self.closed = False
+
+    def _cut(self) -> LinkError:
+        self.closed = True
+        return LinkError("the simulated link was cut", code="robot/link-cut")
+
+    def send(self, line: str) -> None:
+        """Deliver ``line`` + CR; queue what comes back."""
+        if self.closed:
+            raise self._cut()
+        if self.controller is not None:
+            response = self.controller.handle(line)
+            if response.cut:
+                raise self._cut()
+            if response.reply is not None:
+                for text in response.reply.split("\r\n"):
+                    self.lines.append((response.delay, text))
+            return
+        assert self.unit is not None
+        for byte in line.encode("ascii") + b"\r":
+            self.unit.log.append(("in", bytes([byte])))
+            if self.unit.byte_fault():
+                raise self._cut()
+            if byte not in (10, 13):
+                self.partial += bytes([byte])
+                continue
+            text, self.partial = self.partial.decode("ascii", "replace"), b""
+            out = self.unit.line(text)
+            if out.cut:
+                raise self._cut()
+            delay = 0.0
+            for wait, data in out.pieces:
+                delay += wait
+                self.unit.log.append(("out", data))
+                for reply in data.split(b"\r\n")[:-1]:
+                    self.lines.append((delay, reply.decode("latin-1")))
+
+    def receive(self, timeout: float) -> str:
+        """The next line, unless it would come after ``timeout``."""
+        if self.lines:
+            delay, text = self.lines[0]
+            if delay <= timeout:
+                self.lines.pop(0)
+                return text
+        elif self.closed:
+            raise self._cut()
+        raise LinkError(f"no reply within {timeout:g} s", code="robot/timeout")
+
+    def discard(self) -> None:
+        """Drop unread lines."""
+        self.lines.clear()
+
+    def close(self) -> None:
+        """Nothing to release."""
+        self.closed = True
+
+
+def _open_loop(url: str, options: dict[str, Any]) -> Robot:
+    unit, controller = options.pop("unit", None), options.pop("controller", None)
+    link = Link(_Loop(unit, controller), **options)
+    return Robot(url, link)
+
+
+register_backend("matrixloop", _open_loop)
+
+
+class Rig:
+    """One simulator, its state kept across the runs of a case; ``loop`` drives it
+    in-process instead of over a pseudo-terminal."""
+
+    def __init__(self, kind: str, loop: bool = False) -> None:
         self.kind = kind
+        self.loop = loop
         self.unit = StrictUnit() if kind == "strict" else None
         self.controller = _FaultyController() if kind == "sim" else None
 
@@ -179,7 +258,12 @@ class Rig:
     def run(self, program: Program, journal: Path, *, resume: bool, **options: Any) -> None:
         """One run (or resume) of ``program`` on this simulator."""
         where = {"resume": journal} if resume else {"journal": journal}
-        if self.unit is not None:
+        if self.loop:
+            target = (
+                {"unit": self.unit} if self.unit is not None else {"controller": self.controller}
+            )
+            run_program(program, "matrixloop://", config=CONFIG, **where, **target, **options)
+        elif self.unit is not None:
             with StrictServer(self.unit) as server:
                 run_program(program, server.url(), config=CONFIG, **where, **options)
         else:
@@ -381,9 +465,11 @@ class Case:
     program: str
     fault: str
     at: int
+    loop: bool = False
+    """In-process instead of over a pseudo-terminal."""
 
     def __str__(self) -> str:
-        return f"{self.sim}:{self.program}:{self.fault}@{self.at}"
+        return f"{self.sim}{'-loop' if self.loop else ''}:{self.program}:{self.fault}@{self.at}"
 
 
 @dataclass
@@ -398,9 +484,9 @@ class Outcome:
 
 
 @cache
-def reference(sim: str, program: str) -> tuple[list[Event], int, int, int]:
+def reference(sim: str, program: str, loop: bool = False) -> tuple[list[Event], int, int, int]:
     """A fault-free run's history, its command, exchange and byte counts."""
-    rig = Rig(sim)
+    rig = Rig(sim, loop)
     folder = Path(
         tempfile.mkdtemp(
             prefix="vrteach-ref-", dir="/dev/shm" if Path("/dev/shm").is_dir() else None
@@ -436,8 +522,9 @@ at every offset within the commands over a program)."""
 def run_case(case: Case, folder: Path) -> Outcome:
     """Run one case: the faulted run, then resumes until the program has finished."""
     program = demo_programs()[case.program]
-    rig = Rig(case.sim)
-    journal = folder / f"{case.sim}-{case.program}-{case.fault}-{case.at}.jsonl"
+    rig = Rig(case.sim, case.loop)
+    journal = folder / f"{str(case).replace(':', '-')}.jsonl"
+    journal.unlink(missing_ok=True)
     outcome = Outcome(case, 0, None)
     first: dict[str, Any] = {}
     if case.fault == "late":
@@ -518,20 +605,19 @@ def _finish(
     else:
         outcome.problem = outcome.problem or f"not finished after {outcome.runs} runs"
         return outcome
-    history = reference(case.sim, case.program)[0]
+    history = reference(case.sim, case.program, case.loop)[0]
     outcome.problem = outcome.problem or oracle(rig.history(), history, program)
     return outcome
 
 
-def cases(sims: tuple[str, ...] = SIMULATORS, stride: int = 1) -> list[Case]:
+def cases(sims: tuple[str, ...] = SIMULATORS, stride: int = 1, *, loop: bool = False) -> list[Case]:
     """The whole matrix (every ``stride``-th position)."""
     out = []
     for sim in sims:
         for program in demo_programs():
             for fault in FAULTS:
-                out.extend(
-                    Case(sim, program, fault, at) for at in positions(sim, program, fault)[::stride]
-                )
+                spots = positions(sim, program, fault)[::stride]
+                out.extend(Case(sim, program, fault, at, loop) for at in spots)
     return out
 
 

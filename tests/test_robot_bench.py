@@ -8,7 +8,7 @@ from benchmarks import bench_robot
 
 
 def test_quick_rows() -> None:
-    rows = bench_robot.run(quick=True)
+    rows = bench_robot.overhead_rows(quick=True)
     assert [r["unit"] for r in rows] == ["ms", "ms", "%", "ms", "ms", "ms"]
     assert rows[0]["anchor"] == "872.7 chars/s (9600 / 11 bits)"
     assert rows[2]["target"] == "<= 2 %"

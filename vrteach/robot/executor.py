@@ -158,6 +158,7 @@ class Executor:
         self._attempt: dict[int, int] = {}
         self._repeat: dict[tuple[int, int], int] = {}
         self._repeat_prepare: dict[str, int] = {}
+        self._read_due = False
         self._last_command = ""
 
     # --- journaled exchanges ------------------------------------------------------------
@@ -176,6 +177,8 @@ class Executor:
         step: int = 0,
         note: dict[str, int] | None = None,
     ) -> int:
+        if command.kind is Kind.MOTION and self._read_due and self.tracker.pose is None:
+            self.tracker.pose = self._where()
         self.seq += 1
         seq = self.seq
         text = command.text()
@@ -226,9 +229,13 @@ class Executor:
         }
         # Durable with the next command's "sent" record, before that command goes out.
         self._write(done, sync=False)
-        if command.name == "TL" or (command.kind is Kind.MOTION and self.tracker.pose is None):
-            # After TL the joints stay and the reported tool tip moves: read where it is.
+        if command.name == "TL":
+            # The joints stay and the reported tool tip moves: read where it now is.
             self.tracker.pose = self._where()
+        elif command.kind is Kind.MOTION and self.tracker.pose is None:
+            # Read where it ended before the next motion, not now: the preamble's TL may
+            # come first, and a reading in the old tool's frame is no pose to return to.
+            self._read_due = True
         return seq
 
     def _repeat_note(self, index: int | None, step: int) -> dict[str, int]:
@@ -239,6 +246,7 @@ class Executor:
     def _where(self, role: str = "query") -> Pose | None:
         """The pose read by WH (``None``: all zeros, not nested). ``role`` ``check`` is the
         resume's comparison reading, which never becomes the journal's confirmed pose."""
+        self._read_due = False
         seq = self._send(Command("WH"), role, None)
         reply = self.records[seq].get("reply")
         pose = parse_pose(str(reply))
@@ -478,12 +486,12 @@ class Executor:
                     )
                     if in_program:
                         self._skip.add(key)
+            elif command.kind is not Kind.MOTION and pending["role"] == "prepare":
+                self._repeat_prepare[command.name] = int(pending["seq"])
             elif command.kind is not Kind.MOTION and pending["role"] == "program":
                 # Nothing reads back a hand or setting command: it is sent again (they are
                 # idempotent), and the journal says the first one may have run.
                 self._repeat[key] = int(pending["seq"])
-            elif command.kind is not Kind.MOTION and pending["role"] == "prepare":
-                self._repeat_prepare[command.name] = int(pending["seq"])
             if command.kind is Kind.MOTION:
                 ran, not_run = _settle(command, self.tracker.target(command), before, now, tol)
                 if ran:
