@@ -139,7 +139,7 @@ def _run_cases(batch: list[Any]) -> list[tuple[str, str | None, int]]:
     return out
 
 
-def matrix(stride: int = 1, pty_stride: int = 25, jobs: int = 2) -> dict[str, Any]:
+def matrix(stride: int = 1, pty_stride: int = 25, jobs: int = 2, offset: int = 0) -> dict[str, Any]:
     """Run the fault matrix; its size, time, runs and the cases the oracle rejected."""
     m = _matrix_module()
     logging.disable(logging.WARNING)
@@ -148,7 +148,7 @@ def matrix(stride: int = 1, pty_stride: int = 25, jobs: int = 2) -> dict[str, An
         for program in m.demo_programs():
             m.reference(sim, program)
             m.reference(sim, program, True)
-    loop = m.cases(stride=stride, loop=True)
+    loop = m.cases(stride=stride, loop=True, offset=offset)
     pty = m.cases(stride=pty_stride)
     everything = loop + pty
     batches = [everything[i :: jobs * 8] for i in range(jobs * 8)]
@@ -164,6 +164,7 @@ def matrix(stride: int = 1, pty_stride: int = 25, jobs: int = 2) -> dict[str, An
         "runs": sum(runs for _, _, runs in results),
         "failed": failed,
         "jobs": jobs,
+        "full": len(m.cases(loop=True)),
     }
 
 
@@ -183,7 +184,8 @@ def matrix_rows(result: dict[str, Any]) -> list[dict[str, Any]]:
         }
 
     return [
-        row("cases in-process (every position)", float(result["cases"]), "cases"),
+        row("cases in the whole matrix (in-process)", float(result["full"]), "cases"),
+        row("cases run in-process", float(result["cases"]), "cases"),
         row("cases over pseudo-terminals (a stride)", float(result["pty_cases"]), "cases"),
         row("runs (first run + resumes)", float(result["runs"]), "runs"),
         row(f"wall time ({result['jobs']} workers)", result["seconds"], "s"),
@@ -273,9 +275,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="matrix worker processes")
     parser.add_argument("--stride", type=int, default=1, help="every Nth position in-process")
     parser.add_argument("--pty-stride", type=int, default=25, help="every Nth over a pty")
+    parser.add_argument("--offset", type=int, default=0, help="first in-process position")
     args = parser.parse_args(argv)
     if args.matrix_only:
-        result = matrix(args.stride, args.pty_stride, args.jobs)
+        result = matrix(args.stride, args.pty_stride, args.jobs, args.offset)
         for name, problem in result["failed"]:
             print(f"matrix: {name}: {problem}", file=sys.stderr)
         rows = matrix_rows(result)

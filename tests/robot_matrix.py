@@ -610,13 +610,15 @@ def _finish(
     return outcome
 
 
-def cases(sims: tuple[str, ...] = SIMULATORS, stride: int = 1, *, loop: bool = False) -> list[Case]:
-    """The whole matrix (every ``stride``-th position)."""
+def cases(
+    sims: tuple[str, ...] = SIMULATORS, stride: int = 1, *, loop: bool = False, offset: int = 0
+) -> list[Case]:
+    """The whole matrix (every ``stride``-th position from ``offset``)."""
     out = []
     for sim in sims:
         for program in demo_programs():
             for fault in FAULTS:
-                spots = positions(sim, program, fault)[::stride]
+                spots = positions(sim, program, fault)[offset::stride]
                 out.extend(Case(sim, program, fault, at, loop) for at in spots)
     return out
 
