@@ -199,6 +199,13 @@ def test_cli_refuses_an_existing_journal(tmp_path: Path) -> None:
     assert done.returncode == 1
     assert done.stderr.startswith(f"journal {str(journal)!r} already exists")
     assert journal.read_text() == "interrupted\n"
+    done = subprocess.run(
+        [sys.executable, "-m", "vrteach", "run", str(program), "--robot",
+         "movemaster+sim://?time_scale=0", "--journal", str(journal), "--new-journal"],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert read_journal(journal).records[-1] == {"event": "finished", "run": 1}
 
 
 # --- 4. restoring after a power cycle -------------------------------------------------------------

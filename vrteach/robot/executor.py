@@ -3,22 +3,30 @@
 :func:`run_program` is the entry point (the CLI's ``vrteach run`` and the
 pipeline use it):
 
-1. the whole program is checked (:func:`~vrteach.robot.check.check_program`)
-   before anything is opened or sent; a violation rejects it, listing them all;
-2. each primitive becomes RV-M1 commands. A *guarded* primitive (one with
+1. the whole program is checked (:func:`~vrteach.robot.check.check_program`),
+   with the configured tool length, before anything is opened or sent; a
+   violation rejects it, listing them all;
+2. the preamble — ``TL`` with :attr:`RunConfig.tool_length`, what the model
+   assumes — goes out before the first primitive that is not ``NT``;
+3. each primitive becomes RV-M1 commands. A *guarded* primitive (one with
    ``mode`` ranges) moves in steps of ``guard_step`` mm (``MP`` to each
    intermediate pose) with a force-torque reading after each; a reading out of
    range stops it, backs off to where the motion started and reports the
    command, the axis, the value and the range;
-3. every command is journaled (:mod:`vrteach.robot.journal`) before it is sent
-   and again after its ``ER``; on a cut link, an error mode or Ctrl-C the run
-   stops, the journal says what is known;
-4. with ``resume=JOURNAL`` the run resets the error state (``RS``), reads the pose
-   with ``WH``, decides whether an unconfirmed motion ran (the pose says so),
-   re-nests and restores settings, positions and the pose after a power cycle
-   (``WH`` reads all zeros), and continues from the first unconfirmed command.
-   A confirmed command is never sent again; a guarded primitive that did not
-   finish is planned again from the pose the arm is at.
+4. every command is journaled (:mod:`vrteach.robot.journal`) before it is sent
+   and again after its ``ER``, with its expected busy time given to the link
+   (its waits); where a motion that states no pose (``NT``, ``DW``, ``MJ``…)
+   ended is read back with ``WH`` before the next motion, never taken from the
+   model. On a cut link, an error mode or Ctrl-C the run stops, the journal
+   says what is known;
+5. with ``resume=JOURNAL`` the run resets the error state (``RS``), reads the
+   pose with ``WH`` (a comparison reading that never becomes the journal's
+   pose), settles the unconfirmed command by the pose, re-nests and restores
+   settings, positions and the last confirmed pose after a power cycle, refuses
+   (sending nothing, changing nothing) when the arm is elsewhere, and continues
+   from the first unconfirmed command. A confirmed command is never sent again;
+   a guarded primitive that did not finish is planned again from the pose the
+   arm is at. See docs/robot.md for what this promises and what it cannot.
 """
 
 from __future__ import annotations
