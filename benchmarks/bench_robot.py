@@ -139,7 +139,9 @@ def _run_cases(batch: list[Any]) -> list[tuple[str, str | None, int]]:
     return out
 
 
-def matrix(stride: int = 1, pty_stride: int = 25, jobs: int = 2, offset: int = 0) -> dict[str, Any]:
+def matrix(
+    stride: int = 1, pty_stride: int = 25, jobs: int = 2, offset: int = 0, progress: bool = False
+) -> dict[str, Any]:
     """Run the fault matrix; its size, time, runs and the cases the oracle rejected."""
     m = _matrix_module()
     logging.disable(logging.WARNING)
@@ -151,10 +153,26 @@ def matrix(stride: int = 1, pty_stride: int = 25, jobs: int = 2, offset: int = 0
     loop = m.cases(stride=stride, loop=True, offset=offset)
     pty = m.cases(stride=pty_stride)
     everything = loop + pty
-    batches = [everything[i :: jobs * 8] for i in range(jobs * 8)]
+    # Interleaved small batches: progress shows early, every program and fault mixed.
+    size = 20
+    order = [everything[i] for k in range(size) for i in range(k, len(everything), size)]
+    batches = [order[i : i + size] for i in range(0, len(order), size)]
     start = time.perf_counter()
+    results: list[tuple[str, str | None, int]] = []
     with multiprocessing.get_context("fork").Pool(jobs) as pool:
-        results = [r for part in pool.map(_run_cases, batches) for r in part]
+        for part in pool.imap_unordered(_run_cases, batches):
+            results.extend(part)
+            bad = sum(1 for _, problem, _ in results if problem is not None)
+            for name, problem, _ in part:
+                if problem is not None:
+                    print(f"matrix: {name}: {problem}", file=sys.stderr, flush=True)
+            if progress:
+                print(
+                    f"matrix: {len(results)}/{len(everything)} cases, {bad} rejected, "
+                    f"{time.perf_counter() - start:.0f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
     seconds = time.perf_counter() - start
     failed = [(name, problem) for name, problem, _ in results if problem is not None]
     return {
@@ -200,8 +218,6 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
     rows = overhead_rows(quick)
     jobs = max(1, min(4, (os.cpu_count() or 1)))
     result = matrix(stride=50 if quick else 1, pty_stride=500 if quick else 25, jobs=jobs)
-    for name, problem in result["failed"]:
-        print(f"matrix: {name}: {problem}", file=sys.stderr)
     return rows + matrix_rows(result)
 
 
@@ -278,9 +294,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--offset", type=int, default=0, help="first in-process position")
     args = parser.parse_args(argv)
     if args.matrix_only:
-        result = matrix(args.stride, args.pty_stride, args.jobs, args.offset)
-        for name, problem in result["failed"]:
-            print(f"matrix: {name}: {problem}", file=sys.stderr)
+        result = matrix(args.stride, args.pty_stride, args.jobs, args.offset, progress=True)
         rows = matrix_rows(result)
     else:
         rows = run(quick=args.quick)
