@@ -197,6 +197,10 @@ def run_case(
             _png(folder / "cell-depth.png", rendered.depth)
         rendered.calibration.save(folder / "calibration.json")
     pipeline = Pipeline(case.layout, robot=robot)
+    if folder is not None:
+        # The demo regenerates its output folder: its journal is replaced, never resumed
+        # (a journal is otherwise never overwritten without --new-journal).
+        (folder / "journal.jsonl").unlink(missing_ok=True)
 
     def progress(stage: Stage) -> None:
         echo(f"-- {stage.name} ({stage.seconds:.2f} s)")
