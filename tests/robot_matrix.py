@@ -34,7 +34,7 @@ from typing import Any
 
 from strict_rvm1 import GARBAGE, Fault, Injected, StrictServer, StrictUnit
 
-from vrteach.robot.backend import Robot, register_backend
+from vrteach.robot.backend import Robot, register_backend, unregister_backend
 from vrteach.robot.check import CheckConfig
 from vrteach.robot.errors import ControllerError, JournalError, LinkError, RobotError
 from vrteach.robot.executor import RunConfig, run_program
@@ -222,7 +222,14 @@ def _open_loop(url: str, options: dict[str, Any]) -> Robot:
     return Robot(url, link)
 
 
-register_backend("matrixloop", _open_loop)
+@contextmanager
+def _loop_backend() -> Iterator[None]:
+    # Registered only while a run uses it: the backend list stays what vrteach ships.
+    register_backend("matrixloop", _open_loop)
+    try:
+        yield
+    finally:
+        unregister_backend("matrixloop")
 
 
 class Rig:
@@ -262,7 +269,8 @@ class Rig:
             target = (
                 {"unit": self.unit} if self.unit is not None else {"controller": self.controller}
             )
-            run_program(program, "matrixloop://", config=CONFIG, **where, **target, **options)
+            with _loop_backend():
+                run_program(program, "matrixloop://", config=CONFIG, **where, **target, **options)
         elif self.unit is not None:
             with StrictServer(self.unit) as server:
                 run_program(program, server.url(), config=CONFIG, **where, **options)

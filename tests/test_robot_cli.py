@@ -42,7 +42,7 @@ def test_run_on_the_simulated_controller(files: tuple[Path, Path], tmp_path: Pat
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout == (
-        "completed: 41 commands confirmed\n"
+        "completed: 40 commands confirmed\n"
         f"journal: {journal}\n"
         "pose: 100.0,300.0,100.0,-90.0,0.0\n"
         "  peg green: (100.0,300.0,6.0) in hole red\n"

@@ -128,30 +128,25 @@ def test_journal_records(tmp_path: Path) -> None:
         "state": "sent",
         "step": 0,
     }
-    # Where NT ends is not taken from the model: it is read back with WH.
+    # Where NT ends is not taken from the model: it is read back with WH — after the
+    # preamble's TL, so that the pose is read in the frame of the tool the model assumes.
     assert lines[5] == {"error": 0, "pose": None, "reply": None, "seq": 2, "state": "done"}
-    assert lines[6]["command"] == "WH" and lines[6]["role"] == "query"
-    assert lines[7] == {
+    assert lines[6] == {"index": 0, "state": "complete"}
+    assert (lines[7]["command"], lines[7]["role"]) == ("TL 150", "prepare")
+    assert lines[9]["command"] == "WH" and lines[9]["role"] == "query"
+    assert lines[10] == {
         "error": 0,
         "pose": [0.0, 160.0, 328.0, -90.0, 0.0],
         "reply": "+.0,+160.0,+328.0,-90.0,+.0",
-        "seq": 3,
+        "seq": 4,
         "state": "done",
     }
-    assert lines[8] == {"index": 0, "state": "complete"}
     readings = [r for r in lines if "reading" in r]
     assert len(readings) == 24  # 48 mm down in 2 mm steps, a reading after each
     assert readings[-1]["reading"]["fz"] == 0.0  # the peg hangs free in the bore
     assert lines[-1] == {"event": "finished", "run": 1}
-    assert [r["command"] for r in result.records][:6] == [
-        "WH",
-        "NT",
-        "WH",
-        "TL 150",
-        "WH",
-        "SP 5",
-    ]
-    assert result.records[3]["role"] == "prepare"
+    assert [r["command"] for r in result.records][:5] == ["WH", "NT", "TL 150", "WH", "SP 5"]
+    assert result.records[2]["role"] == "prepare"
 
 
 def test_truncated_last_line_is_tolerated(tmp_path: Path) -> None:

@@ -176,6 +176,11 @@ def register_backend(scheme: str, factory: Factory) -> None:
     _BACKENDS[scheme.lower()] = factory
 
 
+def unregister_backend(scheme: str) -> None:
+    """Forget a scheme added by :func:`register_backend` (no error when it is unknown)."""
+    _BACKENDS.pop(scheme.lower(), None)
+
+
 def backends() -> list[str]:
     """The registered URL schemes, sorted."""
     return sorted(_BACKENDS)
