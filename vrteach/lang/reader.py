@@ -58,8 +58,20 @@ _FLOAT = re.compile(
 _NUMBERISH = re.compile(r"[+-]?\.?[0-9]")
 _VAR_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
 _ESCAPES = {"n": "\n", "t": "\t", "r": "\r", '"': '"', "\\": "\\"}
+_HEX = frozenset("0123456789abcdefABCDEF")
 _LITERALS: dict[str, type[Bool] | type[Nil]] = {"true": Bool, "false": Bool, "nil": Nil}
 _CLOSER = {"(": ")", "[": "]"}
+
+MAX_NESTING = 100
+"""The deepest nesting of lists and sends the reader accepts (``read/too-deep``).
+
+Every later stage (checker, compiler, evaluator, printers) walks forms
+recursively; bounding the nesting here keeps each of them far below Python's
+own recursion limit, even when called from deep inside a caller's stack."""
+
+MAX_INT_DIGITS = 4300
+"""The most digits an integer literal may have (``read/number-range``): Python's own bound
+on converting text to integers."""
 
 
 def _span(source: Source, token: Token) -> Span:
@@ -108,15 +120,38 @@ class _Builder(Transformer[Token, Any]):
 
 def _number(text: str, span: Span) -> Int | Float:
     if _INT.match(text):
-        return Int(int(text), span)
+        if len(text) - (text[0] in "+-") <= MAX_INT_DIGITS:
+            return Int(int(text), span)
+        raise ReadError(
+            f"integer literal of {len(text.lstrip('+-'))} digits: {_shorten(text)}",
+            span,
+            code="read/number-range",
+            hint=f"an integer literal has at most {MAX_INT_DIGITS} digits (and the arithmetic "
+            "keeps integers within ±2**63); write a float such as 1e30 for a large magnitude",
+        )
     if _FLOAT.match(text):
-        return Float(float(text), span)
+        number = float(text)
+        if number in (_INF, -_INF):
+            raise ReadError(
+                f"float literal out of range: {_shorten(text)} is too large for a float",
+                span,
+                code="read/number-range",
+                hint="floats lie within about ±1.8e308",
+            )
+        return Float(number, span)
     raise ReadError(
         f"bad number {text!r}",
         span,
         code="read/bad-number",
         hint="numbers look like 12, -3, 0.5, 1e-3; a symbol cannot start with a digit",
     )
+
+
+_INF = float("inf")
+
+
+def _shorten(text: str) -> str:
+    return text if len(text) <= 24 else f"{text[:12]}…{text[-6:]} ({len(text)} characters)"
 
 
 def _variable(text: str, span: Span) -> Var | SegVar:
@@ -145,13 +180,28 @@ def _string(token: str, span: Span) -> Str:
         ch = raw[i]
         if ch == "\\":
             nxt = raw[i + 1]
+            if nxt == "u":
+                digits = raw[i + 2 : i + 6]
+                if len(digits) == 4 and all(c in _HEX for c in digits):
+                    code = int(digits, 16)
+                    if not 0xD800 <= code <= 0xDFFF:
+                        out.append(chr(code))
+                        i += 6
+                        continue
+                at = span.start + 1 + i
+                raise ReadError(
+                    f"bad escape '\\u{digits}' in a string: write \\u and four hex digits",
+                    Span(span.source, at, at + 2 + len(digits)),
+                    code="read/bad-escape",
+                    hint="e.g. \\u00e9 for é; surrogates (D800–DFFF) are not characters",
+                )
             if nxt not in _ESCAPES:
                 at = span.start + 1 + i
                 raise ReadError(
                     f"unknown escape '\\{nxt}' in a string",
                     Span(span.source, at, at + 2),
                     code="read/bad-escape",
-                    hint='the escapes are \\n \\t \\r \\" and \\\\',
+                    hint='the escapes are \\n \\t \\r \\" \\\\ and \\uXXXX',
                 )
             out.append(_ESCAPES[nxt])
             i += 2
@@ -203,6 +253,9 @@ def read_source_lark(source: Source) -> list[Form]:
         _BUILDER.source = source
         try:
             forms = cast("list[Form]", parser.parse(source.text))
+            deep = _diagnose(source, None)
+            if deep.code == "read/too-deep":
+                raise deep
         except ReadError:
             raise
         except UnexpectedInput as exc:
@@ -210,6 +263,19 @@ def read_source_lark(source: Source) -> list[Form]:
         finally:
             _BUILDER.source = _NO_SOURCE
     return forms
+
+
+def _too_deep(source: Source, opened: Sequence[int]) -> ReadError:
+    """The error for the bracket that opens level ``MAX_NESTING + 1`` (``opened``: offsets)."""
+    at = opened[MAX_NESTING]
+    return ReadError(
+        f"nesting too deep: this bracket opens level {MAX_NESTING + 1}, and the reader "
+        f"accepts at most {MAX_NESTING} levels of lists and sends",
+        span_of_offsets(source, at, at + 1),
+        code="read/too-deep",
+        hint="flatten the form: name an intermediate value with let or setq",
+        context=[("the outermost form", span_of_offsets(source, opened[0], opened[0] + 1))],
+    )
 
 
 @cache
@@ -272,6 +338,8 @@ def _scan(source: Source) -> list[Form]:
             elif group == 2 or group == 4:
                 stack.append((items, group, match.start(group)))
                 items = []
+                if len(stack) > MAX_NESTING:
+                    raise _too_deep(source, [at for _, _, at in stack])
             elif group == 3 or group == 5:
                 end = match.end(group)
                 if not stack:
@@ -350,10 +418,11 @@ def read_file(path: str | Path) -> list[Form]:
 
 _TOKEN = re.compile(
     r"""(?P<ws>[ \t\f\r\n]+)
-      |(?P<comment>;[^\n]*)
+      |(?P<comment>;[^\n]*|\#\|(?s:.)*?\|\#)
+      |(?P<badcomment>\#\|)
       |(?P<open>[(\[])
       |(?P<close>[)\]])
-      |(?P<string>"(?:[^"\\\n]|\\.)*")
+      |(?P<string>"[^"\\\n]*+(?:\\.[^"\\\n]*+)*+")
       |(?P<badstring>")
       |(?P<word>[^\s()\[\];"]+)
       |(?P<other>.)
@@ -399,6 +468,8 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
             if stack:
                 stack[-1] = (stack[-1][0], stack[-1][1], stack[-1][2] + 1)
             stack.append((match.group(), start, 0))
+            if len(stack) > MAX_NESTING:
+                return _too_deep(source, [at for _, at, _ in stack])
             continue
         if kind == "close":
             closer = match.group()
@@ -437,6 +508,13 @@ def _diagnose(source: Source, hint_pos: int | None) -> ReadError:
             stack[-1] = (stack[-1][0], stack[-1][1], stack[-1][2] + 1)
         if kind == "other":
             return _bad_character(source, match.group(), start)
+        if kind == "badcomment":
+            return ReadError(
+                "unterminated block comment: no '|#' closes this '#|'",
+                span_of_offsets(source, start, end),
+                code="read/unterminated-comment",
+                hint="close the comment with |# (block comments do not nest)",
+            )
         if kind == "badstring":
             return ReadError(
                 "unterminated string: no closing '\"' on this line",
