@@ -264,7 +264,7 @@ def test_the_started_project_teaches_as_it_is(
     status, out, err = vrteach(capsys, *_teach(project, "--out", str(out_dir)))
     assert status == 0, err
     assert "== run on movemaster+sim://?time_scale=0\n" in out
-    assert "completed: 20 program lines, 263 wire commands confirmed, journal " in out
+    assert "completed: 20 program lines, 265 wire commands confirmed, journal " in out
     assert "   ok   (put PEG GREEN into HOLE RED): peg green inserted in hole red\n" in out
     assert "[1/20] MP " in err  # the run's progress, as vrteach run shows it
     assert err.endswith(f"files and summary in {out_dir}/summary.md\n")
