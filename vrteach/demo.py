@@ -197,6 +197,10 @@ def run_case(
         atomic_write(folder / "demo.glove.jsonl", stream.to_jsonl())
         write_cell(folder, rendered.image, rendered.depth, rendered.calibration)
     pipeline = Pipeline(case.layout, robot=robot)
+    if folder is not None:
+        # The demo regenerates its output folder: its journal is replaced, never resumed
+        # (a journal is otherwise never overwritten without --new-journal).
+        (folder / "journal.jsonl").unlink(missing_ok=True)
 
     def progress(stage: Stage) -> None:
         echo(f"-- {stage.name} ({stage.seconds:.2f} s)")

@@ -21,13 +21,24 @@ through the table plane instead would be off by centimetres for a tall part.
 The top's height comes from the depth image when one is given (the top
 face's camera-z values back-projected into the table frame), else from the
 expected parts' description (their layout sizes).
+
+Before colours are judged the image is balanced against the table
+(:mod:`vrteach.task.balance`); fiducials are masked out; a blob is a
+connected component of one colour (so no pixel is ever traced twice); a blob
+without a saturated core is a look-alike (reported, never bound); a dark blob
+inside another part's blob is a bore or a ring's hole, not a black part; a
+footprint smaller than described is a partly hidden part, completed from its
+visible sides and its known size and flagged.
+
+The result is partial: every part located is returned, every problem with
+its part and reason (:class:`Problem`); :meth:`Location.check` raises them.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from itertools import permutations
 from typing import Any, Protocol, runtime_checkable
@@ -36,10 +47,14 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from vrteach.task.balance import DEFAULT_TABLE_BGR, Balance, balance
 from vrteach.task.calibration import Calibration, FloatArray
-from vrteach.task.errors import LocateError, TaskError
+from vrteach.task.errors import CalibrationError, LocateError, TaskError
+from vrteach.task.fiducials import solve_pose
 from vrteach.task.palette import Palette, default_palette
 from vrteach.world.layout import Layout, PartSpec
+
+_cv: Any = cv2  # OpenCV's stubs do not admit scalar operands
 
 Image = npt.NDArray[np.uint8]
 Depth = npt.NDArray[np.uint16]
@@ -56,6 +71,10 @@ class Blob:
     centroid: tuple[float, float]
     hull: FloatArray
     """The silhouette's convex hull in pixels (through the boundary pixels' centres)."""
+    why: str = "no expected part has this colour"
+    """Why it is not a part, when it is reported as unexpected."""
+    grounded: bool = True
+    """Whether its region reaches down onto the table in the image."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,7 +91,11 @@ class PartReport:
     footprint: FloatArray | None = field(default=None, compare=False)
     """The footprint polygon on the table, ``(N, 2)`` mm."""
     warning: str | None = None
-    """Set when the measured footprint is far from the described one (the wrong part?)."""
+    """Set when the result is uncertain: the footprint is far from the described one (the
+    wrong part?), the part is partly hidden, or its depth height disagrees with the
+    description."""
+    visible: float = 1.0
+    """The fraction of the described footprint that was seen (below 1: partly hidden)."""
 
     def to_json(self) -> dict[str, object]:
         """The report as a JSON-ready mapping."""
@@ -86,12 +109,26 @@ class PartReport:
             "pixel": None if self.pixel is None else [round(v, 2) for v in self.pixel],
             "area_px": self.area_px,
             "height_from": self.height_from,
+            "visible": round(self.visible, 3),
             "warning": self.warning,
         }
 
 
+@dataclass(frozen=True, slots=True)
+class Problem:
+    """One thing the locator could not do: its part (``None`` for the cell), code and reason."""
+
+    part: str | None
+    code: str
+    message: str
+
+    def to_json(self) -> dict[str, object]:
+        """The problem as a JSON-ready mapping."""
+        return {"part": self.part, "code": self.code, "message": self.message}
+
+
 class Location:
-    """The result of locating: the task layout, one report per part and a debug overlay."""
+    """The result of locating: the parts found, one report per part, problems, an overlay."""
 
     def __init__(
         self,
@@ -99,17 +136,59 @@ class Location:
         reports: Sequence[PartReport],
         draw: Callable[[], Image],
         unexpected: Sequence[Blob] = (),
+        problems: Sequence[Problem] = (),
+        balance: Balance | None = None,
     ) -> None:
         self.layout = layout
+        """The task layout of the parts that were located (missing ones are left out)."""
         self.reports = list(reports)
+        """One report per expected part, in the expected order (``found`` says which)."""
         self.unexpected = list(unexpected)
-        """Blobs of palette colours no expected part has: something else is in the cell."""
+        """Blobs no expected part has (other colours, look-alikes, extra blobs): never bound."""
+        self.problems = list(problems)
+        self.balance = balance
+        """The white balance and vignetting correction applied before classifying."""
+        self.calibration: Calibration | None = None
+        """The calibration used (with the pose solved from the fiducials, when it was)."""
         self._draw = draw
+
+    @property
+    def complete(self) -> bool:
+        """Every expected part located and nothing refused."""
+        return not self.problems
+
+    @property
+    def missing(self) -> dict[tuple[str, str], str]:
+        """The (kind, colour) of every part not located → why."""
+        out: dict[tuple[str, str], str] = {}
+        for r in self.reports:
+            if not r.found:
+                why = [p.message for p in self.problems if p.part == r.part.name]
+                out[r.part.key] = "; ".join(why) or "not located"
+        return out
 
     @cached_property
     def overlay(self) -> Image:
         """The image with masks, blobs, footprints and labels drawn on it (BGR)."""
         return self._draw()
+
+    def check(self) -> Location:
+        """This location when complete; else :class:`LocateError` listing every problem."""
+        if not self.problems:
+            return self
+        lines = [p.message for p in self.problems]
+        n_bad = len({p.part for p in self.problems if p.part is not None})
+        if n_bad:
+            message = f"cannot locate {n_bad} of {len(self.reports)} parts: " + "; ".join(lines)
+        else:
+            message = "something unexpected is in the cell: " + "; ".join(lines)
+        raise LocateError(
+            message,
+            code=self.problems[0].code,
+            hint="look at the debug overlay (masks, blobs, labels): --overlay OUT.png",
+            overlay=self.overlay,
+            problems=lines,
+        )
 
     def to_json(self) -> dict[str, object]:
         """Every part's report (table and robot frame) and the located layout's text."""
@@ -117,22 +196,37 @@ class Location:
         for r in self.reports:
             data = r.to_json()
             robot = self.layout.table_to_robot(r.part.position)
-            data["robot_position"] = [round(v, 2) for v in robot]
+            data["robot_position"] = [round(v, 2) for v in robot] if r.found else None
             parts.append(data)
         return {
             "layout": self.layout.name,
+            "complete": self.complete,
             "parts": parts,
+            "problems": [p.to_json() for p in self.problems],
             "unexpected": [
-                {"color": b.color, "pixel": [round(c, 1) for c in b.centroid], "area_px": b.area}
+                {
+                    "color": b.color,
+                    "pixel": [round(c, 1) for c in b.centroid],
+                    "area_px": b.area,
+                    "why": b.why,
+                }
                 for b in self.unexpected
             ],
+            "balance": None if self.balance is None else self.balance.to_json(),
             "layout_text": self.layout.to_text(),
         }
 
     def __str__(self) -> str:
-        lines = [f"located {len(self.reports)} parts of {self.layout.name!r}:"]
+        found = sum(r.found for r in self.reports)
+        head = f"located {found} parts of {self.layout.name!r}"
+        if found < len(self.reports):
+            head = f"located {found} of {len(self.reports)} parts of {self.layout.name!r}"
+        lines = [head + ":"]
         for r in self.reports:
             p = r.part
+            if not r.found:
+                lines.append(f"  {p.name:<14} NOT LOCATED")
+                continue
             x, y, z = p.position
             lines.append(
                 f"  {p.name:<14} at ({x:7.1f}, {y:7.1f}, {z:5.1f}) mm  "
@@ -144,8 +238,10 @@ class Location:
         for b in self.unexpected:
             lines.append(
                 f"  unexpected {b.color} blob at pixel ({b.centroid[0]:.0f}, "
-                f"{b.centroid[1]:.0f}), {b.area} px: no expected part has this colour"
+                f"{b.centroid[1]:.0f}), {b.area} px: {b.why}"
             )
+        for pr in self.problems:
+            lines.append(f"  problem: {pr.message}")
         return "\n".join(lines)
 
 
@@ -162,7 +258,11 @@ class Locator(Protocol):
         expected: Layout | Iterable[PartSpec],
         depth: Depth | None = None,
     ) -> Location:
-        """The located parts; :class:`LocateError` (with an overlay) when any is missing."""
+        """The parts located, with a :class:`Problem` for each one that was not.
+
+        :class:`LocateError` only for inputs that cannot be used at all (the
+        image's size or type); :meth:`Location.check` turns problems into one.
+        """
         ...
 
 
@@ -194,8 +294,28 @@ def _expected_parts(expected: Layout | Iterable[PartSpec]) -> tuple[str, list[Pa
     return "located", parts, Layout("located", tuple(parts))
 
 
+POSES = ("auto", "fiducials", "calibration")
+"""Where :class:`HsvLocator` takes the camera's pose from."""
+
+MARGIN = 30.0
+"""mm searched beyond the table's edges (and above the tallest part) when ``table_only``."""
+
+EXTRA_RATIO = 0.3
+"""Extra blobs of a colour smaller than this fraction of its parts' blobs are set aside."""
+
+MIN_FILL = 0.9
+"""A footprint polygon filling less of its rectangle than this has a corner hidden."""
+
+FIT_MM, FIT_RATIO = 2.5, 0.06
+"""A measured footprint side within this (mm, or this fraction) of the described one fits;
+beyond it the part is treated as partly hidden (or not this part)."""
+
+DEPTH_TOLERANCE = 10.0
+"""mm: how far the depth image's table may lie from the calibration's before it is refused."""
+
+
 class HsvLocator:
-    """The default locator: HSV colour classes, connected blobs, two-plane footprint."""
+    """The default locator: balance, HSV colour classes, connected blobs, two-plane footprint."""
 
     name = "hsv"
 
@@ -208,6 +328,8 @@ class HsvLocator:
         blur: bool = False,
         strict: bool = False,
         table_only: bool = True,
+        balance: bool = True,
+        pose: str = "auto",
     ) -> None:
         self.palette = palette or default_palette()
         self.min_area = min_area
@@ -215,13 +337,22 @@ class HsvLocator:
         self.noise_area = noise_area
         """Blobs smaller than this are sensor noise and ignored."""
         self.strict = strict
+        """Refuse a blob no expected part has (a problem; else it is only reported)."""
         self.table_only = table_only
-        """Look for parts only over the table (the layout's ``table_size``) and up to the
-        tallest expected part; ``False`` searches the whole image."""
-        """Fail on a blob of a palette colour that no expected part has (else report it)."""
+        """Look for parts only over the table (x in [-w/2, w/2], y in [0, d], plus
+        :data:`MARGIN`) and up to the tallest expected part; ``False`` searches the whole
+        image."""
         self.blur = blur
         """Smooth the image (3×3 Gaussian) before classifying; off by default because it
         widens every blob by a fraction of a pixel and costs more than the noise it removes."""
+        self.balance = balance
+        """Correct white balance, gain and vignetting against the table first."""
+        if pose not in POSES:
+            raise TaskError(f"pose {pose!r}: one of {', '.join(POSES)}", code="locate/pose")
+        self.pose = pose
+        """Where the camera's pose comes from: ``"auto"`` (the calibration's, or the
+        fiducials' when the calibration has intrinsics only), ``"fiducials"`` (found in
+        every image) or ``"calibration"``."""
 
     def locate(
         self,
@@ -230,15 +361,27 @@ class HsvLocator:
         expected: Layout | Iterable[PartSpec],
         depth: Depth | None = None,
     ) -> Location:
-        """Locate every expected part; raise :class:`LocateError` listing every problem."""
+        """Locate every expected part; a :class:`Problem` for each one that cannot be."""
 
         _name, parts, base = _expected_parts(expected)
         image = _check_image(image, calibration, depth)
-        problems: list[tuple[str, str]] = []  # (code, text)
+        problems: list[Problem] = []
+        if self.pose == "fiducials" or (self.pose == "auto" and not calibration.posed):
+            try:
+                calibration = solve_pose(image, calibration).calibration
+            except CalibrationError as exc:
+                if not calibration.posed:
+                    raise LocateError(
+                        f"the camera's pose is unknown: {exc.message}",
+                        code=exc.code,
+                        hint=exc.hint,
+                    ) from None
+                problems.append(Problem(None, exc.code, f"pose from fiducials: {exc.message}"))
         for p in parts:
             if p.color not in self.palette:
                 problems.append(
-                    (
+                    Problem(
+                        p.name,
                         "locate/unknown-color",
                         f"part '{p.name}': colour {p.color!r} is not in the palette "
                         f"(it has: {', '.join(self.palette.names)})",
@@ -247,18 +390,49 @@ class HsvLocator:
         seen: set[tuple[str, str]] = set()
         for p in parts:
             if p.key in seen:
-                problems.append(("locate/duplicate", f"part '{p.name}' is expected twice"))
+                problems.append(
+                    Problem(p.name, "locate/duplicate", f"part '{p.name}' is expected twice")
+                )
             seen.add(p.key)
         self._tops: dict[tuple[str, tuple[int, int, int, int]], float | None] = {}
         self._planes: dict[tuple[int, float], npt.NDArray[np.float32]] = {}
         # Only the table (and what stands on it) can hold parts: classify just that window.
-        roi = self._table_window(calibration, base, parts) if self.table_only else None
+        roi, search = (
+            self._table_window(calibration, base, parts) if self.table_only else (None, None)
+        )
         x0, y0, x1, y1 = roi or (0, 0, image.shape[1], image.shape[0])
         view = image[y0:y1, x0:x1]
         src = cv2.GaussianBlur(view, (3, 3), 0) if self.blur else view
+        table_mask, fid_mask = _table_masks(calibration, base, (x0, y0, x1, y1))
+        reference = calibration.table_color or DEFAULT_TABLE_BGR
+        src = np.asarray(src, np.uint8)
+        field_v = None
+        if self.balance:
+            src, bal, field_v = balance(src, table_mask, reference)
+        else:
+            bal = balance(src, None, reference)[1]
         hsv = np.asarray(cv2.cvtColor(src, cv2.COLOR_BGR2HSV), np.uint8)
+        if field_v is not None:
+            # Vignetting and gradients change brightness only: correct the value channel.
+            value = cv2.multiply(cv2.extractChannel(hsv, 2), field_v, dtype=cv2.CV_8U)
+            cv2.insertChannel(value, hsv, 2)
+        table = (bal.table_saturation, bal.table_value)
+        smooth = np.asarray(cv2.cvtColor(cv2.blur(src, (3, 3)), cv2.COLOR_BGR2HSV), np.uint8)
+        loose = self.palette.classify(hsv, table, smooth)
+        if fid_mask is not None:
+            # A marker's checkers and border are black and white; a coloured part standing
+            # in front of a marker keeps its colour.
+            grey = [self.palette.index(c.name) for c in self.palette if c.achromatic]
+            ys, xs = np.nonzero(fid_mask)
+            drop = np.isin(loose[ys, xs], grey)
+            loose[ys[drop], xs[drop]] = 0
+        if search is not None:
+            loose &= search
+        cls = _with_cores(loose, self.palette.core(hsv, loose, table), self.palette)
         classes = np.zeros(image.shape[:2], np.uint8)
-        classes[y0:y1, x0:x1] = self.palette.classify(hsv)
+        classes[y0:y1, x0:x1] = cls
+        if depth is not None:
+            depth = self._check_depth(depth, calibration, table_mask, (x0, y0), problems)
         by_color: dict[str, list[PartSpec]] = {}
         for p in parts:
             if p.color in self.palette:
@@ -268,7 +442,21 @@ class HsvLocator:
         all_blobs: list[Blob] = []
         small_blobs: list[Blob] = []
         extra_blobs: list[Blob] = []
-        found = self._all_blobs(classes, (x0, y0, x1, y1)) if by_color else {}
+        # A part stands on the table: a blob must reach down onto it (the floor around the
+        # table, seen beside it, holds no parts).
+        seed = None
+        if self.table_only and table_mask is not None:
+            seed = table_mask if fid_mask is None else np.maximum(table_mask, fid_mask)
+        found = _blobs(classes, (x0, y0, x1, y1), self.palette.names, self.noise_area, seed)
+        # A part stands on the table: a blob not reaching down onto it counts only when it
+        # is the top face of an expected part of its colour standing on the table (a white
+        # pole's lit top beyond the table's far edge); the floor beside the table holds none.
+        for color, blobs in found.items():
+            tops = [p.top for p in parts if p.color == color]
+            found[color] = [
+                b for b in blobs if b.grounded or _top_on_table(b, tops, calibration, base)
+            ]
+        bores = _drop_bores(found, self.palette, classes)
         unexpected = [
             b
             for color, blobs in sorted(found.items())
@@ -276,17 +464,41 @@ class HsvLocator:
             for b in blobs
             if b.area >= self.min_area
         ]
+        unexpected += self._lookalikes(loose, cls, (x0, y0))
+        unexpected += _coloured_darks(found, self.palette, src, (x0, y0))
+        pieces: dict[int, int] = {}
+        for color, wanted in by_color.items():
+            if len(found.get(color, [])) > len(wanted):
+                found[color] = _join_pieces(found[color], len(wanted), classes, pieces)
         for color, wanted in by_color.items():
             blobs = [b for b in found.get(color, []) if b.area >= self.min_area]
             small = [b for b in found.get(color, []) if b.area < self.min_area]
             all_blobs.extend(blobs)
             small_blobs.extend(small)
             if len(blobs) > len(wanted):
-                extra_blobs.extend(blobs[len(wanted) :])
+                # Small extra pieces (a look-alike's brightest patch) beside parts that fit
+                # their description are reported, not bound; anything bigger is a problem.
+                big, extras = blobs[: len(wanted)], blobs[len(wanted) :]
+                if all(e.area < EXTRA_RATIO * min(b.area for b in big) for e in extras):
+                    trial = self._assign(wanted, big, classes, calibration, depth, found)
+                    if len(trial) == len(wanted) and all(r.warning is None for r in trial.values()):
+                        unexpected += [
+                            replace(
+                                e,
+                                why=f"a small extra {color} blob beside the {color} part "
+                                "(another material?)",
+                            )
+                            for e in extras
+                        ]
+                        all_blobs[-len(blobs) :] = big
+                        reports.update(trial)
+                        continue
+                extra_blobs.extend(extras)
                 where = ", ".join(f"({b.centroid[0]:.0f}, {b.centroid[1]:.0f})" for b in blobs)
                 for p in wanted:
                     problems.append(
-                        (
+                        Problem(
+                            p.name,
                             "locate/two-blobs",
                             f"part '{p.name}': {len(blobs)} {color} blobs for "
                             f"{len(wanted)} {color} part{'s' if len(wanted) > 1 else ''} "
@@ -294,14 +506,15 @@ class HsvLocator:
                         )
                     )
                 continue
-            assigned = self._assign(wanted, blobs, classes, calibration, depth)
+            assigned = self._assign(wanted, blobs, classes, calibration, depth, found)
             for p in wanted:
                 report = assigned.get(p.key)
                 if report is None:
                     if small:
                         b = small[0]
                         problems.append(
-                            (
+                            Problem(
+                                p.name,
                                 "locate/too-small",
                                 f"part '{p.name}': the {color} blob at pixel "
                                 f"({b.centroid[0]:.0f}, {b.centroid[1]:.0f}) is too small "
@@ -312,10 +525,35 @@ class HsvLocator:
                         small = small[1:]
                     else:
                         problems.append(
-                            ("locate/not-found", f"part '{p.name}' not found: no {color} blob")
+                            Problem(
+                                p.name,
+                                "locate/not-found",
+                                f"part '{p.name}' not found: no {color} blob",
+                            )
                         )
                     continue
+                if id(report_blob := _blob_of(report, blobs)) in pieces:
+                    n = pieces[id(report_blob)]
+                    note = (
+                        f"seen in {n} pieces (something in front of it): placed from their "
+                        "outline (uncertain)"
+                    )
+                    report = replace(
+                        report, warning="; ".join(x for x in (report.warning, note) if x)
+                    )
                 reports[p.key] = report
+
+        if self.strict:
+            for b in unexpected:
+                problems.append(
+                    Problem(
+                        None,
+                        "locate/unexpected-blob",
+                        f"a {b.color} blob at pixel ({b.centroid[0]:.0f}, {b.centroid[1]:.0f}) "
+                        f"({b.area} px) belongs to no expected part",
+                    )
+                )
+        problem_lines = [pr.message for pr in problems]
 
         def draw() -> Image:
             return _overlay(
@@ -327,53 +565,32 @@ class HsvLocator:
                 small_blobs,
                 extra_blobs + [b for b in unexpected if not any(b is e for e in extra_blobs)],
                 calibration,
-                [t for _, t in problems],
+                problem_lines,
+                bores,
             )
 
-        if self.strict:
-            for b in unexpected:
-                problems.append(
-                    (
-                        "locate/unexpected-blob",
-                        f"a {b.color} blob at pixel ({b.centroid[0]:.0f}, {b.centroid[1]:.0f}) "
-                        f"({b.area} px) belongs to no expected part",
-                    )
-                )
-            extra_blobs.extend(unexpected)
-        if problems:
-            codes = [c for c, _ in problems]
-            lines = [t for _, t in problems]
-            n_bad = len({t.split("'")[1] for t in lines if t.startswith("part '")})
-            if n_bad:
-                message = f"cannot locate {n_bad} of {len(parts)} parts: " + "; ".join(lines)
-            else:
-                message = "something unexpected is in the cell: " + "; ".join(lines)
-            raise LocateError(
-                message,
-                code=codes[0],
-                hint="look at the debug overlay (masks, blobs, labels): --overlay OUT.png",
-                overlay=draw(),
-                problems=lines,
-            )
-        ordered = [reports[p.key] for p in parts]
-        layout = base.with_parts(r.part for r in ordered)
-        return Location(layout, ordered, draw, unexpected)
+        ordered = [reports.get(p.key) or PartReport(p, False) for p in parts]
+        layout = base.with_parts(r.part for r in ordered if r.found)
+        out = Location(layout, ordered, draw, unexpected + extra_blobs, problems, bal)
+        out.calibration = calibration
+        return out
 
     # -- steps ------------------------------------------------------------------------------
 
     def _table_window(
         self, calibration: Calibration, layout: Layout, parts: Sequence[PartSpec]
-    ) -> tuple[int, int, int, int] | None:
-        """The image box of the table and everything up to the tallest part, plus a margin."""
+    ) -> tuple[tuple[int, int, int, int] | None, npt.NDArray[np.uint8] | None]:
+        """The image box of the table and everything up to the tallest part, plus a margin,
+        and the mask (1 = searched) of that volume's outline inside the box."""
         w, d = layout.table_size
-        m = 30.0
-        top = max((p.top for p in parts), default=0.0) + 30.0
-        corners = [
-            (x, y, z) for x in (-w / 2 - m, w / 2 + m) for y in (-m, d + m) for z in (0.0, top)
-        ]
+        m = MARGIN
+        top = max((p.top for p in parts), default=0.0) + MARGIN
+        xs = np.linspace(-w / 2 - m, w / 2 + m, 5)
+        ys = np.linspace(-m, d + m, 5)
+        corners = [(x, y, z) for x in xs for y in ys for z in (0.0, top)]
         cam = np.asarray(corners) @ calibration.rotation.T + calibration.translation
         if np.any(cam[:, 2] <= 1.0):
-            return None  # part of the table is behind the camera: use the whole image
+            return None, None  # part of the table is behind the camera: use the whole image
         uv = calibration.project(corners)
         width, height = calibration.image_size
         x0 = max(int(np.floor(uv[:, 0].min())) - 4, 0)
@@ -381,62 +598,82 @@ class HsvLocator:
         x1 = min(int(np.ceil(uv[:, 0].max())) + 5, width)
         y1 = min(int(np.ceil(uv[:, 1].max())) + 5, height)
         if x0 >= x1 or y0 >= y1:
-            return None
-        return (x0, y0, x1, y1)
+            return None, None
+        mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        hull = cv2.convexHull(np.rint(uv - (x0, y0)).astype(np.int32).reshape(-1, 1, 2))
+        cv2.fillConvexPoly(mask, hull, 255)
+        cv2.dilate(mask, _KERNEL5, dst=mask)
+        return (x0, y0, x1, y1), mask
 
-    def _all_blobs(
-        self, classes: Image, window: tuple[int, int, int, int]
-    ) -> dict[str, list[Blob]]:
-
-        # One contour pass over "any colour" finds the regions; each colour's blobs are then
-        # traced inside its region only, so touching parts of different colours stay apart.
-        wx0, wy0, wx1, wy1 = window
-        coloured = cv2.threshold(classes[wy0:wy1, wx0:wx1], 0, 255, cv2.THRESH_BINARY)[1]
-        # Sensor noise on dark surfaces leaves coloured specks by the hundred; opening the
-        # "any colour" mask drops them before the per-region work (the blobs themselves are
-        # traced in the unopened classes, a few pixels round each region).
-        core = cv2.morphologyEx(coloured, cv2.MORPH_OPEN, _KERNEL)
-        regions, _ = cv2.findContours(
-            core, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(wx0, wy0)
-        )
-        names = self.palette.names
-        out: dict[str, list[Blob]] = {}
-        rows, cols = classes.shape[:2]
-        for region in regions:
-            x, y, w, h = cv2.boundingRect(region)
-            x0, y0 = max(x - _PAD, 0), max(y - _PAD, 0)
-            x1, y1 = min(x + w + _PAD, cols), min(y + h + _PAD, rows)
-            x, y = x0, y0
-            roi = classes[y0:y1, x0:x1]
-            counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
-            for idx in np.nonzero(counts[1:] >= self.noise_area)[0]:
-                mask = (roi == idx + 1).view(np.uint8)
-                contours, _ = cv2.findContours(
-                    mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x, y)
+    def _check_depth(
+        self,
+        depth: Depth,
+        calibration: Calibration,
+        table_mask: npt.NDArray[np.uint8] | None,
+        origin: tuple[int, int],
+        problems: list[Problem],
+    ) -> Depth | None:
+        """The depth image when its table agrees with the calibration; else a problem."""
+        if table_mask is None:
+            return depth
+        x0, y0 = origin
+        h, w = table_mask.shape
+        sub = (slice(y0, y0 + h, 6), slice(x0, x0 + w, 6))
+        d = depth[sub].astype(np.float32)
+        ok = (table_mask[::6, ::6] > 0) & (d > 0)
+        if ok.sum() < 30:
+            return depth
+        z = calibration.ray_z_map()[sub][ok] * d[ok] + np.float32(calibration.centre[2])
+        # The table is what most of the window shows: the median of the lowest half.
+        low = np.sort(z)[: max(len(z) // 2, 1)]
+        level = float(np.median(low))
+        if abs(level) > DEPTH_TOLERANCE:
+            problems.append(
+                Problem(
+                    None,
+                    "locate/depth-disagrees",
+                    f"the depth image puts the table at z = {level:.1f} mm, the calibration at "
+                    f"0 mm (more than {DEPTH_TOLERANCE:.0f} mm apart): depth not used; is it "
+                    "registered to this camera, in mm, and is the calibration current?",
                 )
-                for c in contours:
-                    blob = self._blob(names[idx], c)
-                    if blob is not None:
-                        out.setdefault(blob.color, []).append(blob)
-        for blobs in out.values():
-            blobs.sort(key=lambda b: -b.area)
-        return out
-
-    def _blob(self, color: str, contour: npt.NDArray[np.int32]) -> Blob | None:
-
-        # A blob's pixel count is its contour's area plus half its perimeter (the contour
-        # runs through the boundary pixels' centres).
-        area = round(cv2.contourArea(contour) + cv2.arcLength(contour, True) / 2.0 + 1.0)
-        if area < self.noise_area:
+            )
             return None
-        x, y, w, h = (int(v) for v in cv2.boundingRect(contour))
-        m = cv2.moments(contour)
-        if m["m00"] > 0:
-            centroid = (m["m10"] / m["m00"], m["m01"] / m["m00"])
-        else:
-            centroid = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
-        hull = cv2.convexHull(contour).reshape(-1, 2).astype(np.float64)
-        return Blob(color, area, (x, y, w, h), centroid, hull)
+        return depth
+
+    def _lookalikes(self, loose: Image, cls: Image, origin: tuple[int, int]) -> list[Blob]:
+        """Blobs of a colour's hue without a saturated core: other materials, not parts."""
+        rest = _cv.compare(loose, cls, cv2.CMP_NE)
+        if cv2.countNonZero(rest) < self.min_area:
+            return []
+        rest = cv2.morphologyEx(rest, cv2.MORPH_OPEN, _KERNEL)
+        contours, _ = cv2.findContours(rest, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        out = []
+        for c in contours:
+            area = cv2.contourArea(c) + cv2.arcLength(c, True) / 2.0 + 1.0
+            if area < 3 * self.min_area:
+                continue
+            x, y, w, h = cv2.boundingRect(c)
+            sub = np.zeros((h, w), np.uint8)
+            cv2.drawContours(sub, [c - (x, y)], -1, 1, -1)
+            pix = loose[y : y + h, x : x + w][sub > 0]
+            idx = int(np.bincount(pix, minlength=len(self.palette) + 1)[1:].argmax()) + 1
+            color = self.palette.names[idx - 1]
+            m = cv2.moments(c)
+            cx = m["m10"] / m["m00"] if m["m00"] else x + w / 2
+            cy = m["m01"] / m["m00"] if m["m00"] else y + h / 2
+            box = (x + origin[0], y + origin[1], w, h)
+            hull = cv2.convexHull(c).reshape(-1, 2).astype(np.float64) + origin
+            out.append(
+                Blob(
+                    color,
+                    round(area),
+                    box,
+                    (cx + origin[0], cy + origin[1]),
+                    hull,
+                    f"{color} hue but not saturated like a {color} part: another material",
+                )
+            )
+        return out
 
     def _assign(
         self,
@@ -445,15 +682,17 @@ class HsvLocator:
         classes: Image,
         calibration: Calibration,
         depth: Depth | None,
+        found: dict[str, list[Blob]],
     ) -> dict[tuple[str, str], PartReport]:
         if len(wanted) == 1:
             if not blobs:
                 return {}
-            return {wanted[0].key: self._measure(wanted[0], blobs[0], classes, calibration, depth)}
+            report = self._measure(wanted[0], blobs[0], classes, calibration, depth, found)
+            return {wanted[0].key: report}
         # Several parts of one colour: measure every blob as every part and keep the pairing
         # whose footprints (and depth heights) best match the described sizes.
         trial = {
-            (i, j): self._measure(p, b, classes, calibration, depth)
+            (i, j): self._measure(p, b, classes, calibration, depth, found)
             for i, p in enumerate(wanted)
             for j, b in enumerate(blobs)
         }
@@ -463,6 +702,7 @@ class HsvLocator:
             want = sorted(p.size[:2])
             got = sorted(max(v, 1e-3) for v in r.part.size[:2])
             c = sum(abs(math.log(g / w)) for g, w in zip(got, want, strict=True))
+            c += 2.0 * (1.0 - r.visible)
             return c + abs(math.log(max(r.part.size[2], 1e-3) / p.size[2]))
 
         best: tuple[float, tuple[int, ...]] | None = None
@@ -500,13 +740,20 @@ class HsvLocator:
         classes: Image,
         calibration: Calibration,
         depth: Depth | None,
+        found: dict[str, list[Blob]],
     ) -> PartReport:
         bottom = p.position[2]
         height = p.size[2]
         source = "description"
+        notes: list[str] = []
         if depth is not None:
             measured = self._depth_top(blob, classes, depth, calibration)
             if measured is not None and measured > bottom + 1.0:
+                if abs(measured - bottom - height) > 15.0:
+                    notes.append(
+                        f"the depth image gives it a height of {measured - bottom:.1f} mm, "
+                        f"described {height:.1f} mm"
+                    )
                 height = measured - bottom
                 source = "depth"
         top_poly = self._on_plane(blob, bottom + height, calibration)
@@ -514,11 +761,77 @@ class HsvLocator:
         area, inter = cv2.intersectConvexConvex(top_poly, bottom_poly)
         if inter is None or area <= 0:
             inter = top_poly
+        want_w, want_d = p.size[0], p.size[1]
+
+        def measure(
+            poly: npt.NDArray[Any],
+        ) -> tuple[tuple[float, float], float, float, float, float]:
+            (cx, cy), (w, d), angle = cv2.minAreaRect(poly)
+            m = cv2.moments(poly)
+            centre = (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else (cx, cy)
+            yaw, w, d = _yaw(float(angle), float(w), float(d), p.size)
+            return (float(centre[0]), float(centre[1])), yaw, w, d, float(m["m00"])
+
+        def fits(w: float, d: float) -> bool:
+            return all(
+                abs(g - want) <= max(FIT_MM, FIT_RATIO * want)
+                for g, want in ((w, want_w), (d, want_d))
+            )
+
         poly = inter.reshape(-1, 2)
-        (cx, cy), (w, d), angle = cv2.minAreaRect(poly)
-        m = cv2.moments(poly)
-        centre = (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else (cx, cy)
-        yaw, w, d = _yaw(float(angle), float(w), float(d), p.size)
+        centre, yaw, w, d, area_mm = measure(poly)
+        visible = 1.0
+        fill = area_mm / max(w * d, 1e-6)
+        if fits(w, d) and fill < MIN_FILL:
+            # The right size but a corner cut off: something in front hides it. Its
+            # extreme sides are still seen; their rectangle's centre is the part's.
+            (rx, ry), _size, _angle = cv2.minAreaRect(poly)
+            centre = (float(rx), float(ry))
+            visible = fill
+            notes.append(
+                f"partly hidden: its outline fills {100 * fill:.0f} % of its rectangle; "
+                "placed from its extreme sides (uncertain)"
+            )
+        elif not fits(w, d):
+            top = top_poly.reshape(-1, 2)
+            t_centre, t_yaw, t_w, t_d, _t_area = measure(top)
+            seen_enough = w >= 0.45 * want_w and d >= 0.45 * want_d
+            if fits(t_w, t_d):
+                # Only the top face has the colour (a white part's shaded sides on a grey
+                # table read as table): its mapping through the top plane is the footprint.
+                poly, centre, yaw, w, d = top, t_centre, t_yaw, t_w, t_d
+            elif w <= want_w + 3.0 and d <= want_d + 3.0 and seen_enough:
+                # Partly hidden: the sides that are seen are the part's own; the hidden
+                # ones lie towards what hides it (a neighbouring blob, else the camera).
+                away = _hidden_direction(blob, found, calibration, bottom, centre)
+                w_seen, d_seen = w, d
+                centre, w, d, sure = _complete(centre, yaw, (w, d), (want_w, want_d), away, poly)
+                visible = max(0.0, min(1.0, area_mm / max(want_w * want_d, 1e-6)))
+                seen = (
+                    f"about {100 * visible:.0f} % of its footprint seen"
+                    if visible < 0.95
+                    else f"its footprint measured {w_seen:.1f} x {d_seen:.1f} mm"
+                )
+                notes.append(
+                    f"partly hidden: {seen}; placed from its visible sides and its described "
+                    f"size {want_w:.1f} x {want_d:.1f} mm"
+                    + ("" if sure else " (which side is hidden is unclear: uncertain)")
+                )
+            elif t_w >= 0.45 * want_w and t_d >= 0.45 * want_d and not seen_enough:
+                # The base is hidden (behind a nearer part): the top face's far side is
+                # the part's own; the rest of the top-plane mapping is its near side faces.
+                c = calibration.centre
+                v = np.array([c[0] - t_centre[0], c[1] - t_centre[1]])
+                v /= max(float(np.linalg.norm(v)), 1e-9)
+                centre, w, d, _sure = _complete(
+                    t_centre, t_yaw, (t_w, t_d), (want_w, want_d), (float(v[0]), float(v[1])), top
+                )
+                poly, yaw = top, t_yaw
+                visible = 0.5
+                notes.append(
+                    "its base is hidden: placed from its top face and its described size "
+                    f"{want_w:.1f} x {want_d:.1f} mm (uncertain)"
+                )
         part = PartSpec(
             p.kind,
             p.color,
@@ -528,17 +841,382 @@ class HsvLocator:
             p.attrs,
             span=p.span,
         )
-        want = sorted(p.size[:2])
-        got = sorted(part.size[:2])
-        warning = None
-        if any(g > 1.5 * w or g < w / 1.5 for g, w in zip(got, want, strict=True)):
-            warning = (
+        if not notes and not fits(part.size[0], part.size[1]):
+            notes.append(
                 f"measured footprint {part.size[0]:.1f} x {part.size[1]:.1f} mm, described "
                 f"{p.size[0]:.1f} x {p.size[1]:.1f} mm: is this blob really '{p.name}'?"
             )
         return PartReport(
-            part, True, blob.centroid, blob.area, source, poly.astype(np.float64), warning
+            part,
+            True,
+            blob.centroid,
+            blob.area,
+            source,
+            poly.astype(np.float64),
+            "; ".join(notes) or None,
+            visible,
         )
+
+
+def _blob_of(report: PartReport, blobs: Sequence[Blob]) -> Blob | None:
+    for b in blobs:
+        if b.centroid == report.pixel and b.area == report.area_px:
+            return b
+    return None
+
+
+def _join_pieces(
+    blobs: list[Blob], wanted: int, classes: Image, pieces: dict[int, int]
+) -> list[Blob]:
+    """Blobs of one colour with pieces of one part (split by a nearer part) joined."""
+    out = sorted(blobs, key=lambda b: -b.area)
+    count = {id(b): 1 for b in out}
+    while len(out) > wanted:
+        best: tuple[float, int, int] | None = None
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                gap = float(
+                    np.min(np.linalg.norm(out[i].hull[:, None, :] - out[j].hull[None], axis=2))
+                )
+                if best is None or gap < best[0]:
+                    best = (gap, i, j)
+        if best is None or best[0] > 40.0:
+            break
+        _gap, i, j = best
+        a, b = out[i], out[j]
+        hull = cv2.convexHull(np.vstack([a.hull, b.hull]).astype(np.float32)).reshape(-1, 2)
+        # Only a part in front may split a part: the gap between the pieces must be
+        # another colour, not the table.
+        mask = np.zeros(classes.shape, np.uint8)
+        cv2.fillConvexPoly(mask, np.rint(hull).astype(np.int32), 1)
+        inside = classes[mask > 0]
+        own = np.count_nonzero(inside == classes[int(a.centroid[1]), int(a.centroid[0])])
+        other = np.count_nonzero(inside) - own
+        between = max(len(inside) - a.area - b.area, 1)
+        if other < 0.5 * between:
+            break
+        x, y, w, h = cv2.boundingRect(hull.astype(np.float32))
+        total = a.area + b.area
+        centroid = (
+            (a.centroid[0] * a.area + b.centroid[0] * b.area) / total,
+            (a.centroid[1] * a.area + b.centroid[1] * b.area) / total,
+        )
+        joined = Blob(a.color, total, (x, y, w, h), centroid, hull.astype(np.float64))
+        count[id(joined)] = count.pop(id(a)) + count.pop(id(b))
+        out = [o for k, o in enumerate(out) if k not in (i, j)] + [joined]
+        out.sort(key=lambda o: -o.area)
+    for o in out:
+        if count.get(id(o), 1) > 1:
+            pieces[id(o)] = count[id(o)]
+    return out
+
+
+def _coloured_darks(
+    found: dict[str, list[Blob]], palette: Palette, src: Image, origin: tuple[int, int]
+) -> list[Blob]:
+    """Take out dark blobs whose mean colour is not grey: a dark material's shaded face."""
+    out: list[Blob] = []
+    for c in palette:
+        if c.achromatic != "dark" or c.name not in found:
+            continue
+        keep: list[Blob] = []
+        for b in found[c.name]:
+            x, y, w, h = b.bbox
+            x, y = x - origin[0], y - origin[1]
+            mask = np.zeros((h, w), np.uint8)
+            hull = np.rint(b.hull - (b.bbox[0], b.bbox[1])).astype(np.int32)
+            cv2.fillConvexPoly(mask, hull, 1)
+            sub = src[y : y + h, x : x + w]
+            if sub.shape[:2] != mask.shape:
+                keep.append(b)
+                continue
+            mean = np.asarray(cv2.mean(sub, mask)[:3])
+            sat = (mean.max() - mean.min()) / max(float(mean.max()), 1.0)
+            if sat > DARK_MAX_SATURATION and b.area >= 12:
+                out.append(
+                    replace(
+                        b, why=f"dark but not grey (mean saturation {sat:.2f}): another material"
+                    )
+                )
+            else:
+                keep.append(b)
+        found[c.name] = keep
+    return out
+
+
+DARK_MAX_SATURATION = 0.3
+"""A dark blob whose mean colour is more saturated than this is not a black part."""
+
+
+def _with_cores(loose: Image, core: Image, palette: Palette) -> Image:
+    """The colour classes of part bodies and the edges next to them.
+
+    A part's body is saturated (``core``); its anti-aliased edges and shaded faces may
+    be less so and, mixed with the table, take a neighbouring hue (a red part's edge
+    reads orange). Every coloured pixel within 2 px of a body keeps its class when that
+    body has it, takes the body's class when only one body is near and the two hues are
+    neighbours, and is dropped otherwise: what is coloured but far from any body is a
+    look-alike. A white part's shaded faces are far from its lit top: they count when
+    connected to it.
+    """
+    solid = cv2.morphologyEx(core, cv2.MORPH_OPEN, _KERNEL)
+    core_cls = cv2.bitwise_and(loose, loose, mask=solid)
+    hi = cv2.dilate(core_cls, _KERNEL5)
+    lo = cv2.erode(cv2.bitwise_or(core_cls, cv2.bitwise_not(solid)), _KERNEL5)
+    coloured = _cv.compare(loose, 0, cv2.CMP_GT)
+    same = cv2.bitwise_or(_cv.compare(loose, hi, cv2.CMP_EQ), _cv.compare(loose, lo, cv2.CMP_EQ))
+    same = cv2.bitwise_and(same, coloured)
+    cls = cv2.bitwise_and(loose, loose, mask=same)
+    retake = cv2.bitwise_and(coloured, cv2.bitwise_not(same))
+    retake = cv2.bitwise_and(retake, _cv.compare(hi, lo, cv2.CMP_EQ))
+    retake = cv2.bitwise_and(retake, _cv.compare(hi, 0, cv2.CMP_GT))
+    out = np.asarray(cls, np.uint8)
+    ys, xs = np.nonzero(retake)
+    if len(ys):
+        hi_u8 = np.asarray(hi, np.uint8)
+        near = palette.adjacent[loose[ys, xs], hi_u8[ys, xs]]
+        out[ys[near], xs[near]] = hi_u8[ys[near], xs[near]]
+    light = palette.light_index()
+    if light:
+        mask = _cv.compare(loose, light, cv2.CMP_EQ)
+        if cv2.countNonZero(mask):
+            x, y, w, h = cv2.boundingRect(mask)
+            sub = mask[y : y + h, x : x + w]
+            n, labels = cv2.connectedComponents(sub, connectivity=8)
+            if n > 1:
+                lit = np.bincount(labels[solid[y : y + h, x : x + w] > 0], minlength=n) > 0
+                lit[0] = False
+                view = out[y : y + h, x : x + w]
+                view[lit[labels]] = light
+    return out
+
+
+def _hidden_direction(
+    blob: Blob,
+    found: dict[str, list[Blob]],
+    calibration: Calibration,
+    z: float,
+    centre: tuple[float, float],
+) -> tuple[float, float]:
+    """Unit table direction from the part towards what hides it."""
+    bx, by, bw, bh = blob.bbox
+    best: tuple[float, Blob] | None = None
+    for blobs in found.values():
+        for other in blobs:
+            if other is blob or other.area < 4 * 12:
+                continue
+            ox, oy, ow, oh = other.bbox
+            if ox > bx + bw + 2 or bx > ox + ow + 2 or oy > by + bh + 2 or by > oy + oh + 2:
+                continue
+            # Touching in the image: a corner of either hull within a few pixels of (or
+            # inside) the other.
+            gap = min(_hull_gap(other.hull, blob.hull), _hull_gap(blob.hull, other.hull))
+            if gap <= 3.0 and (best is None or other.area > best[1].area):
+                best = (gap, other)
+    if best is not None:
+        # Towards where the nearer part touches this one (its contact with this blob,
+        # mapped through this part's base plane; a tall occluder's centroid is far off).
+        corners = best[1].hull
+        d = np.linalg.norm(corners[:, None, :] - blob.hull[None, :, :], axis=2)
+        contact = corners[d.min(axis=1) <= d.min() + 2.0].mean(axis=0)
+        mine = np.asarray(blob.centroid)
+        step = (contact - mine) / max(float(np.linalg.norm(contact - mine)), 1e-9)
+        ends = calibration.to_plane([mine, mine + 5.0 * step], z)
+        v = ends[1] - ends[0]
+        n = float(np.linalg.norm(v))
+        return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
+    else:
+        c = calibration.centre
+        target = np.array([c[0], c[1]])
+    v = np.asarray(target, np.float64) - np.asarray(centre, np.float64)
+    n = float(np.linalg.norm(v))
+    return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
+
+
+def _top_on_table(
+    blob: Blob, tops: Sequence[float], calibration: Calibration, layout: Layout
+) -> bool:
+    """Whether the blob, seen as the top face of a part ``top`` mm high, lies on the table."""
+    w, d = layout.table_size
+    for z in tops:
+        x, y = calibration.to_plane([blob.centroid], z)[0]
+        if abs(x) <= w / 2 and 0.0 <= y <= d:
+            return True
+    return False
+
+
+def _hull_gap(a: FloatArray, b: FloatArray) -> float:
+    """The smallest distance from a corner of ``a`` to polygon ``b`` (0 inside it)."""
+    poly = b.astype(np.float32).reshape(-1, 1, 2)
+    d = [cv2.pointPolygonTest(poly, (float(x), float(y)), True) for x, y in a]
+    return max(0.0, -max(d))
+
+
+def _complete(
+    centre: tuple[float, float],
+    yaw: float,
+    seen: tuple[float, float],
+    want: tuple[float, float],
+    away: tuple[float, float],
+    poly: npt.NDArray[Any],
+) -> tuple[tuple[float, float], float, float, bool]:
+    """The centre and size of a partly hidden footprint, kept on its visible sides."""
+    c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
+    axes = (np.array([c, s]), np.array([-s, c]))
+    rel = np.asarray(poly, np.float64).reshape(-1, 2)
+    cx, cy = centre
+    new = np.array([cx, cy])
+    sizes = []
+    sure = True
+    for axis, got, full in zip(axes, seen, want, strict=True):
+        proj = rel @ axis
+        lo, hi = float(proj.min()), float(proj.max())
+        if abs(got - full) <= max(FIT_MM, FIT_RATIO * full):
+            sizes.append(got)
+            continue
+        toward = float(axis @ np.asarray(away))
+        if abs(toward) < 0.3:
+            sure = False
+            mid = (lo + hi) / 2.0
+        elif toward > 0:
+            mid = lo + full / 2.0  # the hidden side is +axis: keep the low side
+        else:
+            mid = hi - full / 2.0
+        cur = float(new @ axis)
+        new = new + axis * (mid - cur)
+        sizes.append(full)
+    return (float(new[0]), float(new[1])), sizes[0], sizes[1], sure
+
+
+def _blobs(
+    classes: Image,
+    window: tuple[int, int, int, int],
+    names: Sequence[str],
+    noise: int,
+    seed: npt.NDArray[np.uint8] | None = None,
+) -> dict[str, list[Blob]]:
+    """Every colour's blobs: one connected region of one colour each, each traced once."""
+    wx0, wy0, wx1, wy1 = window
+    view = classes[wy0:wy1, wx0:wx1]
+    coloured = cv2.threshold(view, 0, 255, cv2.THRESH_BINARY)[1]
+    # Regions of "any colour" first: outer contours never nest, so each pixel belongs to
+    # exactly one filled region and a part reaching into a neighbour's box is never traced
+    # again, clipped, there.
+    regions, _ = cv2.findContours(coloured, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    out: dict[str, list[Blob]] = {}
+    for region in regions:
+        x, y, w, h = cv2.boundingRect(region)
+        if w * h < noise or cv2.contourArea(region) + cv2.arcLength(region, True) < noise:
+            continue
+        own = np.zeros((h, w), np.uint8)
+        cv2.drawContours(own, [region - (x, y)], -1, 1, -1)
+        grounded = seed is None or bool(np.any(seed[y : y + h, x : x + w][own > 0]))
+        roi = cv2.bitwise_and(view[y : y + h, x : x + w], view[y : y + h, x : x + w], mask=own)
+        counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
+        for idx in np.nonzero(counts[1:] >= noise)[0]:
+            mask = (roi == idx + 1).view(np.uint8)
+            contours, _ = cv2.findContours(
+                mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x + wx0, y + wy0)
+            )
+            for c in contours:
+                blob = _blob(names[int(idx)], c, noise)
+                if blob is not None:
+                    out.setdefault(blob.color, []).append(replace(blob, grounded=grounded))
+    for blobs in out.values():
+        blobs.sort(key=lambda b: -b.area)
+    return out
+
+
+def _blob(color: str, contour: npt.NDArray[np.int32], noise: int) -> Blob | None:
+    # A blob's pixel count is its contour's area plus half its perimeter (the contour
+    # runs through the boundary pixels' centres).
+    area = round(cv2.contourArea(contour) + cv2.arcLength(contour, True) / 2.0 + 1.0)
+    if area < noise:
+        return None
+    x, y, w, h = (int(v) for v in cv2.boundingRect(contour))
+    m = cv2.moments(contour)
+    if m["m00"] > 0:
+        centroid = (m["m10"] / m["m00"], m["m01"] / m["m00"])
+    else:
+        centroid = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
+    hull = cv2.convexHull(contour).reshape(-1, 2).astype(np.float64)
+    return Blob(color, area, (x, y, w, h), centroid, hull)
+
+
+def _drop_bores(found: dict[str, list[Blob]], palette: Palette, classes: Image) -> list[Blob]:
+    """Take out dark blobs ringed by another colour's blob: bores and rings' holes."""
+    dark = [(c.name, palette.index(c.name)) for c in palette if c.achromatic == "dark"]
+    dropped: list[Blob] = []
+    rows, cols = classes.shape[:2]
+    for name, index in dark:
+        keep: list[Blob] = []
+        for b in found.get(name, []):
+            x, y, w, h = b.bbox
+            x0, y0, x1, y1 = (
+                max(x - 3, 0),
+                max(y - 3, 0),
+                min(x + w + 3, cols),
+                min(y + h + 3, rows),
+            )
+            mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+            cv2.fillConvexPoly(mask, np.rint(b.hull - (x0, y0)).astype(np.int32), 1)
+            ring = (cv2.dilate(mask, _KERNEL5) > 0) & (mask == 0)
+            around = classes[y0:y1, x0:x1][ring]
+            around = around[around != index]
+            counts = np.bincount(around, minlength=len(palette) + 1)
+            counts[0] = 0
+            inside = ring.sum() > 0 and counts.max() >= 0.6 * ring.sum()
+            (dropped if inside else keep).append(b)
+        if name in found:
+            found[name] = keep
+    return dropped
+
+
+def _table_polygon(
+    calibration: Calibration, layout: Layout, window: tuple[int, int, int, int], inset: float
+) -> npt.NDArray[np.uint8] | None:
+    """Window mask of the table top, shrunk by ``inset`` mm (grown when negative)."""
+    x0, y0, x1, y1 = window
+    w, d = layout.table_size
+    t = np.linspace(0.0, 1.0, 12)
+    xa, xb, ya, yb = -w / 2 + inset, w / 2 - inset, inset, d - inset
+    edge = np.concatenate(
+        [
+            np.column_stack([xa + (xb - xa) * t, np.full_like(t, ya)]),
+            np.column_stack([np.full_like(t, xb), ya + (yb - ya) * t]),
+            np.column_stack([xb - (xb - xa) * t, np.full_like(t, yb)]),
+            np.column_stack([np.full_like(t, xa), yb - (yb - ya) * t]),
+        ]
+    )
+    pts = np.column_stack([edge, np.zeros(len(edge))])
+    cam = pts @ calibration.rotation.T + calibration.translation
+    if np.any(cam[:, 2] <= 1.0):
+        return None
+    uv = calibration.project(pts) - (x0, y0)
+    table = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    cv2.fillPoly(table, [np.rint(uv).astype(np.int32).reshape(-1, 1, 2)], 255)
+    return table
+
+
+def _table_masks(
+    calibration: Calibration, layout: Layout, window: tuple[int, int, int, int]
+) -> tuple[npt.NDArray[np.uint8] | None, npt.NDArray[np.uint8] | None]:
+    """Window masks of the table top (off the fiducials) and of the fiducials."""
+    x0, y0, _x1, _y1 = window
+    table = _table_polygon(calibration, layout, window, 4.0)
+    if table is None:
+        return None, None
+    if not calibration.fiducials:
+        return table, None
+    fid = np.zeros_like(table)
+    for f in calibration.fiducials:
+        # The black square and its white border (a quarter of the side all round), and a
+        # little more for blur.
+        grown = type(f)(f.id, f.center, f.size * 1.7, f.yaw)
+        quad = calibration.project(grown.corners()) - (x0, y0)
+        cv2.fillConvexPoly(fid, np.rint(quad).astype(np.int32).reshape(-1, 1, 2), 255)
+    table[fid > 0] = 0
+    return table, fid
 
 
 def _check_image(image: Any, calibration: Calibration, depth: Depth | None) -> Image:
@@ -618,6 +1296,7 @@ def _overlay(
     extra: list[Blob],
     calibration: Calibration,
     problems: list[str],
+    bores: Sequence[Blob] = (),
 ) -> Image:
 
     out = (image.astype(np.uint16) * 3 // 5).astype(np.uint8)
@@ -660,6 +1339,9 @@ def _overlay(
         x, y, w, h = b.bbox
         cv2.rectangle(out, (x - 2, y - 2), (x + w + 1, y + h + 1), (0, 0, 255), 1)
         _label(out, f"{b.color} {b.area}px: too small", (x + w + 4, y + h // 2), (0, 0, 255))
+    for b in bores:
+        pts = np.rint(b.hull).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(out, [pts], True, (128, 128, 128), 1, cv2.LINE_AA)
     for k, text in enumerate(problems[:8]):
         _label(out, text[:100], (6, 16 + 14 * k), (0, 0, 255), scale=0.38)
     return out
@@ -676,7 +1358,7 @@ def _label(
 
 
 _KERNEL = np.ones((3, 3), np.uint8)
-_PAD = 3
+_KERNEL5 = np.ones((5, 5), np.uint8)
 
 register_locator("hsv", HsvLocator)
 
@@ -689,6 +1371,9 @@ def locate(
     palette: Palette | None = None,
     locator: str = "hsv",
 ) -> Location:
-    """Locate the expected parts (kinds, colours, heights) in ``image`` with ``calibration``."""
+    """Locate the expected parts (kinds, colours, heights) in ``image`` with ``calibration``.
+
+    The result is partial: see :attr:`Location.problems`, :meth:`Location.check`.
+    """
     options: dict[str, Any] = {} if palette is None else {"palette": palette}
     return get_locator(locator, **options).locate(image, calibration, expected_parts, depth)
