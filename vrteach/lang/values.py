@@ -168,8 +168,18 @@ def format_value(value: Value, limit: int = FORMAT_LIMIT) -> str:
     Lists are walked without recursion and within the limit, so a list that
     shares its parts (``(list ?l ?l)`` again and again) prints in bounded time.
     """
+    return bounded_text(value, limit, _format_atom)
+
+
+def bounded_text(value: object, limit: int, atom: Callable[[object], str]) -> str:
+    """``value`` as text, lists as ``(a b c)`` and everything else by ``atom``, cut short
+    with ``…`` after ``limit`` characters.
+
+    Lists are walked without recursion and within the limit, so a list that shares its
+    parts (``(list ?l ?l)`` again and again) prints in bounded time.
+    """
     if type(value) is not tuple:
-        text = _format_atom(value)
+        text = atom(value)
         return text if len(text) <= limit else text[:limit] + "…"
     out: list[str] = []
     size = 0
@@ -187,7 +197,7 @@ def format_value(value: Value, limit: int = FORMAT_LIMIT) -> str:
                     work.append([" "])
             text = "("
         else:
-            text = _format_atom(item)
+            text = atom(item)
         out.append(text)
         size += len(text)
         if size > limit:

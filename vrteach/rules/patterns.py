@@ -43,7 +43,7 @@ from vrteach.lang.forms import (
     Symbol,
     Var,
 )
-from vrteach.lang.values import Value, format_value, values_equal
+from vrteach.lang.values import Value, bounded_text, format_value, values_equal
 from vrteach.rules.errors import RuleSyntaxError
 from vrteach.world.parts import ClassRegistry, Part, PartClass
 
@@ -661,30 +661,7 @@ def item_text(value: Value, limit: int = TEXT_LIMIT) -> str:
     Walked without recursion and cut short with ``…`` after ``limit`` characters, so a
     huge or deeply nested value (parts shared by ``(list ?l ?l)``) prints in bounded time.
     """
-    if type(value) is not tuple:
-        text = _element_text(value)
-        return text if len(text) <= limit else text[:limit] + "…"
-    out: list[str] = []
-    size = 0
-    work: list[object] = [value]
-    while work:
-        item = work.pop()
-        if type(item) is list:
-            text = item[0]
-        elif type(item) is tuple:
-            work.append([")"])
-            for index in range(len(item) - 1, -1, -1):
-                work.append(item[index])
-                if index:
-                    work.append([" "])
-            text = "("
-        else:
-            text = _element_text(item)  # type: ignore[arg-type]
-        out.append(text)
-        size += len(text)
-        if size > limit:
-            return "".join(out)[:limit] + "…"
-    return "".join(out)
+    return bounded_text(value, limit, _element_text)  # type: ignore[arg-type]
 
 
 def items_text(items: tuple[Value, ...], limit: int = TEXT_LIMIT) -> str:
