@@ -10,7 +10,7 @@ from typing import Any
 
 import aiohttp
 import pytest
-from test_workspace_handjoints import PEG_COMMANDS, demonstration
+from test_workspace_handjoints import PEG_COMMANDS, PEG_IN_HOLE, demonstration
 
 from vrteach.teach import recognise
 from vrteach.teach.glove import read_glove
@@ -25,7 +25,8 @@ def _frames(t0: float = 1000.0) -> list[dict[str, Any]]:
     # A headset's clock: seconds since the page loaded, not 0.
     return [
         {"t": t0 + t, "handedness": "right", "joints": hand.payload()}
-        for t, hand in demonstration()
+        # The operator aims the palm point the session reads (``point="grip"``).
+        for t, hand in demonstration(PEG_IN_HOLE, point="grip")
     ]
 
 

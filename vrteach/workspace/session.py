@@ -335,7 +335,10 @@ class Session:
             return []
         try:
             joints = handjoints.joints_from_json(hand.get("joints"))
-            sample = handjoints.sample_from_joints(joints, 0.0, self.xr_frame)
+            # The palm point, not the thumb-index pinch: the pinch slides ~76 mm toward the
+            # palm as the fingers close, so a grasp registered 40-50 mm from where the open
+            # hand aimed (docs/workspace-xr.md).
+            sample = handjoints.sample_from_joints(joints, 0.0, self.xr_frame, point="grip")
         except UserError as exc:
             if exc.code in ("xr/missing-joint", "xr/degenerate-bone"):
                 return []
