@@ -38,7 +38,7 @@ from vrteach.workspace.protocol import SCHEMA
 from vrteach.workspace.server import ServerThread, WorkspaceServer
 from vrteach.workspace.session import Session, choose_layout
 
-ARGS = [
+ARGS = [  # headless chromium with WebGL 2 on SwiftShader and no calls home (the tests use it too)
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
     "--no-sandbox",

@@ -19,20 +19,11 @@ from typing import Any
 
 import pytest
 
+from benchmarks.bench_workspace import ARGS
 from vrteach.workspace.server import ServerThread, WorkspaceServer
 from vrteach.workspace.session import Session, choose_layout
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-ARGS = [
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "images"
 """Where VRTEACH_DOC_SHOTS=1 copies the screenshots docs/workspace.md shows."""
 DOC_SHOTS = {"peg-in-hole", "bridge-collision", "bridge-run"}
