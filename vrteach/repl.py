@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import InternalError, ReadError, UserError, VrteachError
 from vrteach.lang.evaluator import Environment, Evaluator
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
@@ -640,6 +641,7 @@ class Session(SessionLike):
             self.world = World.from_layout(self.layout, self.ruleset)
         return self.world.to_text().rstrip()
 
+    @paused()  # reading, compiling and the engine's tables: see vrteach.lang.collector
     def load(self, path: str) -> str:
         """Load a rule file (added to the rules, replacing an earlier load of it) or a layout."""
         forms = read_file(path)

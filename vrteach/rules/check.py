@@ -62,6 +62,7 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import ReadError, UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
@@ -72,6 +73,7 @@ from vrteach.lang.values import Value, values_equal
 from vrteach.resources import shipped_rulesets
 from vrteach.rules import BASE_RULESETS, shipped_sources
 from vrteach.rules import templates as tpl
+from vrteach.rules.check_pairs import CoverIndex, OverlapIndex
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
 from vrteach.rules.compiler import Rule, Ruleset, Source, compile_forms, load_ruleset, read_sources
@@ -156,6 +158,7 @@ def check_files(
     return Report.of(findings + list(report.findings), report.files)
 
 
+@paused()  # the forms, rules and findings form no cycles: see vrteach.lang.collector
 def check_sources(
     inputs: Sequence[CheckInput | tuple[str, str]], layouts: Sequence[Layout] = ()
 ) -> Report:
@@ -847,12 +850,23 @@ def _unconditional(rule: Rule) -> bool:
     return all(type(e) is List and e.head_key == "setq" for e in rule.where)
 
 
-def _shadowed(rs: Ruleset) -> Iterator[Finding]:
+def _shadowed(rs: Ruleset, tests: list[int] | None = None) -> Iterator[Finding]:
+    """Shadowed and overlapping rules; ``tests`` (one number) counts the pairs tested.
+
+    Only the earlier unconditional rules that :mod:`vrteach.rules.check_pairs`
+    finds able to pass are tested, in order: the same findings as testing
+    every earlier rule, in time near-linear in a head's rules.
+    """
     for head in sorted(rs.index):
         rules = rs.index[head]
+        covers = CoverIndex(rs.classes)
+        overlaps = OverlapIndex(rs.classes)
         for k, later in enumerate(rules):
-            for earlier in rules[:k]:
-                if _unconditional(earlier) and subsumes(earlier.pattern, later.pattern, rs.classes):
+            for j in covers.candidates(later.pattern):
+                earlier = rules[j]
+                if tests is not None:
+                    tests[0] += 1
+                if subsumes(earlier.pattern, later.pattern, rs.classes):
                     yield Finding(
                         "check/shadowed-rule",
                         WARNING,
@@ -869,7 +883,13 @@ def _shadowed(rs: Ruleset) -> Iterator[Finding]:
                     )
                     break
             else:
-                yield from _overlaps(rules[:k], later, rs.classes)
+                found = [rules[j] for j in overlaps.candidates(later.pattern)]
+                if tests is not None:
+                    tests[0] += len(found)
+                yield from _overlaps(found, later, rs.classes)
+            if _unconditional(later):
+                covers.add(k, later.pattern)
+                overlaps.add(k, later.pattern)
 
 
 def _overlaps(

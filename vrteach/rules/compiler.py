@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import cast
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Float, Form, Int, List, Send, Str, Symbol, Var
@@ -179,6 +180,7 @@ def _syntax(message: str, span: Span | None, hint: str | None = None) -> RuleSyn
     return RuleSyntaxError(message, span, code="rule/syntax", hint=hint)
 
 
+@paused()  # the rules form no cycles: see vrteach.lang.collector
 def load_ruleset(
     *sources: Source | Iterable[Source],
     classes: Iterable[type] = (),
@@ -213,6 +215,7 @@ def read_sources(sources: Sequence[Source]) -> tuple[list[str], list[Form]]:
     return names, forms
 
 
+@paused()
 def compile_forms(
     forms: Sequence[Form],
     *,

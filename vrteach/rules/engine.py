@@ -352,6 +352,7 @@ def _form_items(form: List) -> tuple[Value, ...]:
 class Engine:
     """Expands task-level commands with a :class:`Ruleset`; reusable, not thread-safe."""
 
+    @paused()  # the tables built here form no cycles (a large ruleset's: see collector)
     def __init__(self, ruleset: Ruleset, limits: ExpansionLimits | None = None) -> None:
         self.ruleset = ruleset
         self.limits = limits if limits is not None else ExpansionLimits()
