@@ -18,68 +18,82 @@ may shift them). For overlap, only plain patterns of equal length and
 specificity are compared (:func:`vrteach.rules.check._may_overlap`), so every
 position is indexed: a literal needs the same literal or a variable, a
 class word a class word of a related class (an ancestor or a descendant).
-A query picks the position that leaves the fewest candidates.
+A query looks up the combinations of keys it accepts at the positions where
+it accepts few (a literal and a variable; a class word's ancestors), so a
+head with one rule per class costs each rule a handful of look-ups.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from heapq import merge
-from itertools import chain
+from itertools import chain, product
 
 from vrteach.rules.patterns import LIT, PART, PART_SAME, SEG, SEG_SAME, VAL, VAR, Element, Pattern
 from vrteach.world.parts import ClassRegistry
 
 __all__ = ["CoverIndex", "OverlapIndex"]
 
-# What a position of an indexed pattern accepts: ``None`` any element (a
-# variable), else the keys under which a query finds it (maybe none).
-Keys = tuple[object, ...] | None
-# What a query wants at a position: ``None`` no constraint worth using, else
-# (whether indexed variables fit, the keys that fit).
-Want = tuple[bool, tuple[object, ...]] | None
+Key = object | None
+"""What an indexed pattern has at a position: a literal, a class word, or ``None`` (a variable)."""
+
+Choices = tuple[Key, ...] | None
+"""The keys a query accepts at a position; ``None``: any (the position is not used)."""
 
 _SEGMENTS = (SEG, SEG_SAME)
 _PLAIN = (LIT, VAL, VAR, PART)
+_MOST_CHOICES = 64
+_MOST_LOOKUPS = 256
 
 
 class _Bucket:
-    """Indexed patterns (by their order number) of one shape, position by position."""
+    """Indexed patterns (their order numbers) of one shape, each with a key per position.
+
+    A query looks its candidates up in a *view*: the patterns keyed by their
+    keys at a subset of the positions (those where the query accepts few
+    keys), enumerating the accepted combinations. A view is built when first
+    asked for and kept up to date as patterns are added.
+    """
 
     def __init__(self) -> None:
-        self.orders: list[int] = []
-        self.keyed: dict[tuple[int, object], list[int]] = {}
-        self.wild: dict[int, list[int]] = {}
-        self.short: dict[int, list[int]] = {}  # by the number of positions indexed
+        self.entries: list[tuple[int, tuple[Key, ...]]] = []
+        self.views: dict[tuple[int, ...], dict[tuple[Key, ...], list[int]]] = {}
 
-    def add(self, order: int, positions: Sequence[Keys]) -> None:
-        self.orders.append(order)
-        self.short.setdefault(len(positions), []).append(order)
-        for p, keys in enumerate(positions):
-            if keys is None:
-                self.wild.setdefault(p, []).append(order)
-                continue
-            for key in keys:
-                self.keyed.setdefault((p, key), []).append(order)
+    def add(self, order: int, keys: tuple[Key, ...]) -> None:
+        self.entries.append((order, keys))
+        for positions, view in self.views.items():
+            view.setdefault(tuple(keys[p] for p in positions), []).append(order)
 
-    def candidates(self, wants: Sequence[Want]) -> Iterable[int]:
-        """The orders that may fit ``wants``, ascending, from the most selective position."""
-        best: list[list[int]] | None = None
-        best_size = len(self.orders)
-        for p, want in enumerate(wants):
-            if want is None:
-                continue
-            wild_ok, keys = want
-            lists = [orders for length, orders in self.short.items() if length <= p]
-            if wild_ok and p in self.wild:
-                lists.append(self.wild[p])
-            lists += [self.keyed[(p, key)] for key in keys if (p, key) in self.keyed]
-            size = sum(len(orders) for orders in lists)
-            if size < best_size:
-                best, best_size = lists, size
-        if best is None:
-            return self.orders
-        return sorted(set(chain.from_iterable(best)))
+    def candidates(self, choices: Sequence[Choices]) -> Iterable[int]:
+        """The orders whose keys the query accepts at its most selective positions, ascending."""
+        usable = sorted(
+            (len(c), p) for p, c in enumerate(choices) if c is not None and len(c) <= _MOST_CHOICES
+        )
+        positions: list[int] = []
+        lookups = 1
+        for size, p in usable:
+            if size == 0:
+                return ()
+            if lookups * size > _MOST_LOOKUPS:
+                break
+            lookups *= size
+            positions.append(p)
+        if not positions:
+            return [order for order, _ in self.entries]
+        positions.sort()
+        view = self._view(tuple(positions))
+        found: set[int] = set()
+        for combination in product(*(choices[p] or () for p in positions)):
+            found.update(view.get(combination, ()))
+        return sorted(found)
+
+    def _view(self, positions: tuple[int, ...]) -> dict[tuple[Key, ...], list[int]]:
+        view = self.views.get(positions)
+        if view is None:
+            view = {}
+            for order, keys in self.entries:
+                view.setdefault(tuple(keys[p] for p in positions), []).append(order)
+            self.views[positions] = view
+        return view
 
 
 class CoverIndex:
@@ -87,47 +101,49 @@ class CoverIndex:
 
     def __init__(self, classes: ClassRegistry) -> None:
         self.classes = classes
-        self.buckets: dict[object, _Bucket] = {}
+        self.buckets: dict[tuple[str, int], _Bucket] = {}
 
     def add(self, order: int, pattern: Pattern) -> None:
         """Index ``pattern`` as a general pattern (order: its place in the head's rules)."""
         elements = pattern.elements
-        positions: list[Keys] = []
+        keys: list[Key] = []
         for e in elements:
             if e.op in _SEGMENTS:
                 break
             if e.op == LIT:
-                positions.append((("lit", e.value),))
+                keys.append(("lit", e.value))
             elif e.op in (PART, PART_SAME):
-                positions.append((("part", str(e.value)),))
+                keys.append(("part", str(e.value)))
             else:
-                positions.append(None)
-        shape = ("exact", len(elements)) if len(positions) == len(elements) else "segment"
-        self.buckets.setdefault(shape, _Bucket()).add(order, positions)
+                keys.append(None)
+        shape = "exact" if len(keys) == len(elements) else "segment"
+        self.buckets.setdefault((shape, len(keys)), _Bucket()).add(order, tuple(keys))
 
     def candidates(self, pattern: Pattern) -> Iterable[int]:
         """The orders of indexed patterns that may cover ``pattern``, ascending."""
         elements = pattern.elements
-        wants = [self._want(e) for e in elements]
+        choices = [self._choices(e) for e in elements]
+        plain = not any(e.op in _SEGMENTS for e in elements)
         found = []
-        if not any(e.op in _SEGMENTS for e in elements):
-            exact = self.buckets.get(("exact", len(elements)))
-            if exact is not None:
-                found.append(exact.candidates(wants))
-        if "segment" in self.buckets:
-            found.append(self.buckets["segment"].candidates(wants))
-        return found[0] if len(found) == 1 else merge(*found)
+        for (shape, length), bucket in self.buckets.items():
+            # A general pattern's elements before its first segment cover the
+            # specific pattern's first elements one each; without a segment, all.
+            if (shape == "exact" and plain and length == len(elements)) or (
+                shape == "segment" and length <= len(elements)
+            ):
+                found.append(bucket.candidates(choices[:length]))
+        return sorted(set(chain.from_iterable(found)))
 
-    def _want(self, e: Element) -> Want:
+    def _choices(self, e: Element) -> Choices:
         if e.op in _SEGMENTS:
-            return (False, ())  # only a general segment covers a specific one
+            return ()  # only a general segment covers a specific one
         if e.op == LIT:
-            return (True, (("lit", e.value),))
+            return (("lit", e.value), None)
         if e.op in (PART, PART_SAME):
             cls = self.classes.get(str(e.value))
             ancestors = sorted(cls.ancestors) if cls is not None else ()
-            return (False, tuple(("part", a) for a in ancestors))
-        return (True, ())
+            return tuple(("part", a) for a in ancestors)
+        return (None,)  # a variable, a number, a sub-list: covered by a variable only
 
 
 class OverlapIndex:
@@ -136,29 +152,24 @@ class OverlapIndex:
     def __init__(self, classes: ClassRegistry) -> None:
         self.classes = classes
         self.buckets: dict[object, _Bucket] = {}
+        self._below: dict[str, list[str]] | None = None
 
     def add(self, order: int, pattern: Pattern) -> None:
         """Index ``pattern`` as an earlier rule's (only plain patterns can overlap)."""
         elements = pattern.elements
         if not all(e.op in _PLAIN for e in elements):
             return
-        positions: list[Keys] = []
+        keys: list[Key] = []
         for e in elements:
             if e.op == LIT:
-                positions.append((("lit", e.value),))
+                keys.append(("lit", e.value))
             elif e.op == PART:
                 cls = self.classes.get(str(e.value))
-                if cls is None:
-                    positions.append(())
-                else:
-                    # Found by a class word of this class's ancestors ("part") or of
-                    # a descendant, whose ancestors this class is one of ("under").
-                    under = tuple(("under", a) for a in sorted(cls.ancestors))
-                    positions.append((("part", cls.key), *under))
+                keys.append(("part", cls.key if cls is not None else None))
             else:
-                positions.append(None)
+                keys.append(None)
         shape = (len(elements), pattern.specificity)
-        self.buckets.setdefault(shape, _Bucket()).add(order, positions)
+        self.buckets.setdefault(shape, _Bucket()).add(order, tuple(keys))
 
     def candidates(self, pattern: Pattern) -> Iterable[int]:
         """The orders of indexed patterns that may overlap ``pattern``, ascending."""
@@ -168,17 +179,33 @@ class OverlapIndex:
         bucket = self.buckets.get((len(elements), pattern.specificity))
         if bucket is None:
             return ()
-        return bucket.candidates([self._want(e) for e in elements])
+        return bucket.candidates([self._choices(e) for e in elements])
 
-    def _want(self, e: Element) -> Want:
+    def _choices(self, e: Element) -> Choices:
         if e.op == LIT:
-            return (True, (("lit", e.value),))
+            return (("lit", e.value), None)
         if e.op == VAL:
-            return (True, ())
+            return (None,)
         if e.op == PART:
             cls = self.classes.get(str(e.value))
             if cls is None:
-                return (False, ())
-            ancestors = tuple(("part", a) for a in sorted(cls.ancestors))
-            return (False, (*ancestors, ("under", cls.key)))
+                return ()
+            # A class word meets a class word of an ancestor or a descendant.
+            related = sorted(cls.ancestors | set(self._descendants(cls.key)))
+            return tuple(("part", c) for c in related) if len(related) <= _MOST_CHOICES else None
         return None  # a variable meets any element but a class word
+
+    def _descendants(self, key: str) -> list[str]:
+        if self._below is None:
+            children: dict[str, list[str]] = {}
+            for cls in self.classes.classes.values():
+                if cls.parent is not None:
+                    children.setdefault(cls.parent.key, []).append(cls.key)
+            self._below = children
+        out: list[str] = []
+        todo = list(self._below.get(key, ()))
+        while todo and len(out) <= _MOST_CHOICES:
+            below = todo.pop()
+            out.append(below)
+            todo.extend(self._below.get(below, ()))
+        return out

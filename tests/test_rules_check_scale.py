@@ -1,0 +1,152 @@
+"""The checker on many rules: the pair index finds what testing every pair finds, in linear work."""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Iterator
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from benchmarks.ruleset_gen import family, ruleset_text
+from vrteach.rules import BASE_RULESETS, load_ruleset, shipped_sources
+from vrteach.rules.check import _overlaps, _shadowed, _unconditional, check_sources
+from vrteach.rules.check_report import Finding
+from vrteach.rules.check_subsume import subsumes
+from vrteach.rules.compiler import Ruleset
+
+CLASSES = """
+(defclass part (object))
+(defclass peg (part))
+(defclass ring (part))
+(defclass thin (ring))
+(defclass hole (object))
+"""
+
+
+def every_pair(rs: Ruleset, tests: list[int]) -> Iterator[Finding]:
+    """The checker's shadowing test before the index: each rule against every earlier one."""
+    for head in sorted(rs.index):
+        rules = rs.index[head]
+        for k, later in enumerate(rules):
+            for earlier in rules[:k]:
+                tests[0] += 1
+                if _unconditional(earlier) and subsumes(earlier.pattern, later.pattern, rs.classes):
+                    yield from _shadowed_alone(rs, later, earlier)
+                    break
+            else:
+                tests[0] += k
+                yield from _overlaps(rules[:k], later, rs.classes)
+
+
+def _shadowed_alone(rs: Ruleset, later: object, earlier: object) -> Iterator[Finding]:
+    # The finding's text is the index's own: build a two-rule head and take its finding.
+    mini = Ruleset([earlier, later], rs.primitives, rs.classes)  # type: ignore[list-item]
+    yield from (f for f in _shadowed(mini) if f.code == "check/shadowed-rule")
+
+
+ELEMENT = st.sampled_from(
+    [
+        "on",
+        "to",
+        "12",
+        "2.5",
+        "?X",
+        "?Y",
+        "?X",
+        "$?R",
+        "$?S",
+        "part ?A",
+        "peg ?A",
+        "ring ?B",
+        "thin ?B",
+        "hole ?C",
+        "ring ?A",
+        "(on ?Y)",
+        "(to $?T)",
+    ]
+)
+GUARD = st.sampled_from(["", "(where (setq ?Q 1))", "(where (> 2 1))"])
+RULE = st.tuples(st.sampled_from(["h", "h", "g"]), st.lists(ELEMENT, min_size=0, max_size=4), GUARD)
+
+
+def _text(rules: list[tuple[str, list[str], str]]) -> str:
+    out = [CLASSES]
+    for n, (head, elements, guard) in enumerate(rules):
+        pattern = " ".join([head, *elements])
+        out.append(f"(defrule r{n} (pattern ({pattern})) {guard} (into))\n")
+    return "".join(out)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(RULE, min_size=1, max_size=14))
+def test_index_finds_the_same_shadowed_and_overlapping_rules(
+    rules: list[tuple[str, list[str], str]],
+) -> None:
+    rs = load_ruleset(("gen.vrl", _text(rules)))
+    fast: list[int] = [0]
+    slow: list[int] = [0]
+    assert list(_shadowed(rs, fast)) == list(every_pair(rs, slow))
+    assert fast[0] <= slow[0]
+
+
+def test_planted_shadowing_and_overlap_are_found_through_the_index() -> None:
+    text = CLASSES + (
+        "(defrule a (pattern (h ring ?A on ?X)) (into))\n"
+        "(defrule b (pattern (h thin ?A on ?Y)) (where (> 2 1)) (into))\n"
+        "(defrule c (pattern (h ring ?B on ?Z)) (into))\n"
+        "(defrule d (pattern (h ?X 12)) (into))\n"
+        "(defrule e (pattern (h on ?Y)) (into))\n"
+        "(defrule f (pattern (h peg ?A $?R)) (into))\n"
+        "(defrule g (pattern (h part ?A $?S)) (into))\n"
+        "(defrule k (pattern (h peg ?B $?T)) (into))\n"
+    )
+    rs = load_ruleset(("planted.vrl", text))
+    found = [(f.code, f.message) for f in _shadowed(rs)]
+    assert found == [
+        (
+            "check/shadowed-rule",
+            "rule c can never be chosen: rule a is tried first and matches every command it "
+            "matches",
+        ),
+        (
+            "check/overlapping-rules",
+            "rules d and e are equally specific and can both match the same command; d wins "
+            "because it comes first",
+        ),
+        (
+            "check/shadowed-rule",
+            "rule k can never be chosen: rule f is tried first and matches every command it "
+            "matches",
+        ),
+    ]
+    assert found == [(f.code, f.message) for f in every_pair(rs, [0])]
+
+
+def _pair_tests(families: int) -> tuple[int, int]:
+    rng = random.Random(19)
+    body = "".join(family(rng, n) for n in range(families))
+    rs = load_ruleset(*shipped_sources(BASE_RULESETS), ("gen.vrl", body))
+    tests = [0]
+    assert list(_shadowed(rs, tests)) == []
+    return tests[0], len(rs)
+
+
+def test_pair_tests_grow_linearly_with_the_rules() -> None:
+    small, small_rules = _pair_tests(40)
+    large, large_rules = _pair_tests(160)
+    # Four times the rules: at most about four times the pair tests (all pairs: sixteen).
+    assert large_rules > 3.5 * small_rules
+    assert large <= 1.2 * small * large_rules / small_rules
+    slow = [0]
+    rs = load_ruleset(*shipped_sources(BASE_RULESETS), ("gen.vrl", ruleset_text(20_000)))
+    list(every_pair(rs, slow))
+    tests = [0]
+    list(_shadowed(rs, tests))
+    assert tests[0] * 10 < slow[0]
+
+
+def test_generated_ruleset_checks_clean_with_the_base() -> None:
+    inputs = [(name, text) for name, text in shipped_sources(BASE_RULESETS)]
+    report = check_sources([*inputs, ("gen.vrl", ruleset_text(40_000, seed=3))])
+    assert report.findings == ()
