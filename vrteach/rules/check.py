@@ -268,12 +268,13 @@ def check_ruleset(
     class has (see :func:`layout_attributes`): messages those answer are known.
     """
     attrs = attributes if attributes is not None else {}
+    facts = _ClassFacts(ruleset.classes, attrs)
     findings: list[Finding] = []
     findings += _heads(ruleset)
     for rule in ruleset.rules:
-        findings += _rule_variables(rule, ruleset.classes, attrs)
+        findings += _rule_variables(rule, ruleset.classes, attrs, facts)
     for cdef in ruleset.class_defs:
-        findings += _method_variables(cdef.name, cdef.methods, ruleset.classes, attrs)
+        findings += _method_variables(cdef.name, cdef.methods, ruleset.classes, attrs, facts)
     findings += _class_words(ruleset)
     findings += _shadowed(ruleset)
     findings += _cycles(ruleset)
@@ -497,6 +498,80 @@ def _part_classes(elements: Iterable[Element]) -> dict[str, str]:
     return out
 
 
+class _ClassFacts:
+    """What the walkers of one check ask of the classes again and again, each found once.
+
+    In a large ruleset a rule's ``part ?B`` stands for every class, and each
+    send to ``?B`` would scan them all; here a class's subclasses, and which
+    of a receiver's classes answer a message with which argument counts, are
+    computed once per class and message.
+    """
+
+    def __init__(self, classes: ClassRegistry, attributes: Mapping[str, frozenset[str]]) -> None:
+        self.classes = classes
+        self.attributes = attributes
+        self._subclasses: dict[str, list[PartClass]] = {}
+        self._children: dict[str, list[PartClass]] | None = None
+        self._order: dict[str, int] = {}
+        # Keyed by the id of a candidates list this cache made (and keeps alive).
+        self._answering: dict[tuple[int, str], tuple[list[PartClass], list[PartClass]]] = {}
+        self._arities: dict[tuple[int, str], tuple[list[PartClass], set[int] | None]] = {}
+
+    def subclasses(self, name: str) -> list[PartClass]:
+        """:meth:`ClassRegistry.subclasses` (the same list), without scanning every class."""
+        key = name.lower()
+        found = self._subclasses.get(key)
+        if found is not None:
+            return found
+        if self._children is None:
+            self._children = {}
+            for number, cls in enumerate(self.classes.classes.values()):
+                self._order[cls.key] = number
+                if cls.parent is not None:
+                    self._children.setdefault(cls.parent.key, []).append(cls)
+        found = []
+        top = self.classes.classes.get(key)
+        todo = [top] if top is not None else []
+        while todo:
+            cls = todo.pop()
+            found.append(cls)
+            todo.extend(self._children.get(cls.key, ()))
+        found.sort(key=lambda c: self._order[c.key])
+        self._subclasses[key] = found
+        return found
+
+    def answering(self, candidates: list[PartClass], key: str) -> list[PartClass]:
+        """The candidates that answer message ``key`` (a method, a slot or an attribute)."""
+        memo = self._answering.get((id(candidates), key))
+        if memo is not None and memo[0] is candidates:
+            return memo[1]
+        attrs = self.attributes
+        answering = [
+            c for c in candidates if key in c.messages or key in attrs.get(c.key, frozenset())
+        ]
+        self._answering[(id(candidates), key)] = (candidates, answering)
+        return answering
+
+    def arities(self, answering: list[PartClass], key: str) -> set[int] | None:
+        """The argument counts the answering classes take for ``key``; ``None``: any."""
+        memo = self._arities.get((id(answering), key))
+        if memo is not None and memo[0] is answering:
+            return memo[1]
+        found: set[int] = set()
+        arities: set[int] | None = found
+        for cls in answering:
+            method = cls.methods.get(key)
+            if method is None:
+                found.add(0)  # a slot
+            elif method.arity is None:
+                arities = None  # takes any number
+                break
+            else:
+                found.add(method.arity)
+        self._arities[(id(answering), key)] = (answering, arities)
+        return arities
+
+
 class _Walker:
     """Walks expressions with the scopes the evaluator would have, collecting findings."""
 
@@ -507,7 +582,9 @@ class _Walker:
         context: tuple[tuple[str, Span | None], ...],
         hint_names: Sequence[str],
         attributes: Mapping[str, frozenset[str]],
+        facts: _ClassFacts | None = None,
     ) -> None:
+        self.facts = facts if facts is not None else _ClassFacts(classes, attributes)
         self.classes = classes
         self.receivers = receivers
         self.attributes = attributes
@@ -673,11 +750,9 @@ class _Walker:
             return
         key = message.key
         attrs = self.attributes
-        answering = [
-            c for c in candidates if key in c.messages or key in attrs.get(c.key, frozenset())
-        ]
-        names = ", ".join(c.name for c in candidates)
+        answering = self.facts.answering(candidates, key)
         if not answering:
+            names = ", ".join(c.name for c in candidates)
             known = sorted(
                 set().union(*(c.messages | attrs.get(c.key, frozenset()) for c in candidates))
             )
@@ -723,15 +798,9 @@ class _Walker:
 
     def arity(self, form: Send, key: str, answering: list[PartClass]) -> None:
         """Report a send whose argument count fits no answering class's method."""
-        arities: set[int] = set()
-        for cls in answering:
-            method = cls.methods.get(key)
-            if method is None:
-                arities.add(0)  # a slot
-            elif method.arity is None:
-                return  # takes any number
-            else:
-                arities.add(method.arity)
+        arities = self.facts.arities(answering, key)
+        if arities is None:
+            return
         given = len(form.args)
         if given in arities:
             return
@@ -766,13 +835,19 @@ def _constant_expression(form: Form) -> bool:
 
 
 def _rule_variables(
-    rule: Rule, classes: ClassRegistry, attributes: Mapping[str, frozenset[str]]
+    rule: Rule,
+    classes: ClassRegistry,
+    attributes: Mapping[str, frozenset[str]],
+    facts: _ClassFacts | None = None,
 ) -> list[Finding]:
+    facts = facts if facts is not None else _ClassFacts(classes, attributes)
     receivers = {
-        var: classes.subclasses(cls) for var, cls in _part_classes(rule.pattern.elements).items()
+        var: facts.subclasses(cls) for var, cls in _part_classes(rule.pattern.elements).items()
     }
     top = set(rule.pattern.variables)
-    walker = _Walker(classes, receivers, _rule_context(rule), rule.pattern.variables, attributes)
+    walker = _Walker(
+        classes, receivers, _rule_context(rule), rule.pattern.variables, attributes, facts
+    )
     scopes = [top]
     for expr in rule.where:
         walker.walk(expr, scopes)
@@ -789,7 +864,9 @@ def _method_variables(
     methods: Sequence[object],
     classes: ClassRegistry,
     attributes: Mapping[str, frozenset[str]],
+    facts: _ClassFacts | None = None,
 ) -> list[Finding]:
+    facts = facts if facts is not None else _ClassFacts(classes, attributes)
     findings: list[Finding] = []
     cls = classes.get(class_name)
     if cls is None:
@@ -798,11 +875,11 @@ def _method_variables(
         params = tuple(getattr(method, "params", ()))
         body = tuple(getattr(method, "body", ()))
         span = getattr(method, "span", None)
-        receivers: dict[str, list[PartClass]] = {"self": classes.subclasses(cls.name)}
+        receivers: dict[str, list[PartClass]] = {"self": facts.subclasses(cls.name)}
         if cls.parent is not None:
             receivers["super"] = [cls.parent]
         context = ((f"method {getattr(method, 'name', '?')} of class {cls.name}", span),)
-        walker = _Walker(classes, receivers, context, params, attributes)
+        walker = _Walker(classes, receivers, context, params, attributes, facts)
         scopes = [{"self", "super", *params}]
         for form in body:
             walker.walk(form, scopes)
@@ -816,20 +893,24 @@ def _method_variables(
 def _class_words(rs: Ruleset) -> Iterator[Finding]:
     """A literal word before a variable that looks like a misspelt class word (``pol ?A``)."""
     names = [c.key for c in rs.classes.classes.values()]
+    close: dict[str, list[str]] = {}  # per word: a large ruleset repeats its few words
     for rule in rs.rules:
-        yield from _literal_before_var(rule, rule.pattern.elements, names)
+        yield from _literal_before_var(rule, rule.pattern.elements, names, close)
 
 
 def _literal_before_var(
-    rule: Rule, elements: Sequence[Element], names: list[str]
+    rule: Rule, elements: Sequence[Element], names: list[str], memo: dict[str, list[str]]
 ) -> Iterator[Finding]:
     for e in elements:
         if e.op == SUB and isinstance(e.value, Pattern):
-            yield from _literal_before_var(rule, e.value.elements, names)
+            yield from _literal_before_var(rule, e.value.elements, names, memo)
     for e, nxt in itertools.pairwise(elements):
         if e.op != LIT or nxt.op not in (VAR, SAME):
             continue
-        close = difflib.get_close_matches(str(e.value), names, n=1, cutoff=0.75)
+        word = str(e.value)
+        close = memo.get(word)
+        if close is None:
+            close = memo[word] = difflib.get_close_matches(word, names, n=1, cutoff=0.75)
         if close:
             yield Finding(
                 "check/not-a-class-word",
