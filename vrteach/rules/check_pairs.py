@@ -153,6 +153,7 @@ class OverlapIndex:
         self.classes = classes
         self.buckets: dict[object, _Bucket] = {}
         self._below: dict[str, list[str]] | None = None
+        self._related: dict[str, Choices] = {}
 
     def add(self, order: int, pattern: Pattern) -> None:
         """Index ``pattern`` as an earlier rule's (only plain patterns can overlap)."""
@@ -190,9 +191,13 @@ class OverlapIndex:
             cls = self.classes.get(str(e.value))
             if cls is None:
                 return ()
-            # A class word meets a class word of an ancestor or a descendant.
-            related = sorted(cls.ancestors | set(self._descendants(cls.key)))
-            return tuple(("part", c) for c in related) if len(related) <= _MOST_CHOICES else None
+            if cls.key not in self._related:
+                # A class word meets a class word of an ancestor or a descendant.
+                related = sorted(cls.ancestors | set(self._descendants(cls.key)))
+                self._related[cls.key] = (
+                    tuple(("part", c) for c in related) if len(related) <= _MOST_CHOICES else None
+                )
+            return self._related[cls.key]
         return None  # a variable meets any element but a class word
 
     def _descendants(self, key: str) -> list[str]:
