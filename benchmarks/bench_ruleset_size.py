@@ -13,6 +13,8 @@ allocates. Issue 19's target: time linear in the size, at least 1 MB/s for
 The stages, as a user meets them:
 
 * ``read`` — :func:`vrteach.lang.reader.read_file` (``vrteach read``'s reading);
+* ``print`` — all of ``vrteach read FILE``: reading and pretty-printing every
+  form (to ``/dev/null``);
 * ``check`` — :func:`vrteach.rules.check.check_files` with ``base=True``
   (``vrteach check --base FILE``);
 * ``expand`` — :func:`vrteach.cli.rules_commands.build_ruleset`, the ruleset
@@ -39,7 +41,7 @@ from benchmarks.ruleset_gen import ruleset_text
 
 SIZES_MB = (0.1, 1.0, 10.0)
 QUICK_SIZES_MB = (0.1, 1.0)
-STAGES = ("read", "check", "expand", "repl")
+STAGES = ("read", "print", "check", "expand", "repl")
 TARGET_MB_S = 1.0
 TARGET_PEAK = 20.0
 SPEED_TARGETS = ("read", "check")
@@ -51,6 +53,18 @@ def _stage(name: str, path: str) -> Callable[[], object]:
         from vrteach.lang.reader import read_file
 
         return lambda: read_file(path)
+    if name == "print":
+        from vrteach.cli.main import main as cli
+
+        def print_all() -> object:
+            with open(os.devnull, "w", encoding="utf-8") as sink:
+                saved, sys.stdout = sys.stdout, sink
+                try:
+                    return cli(["read", path])
+                finally:
+                    sys.stdout = saved
+
+        return print_all
     if name == "check":
         from vrteach.rules.check import check_files
 
@@ -96,7 +110,8 @@ def run_one(stage: str, path: str, traced: bool) -> dict[str, float]:
     started = time.process_time()
     work()
     seconds = time.process_time() - started
-    maxrss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+    # The kernel's high-water mark may lag the resident size by a few pages.
+    maxrss = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0, _rss_now())
     return {"cpu": seconds, "rss_before": float(rss_before), "maxrss": maxrss}
 
 
