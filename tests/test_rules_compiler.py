@@ -90,7 +90,8 @@ def test_specificity_tuple() -> None:
         ),
         (
             "(defrule r (pattern (a)) (into) (mode fz))",
-            "r.vrl:1:39: rule r: a mode range is (axis low high), e.g. (fz -20 2)",
+            "r.vrl:1:39: rule r: a mode range is (axis low high), e.g. (fz -20 2) or "
+            "(fz (- ?Lim) ?Lim)",
         ),
         (
             "(defrule r (pattern (a)) (into) (effect (fly ?A)))",

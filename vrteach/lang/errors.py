@@ -59,6 +59,8 @@ class UserError(VrteachError):
         self.code = code
         self.hint = hint
         self.context: list[tuple[str, Span | None]] = list(context)
+        self.related: list[UserError] = []
+        """More problems found with this one (the other mistakes of the same rule)."""
 
     def __str__(self) -> str:
         if self.span is None:
@@ -72,11 +74,12 @@ class UserError(VrteachError):
 
     def render(self) -> str:
         """``file:line:col: message``, the line with a caret, then context and hint."""
-        return render_diagnostic(str(self), self.span, self.context, self.hint)
+        text = render_diagnostic(str(self), self.span, self.context, self.hint)
+        return "\n".join([text, *(r.render() for r in self.related)])
 
     def to_json(self) -> dict[str, object]:
         """The error as a JSON-ready mapping (for ``--json`` output)."""
-        return {
+        out: dict[str, object] = {
             "error": self.code,
             "message": self.message,
             "span": self.span.to_json() if self.span is not None else None,
@@ -85,6 +88,9 @@ class UserError(VrteachError):
                 {"in": d, "span": s.to_json() if s is not None else None} for d, s in self.context
             ],
         }
+        if self.related:
+            out["related"] = [r.to_json() for r in self.related]
+        return out
 
 
 def render_diagnostic(

@@ -215,6 +215,7 @@ def compile_collecting(
             return compile_forms(remaining, sources=sources), findings
         except UserError as exc:
             findings.append(Finding.from_error(exc))
+            findings += [Finding.from_error(r) for r in exc.related]  # the same rule's others
             culprit = _enclosing(remaining, exc.span)
             if culprit is None:
                 return None, findings
@@ -236,7 +237,7 @@ def load_ruleset_counting(*sources: Source) -> Ruleset:
         except UserError:
             raise exc from None  # a read error is the first error: nothing more to count
         _, findings = compile_collecting(forms, names)
-        more = sum(1 for f in findings if f.severity is ERROR) - 1
+        more = sum(1 for f in findings if f.severity is ERROR) - 1 - len(exc.related)
         if more > 0:
             note = (
                 f"{more} more compile error{'s' if more != 1 else ''} in these files; "
@@ -776,6 +777,10 @@ def _rule_variables(
     for t in rule.into:
         for item in t.form.items[1:]:
             walker.walk_data(item, scopes)
+    if rule.mode_expr is not None:
+        for bounds in rule.mode_expr.ranges:
+            walker.walk(bounds.low, scopes)
+            walker.walk(bounds.high, scopes)
     for effect in rule.effects:
         walker.walk_data(effect.form, scopes)
     return walker.findings

@@ -11,17 +11,18 @@ words (``pole ?A``) from literal words.
       (pattern (head element…))          ; required, one
       (where expression…)                ; optional: guards and setq
       (into (child …) …)                 ; required (may be empty: (into))
-      (mode (fz -20 2) (tz -1 1))        ; optional; (mode) = unguarded
+      (mode (fz -20 2) (tz -1 1))        ; optional; (mode) = unguarded; bounds may be
+                                         ; expressions: (fz (- ?Lim) ?Lim)
       (effect (hold ?A) …))              ; optional
 """
 
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import cast
+from typing import TypeVar, cast
 
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
@@ -32,6 +33,7 @@ from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import Compiled, compile_body, compile_expression
+from vrteach.rules.modes import ModeExpr
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
 from vrteach.rules.program import AXES, Mode
@@ -44,6 +46,8 @@ CLAUSES = ("pattern", "where", "into", "mode", "effect")
 
 # Top-level forms of other components that may share a file with rules.
 _FOREIGN = frozenset({"deflayout", "defautomaton", "defscript"})
+
+_T = TypeVar("_T")
 
 Source = str | Path | tuple[str, str]
 """A rule source: a file path, a text (anything containing '('), or a (name, text) pair."""
@@ -67,6 +71,8 @@ class Rule:
     clause_spans: dict[str, Span | None] = field(default_factory=dict, repr=False)
     fast_where: tuple[Compiled | None, ...] = field(default=(), repr=False)
     """Each where expression compiled to a closure (``None``: the evaluator's alone)."""
+    mode_expr: ModeExpr | None = field(default=None, repr=False)
+    """A mode clause with expression bounds, evaluated at each firing (``mode`` is then None)."""
 
     def __post_init__(self) -> None:
         if len(self.fast_where) != len(self.where):
@@ -282,7 +288,12 @@ def compile_forms(
 
 
 def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
-    """Compile one ``defrule`` form."""
+    """Compile one ``defrule`` form.
+
+    Every clause is compiled even when an earlier one is wrong: the error
+    raised is the first problem, with the rule's other problems in its
+    ``related`` list (a bad mode and a bad pattern are both reported).
+    """
     items = form.items
     if len(items) < 2 or type(items[1]) is not Symbol:
         raise _syntax(
@@ -294,62 +305,101 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
     doc = ""
     if rest and type(rest[0]) is Str:
         doc = cast(Str, rest.pop(0)).value
+    problems: list[UserError] = []
     clauses: dict[str, List] = {}
     for clause in rest:
         if type(clause) is not List or not clause.items or type(clause.items[0]) is not Symbol:
-            raise _syntax(
-                f"rule {name}: expected a clause (pattern …), (where …), (into …), (mode …) "
-                "or (effect …)",
-                clause.span,
+            problems.append(
+                _syntax(
+                    f"rule {name}: expected a clause (pattern …), (where …), (into …), (mode …) "
+                    "or (effect …)",
+                    clause.span,
+                )
             )
+            continue
         key = clause.items[0].key
         if key not in CLAUSES:
             close = difflib.get_close_matches(key, CLAUSES, n=1)
-            raise _syntax(
-                f"rule {name}: unknown clause '{clause.items[0].name}'",
-                clause.items[0].span,
-                hint=f"did you mean '{close[0]}'?"
-                if close
-                else "the clauses are pattern, where, into, mode and effect",
+            problems.append(
+                _syntax(
+                    f"rule {name}: unknown clause '{clause.items[0].name}'",
+                    clause.items[0].span,
+                    hint=f"did you mean '{close[0]}'?"
+                    if close
+                    else "the clauses are pattern, where, into, mode and effect",
+                )
             )
-        if key in clauses:
-            raise _syntax(f"rule {name}: more than one '{key}' clause", clause.span)
-        clauses[key] = clause
+        elif key in clauses:
+            problems.append(_syntax(f"rule {name}: more than one '{key}' clause", clause.span))
+        else:
+            clauses[key] = clause
     if "pattern" not in clauses:
-        raise _syntax(f"rule {name} has no pattern clause", form.span, "add (pattern (head …))")
-    if "into" not in clauses:
-        raise _syntax(f"rule {name} has no into clause", form.span, "add (into (command …) …)")
-    pattern_clause = clauses["pattern"]
-    if len(pattern_clause.items) != 2:
-        raise _syntax(
-            f"rule {name}: the pattern clause holds exactly one command template",
-            pattern_clause.span,
-            "e.g. (pattern (move_to pole ?A))",
+        problems.append(
+            _syntax(f"rule {name} has no pattern clause", form.span, "add (pattern (head …))")
         )
-    pattern = compile_pattern(pattern_clause.items[1], classes, name)
-    into = tuple(compile_template(f, name) for f in clauses["into"].items[1:])
+    if "into" not in clauses:
+        problems.append(
+            _syntax(f"rule {name} has no into clause", form.span, "add (into (command …) …)")
+        )
+    pattern: Pattern | None = None
+    if "pattern" in clauses:
+        pattern_clause = clauses["pattern"]
+        if len(pattern_clause.items) != 2:
+            problems.append(
+                _syntax(
+                    f"rule {name}: the pattern clause holds exactly one command template",
+                    pattern_clause.span,
+                    "e.g. (pattern (move_to pole ?A))",
+                )
+            )
+        else:
+            pattern = _collect(problems, compile_pattern, pattern_clause.items[1], classes, name)
+    into_forms = clauses["into"].items[1:] if "into" in clauses else ()
+    into = tuple(_collect(problems, compile_template, f, name) for f in into_forms)
     where = tuple(clauses["where"].items[1:]) if "where" in clauses else ()
     for expr in where:
-        _check_where(expr, name)
+        _collect(problems, _check_where, expr, name)
     mode: Mode | None = None
+    mode_expr: ModeExpr | None = None
     has_mode = "mode" in clauses
     if has_mode:
-        mode = _compile_mode(clauses["mode"], name)
-    effects = tuple(compile_effect(f, name) for f in clauses.get("effect", List(())).items[1:])
+        compiled_mode = _collect(problems, _compile_mode, clauses["mode"], name)
+        if isinstance(compiled_mode, ModeExpr):
+            mode_expr = compiled_mode
+        else:
+            mode = compiled_mode
+    effect_forms = clauses["effect"].items[1:] if "effect" in clauses else ()
+    effects = tuple(_collect(problems, compile_effect, f, name) for f in effect_forms)
+    if problems:
+        first = problems[0]
+        first.related.extend(problems[1:])
+        raise first
     return Rule(
         name,
-        pattern,
-        into,
+        cast(Pattern, pattern),
+        cast(tuple[Template, ...], into),
         where,
         mode,
         has_mode,
-        effects,
+        cast(tuple[Effect, ...], effects),
         doc,
         index,
         form.span,
         form,
         {k: c.span for k, c in clauses.items()},
+        mode_expr=mode_expr,
     )
+
+
+def _collect(problems: list[UserError], compile: Callable[..., _T], *args: object) -> _T | None:
+    """``compile(*args)``, or ``None`` with its error added to ``problems``."""
+    try:
+        return compile(*args)
+    except UserError as exc:
+        problems.append(exc)
+        problems.extend(exc.related)
+        exc.related.clear()
+        return None
 
 
 def _check_where(form: Form, rule: str) -> None:
@@ -358,35 +408,43 @@ def _check_where(form: Form, rule: str) -> None:
         raise _syntax(f"rule {rule}: an empty list is not a where expression", form.span)
 
 
-def _compile_mode(clause: List, rule: str) -> Mode | None:
-    ranges: dict[str, tuple[float, float]] = {}
+def _compile_mode(clause: List, rule: str) -> Mode | ModeExpr | None:
+    """The mode clause: a :class:`Mode` when every bound is a number, else a ModeExpr."""
+    ranges: list[tuple[str, Form, Form, Span | None]] = []
+    seen: set[str] = set()
     for item in clause.items[1:]:
-        ok = (
-            type(item) is List
-            and len(item.items) == 3
-            and type(item.items[0]) is Symbol
-            and all(type(v) in (Int, Float) for v in item.items[1:])
-        )
+        ok = type(item) is List and len(item.items) == 3 and type(item.items[0]) is Symbol
         if not ok:
             raise _syntax(
-                f"rule {rule}: a mode range is (axis low high), e.g. (fz -20 2)",
+                f"rule {rule}: a mode range is (axis low high), e.g. (fz -20 2) or "
+                "(fz (- ?Lim) ?Lim)",
                 item.span,
                 f"the axes are {' '.join(AXES)}",
             )
-        axis = item.items[0].key  # type: ignore[union-attr]
+        head, low, high = item.items  # type: ignore[union-attr]
+        axis = head.key  # type: ignore[union-attr]
         if axis not in AXES:
             raise _syntax(
-                f"rule {rule}: unknown force-torque axis '{item.items[0].name}'",  # type: ignore[union-attr]
-                item.items[0].span,  # type: ignore[union-attr]
+                f"rule {rule}: unknown force-torque axis '{head.name}'",  # type: ignore[union-attr]
+                head.span,
                 f"the axes are {' '.join(AXES)}",
             )
-        if axis in ranges:
+        if axis in seen:
             raise _syntax(f"rule {rule}: axis {axis} appears twice in mode", item.span)
-        low, high = (float(v.value) for v in item.items[1:])  # type: ignore[union-attr]
-        if low > high:
-            raise _syntax(f"rule {rule}: mode range for {axis} has low > high", item.span)
-        ranges[axis] = (low, high)
-    return Mode.of(ranges, rule=rule) if ranges else None
+        seen.add(axis)
+        for bound in (low, high):
+            if type(bound) is List and not bound.items:
+                raise _syntax(f"rule {rule}: an empty list is not a mode bound", bound.span)
+        ranges.append((axis, low, high, item.span))
+    if all(type(lo) in (Int, Float) and type(hi) in (Int, Float) for _, lo, hi, _ in ranges):
+        constant: dict[str, tuple[float, float]] = {}
+        for axis, lo, hi, span in ranges:
+            low_v, high_v = float(cast(Int, lo).value), float(cast(Int, hi).value)
+            if low_v > high_v:
+                raise _syntax(f"rule {rule}: mode range for {axis} has low > high", span)
+            constant[axis] = (low_v, high_v)
+        return Mode.of(constant, rule=rule) if constant else None
+    return ModeExpr.of(ranges, rule, clause.span)
 
 
 # --- defclass ----------------------------------------------------------------------------

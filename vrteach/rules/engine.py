@@ -36,6 +36,7 @@ from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
 from vrteach.rules.fastpath import Fallback, compile_where
 from vrteach.rules.leafprogram import LeafProgram, compile_leaf
+from vrteach.rules.modes import MODE_KEY, ModeExpr
 from vrteach.rules.patterns import bind_items, items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec, rounded
 from vrteach.rules.program import Arg, Mode, Primitive, Program
@@ -202,9 +203,20 @@ class Expansion:
 # classes of its part arguments, one table per head and number of parts, shared by every
 # step with that head and filled on first use. What a firing reads of a step when all
 # goes as usual comes first; the rest is in one tuple (fewer names to unpack each step).
-ONE, TWO, PRIM, ANY = range(4)
+ONE, TWO, PRIM, ANY, MODE = range(5)
+# MODE (first, for a rule whose mode has expression bounds) a = its ModeExpr: evaluated
+# into the node's bindings (MODE_KEY); it makes no child.
 
 Step = tuple[int, Any, Any, tuple[Any, Any, Template, "Span | None"]]
+
+
+def _plan(rule: Rule, classes: dict[tuple[str, int], ClassTable]) -> tuple[Step, ...]:
+    """The steps of a rule's firing: its mode's, if evaluated, then one per ``into`` command."""
+    steps = tuple(_step(t, classes, rule) for t in rule.into)
+    if rule.mode_expr is None:
+        return steps
+    mode: Any = (None, None, None, rule.mode_expr.span)
+    return ((MODE, rule.mode_expr, None, mode), *steps)
 
 
 def _step(template: Template, classes: dict[tuple[str, int], ClassTable], rule: Rule) -> Step:
@@ -246,7 +258,7 @@ def _primitives(
     """
     rule: Rule | None = node[RULE]
     if rule is not None and rule.has_mode:
-        mode = rule.mode
+        mode = rule.mode if rule.mode_expr is None else node[BINDINGS][MODE_KEY]
     subs = islice(node, SUBS, None)
     sub: Node | None = next(subs, None)
     position: int = node[START]
@@ -273,7 +285,10 @@ def _derivation(
 ) -> tuple[Derivation, int]:
     """The derivation of ``node`` and where its primitives end (the walk of _primitives)."""
     rule: Rule | None = node[RULE]
-    out = Derivation(node[ITEMS], rule, node[BINDINGS], parent, node[SOURCE])
+    bindings = node[BINDINGS]
+    if rule is not None and rule.mode_expr is not None:
+        bindings = {k: v for k, v in bindings.items() if k != MODE_KEY}
+    out = Derivation(node[ITEMS], rule, bindings, parent, node[SOURCE])
     children = out.children
     subs = islice(node, SUBS, None)
     sub: Node | None = next(subs, None)
@@ -371,7 +386,7 @@ class Engine:
                     tuple(zip(r.where, r.fast_where, strict=True)),
                     (
                         r,
-                        tuple(_step(t, classes, r) for t in r.into),
+                        _plan(r, classes),
                         r.has_mode,
                         r.mode,
                         r.name,
@@ -701,6 +716,10 @@ class Engine:
                     out.append(made)
                     continue
                 else:
+                    if kind == MODE:
+                        # Kept with the bindings, where the node's walk finds it.
+                        bindings[MODE_KEY] = self._mode(a, bindings, items, parent, source)  # type: ignore[assignment]
+                        continue
                     safe = False
                     _, c, template, span = rest
                     child = template.instantiate(bindings, evaluator, name)
@@ -912,6 +931,24 @@ class Engine:
         except UserError as exc:
             raise self._where_error(exc, rule, items, parent, source) from None
         return bindings
+
+    def _mode(
+        self,
+        mode: ModeExpr,
+        bindings: dict[str, Value],
+        items: tuple[Value, ...],
+        parent: Node,
+        source: Span | None,
+    ) -> Mode:
+        """A firing's mode from its bindings; an error in context of the rule and command."""
+        try:
+            return mode.evaluate(bindings, self.evaluator)
+        except ExpansionLimitError:
+            raise
+        except UserError as exc:
+            exc.with_context(f"the mode clause of rule {mode.rule}", mode.span)
+            exc.with_context(f"matching {items_text(items)}", source)
+            raise self._chain(exc, parent) from None
 
     def _where_error(
         self,
