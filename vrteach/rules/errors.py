@@ -21,6 +21,7 @@ code                       meaning
 ``rule/command-size``      splicing segments made a command longer than MAX_COMMAND items
 ``rule/bad-limit``         an ExpansionLimits value out of its range
 ``rule/effect``            an ``effect`` cannot be applied to the world
+``rule/mode``              a ``mode`` bound expression is no finite number, or low > high
 =========================  ==================================================
 """
 
