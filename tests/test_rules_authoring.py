@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -159,3 +161,222 @@ def test_expression_bounds_equal_the_numbers_they_compute(lim: float, shift: int
     engine, world = _setup(text)
     program = engine.expand([f"(m {lim!r} {shift})"], world).program
     assert program.primitives[0].mode == Mode.of({"fz": (shift - lim, shift + lim)})
+
+
+# --- replacing shipped rules and extending shipped classes ----------------------------
+
+SLOW_PICK = """\
+(defrule pick_up "Take a part, slowly."
+  (replaces)
+  (pattern (pick_up part ?A))
+  (into (SP 3) (approach ?A) (open_hand) (descend ?A) (grasp ?A) (retreat ?A))
+  (effect (hold ?A)))
+"""
+OTHER = "(defrule wiggle (pattern (wiggle part ?A)) (into (approach ?A) (GO)))\n"
+SHIPPED = shipped_sources()
+
+
+def _pick_lines(*sources: tuple[str, str]) -> list[str]:
+    rules = load_ruleset(*sources)
+    world = World.from_layout(read_layouts(CELL)[0], rules)
+    return Engine(rules).expand(["(pick_up peg green)"], world).lines()
+
+
+def test_a_replacing_rule_takes_the_place_of_the_shipped_one() -> None:
+    rules = load_ruleset(*SHIPPED, ("slow.vrl", SLOW_PICK))
+    winner = rules.rule("pick_up")
+    assert winner.location == "slow.vrl:1:1" and winner.replaces
+    assert [r.name for r in rules.rules].count("pick_up") == 1
+    (pair,) = rules.replaced
+    assert (pair[0].location, pair[1].location) == ("slow.vrl:1:1", "assembly.vrl:15:1")
+    # It sits where the replaced rule sat in file order.
+    assert winner.index == [r.name for r in rules.rules].index("pick_up")
+    assert _pick_lines(*SHIPPED, ("slow.vrl", SLOW_PICK))[0] == "SP 3"
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.permutations([*SHIPPED, ("slow.vrl", SLOW_PICK), ("other.vrl", OTHER)]))
+def test_the_order_of_the_files_never_decides_which_rule_wins(
+    sources: list[tuple[str, str]],
+) -> None:
+    rules = load_ruleset(*sources)
+    assert rules.rule("pick_up").location == "slow.vrl:1:1"
+    assert [(a.location, b.location) for a, b in rules.replaced] == [
+        ("slow.vrl:1:1", "assembly.vrl:15:1")
+    ]
+
+
+def _spans(exc: UserError) -> tuple[str, set[str]]:
+    where = {s.location() for s in (exc.span, *(s for _, s in exc.context)) if s is not None}
+    return exc.code, where
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.permutations(
+        [
+            *SHIPPED,
+            ("plain.vrl", SLOW_PICK.replace("  (replaces)\n", "")),
+            ("other.vrl", OTHER),
+        ]
+    )
+)
+def test_an_undeclared_duplicate_is_the_same_error_in_any_order(
+    sources: list[tuple[str, str]],
+) -> None:
+    with pytest.raises(UserError) as info:
+        load_ruleset(*sources)
+    assert _spans(info.value) == ("rule/duplicate", {"plain.vrl:1:1", "assembly.vrl:15:1"})
+    assert info.value.hint == (
+        "give each rule its own name, or add (replaces) to the rule that is to take the place "
+        "of the other one (defrule pick_up (replaces) …)"
+    )
+
+
+def test_two_replacements_or_a_replacement_of_nothing_are_errors() -> None:
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", SLOW_PICK), ("b.vrl", SLOW_PICK))
+    assert str(info.value) == "b.vrl:1:1: rule pick_up is replaced twice"
+    assert info.value.context == [("the other replacement", info.value.context[0][1])]
+    assert info.value.context[0][1].location() == "a.vrl:1:1"  # type: ignore[union-attr]
+    with pytest.raises(UserError) as info:
+        load_ruleset(*shipped_sources(BASE_RULESETS), ("a.vrl", SLOW_PICK))
+    assert info.value.code == "rule/replaces-nothing"
+    assert str(info.value) == (
+        "a.vrl:2:3: rule pick_up replaces no rule: no other rule is called pick_up"
+    )
+    assert info.value.hint == (
+        "load the file of the rule it replaces first (e.g. vrteach check --base FILE loads the "
+        "shipped rules), or remove (replaces)"
+    )
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", SLOW_PICK.replace("pick_up", "pick_upp", 1)))
+    assert info.value.hint == "did you mean 'pick_up'?"
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", SLOW_PICK.replace("(replaces)", "(replaces pick_up)")))
+    assert str(info.value) == (
+        "a.vrl:2:3: rule pick_up: (replaces) takes nothing: the rule replaced has this rule's name"
+    )
+
+
+def test_check_says_which_rule_wins_and_why() -> None:
+    report = check_sources(
+        [*((n, t) for n, t in SHIPPED), ("slow.vrl", SLOW_PICK)]  # every file reported
+    )
+    infos = [f for f in report.findings if f.code == "check/replaced-rule"]
+    assert [f.render() for f in infos] == [
+        "slow.vrl:2:3: info: rule pick_up here replaces the rule pick_up at assembly.vrl:15:1: "
+        "it declares (replaces), whatever the order of the files [check/replaced-rule]\n"
+        "      (replaces)\n"
+        "      ^~~~~~~~~~\n"
+        "  in the replaced rule at assembly.vrl:15:1\n"
+        "  in rule pick_up at slow.vrl:1:1"
+    ]
+    assert report.exit_status == 0 and report.summary().endswith("1 note in 4 files")
+
+
+EXTEND = """\
+(extend-class part
+  (method lift-height () (+ [self height] 10)))
+(extend-class peg
+  (slots (grasp-fraction 0.6) (wobble 2))
+  (method grasp-offset () (vec 0 0 [self wobble])))
+(defrule lift (pattern (lift part ?A)) (into (MP [?A grasp-pose]) (SP [?A lift-height])))
+"""
+
+
+def test_extend_class_adds_to_a_shipped_class_and_its_subclasses() -> None:
+    rules = load_ruleset(*SHIPPED, ("ext.vrl", EXTEND.replace("(SP [?A lift-height])", "")))
+    peg, ring = rules.classes["peg"], rules.classes["ring"]
+    assert "lift-height" in peg.methods and "lift-height" in ring.methods  # inherited from part
+    assert peg.slots["grasp-fraction"] == 0.6 and peg.slots["wobble"] == 2
+    assert peg.own_methods["grasp-offset"].span.location() == "ext.vrl:5:3"  # type: ignore[union-attr]
+    world = World.from_layout(read_layouts(CELL)[0], rules)
+    (line,) = Engine(rules).expand(["(lift peg green)"], world).lines()
+    assert line == "MP 100.0,250.0,2.0,-90.0,21.8"  # grasped 2 mm up: the new grasp-offset
+
+
+def test_extend_class_redefinitions_are_noted_and_conflicts_are_errors() -> None:
+    text = EXTEND.replace("(SP [?A lift-height])", "")
+    report = check_sources([*SHIPPED, ("ext.vrl", text)])
+    notes = [(f.code, f.location(), f.message) for f in report.infos]
+    assert notes == [
+        (
+            "check/extended-class",
+            "ext.vrl:4:10",
+            "extend-class peg here replaces its slot grasp-fraction defined at parts.vrl:61:10",
+        ),
+    ]
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", text), ("b.vrl", text.replace("(wobble 2)", "")))
+    assert info.value.code == "part/duplicate-method"
+    assert str(info.value) == (
+        "b.vrl:2:3: extend-class part: method 'lift-height' is defined by two extensions"
+    )
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", "(extend-class pegg (slots (x 1)))"))
+    assert (str(info.value), info.value.hint) == (
+        "a.vrl:1:1: extend-class pegg: no class 'pegg' is defined",
+        "did you mean 'peg'?",
+    )
+
+
+# --- one model for which files load: --with, --rules, --bare, check --base -------------
+
+USES_SHIPPED = """\
+(defrule pick_and_drop "Pick a part up and let it go where it is."
+  (pattern (pick_and_drop part ?A))
+  (into (pick_up ?A) (release)))
+"""
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    from vrteach.cli.main import main
+
+    status = main(list(args))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_check_base_loads_the_shipped_task_rules(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mine = tmp_path / "mine.vrl"
+    mine.write_text(USES_SHIPPED)
+    assert _cli(capsys, "check", "--base", str(mine)) == (0, "no problems in 1 file\n", "")
+    assert _cli(capsys, "check", "--with", str(mine)) == (0, "no problems in 1 file\n", "")
+    status, out, _ = _cli(capsys, "check", "--rules", str(mine))  # as expand --rules loads it
+    assert status == 1 and "nothing expands 'pick_up'" in out and out.endswith("1 file\n")
+    status, out, err = _cli(
+        capsys,
+        "expand",
+        "--with",
+        str(mine),
+        "--world",
+        "peg-in-hole-task",
+        "(pick_and_drop peg green)",
+    )
+    assert (status, err) == (0, "") and out.splitlines()[-1] == "GO"
+
+
+def test_an_old_check_base_of_a_whole_replacement_is_told_what_to_do(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mine = tmp_path / "mine.vrl"
+    mine.write_text("(defrule pick_up (pattern (pick_up part ?A)) (into (GC)))\n")
+    status, out, _ = _cli(capsys, "check", "--base", str(mine))
+    assert status == 1
+    assert (
+        out.splitlines()[0] == f"{mine}:1:1: error: rule pick_up is defined twice [rule/duplicate]"
+    )
+    assert out.splitlines()[4] == (
+        "hint: give each rule its own name, or add (replaces) to the rule that is to take the "
+        "place of the other one (defrule pick_up (replaces) …); a file meant to take the place "
+        "of all of assembly.vrl is checked as expand loads it: vrteach check --rules FILE"
+    )
+    assert _cli(capsys, "check", "--rules", str(mine)) == (0, "no problems in 1 file\n", "")
+
+
+def test_bare_and_with_contradict(capsys: pytest.CaptureFixture[str]) -> None:
+    status, _, err = _cli(capsys, "expand", "--bare", "--with", "assembly", "(GO)")
+    assert status != 0 and "--with adds to the shipped rules, which --bare leaves out" in err

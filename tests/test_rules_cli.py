@@ -112,8 +112,8 @@ def test_a_compile_error_says_how_many_more_there_are(tmp_path: Path) -> None:
         f"{bad}:1:47: rule a: unknown clause 'bogus'\n"
         "    (defrule a (pattern (a part ?A)) (into (GO)) (bogus 1))\n"
         "                                                  ^~~~~\n"
-        "hint: the clauses are pattern, where, into, mode and effect; 2 more compile errors "
-        "in these files; vrteach check lists every problem\n"
+        "hint: the clauses are pattern, where, into, mode, effect and replaces; "
+        "2 more compile errors in these files; vrteach check lists every problem\n"
     )
     one = tmp_path / "one.vrl"
     one.write_text("(defrule d (into (GO)))\n")

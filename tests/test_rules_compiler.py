@@ -109,7 +109,10 @@ def test_specificity_tuple() -> None:
             "(defrule r (pattern (a)) (into)) (defrule R (pattern (b)) (into))",
             "r.vrl:1:34: rule R is defined twice",
         ),
-        ("(oops)", "r.vrl:1:1: a rule file holds defrule, defprimitive and defclass forms"),
+        (
+            "(oops)",
+            "r.vrl:1:1: a rule file holds defrule, defprimitive, defclass and extend-class forms",
+        ),
     ],
 )
 def test_defrule_errors(text: str, message: str) -> None:

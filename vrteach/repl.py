@@ -47,13 +47,14 @@ from vrteach.lang.evaluator import Environment, Evaluator
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
 from vrteach.lang.values import format_value
-from vrteach.rules import BASE_RULESETS, DEFAULT_RULESETS, shipped_sources
+from vrteach.rules import shipped_sources
 from vrteach.rules.check import load_ruleset_counting
 from vrteach.rules.compiler import Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.engine import Engine, Expansion, ExpansionLimits
 from vrteach.rules.patterns import LIT, SUB, Element, Pattern
 from vrteach.rules.program import Primitive
+from vrteach.rules.selection import RuleChoice
 from vrteach.world.layout import Layout, layout_from_form, load_layout, read_layouts
 from vrteach.world.state import World
 
@@ -524,22 +525,23 @@ class Session(SessionLike):
         *,
         layout_name: str | None = None,
         bare: bool = False,
+        with_files: Sequence[str | Path] = (),
     ) -> Session:
         """A session on rule files and a layout file, as ``vrteach expand`` chooses rules.
 
         No ``rules``: the shipped rulesets. ``rules``: they replace
         ``assembly.vrl``, after the shipped part classes and primitives unless
-        ``bare``. No ``world``: the built-in :data:`WORKBENCH`.
+        ``bare``. ``with_files`` come on top of the shipped rules (see
+        :mod:`vrteach.rules.selection`). No ``world``: the built-in :data:`WORKBENCH`.
         """
         if world is None:
             layout = read_layouts(WORKBENCH, "<workbench>")[0]
         else:
             layout = load_layout(world, layout_name)
-        if not rules:
-            if bare:
-                raise ReplError("--bare needs --rules FILE…", code="repl/no-rules")
-            return cls(shipped_sources(DEFAULT_RULESETS), [], layout)
-        return cls([] if bare else shipped_sources(BASE_RULESETS), rules, layout)
+        if not rules and bare:
+            raise ReplError("--bare needs --rules FILE…", code="repl/no-rules")
+        choice = RuleChoice.of(rules or (), with_files, bare=bare)
+        return cls(shipped_sources(choice.shipped()), list(choice.files()), layout)
 
     def _compile(self) -> Ruleset:
         return load_ruleset_counting(*self.base, *(Path(f) for f in self.files))

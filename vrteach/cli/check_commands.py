@@ -25,8 +25,28 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument(
         "--base",
         action="store_true",
-        help="load the shipped part classes and primitives (parts.vrl, movemaster.vrl) first, "
-        "as vrteach expand --rules does; only findings in FILE… are reported",
+        help="load the shipped rules (parts.vrl, movemaster.vrl, assembly.vrl) first, as "
+        "vrteach expand --with FILE does; only findings in FILE… are reported",
+    )
+    parser.add_argument(
+        "--rules",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a rule file taking the place of assembly.vrl, as vrteach expand --rules FILE "
+        "loads it (parts.vrl and movemaster.vrl first unless --bare); repeatable",
+    )
+    parser.add_argument(
+        "--with",
+        dest="with_files",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a rule file on top of all the shipped rules, as vrteach expand --with FILE "
+        "loads it; repeatable",
+    )
+    parser.add_argument(
+        "--bare", action="store_true", help="with --rules: load no shipped file at all"
     )
     parser.add_argument(
         "--world",
@@ -47,6 +67,13 @@ def _check(args: argparse.Namespace) -> int:
     from vrteach.rules.check import check_files
 
     files = resolve_all(args.files, "rules")
-    report = check_files(files, base=args.base, worlds=resolve_all(args.world, "layout"))
+    report = check_files(
+        files,
+        base=args.base,
+        worlds=resolve_all(args.world, "layout"),
+        rules=resolve_all(args.rules, "rules"),
+        with_files=resolve_all(args.with_files, "rules"),
+        bare=args.bare,
+    )
     sys.stdout.write(report.dumps() if args.json else report.render())
     return report.exit_status

@@ -70,7 +70,17 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         action="append",
         default=[],
         metavar="FILE",
-        help="a rule file loaded after the shipped ones; repeatable (default: the shipped only)",
+        help="a rule file loaded after the shipped ones; repeatable (default: the shipped only); "
+        "the same as --with here (the teach pipeline always keeps the shipped task rules)",
+    )
+    teach.add_argument(
+        "--with",
+        dest="with_files",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a rule file loaded on top of all the shipped rules, as vrteach expand --with; "
+        "repeatable",
     )
     teach.add_argument(
         "--automaton",
@@ -159,7 +169,7 @@ def _teach(args: argparse.Namespace) -> int:
         parts = load_layout(resolve(args.parts, "layout")) if args.parts else teach_layout
     pipeline = Pipeline(
         teach_layout,
-        rules=resolve_all(args.rules, "rules"),
+        rules=resolve_all([*args.rules, *args.with_files], "rules"),
         automaton=args.automaton,
         recogniser=args.recogniser,
         locator=args.locator,

@@ -22,6 +22,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "classes and primitives stay unless --bare; default: the shipped rules)",
     )
     parser.add_argument(
+        "--with",
+        dest="with_files",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a rule file loaded on top of all the shipped rules, repeatable",
+    )
+    parser.add_argument(
         "--bare",
         action="store_true",
         help="do not load parts.vrl and movemaster.vrl before the --rules files",
@@ -49,5 +57,11 @@ def _repl(args: argparse.Namespace) -> int:
 
     world = resolve(args.world, "layout") if args.world else None
     rules = resolve_all(args.rules, "rules")
-    session = Session.open(rules, world, layout_name=args.layout, bare=args.bare)
+    session = Session.open(
+        rules,
+        world,
+        layout_name=args.layout,
+        bare=args.bare,
+        with_files=resolve_all(args.with_files, "rules"),
+    )
     return run(session, banner=session.banner())

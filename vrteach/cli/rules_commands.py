@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from vrteach.lang.errors import UserError
@@ -18,8 +19,8 @@ from vrteach.rules import (
     ExpansionLimits,
     Ruleset,
     load_ruleset,
-    shipped_sources,
 )
+from vrteach.rules.selection import RuleChoice
 from vrteach.world.layout import Layout, load_layout
 from vrteach.world.state import World
 
@@ -36,6 +37,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         description="Expand task-level commands such as (pick_up PEG GREEN) with the rule "
         "files into MOVEMASTER RV-M1 primitives, interpreting them in order over the world "
         f"of a layout. By default the shipped rules are used ({', '.join(DEFAULT_RULESETS)}); "
+        f"--with FILE (repeatable) adds FILE on top of them; "
         f"--rules FILE (repeatable) replaces {DEFAULT_RULESETS[-1]} (the part classes and "
         f"primitives of {' and '.join(BASE_RULESETS)} stay unless --bare is given).",
     )
@@ -51,6 +53,15 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         metavar="FILE",
         help="a rule file or a shipped name (see vrteach list); repeat for more "
         "(default: the shipped rules)",
+    )
+    expand.add_argument(
+        "--with",
+        dest="with_files",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a rule file loaded on top of all the shipped rules (new verbs, (replaces) rules, "
+        "extend-class); repeatable",
     )
     expand.add_argument(
         "--bare",
@@ -93,17 +104,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     expand.set_defaults(handler=_expand)
 
 
-def build_ruleset(rules: list[str], *, bare: bool = False) -> Ruleset:
-    """The ruleset ``vrteach expand`` uses for ``--rules`` (and ``--bare``)."""
-    if not rules:
-        if bare:
-            raise ExpandError("--bare needs --rules FILE", code="cli/no-rules")
-        return load_ruleset(*shipped_sources(DEFAULT_RULESETS))
+def build_ruleset(
+    rules: list[str], *, bare: bool = False, with_files: Sequence[str] = ()
+) -> Ruleset:
+    """The ruleset ``vrteach expand`` uses for ``--rules``, ``--with`` and ``--bare``."""
+    choice = RuleChoice.of(
+        resolve_all(rules, "rules"), resolve_all(list(with_files), "rules"), bare=bare
+    )
+    if not choice.files():
+        return load_ruleset(*choice.sources())
     # Imported here so that `vrteach --help` does not load the checker.
     from vrteach.rules.check import load_ruleset_counting
 
-    base = [] if bare else shipped_sources(BASE_RULESETS)
-    return load_ruleset_counting(*base, *resolve_all(rules, "rules"))
+    return load_ruleset_counting(*choice.sources())
 
 
 def _commands(source: str) -> list[Form]:
@@ -132,7 +145,7 @@ def _expand(args: argparse.Namespace) -> int:
     limits = ExpansionLimits(
         max_depth=args.max_depth, max_steps=args.max_steps, max_output=args.max_output
     )
-    ruleset = build_ruleset(args.rules, bare=args.bare)
+    ruleset = build_ruleset(args.rules, bare=args.bare, with_files=args.with_files)
     world = World.from_layout(_layout(args), ruleset)
     commands = _commands(args.source)
     expansion = Engine(ruleset, limits).expand(commands, world)

@@ -41,6 +41,11 @@ code                            severity  finding
                                           once entered (no guard, no segment)
 ``check/recursion``             warning   a cycle of heads that a guard or a
                                           shrinking segment may end
+``check/replaced-rule``         info      a rule that declares ``(replaces)`` took the
+                                          place of the other rule of its name: both
+                                          spans, and why it won
+``check/extended-class``        info      an ``extend-class`` replaced a slot or method
+                                          the class defined itself: both spans
 ==============================  ========  ==========================================
 
 Layout attributes (``(bore 22)`` in a ``deflayout``) answer messages too, but
@@ -56,6 +61,7 @@ so a reported shadowed rule really is shadowed.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import itertools
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -70,7 +76,7 @@ from vrteach.lang.registry import CORE
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, values_equal
 from vrteach.resources import shipped_rulesets
-from vrteach.rules import BASE_RULESETS, shipped_sources
+from vrteach.rules import shipped_sources
 from vrteach.rules import templates as tpl
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
@@ -89,6 +95,7 @@ from vrteach.rules.patterns import (
     Pattern,
 )
 from vrteach.rules.primitives import ArgProblem
+from vrteach.rules.selection import RuleChoice
 from vrteach.world.layout import (
     Layout,
     LayoutError,
@@ -111,6 +118,7 @@ __all__ = [
 
 ERROR = Severity.ERROR
 WARNING = Severity.WARNING
+INFO = Severity.INFO
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,22 +135,34 @@ class CheckInput:
 
 
 def check_files(
-    paths: Sequence[str | Path], *, base: bool = False, worlds: Sequence[str | Path] = ()
+    paths: Sequence[str | Path],
+    *,
+    base: bool = False,
+    worlds: Sequence[str | Path] = (),
+    rules: Sequence[str | Path] = (),
+    with_files: Sequence[str | Path] = (),
+    bare: bool = False,
 ) -> Report:
-    """Check rule files together as one ruleset (no paths: the shipped rulesets).
+    """Check rule files together as one ruleset (no files at all: the shipped rulesets).
 
-    With ``base`` the shipped part classes and primitives (``parts.vrl``,
-    ``movemaster.vrl``) are loaded first, as ``vrteach expand --rules`` does:
-    their definitions count, their own findings are not reported. Shipped
-    files are named by file name alone, so reports read the same everywhere.
-    ``worlds`` are layout files whose parts' attributes answer messages too.
+    The files loaded are those the matching ``vrteach expand`` loads (see
+    :mod:`vrteach.rules.selection`): ``rules`` take the place of
+    ``assembly.vrl``, ``with_files`` come on top of all the shipped files,
+    ``bare`` leaves the shipped files out. ``paths`` come last. ``base``
+    loads the shipped files first when none of those is given (the same as
+    ``with_files=paths``). The shipped files' definitions count, their own
+    findings are not reported; shipped files are named by file name alone,
+    so reports read the same everywhere. ``worlds`` are layout files whose
+    parts' attributes answer messages too.
     """
     inputs: list[CheckInput] = []
-    if not paths:
+    choice = RuleChoice.of(rules, with_files, bare=bare)
+    if not paths and not choice.files():
         inputs += [CheckInput(p.name, p.read_text(encoding="utf-8")) for p in shipped_rulesets()]
-    elif base:
-        inputs += [CheckInput(n, t, report=False) for n, t in shipped_sources(BASE_RULESETS)]
-    inputs += [CheckInput(str(p)) for p in paths]
+    elif base or choice.files() or bare:
+        shipped = choice.shipped()
+        inputs += [CheckInput(n, t, report=False) for n, t in shipped_sources(shipped)]
+    inputs += [CheckInput(str(p)) for p in (*choice.files(), *paths)]
     layouts: list[Layout] = []
     findings: list[Finding] = []
     for world in worlds:
@@ -151,9 +171,24 @@ def check_files(
         except UserError as exc:
             findings.append(Finding.from_error(exc))
     report = check_sources(inputs, layouts)
+    if "assembly.vrl" in {i.name for i in inputs if not i.report}:
+        report = Report.of([_duplicate_hint(f) for f in report.findings], report.files)
     if not findings:
         return report
     return Report.of(findings + list(report.findings), report.files)
+
+
+def _duplicate_hint(finding: Finding) -> Finding:
+    """A rule of the same name as a shipped task rule: say how to check a whole replacement."""
+    if finding.code != "rule/duplicate" or not any(
+        s is not None and s.file == "assembly.vrl" for _, s in finding.context
+    ):
+        return finding
+    note = (
+        "a file meant to take the place of all of assembly.vrl is checked as expand loads "
+        "it: vrteach check --rules FILE"
+    )
+    return dataclasses.replace(finding, hint=f"{finding.hint}; {note}" if finding.hint else note)
 
 
 def check_sources(
@@ -273,6 +308,7 @@ def check_ruleset(
     for cdef in ruleset.class_defs:
         findings += _method_variables(cdef.name, cdef.methods, ruleset.classes, attrs)
     findings += _class_words(ruleset)
+    findings += _replacements(ruleset)
     findings += _shadowed(ruleset)
     findings += _cycles(ruleset)
     return findings
@@ -810,6 +846,31 @@ def _method_variables(
             walker.walk(form, scopes)
         findings += walker.findings
     return findings
+
+
+# --- replacements ------------------------------------------------------------------------
+
+
+def _replacements(rs: Ruleset) -> Iterator[Finding]:
+    """Which rule of a name wins, and why (a rule that declared ``(replaces)``)."""
+    for new, old in rs.replaced:
+        yield Finding(
+            "check/replaced-rule",
+            INFO,
+            f"rule {new.name} here replaces the rule {old.name} at {old.location}: "
+            "it declares (replaces), whatever the order of the files",
+            new.clause_spans.get("replaces") or new.span,
+            context=(("the replaced rule", old.span), *_rule_context(new)),
+        )
+    for cls, added, was in rs.extended:
+        yield Finding(
+            "check/extended-class",
+            INFO,
+            f"extend-class {cls} here replaces its {added.kind} {added.name} defined at "
+            f"{was.location()}",
+            added.span,
+            context=(("the replaced definition", was.span),),
+        )
 
 
 # --- class words -------------------------------------------------------------------------

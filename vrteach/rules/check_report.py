@@ -36,6 +36,9 @@ class Severity(enum.Enum):
     WARNING = "warning"
     """Probably a mistake, but every expansion that works today still works (exit 0)."""
 
+    INFO = "info"
+    """How the ruleset was put together (which rule replaced which); never a problem (exit 0)."""
+
 
 @dataclass(frozen=True, slots=True)
 class Finding:
@@ -115,6 +118,11 @@ class Report:
         return tuple(f for f in self.findings if f.severity is Severity.WARNING)
 
     @property
+    def infos(self) -> tuple[Finding, ...]:
+        """The findings of severity info."""
+        return tuple(f for f in self.findings if f.severity is Severity.INFO)
+
+    @property
     def exit_status(self) -> int:
         """1 when there is an error, else 0."""
         return 1 if self.errors else 0
@@ -124,17 +132,19 @@ class Report:
         return [f.code for f in self.findings]
 
     def summary(self) -> str:
-        """``2 errors, 1 warning in 3 files`` (or ``no problems in 3 files``)."""
+        """``2 errors, 1 warning in 3 files`` (or ``no problems in 3 files``; ``, 1 note``)."""
         n_files = len(self.files)
         where = f" in {n_files} file{'s' if n_files != 1 else ''}"
-        e, w = len(self.errors), len(self.warnings)
-        if not e and not w:
-            return "no problems" + where
+        e, w, i = len(self.errors), len(self.warnings), len(self.infos)
         parts = []
         if e:
             parts.append(f"{e} error{'s' if e != 1 else ''}")
         if w:
             parts.append(f"{w} warning{'s' if w != 1 else ''}")
+        if not parts:
+            parts.append("no problems")
+        if i:
+            parts.append(f"{i} note{'s' if i != 1 else ''}")
         return ", ".join(parts) + where
 
     def render(self) -> str:

@@ -42,7 +42,7 @@ from vrteach.world.parts import ClassRegistry, DslMethod, PartError
 
 __all__ = ["ClassDef", "Rule", "Ruleset", "Source", "load_ruleset", "read_sources"]
 
-CLAUSES = ("pattern", "where", "into", "mode", "effect")
+CLAUSES = ("pattern", "where", "into", "mode", "effect", "replaces")
 
 # Top-level forms of other components that may share a file with rules.
 _FOREIGN = frozenset({"deflayout", "defautomaton", "defscript"})
@@ -73,6 +73,8 @@ class Rule:
     """Each where expression compiled to a closure (``None``: the evaluator's alone)."""
     mode_expr: ModeExpr | None = field(default=None, repr=False)
     """A mode clause with expression bounds, evaluated at each firing (``mode`` is then None)."""
+    replaces: bool = False
+    """Declared ``(replaces)``: it takes the place of the other rule of its name."""
 
     def __post_init__(self) -> None:
         if len(self.fast_where) != len(self.where):
@@ -104,6 +106,19 @@ class ClassDef:
     methods: tuple[DslMethod, ...]
 
 
+@dataclass(frozen=True, slots=True)
+class Definition:
+    """A slot or method of a class as one form defined it: kind, name and span."""
+
+    kind: str
+    name: str
+    span: Span | None
+
+    def location(self) -> str:
+        """``file:line:col`` of the definition."""
+        return self.span.location() if self.span is not None else "<unknown>"
+
+
 class Ruleset:
     """Compiled rules, primitives and part classes, indexed for the engine.
 
@@ -119,8 +134,14 @@ class Ruleset:
         *,
         sources: Sequence[str] = (),
         class_defs: Sequence[ClassDef] = (),
+        replaced: Sequence[tuple[Rule, Rule]] = (),
+        extended: Sequence[tuple[str, Definition, Definition]] = (),
     ) -> None:
         self.rules: tuple[Rule, ...] = tuple(rules)
+        self.replaced: tuple[tuple[Rule, Rule], ...] = tuple(replaced)
+        """``(replacement, replaced)`` for each rule a ``(replaces)`` rule took the place of."""
+        self.extended: tuple[tuple[str, Definition, Definition], ...] = tuple(extended)
+        """``(class, new, old)`` for each slot or method an ``extend-class`` redefined."""
         self.primitives = primitives
         self.classes = classes
         self.sources: tuple[str, ...] = tuple(sources)
@@ -228,12 +249,15 @@ def compile_forms(
 ) -> Ruleset:
     """Compile already-read top-level forms (see :func:`load_ruleset`)."""
     class_forms: list[List] = []
+    extend_forms: list[List] = []
     prim_forms: list[List] = []
     rule_forms: list[List] = []
     for form in forms:
         head = form.head_key if type(form) is List else None
         if head == "defclass":
             class_forms.append(form)  # type: ignore[arg-type]
+        elif head == "extend-class":
+            extend_forms.append(form)  # type: ignore[arg-type]
         elif head == "defprimitive":
             prim_forms.append(form)  # type: ignore[arg-type]
         elif head == "defrule":
@@ -242,12 +266,12 @@ def compile_forms(
             continue
         else:
             raise _syntax(
-                "a rule file holds defrule, defprimitive and defclass forms",
+                "a rule file holds defrule, defprimitive, defclass and extend-class forms",
                 form.span,
                 hint="is this form meant to be inside a rule?",
             )
     registry = registry.copy() if registry is not None else ClassRegistry()
-    class_defs = _define_classes(class_forms, registry)
+    class_defs, extended = _define_classes(class_forms, registry, extend_forms)
     for pyclass in classes:
         registry.register_python(pyclass)
     primitives: dict[str, PrimitiveSpec] = {}
@@ -261,27 +285,99 @@ def compile_forms(
                 context=[("its first declaration", primitives[spec.key].span)],
             )
         primitives[spec.key] = spec
-    rules: list[Rule] = []
-    seen: dict[str, Rule] = {}
+    compiled: list[Rule] = []
     for index, form in enumerate(rule_forms):
         rule = compile_defrule(form, registry, index)
-        if rule.name.lower() in seen:
-            raise RuleError(
-                f"rule {rule.name} is defined twice",
-                form.span,
-                code="rule/duplicate",
-                context=[("its first definition", seen[rule.name.lower()].span)],
-                hint="give each rule its own name",
-            )
         if rule.head in primitives:
             raise _syntax(
                 f"rule {rule.name} rewrites {primitives[rule.head].name}, which is a primitive",
                 rule.pattern.span,
                 hint="primitives are final: rewriting stops at them",
             )
-        seen[rule.name.lower()] = rule
-        rules.append(rule)
-    return Ruleset(rules, primitives, registry, sources=sources, class_defs=class_defs)
+        compiled.append(rule)
+    rules, replaced = _resolve_replacements(compiled)
+    return Ruleset(
+        rules,
+        primitives,
+        registry,
+        sources=sources,
+        class_defs=class_defs,
+        replaced=replaced,
+        extended=extended,
+    )
+
+
+def _span_key(rule: Rule) -> tuple[str, int]:
+    # Where a rule is, not when it was loaded: the replacements listed in the same order
+    # whatever the order of the files.
+    span = rule.span
+    return (span.file, span.start) if span is not None else ("", rule.index)
+
+
+def _resolve_replacements(rules: list[Rule]) -> tuple[list[Rule], tuple[tuple[Rule, Rule], ...]]:
+    """The rules left when each ``(replaces)`` rule takes the place of the rule it names.
+
+    A replacement takes the replaced rule's place in file order, so the
+    choice order among the other rules is the one the replaced rule had.
+    Answers the rules in file order and the ``(replacement, replaced)``
+    pairs. Which rule wins never depends on the order of the files: two
+    rules of one name without a ``(replaces)``, two replacements, or a
+    replacement of nothing is an error.
+    """
+    by_name: dict[str, list[Rule]] = {}
+    for rule in rules:
+        by_name.setdefault(rule.name.lower(), []).append(rule)
+    place: dict[int, Rule] = {}  # id of a replaced rule -> its replacement
+    dropped: set[int] = set()  # ids of the replacements, moved to the replaced one's place
+    pairs: list[tuple[Rule, Rule]] = []
+    for group in by_name.values():
+        # Reported at the later one loaded, naming the other: the same pair either way.
+        new = [r for r in group if r.replaces]
+        old = [r for r in group if not r.replaces]
+        if len(old) > 1:
+            raise RuleError(
+                f"rule {old[1].name} is defined twice",
+                old[1].span,
+                code="rule/duplicate",
+                context=[("its other definition", old[0].span)],
+                hint=f"give each rule its own name, or add (replaces) to the rule that is "
+                f"to take the place of the other one (defrule {old[1].name} (replaces) …)",
+            )
+        if len(new) > 1:
+            raise RuleError(
+                f"rule {new[1].name} is replaced twice",
+                new[1].span,
+                code="rule/duplicate",
+                context=[("the other replacement", new[0].span)],
+                hint="load only one of the replacements: which one wins must not depend on "
+                "the order of the files",
+            )
+        if new and not old:
+            key = new[0].name.lower()
+            close = difflib.get_close_matches(key, [n for n in by_name if n != key], n=1)
+            raise RuleError(
+                f"rule {new[0].name} replaces no rule: no other rule is called {new[0].name}",
+                new[0].clause_spans.get("replaces") or new[0].span,
+                code="rule/replaces-nothing",
+                hint=f"did you mean '{close[0]}'?"
+                if close
+                else "load the file of the rule it replaces first (e.g. vrteach check --base "
+                "FILE loads the shipped rules), or remove (replaces)",
+            )
+        if new:
+            place[id(old[0])] = new[0]
+            dropped.add(id(new[0]))
+            pairs.append((new[0], old[0]))
+    out: list[Rule] = []
+    for rule in rules:
+        if id(rule) in dropped:
+            continue
+        winner = place.get(id(rule))
+        if winner is not None:
+            winner.index = rule.index
+            rule = winner
+        out.append(rule)
+    return out, tuple(sorted(pairs, key=lambda p: _span_key(p[0])))
 
 
 # --- defrule ---------------------------------------------------------------------------
@@ -311,8 +407,8 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
         if type(clause) is not List or not clause.items or type(clause.items[0]) is not Symbol:
             problems.append(
                 _syntax(
-                    f"rule {name}: expected a clause (pattern …), (where …), (into …), (mode …) "
-                    "or (effect …)",
+                    f"rule {name}: expected a clause (pattern …), (where …), (into …), (mode …), "
+                    "(effect …) or (replaces)",
                     clause.span,
                 )
             )
@@ -326,13 +422,21 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
                     clause.items[0].span,
                     hint=f"did you mean '{close[0]}'?"
                     if close
-                    else "the clauses are pattern, where, into, mode and effect",
+                    else "the clauses are pattern, where, into, mode, effect and replaces",
                 )
             )
         elif key in clauses:
             problems.append(_syntax(f"rule {name}: more than one '{key}' clause", clause.span))
         else:
             clauses[key] = clause
+    replaces = "replaces" in clauses
+    if replaces and len(clauses["replaces"].items) != 1:
+        problems.append(
+            _syntax(
+                f"rule {name}: (replaces) takes nothing: the rule replaced has this rule's name",
+                clauses["replaces"].span,
+            )
+        )
     if "pattern" not in clauses:
         problems.append(
             _syntax(f"rule {name} has no pattern clause", form.span, "add (pattern (head …))")
@@ -388,6 +492,7 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
         form,
         {k: c.span for k, c in clauses.items()},
         mode_expr=mode_expr,
+        replaces=replaces,
     )
 
 
@@ -455,9 +560,17 @@ _CLASS_HINT = (
 )
 
 
-def _define_classes(forms: list[List], registry: ClassRegistry) -> list[ClassDef]:
-    """Define DSL classes, parents before children whatever the text order."""
+def _define_classes(
+    forms: list[List], registry: ClassRegistry, extend_forms: Sequence[List] = ()
+) -> tuple[list[ClassDef], list[tuple[str, Definition, Definition]]]:
+    """Define DSL classes, parents before children whatever the text order.
+
+    ``extend-class`` forms add their slots and methods to the class they name
+    before it is defined, so its subclasses inherit them too. Answers the
+    classes and the slots and methods an extension redefined.
+    """
     pending = [_parse_defclass(f) for f in forms]
+    extended = _apply_extensions(pending, [_parse_extension(f) for f in extend_forms], registry)
     defs: list[ClassDef] = []
     while pending:
         progress = False
@@ -491,7 +604,66 @@ def _define_classes(forms: list[List], registry: ClassRegistry) -> list[ClassDef
                 hint="derive from 'part' or 'object', or define the parent class",
             )
         pending = waiting
-    return defs
+    return defs, extended
+
+
+def _apply_extensions(
+    classes: list[_ClassForm], extensions: list[_ClassForm], registry: ClassRegistry
+) -> list[tuple[str, Definition, Definition]]:
+    """Merge each extension into its class form; what they redefined.
+
+    An extension may redefine a slot or method of the class itself (that is
+    what it declares); two extensions defining the same one are an error, so
+    the order of the files never decides between them.
+    """
+    by_key = {c.name.lower(): c for c in classes}
+    redefined: list[tuple[str, Definition, Definition]] = []
+    added: dict[tuple[str, str, str], Definition] = {}
+    for ext in sorted(extensions, key=lambda e: (e.span.file, e.span.start) if e.span else ("", 0)):
+        target = by_key.get(ext.name.lower())
+        if target is None:
+            known = registry.get(ext.name)
+            close = difflib.get_close_matches(ext.name.lower(), list(by_key), n=1)
+            raise PartError(
+                f"extend-class {ext.name}: "
+                + (
+                    f"'{known.name}' is not a defclass class (it is the root or a Python class)"
+                    if known is not None
+                    else f"no class '{ext.name}' is defined"
+                ),
+                ext.span,
+                code="part/no-class",
+                hint=f"did you mean '{close[0]}'?"
+                if close
+                else "extend a class defined with defclass in one of the loaded files",
+            )
+        own_methods = {m.name: m for m in target.methods}
+        entries: list[tuple[str, str, Span | None]] = [
+            ("slot", k, ext.slot_spans.get(k)) for k in ext.slots
+        ] + [("method", m.name, m.span) for m in ext.methods]
+        for kind, name, span in entries:
+            key = (target.name.lower(), kind, name)
+            new = Definition(kind, name, span)
+            if key in added:
+                raise PartError(
+                    f"extend-class {ext.name}: {kind} '{name}' is defined by two extensions",
+                    span,
+                    code=f"part/duplicate-{kind}",
+                    context=[("the other extension's", added[key].span)],
+                    hint="load only one of them: which one wins must not depend on the order "
+                    "of the files",
+                )
+            added[key] = new
+            if kind == "slot" and name in target.slots:
+                old_span = target.slot_spans.get(name, target.span)
+                redefined.append((target.name, new, Definition(kind, name, old_span)))
+            elif kind == "method" and name in own_methods:
+                redefined.append((target.name, new, Definition(kind, name, own_methods[name].span)))
+        target.slots.update(ext.slots)
+        target.slot_spans.update(ext.slot_spans)
+        replaced = {m.name for m in ext.methods}
+        target.methods = [m for m in target.methods if m.name not in replaced] + ext.methods
+    return redefined
 
 
 @dataclass
@@ -502,6 +674,25 @@ class _ClassForm:
     methods: list[DslMethod]
     span: Span | None
     doc: str
+    slot_spans: dict[str, Span | None] = field(default_factory=dict)
+
+
+def _parse_extension(form: List) -> _ClassForm:
+    """``(extend-class NAME ["doc"] (slots …) (method …) …)``: what it adds (no parent)."""
+    items = form.items
+    if len(items) < 2 or type(items[1]) is not Symbol:
+        raise PartError(
+            "malformed extend-class",
+            form.span,
+            code="rule/syntax",
+            hint="write (extend-class NAME (slots (name default) …) (method NAME (param …) body…))",
+        )
+    name = items[1].name
+    rest = list(items[2:])
+    if rest and type(rest[0]) is Str:
+        rest.pop(0)
+    slots, slot_spans, methods = _parse_class_body(f"extend-class {name}", name, rest)
+    return _ClassForm(name, "", slots, methods, form.span, "", slot_spans)
 
 
 def _parse_defclass(form: List) -> _ClassForm:
@@ -521,7 +712,16 @@ def _parse_defclass(form: List) -> _ClassForm:
     doc = ""
     if rest and type(rest[0]) is Str:
         doc = cast(Str, rest.pop(0)).value
+    slots, slot_spans, methods = _parse_class_body(f"defclass {name}", name, rest)
+    return _ClassForm(name, parent, slots, methods, form.span, doc, slot_spans)
+
+
+def _parse_class_body(
+    what: str, name: str, rest: list[Form]
+) -> tuple[dict[str, Value], dict[str, Span | None], list[DslMethod]]:
+    """The slots (with their spans) and methods of a defclass or extend-class."""
     slots: dict[str, Value] = {}
+    slot_spans: dict[str, Span | None] = {}
     methods: list[DslMethod] = []
     evaluator = Evaluator(Limits(max_steps=10_000))
     for clause in rest:
@@ -530,14 +730,14 @@ def _parse_defclass(form: List) -> _ClassForm:
             for slot in clause.items[1:]:  # type: ignore[union-attr]
                 if type(slot) is not List or not slot.items or type(slot.items[0]) is not Symbol:
                     raise PartError(
-                        f"defclass {name}: a slot is (name default)",
+                        f"{what}: a slot is (name default)",
                         slot.span,
                         code="rule/syntax",
                     )
                 slot_name = slot.items[0].key
                 if len(slot.items) > 2:
                     raise PartError(
-                        f"defclass {name}: slot '{slot_name}' has one default value",
+                        f"{what}: slot '{slot_name}' has one default value",
                         slot.span,
                         code="rule/syntax",
                     )
@@ -549,16 +749,17 @@ def _parse_defclass(form: List) -> _ClassForm:
                         exc.with_context(f"the default of slot '{slot_name}' of {name}", slot.span)
                         raise
                 slots[slot_name] = default
+                slot_spans[slot_name] = slot.span
         elif key == "method":
             methods.append(_parse_method(clause, name))  # type: ignore[arg-type]
         else:
             raise PartError(
-                f"defclass {name}: expected (slots …) or (method …)",
+                f"{what}: expected (slots …) or (method …)",
                 clause.span,
                 code="rule/syntax",
                 hint=_CLASS_HINT,
             )
-    return _ClassForm(name, parent, slots, methods, form.span, doc)
+    return slots, slot_spans, methods
 
 
 def _parse_method(clause: List, owner: str) -> DslMethod:
