@@ -16,9 +16,9 @@ The stages, as a user meets them:
 * ``print`` — all of ``vrteach read FILE``: reading and pretty-printing every
   form (to ``/dev/null``);
 * ``check`` — :func:`vrteach.rules.check.check_files` with ``base=True``
-  (``vrteach check --base FILE``);
+  (``vrteach check --base FILE``: on top of the shipped rulesets);
 * ``expand`` — :func:`vrteach.cli.rules_commands.build_ruleset`, the ruleset
-  load of ``vrteach expand --rules FILE``;
+  load of ``vrteach expand --with FILE``;
 * ``repl`` — ``:load FILE`` in a REPL session on the shipped rules.
 """
 
@@ -78,7 +78,7 @@ def _stage(name: str, path: str) -> Callable[[], object]:
     if name == "expand":
         from vrteach.cli.rules_commands import build_ruleset
 
-        return lambda: build_ruleset([path])
+        return lambda: build_ruleset([], with_files=[path])
     if name == "repl":
         from vrteach.repl import Session
 
