@@ -9,11 +9,21 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from benchmarks.ruleset_gen import family, ruleset_text
+from vrteach.lang.errors import UserError
+from vrteach.lang.forms import Form
+from vrteach.lang.reader import read
 from vrteach.rules import BASE_RULESETS, load_ruleset, shipped_sources
-from vrteach.rules.check import _overlaps, _shadowed, _unconditional, check_sources
+from vrteach.rules.check import (
+    _enclosing,
+    _overlaps,
+    _shadowed,
+    _unconditional,
+    check_sources,
+    compile_collecting,
+)
 from vrteach.rules.check_report import Finding
 from vrteach.rules.check_subsume import subsumes
-from vrteach.rules.compiler import Ruleset
+from vrteach.rules.compiler import Ruleset, compile_forms
 
 CLASSES = """
 (defclass part (object))
@@ -150,3 +160,53 @@ def test_generated_ruleset_checks_clean_with_the_base() -> None:
     inputs = [(name, text) for name, text in shipped_sources(BASE_RULESETS)]
     report = check_sources([*inputs, ("gen.vrl", ruleset_text(40_000, seed=3))])
     assert report.findings == ()
+
+
+def collecting_by_recompiling(forms: list[Form]) -> tuple[Ruleset | None, list[Finding]]:
+    """The checker's compile before the one-pass skip: compile all again after each error."""
+    remaining = list(forms)
+    findings: list[Finding] = []
+    while True:
+        try:
+            return compile_forms(remaining), findings
+        except UserError as exc:
+            findings.append(Finding.from_error(exc))
+            findings += [Finding.from_error(r) for r in exc.related]
+            culprit = _enclosing(remaining, exc.span)
+            if culprit is None:
+                return None, findings
+            remaining = [f for f in remaining if f is not culprit]
+
+
+PIECES = st.sampled_from(
+    [
+        "(defrule ok{n} (pattern (go{n} part ?A)) (into (GO)))",
+        "(defrule ok{n} (pattern (go{n} part ?A)) (where (> 1 0)) (into (GO) (go0 ?A)))",
+        "(defrule badmode{n} (pattern (m{n} ?A)) (into (GO)) (mode (qq 1 2)))",
+        "(defrule badeffect{n} (pattern (e{n} part ?A)) (into (GO)) (effect (fly ?A)))",
+        "(defrule prim{n} (pattern (GO ?A)) (into))",
+        "(defrule twice (pattern (t{n} ?A)) (into (GO)))",
+        "(defrule nopattern{n} (into (GO)))",
+        "(defclass c{n} (part))",
+        "(defclass d{n} (nosuchclass))",
+        "(defprimitive GO)",
+        "(defrule r{n} (replaces ok1) (pattern (go1 part ?A)) (into (GC)))",
+    ]
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(PIECES, min_size=1, max_size=12))
+def test_one_pass_compile_collects_what_recompiling_collects(pieces: list[str]) -> None:
+    text = "(defclass part (object)) (defprimitive GO) (defprimitive GC)\n" + "\n".join(
+        piece.format(n=n) for n, piece in enumerate(pieces)
+    )
+    forms = read(text, "mixed.vrl")
+    fast_rules, fast = compile_collecting(forms)
+    slow_rules, slow = collecting_by_recompiling(forms)
+    assert fast == slow
+    assert (fast_rules is None) == (slow_rules is None)
+    if fast_rules is not None and slow_rules is not None:
+        assert [(r.name, r.index) for r in fast_rules.rules] == [
+            (r.name, r.index) for r in slow_rules.rules
+        ]

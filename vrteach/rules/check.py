@@ -248,16 +248,41 @@ def compile_collecting(
     """
     remaining = list(forms)
     findings: list[Finding] = []
+    skipped: set[int] = set()
+
+    def skip(form: List, exc: UserError) -> bool:
+        # A rule whose error lies inside it is left out in the same pass: what
+        # compiling again without it would do, without compiling all again
+        # (which made a file with many bad rules quadratic).
+        if not _inside(form, exc.span):
+            return False
+        findings.append(Finding.from_error(exc))
+        findings.extend(Finding.from_error(r) for r in exc.related)
+        skipped.add(id(form))
+        return True
+
     while True:
         try:
-            return compile_forms(remaining, sources=sources), findings
+            return compile_forms(remaining, sources=sources, skip=skip), findings
         except UserError as exc:
             findings.append(Finding.from_error(exc))
             findings += [Finding.from_error(r) for r in exc.related]  # the same rule's others
             culprit = _enclosing(remaining, exc.span)
             if culprit is None:
                 return None, findings
-            remaining = [f for f in remaining if f is not culprit]
+            remaining = [f for f in remaining if f is not culprit and id(f) not in skipped]
+            skipped.clear()
+
+
+def _inside(form: Form, span: Span | None) -> bool:
+    """Whether ``span`` lies in the top-level ``form`` (the one :func:`_enclosing` finds)."""
+    s = form.span
+    return (
+        span is not None
+        and s is not None
+        and s.source is span.source
+        and s.start <= span.start < s.end
+    )
 
 
 def load_ruleset_counting(*sources: Source) -> Ruleset:

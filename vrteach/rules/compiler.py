@@ -249,8 +249,14 @@ def compile_forms(
     classes: Iterable[type] = (),
     registry: ClassRegistry | None = None,
     sources: Sequence[str] = (),
+    skip: Callable[[List, UserError], bool] | None = None,
 ) -> Ruleset:
-    """Compile already-read top-level forms (see :func:`load_ruleset`)."""
+    """Compile already-read top-level forms (see :func:`load_ruleset`).
+
+    ``skip(form, error)`` is asked about a ``defrule`` form that fails to
+    compile; when it answers true the rule is left out and compiling goes on
+    (the checker collects every bad rule in one pass this way).
+    """
     class_forms: list[List] = []
     extend_forms: list[List] = []
     prim_forms: list[List] = []
@@ -289,14 +295,20 @@ def compile_forms(
             )
         primitives[spec.key] = spec
     compiled: list[Rule] = []
-    for index, form in enumerate(rule_forms):
-        rule = compile_defrule(form, registry, index)
-        if rule.head in primitives:
-            raise _syntax(
-                f"rule {rule.name} rewrites {primitives[rule.head].name}, which is a primitive",
-                rule.pattern.span,
-                hint="primitives are final: rewriting stops at them",
-            )
+    for form in rule_forms:
+        try:
+            # Numbered among the rules kept, as if the skipped ones were not there.
+            rule = compile_defrule(form, registry, len(compiled))
+            if rule.head in primitives:
+                raise _syntax(
+                    f"rule {rule.name} rewrites {primitives[rule.head].name}, which is a primitive",
+                    rule.pattern.span,
+                    hint="primitives are final: rewriting stops at them",
+                )
+        except UserError as exc:
+            if skip is not None and skip(form, exc):
+                continue
+            raise
         compiled.append(rule)
     rules, replaced = _resolve_replacements(compiled)
     return Ruleset(
