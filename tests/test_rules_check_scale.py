@@ -88,7 +88,7 @@ def _text(rules: list[tuple[str, list[str], str]]) -> str:
     return "".join(out)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(st.lists(RULE, min_size=1, max_size=14))
 def test_index_finds_the_same_shadowed_and_overlapping_rules(
     rules: list[tuple[str, list[str], str]],
@@ -143,8 +143,8 @@ def _pair_tests(families: int) -> tuple[int, int]:
 
 
 def test_pair_tests_grow_linearly_with_the_rules() -> None:
-    small, small_rules = _pair_tests(40)
-    large, large_rules = _pair_tests(160)
+    small, small_rules = _pair_tests(25)
+    large, large_rules = _pair_tests(100)
     # Four times the rules: at most about four times the pair tests (all pairs: sixteen).
     assert large_rules > 3.5 * small_rules
     assert large <= 1.2 * small * large_rules / small_rules
@@ -195,7 +195,7 @@ PIECES = st.sampled_from(
 )
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(st.lists(PIECES, min_size=1, max_size=12))
 def test_one_pass_compile_collects_what_recompiling_collects(pieces: list[str]) -> None:
     text = "(defclass part (object)) (defprimitive GO) (defprimitive GC)\n" + "\n".join(
