@@ -648,11 +648,12 @@ class Session(SessionLike):
         """Load a rule file (added to the rules, replacing an earlier load of it) or a layout."""
         forms = read_file(path)
         layouts = [f for f in forms if isinstance(f, List) and f.head_key == "deflayout"]
-        defs = [
-            f
+        defs = sum(
+            1
             for f in forms
             if isinstance(f, List) and f.head_key in ("defrule", "defclass", "defprimitive")
-        ]
+        )
+        del forms  # compiling reads the file again: a large file is not held twice
         messages = []
         if defs:
             before = self.files
@@ -664,7 +665,7 @@ class Session(SessionLike):
                 self.files = before  # a bad file leaves the session as it was
                 raise
             self.engine = Engine(self.ruleset, self.limits)
-            n = len(defs)
+            n = defs
             messages.append(f"loaded {n} definition{'s' if n != 1 else ''} from {path}")
         if layouts:
             self.layout = layout_from_form(layouts[0])
