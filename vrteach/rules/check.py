@@ -75,7 +75,7 @@ from vrteach.lang.reader import read, read_file
 from vrteach.lang.registry import CORE
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, values_equal
-from vrteach.resources import shipped_rulesets
+from vrteach.resources import ruleset_path, shipped_rulesets
 from vrteach.rules import shipped_sources
 from vrteach.rules import templates as tpl
 from vrteach.rules.check_report import Finding, Report, Severity
@@ -160,7 +160,10 @@ def check_files(
     if not paths and not choice.files():
         inputs += [CheckInput(p.name, p.read_text(encoding="utf-8")) for p in shipped_rulesets()]
     elif base or choice.files() or bare:
-        shipped = choice.shipped()
+        # A shipped file named on the command line (`check --base assembly`) is checked
+        # as the user's file, not loaded twice (which would make every rule a duplicate).
+        given = {Path(p).resolve() for p in (*choice.files(), *paths)}
+        shipped = tuple(n for n in choice.shipped() if ruleset_path(n).resolve() not in given)
         inputs += [CheckInput(n, t, report=False) for n, t in shipped_sources(shipped)]
     inputs += [CheckInput(str(p)) for p in (*choice.files(), *paths)]
     layouts: list[Layout] = []
