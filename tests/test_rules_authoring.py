@@ -380,3 +380,107 @@ def test_an_old_check_base_of_a_whole_replacement_is_told_what_to_do(
 def test_bare_and_with_contradict(capsys: pytest.CaptureFixture[str]) -> None:
     status, _, err = _cli(capsys, "expand", "--bare", "--with", "assembly", "(GO)")
     assert status != 0 and "--with adds to the shipped rules, which --bare leaves out" in err
+
+
+# --- defun ---------------------------------------------------------------------------
+
+FUNCTIONS = """\
+(defun clamp (x low high) "x, kept within low..high." (min high (max low x)))
+(defun fact (n) (if (<= n 1) 1 (* n (fact (- n 1)))))
+(defun forever (?n) (forever (+ ?n 1)))
+(extend-class peg (method safe-force () (clamp [self height] 5 20)))
+(defrule press (pattern (press part ?A ?F))
+  (where (setq ?L (clamp ?F 1 [?A safe-force]) ?S (clamp ?F 0 9)))
+  (into (SP ?S))
+  (mode (fz (- (clamp ?L 0 15)) ?L)))
+(defrule fact (pattern (fact ?N)) (where (setq ?X (fact ?N))) (into (SP 1)))
+(defrule forever (pattern (forever)) (where (forever 1)) (into (SP 1)))
+"""
+
+
+def _fn_setup() -> tuple[Engine, World]:
+    rules = load_ruleset(*SHIPPED, ("fn.vrl", FUNCTIONS))
+    return Engine(rules), World.from_layout(read_layouts(CELL)[0], rules)
+
+
+def test_functions_are_called_from_where_methods_and_modes() -> None:
+    engine, world = _fn_setup()
+    assert engine.expand(["(press peg green 30)"], world).program.to_text().splitlines()[1:] == [
+        "SP 9  @mode fz=-15.0..20.0"
+    ]
+    assert engine.expand(["(fact 10)"], world).derivations[0].bindings_text() == "?N=10 ?X=3628800"
+    assert world.part("peg", "green").send("safe-force") == 20  # from Python too
+    assert [f.name for f in engine.ruleset.functions] == ["clamp", "fact", "forever"]
+
+
+def test_recursion_ends_in_a_clear_error_naming_the_function() -> None:
+    engine, world = _fn_setup()
+    with pytest.raises(UserError) as info:
+        engine.expand(["(forever)"], world)
+    assert info.value.code == "eval/too-deep"
+    assert info.value.render() == (
+        "fn.vrl:3:21: function forever: evaluation nested deeper than 200 levels "
+        "(Limits.max_depth)\n"
+        "    (defun forever (?n) (forever (+ ?n 1)))\n"
+        "                        ^~~~~~~~~~~~~~~~~~\n"
+        "  in (forever 1) at fn.vrl:10:45\n"
+        "  in the where clause of rule forever at fn.vrl:10:38\n"
+        "  in matching (forever) at <command>:1:1\n"
+        "hint: a recursive function needs a case that answers without calling itself; does "
+        "forever reach it? (deeper is allowed with Limits(max_depth=…))"
+    )
+
+
+def test_a_call_with_the_wrong_arity_fails_at_run_time_and_in_check() -> None:
+    text = FUNCTIONS + "(defrule two (pattern (two)) (where (clamp 1 2)) (into))\n"
+    engine, world = _setup(text)
+    with pytest.raises(UserError) as info:
+        engine.expand(["(two)"], world)
+    assert (info.value.code, str(info.value)) == (
+        "eval/arity",
+        "press.vrl:11:37: 'clamp' takes 3 arguments, got 2",
+    )
+    report = check_sources(
+        [*shipped_sources(BASE_RULESETS), ("f.vrl", text + "(defun g () (nope))")]
+    )
+    assert [(f.code, f.location(), f.message) for f in report.errors] == [
+        ("check/function-arity", "f.vrl:11:37", "function clamp takes 3 arguments, not 2"),
+        (
+            "check/unknown-function",
+            "f.vrl:12:14",
+            "'nope' is not a special form, builtin or function",
+        ),
+    ]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("(defun)", "f.vrl:1:1: malformed defun"),
+        ("(defun f)", "f.vrl:1:1: malformed defun"),
+        ("(defun f (x))", "f.vrl:1:1: defun f has no body"),
+        ("(defun f (1) 2)", "f.vrl:1:11: defun f: a parameter is a symbol or a ?variable"),
+        ("(defun f (x x) 2)", "f.vrl:1:13: defun f: parameter 'x' appears twice"),
+        (
+            "(defun max (x) x)",
+            "f.vrl:1:8: defun max: 'max' is a special form, builtin or constant of the language",
+        ),
+        ("(defun f () 1) (defun F () 2)", "f.vrl:1:16: function F is defined twice"),
+    ],
+)
+def test_defun_errors(text: str, message: str) -> None:
+    with pytest.raises(UserError) as info:
+        load_ruleset(("f.vrl", text))
+    assert str(info.value) == message
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(min_value=-50, max_value=50), st.integers(-50, 50), st.integers(-50, 50))
+def test_a_function_answers_what_its_body_would(x: int, low: int, high: int) -> None:
+    from vrteach.lang.evaluator import Environment, Evaluator
+    from vrteach.lang.reader import read
+
+    rules = load_ruleset(("f.vrl", FUNCTIONS.split("\n", 1)[0]))
+    ev = Evaluator(registry=rules.classes.functions)
+    (call,) = read(f"(clamp {x} {low} {high})")
+    assert ev.eval(call, Environment()) == min(high, max(low, x))

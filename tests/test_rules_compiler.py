@@ -111,7 +111,8 @@ def test_specificity_tuple() -> None:
         ),
         (
             "(oops)",
-            "r.vrl:1:1: a rule file holds defrule, defprimitive, defclass and extend-class forms",
+            "r.vrl:1:1: a rule file holds defrule, defprimitive, defclass, extend-class and "
+            "defun forms",
         ),
     ],
 )

@@ -597,7 +597,7 @@ class Session(SessionLike):
             # Rebound each time: the world after an entry holds parts of its own.
             name = f"{part.kind}_{part.color}" if part.color else part.kind
             scope.vars[name] = part
-        evaluator = Evaluator(self.engine.limits.eval)
+        evaluator = Evaluator(self.engine.limits.eval, registry=self.ruleset.classes.functions)
         return format_value(evaluator.eval_body(forms, scope))
 
     # --- listings ------------------------------------------------------------------

@@ -21,7 +21,9 @@ code                            severity  finding
 ``check/unbound-variable``      error     a variable used in ``where``/``into``/
                                           ``effect`` (or a method) that nothing binds
 ``check/unknown-function``      error     ``(f …)`` in an expression where ``f`` is
-                                          no special form or builtin
+                                          no special form, builtin or ``defun``
+``check/function-arity``        error     a ``defun`` function called with the wrong
+                                          number of arguments
 ``check/unknown-message``       error     ``[?A msg]`` where no class ``?A`` can be
                                           (the pattern's class and its subclasses),
                                           or ``self``/``super`` can be, answers ``msg``
@@ -72,7 +74,7 @@ from vrteach.lang.errors import ReadError, UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
-from vrteach.lang.registry import CORE
+from vrteach.lang.registry import CORE, Special
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, values_equal
 from vrteach.resources import shipped_rulesets
@@ -81,6 +83,7 @@ from vrteach.rules import templates as tpl
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
 from vrteach.rules.compiler import Rule, Ruleset, Source, compile_forms, load_ruleset, read_sources
+from vrteach.rules.functions import user_functions
 from vrteach.rules.patterns import (
     LIT,
     PART,
@@ -307,6 +310,12 @@ def check_ruleset(
         findings += _rule_variables(rule, ruleset.classes, attrs)
     for cdef in ruleset.class_defs:
         findings += _method_variables(cdef.name, cdef.methods, ruleset.classes, attrs)
+    for fn in ruleset.functions:
+        context = ((f"function {fn.name}", fn.span),)
+        walker = _Walker(ruleset.classes, {}, context, fn.params, attrs)
+        for form in fn.body:
+            walker.walk(form, [set(fn.params)])
+        findings += walker.findings
     findings += _class_words(ruleset)
     findings += _replacements(ruleset)
     findings += _shadowed(ruleset)
@@ -549,7 +558,8 @@ class _Walker:
         self.hint_names = list(hint_names)
         self.findings: list[Finding] = []
         self.reported: set[str] = set()
-        self.functions = set(CORE.names())
+        self.functions = set(classes.functions.names())
+        self.defuns = user_functions(classes.functions)
         self._covered: set[int] = set()  # ids of calls evaluated with an enclosing one
 
     def use(self, form: Var | SegVar, scopes: list[set[str]]) -> None:
@@ -631,7 +641,7 @@ class _Walker:
                 Finding(
                     "check/unknown-function",
                     ERROR,
-                    f"'{head.name}' is not a special form or builtin",
+                    f"'{head.name}' is not a special form, builtin or function",
                     head.span,
                     f"did you mean '{close[0]}'?" if close else "see docs/language.md",
                     self.context,
@@ -639,8 +649,26 @@ class _Walker:
             )
         elif isinstance(head, Symbol) and head.key in CORE.builtins:
             self.constant_call(form)
+        elif isinstance(head, Symbol) and head.key in self.defuns:
+            self.defun_arity(form, self.defuns[head.key])
         for item in items if key is None else items[1:]:
             self.walk(item, scopes)
+
+    def defun_arity(self, form: List, fn: Special) -> None:
+        """A call of a ``defun`` function with the wrong number of arguments."""
+        count = len(form.items) - 1
+        if count != fn.min_args:
+            self.findings.append(
+                Finding(
+                    "check/function-arity",
+                    ERROR,
+                    f"function {fn.name} takes {fn.min_args} argument"
+                    f"{'s' if fn.min_args != 1 else ''}, not {count}",
+                    form.span,
+                    f"write {fn.syntax}",
+                    self.context,
+                )
+            )
 
     def constant_call(self, form: List) -> None:
         """A builtin call whose arguments are all known (literals, or such calls) is

@@ -33,6 +33,7 @@ from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import Compiled, compile_body, compile_expression
+from vrteach.rules.functions import Function, compile_defun, function_registry
 from vrteach.rules.modes import ModeExpr
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
@@ -136,12 +137,15 @@ class Ruleset:
         class_defs: Sequence[ClassDef] = (),
         replaced: Sequence[tuple[Rule, Rule]] = (),
         extended: Sequence[tuple[str, Definition, Definition]] = (),
+        functions: Sequence[Function] = (),
     ) -> None:
         self.rules: tuple[Rule, ...] = tuple(rules)
         self.replaced: tuple[tuple[Rule, Rule], ...] = tuple(replaced)
         """``(replacement, replaced)`` for each rule a ``(replaces)`` rule took the place of."""
         self.extended: tuple[tuple[str, Definition, Definition], ...] = tuple(extended)
         """``(class, new, old)`` for each slot or method an ``extend-class`` redefined."""
+        self.functions: tuple[Function, ...] = tuple(functions)
+        """The ``defun`` functions, in file order (``classes.functions`` is their registry)."""
         self.primitives = primitives
         self.classes = classes
         self.sources: tuple[str, ...] = tuple(sources)
@@ -250,6 +254,7 @@ def compile_forms(
     """Compile already-read top-level forms (see :func:`load_ruleset`)."""
     class_forms: list[List] = []
     extend_forms: list[List] = []
+    defun_forms: list[List] = []
     prim_forms: list[List] = []
     rule_forms: list[List] = []
     for form in forms:
@@ -258,6 +263,8 @@ def compile_forms(
             class_forms.append(form)  # type: ignore[arg-type]
         elif head == "extend-class":
             extend_forms.append(form)  # type: ignore[arg-type]
+        elif head == "defun":
+            defun_forms.append(form)  # type: ignore[arg-type]
         elif head == "defprimitive":
             prim_forms.append(form)  # type: ignore[arg-type]
         elif head == "defrule":
@@ -266,11 +273,14 @@ def compile_forms(
             continue
         else:
             raise _syntax(
-                "a rule file holds defrule, defprimitive, defclass and extend-class forms",
+                "a rule file holds defrule, defprimitive, defclass, extend-class and defun forms",
                 form.span,
                 hint="is this form meant to be inside a rule?",
             )
     registry = registry.copy() if registry is not None else ClassRegistry()
+    functions = [compile_defun(f) for f in defun_forms]
+    if functions:
+        registry.functions = function_registry(functions, registry.functions)
     class_defs, extended = _define_classes(class_forms, registry, extend_forms)
     for pyclass in classes:
         registry.register_python(pyclass)
@@ -304,6 +314,7 @@ def compile_forms(
         class_defs=class_defs,
         replaced=replaced,
         extended=extended,
+        functions=functions,
     )
 
 

@@ -370,7 +370,7 @@ class Engine:
     def __init__(self, ruleset: Ruleset, limits: ExpansionLimits | None = None) -> None:
         self.ruleset = ruleset
         self.limits = limits if limits is not None else ExpansionLimits()
-        self.evaluator = Evaluator(self.limits.eval)
+        self.evaluator = Evaluator(self.limits.eval, registry=ruleset.classes.functions)
         # Per head, in choice order: (min length, max length, matcher, the where clause as
         # one closure, the where clause, firing, matcher of words only), firing being (rule,
         # steps, has mode, mode, name, effects, number of steps): everything a firing reads,

@@ -49,6 +49,7 @@ import numpy as np
 from vrteach.lang.errors import EvalError, InternalError, LimitError, UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback, Limits
 from vrteach.lang.forms import Form, Symbol
+from vrteach.lang.registry import CORE, Registry
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, describe, is_receiver, vector
 from vrteach.world.purity import is_quiet
@@ -296,6 +297,8 @@ class ClassRegistry:
 
     def __init__(self) -> None:
         self.classes: dict[str, PartClass] = {}
+        self.functions: Registry = CORE
+        """What methods' expressions can call: the core, and a ruleset's ``defun`` functions."""
         self._register_python_methods(ROOT, None, {}, _ROOT_METHODS, doc=_ROOT_DOC)
 
     def __contains__(self, name: object) -> bool:
@@ -330,6 +333,7 @@ class ClassRegistry:
         """A registry with the same classes that can be extended independently."""
         other = ClassRegistry.__new__(ClassRegistry)
         other.classes = dict(self.classes)
+        other.functions = self.functions
         return other
 
     def define(

@@ -164,7 +164,7 @@ class World:
     def evaluator(self) -> Evaluator:
         """The evaluator DSL methods use when sent from Python rather than from an expression."""
         if self._evaluator is None:
-            self._evaluator = Evaluator(Limits())
+            self._evaluator = Evaluator(Limits(), registry=self.classes.functions)
         return self._evaluator
 
     # --- effects ----------------------------------------------------------------
