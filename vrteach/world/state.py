@@ -56,6 +56,14 @@ class World:
 
     Build one with :meth:`from_layout`; :meth:`copy` gives an independent
     world with its own part objects.
+
+    A world lists its parts: ``iter(world)`` (``for part in world``) gives
+    every :class:`~vrteach.world.parts.Part`, the ``table`` first, then the
+    layout's parts in layout order; ``len(world)`` counts them, and
+    :meth:`part` finds one by kind and colour::
+
+        names = [p.name for p in world]          # ["table", "peg green", …]
+        standing = [p for p in world if p.inserted_in is not None]
     """
 
     def __init__(self, layout: Layout, classes: ClassRegistry) -> None:
