@@ -484,3 +484,17 @@ def test_a_function_answers_what_its_body_would(x: int, low: int, high: int) -> 
     ev = Evaluator(registry=rules.classes.functions)
     (call,) = read(f"(clamp {x} {low} {high})")
     assert ev.eval(call, Environment()) == min(high, max(low, x))
+
+
+def test_the_repl_loads_with_files_on_top_of_the_shipped_rules(tmp_path: Path) -> None:
+    from vrteach.repl import Session
+
+    mine = tmp_path / "mine.vrl"
+    mine.write_text(USES_SHIPPED)
+    session = Session.open(with_files=[mine])
+    assert [name for name, _ in session.base] == ["parts.vrl", "movemaster.vrl", "assembly.vrl"]
+    assert session.ruleset.rule("pick_and_drop").location == f"{mine}:1:1"
+    assert session.ruleset.rule("pick_up").location == "assembly.vrl:15:1"
+    with pytest.raises(UserError) as info:
+        Session.open([mine], bare=True, with_files=[mine])
+    assert info.value.code == "cli/bad-rules"
