@@ -498,3 +498,29 @@ def test_the_repl_loads_with_files_on_top_of_the_shipped_rules(tmp_path: Path) -
     with pytest.raises(UserError) as info:
         Session.open([mine], bare=True, with_files=[mine])
     assert info.value.code == "cli/bad-rules"
+
+
+def test_a_function_call_in_into_is_evaluated_and_checked() -> None:
+    text = FUNCTIONS + (
+        "(defrule speed (pattern (speed ?F))"
+        " (into (SP (clamp ?F 0 9)) (note (clamp 1 2 3) (1 2))))\n"
+        "(defrule note (pattern (note ?A (?B ?C))) (into (SP ?A)))\n"
+        "(defrule bad (pattern (bad)) (into (SP (clamp 1))))\n"
+    )
+    engine, world = _setup(text)
+    assert engine.expand(["(speed 30)", "(speed -4)"], world).lines() == [
+        "SP 9",
+        "SP 2",
+        "SP 0",
+        "SP 2",
+    ]
+    with pytest.raises(UserError) as info:
+        engine.expand(["(bad)"], world)
+    assert (info.value.code, str(info.value)) == (
+        "eval/arity",
+        "press.vrl:13:40: 'clamp' takes 3 arguments, got 1",
+    )
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("f.vrl", text)])
+    assert [(f.code, f.location()) for f in report.errors] == [
+        ("check/function-arity", "f.vrl:13:40")
+    ]

@@ -840,7 +840,10 @@ def _rule_variables(
         walker.walk(expr, scopes)
     for t in rule.into:
         for item in t.form.items[1:]:
-            walker.walk_data(item, scopes)
+            if type(item) is List and item.items and _is_defun_call(item, walker):
+                walker.walk(item, scopes)  # a defun's call is an expression, not data
+            else:
+                walker.walk_data(item, scopes)
     if rule.mode_expr is not None:
         for bounds in rule.mode_expr.ranges:
             walker.walk(bounds.low, scopes)
@@ -848,6 +851,11 @@ def _rule_variables(
     for effect in rule.effects:
         walker.walk_data(effect.form, scopes)
     return walker.findings
+
+
+def _is_defun_call(form: List, walker: _Walker) -> bool:
+    head = form.items[0]
+    return isinstance(head, Symbol) and head.key in walker.defuns
 
 
 def _method_variables(

@@ -33,7 +33,7 @@ from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import Compiled, compile_body, compile_expression
-from vrteach.rules.functions import Function, compile_defun, function_registry
+from vrteach.rules.functions import Function, compile_defun, function_registry, user_functions
 from vrteach.rules.modes import ModeExpr
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
@@ -470,7 +470,8 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
         else:
             pattern = _collect(problems, compile_pattern, pattern_clause.items[1], classes, name)
     into_forms = clauses["into"].items[1:] if "into" in clauses else ()
-    into = tuple(_collect(problems, compile_template, f, name) for f in into_forms)
+    calls = frozenset(user_functions(classes.functions))
+    into = tuple(_collect(problems, compile_template, f, name, calls) for f in into_forms)
     where = tuple(clauses["where"].items[1:]) if "where" in clauses else ()
     for expr in where:
         _collect(problems, _check_where, expr, name)

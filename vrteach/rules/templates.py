@@ -595,7 +595,7 @@ def _values(
     return out
 
 
-def _eval(form: Send, bindings: dict[str, Value], evaluator: Evaluator) -> Value:
+def _eval(form: Form, bindings: dict[str, Value], evaluator: Evaluator) -> Value:
     return evaluator.eval(form, Environment(bindings))
 
 
@@ -627,7 +627,9 @@ def _fast_send(form: Send) -> FastSend | None:
     return send
 
 
-def _compile_args(items: tuple[Form, ...], rule: str) -> tuple[tuple[int, object], ...]:
+def _compile_args(
+    items: tuple[Form, ...], rule: str, calls: frozenset[str] = frozenset()
+) -> tuple[tuple[int, object], ...]:
     out: list[tuple[int, object]] = []
     for item in items:
         kind = type(item)
@@ -643,13 +645,26 @@ def _compile_args(items: tuple[Form, ...], rule: str) -> tuple[tuple[int, object
             out.append((CONST, None))
         elif kind is Send:
             out.append((SEND, (item, _fast_send(item))))  # type: ignore[arg-type]
+        elif kind is List and _is_call(item, calls):  # type: ignore[arg-type]
+            # A defun's call is evaluated like a send (no fast closure: the evaluator's).
+            out.append((SEND, (item, None)))
         elif kind is List:
-            out.append((NEST, _compile_args(item.items, rule)))  # type: ignore[union-attr]
+            out.append((NEST, _compile_args(item.items, rule, calls)))  # type: ignore[union-attr]
     return tuple(out)
 
 
-def compile_template(form: Form, rule: str) -> Template:
-    """Compile one child command of an ``into`` clause."""
+def _is_call(form: List, calls: frozenset[str]) -> bool:
+    """Whether ``form`` in an ``into`` argument calls one of the ruleset's functions."""
+    head = form.items[0] if form.items else None
+    return type(head) is Symbol and head.key in calls
+
+
+def compile_template(form: Form, rule: str, calls: frozenset[str] = frozenset()) -> Template:
+    """Compile one child command of an ``into`` clause.
+
+    A list argument whose head is one of ``calls`` (the ruleset's ``defun``
+    names) is a call, evaluated when the rule fires; any other list is data.
+    """
     if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:
         raise RuleSyntaxError(
             f"rule {rule}: each command in 'into' is a list (head argument…) with a symbol head",
@@ -657,4 +672,4 @@ def compile_template(form: Form, rule: str) -> Template:
             code="rule/syntax",
             hint="e.g. (into (MP ?X) (GC))",
         )
-    return Template(form.items[0], _compile_args(form.items[1:], rule), form)
+    return Template(form.items[0], _compile_args(form.items[1:], rule, calls), form)
