@@ -130,6 +130,19 @@ def test_every_problem_of_a_rule_is_reported() -> None:
     ]
 
 
+def test_every_bad_range_of_a_mode_is_reported() -> None:
+    text = "(defrule r (pattern (p)) (into) (mode (fz 1) (qq 1 2) (tz 2 1) (fx () 1)))"
+    with pytest.raises(UserError) as info:
+        load_ruleset(("r.vrl", text))
+    assert [str(e) for e in (info.value, *info.value.related)] == [
+        "r.vrl:1:39: rule r: a mode range is (axis low high), e.g. (fz -20 2) or "
+        "(fz (- ?Lim) ?Lim)",
+        "r.vrl:1:47: rule r: unknown force-torque axis 'qq'",
+        "r.vrl:1:68: rule r: an empty list is not a mode bound",
+        "r.vrl:1:55: rule r: mode range for tz has low > high",
+    ]
+
+
 def test_structural_problems_are_collected_too() -> None:
     text = "(defrule r (patern (p)) (into (x)) (into (y)) (mode (qq 1 2)))"
     with pytest.raises(UserError) as info:

@@ -526,42 +526,59 @@ def _check_where(form: Form, rule: str) -> None:
 
 
 def _compile_mode(clause: List, rule: str) -> Mode | ModeExpr | None:
-    """The mode clause: a :class:`Mode` when every bound is a number, else a ModeExpr."""
+    """The mode clause: a :class:`Mode` when every bound is a number, else a ModeExpr.
+
+    Every malformed range is reported: the first raised, the others ``related``.
+    """
     ranges: list[tuple[str, Form, Form, Span | None]] = []
     seen: set[str] = set()
+    found: list[UserError] = []
     for item in clause.items[1:]:
         ok = type(item) is List and len(item.items) == 3 and type(item.items[0]) is Symbol
         if not ok:
-            raise _syntax(
-                f"rule {rule}: a mode range is (axis low high), e.g. (fz -20 2) or "
-                "(fz (- ?Lim) ?Lim)",
-                item.span,
-                f"the axes are {' '.join(AXES)}",
+            found.append(
+                _syntax(
+                    f"rule {rule}: a mode range is (axis low high), e.g. (fz -20 2) or "
+                    "(fz (- ?Lim) ?Lim)",
+                    item.span,
+                    f"the axes are {' '.join(AXES)}",
+                )
             )
+            continue
         head, low, high = item.items  # type: ignore[union-attr]
         axis = head.key  # type: ignore[union-attr]
         if axis not in AXES:
-            raise _syntax(
-                f"rule {rule}: unknown force-torque axis '{head.name}'",  # type: ignore[union-attr]
-                head.span,
-                f"the axes are {' '.join(AXES)}",
+            found.append(
+                _syntax(
+                    f"rule {rule}: unknown force-torque axis '{head.name}'",  # type: ignore[union-attr]
+                    head.span,
+                    f"the axes are {' '.join(AXES)}",
+                )
             )
+            continue
         if axis in seen:
-            raise _syntax(f"rule {rule}: axis {axis} appears twice in mode", item.span)
+            found.append(_syntax(f"rule {rule}: axis {axis} appears twice in mode", item.span))
+            continue
         seen.add(axis)
-        for bound in (low, high):
-            if type(bound) is List and not bound.items:
-                raise _syntax(f"rule {rule}: an empty list is not a mode bound", bound.span)
-        ranges.append((axis, low, high, item.span))
+        empty = [b for b in (low, high) if type(b) is List and not b.items]
+        for bound in empty:
+            found.append(_syntax(f"rule {rule}: an empty list is not a mode bound", bound.span))
+        if not empty:
+            ranges.append((axis, low, high, item.span))
     if all(type(lo) in (Int, Float) and type(hi) in (Int, Float) for _, lo, hi, _ in ranges):
         constant: dict[str, tuple[float, float]] = {}
         for axis, lo, hi, span in ranges:
             low_v, high_v = float(cast(Int, lo).value), float(cast(Int, hi).value)
             if low_v > high_v:
-                raise _syntax(f"rule {rule}: mode range for {axis} has low > high", span)
+                found.append(_syntax(f"rule {rule}: mode range for {axis} has low > high", span))
             constant[axis] = (low_v, high_v)
-        return Mode.of(constant, rule=rule) if constant else None
-    return ModeExpr.of(ranges, rule, clause.span)
+        result: Mode | ModeExpr | None = Mode.of(constant, rule=rule) if constant else None
+    else:
+        result = ModeExpr.of(ranges, rule, clause.span)
+    if found:
+        found[0].related.extend(found[1:])
+        raise found[0]
+    return result
 
 
 # --- defclass ----------------------------------------------------------------------------
