@@ -537,3 +537,22 @@ def test_a_function_call_in_into_is_evaluated_and_checked() -> None:
     assert [(f.code, f.location()) for f in report.errors] == [
         ("check/function-arity", "f.vrl:13:40")
     ]
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.permutations(
+        [
+            *SHIPPED,
+            ("ext.vrl", EXTEND),
+            ("more.vrl", "(extend-class ring (slots (lip 1)))"),
+            ("twice.vrl", "(extend-class peg (method grasp-offset () (vec 0 0 1)))"),
+        ]
+    )
+)
+def test_two_extensions_of_one_method_are_the_same_error_in_any_order(
+    sources: list[tuple[str, str]],
+) -> None:
+    with pytest.raises(UserError) as info:
+        load_ruleset(*sources)
+    assert _spans(info.value) == ("part/duplicate-method", {"ext.vrl:5:3", "twice.vrl:1:19"})
