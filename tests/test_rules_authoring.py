@@ -390,6 +390,15 @@ def test_an_old_check_base_of_a_whole_replacement_is_told_what_to_do(
     assert _cli(capsys, "check", "--rules", str(mine)) == (0, "no problems in 1 file\n", "")
 
 
+def test_a_shipped_file_named_by_the_user_is_loaded_once(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # The old way to check the shipped task rules keeps working.
+    assert _cli(capsys, "check", "--base", "assembly") == (0, "no problems in 1 file\n", "")
+    status, out, _ = _cli(capsys, "expand", "--with", "assembly", "(GC)")
+    assert (status, out.splitlines()[-1]) == (0, "GC")
+
+
 def test_bare_and_with_contradict(capsys: pytest.CaptureFixture[str]) -> None:
     status, _, err = _cli(capsys, "expand", "--bare", "--with", "assembly", "(GO)")
     assert status != 0 and "--with adds to the shipped rules, which --bare leaves out" in err

@@ -289,7 +289,7 @@ def accepts(ruleset: Ruleset, command: Form, world: World) -> bool:
     head = items[0]
     if not isinstance(head, Symbol):
         return False
-    evaluator = Evaluator()
+    evaluator = Evaluator(registry=ruleset.classes.functions)  # with its defun functions
     for rule in ruleset.rules_for(head.key):
         bindings = rule.pattern.match(items, world)
         if bindings is None:

@@ -163,7 +163,7 @@ def check_files(
     if not paths and not choice.files():
         inputs += [CheckInput(p.name, p.read_text(encoding="utf-8")) for p in shipped_rulesets()]
     elif base or choice.files() or bare:
-        shipped = choice.shipped()
+        shipped = choice.shipped(paths)
         inputs += [CheckInput(n, t, report=False) for n, t in shipped_sources(shipped)]
     inputs += [CheckInput(str(p)) for p in (*choice.files(), *paths)]
     layouts: list[Layout] = []

@@ -54,13 +54,21 @@ class RuleChoice:
             raise RuleChoiceError("--bare needs --rules FILE", code="cli/no-rules")
         return cls(tuple(rules), tuple(with_files), bare)
 
-    def shipped(self) -> tuple[str, ...]:
-        """The shipped files loaded first, by name."""
+    def shipped(self, named: Sequence[str | Path] = ()) -> tuple[str, ...]:
+        """The shipped files loaded first, by name.
+
+        A shipped file that the user's files (or ``named``) name themselves
+        (``--with rulesets/assembly.vrl``, ``check --base assembly``) is
+        loaded once, as the user's file, not twice.
+        """
+        from vrteach.resources import ruleset_path
         from vrteach.rules import BASE_RULESETS, DEFAULT_RULESETS
 
         if self.bare:
             return ()
-        return BASE_RULESETS if self.rules else DEFAULT_RULESETS
+        names = BASE_RULESETS if self.rules else DEFAULT_RULESETS
+        given = {_resolved(f) for f in (*self.files(), *named)}
+        return tuple(n for n in names if _resolved(ruleset_path(n)) not in given)
 
     def files(self) -> tuple[str | Path, ...]:
         """The user's files, in load order (after the shipped ones)."""
@@ -71,3 +79,10 @@ class RuleChoice:
         from vrteach.rules import shipped_sources
 
         return [*shipped_sources(self.shipped()), *(Path(f) for f in self.files())]
+
+
+def _resolved(path: str | Path) -> Path:
+    try:
+        return Path(path).resolve()
+    except OSError:
+        return Path(path)
