@@ -130,6 +130,19 @@ def test_every_problem_of_a_rule_is_reported() -> None:
     ]
 
 
+def test_every_bad_range_of_a_mode_is_reported() -> None:
+    text = "(defrule r (pattern (p)) (into) (mode (fz 1) (qq 1 2) (tz 2 1) (fx () 1)))"
+    with pytest.raises(UserError) as info:
+        load_ruleset(("r.vrl", text))
+    assert [str(e) for e in (info.value, *info.value.related)] == [
+        "r.vrl:1:39: rule r: a mode range is (axis low high), e.g. (fz -20 2) or "
+        "(fz (- ?Lim) ?Lim)",
+        "r.vrl:1:47: rule r: unknown force-torque axis 'qq'",
+        "r.vrl:1:68: rule r: an empty list is not a mode bound",
+        "r.vrl:1:55: rule r: mode range for tz has low > high",
+    ]
+
+
 def test_structural_problems_are_collected_too() -> None:
     text = "(defrule r (patern (p)) (into (x)) (into (y)) (mode (qq 1 2)))"
     with pytest.raises(UserError) as info:
@@ -377,6 +390,178 @@ def test_an_old_check_base_of_a_whole_replacement_is_told_what_to_do(
     assert _cli(capsys, "check", "--rules", str(mine)) == (0, "no problems in 1 file\n", "")
 
 
+def test_a_shipped_file_named_by_the_user_is_loaded_once(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # The old way to check the shipped task rules keeps working.
+    assert _cli(capsys, "check", "--base", "assembly") == (0, "no problems in 1 file\n", "")
+    status, out, _ = _cli(capsys, "expand", "--with", "assembly", "(GC)")
+    assert (status, out.splitlines()[-1]) == (0, "GC")
+
+
 def test_bare_and_with_contradict(capsys: pytest.CaptureFixture[str]) -> None:
     status, _, err = _cli(capsys, "expand", "--bare", "--with", "assembly", "(GO)")
     assert status != 0 and "--with adds to the shipped rules, which --bare leaves out" in err
+
+
+# --- defun ---------------------------------------------------------------------------
+
+FUNCTIONS = """\
+(defun clamp (x low high) "x, kept within low..high." (min high (max low x)))
+(defun fact (n) (if (<= n 1) 1 (* n (fact (- n 1)))))
+(defun forever (?n) (forever (+ ?n 1)))
+(extend-class peg (method safe-force () (clamp [self height] 5 20)))
+(defrule press (pattern (press part ?A ?F))
+  (where (setq ?L (clamp ?F 1 [?A safe-force]) ?S (clamp ?F 0 9)))
+  (into (SP ?S))
+  (mode (fz (- (clamp ?L 0 15)) ?L)))
+(defrule fact (pattern (fact ?N)) (where (setq ?X (fact ?N))) (into (SP 1)))
+(defrule forever (pattern (forever)) (where (forever 1)) (into (SP 1)))
+"""
+
+
+def _fn_setup() -> tuple[Engine, World]:
+    rules = load_ruleset(*SHIPPED, ("fn.vrl", FUNCTIONS))
+    return Engine(rules), World.from_layout(read_layouts(CELL)[0], rules)
+
+
+def test_functions_are_called_from_where_methods_and_modes() -> None:
+    engine, world = _fn_setup()
+    assert engine.expand(["(press peg green 30)"], world).program.to_text().splitlines()[1:] == [
+        "SP 9  @mode fz=-15.0..20.0"
+    ]
+    assert engine.expand(["(fact 10)"], world).derivations[0].bindings_text() == "?N=10 ?X=3628800"
+    assert world.part("peg", "green").send("safe-force") == 20  # from Python too
+    assert [f.name for f in engine.ruleset.functions] == ["clamp", "fact", "forever"]
+
+
+def test_recursion_ends_in_a_clear_error_naming_the_function() -> None:
+    engine, world = _fn_setup()
+    with pytest.raises(UserError) as info:
+        engine.expand(["(forever)"], world)
+    assert info.value.code == "eval/too-deep"
+    assert info.value.render() == (
+        "fn.vrl:3:21: function forever: evaluation nested deeper than 200 levels "
+        "(Limits.max_depth)\n"
+        "    (defun forever (?n) (forever (+ ?n 1)))\n"
+        "                        ^~~~~~~~~~~~~~~~~~\n"
+        "  in (forever 1) at fn.vrl:10:45\n"
+        "  in the where clause of rule forever at fn.vrl:10:38\n"
+        "  in matching (forever) at <command>:1:1\n"
+        "hint: a recursive function needs a case that answers without calling itself; does "
+        "forever reach it? (deeper is allowed with Limits(max_depth=…))"
+    )
+
+
+def test_a_call_with_the_wrong_arity_fails_at_run_time_and_in_check() -> None:
+    text = FUNCTIONS + "(defrule two (pattern (two)) (where (clamp 1 2)) (into))\n"
+    engine, world = _setup(text)
+    with pytest.raises(UserError) as info:
+        engine.expand(["(two)"], world)
+    assert (info.value.code, str(info.value)) == (
+        "eval/arity",
+        "press.vrl:11:37: 'clamp' takes 3 arguments, got 2",
+    )
+    report = check_sources(
+        [*shipped_sources(BASE_RULESETS), ("f.vrl", text + "(defun g () (nope))")]
+    )
+    assert [(f.code, f.location(), f.message) for f in report.errors] == [
+        ("check/function-arity", "f.vrl:11:37", "function clamp takes 3 arguments, not 2"),
+        (
+            "check/unknown-function",
+            "f.vrl:12:14",
+            "'nope' is not a special form, builtin or function",
+        ),
+    ]
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("(defun)", "f.vrl:1:1: malformed defun"),
+        ("(defun f)", "f.vrl:1:1: malformed defun"),
+        ("(defun f (x))", "f.vrl:1:1: defun f has no body"),
+        ("(defun f (1) 2)", "f.vrl:1:11: defun f: a parameter is a symbol or a ?variable"),
+        ("(defun f (x x) 2)", "f.vrl:1:13: defun f: parameter 'x' appears twice"),
+        (
+            "(defun max (x) x)",
+            "f.vrl:1:8: defun max: 'max' is a special form, builtin or constant of the language",
+        ),
+        ("(defun f () 1) (defun F () 2)", "f.vrl:1:16: function F is defined twice"),
+    ],
+)
+def test_defun_errors(text: str, message: str) -> None:
+    with pytest.raises(UserError) as info:
+        load_ruleset(("f.vrl", text))
+    assert str(info.value) == message
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(min_value=-50, max_value=50), st.integers(-50, 50), st.integers(-50, 50))
+def test_a_function_answers_what_its_body_would(x: int, low: int, high: int) -> None:
+    from vrteach.lang.evaluator import Environment, Evaluator
+    from vrteach.lang.reader import read
+
+    rules = load_ruleset(("f.vrl", FUNCTIONS.split("\n", 1)[0]))
+    ev = Evaluator(registry=rules.classes.functions)
+    (call,) = read(f"(clamp {x} {low} {high})")
+    assert ev.eval(call, Environment()) == min(high, max(low, x))
+
+
+def test_the_repl_loads_with_files_on_top_of_the_shipped_rules(tmp_path: Path) -> None:
+    from vrteach.repl import Session
+
+    mine = tmp_path / "mine.vrl"
+    mine.write_text(USES_SHIPPED)
+    session = Session.open(with_files=[mine])
+    assert [name for name, _ in session.base] == ["parts.vrl", "movemaster.vrl", "assembly.vrl"]
+    assert session.ruleset.rule("pick_and_drop").location == f"{mine}:1:1"
+    assert session.ruleset.rule("pick_up").location == "assembly.vrl:15:1"
+    with pytest.raises(UserError) as info:
+        Session.open([mine], bare=True, with_files=[mine])
+    assert info.value.code == "cli/bad-rules"
+
+
+def test_a_function_call_in_into_is_evaluated_and_checked() -> None:
+    text = FUNCTIONS + (
+        "(defrule speed (pattern (speed ?F))"
+        " (into (SP (clamp ?F 0 9)) (note (clamp 1 2 3) (1 2))))\n"
+        "(defrule note (pattern (note ?A (?B ?C))) (into (SP ?A)))\n"
+        "(defrule bad (pattern (bad)) (into (SP (clamp 1))))\n"
+    )
+    engine, world = _setup(text)
+    assert engine.expand(["(speed 30)", "(speed -4)"], world).lines() == [
+        "SP 9",
+        "SP 2",
+        "SP 0",
+        "SP 2",
+    ]
+    with pytest.raises(UserError) as info:
+        engine.expand(["(bad)"], world)
+    assert (info.value.code, str(info.value)) == (
+        "eval/arity",
+        "press.vrl:13:40: 'clamp' takes 3 arguments, got 1",
+    )
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("f.vrl", text)])
+    assert [(f.code, f.location()) for f in report.errors] == [
+        ("check/function-arity", "f.vrl:13:40")
+    ]
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.permutations(
+        [
+            *SHIPPED,
+            ("ext.vrl", EXTEND),
+            ("more.vrl", "(extend-class ring (slots (lip 1)))"),
+            ("twice.vrl", "(extend-class peg (method grasp-offset () (vec 0 0 1)))"),
+        ]
+    )
+)
+def test_two_extensions_of_one_method_are_the_same_error_in_any_order(
+    sources: list[tuple[str, str]],
+) -> None:
+    with pytest.raises(UserError) as info:
+        load_ruleset(*sources)
+    assert _spans(info.value) == ("part/duplicate-method", {"ext.vrl:5:3", "twice.vrl:1:19"})

@@ -21,7 +21,9 @@ code                            severity  finding
 ``check/unbound-variable``      error     a variable used in ``where``/``into``/
                                           ``effect`` (or a method) that nothing binds
 ``check/unknown-function``      error     ``(f …)`` in an expression where ``f`` is
-                                          no special form or builtin
+                                          no special form, builtin or ``defun``
+``check/function-arity``        error     a ``defun`` function called with the wrong
+                                          number of arguments
 ``check/unknown-message``       error     ``[?A msg]`` where no class ``?A`` can be
                                           (the pattern's class and its subclasses),
                                           or ``self``/``super`` can be, answers ``msg``
@@ -73,16 +75,17 @@ from vrteach.lang.errors import ReadError, UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
-from vrteach.lang.registry import CORE
+from vrteach.lang.registry import CORE, Special
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, values_equal
-from vrteach.resources import ruleset_path, shipped_rulesets
+from vrteach.resources import shipped_rulesets
 from vrteach.rules import shipped_sources
 from vrteach.rules import templates as tpl
 from vrteach.rules.check_pairs import CoverIndex, OverlapIndex
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
 from vrteach.rules.compiler import Rule, Ruleset, Source, compile_forms, load_ruleset, read_sources
+from vrteach.rules.functions import user_functions
 from vrteach.rules.patterns import (
     LIT,
     PART,
@@ -162,10 +165,7 @@ def check_files(
     if not paths and not choice.files():
         inputs += [CheckInput(p.name, p.read_text(encoding="utf-8")) for p in shipped_rulesets()]
     elif base or choice.files() or bare:
-        # A shipped file named on the command line (`check --base assembly`) is checked
-        # as the user's file, not loaded twice (which would make every rule a duplicate).
-        given = {Path(p).resolve() for p in (*choice.files(), *paths)}
-        shipped = tuple(n for n in choice.shipped() if ruleset_path(n).resolve() not in given)
+        shipped = choice.shipped(paths)
         inputs += [CheckInput(n, t, report=False) for n, t in shipped_sources(shipped)]
     inputs += [CheckInput(str(p)) for p in (*choice.files(), *paths)]
     layouts: list[Layout] = []
@@ -339,6 +339,12 @@ def check_ruleset(
         findings += _rule_variables(rule, ruleset.classes, attrs, facts)
     for cdef in ruleset.class_defs:
         findings += _method_variables(cdef.name, cdef.methods, ruleset.classes, attrs, facts)
+    for fn in ruleset.functions:
+        context = ((f"function {fn.name}", fn.span),)
+        walker = _Walker(ruleset.classes, {}, context, fn.params, attrs, facts)
+        for form in fn.body:
+            walker.walk(form, [set(fn.params)])
+        findings += walker.findings
     findings += _class_words(ruleset)
     findings += _replacements(ruleset)
     findings += _shadowed(ruleset)
@@ -657,7 +663,8 @@ class _Walker:
         self.hint_names = list(hint_names)
         self.findings: list[Finding] = []
         self.reported: set[str] = set()
-        self.functions = set(CORE.names())
+        self.functions = set(classes.functions.names())
+        self.defuns = user_functions(classes.functions)
         self._covered: set[int] = set()  # ids of calls evaluated with an enclosing one
 
     def use(self, form: Var | SegVar, scopes: list[set[str]]) -> None:
@@ -739,7 +746,7 @@ class _Walker:
                 Finding(
                     "check/unknown-function",
                     ERROR,
-                    f"'{head.name}' is not a special form or builtin",
+                    f"'{head.name}' is not a special form, builtin or function",
                     head.span,
                     f"did you mean '{close[0]}'?" if close else "see docs/language.md",
                     self.context,
@@ -747,8 +754,26 @@ class _Walker:
             )
         elif isinstance(head, Symbol) and head.key in CORE.builtins:
             self.constant_call(form)
+        elif isinstance(head, Symbol) and head.key in self.defuns:
+            self.defun_arity(form, self.defuns[head.key])
         for item in items if key is None else items[1:]:
             self.walk(item, scopes)
+
+    def defun_arity(self, form: List, fn: Special) -> None:
+        """A call of a ``defun`` function with the wrong number of arguments."""
+        count = len(form.items) - 1
+        if count != fn.min_args:
+            self.findings.append(
+                Finding(
+                    "check/function-arity",
+                    ERROR,
+                    f"function {fn.name} takes {fn.min_args} argument"
+                    f"{'s' if fn.min_args != 1 else ''}, not {count}",
+                    form.span,
+                    f"write {fn.syntax}",
+                    self.context,
+                )
+            )
 
     def constant_call(self, form: List) -> None:
         """A builtin call whose arguments are all known (literals, or such calls) is
@@ -918,7 +943,10 @@ def _rule_variables(
         walker.walk(expr, scopes)
     for t in rule.into:
         for item in t.form.items[1:]:
-            walker.walk_data(item, scopes)
+            if type(item) is List and item.items and _is_defun_call(item, walker):
+                walker.walk(item, scopes)  # a defun's call is an expression, not data
+            else:
+                walker.walk_data(item, scopes)
     if rule.mode_expr is not None:
         for bounds in rule.mode_expr.ranges:
             walker.walk(bounds.low, scopes)
@@ -926,6 +954,11 @@ def _rule_variables(
     for effect in rule.effects:
         walker.walk_data(effect.form, scopes)
     return walker.findings
+
+
+def _is_defun_call(form: List, walker: _Walker) -> bool:
+    head = form.items[0]
+    return isinstance(head, Symbol) and head.key in walker.defuns
 
 
 def _method_variables(
