@@ -70,12 +70,21 @@ def test_commands_are_forms_of_symbols_and_floats() -> None:
     assert [type(i).__name__ for i in last.items] == [
         "Symbol", "Symbol", "Symbol", "Symbol", "Symbol", "Symbol", "Float", "Float",
     ]  # fmt: skip
+
     # Blocks blue and red are released about 30 mm from block green (the nearness
     # distance: q3 for one, q2 for the other with this seed); D slides in among
-    # A, B and C (q3) and still lands on the table.
-    assert [s.to_json()["from"] + ">" + s.to_json()["to"] for s in result.steps if s.emitted] == [
-        "q1>q2", "q3>q1", "q1>q2", "q2>q1", "q1>q2", "q3>q1", "q1>q2", "q3>q1",
+    # A, B and C (q3) and still lands on the table. Each pick_up is made at its grasp
+    # (q1 > q4) and emitted once the part has moved (q4 > q2 or q3).
+    def arrow(i: int) -> str:
+        return result.steps[i].source + ">" + result.steps[i].target
+
+    assert [arrow(e.step) for e in result.emissions] == [
+        "q1>q4", "q3>q1", "q1>q4", "q2>q1", "q1>q4", "q3>q1", "q1>q4", "q3>q1",
     ]  # fmt: skip
+    assert [arrow(e.emitted_step) for e in result.emissions] == [
+        "q4>q3", "q3>q1", "q4>q2", "q2>q1", "q4>q2", "q3>q1", "q4>q2", "q3>q1",
+    ]  # fmt: skip
+    assert [arrow(i) for i, s in enumerate(result.steps) if s.emitted][:2] == ["q4>q3", "q3>q1"]
 
 
 def test_the_scene_follows_the_demonstration() -> None:
@@ -91,7 +100,7 @@ def test_a_stream_that_ends_holding_a_part_is_reported_with_time_and_state() -> 
     case = load_case("peg-in-hole")
     full = demonstrate("peg-in-hole", seed=1)
     result = recognise(full, case.layout)
-    pick = next(s for s in result.steps if s.emitted).event
+    pick = result.emissions[0].event
     cut = int(pick.index + 2 * 60)  # two seconds after the grasp
     short = GloveStream(
         full.header, full.t[:cut], full.pos[:cut], full.rot[:cut], full.fingers[:cut]
@@ -114,12 +123,19 @@ def test_a_stream_that_ends_holding_a_part_is_reported_with_time_and_state() -> 
 def test_shipped_automaton_is_the_papers_m() -> None:
     m = get_automaton("pick-and-place")
     assert [s for s, _ in m.states] == ["q0", "q1", "q2", "q3", "q4"]
+    assert (
+        m.describe("q4")
+        == "holding a part that has not moved yet (its pick_up waits until it does)"
+    )
     assert m.describe("q0") == "empty hand in open space"
     assert m.alphabet == ("close", "open", "moving")
     assert (m.initial, m.final) == ("q0", ("q0", "q1"))
     assert "pick-and-place" in automaton_names()
+    # The paper's δ(q1, close) = q2 goes through q4 (held, not moved yet).
     assert {(t.source, t.symbol, t.target) for t in m.transitions} >= {
-        ("q1", "close", "q2"),
+        ("q1", "close", "q4"),
+        ("q4", "moving", "q2"),
+        ("q4", "open", "q1"),
         ("q2", "open", "q1"),
         ("q3", "open", "q1"),
     }
@@ -185,6 +201,18 @@ def test_a_custom_automaton_over_the_scene() -> None:
             "(when …) must come before (do …): a failed guard must change nothing",
             "2:45",
         ),
+        (
+            "(defautomaton a (states q) (alphabet open) (initial q)\n"
+            "  (transition q open q (commit now)))",
+            "(commit) takes nothing",
+            "2:24",
+        ),
+        (
+            "(defautomaton a (states q) (alphabet open) (initial q)\n"
+            "  (transition q open q (defer pick_up)))",
+            "(defer (COMMAND …)) takes one command template",
+            "2:24",
+        ),
         ("(defautomaton a (state q))", "unknown defautomaton clause 'state'", "1:17"),
         ("(defautomaton a (states q))", "automaton 'a' has no (initial STATE)", "1:1"),
     ],
@@ -194,6 +222,35 @@ def test_malformed_automata_are_errors_at_their_span(text: str, message: str, wh
         read_automata(text, "m.vrl")
     assert info.value.message == message
     assert str(info.value) == f"m.vrl:{where}: {message}"
+
+
+DEFERRING = """
+(defautomaton d (states idle busy) (alphabet close open moving) (initial idle) (final idle)
+  (transition idle close busy (defer (first)) (defer (second)))
+  (transition busy moving busy (when [scene holding?]) (commit) (emit (third)))
+  (transition busy open idle (discard) (emit (dropped))))
+"""
+
+
+def test_deferred_commands_are_emitted_on_commit_as_of_their_event_or_discarded() -> None:
+    (machine,) = read_automata(DEFERRING, "d.vrl")
+    assert [to_text(t) for t in machine.transitions[0].emits] == ["(first)", "(second)"]
+    runner = Runner(machine, Scene.from_layout(load_case("peg-in-hole").layout))
+    assert runner.feed(event(Sigma.CLOSE, 1.0, (0.0, 0.0, 100.0))) == []
+    assert [to_text(e.command) for e in runner.deferred] == ["(first)", "(second)"]
+    # The guard fails (nothing is held): nothing is committed.
+    assert runner.feed(event(Sigma.MOVING, 1.5, (0.0, 0.0, 100.0))) == []
+    assert runner.feed(event(Sigma.OPEN, 2.0, (0.0, 0.0, 100.0))) == [read("(dropped)")[0]]
+    assert runner.deferred == [] and [to_text(e.command) for e in runner.emissions] == ["(dropped)"]
+    runner.feed(event(Sigma.CLOSE, 3.0, (0.0, 0.0, 100.0)))
+    runner.scene.move_gripper((-80.0, 260.0, 45.0))
+    runner.scene.grasp()
+    out = runner.feed(event(Sigma.MOVING, 4.0, (0.0, 0.0, 100.0)))
+    assert [to_text(c) for c in out] == ["(first)", "(second)", "(third)"]
+    first, second, third = runner.emissions[1:]
+    assert (first.event.t, first.step, first.emitted_step) == (3.0, 3, 4)
+    assert (second.event.t, third.event.t, third.step, third.emitted_step) == (3.0, 4.0, 4, 4)
+    assert runner.steps[4].emitted == tuple(read("(first) (second) (third)"))
 
 
 def test_errors_inside_a_guard_name_the_transition() -> None:
@@ -230,65 +287,46 @@ MIXED = read_layouts(
 
 
 def model(events: list[Event]) -> tuple[list[str], list[str]]:
-    """The paper's pick-and-place δ written out in Python over the same scene."""
+    """The paper's pick-and-place δ written out in Python over the same scene, with the
+    pick_up held back (q4) until the part has moved."""
     scene = Scene.from_layout(MIXED)
     state, states, out = "q0", [], []
-    let_go: tuple[str, str] | None = None
+    pending: str | None = None
 
-    def resting(key: tuple[str, str]) -> str:
-        st_ = scene.part(key)
-        part = f"{key[0].upper()} {key[1].upper()}"
-        if st_.inserted_in is not None:
-            return f"(put {part} into {_up(st_.inserted_in)})"
-        if st_.around is not None:
-            return f"(put {part} on {_up(st_.around)})"
-        if st_.support == (("table", ""),):
-            x, y = (round(v) + 0.0 for v in st_.position[:2])
+    def put(held: tuple[str, str]) -> str:
+        s = scene.release()
+        part = _up(held)
+        names = " and ".join(_up(k) for k in s.targets)
+        if s.kind is SupportKind.TABLE:
+            x, y = (round(v) + 0.0 for v in s.position[:2])
             return f"(put {part} on TABLE at {x:.1f} {y:.1f})"
-        return f"(put {part} on {' and '.join(_up(k) for k in st_.support)})"
+        if s.kind is SupportKind.INTO:
+            return f"(put {part} into {names})"
+        return f"(put {part} on {names})"
 
     for e in events:
         scene.move_gripper(e.pos, e.yaw)
-        holding = scene.holding is not None
-        near = bool(scene.near_held(30.0) if holding else scene.near_gripper(30.0))
+        held = scene.holding
+        near = bool(scene.near_held(30.0) if held else scene.near_gripper(30.0))
         if state == "q4":
-            assert let_go is not None
-            around = scene.near_gripper(30.0)
-            if e.symbol is Sigma.CLOSE and around and around[0] == let_go:
-                scene.grasp(let_go)
-                let_go, state = None, "q2"
-            elif e.symbol is Sigma.CLOSE and around:
-                out.append(resting(let_go))
-                scene.grasp(around[0])
-                out.append(f"(pick_up {_up(around[0])})")
-                let_go, state = None, "q2"
-            elif e.symbol is Sigma.MOVING and let_go not in around:
-                out.append(resting(let_go))
-                let_go, state = None, ("q1" if around else "q0")
-            states.append(state)
-            continue
-        if e.symbol is Sigma.OPEN and holding and scene.unmoved():
-            let_go, state = scene.put_back(), "q4"
+            assert held is not None and pending is not None
+            if e.symbol is Sigma.OPEN and scene.unmoved():
+                scene.put_back()
+                pending, state = None, "q1"
+            elif e.symbol is Sigma.OPEN:
+                out.extend((pending, put(held)))
+                pending, state = None, "q1"
+            elif e.symbol is Sigma.MOVING and not scene.unmoved():
+                out.append(pending)
+                pending, state = None, ("q3" if near else "q2")
         elif e.symbol is Sigma.MOVING:
-            state = ("q3" if near else "q2") if holding else ("q1" if near else "q0")
-        elif e.symbol is Sigma.CLOSE and not holding and near:
+            state = ("q3" if near else "q2") if held else ("q1" if near else "q0")
+        elif e.symbol is Sigma.CLOSE and held is None and near:
             key = scene.near_gripper(30.0)[0]
             scene.grasp(key)
-            out.append(f"(pick_up {key[0].upper()} {key[1].upper()})")
-            state = "q2"
-        elif e.symbol is Sigma.OPEN and holding:
-            held = scene.holding
-            assert held is not None
-            s = scene.release()
-            part = f"{held[0].upper()} {held[1].upper()}"
-            names = " and ".join(f"{k[0].upper()} {k[1].upper()}" for k in s.targets)
-            if s.kind is SupportKind.TABLE:
-                x, y = (round(v) + 0.0 for v in s.position[:2])
-                out.append(f"(put {part} on TABLE at {x:.1f} {y:.1f})")
-            elif s.kind is SupportKind.INTO:
-                out.append(f"(put {part} into {names})")
-            else:
-                out.append(f"(put {part} on {names})")
+            pending, state = f"(pick_up {_up(key)})", "q4"
+        elif e.symbol is Sigma.OPEN and held is not None:
+            out.append(put(held))
             state = "q1"
         states.append(state)
     return states, out
@@ -348,25 +386,49 @@ def test_a_regrip_right_after_the_grasp_is_no_operation() -> None:
     )
     commands = [to_text(c) for s in runner.steps for c in s.emitted]
     assert commands == ["(pick_up PEG GREEN)", "(put PEG GREEN into HOLE RED)"]
-    assert [s.target for s in runner.steps] == ["q1", "q2", "q4", "q4", "q2", "q3", "q1"]
+    assert [s.target for s in runner.steps] == ["q1", "q4", "q1", "q1", "q4", "q3", "q1"]
+    # The pick_up is the second grasp's, emitted when the peg had moved (over the hole).
+    (pick, put) = runner.emissions
+    assert (pick.event.index, pick.step, pick.emitted_step) == (72, 4, 5)
+    assert (put.event.index, put.step, put.emitted_step) == (108, 6, 6)
     assert runner.complete
 
 
-def test_a_part_let_go_where_it_was_keeps_its_exact_pose() -> None:
+def test_a_part_let_go_where_it_was_keeps_its_exact_pose_and_the_run_is_complete() -> None:
+    # The stream ends right after the re-grip's release: nothing was done, nothing is owed.
     runner = _run([(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-76.0, 257.0, 46.0))])
     peg = runner.scene.part("peg green")
     assert peg.position == (-80.0, 260.0, 0.0) and peg.support == (("table", ""),)
-    assert not peg.held and runner.state == "q4" and not runner.complete
+    assert not peg.held and runner.state == "q1" and runner.complete
+    assert runner.emissions == [] and runner.deferred == []
 
 
-def test_set_back_down_and_left_is_a_put_back_where_it_was() -> None:
+def test_gripped_and_let_go_where_it_was_is_no_command() -> None:
     runner = _run(
         [(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, AT_PEG), (Sigma.MOVING, (-80.0, 260.0, 120.0))]
     )
+    assert [to_text(c) for s in runner.steps for c in s.emitted] == []
+    assert runner.state == "q0" and runner.complete
+
+
+def test_a_just_placed_part_gripped_and_let_go_again_gives_no_more_commands() -> None:
+    placed = (20.0, 240.0, 45.0)
+    runner = _run(
+        [
+            (Sigma.CLOSE, AT_PEG),
+            (Sigma.MOVING, (-30.0, 250.0, 120.0)),
+            (Sigma.OPEN, placed),
+            (Sigma.CLOSE, (21.0, 241.0, 45.0)),  # fingers the peg just placed
+            (Sigma.MOVING, (22.0, 241.0, 47.0)),
+            (Sigma.OPEN, (22.0, 242.0, 46.0)),
+            (Sigma.MOVING, (60.0, 200.0, 150.0)),
+        ]
+    )
     assert [to_text(c) for s in runner.steps for c in s.emitted] == [
         "(pick_up PEG GREEN)",
-        "(put PEG GREEN on TABLE at -80.0 260.0)",
+        "(put PEG GREEN on TABLE at 20.0 240.0)",
     ]
+    assert runner.scene.part("peg green").position == (20.0, 240.0, 0.0)
     assert runner.state == "q0" and runner.complete
 
 
@@ -380,14 +442,12 @@ def test_set_back_down_then_another_part_grasped_puts_the_first_back() -> None:
         (Sigma.CLOSE, (0.0, 300.0, 30.0)),
         (Sigma.OPEN, (1.0, 300.0, 30.0)),
         (Sigma.CLOSE, (45.0, 300.0, 30.0)),  # the hand went to the blue block
+        (Sigma.MOVING, (45.0, 200.0, 80.0)),
     ]
     runner.feed_all(Event(sym, i * 0.3, i * 18, p, 0.0) for i, (sym, p) in enumerate(steps))
-    assert [to_text(c) for s in runner.steps for c in s.emitted] == [
-        "(pick_up BLOCK RED)",
-        "(put BLOCK RED on TABLE at 0.0 300.0)",
-        "(pick_up BLOCK BLUE)",
-    ]
+    assert [to_text(c) for s in runner.steps for c in s.emitted] == ["(pick_up BLOCK BLUE)"]
     assert runner.scene.holding == ("block", "blue")
+    assert runner.scene.part("block red").position == (0.0, 300.0, 0.0)
 
 
 @pytest.mark.parametrize(
@@ -398,7 +458,7 @@ def test_a_part_that_moved_more_than_the_still_distance_is_put(shift: float, reg
     runner = _run([(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-80.0 + shift, 260.0, 45.0))])
     emitted = [to_text(c) for s in runner.steps for c in s.emitted]
     if regrip:
-        assert emitted == ["(pick_up PEG GREEN)"] and runner.state == "q4"
+        assert emitted == [] and runner.state == "q1"
     else:
         assert emitted == ["(pick_up PEG GREEN)", "(put PEG GREEN on TABLE at -74.0 260.0)"]
 
@@ -406,10 +466,10 @@ def test_a_part_that_moved_more_than_the_still_distance_is_put(shift: float, reg
 def test_the_grid_is_an_option() -> None:
     events = [(Sigma.CLOSE, AT_PEG), (Sigma.OPEN, (-33.4, 236.6, 45.0))]
     fine = _run(events)
-    assert to_text(fine.steps[-1].emitted[0]) == "(put PEG GREEN on TABLE at -33.0 237.0)"
+    assert to_text(fine.steps[-1].emitted[-1]) == "(put PEG GREEN on TABLE at -33.0 237.0)"
     runner = Runner(get_automaton(), Scene.from_layout(PEG), grid=10.0)
     runner.feed_all(Event(sym, i * 0.3, i * 18, p, 0.0) for i, (sym, p) in enumerate(events))
-    assert to_text(runner.steps[-1].emitted[0]) == "(put PEG GREEN on TABLE at -30.0 240.0)"
+    assert to_text(runner.steps[-1].emitted[-1]) == "(put PEG GREEN on TABLE at -30.0 240.0)"
     with pytest.raises(AutomatonError, match="the grid must be a non-negative number"):
         Runner(get_automaton(), Scene.from_layout(PEG), grid=-1.0)
 
@@ -423,8 +483,9 @@ def test_demonstrations_full_of_regrips_are_recognised(case: str) -> None:
         operator = ScriptedOperator(layout, params, seed)
         result = recognise(operator.perform(load_case(case).script), layout)
         assert same_commands(result.commands, operator.performed, xy_tolerance=4.0)
-        # The re-grips were seen (an open while holding) and were no operation.
-        assert any(s.target == "q4" for s in result.steps)
+        # The re-grips were seen (an open while holding, the part not moved) and were no
+        # operation.
+        assert any(s.source == "q4" and s.target == "q1" and not s.emitted for s in result.steps)
 
 
 def test_decisions_by_tolerance_and_regrips_are_noted() -> None:
@@ -447,7 +508,7 @@ def test_decisions_by_tolerance_and_regrips_are_noted() -> None:
         (
             30,
             "teach/let-go-in-place",
-            "ring blue let go where it was grasped (within 6 mm): no put",
+            "ring blue let go where it was grasped (within 6 mm): no command",
         ),
         (60, "teach/regrip", "ring blue gripped again: a re-grip, no command"),
         (
@@ -467,7 +528,7 @@ def test_recognition_warnings_name_the_stream_line() -> None:
     assert result.texts() == EXPECTED["peg-in-hole"]
     warnings = result.warnings()
     assert [w.split(": ", 1)[1] for w in warnings] == [
-        "peg green let go where it was grasped (within 6 mm): no put",
+        "peg green let go where it was grasped (within 6 mm): no command",
         "peg green gripped again: a re-grip, no command",
     ]
     for w, note in zip(warnings, result.notes, strict=True):
@@ -480,7 +541,7 @@ def test_gaps_where_a_grip_change_could_hide_are_noted() -> None:
     case = load_case("peg-in-hole")
     stream = simulate(case.script, case.layout, 1)
     result = recognise(stream, case.layout)
-    close = next(s.event for s in result.steps if s.emitted)
+    close = result.emissions[0].event
     # Cut 0.2 s of samples out just before the grasp's onset, and 0.3 s somewhere idle.
     keep = np.ones(len(stream), dtype=bool)
     keep[close.index - 12 : close.index] = False

@@ -131,8 +131,10 @@ def test_live_recognition_emits_commands_as_samples_arrive(pty: tuple[int, str])
         "(put BLOCK YELLOW on BLOCK RED and BLOCK GREEN)",
     ]
     batch = recognise(stream, case.layout)
-    # Each command arrives within the recogniser's dwell of its event's sample.
+    # Each command arrives within the recogniser's dwell of the event that emitted it (a
+    # pick_up waits for the part to move: it is emitted later than its grasp).
     for (i, _), em in zip(arrivals, batch.emissions, strict=True):
-        assert 0 <= i - em.event.index <= 10
+        assert 0 <= i - batch.steps[em.emitted_step].event.index <= 10
+    assert batch.emissions[0].event.symbol == "close" and batch.emissions[0].emitted_step > 1
     assert result.texts() == batch.texts() and result.events == batch.events
     assert result.complete

@@ -24,6 +24,12 @@ transition leaves the state as it is (δ is partial; the run records it as
 ignored). ``when`` clauses come before any ``do``, so a guard that fails has
 changed nothing.
 
+A command that is not decided yet is deferred: ``(defer (pick_up $?P))`` makes
+it now (with the event and scene of now) and keeps it; a later transition's
+``(commit)`` emits what was deferred, in order, and ``(discard)`` drops it. The
+shipped pick-and-place defers the pick_up until the part has moved, so a part
+gripped and let go where it was gives no command.
+
 Guards and actions are evaluated by the DSL's evaluator with ``scene`` bound
 to a :class:`SceneReceiver`; parts are :class:`PartRef` receivers. In an
 ``emit`` template ``?X`` puts in one value and ``$?X`` splices a list, or a
@@ -273,7 +279,7 @@ class SceneReceiver:
                     (
                         "teach/let-go-in-place",
                         f"{_name(self.let_go)} let go where it was grasped (within "
-                        f"{s.config.still_distance:g} mm): no put",
+                        f"{s.config.still_distance:g} mm): no command",
                     )
                 )
                 return PartRef(s, self.let_go)
@@ -343,8 +349,8 @@ class Transition:
 
     @property
     def emits(self) -> tuple[Form, ...]:
-        """The emission templates."""
-        return tuple(c.items[1] for c in self.clauses if c.head_key == "emit")
+        """The emission templates (``emit`` and ``defer``)."""
+        return tuple(c.items[1] for c in self.clauses if c.head_key in ("emit", "defer"))
 
 
 @dataclass(frozen=True, slots=True)
@@ -495,6 +501,9 @@ def automaton_from_form(form: Form) -> Automaton:
     )
 
 
+_CLAUSES = ("when", "bind", "do", "emit", "defer", "commit", "discard")
+
+
 def _transition(clause: List) -> Transition:
     args = clause.items[1:]
     if len(args) < 3:
@@ -505,10 +514,10 @@ def _transition(clause: List) -> Transition:
     clauses: list[List] = []
     acted = False
     for c in args[3:]:
-        if not (isinstance(c, List) and c.head_key in ("when", "bind", "do", "emit")):
+        if not (isinstance(c, List) and c.head_key in _CLAUSES):
             raise _err(
-                "a transition's clauses are (when EXPR), (bind ?X EXPR), (do EXPR…) "
-                "and (emit TEMPLATE)",
+                "a transition's clauses are (when EXPR), (bind ?X EXPR), (do EXPR…), "
+                "(emit TEMPLATE), (defer TEMPLATE), (commit) and (discard)",
                 c.span,
             )
         if c.head_key == "when":
@@ -523,8 +532,11 @@ def _transition(clause: List) -> Transition:
                 raise _err("(bind ?X EXPR) binds one variable", c.span)
         elif c.head_key == "do":
             acted = True
+        elif c.head_key in ("commit", "discard"):
+            if len(c.items) != 1:
+                raise _err(f"({c.head_key}) takes nothing", c.span)
         elif len(c.items) != 2 or not isinstance(c.items[1], List):
-            raise _err("(emit (COMMAND …)) takes one command template", c.span)
+            raise _err(f"({c.head_key} (COMMAND …)) takes one command template", c.span)
         clauses.append(c)
     return Transition(source, symbol, target, tuple(clauses), clause.span)
 
@@ -617,13 +629,18 @@ class Step:
 
 @dataclass(frozen=True, slots=True)
 class Emission:
-    """A recognised command, the event that caused it, and the scene before and after."""
+    """A recognised command, the event that caused it, and the scene before and after.
+
+    A deferred command (``(defer …)``) keeps the event, step and scenes of the transition
+    that made it; ``emitted_step`` is the later step that committed it."""
 
     command: List
     event: Event
     step: int
     before: Scene
     after: Scene
+    emitted_step: int = -1
+    """The step that emitted it (``step`` unless it was deferred)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -680,6 +697,8 @@ class Runner:
         self.emissions: list[Emission] = []
         self.notes: list[Note] = []
         """Re-grips, put-backs and tolerance decisions, with the event that caused each."""
+        self.deferred: list[Emission] = []
+        """Commands made by ``(defer …)`` and not yet committed or discarded."""
         self._index = {id(t): i for i, t in enumerate(automaton.transitions)}
         self._table: dict[tuple[str, str], list[Transition]] = {}
         for t in automaton.transitions:
@@ -716,7 +735,7 @@ class Runner:
         env = self.globals.child()
         ev = self.evaluator
         before: Scene | None = None
-        emitted: list[List] = []
+        emitted: list[tuple[str, List | None]] = []
         try:
             for head, c in zip(t.kinds, t.clauses, strict=True):
                 if head == "when":
@@ -734,17 +753,33 @@ class Runner:
                     for expr in c.items[1:]:
                         ev.reset()
                         ev.eval(expr, env)
+                elif head in ("emit", "defer"):
+                    emitted.append((head, _instantiate(c.items[1], env)))
                 else:
-                    emitted.append(_instantiate(c.items[1], env))
+                    emitted.append((head, None))
         except UserError as exc:
             where = f"transition {t.source} --{t.symbol}--> {t.target}"
             raise exc.with_context(where, t.span) from None
         step = len(self.steps)
-        for command in emitted:
-            self.emissions.append(
-                Emission(command, event, step, before or self.scene.copy(), self.scene.copy())
-            )
-        return tuple(emitted)
+        out: list[List] = []
+        after = self.scene.copy() if emitted else self.scene
+        for head, command in emitted:
+            if head == "commit":
+                for em in self.deferred:
+                    self.emissions.append(replace(em, emitted_step=step))
+                    out.append(em.command)
+                self.deferred.clear()
+            elif head == "discard":
+                self.deferred.clear()
+            else:
+                assert command is not None
+                em = Emission(command, event, step, before or after, after, step)
+                if head == "emit":
+                    self.emissions.append(em)
+                    out.append(command)
+                else:
+                    self.deferred.append(em)
+        return tuple(out)
 
     @property
     def complete(self) -> bool:

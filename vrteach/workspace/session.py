@@ -406,10 +406,11 @@ class Session:
                 in_reply_to="undo",
             )
         last = live.runner.emissions[-1]
-        keep = last.event.index
-        removed = [
-            paper_notation(e.command) for e in live.runner.emissions if e.event is last.event
-        ]
+        # What one step emitted goes together; a pick_up the step committed (deferred
+        # until the part moved) goes back to its grasp, so the replay holds nothing.
+        group = [e for e in live.runner.emissions if e.emitted_step == last.emitted_step]
+        keep = min(e.event.index for e in group)
+        removed = [paper_notation(e.command) for e in group]
         expected = len(live.commands) - len(removed)
         kept = self.samples[:keep]
         self.recording.truncate(keep)
