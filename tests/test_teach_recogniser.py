@@ -190,3 +190,54 @@ def test_a_grip_change_inside_a_gap_takes_its_pose_from_the_quieter_side() -> No
     assert close.index == 30
     assert close.pos == pytest.approx((0.0, 250.0, 100.0))  # where it waited, not 20 mm on
     assert online_events(ThresholdRecogniser(), stream) == ThresholdRecogniser().recognise(stream)
+
+
+def _gap_stream(z_before: np.ndarray, z_after: np.ndarray, x_after: float = 0.0) -> GloveStream:
+    """An open hand for 30 samples, a 0.4 s gap, then a closed hand for 30 samples."""
+    rate = 60.0
+    t = np.concatenate([np.arange(30) / rate, 0.9 + np.arange(30) / rate])
+    z = np.concatenate([z_before, z_after])
+    x = np.concatenate([np.zeros(30), np.full(30, x_after)])
+    pos = np.stack([x, np.full(60, 250.0), z], axis=1)
+    fingers = np.concatenate([np.full((30, 10), 8.0), np.full((30, 10), 75.0)])
+    return make_stream(t, pos, np.tile([1.0, 0, 0, 0], (60, 1)), fingers)
+
+
+def _close(stream: GloveStream) -> Event:
+    events = ThresholdRecogniser().recognise(stream)
+    assert online_events(ThresholdRecogniser(), stream) == events
+    return next(e for e in events if e.symbol is Sigma.CLOSE)
+
+
+@pytest.mark.parametrize(
+    ("z_after", "expected"),
+    # The hand waited open 40 mm above the part, reached down and closed in the gap: the
+    # closed hand after it is lower by more than 10 mm and is the grasp; 9 mm lower, the
+    # side before the gap (where the open hand came to rest) still is.
+    [(5.0, 5.0), (36.0, 45.0)],
+)
+def test_a_grip_change_inside_a_gap_is_at_the_lower_side(z_after: float, expected: float) -> None:
+    close = _close(_gap_stream(np.full(30, 45.0), np.full(30, z_after)))
+    assert close.pos[2] == pytest.approx(expected)
+
+
+def test_a_grip_change_inside_a_gap_moving_on_both_sides_is_next_to_the_gap() -> None:
+    # Down at 300 mm/s into the gap and up at 300 mm/s out of it: neither side is at
+    # rest; the samples next to the gap are nearest the bottom; the lower is the pose.
+    down = 80.0 - 5.0 * np.arange(30)  # … 85 mm above the part at the gap's start
+    up = 12.0 + 5.0 * np.arange(30)
+    close = _close(_gap_stream(down + 150.0, up, x_after=1.0))
+    assert close.pos == pytest.approx((1.0, 250.0, 12.0))
+
+
+def test_a_hand_at_rest_reads_at_rest_through_tracker_noise() -> None:
+    # σ 2 mm per axis: the two ends of a 0.1 s window often differ by 60 mm/s; the slope
+    # over the window does not, so the side before the gap (at rest) keeps the pose.
+    rng = np.random.default_rng(4)  # the window's ends: 87 mm/s apart; its slope: 38
+    before = 45.0 + rng.normal(0.0, 2.0, 30)
+    stream = _gap_stream(before, np.full(30, 44.0), x_after=6.0)
+    noisy = stream.pos.copy()
+    noisy[:30, :2] += rng.normal(0.0, 2.0, (30, 2))
+    stream = make_stream(stream.t, noisy, stream.rot, stream.fingers)
+    close = _close(stream)
+    assert close.pos[0] == pytest.approx(float(noisy[24:30, 0].mean()))

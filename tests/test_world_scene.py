@@ -313,13 +313,32 @@ def test_a_peg_goes_into_a_bore_within_the_tolerance(dx: float, kind: SupportKin
 
 
 @pytest.mark.parametrize(
-    ("z", "on"),
-    # settle_tolerance 5 mm: a block may be estimated up to 5 mm into the one below.
-    [(35.1, True), (34.9, False), (42.0, True)],
+    ("z", "on", "noted"),
+    # settle_tolerance 5 mm: a block may be estimated up to 5 mm into the one below;
+    # deeper, over it and in its upper half (red is 40 mm tall), it was on it (noted).
+    [
+        (35.1, True, False),
+        (34.9, True, True),
+        (20.1, True, True),
+        (19.9, False, False),
+        (42.0, True, False),
+    ],
 )
-def test_a_block_on_a_block_within_the_settle_tolerance(z: float, on: bool) -> None:
+def test_a_block_on_a_block_within_the_settle_tolerance(z: float, on: bool, noted: bool) -> None:
     support = release_at("blocks", "block yellow", (-30.0, 300.0, z))
     assert (("block", "red") in support.targets) is on
+    assert bool(support.note) is noted
+    if noted:
+        assert support.note == (
+            f"block yellow let go {40.0 - z:.1f} mm into block red, beyond the 5 mm tolerance "
+            "but over it and in its upper half: put on it"
+        )
+
+
+def test_a_block_let_go_low_beside_a_block_is_not_on_it() -> None:
+    # Overlapping red by 3 mm only (the estimate's error), 10 mm below its top: beside it.
+    support = release_at("blocks", "block yellow", (-97.0, 300.0, 30.0))
+    assert support.kind is SupportKind.TABLE
 
 
 def test_the_tolerances_are_configurable() -> None:

@@ -258,11 +258,25 @@ PoseRow = tuple[int, float, Row]
 
 
 def _side_speed(rows: Sequence[PoseRow]) -> float:
-    if len(rows) < 2:
+    # The least-squares slope over all the side's samples, not its two ends: with a
+    # noisy tracker (σ 2 mm) two single samples 0.08 s apart differ by ~60 mm/s at rest.
+    n = len(rows)
+    if n < 2:
         return 0.0
-    (_, t0, a), (_, t1, b) = rows[0], rows[-1]
-    d = math.sqrt((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2 + (b[2] - a[2]) ** 2)
-    return d / (t1 - t0) if t1 > t0 else 0.0
+    tm = sum(r[1] for r in rows) / n
+    tt = sum((r[1] - tm) ** 2 for r in rows)
+    if tt <= 0.0:
+        return 0.0
+    out = 0.0
+    for axis in range(3):
+        pm = sum(r[2][axis] for r in rows) / n
+        slope = sum((r[1] - tm) * (r[2][axis] - pm) for r in rows) / tt
+        out += slope * slope
+    return math.sqrt(out)
+
+
+GAP_DROP = 10.0
+"""mm: sides of a gap this much apart in height are told apart by height (:func:`pose_rows`)."""
 
 
 def pose_rows(
@@ -273,20 +287,37 @@ def pose_rows(
 
     Normally the :func:`pose_span` window ending at the onset. When the onset comes
     right after a gap longer than ``gap`` s, the hand changed shape somewhere in the
-    gap. Hands close and open at rest, where they came to rest with the old shape: the
-    window is the ``k`` samples before the gap when the hand was at rest there (slower
-    than ``rest_speed`` mm/s, the motion detector's start speed: the open hand at the
-    part, the closed hand holding the part where it lets go), else those on the quieter
-    side of the gap."""
+    gap, and either side may be where. A hand closes and opens at the bottom of a
+    reach: it comes down to the part (or with it), closes or opens, and goes up again;
+    so when the ``k`` samples before the gap and the ``k`` after it are more than
+    :data:`GAP_DROP` mm apart in height, the window is the lower side (the hand that
+    came to rest above a part and reached down in the gap, or closed and lifted in it).
+    Otherwise hands change shape at rest, where they came to rest with the old shape:
+    the samples before the gap when the hand was at rest there (slower than
+    ``rest_speed`` mm/s, the motion detector's start speed), else the quieter side.
+    When the side so chosen is not at rest either, the hand went down and up through
+    the event inside the gap, and a window smears along its path: the one sample next
+    to the gap on the lower side, nearest the bottom, is the pose."""
     before, after = pose_span(k)
     prev = [r for r in rows if r[0] < onset]
     t_on = next(r[1] for r in rows if r[0] == onset)
     if prev and t_on - prev[-1][1] > gap:
         pre = prev[-k:]
         post = [r for r in rows if onset <= r[0] < onset + k]
-        slow = _side_speed(pre)
-        return pre if slow < rest_speed or slow < _side_speed(post) else post
+        drop = _height(pre) - _height(post)
+        if abs(drop) > GAP_DROP:
+            side = post if drop > 0 else pre
+        else:
+            slow = _side_speed(pre)
+            side = pre if slow < rest_speed or slow < _side_speed(post) else post
+        if _side_speed(side) < rest_speed:
+            return side
+        return [pre[-1]] if pre[-1][2][2] <= post[0][2][2] else [post[0]]
     return [r for r in rows if onset - before <= r[0] <= onset + after]
+
+
+def _height(rows: Sequence[PoseRow]) -> float:
+    return sum(r[2][2] for r in rows) / len(rows)
 
 
 def _gap(rate: float) -> float:

@@ -592,15 +592,35 @@ class Scene:
         resting = tuple(o.key for o in below if o.top >= rest - cfg.same_height)
         if not resting or rest <= cfg.same_height:
             return Support(SupportKind.TABLE, k, (), (TABLE,), (x, y, 0.0), st.yaw)
-        return Support(SupportKind.PARTS, k, resting, resting, (x, y, rest), st.yaw)
+        note = ""
+        deep = [o for o in below if o.top - z0 > cfg.settle_tolerance]
+        if deep:
+            note = (
+                f"{st.name} let go {deep[0].top - z0:.1f} mm into {deep[0].name}, beyond the "
+                f"{cfg.settle_tolerance:g} mm tolerance but over it and in its upper half: "
+                "put on it"
+            )
+        return Support(SupportKind.PARTS, k, resting, resting, (x, y, rest), st.yaw, note)
 
     def _below(self, k: Key, box: Box, others: Iterable[PartState]) -> list[PartState]:
         cfg = self.config
+        # A ring's box is not its solid: what it overlaps may be in its hole.
+        solid = not self.parts[k].spec.attr("inner")
         out = []
         for o in others:
-            if o.top > box.z0 + cfg.settle_tolerance:
+            other = o.box()
+            area = overlap_area(box, other)
+            if area < cfg.min_overlap:
                 continue
-            if overlap_area(box, o.box()) >= cfg.min_overlap:
+            if o.top <= box.z0 + cfg.settle_tolerance:
+                out.append(o)
+                continue
+            # A part cannot be inside another: let go deeper than the tolerance, but in
+            # the upper half of a part it mostly covers (half the smaller footprint), it
+            # was on it and the estimate is low (two noisy poses); beside a part, or
+            # under an overhang, it covers little or is far lower.
+            smaller = min(box.w * box.d, other.w * other.d)
+            if solid and o.top - box.z0 <= other.height / 2.0 and area >= 0.5 * smaller:
                 out.append(o)
         return out
 
