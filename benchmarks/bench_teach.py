@@ -22,12 +22,14 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import math
 import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -205,6 +207,98 @@ def score(
     return Score(demos, exact, structure, tuple(errors))
 
 
+_TESTS = Path(__file__).resolve().parent.parent / "tests"
+INDEPENDENT_SEEDS = range(1000, 1050)
+"""Held out: the recogniser's fixes and the tests used seeds below 100."""
+
+
+def _independent() -> Any:
+    """``tests/indep_glove.py``, the generator that shares no code with the operator."""
+    if str(_TESTS) not in sys.path:
+        sys.path.insert(0, str(_TESTS))
+    import indep_glove
+
+    return indep_glove
+
+
+def score_independent(base: Any, seeds: Sequence[int]) -> tuple[Score, Score]:
+    """The independent generator's recordings under conditions ``base`` (an
+    ``indep_glove.Conditions``; each seed at one of 30/60/90/120 Hz and a speed of
+    0.6–1.8): the four paper cases, and a random pick-and-place sequence over a random
+    layout, per seed; each compared with what its operator really did."""
+    g = _independent()
+    out = []
+    for group in ("cases", "random"):
+        demos = exact = structure = 0
+        errors: list[float] = []
+        for seed in seeds:
+            cond = g.varied(base, seed)
+            tolerance = position_tolerance(cond.tracker_mm)
+            if group == "cases":
+                tasks = [(load_case(n).layout, load_case(n).script.commands) for n in CASES]
+            else:
+                tasks = [g.random_task(seed)]
+            for layout, script in tasks:
+                rec = g.record(layout, script, seed, cond)
+                result = recognise(rec.stream, layout)
+                demos += 1
+                exact += same_commands(result.commands, rec.truth, tolerance)
+                right = same_commands(result.commands, rec.truth, 1e9)
+                structure += right
+                if right:
+                    for got, want in zip(result.commands, rec.truth, strict=True):
+                        a, b = parse_command(got), parse_command(want)
+                        if a.xy is not None and b.xy is not None:
+                            errors.append(math.hypot(a.xy[0] - b.xy[0], a.xy[1] - b.xy[1]))
+        out.append(Score(demos, exact, structure, tuple(errors)))
+    return out[0], out[1]
+
+
+def independent_rows(seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """The "independent generator" rows: exact share at the realistic and the hard end
+    (and with a tracker whose noise is all white, as the tolerance assumes), and the
+    table position error."""
+    g = _independent()
+    conditions = (
+        ("realistic (tracker 1.2 mm, half of it slow drift, fingers 2.5°)", g.REALISTIC, "100%"),
+        ("hard (tracker 2 mm, half of it slow drift, fingers 4°)", g.HARD, ">= 98%"),
+        (
+            "realistic, tracker noise all white (no drift)",
+            dataclasses.replace(g.REALISTIC, drift_share=0.0),
+            None,
+        ),
+        ("hard, tracker noise all white", dataclasses.replace(g.HARD, drift_share=0.0), None),
+    )
+    rows = []
+    for what, base, target in conditions:
+        cases, sequences = score_independent(base, seeds)
+        demos = cases.demos + sequences.demos
+        exact = cases.exact + sequences.exact
+        structure = cases.structure + sequences.structure
+        rows.append(
+            _row(
+                f"exactly recognised: independent generator, {what} ({demos} demonstrations: "
+                f"paper cases {100 * cases.accuracy:.1f}%, random sequences "
+                f"{100 * sequences.accuracy:.0f}%; right commands {100 * structure / demos:.1f}%)",
+                100 * exact / demos,
+                "%",
+                target,
+            )
+        )
+        if "white" not in what:
+            e = np.array(cases.errors + sequences.errors)
+            rows.append(
+                _row(
+                    f"table position error, independent generator, {what.split(' (')[0]}: p99 "
+                    f"(max {e.max():.1f} mm over {e.size} placements; counted exact within "
+                    f"{position_tolerance(base.tracker_mm):.1f} mm)",
+                    float(np.percentile(e, 99)),
+                    "mm",
+                )
+            )
+    return rows
+
+
 def accuracy(noise: float, tremor: float, seeds: Sequence[int]) -> float:
     """Share of the four demonstrations × ``seeds`` recognised exactly by a realistic
     operator with tracker noise σ ``noise`` mm (finger noise 2°/mm of it, at least 1.5°)
@@ -317,6 +411,7 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
         rows += measure_batch(moves, 3, rate=120.0)[:1]
     rows += measure_streaming(moves)
     rows += accuracy_rows(tuple(range(3 if quick else 50)))
+    rows += independent_rows(INDEPENDENT_SEEDS[: 3 if quick else None])
     return rows
 
 
