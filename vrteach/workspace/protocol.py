@@ -108,7 +108,10 @@ MESSAGES: dict[str, MessageType] = {
             "undo",
             "client",
             "Take back the last recognised command: the recording is cut back to the sample "
-            "before the event that produced it and the scene and automaton return to that moment.",
+            "before the event that produced it and the scene and automaton return to that moment. "
+            "What one step emitted goes together: a `pick_up` waits until the part has moved "
+            "(docs/teaching.md, re-grips), and one emitted with its put is taken back with it, "
+            "to before the grasp.",
             controlling=True,
         ),
         MessageType(
@@ -200,7 +203,8 @@ MESSAGES: dict[str, MessageType] = {
         MessageType(
             "command",
             "server",
-            "A task-level command recognised the moment the automaton emitted it.",
+            "A task-level command recognised the moment the automaton emitted it (a `pick_up` "
+            "once the part has moved; its `t` is the grasp's).",
             (
                 _f("index", "integer", "0-based position in the command list"),
                 _f("text", "string", "the command form, e.g. `(pick_up PEG GREEN)`"),
