@@ -195,7 +195,9 @@ def test_peg_in_hole_by_keyboard_undo_save_and_recognise(page: Page) -> None:
     )
     page.page.click("#error-close")
     page.pick(dx=-32, dy=44, down=102)  # to (-80, 260, 30)
-    assert page.commands() == ["pick_up PEG GREEN"]
+    # Held and lifted straight up, the peg would still settle where it was: its pick_up
+    # waits until it has moved (a grasp that moves nothing is no command).
+    assert page.commands() == []
     assert page.eval("window.vrteach.lastFeedback.scene.gripper.holding") == "peg green"
     page.place(dx=64, dy=16, down=27)  # to (80, 300, 65): the peg's foot 5 mm over the hole
     assert page.commands() == ["pick_up PEG GREEN", "put PEG GREEN into HOLE RED"]
