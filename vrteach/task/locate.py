@@ -428,7 +428,10 @@ class HsvLocator:
             loose[ys[drop], xs[drop]] = 0
         if search is not None:
             loose &= search
-        cls = _with_cores(loose, self.palette.core(hsv, loose, table), self.palette)
+        core = _trusted_bodies(
+            np.asarray(self.palette.core(hsv, loose, table), np.uint8), hsv, loose, self.palette
+        )
+        cls = _with_cores(loose, core, self.palette)
         classes = np.zeros(image.shape[:2], np.uint8)
         classes[y0:y1, x0:x1] = cls
         if depth is not None:
@@ -465,7 +468,7 @@ class HsvLocator:
             if b.area >= self.min_area
         ]
         unexpected += self._lookalikes(loose, cls, (x0, y0))
-        unexpected += _coloured_darks(found, self.palette, src, (x0, y0))
+        unexpected += _coloured_darks(found, self.palette, src, (x0, y0), classes)
         pieces: dict[int, int] = {}
         for color, wanted in by_color.items():
             if len(found.get(color, [])) > len(wanted):
@@ -812,11 +815,18 @@ class HsvLocator:
                     if visible < 0.95
                     else f"its footprint measured {w_seen:.1f} x {d_seen:.1f} mm"
                 )
-                notes.append(
-                    f"partly hidden: {seen}; placed from its visible sides and its described "
-                    f"size {want_w:.1f} x {want_d:.1f} mm"
-                    + ("" if sure else " (which side is hidden is unclear: uncertain)")
-                )
+                if not fits(w_seen, d_seen) and not _short((w_seen, d_seen), (want_w, want_d)):
+                    notes.append(
+                        f"its footprint measured {w_seen:.1f} x {d_seen:.1f} mm, larger than "
+                        f"described ({want_w:.1f} x {want_d:.1f} mm): placed at its middle "
+                        "(uncertain)"
+                    )
+                else:
+                    notes.append(
+                        f"partly hidden: {seen}; placed from its visible sides and its "
+                        f"described size {want_w:.1f} x {want_d:.1f} mm"
+                        + ("" if sure else " (which side is hidden is unclear: uncertain)")
+                    )
             elif t_w >= 0.45 * want_w and t_d >= 0.45 * want_d and not seen_enough:
                 # The base is hidden (behind a nearer part): the top face's far side is
                 # the part's own; the rest of the top-plane mapping is its near side faces.
@@ -912,20 +922,28 @@ def _join_pieces(
 
 
 def _coloured_darks(
-    found: dict[str, list[Blob]], palette: Palette, src: Image, origin: tuple[int, int]
+    found: dict[str, list[Blob]],
+    palette: Palette,
+    src: Image,
+    origin: tuple[int, int],
+    classes: Image,
 ) -> list[Blob]:
     """Take out dark blobs whose mean colour is not grey: a dark material's shaded face."""
     out: list[Blob] = []
     for c in palette:
         if c.achromatic != "dark" or c.name not in found:
             continue
+        index = palette.index(c.name)
         keep: list[Blob] = []
         for b in found[c.name]:
             x, y, w, h = b.bbox
-            x, y = x - origin[0], y - origin[1]
+            # The blob's own pixels, not its hull: the hull of a partly hidden black part
+            # takes in the coloured part in front of it.
             mask = np.zeros((h, w), np.uint8)
-            hull = np.rint(b.hull - (b.bbox[0], b.bbox[1])).astype(np.int32)
+            hull = np.rint(b.hull - (x, y)).astype(np.int32)
             cv2.fillConvexPoly(mask, hull, 1)
+            mask &= (classes[y : y + h, x : x + w] == index).view(np.uint8)
+            x, y = x - origin[0], y - origin[1]
             sub = src[y : y + h, x : x + w]
             if sub.shape[:2] != mask.shape:
                 keep.append(b)
@@ -946,6 +964,40 @@ def _coloured_darks(
 
 DARK_MAX_SATURATION = 0.3
 """A dark blob whose mean colour is more saturated than this is not a black part."""
+
+
+def _trusted_bodies(core: Image, hsv: Image, loose: Image, palette: Palette) -> Image:
+    """The core mask without the bodies beside a look-alike that no pixel vouches for.
+
+    A part's shaded face is dark, so its saturation is noisy, but it joins the part's lit
+    face. A look-alike's shaded face (an olive box beside a yellow part) may read as
+    saturated as a part, and so may the dark, two-pixel strip of a box's side seen edge
+    on (JPEG's coarse chroma overshoots there); but no pixel of them is both
+    trustworthy (:meth:`Palette.trusted_core`) and 2 px inside a body. Such a body is
+    dropped when it lies beside a look-alike's own body (coloured, not saturated, and
+    more than a rim); elsewhere (a small part far off) it stays.
+    """
+    grey = np.asarray(palette.achromatic_mask(loose), np.uint8)
+    # Achromatic bodies are judged by value, not saturation, and kept whole; they must
+    # not vouch for a chromatic one.
+    chromatic = cv2.bitwise_and(core, cv2.bitwise_not(grey))
+    n, found = cv2.connectedComponents(chromatic, connectivity=8)
+    if n <= 1:
+        return core
+    labels = np.asarray(found, np.int32)
+    trusted = np.asarray(cv2.erode(palette.trusted_core(hsv, loose, core), _KERNEL5))
+    vouched = np.zeros(n, bool)
+    vouched[labels[trusted > 0]] = True
+    if vouched[1:].all():
+        return core
+    pale = cv2.bitwise_and(_cv.compare(loose, 0, cv2.CMP_GT), cv2.bitwise_not(core))
+    pale = cv2.bitwise_and(pale, cv2.bitwise_not(grey))
+    near = cv2.dilate(cv2.morphologyEx(pale, cv2.MORPH_OPEN, _KERNEL5), _KERNEL5)
+    size = np.bincount(labels.ravel(), minlength=n)
+    beside = np.bincount(labels[np.asarray(near) > 0], minlength=n)
+    keep = vouched | (beside < 0.3 * size)
+    keep[0] = False
+    return np.where(keep[labels] | (grey > 0), core, 0).astype(np.uint8)
 
 
 def _with_cores(loose: Image, core: Image, palette: Palette) -> Image:
@@ -1052,6 +1104,13 @@ def _hull_gap(a: FloatArray, b: FloatArray) -> float:
     return max(0.0, -max(d))
 
 
+def _short(seen: tuple[float, float], want: tuple[float, float]) -> bool:
+    """Whether a measured footprint side is shorter than described beyond the fit."""
+    return any(
+        full - got > max(FIT_MM, FIT_RATIO * full) for got, full in zip(seen, want, strict=True)
+    )
+
+
 def _complete(
     centre: tuple[float, float],
     yaw: float,
@@ -1073,6 +1132,11 @@ def _complete(
         lo, hi = float(proj.min()), float(proj.max())
         if abs(got - full) <= max(FIT_MM, FIT_RATIO * full):
             sizes.append(got)
+            continue
+        if got > full:
+            # Longer than described is no hiding: an outline grown at its edges (blur, a
+            # darker neighbour) grows both sides alike, so its middle stays.
+            sizes.append(full)
             continue
         toward = float(axis @ np.asarray(away))
         if abs(toward) < 0.3:

@@ -129,6 +129,10 @@ class Palette:
     table_margin: float = 20.0
     """Chromatic floors stay this far above the table's saturation (a tinted table)."""
 
+    dark_noise: float = 5.0
+    """Grey levels of noise assumed in ``max - min`` when judging a dark pixel's saturation
+    (:meth:`trusted_core`)."""
+
     def __init__(self, colors: Iterable[ColorRange]) -> None:
         self._colors: dict[str, ColorRange] = {}
         owner = [""] * 180
@@ -185,6 +189,13 @@ class Palette:
         self._core_lut = np.zeros(256, np.uint8)
         for i, c in enumerate(self._colors.values(), start=1):
             self._core_lut[i] = 0 if c.achromatic else c.core_saturation
+        self._achromatic_lut = np.zeros(256, np.uint8)
+        for i, c in enumerate(self._colors.values(), start=1):
+            self._achromatic_lut[i] = 255 if c.achromatic else 0
+        values = np.maximum(np.arange(256, dtype=np.float64), 1.0)
+        self._noise_lut = np.minimum(np.rint(255.0 * self.dark_noise / values), 255).astype(
+            np.uint8
+        )
 
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and name.lower() in self._colors
@@ -284,6 +295,30 @@ class Palette:
                 dim = cv2.bitwise_and(sel, _cv.compare(v, c.value_ratio * tv, cv2.CMP_LT))
                 ok = np.asarray(cv2.bitwise_and(ok, cv2.bitwise_not(dim)), np.uint8)
         return ok
+
+    def trusted_core(
+        self,
+        hsv: npt.NDArray[np.uint8],
+        classes: npt.NDArray[np.uint8],
+        core: npt.NDArray[np.uint8],
+    ) -> Any:
+        """The part of a :meth:`core` mask whose saturation is trustworthy (255 = yes).
+
+        A dark pixel's saturation is inflated by sensor noise and JPEG's coarse chroma
+        (a grey level or two of ``max - min`` is a large fraction of a small ``max``):
+        the shaded face of an olive box reads as saturated as a yellow part's. A
+        chromatic core pixel is trusted only when it clears its colour's
+        ``core_saturation`` by ``255 * dark_noise / value`` as well; achromatic ones
+        always are (the whole mask of an achromatic colour is 255).
+        """
+        s, v = cv2.extractChannel(hsv, 1), cv2.extractChannel(hsv, 2)
+        need = cv2.add(cv2.LUT(v, self._noise_lut), cv2.LUT(classes, self._core_lut))
+        ok = np.asarray(_cv.compare(s, need, cv2.CMP_GE), np.uint8)
+        return cv2.bitwise_and(cv2.bitwise_or(ok, cv2.LUT(classes, self._achromatic_lut)), core)
+
+    def achromatic_mask(self, classes: npt.NDArray[np.uint8]) -> Any:
+        """Mask (255 = yes) of the pixels classified as an achromatic colour."""
+        return cv2.LUT(classes, self._achromatic_lut)
 
     def light_index(self) -> int:
         """The class index of the light achromatic colour (0 when there is none)."""
