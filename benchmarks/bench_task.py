@@ -28,7 +28,12 @@ feasibility simulation) on random stacking tasks of 10 to 2000 operations
 and prints the time per operation, which stays near constant: growth is
 near-linear.
 
-    python -m benchmarks.bench_task [--quick]
+    python -m benchmarks.bench_task [--quick | --held-out]
+
+Every row of the robustness table says which of the issue's camera targets it
+misses (every part found, no false part, fully visible ≤ 0.5 mm mean and ≤ 2 mm
+max, ≥ 60 % visible ≤ 5 mm max, no silent error). ``--held-out`` prints that
+table alone on seeds 100..111, which the locator was not developed on.
 """
 
 from __future__ import annotations
@@ -56,6 +61,8 @@ HIDDEN = 0.6
 
 CELLS, QUICK_CELLS = 20, 5
 HOSTILE_CELLS, QUICK_HOSTILE_CELLS = 6, 2
+HELD_OUT = tuple(range(100, 112))
+"""Seeds the locator was never developed on (``--held-out``): development used 0..5."""
 REPEAT, QUICK_REPEAT = 15, 5
 SIZES = (10, 30, 100, 300, 1000, 2000)
 QUICK_SIZES = (10, 100, 500)
@@ -98,11 +105,33 @@ def localisation(cells: int, repeat: int) -> dict[str, dict[str, float]]:
     return out
 
 
+def targets(m: dict[str, float]) -> list[str]:
+    """The issue's camera targets a condition's figures miss (empty: all met)."""
+    out = []
+    if m["misses"] or m["cells_complete"] < m["cells"]:
+        out.append("every part found")
+    if m["false"]:
+        out.append("no false part")
+    if m["full_mean_mm"] > 0.5:
+        out.append("full mean ≤ 0.5")
+    if m["full_max_mm"] > 2.0:
+        out.append("full max ≤ 2")
+    if m["partial_max_mm"] > 5.0:
+        out.append("≥60 % max ≤ 5")
+    if m["silent"]:
+        out.append("no silent > 5 mm")
+    return out
+
+
 def robustness(
-    cells: int, repeat: int = 3, conditions: Sequence[str] = CONDITIONS
+    cells: int | Sequence[int],
+    repeat: int = 3,
+    conditions: Sequence[str] = CONDITIONS,
 ) -> dict[str, dict[str, float]]:
     """Per condition (and ``"all"``): accuracy, misses, false parts, flags; ms per frame
-    (on the ``hostile`` cells, else on the last condition's)."""
+    (on the ``hostile`` cells, else on the last condition's). ``cells`` is a number of
+    seeds from 0, or the seeds themselves."""
+    seeds = range(cells) if isinstance(cells, int) else list(cells)
     locator = HsvLocator()
     out: dict[str, dict[str, float]] = {}
     totals: dict[str, list[float]] = {k: [] for k in ("full", "partial")}
@@ -116,7 +145,7 @@ def robustness(
         full: list[float] = []
         partial: list[float] = []
         c = {k: 0 for k in counts}
-        for seed in range(cells):
+        for seed in seeds:
             cell = hostile_cell(seed, condition, depth=False)
             r = cell.rendered
             if condition == timed:
@@ -317,11 +346,41 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
     return rows
 
 
+def print_robustness(rob: dict[str, dict[str, float]], seeds: str) -> None:
+    """The robustness table, one row a condition, with the targets each one misses."""
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"robustness on {seeds} (load average {load:.2f} on {os.cpu_count()} CPUs):")
+    print(
+        "| condition | cells (all found) | parts | full mean mm | full max mm "
+        "| ≥60 % max mm | partly visible (flagged) | misses | false | silent >5 mm | flagged "
+        "| targets |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    for cond in (*CONDITIONS, "all"):
+        m = rob[cond]
+        missed = targets(m)
+        print(
+            f"| {cond} | {int(m['cells'])} ({int(m['cells_complete'])}) | {int(m['parts'])} "
+            f"| {m['full_mean_mm']:.2f} | {m['full_max_mm']:.2f} | {m['partial_max_mm']:.2f} "
+            f"| {int(m['partial_n'])} ({int(m['partial_flagged'])}) | {int(m['misses'])} "
+            f"| {int(m['false'])} | {int(m['silent'])} | {int(m['flagged'])} "
+            f"| {'met' if not missed else 'missed: ' + ', '.join(missed)} |"
+        )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print both tables."""
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_task")
     parser.add_argument("--quick", action="store_true", help="fewer cells and sizes")
+    parser.add_argument(
+        "--held-out",
+        action="store_true",
+        help=f"the robustness table only, on the held-out seeds {HELD_OUT[0]}..{HELD_OUT[-1]}",
+    )
     a = parser.parse_args(argv)
+    if a.held_out:
+        print_robustness(robustness(HELD_OUT, repeat=1), f"seeds {HELD_OUT[0]}..{HELD_OUT[-1]}")
+        return 0
     loc = localisation(QUICK_CELLS if a.quick else CELLS, QUICK_REPEAT if a.quick else REPEAT)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"load average while measuring: {load:.2f} on {os.cpu_count()} CPUs")
@@ -337,20 +396,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"| {m['max_mm']:.2f} |"
         )
     print()
-    rob = robustness(QUICK_HOSTILE_CELLS if a.quick else HOSTILE_CELLS)
-    print(
-        "| condition | cells (all found) | parts | full mean mm | full max mm "
-        "| ≥60 % max mm | partly visible (flagged) | misses | false | silent >5 mm | flagged |"
-    )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for cond in (*CONDITIONS, "all"):
-        m = rob[cond]
-        print(
-            f"| {cond} | {int(m['cells'])} ({int(m['cells_complete'])}) | {int(m['parts'])} "
-            f"| {m['full_mean_mm']:.2f} | {m['full_max_mm']:.2f} | {m['partial_max_mm']:.2f} "
-            f"| {int(m['partial_n'])} ({int(m['partial_flagged'])}) | {int(m['misses'])} "
-            f"| {int(m['false'])} | {int(m['silent'])} | {int(m['flagged'])} |"
-        )
+    n = QUICK_HOSTILE_CELLS if a.quick else HOSTILE_CELLS
+    rob = robustness(n)
+    print_robustness(rob, f"seeds 0..{n - 1}")
     t = rob["time"]
     print()
     print(

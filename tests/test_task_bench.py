@@ -34,3 +34,31 @@ def test_robustness_figures() -> None:
         assert 0.0 <= m["full_mean_mm"] <= m["full_max_mm"]
     assert rob["all"]["parts"] == 16.0
     assert rob["time"]["one_thread_ms"] > 0.0
+
+
+def test_targets_name_what_a_condition_misses() -> None:
+    met = {
+        "misses": 0.0,
+        "cells": 6.0,
+        "cells_complete": 6.0,
+        "false": 0.0,
+        "silent": 0.0,
+        "full_mean_mm": 0.5,
+        "full_max_mm": 2.0,
+        "partial_max_mm": 5.0,
+    }
+    assert bench_task.targets(met) == []
+    worse = {**met, "misses": 1.0, "cells_complete": 5.0, "full_mean_mm": 0.51}
+    worse |= {"full_max_mm": 2.1, "partial_max_mm": 7.0, "silent": 1.0}
+    assert bench_task.targets(worse) == [
+        "every part found",
+        "full mean ≤ 0.5",
+        "full max ≤ 2",
+        "≥60 % max ≤ 5",
+        "no silent > 5 mm",
+    ]
+
+
+def test_robustness_takes_the_seeds_themselves() -> None:
+    rob = bench_task.robustness([100], repeat=1, conditions=("ordinary",))
+    assert rob["ordinary"]["cells"] == 1.0 and rob["ordinary"]["parts"] == 8.0
