@@ -1,0 +1,382 @@
+"""What rule authors reach for: mode ranges from expressions, every problem of a rule at once."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vrteach.lang.errors import UserError
+from vrteach.rules import BASE_RULESETS, Engine, load_ruleset, shipped_sources
+from vrteach.rules.check import check_sources
+from vrteach.rules.program import Mode
+from vrteach.world.layout import read_layouts
+from vrteach.world.state import World
+
+PRESS = """\
+(defrule press
+  (pattern (press part ?A ?Lim))
+  (where (setq ?P [?A approach-pose]))
+  (into (MP ?P) (GO))
+  (mode (fz (- ?Lim) ?Lim) (tz -1 1)))
+(defrule press_twice
+  (pattern (press_twice part ?A ?Lim))
+  (into (press ?A ?Lim) (GC))
+  (mode (fx ?Lim (* 2 ?Lim))))
+"""
+CELL = "(deflayout cell (part peg green (position 100 250 0) (size 20 20 60)))"
+
+
+def _setup(text: str = PRESS) -> tuple[Engine, World]:
+    rules = load_ruleset(*shipped_sources(BASE_RULESETS), ("press.vrl", text))
+    return Engine(rules), World.from_layout(read_layouts(CELL)[0], rules)
+
+
+def _error(command: str, text: str = PRESS) -> UserError:
+    engine, world = _setup(text)
+    with pytest.raises(UserError) as info:
+        engine.expand([command], world)
+    return info.value
+
+
+def test_a_mode_from_expressions_is_evaluated_with_each_firings_bindings() -> None:
+    engine, world = _setup()
+    expansion = engine.expand(["(press peg green 7)", "(press_twice peg green 3)"], world)
+    assert expansion.program.to_text().splitlines()[1:] == [
+        "MP 100.0,250.0,98.0,-90.0,21.8  @mode fz=-7.0..7.0 tz=-1.0..1.0",
+        "GO  @mode fz=-7.0..7.0 tz=-1.0..1.0",
+        "MP 100.0,250.0,98.0,-90.0,21.8  @mode fz=-3.0..3.0 tz=-1.0..1.0",
+        "GO  @mode fz=-3.0..3.0 tz=-1.0..1.0",
+        "GC  @mode fx=3.0..6.0",
+    ]
+    # The evaluated mode is not a binding of the derivation.
+    assert list(expansion.derivations[0].bindings) == ["A", "Lim", "P"]
+    assert [p.mode.rule for p in expansion.program.primitives if p.mode] == ["press"] * 4 + [
+        "press_twice"
+    ]
+
+
+def test_a_mode_of_numbers_is_compiled_once() -> None:
+    engine, _ = _setup(PRESS + "(defrule c (pattern (c)) (into (GO)) (mode (fz -1 1.5)))")
+    rule = engine.ruleset.rule("c")
+    assert rule.mode_expr is None and rule.mode == Mode.of({"fz": (-1.0, 1.5)}, rule="c")
+    assert engine.ruleset.rule("press").mode_expr is not None
+
+
+def test_a_bound_of_the_wrong_type_is_an_error_at_the_expression() -> None:
+    exc = _error("(press peg green x)")
+    assert exc.code == "eval/type"
+    assert exc.render() == (
+        "press.vrl:5:16: '-': argument 1 must be a number, not a symbol (x)\n"
+        "      (mode (fz (- ?Lim) ?Lim) (tz -1 1)))\n"
+        "                   ^~~~\n"
+        "  in (- ?Lim) at press.vrl:5:13\n"
+        "  in the mode clause of rule press at press.vrl:5:3\n"
+        "  in matching (press peg green x) at <command>:1:1\n"
+        "hint: write (- number number…)"
+    )
+
+
+def test_a_bound_that_is_no_number_names_the_axis_and_the_value() -> None:
+    exc = _error('(press_twice peg green "s")')
+    assert exc.code == "rule/mode"
+    assert str(exc) == (
+        'press.vrl:9:13: rule press_twice: a bound of the fx mode range is a string ("s"), '
+        "not a finite number"
+    )
+    assert [d for d, _ in exc.context] == [
+        "the mode clause of rule press_twice",
+        'matching (press_twice peg green "s")',
+    ]
+
+
+def test_low_above_high_at_firing_is_an_error_at_the_range() -> None:
+    exc = _error("(press_twice peg green -3)")
+    assert exc.code == "rule/mode"
+    assert str(exc) == "press.vrl:9:9: rule press_twice: mode range for fx has low -3.0 > high -6.0"
+    assert [d for d, _ in exc.context] == [
+        "the mode clause of rule press_twice",
+        "matching (press_twice peg green -3)",
+    ]
+
+
+def test_an_error_in_a_childs_mode_names_the_parent_expansion() -> None:
+    exc = _error("(press_twice peg green 0.5)", PRESS.replace("(tz -1 1)", "(tz 1 (- ?Lim))"))
+    assert exc.code == "rule/mode"
+    assert [d for d, _ in exc.context] == [
+        "the mode clause of rule press",
+        "matching (press peg green 0.5)",
+        "expanding (press_twice peg green 0.5) by rule press_twice",
+    ]
+
+
+def test_every_problem_of_a_rule_is_reported() -> None:
+    text = "(defrule r (pattern (p ?A)) (into (x ?A)) (mode (fz 1)) (effect (zap ?A)))"
+    with pytest.raises(UserError) as info:
+        load_ruleset(("r.vrl", text))
+    exc = info.value
+    assert str(exc) == (
+        "r.vrl:1:49: rule r: a mode range is (axis low high), e.g. (fz -20 2) or (fz (- ?Lim) ?Lim)"
+    )
+    assert [str(r) for r in exc.related] == ["r.vrl:1:66: rule r: unknown effect 'zap'"]
+    assert exc.render().count("\nr.vrl:1:") == 1 and "unknown effect 'zap'" in exc.render()
+    assert [r["message"] for r in exc.to_json()["related"]] == ["rule r: unknown effect 'zap'"]  # type: ignore[index]
+    report = check_sources([("r.vrl", text)])
+    assert [(f.code, f.location()) for f in report.findings] == [
+        ("rule/syntax", "r.vrl:1:49"),
+        ("rule/syntax", "r.vrl:1:66"),
+    ]
+
+
+def test_structural_problems_are_collected_too() -> None:
+    text = "(defrule r (patern (p)) (into (x)) (into (y)) (mode (qq 1 2)))"
+    with pytest.raises(UserError) as info:
+        load_ruleset(("r.vrl", text))
+    assert [str(e) for e in (info.value, *info.value.related)] == [
+        "r.vrl:1:13: rule r: unknown clause 'patern'",
+        "r.vrl:1:36: rule r: more than one 'into' clause",
+        "r.vrl:1:1: rule r has no pattern clause",
+        "r.vrl:1:54: rule r: unknown force-torque axis 'qq'",
+    ]
+
+
+def test_check_walks_mode_expressions() -> None:
+    text = "(defrule s (pattern (q ?B)) (into (GO)) (mode (fz (foo ?B) ?C)))"
+    report = check_sources([*shipped_sources(BASE_RULESETS[1:]), ("s.vrl", text)])
+    assert [(f.code, f.location()) for f in report.findings] == [
+        ("check/unknown-function", "s.vrl:1:52"),
+        ("check/unbound-variable", "s.vrl:1:60"),
+    ]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.floats(min_value=0, max_value=1e6, allow_nan=False),
+    st.integers(min_value=-1000, max_value=1000),
+)
+def test_expression_bounds_equal_the_numbers_they_compute(lim: float, shift: int) -> None:
+    text = "(defrule m (pattern (m ?L ?S)) (into (GO)) (mode (fz (- ?S ?L) (+ ?S ?L))))"
+    engine, world = _setup(text)
+    program = engine.expand([f"(m {lim!r} {shift})"], world).program
+    assert program.primitives[0].mode == Mode.of({"fz": (shift - lim, shift + lim)})
+
+
+# --- replacing shipped rules and extending shipped classes ----------------------------
+
+SLOW_PICK = """\
+(defrule pick_up "Take a part, slowly."
+  (replaces)
+  (pattern (pick_up part ?A))
+  (into (SP 3) (approach ?A) (open_hand) (descend ?A) (grasp ?A) (retreat ?A))
+  (effect (hold ?A)))
+"""
+OTHER = "(defrule wiggle (pattern (wiggle part ?A)) (into (approach ?A) (GO)))\n"
+SHIPPED = shipped_sources()
+
+
+def _pick_lines(*sources: tuple[str, str]) -> list[str]:
+    rules = load_ruleset(*sources)
+    world = World.from_layout(read_layouts(CELL)[0], rules)
+    return Engine(rules).expand(["(pick_up peg green)"], world).lines()
+
+
+def test_a_replacing_rule_takes_the_place_of_the_shipped_one() -> None:
+    rules = load_ruleset(*SHIPPED, ("slow.vrl", SLOW_PICK))
+    winner = rules.rule("pick_up")
+    assert winner.location == "slow.vrl:1:1" and winner.replaces
+    assert [r.name for r in rules.rules].count("pick_up") == 1
+    (pair,) = rules.replaced
+    assert (pair[0].location, pair[1].location) == ("slow.vrl:1:1", "assembly.vrl:15:1")
+    # It sits where the replaced rule sat in file order.
+    assert winner.index == [r.name for r in rules.rules].index("pick_up")
+    assert _pick_lines(*SHIPPED, ("slow.vrl", SLOW_PICK))[0] == "SP 3"
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.permutations([*SHIPPED, ("slow.vrl", SLOW_PICK), ("other.vrl", OTHER)]))
+def test_the_order_of_the_files_never_decides_which_rule_wins(
+    sources: list[tuple[str, str]],
+) -> None:
+    rules = load_ruleset(*sources)
+    assert rules.rule("pick_up").location == "slow.vrl:1:1"
+    assert [(a.location, b.location) for a, b in rules.replaced] == [
+        ("slow.vrl:1:1", "assembly.vrl:15:1")
+    ]
+
+
+def _spans(exc: UserError) -> tuple[str, set[str]]:
+    where = {s.location() for s in (exc.span, *(s for _, s in exc.context)) if s is not None}
+    return exc.code, where
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.permutations(
+        [
+            *SHIPPED,
+            ("plain.vrl", SLOW_PICK.replace("  (replaces)\n", "")),
+            ("other.vrl", OTHER),
+        ]
+    )
+)
+def test_an_undeclared_duplicate_is_the_same_error_in_any_order(
+    sources: list[tuple[str, str]],
+) -> None:
+    with pytest.raises(UserError) as info:
+        load_ruleset(*sources)
+    assert _spans(info.value) == ("rule/duplicate", {"plain.vrl:1:1", "assembly.vrl:15:1"})
+    assert info.value.hint == (
+        "give each rule its own name, or add (replaces) to the rule that is to take the place "
+        "of the other one (defrule pick_up (replaces) …)"
+    )
+
+
+def test_two_replacements_or_a_replacement_of_nothing_are_errors() -> None:
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", SLOW_PICK), ("b.vrl", SLOW_PICK))
+    assert str(info.value) == "b.vrl:1:1: rule pick_up is replaced twice"
+    assert info.value.context == [("the other replacement", info.value.context[0][1])]
+    assert info.value.context[0][1].location() == "a.vrl:1:1"  # type: ignore[union-attr]
+    with pytest.raises(UserError) as info:
+        load_ruleset(*shipped_sources(BASE_RULESETS), ("a.vrl", SLOW_PICK))
+    assert info.value.code == "rule/replaces-nothing"
+    assert str(info.value) == (
+        "a.vrl:2:3: rule pick_up replaces no rule: no other rule is called pick_up"
+    )
+    assert info.value.hint == (
+        "load the file of the rule it replaces first (e.g. vrteach check --base FILE loads the "
+        "shipped rules), or remove (replaces)"
+    )
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", SLOW_PICK.replace("pick_up", "pick_upp", 1)))
+    assert info.value.hint == "did you mean 'pick_up'?"
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", SLOW_PICK.replace("(replaces)", "(replaces pick_up)")))
+    assert str(info.value) == (
+        "a.vrl:2:3: rule pick_up: (replaces) takes nothing: the rule replaced has this rule's name"
+    )
+
+
+def test_check_says_which_rule_wins_and_why() -> None:
+    report = check_sources(
+        [*((n, t) for n, t in SHIPPED), ("slow.vrl", SLOW_PICK)]  # every file reported
+    )
+    infos = [f for f in report.findings if f.code == "check/replaced-rule"]
+    assert [f.render() for f in infos] == [
+        "slow.vrl:2:3: info: rule pick_up here replaces the rule pick_up at assembly.vrl:15:1: "
+        "it declares (replaces), whatever the order of the files [check/replaced-rule]\n"
+        "      (replaces)\n"
+        "      ^~~~~~~~~~\n"
+        "  in the replaced rule at assembly.vrl:15:1\n"
+        "  in rule pick_up at slow.vrl:1:1"
+    ]
+    assert report.exit_status == 0 and report.summary().endswith("1 note in 4 files")
+
+
+EXTEND = """\
+(extend-class part
+  (method lift-height () (+ [self height] 10)))
+(extend-class peg
+  (slots (grasp-fraction 0.6) (wobble 2))
+  (method grasp-offset () (vec 0 0 [self wobble])))
+(defrule lift (pattern (lift part ?A)) (into (MP [?A grasp-pose]) (SP [?A lift-height])))
+"""
+
+
+def test_extend_class_adds_to_a_shipped_class_and_its_subclasses() -> None:
+    rules = load_ruleset(*SHIPPED, ("ext.vrl", EXTEND.replace("(SP [?A lift-height])", "")))
+    peg, ring = rules.classes["peg"], rules.classes["ring"]
+    assert "lift-height" in peg.methods and "lift-height" in ring.methods  # inherited from part
+    assert peg.slots["grasp-fraction"] == 0.6 and peg.slots["wobble"] == 2
+    assert peg.own_methods["grasp-offset"].span.location() == "ext.vrl:5:3"  # type: ignore[union-attr]
+    world = World.from_layout(read_layouts(CELL)[0], rules)
+    (line,) = Engine(rules).expand(["(lift peg green)"], world).lines()
+    assert line == "MP 100.0,250.0,2.0,-90.0,21.8"  # grasped 2 mm up: the new grasp-offset
+
+
+def test_extend_class_redefinitions_are_noted_and_conflicts_are_errors() -> None:
+    text = EXTEND.replace("(SP [?A lift-height])", "")
+    report = check_sources([*SHIPPED, ("ext.vrl", text)])
+    notes = [(f.code, f.location(), f.message) for f in report.infos]
+    assert notes == [
+        (
+            "check/extended-class",
+            "ext.vrl:4:10",
+            "extend-class peg here replaces its slot grasp-fraction defined at parts.vrl:61:10",
+        ),
+    ]
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", text), ("b.vrl", text.replace("(wobble 2)", "")))
+    assert info.value.code == "part/duplicate-method"
+    assert str(info.value) == (
+        "b.vrl:2:3: extend-class part: method 'lift-height' is defined by two extensions"
+    )
+    with pytest.raises(UserError) as info:
+        load_ruleset(*SHIPPED, ("a.vrl", "(extend-class pegg (slots (x 1)))"))
+    assert (str(info.value), info.value.hint) == (
+        "a.vrl:1:1: extend-class pegg: no class 'pegg' is defined",
+        "did you mean 'peg'?",
+    )
+
+
+# --- one model for which files load: --with, --rules, --bare, check --base -------------
+
+USES_SHIPPED = """\
+(defrule pick_and_drop "Pick a part up and let it go where it is."
+  (pattern (pick_and_drop part ?A))
+  (into (pick_up ?A) (release)))
+"""
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    from vrteach.cli.main import main
+
+    status = main(list(args))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_check_base_loads_the_shipped_task_rules(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mine = tmp_path / "mine.vrl"
+    mine.write_text(USES_SHIPPED)
+    assert _cli(capsys, "check", "--base", str(mine)) == (0, "no problems in 1 file\n", "")
+    assert _cli(capsys, "check", "--with", str(mine)) == (0, "no problems in 1 file\n", "")
+    status, out, _ = _cli(capsys, "check", "--rules", str(mine))  # as expand --rules loads it
+    assert status == 1 and "nothing expands 'pick_up'" in out and out.endswith("1 file\n")
+    status, out, err = _cli(
+        capsys,
+        "expand",
+        "--with",
+        str(mine),
+        "--world",
+        "peg-in-hole-task",
+        "(pick_and_drop peg green)",
+    )
+    assert (status, err) == (0, "") and out.splitlines()[-1] == "GO"
+
+
+def test_an_old_check_base_of_a_whole_replacement_is_told_what_to_do(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    mine = tmp_path / "mine.vrl"
+    mine.write_text("(defrule pick_up (pattern (pick_up part ?A)) (into (GC)))\n")
+    status, out, _ = _cli(capsys, "check", "--base", str(mine))
+    assert status == 1
+    assert (
+        out.splitlines()[0] == f"{mine}:1:1: error: rule pick_up is defined twice [rule/duplicate]"
+    )
+    assert out.splitlines()[4] == (
+        "hint: give each rule its own name, or add (replaces) to the rule that is to take the "
+        "place of the other one (defrule pick_up (replaces) …); a file meant to take the place "
+        "of all of assembly.vrl is checked as expand loads it: vrteach check --rules FILE"
+    )
+    assert _cli(capsys, "check", "--rules", str(mine)) == (0, "no problems in 1 file\n", "")
+
+
+def test_bare_and_with_contradict(capsys: pytest.CaptureFixture[str]) -> None:
+    status, _, err = _cli(capsys, "expand", "--bare", "--with", "assembly", "(GO)")
+    assert status != 0 and "--with adds to the shipped rules, which --bare leaves out" in err
