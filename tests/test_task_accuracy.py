@@ -94,3 +94,41 @@ def test_dark_saturation_is_trusted_only_when_it_clears_the_noise() -> None:
     trusted = np.asarray(palette.trusted_core(hsv, classes, core))
     # 165 + 255 * 5 / value: 171, 180 and 197 are needed; black is judged by value only.
     assert trusted.tolist() == [[255, 255, 0, 255]]
+
+
+def test_outline_pixels_less_than_half_covered_are_not_the_part() -> None:
+    palette = default_palette()
+    red = palette.index("red")
+    grey, body = np.array([150.0, 150.0, 150.0]), np.array([40.0, 40.0, 210.0])
+    src = np.zeros((20, 24, 3), np.uint8)
+    src[:] = grey
+    src[5:15, 5:15] = body
+    # Columns 4 and 15 are edge pixels the part covers 70 % and 30 % of.
+    src[5:15, 4] = np.rint(0.7 * body + 0.3 * grey)
+    src[5:15, 15] = np.rint(0.3 * body + 0.7 * grey)
+    cls = np.zeros((20, 24), np.uint8)
+    cls[5:15, 4:16] = red
+    core = np.zeros((20, 24), np.uint8)
+    core[5:15, 5:15] = 255
+    _locate._unmix_edges(cls, core, src, palette)
+    assert (cls[5:15, 4] == red).all()
+    assert (cls[5:15, 15] == 0).all()
+    assert (cls[5:15, 5:15] == red).all()
+
+
+@pytest.mark.parametrize(
+    ("condition", "seed", "name", "before"),
+    [
+        # Edge pixels mixed with a cardboard box (orange hue, saturated enough) grew the
+        # orange peg's outline on one side: 2.58 mm off.
+        ("distractors", 1, "peg orange", 2.58),
+        # Mixed with an olive box: 30.1 x 26.6 mm measured for 20.1 x 20.1, 2.81 mm off.
+        ("hostile", 1, "pole yellow", 2.81),
+    ],
+)
+def test_outlines_grown_by_a_neighbour_are_peeled(
+    condition: str, seed: int, name: str, before: float
+) -> None:
+    _rep, err, problems = _report(condition, seed, name)
+    assert problems == []
+    assert err is not None and err < before / 3

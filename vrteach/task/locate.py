@@ -432,6 +432,7 @@ class HsvLocator:
             np.asarray(self.palette.core(hsv, loose, table), np.uint8), hsv, loose, self.palette
         )
         cls = _with_cores(loose, core, self.palette)
+        _unmix_edges(cls, core, src, self.palette)
         classes = np.zeros(image.shape[:2], np.uint8)
         classes[y0:y1, x0:x1] = cls
         if depth is not None:
@@ -984,20 +985,92 @@ def _trusted_bodies(core: Image, hsv: Image, loose: Image, palette: Palette) -> 
     n, found = cv2.connectedComponents(chromatic, connectivity=8)
     if n <= 1:
         return core
-    labels = np.asarray(found, np.int32)
-    trusted = np.asarray(cv2.erode(palette.trusted_core(hsv, loose, core), _KERNEL5))
-    vouched = np.zeros(n, bool)
-    vouched[labels[trusted > 0]] = True
-    if vouched[1:].all():
-        return core
+    trusted = cv2.erode(palette.trusted_core(hsv, loose, core), _KERNEL5)
+    # A look-alike's own body beside a component: pale pixels more than a rim (a 5×5
+    # opening removes a part's anti-aliased edge), within 2 px.
     pale = cv2.bitwise_and(_cv.compare(loose, 0, cv2.CMP_GT), cv2.bitwise_not(core))
     pale = cv2.bitwise_and(pale, cv2.bitwise_not(grey))
     near = cv2.dilate(cv2.morphologyEx(pale, cv2.MORPH_OPEN, _KERNEL5), _KERNEL5)
-    size = np.bincount(labels.ravel(), minlength=n)
-    beside = np.bincount(labels[np.asarray(near) > 0], minlength=n)
-    keep = vouched | (beside < 0.3 * size)
-    keep[0] = False
-    return np.where(keep[labels] | (grey > 0), core, 0).astype(np.uint8)
+    if n <= 256:
+        # Few components (the usual case): 8-bit labels, so that OpenCV's histograms
+        # and look-up tables do the counting.
+        lab8 = np.asarray(found, np.int32).astype(np.uint8)
+
+        def hist(mask: Any) -> npt.NDArray[np.float64]:
+            h = cv2.calcHist([lab8], [0], mask, [256], [0, 256])
+            return np.asarray(h, np.float64).ravel()[:n]
+
+        vouched = hist(trusted) > 0
+        size, beside = hist(chromatic), hist(cv2.bitwise_and(near, chromatic))
+        drop = ~vouched & (beside >= 0.3 * np.maximum(size, 1.0))
+        drop[0] = False
+        if not drop.any():
+            return core
+        table = np.zeros(256, np.uint8)
+        table[:n][drop] = 255
+        return np.asarray(cv2.bitwise_and(core, cv2.bitwise_not(cv2.LUT(lab8, table))), np.uint8)
+    labels = np.asarray(found, np.int32)
+    vouched = np.zeros(n, bool)
+    vouched[labels[np.asarray(trusted) > 0]] = True
+    counts = np.bincount(labels.ravel(), minlength=n)
+    close = np.bincount(labels[np.asarray(cv2.bitwise_and(near, chromatic)) > 0], minlength=n)
+    drop = ~vouched & (close >= 0.3 * np.maximum(counts, 1))
+    drop[0] = False
+    return np.where(drop[labels], 0, core).astype(np.uint8)
+
+
+def _unmix_edges(cls: Image, core: Image, src: Image, palette: Palette, passes: int = 2) -> None:
+    """Unclass (in place) a chromatic part's outline pixels less than half covered by it.
+
+    An outline pixel mixes the part with what lies beyond (the table, a shadow, a
+    look-alike box): its colour is ``a P + (1 - a) B`` for the body's colour ``P`` and
+    the background's ``B`` nearby (means over 7×7 of the body and of the unclassed
+    pixels). The part covers the pixel when ``a ≥ 1/2``. Keeping every coloured pixel
+    down to ``min_saturation`` (about a third covered, and less beside a saturated
+    look-alike) grew outlines by a pixel or more on some sides only, which an oblique
+    view turns into millimetres. Two passes peel the two pixels blur and JPEG mix.
+    """
+    grey = np.asarray(palette.achromatic_mask(cls), np.uint8)
+    coloured = cv2.bitwise_and(_cv.compare(cls, 0, cv2.CMP_GT), cv2.bitwise_not(grey))
+    if cv2.countNonZero(coloured) == 0:
+        return
+    x, y, w, h = cv2.boundingRect(coloured)
+    x0, y0 = max(x - 4, 0), max(y - 4, 0)
+    x1, y1 = min(x + w + 4, cls.shape[1]), min(y + h + 4, cls.shape[0])
+    view = cls[y0:y1, x0:x1]
+    img = src[y0:y1, x0:x1]
+    g = grey[y0:y1, x0:x1]
+    body = cv2.bitwise_and(core[y0:y1, x0:x1], cv2.bitwise_not(g))
+    other = cv2.bitwise_or(_cv.compare(view, 0, cv2.CMP_EQ), g)
+    # Sums over 7×7 (exact in 16 bits), divided only at the outline pixels below.
+    k = (7, 7)
+
+    def sums(mask: Any) -> tuple[Any, Any]:
+        colour = cv2.boxFilter(cv2.bitwise_and(img, img, mask=mask), cv2.CV_16U, k, normalize=False)
+        count = cv2.boxFilter((mask > 0).view(np.uint8), cv2.CV_16U, k, normalize=False)
+        return colour, count
+
+    pb, wb = sums(body)
+    po, wo = sums(other)
+    chromatic = g == 0
+    for _ in range(passes):
+        # The outline: coloured pixels with a pixel of another class beside them.
+        edge = _cv.compare(cv2.erode(view, _KERNEL), cv2.dilate(view, _KERNEL), cv2.CMP_NE)
+        ys, xs = np.nonzero((edge > 0) & (view > 0) & chromatic)
+        nb, no = wb[ys, xs], wo[ys, xs]
+        ok = (nb >= 3) & (no >= 3)
+        ys, xs, nb, no = ys[ok], xs[ok], nb[ok], no[ok]
+        if not len(ys):
+            return
+        part = pb[ys, xs] / nb[:, None].astype(np.float64)
+        back = po[ys, xs] / no[:, None].astype(np.float64)
+        d = part - back
+        dd = (d * d).sum(axis=1)
+        a = ((img[ys, xs] - back) * d).sum(axis=1) / np.maximum(dd, 1e-6)
+        # Only where the part and what lies beyond differ clearly (20 levels) is the
+        # mixture measurable.
+        drop = (dd > 400.0) & (a < 0.5)
+        view[ys[drop], xs[drop]] = 0
 
 
 def _with_cores(loose: Image, core: Image, palette: Palette) -> Image:
