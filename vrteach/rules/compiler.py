@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeVar, cast
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Float, Form, Int, List, Send, Str, Symbol, Var
@@ -206,6 +207,7 @@ def _syntax(message: str, span: Span | None, hint: str | None = None) -> RuleSyn
     return RuleSyntaxError(message, span, code="rule/syntax", hint=hint)
 
 
+@paused()  # the rules form no cycles: see vrteach.lang.collector
 def load_ruleset(
     *sources: Source | Iterable[Source],
     classes: Iterable[type] = (),
@@ -240,14 +242,21 @@ def read_sources(sources: Sequence[Source]) -> tuple[list[str], list[Form]]:
     return names, forms
 
 
+@paused()
 def compile_forms(
     forms: Sequence[Form],
     *,
     classes: Iterable[type] = (),
     registry: ClassRegistry | None = None,
     sources: Sequence[str] = (),
+    skip: Callable[[List, UserError], bool] | None = None,
 ) -> Ruleset:
-    """Compile already-read top-level forms (see :func:`load_ruleset`)."""
+    """Compile already-read top-level forms (see :func:`load_ruleset`).
+
+    ``skip(form, error)`` is asked about a ``defrule`` form that fails to
+    compile; when it answers true the rule is left out and compiling goes on
+    (the checker collects every bad rule in one pass this way).
+    """
     class_forms: list[List] = []
     extend_forms: list[List] = []
     prim_forms: list[List] = []
@@ -286,14 +295,20 @@ def compile_forms(
             )
         primitives[spec.key] = spec
     compiled: list[Rule] = []
-    for index, form in enumerate(rule_forms):
-        rule = compile_defrule(form, registry, index)
-        if rule.head in primitives:
-            raise _syntax(
-                f"rule {rule.name} rewrites {primitives[rule.head].name}, which is a primitive",
-                rule.pattern.span,
-                hint="primitives are final: rewriting stops at them",
-            )
+    for form in rule_forms:
+        try:
+            # Numbered among the rules kept, as if the skipped ones were not there.
+            rule = compile_defrule(form, registry, len(compiled))
+            if rule.head in primitives:
+                raise _syntax(
+                    f"rule {rule.name} rewrites {primitives[rule.head].name}, which is a primitive",
+                    rule.pattern.span,
+                    hint="primitives are final: rewriting stops at them",
+                )
+        except UserError as exc:
+            if skip is not None and skip(form, exc):
+                continue
+            raise
         compiled.append(rule)
     rules, replaced = _resolve_replacements(compiled)
     return Ruleset(
