@@ -10,7 +10,7 @@ from vrteach.lang.errors import EvalError
 from vrteach.lang.evaluator import Environment, Evaluator, format_value
 from vrteach.lang.reader import read
 from vrteach.lang.registry import core
-from vrteach.lang.values import vector
+from vrteach.lang.values import Vector, vector
 
 
 def run(text: str) -> str:
@@ -341,14 +341,15 @@ def test_error(text: str, code: str, message: str) -> None:
     assert str(caught.value) == message
 
 
-def test_builtin_results_are_read_only_vectors() -> None:
+def test_builtin_results_are_vectors_of_floats() -> None:
     env = Environment()
     value = Evaluator().eval_body(read("(v+ (vec 1 2) (vec 3 4))"), env)
-    assert not value.flags.writeable  # type: ignore[union-attr]
+    assert type(value) is Vector and value == Vector([4.0, 6.0])
+    assert [type(x) for x in value] == [float, float]  # type: ignore[union-attr]
 
 
 def test_vectors_given_to_builtins_are_not_changed() -> None:
     v = vector([1.0, 2.0])
     env = Environment({"v": v})
     Evaluator().eval_body(read("(v+ ?v ?v) (v- ?v ?v) (v* ?v 3)"), env)
-    assert v.tolist() == [1.0, 2.0]
+    assert list(v) == [1.0, 2.0]

@@ -24,7 +24,14 @@ from vrteach.lang.forms import Form, Int, List, Symbol, Var
 from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read, read_one
 from vrteach.lang.registry import CORE, NUMBER, Fail, reference
-from vrteach.lang.values import Receiver, is_receiver, value_to_form, values_equal, vector
+from vrteach.lang.values import (
+    Receiver,
+    Vector,
+    is_receiver,
+    value_to_form,
+    values_equal,
+    vector,
+)
 
 
 class Pole:
@@ -193,7 +200,7 @@ def test_recursion_through_sends(pole: Pole) -> None:
 def test_receiver_values_are_normalised(pole: Pole) -> None:
     value = ev("[?A numpy]", Environment({"A": pole}))
     assert isinstance(value, tuple)
-    assert [type(v) for v in value] == [float, int, bool, np.ndarray]
+    assert [type(v) for v in value] == [float, int, bool, Vector]
     assert format_value(value) == "(1.5 2 true (vec 1.0 2.0))"
 
 

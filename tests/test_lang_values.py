@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -12,6 +14,7 @@ from vrteach.lang.forms import Float, Form, Int, List, Nil, Str, Symbol
 from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read_one
 from vrteach.lang.values import (
+    Vector,
     describe,
     format_value,
     truthy,
@@ -123,8 +126,26 @@ def test_type_names_and_describe() -> None:
     assert describe(None) == "nil"
 
 
-def test_vectors_are_read_only_float64() -> None:
+def test_vectors_are_immutable_tuples_of_floats() -> None:
     v = vector([1, 2])
-    assert v.dtype == np.float64 and not v.flags.writeable
-    with pytest.raises(ValueError):
-        v[0] = 3.0
+    assert type(v) is Vector and isinstance(v, tuple)
+    assert [type(x) for x in v] == [float, float] and list(v) == [1.0, 2.0]
+    assert vector(np.array([1, 2], dtype=np.int64)) == v
+    assert Vector([True, 2]) == v
+    with pytest.raises(TypeError):
+        v[0] = 3.0  # type: ignore[index]
+
+
+def test_a_vector_is_never_a_list() -> None:
+    v = vector([1.0, 2.0])
+    assert v != (1.0, 2.0) and not v == (1.0, 2.0)  # noqa: SIM201
+    assert v == vector([1.0, 2.0]) and hash(v) == hash(vector([1, 2]))
+    assert format_value((v, (1.0, 2.0))) == "((vec 1.0 2.0) (1.0 2.0))"
+    assert not values_equal(v, (1.0, 2.0)) and values_equal(v, vector([1, 2]))
+    assert not values_equal(vector([math.nan]), vector([math.nan]))
+    with pytest.raises(TypeError, match="add vectors with v\\+"):
+        v + v
+    with pytest.raises(TypeError, match="add vectors with v\\+"):
+        (1.0,) + v  # noqa: RUF005
+    with pytest.raises(TypeError, match="scale vectors with v\\*"):
+        v * 2

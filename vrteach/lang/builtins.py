@@ -9,15 +9,20 @@ Angles are in degrees (``sin``, ``cos``, ``tan``, ``asin``, ``acos``,
 ``atan``, ``atan2``); ``sinr``, ``cosr``, ``tanr`` take radians. Booleans
 are not numbers.
 
-Vectors (``vec``) are read-only float64 numpy arrays that only these
-builtins touch, of at most :data:`MAX_VECTOR` elements.
+Vectors (``vec``) are immutable tuples of floats
+(:class:`~vrteach.lang.values.Vector`) that only these builtins compute
+with, of at most :data:`MAX_VECTOR` elements. Their arithmetic is one IEEE
+operation per element, as numpy's was; ``dot`` and ``norm`` still sum with
+numpy, so that their results stay the ones they always were.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from decimal import ROUND_HALF_UP, Context, Decimal
 from itertools import pairwise
+from operator import add, mul, neg, sub
 
 import numpy as np
 
@@ -33,7 +38,7 @@ from vrteach.lang.registry import (
     VECTOR,
     Fail,
 )
-from vrteach.lang.values import Value, Vector, format_value, values_equal, vector
+from vrteach.lang.values import Value, Vector, format_value, new_vector, values_equal
 
 _INT_LIMIT = 2**63
 MAX_VECTOR = 10_000
@@ -64,11 +69,12 @@ def _num(value: float) -> int | float:
     return _int(value) if type(value) is int else _float(value)
 
 
-def _vec(array: np.ndarray) -> Vector:
-    if not np.isfinite(array).all():
-        raise Fail("the result has a non-finite element", code="eval/overflow")
-    array.flags.writeable = False
-    return array
+def _vec(items: Iterable[float]) -> Vector:
+    result = new_vector(Vector, items)
+    for x in result:
+        if x - x != 0.0:  # inf - inf and nan - nan are nan
+            raise Fail("the result has a non-finite element", code="eval/overflow")
+    return result
 
 
 def _to_float(value: int | float, arg: int | None = None) -> float:
@@ -444,10 +450,16 @@ def _ge(*args: int | float) -> Value:
     "elements to ?pos. At most 10000 elements.",
 )
 def _vec_builtin(*args: int | float | Vector) -> Value:
+    if len(args) <= MAX_VECTOR:
+        for value in args:
+            if type(value) is not float:
+                break
+        else:  # (vec x y z) of floats, the usual case
+            return new_vector(Vector, args)  # type: ignore[arg-type]
     parts: list[float] = []
     for index, value in enumerate(args):
-        if type(value) is np.ndarray:
-            parts.extend(value.tolist())
+        if type(value) is Vector:
+            parts.extend(value)
         else:
             parts.append(_to_float(value, index))  # type: ignore[arg-type]
         if len(parts) > MAX_VECTOR:
@@ -455,7 +467,7 @@ def _vec_builtin(*args: int | float | Vector) -> Value:
             raise Fail(
                 f"a vector of more than {MAX_VECTOR} elements", code="eval/overflow", arg=index
             )
-    return vector(parts)
+    return new_vector(Vector, parts)
 
 
 def _same_length(vectors: tuple[Vector, ...]) -> None:
@@ -477,10 +489,12 @@ def _same_length(vectors: tuple[Vector, ...]) -> None:
     doc="The element-wise sum of vectors of one length.",
 )
 def _vadd(*vectors: Vector) -> Value:
+    if len(vectors) == 2 and len(vectors[0]) == len(vectors[1]):
+        return _vec(list(map(add, vectors[0], vectors[1])))
     _same_length(vectors)
-    result = vectors[0].copy()
+    result: Iterable[float] = vectors[0]
     for value in vectors[1:]:
-        result += value
+        result = list(map(add, result, value))
     return _vec(result)
 
 
@@ -494,10 +508,10 @@ def _vadd(*vectors: Vector) -> Value:
 def _vsub(*vectors: Vector) -> Value:
     _same_length(vectors)
     if len(vectors) == 1:
-        return _vec(-vectors[0])
-    result = vectors[0].copy()
+        return _vec(map(neg, vectors[0]))
+    result: Iterable[float] = vectors[0]
     for value in vectors[1:]:
-        result -= value
+        result = list(map(sub, result, value))
     return _vec(result)
 
 
@@ -508,14 +522,19 @@ def _vsub(*vectors: Vector) -> Value:
     doc="A vector scaled by a number, or the element-wise product of two vectors of one length.",
 )
 def _vmul(a: int | float | Vector, b: int | float | Vector) -> Value:
-    if type(a) is not np.ndarray and type(b) is not np.ndarray:
+    if type(a) is Vector:
+        if type(b) is Vector:
+            _same_length((a, b))
+            return _vec(list(map(mul, a, b)))
+        # float() as numpy converts the scalar (OverflowError for a huge integer).
+        k = float(b)  # type: ignore[arg-type]
+        return _vec([x * k for x in a])
+    if type(b) is not Vector:
         raise Fail(
             "one argument must be a vector", code="eval/type", hint="multiply numbers with *"
         )
-    if type(a) is np.ndarray and type(b) is np.ndarray:
-        _same_length((a, b))
-    with np.errstate(all="ignore"):
-        return _vec(np.multiply(a, b, dtype=np.float64))
+    k = float(a)  # type: ignore[arg-type]
+    return _vec([k * x for x in b])
 
 
 @CORE.builtin(
@@ -527,7 +546,7 @@ def _vmul(a: int | float | Vector, b: int | float | Vector) -> Value:
 def _dot(a: Vector, b: Vector) -> Value:
     _same_length((a, b))
     with np.errstate(all="ignore"):
-        return _float(float(np.dot(a, b)))
+        return _float(float(np.dot(np.array(a), np.array(b))))
 
 
 @CORE.builtin(
@@ -544,8 +563,10 @@ def _cross(a: Vector, b: Vector) -> Value:
                 code="eval/length",
                 arg=index,
             )
-    with np.errstate(all="ignore"):
-        return _vec(np.cross(a, b).astype(np.float64))
+    # As numpy computes it: each element one product minus another.
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return _vec([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 @CORE.builtin(
@@ -556,7 +577,7 @@ def _cross(a: Vector, b: Vector) -> Value:
 )
 def _norm(value: Vector) -> Value:
     with np.errstate(all="ignore"):
-        return _float(float(np.linalg.norm(value)))
+        return _float(float(np.linalg.norm(np.array(value))))
 
 
 # --- sequences ---------------------------------------------------------------
@@ -578,8 +599,6 @@ def _nth(sequence: Vector | tuple[Value, ...], index: int) -> Value:
             code="eval/index",
             arg=1,
         )
-    if isinstance(sequence, np.ndarray):
-        return float(sequence[index])
     return sequence[index]
 
 

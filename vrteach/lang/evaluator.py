@@ -48,6 +48,7 @@ from vrteach.lang.span import Span
 from vrteach.lang.values import (
     Receiver,
     Value,
+    Vector,
     describe,
     format_value,
     is_receiver,
@@ -74,7 +75,7 @@ __all__ = [
 
 # Enclosing forms recorded on an error, innermost first; deeper ones are dropped.
 _MAX_CONTEXT = 8
-_VALUE_TYPES = frozenset({int, float, str, bool, type(None), Symbol, tuple})
+_VALUE_TYPES = frozenset({int, float, str, bool, type(None), Symbol, Vector, tuple})
 
 
 @dataclass(frozen=True)
@@ -419,8 +420,6 @@ class Evaluator:
         kind = type(result)
         if kind in _VALUE_TYPES:
             return result
-        if kind is np.ndarray and _is_vector(result):  # type: ignore[arg-type]
-            return result
         if is_receiver(result):
             return result
         return _normalise(result, receiver, key)
@@ -538,18 +537,9 @@ def describe_form_value(form: Form) -> str:
     return kind if kind == "nil" else f"{kind} ({_describe_form(form)})"
 
 
-_F64 = np.dtype(np.float64)
-
-
-def _is_vector(array: np.ndarray) -> bool:
-    return array.ndim == 1 and array.dtype == _F64 and not array.flags.writeable
-
-
 def _normalise(result: object, receiver: object, key: str) -> Value:
     """Accept numpy scalars and vectors from receivers; anything else is a bug there."""
     if isinstance(result, np.ndarray) and result.ndim == 1:
-        if result.dtype == np.float64 and not result.flags.writeable:
-            return result
         try:
             return vector(result)
         except (TypeError, ValueError):

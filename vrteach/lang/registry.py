@@ -19,11 +19,9 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-import numpy as np
-
 from vrteach.lang.errors import InternalError
 from vrteach.lang.forms import Symbol
-from vrteach.lang.values import format_value
+from vrteach.lang.values import Vector, format_value
 
 if TYPE_CHECKING:
     from vrteach.lang.evaluator import Environment, Evaluator
@@ -41,10 +39,10 @@ class ArgType(NamedTuple):
 NUMBER = ArgType("a number", frozenset({int, float}))
 INTEGER = ArgType("an integer", frozenset({int}))
 STRING = ArgType("a string", frozenset({str}))
-VECTOR = ArgType("a vector", frozenset({np.ndarray}))
-NUM_OR_VECTOR = ArgType("a number or a vector", frozenset({int, float, np.ndarray}))
-SEQUENCE = ArgType("a vector or a list", frozenset({np.ndarray, tuple}))
-SIZED = ArgType("a vector, a list or a string", frozenset({np.ndarray, tuple, str}))
+VECTOR = ArgType("a vector", frozenset({Vector}))
+NUM_OR_VECTOR = ArgType("a number or a vector", frozenset({int, float, Vector}))
+SEQUENCE = ArgType("a vector or a list", frozenset({Vector, tuple}))
+SIZED = ArgType("a vector, a list or a string", frozenset({Vector, tuple, str}))
 COMPARABLE = ArgType("a number", frozenset({int, float}))
 ANY = ArgType("any value", frozenset())
 """Any value: no check."""

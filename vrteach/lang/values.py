@@ -11,8 +11,8 @@ Python type                 DSL meaning
 ``bool``                    ``true`` / ``false``
 ``None``                    ``nil``
 :class:`~forms.Symbol`      a bare word used as data (a colour, a kind)
-``numpy.ndarray``           a *vector*: 1-D, float64, read-only
-``tuple``                   a *list* of values
+:class:`Vector`              a *vector*: an immutable tuple of floats
+``tuple``                   a *list* of values (exactly ``tuple``, not a subclass)
 :class:`Receiver`           an object that answers message sends
 ==========================  ===================================================
 
@@ -23,8 +23,9 @@ Only ``false`` and ``nil`` are false; every other value (``0``, ``""``,
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Protocol, TypeAlias, runtime_checkable
+import operator
+from collections.abc import Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
 
@@ -54,16 +55,54 @@ class Receiver(Protocol):
         ...
 
 
+class Vector(tuple[float, ...]):
+    """A vector value: an immutable tuple of floats (build one with :func:`vector`).
+
+    A tuple so that reading an element, its length and building one cost what
+    a tuple does; a class of its own so that it is never taken for a list:
+    lists are exactly ``tuple``. It never equals a list (``==`` as the DSL's
+    ``=``), and ``+`` and ``*`` are refused rather than concatenating: vector
+    arithmetic is the builtins' (``v+``, ``v*``).
+    """
+
+    __slots__ = ()
+
+    def __new__(cls, items: Iterable[float] = ()) -> Vector:
+        """A vector of ``items``, each converted with ``float``."""
+        return tuple.__new__(cls, [float(x) for x in items])
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is Vector and tuple.__eq__(self, other)
+
+    def __ne__(self, other: object) -> bool:
+        return not self.__eq__(other)
+
+    __hash__ = tuple.__hash__
+
+    def __add__(self, other: object) -> Any:
+        raise TypeError("a vector is not concatenated: add vectors with v+, or build with vector()")
+
+    __radd__ = __add__
+
+    def __mul__(self, other: object) -> Any:
+        raise TypeError("a vector is not repeated: scale vectors with v*")
+
+    __rmul__ = __mul__
+
+    def __repr__(self) -> str:
+        return f"Vector({list(self)!r})"
+
+
 Value: TypeAlias = (
-    int | float | str | bool | Symbol | np.ndarray | tuple["Value", ...] | Receiver | None
+    int | float | str | bool | Symbol | Vector | tuple["Value", ...] | Receiver | None
 )
 
-Vector: TypeAlias = np.ndarray
-"""A vector value: a read-only 1-D float64 array."""
+new_vector: Callable[[type[Vector], Iterable[float]], Vector] = tuple.__new__
+"""``new_vector(Vector, floats)``: a vector of items known to be floats, without converting."""
 
 # Types that are certainly not receivers: checked before the protocol test,
 # which is slow.
-_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, np.ndarray, tuple})
+_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, Vector, tuple})
 
 _receiver_types: dict[type, bool] = {}
 
@@ -79,11 +118,11 @@ def is_receiver(value: object) -> bool:
     return known
 
 
-def vector(items: Sequence[float] | np.ndarray) -> Vector:
-    """A read-only float64 vector with ``items``."""
-    array = np.array(items, dtype=np.float64)
-    array.flags.writeable = False
-    return array
+def vector(items: Iterable[float] | np.ndarray) -> Vector:
+    """A vector of ``items`` (numbers, or a 1-D numpy array), each as a float."""
+    if type(items) is np.ndarray:
+        items = np.asarray(items, dtype=np.float64).tolist()
+    return new_vector(Vector, [float(x) for x in items])
 
 
 def truthy(value: Value) -> bool:
@@ -106,7 +145,7 @@ def type_name(value: object) -> str:
         return "nil"
     if kind is Symbol:
         return "a symbol"
-    if kind is np.ndarray:
+    if kind is Vector:
         return "a vector"
     if kind is tuple:
         return "a list"
@@ -151,8 +190,8 @@ def _format_atom(value: object) -> str:
         return to_text(Str(value))
     if isinstance(value, Symbol):
         return to_text(value)
-    if isinstance(value, np.ndarray):
-        items = " ".join(_format_float(float(x)) for x in value.tolist())
+    if type(value) is Vector:
+        items = " ".join(map(_format_float, value))
         return f"(vec {items})" if items else "(vec)"
     if type(value).__repr__ is not object.__repr__:
         return f"#<{value!r}>"
@@ -252,8 +291,8 @@ def _atom_form(value: Value) -> Form:
         return Str(value)
     if isinstance(value, Symbol):
         return value
-    if isinstance(value, np.ndarray):
-        return List((Symbol("vec"), *(Float(float(x)) for x in value.tolist())))
+    if type(value) is Vector:
+        return List((Symbol("vec"), *(Float(float(x)) for x in value)))
     raise PrintError(
         f"{type_name(value)} has no form: only data values can be written as text",
         code="print/receiver",
@@ -294,8 +333,9 @@ def _atoms_equal(a: Value, b: Value) -> bool:
         return False
     if isinstance(a, Symbol) and isinstance(b, Symbol):
         return a.key == b.key
-    if isinstance(a, np.ndarray) and isinstance(b, np.ndarray):
-        return a.shape == b.shape and bool(np.array_equal(a, b))
+    if type(a) is Vector:
+        # Item by item (not tuple ==, which takes an element for equal to itself: nan).
+        return len(a) == len(b) and all(map(operator.eq, a, b))  # type: ignore[arg-type]
     if isinstance(a, str) or a is None:
         return a == b
     return a is b
@@ -358,6 +398,6 @@ def _json_atom(value: Value, receiver: Callable[[object], object] | None) -> obj
         return {"object": format_value(value)}
     if isinstance(value, Symbol):
         return {"symbol": value.name}
-    if isinstance(value, np.ndarray):
-        return {"vector": [float(x) for x in value.tolist()]}
+    if type(value) is Vector:
+        return {"vector": [float(x) for x in value]}
     return {"object": format_value(value)}

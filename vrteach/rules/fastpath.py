@@ -26,13 +26,11 @@ import operator
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
 from vrteach.lang.registry import CORE, Fail
-from vrteach.lang.values import Value
+from vrteach.lang.values import Value, Vector
 from vrteach.world.parts import Part
 
 __all__ = [
@@ -166,7 +164,7 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
 _MISSING: Any = object()
 """Marks an answer not remembered (its type is no DSL value's)."""
 
-_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, tuple, Part})
+_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, Vector, tuple, Part})
 
 
 def checked(result: Value) -> Value:
@@ -175,13 +173,7 @@ def checked(result: Value) -> Value:
     The evaluator normalises what receivers answer (numpy scalars, lists);
     rather than copy that, anything not plainly a value goes back to it.
     """
-    kind = type(result)
-    if kind in _PLAIN:
-        return result
-    if kind is not np.ndarray:
-        raise _FALLBACK
-    array: np.ndarray = result  # type: ignore[assignment]
-    if array.ndim == 1 and array.dtype == np.float64 and not array.flags.writeable:
+    if type(result) in _PLAIN:
         return result
     raise _FALLBACK
 

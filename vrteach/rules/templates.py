@@ -23,12 +23,10 @@ from collections.abc import Callable, Sequence
 from operator import itemgetter
 from typing import TYPE_CHECKING, Any, cast
 
-import numpy as np
-
 from vrteach.lang.evaluator import Environment, Evaluator
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.span import Span
-from vrteach.lang.values import Value
+from vrteach.lang.values import Value, Vector
 from vrteach.rules.errors import ExpansionLimitError, RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import FALLBACK, Compiled, Fallback, compile_expression
 from vrteach.world.parts import Part
@@ -171,9 +169,7 @@ class Template:
         """The argument values with vectors and lists spliced in (for a primitive head)."""
         if self._single is not None and self._single in bindings:
             value = bindings[self._single]
-            if type(value) is np.ndarray:
-                return value.tolist()  # type: ignore[no-any-return]
-            if type(value) is tuple:
+            if type(value) is Vector or type(value) is tuple:
                 return list(value)
             return [value]
         if self.constant is not None:
@@ -181,7 +177,6 @@ class Template:
         out: list[Value] = []
         plan = self._plan
         if plan is not None:
-            ndarray = np.ndarray
             for code, payload in plan:
                 if code != CONST:
                     if code == SEND:
@@ -196,9 +191,7 @@ class Template:
                         except KeyError:
                             break  # the general path names the unbound variable
                     kind = type(value)
-                    if kind is ndarray:
-                        out.extend(value.tolist())  # type: ignore[union-attr]
-                    elif kind is tuple:
+                    if kind is Vector or kind is tuple:
                         out.extend(value)  # type: ignore[arg-type]
                     else:
                         out.append(value)
@@ -209,9 +202,7 @@ class Template:
             out = []
         for value in _values(self.args, bindings, evaluator, rule):
             kind = type(value)
-            if kind is np.ndarray:
-                out.extend(value.tolist())  # type: ignore[union-attr]
-            elif kind is tuple:
+            if kind is Vector or kind is tuple:
                 out.extend(value)  # type: ignore[arg-type]
             else:
                 out.append(value)
@@ -449,16 +440,15 @@ def _spliced(payload: tuple[Compiled | None, Send], spec: PrimitiveSpec) -> Fast
     if compiled is None or check is None:
         return None
     width = len(spec.params)
-    ndarray = np.ndarray
 
     def spliced(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
         try:
             value = compiled(b, ev)
         except Fallback:
             return None
-        if type(value) is not ndarray or len(value) != width:
+        if type(value) is not Vector or len(value) != width:
             return None
-        return check(tuple(value.tolist()))  # type: ignore[no-any-return]
+        return check(value)  # type: ignore[no-any-return]
 
     receiver = form.receiver
     if type(receiver) is not Var or form.args:

@@ -768,7 +768,7 @@ def _instantiate(template: Form, env: Environment) -> List:
             got = value(form)
             if isinstance(got, PartRef):
                 return [value_to_form(x) for x in got.ref]
-            if isinstance(got, tuple):
+            if type(got) is tuple:
                 return [value_to_form(x) for x in got]
             if got is None:
                 return []

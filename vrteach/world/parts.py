@@ -50,7 +50,7 @@ from vrteach.lang.errors import EvalError, InternalError, LimitError, UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback, Limits
 from vrteach.lang.forms import Form, Symbol
 from vrteach.lang.span import Span
-from vrteach.lang.values import Value, describe, is_receiver, vector
+from vrteach.lang.values import Value, Vector, describe, is_receiver, new_vector, vector
 from vrteach.world.purity import is_quiet
 
 if TYPE_CHECKING:
@@ -448,6 +448,8 @@ class ClassRegistry:
 
 
 def _check_slot_value(name: str, value: object) -> Value:
+    if type(value) is Vector:
+        return value
     if isinstance(value, (list, tuple)) and all(isinstance(v, (int, float)) for v in value):
         return vector([float(v) for v in value])
     if isinstance(value, bool) or value is None or isinstance(value, (int, float, str, Symbol)):
@@ -767,7 +769,7 @@ class _Super:
 
 
 def _vec3(p: Vec3) -> Value:
-    return vector(p)
+    return new_vector(Vector, (float(p[0]), float(p[1]), float(p[2])))
 
 
 def _part_arg(value: Value, what: str) -> Part:

@@ -29,11 +29,9 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from typing import Any, Protocol
 
-import numpy as np
-
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Evaluator, Limits
-from vrteach.lang.values import Value, describe
+from vrteach.lang.values import Value, Vector, describe
 from vrteach.world.layout import Layout, PartSpec
 from vrteach.world.parts import FORGOTTEN, ROOT, ClassRegistry, Part
 
@@ -329,6 +327,6 @@ class World:
 
 
 def _point(value: Value, what: str) -> Vec3:
-    if type(value) is np.ndarray and len(value) >= 3:
+    if type(value) is Vector and len(value) >= 3:
         return (float(value[0]), float(value[1]), float(value[2]))
     raise WorldError(f"{what} must be a vector (x y z), not {describe(value)}", code="world/point")
