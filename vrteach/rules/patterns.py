@@ -128,6 +128,9 @@ class Pattern:
         what they are.
         """
         if not self.simple:
+            segments = _segments_matcher(self.ops)
+            if segments is not None:
+                return segments, segments
             return self.match, self.match
         names = tuple(str(var) for op, _, var in self.ops if op == VAR)
         if len(names) == len(self.ops):  # only distinct ?X: the length check is the match
@@ -212,16 +215,16 @@ class Pattern:
                     part = x  # type: ignore[assignment]
                     i += 1
                 elif kind is Symbol:
-                    key = x.name.lower()  # type: ignore[union-attr]
                     part = None
                     if i + 1 < n:
                         y = items[i + 1]
                         if type(y) is Symbol:
-                            part = world.lookup(key, y.name.lower())
+                            # As written first: the words of a child command are its parent's.
+                            part = world.lookup_words(x.name, y.name)  # type: ignore[union-attr]
                     if part is not None:
                         i += 2
                     else:
-                        part = world.lookup_single(key)
+                        part = world.lookup_single(x.name.lower())  # type: ignore[union-attr]
                         i += 1
                 else:
                     return None
@@ -330,10 +333,19 @@ def _objects_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher:
             return general
 
         def one(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
-            if len(items) == 2:
+            n = len(items)
+            if n == 2:
                 x = items[1]
                 if type(x) is Part and cls in x.cls.ancestors:
                     return {name: x}
+            elif n == 3:
+                # Two words passed on by a parent's segment ((approach $?P)): a part as written.
+                a = items[1]
+                b = items[2]
+                if type(a) is Symbol and type(b) is Symbol:
+                    part = world._by_words.get((a.name, b.name))
+                    if part is not None:
+                        return {name: part} if cls in part.cls.ancestors else None
             return general(items, world)
 
         return one
@@ -342,17 +354,105 @@ def _objects_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher:
     want0 = cls0 if op0 == PART else None
     want1 = cls1 if op1 == PART else None
 
+    words = want0 is not None and want1 is not None
+
     def two(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
-        if len(items) == 3:
+        n = len(items)
+        if n == 3:
             x = items[1]
             y = items[2]
             if (want0 is None or (type(x) is Part and want0 in x.cls.ancestors)) and (
                 want1 is None or (type(y) is Part and want1 in y.cls.ancestors)
             ):
                 return {name0: x, name1: y}
+        elif n == 5 and words:
+            # Two parts as two words each, passed on by a parent's segments.
+            _, a, b, c, d = items
+            if type(a) is Symbol and type(b) is Symbol and type(c) is Symbol and type(d) is Symbol:
+                by_words = world._by_words
+                first = by_words.get((a.name, b.name))
+                second = by_words.get((c.name, d.name))
+                if first is not None and second is not None:
+                    if want0 not in first.cls.ancestors or want1 not in second.cls.ancestors:
+                        return None
+                    return {name0: first, name1: second}
         return general(items, world)
 
     return two
+
+
+def _segments_matcher(ops: tuple[Op, ...]) -> Matcher | None:
+    """For segments separated by literal words, ``(put $?P on $?Q)``: one scan, no search.
+
+    Shortest first, the general matcher binds each segment up to the first place
+    after it where its literal words stand (with room left for the words still
+    to come), since a later place could only leave less room for the rest: that
+    place is found here by a scan. The bindings are made in the general
+    matcher's order (the last segment first). Other shapes get ``None``.
+    """
+    if not ops or ops[0][0] != SEG or ops[-1][0] != SEG:
+        return None
+    names: list[str] = []
+    groups: list[tuple[str, ...]] = []
+    words: list[str] = []
+    for op, value, var in ops:
+        if op == SEG:
+            if names:
+                if not words:
+                    return None  # two segments in a row
+                groups.append(tuple(words))
+                words = []
+            names.append(str(var))
+        elif op == LIT:
+            words.append(str(value))
+        else:
+            return None
+    if len(set(names)) != len(names):
+        return None
+    if len(names) == 1:
+        (only,) = names
+        return lambda items, world: {only: items[1:]}
+    # Per group: its words, and how many items it and the groups after it take.
+    plan = tuple((group, sum(len(g) for g in groups[k:])) for k, group in enumerate(groups))
+    last = names[-1]
+    before = tuple(reversed(names[:-1]))
+
+    def segments(items: tuple[Value, ...], world: World) -> dict[str, Value] | None:
+        n = len(items)
+        i = 1
+        cuts: list[tuple[int, int]] = []
+        for group, need in plan:
+            word = group[0]
+            j = i
+            end = n - need
+            while j <= end:
+                x = items[j]
+                if (
+                    type(x) is Symbol
+                    and (x.name == word or x.name.lower() == word)
+                    and _words_at(items, j, group)
+                ):
+                    break
+                j += 1
+            else:
+                return None
+            cuts.append((i, j))
+            i = j + len(group)
+        bindings: dict[str, Value] = {last: items[i:]}
+        for name, (start, stop) in zip(before, reversed(cuts), strict=True):
+            bindings[name] = items[start:stop]
+        return bindings
+
+    return segments
+
+
+def _words_at(items: tuple[Value, ...], j: int, group: tuple[str, ...]) -> bool:
+    """Whether the literal words ``group`` (keys) stand at ``items[j:]`` (the first is known)."""
+    for k in range(1, len(group)):
+        x = items[j + k]
+        if type(x) is not Symbol or x.name.lower() != group[k]:
+            return False
+    return True
 
 
 def _words_matcher(ops: tuple[Op, ...], general: Matcher) -> Matcher | None:
