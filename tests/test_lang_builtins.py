@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import math
 import re
+import struct
 
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from vrteach.lang.errors import EvalError
 from vrteach.lang.evaluator import Environment, Evaluator, format_value
@@ -353,3 +357,47 @@ def test_vectors_given_to_builtins_are_not_changed() -> None:
     env = Environment({"v": v})
     Evaluator().eval_body(read("(v+ ?v ?v) (v- ?v ?v) (v* ?v 3)"), env)
     assert list(v) == [1.0, 2.0]
+
+
+# --- arithmetic on floats: the fast paths give the general rule's answers ----------
+
+_NUMBERS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, -0.0, 1.0, -1.0, 1e308, -1e308, 5e-324]),
+    st.integers(-(2**64), 2**64),
+)
+
+
+def _model(op: str, x: float, y: float) -> tuple[str, object]:
+    """``(op x y)`` by the documented rules: one operation, finite or an error."""
+    if op == "/":
+        if y == 0:
+            return ("error", "eval/division-by-zero")
+        r: float = float(x) / float(y)
+    else:
+        r = {"+": x + y, "-": x - y, "*": x * y}[op]
+    if type(r) is float and not math.isfinite(r):
+        return ("error", "eval/overflow")
+    if type(r) is int and not -(2**63) <= r <= 2**63:
+        return ("error", "eval/overflow")
+    return (type(r).__name__, struct.pack("<d", r) if type(r) is float else r)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(["+", "-", "*", "/"]), _NUMBERS, _NUMBERS)
+@example("+", -0.0, -0.0)
+@example("-", -0.0, 0.0)
+@example("*", -0.0, 5.0)
+@example("/", 1.0, -0.0)
+@example("*", 1e200, 1e200)
+@example("+", math.inf, -math.inf)
+def test_two_number_arithmetic_is_one_operation_or_an_error(op: str, x: float, y: float) -> None:
+    expected = _model(op, x, y)
+    env = Environment({"x": x, "y": y})
+    try:
+        value = Evaluator().eval_body(read(f"({op} ?x ?y)"), env)
+    except EvalError as exc:
+        got: tuple[str, object] = ("error", exc.code)
+    else:
+        got = (type(value).__name__, struct.pack("<d", value) if type(value) is float else value)
+    assert got == expected

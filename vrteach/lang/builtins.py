@@ -66,6 +66,8 @@ def _float(value: float) -> float:
 
 
 def _num(value: float) -> int | float:
+    if type(value) is float and value - value == 0.0:  # finite (inf - inf and nan are nan)
+        return value
     return _int(value) if type(value) is int else _float(value)
 
 
@@ -96,6 +98,12 @@ def _to_float(value: int | float, arg: int | None = None) -> float:
 def _add(*args: int | float) -> Value:
     # A left fold, not sum(): sum() turns -0.0 + -0.0 into 0.0 and, from Python 3.12 on,
     # compensates rounding, so the same rule would give other doubles on other Pythons.
+    if len(args) == 2:
+        x, y = args
+        if type(x) is float and type(y) is float:  # the commonest call: one IEEE addition
+            r = x + y
+            if r - r == 0.0:
+                return r
     if not args:
         return 0
     result = args[0]
@@ -112,6 +120,10 @@ def _add(*args: int | float) -> Value:
     doc="The first number minus the rest; `(- x)` is the negation.",
 )
 def _sub(first: int | float, *rest: int | float) -> Value:
+    if len(rest) == 1 and type(first) is float and type(rest[0]) is float:
+        r = first - rest[0]
+        if r - r == 0.0:
+            return r
     if not rest:
         return _num(-first)
     result = first
@@ -122,6 +134,12 @@ def _sub(first: int | float, *rest: int | float) -> Value:
 
 @CORE.builtin("*", rest=NUMBER, syntax="(* number…)", doc="The product; `(*)` is 1.")
 def _mul(*args: int | float) -> Value:
+    if len(args) == 2:
+        x, y = args
+        if type(x) is float and type(y) is float:  # 1 * x * y is x * y for a float x
+            r = x * y
+            if r - r == 0.0:
+                return r
     result: int | float = 1
     for value in args:
         result = result * value
@@ -139,6 +157,12 @@ def _mul(*args: int | float) -> Value:
     "by zero is an error.",
 )
 def _div(first: int | float, *rest: int | float) -> Value:
+    if len(rest) == 1 and type(first) is float:
+        y = rest[0]
+        if type(y) is float and y != 0.0:
+            r = first / y
+            if r - r == 0.0:
+                return r
     if not rest:
         first, rest = 1, (first,)
         offset = 0
