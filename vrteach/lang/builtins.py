@@ -41,6 +41,7 @@ from vrteach.lang.registry import (
 from vrteach.lang.values import Value, Vector, format_value, new_vector, values_equal
 
 _INT_LIMIT = 2**63
+_FLOAT_INT = 2**1023  # an integer within it converts to a float without overflow
 MAX_VECTOR = 10_000
 """The longest vector ``vec`` builds."""
 
@@ -474,13 +475,25 @@ def _ge(*args: int | float) -> Value:
     "elements to ?pos. At most 10000 elements.",
 )
 def _vec_builtin(*args: int | float | Vector) -> Value:
-    if len(args) <= MAX_VECTOR:
-        for value in args:
-            if type(value) is not float:
-                break
-        else:  # (vec x y z) of floats, the usual case
-            return new_vector(Vector, args)  # type: ignore[arg-type]
+    # The usual cases in one loop: floats, integers a float holds, vectors spliced in;
+    # anything else (and a result past the bound) is decided by the loop below.
     parts: list[float] = []
+    for value in args:
+        kind = type(value)
+        if kind is float:
+            parts.append(value)  # type: ignore[arg-type]
+        elif kind is Vector:
+            parts.extend(value)  # type: ignore[arg-type]
+            if len(parts) > MAX_VECTOR:
+                break
+        elif kind is int and -_FLOAT_INT <= value <= _FLOAT_INT:  # type: ignore[operator]
+            parts.append(float(value))  # type: ignore[arg-type]
+        else:
+            break
+    else:
+        if len(parts) <= MAX_VECTOR:
+            return new_vector(Vector, parts)
+    parts = []
     for index, value in enumerate(args):
         if type(value) is Vector:
             parts.extend(value)

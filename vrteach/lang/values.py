@@ -61,8 +61,9 @@ class Vector(tuple[float, ...]):
     A tuple so that reading an element, its length and building one cost what
     a tuple does; a class of its own so that it is never taken for a list:
     lists are exactly ``tuple``. It never equals a list (``==`` as the DSL's
-    ``=``), and ``+`` and ``*`` are refused rather than concatenating: vector
-    arithmetic is the builtins' (``v+``, ``v*``).
+    ``=``), and ``+`` and ``*`` are refused rather than concatenating (``list +=
+    vector`` too: ``list.extend`` it): vector arithmetic is the builtins' (``v+``,
+    ``v*``).
     """
 
     __slots__ = ()

@@ -587,8 +587,10 @@ class Part:
         """
         world = self.world
         version = world.version
-        if self._cache_version != version:
-            self._memory()
+        if self._cache_version != version:  # _memory(), inline: after a change, every time
+            self._cache = self._seed.copy()
+            self._cache_version = version
+            world.remembers(self)
         method = self.cls.methods.get(key)
         if method is None or method.arity:  # a slot or attribute, or an arity error
             return self._remember(key, key, (), call)
@@ -807,7 +809,7 @@ def _o_is_a(p: Part, name: Value) -> Value:
 
 
 def _o_position(p: Part) -> Value:
-    return _vec3(p.robot_position())
+    return _vec3(p.world.table_to_robot(p.position))
 
 
 def _o_table_position(p: Part) -> Value:
@@ -840,11 +842,11 @@ def _o_yaw(p: Part) -> Value:
 
 
 def _o_bottom(p: Part) -> Value:
-    return p.robot_position()[2]
+    return p.world.table_to_robot(p.position)[2]
 
 
 def _o_top(p: Part) -> Value:
-    return p.top_z
+    return p.world.table_to_robot(p.position)[2] + p.size[2]
 
 
 def _o_held_p(p: Part) -> Value:
