@@ -90,7 +90,8 @@ def test_specificity_tuple() -> None:
         ),
         (
             "(defrule r (pattern (a)) (into) (mode fz))",
-            "r.vrl:1:39: rule r: a mode range is (axis low high), e.g. (fz -20 2)",
+            "r.vrl:1:39: rule r: a mode range is (axis low high), e.g. (fz -20 2) or "
+            "(fz (- ?Lim) ?Lim)",
         ),
         (
             "(defrule r (pattern (a)) (into) (effect (fly ?A)))",
@@ -108,7 +109,10 @@ def test_specificity_tuple() -> None:
             "(defrule r (pattern (a)) (into)) (defrule R (pattern (b)) (into))",
             "r.vrl:1:34: rule R is defined twice",
         ),
-        ("(oops)", "r.vrl:1:1: a rule file holds defrule, defprimitive and defclass forms"),
+        (
+            "(oops)",
+            "r.vrl:1:1: a rule file holds defrule, defprimitive, defclass and extend-class forms",
+        ),
     ],
 )
 def test_defrule_errors(text: str, message: str) -> None:
