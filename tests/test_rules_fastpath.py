@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rules_cases import world
@@ -76,6 +77,40 @@ def test_compiled_expression_agrees_with_the_evaluator(text: str, setq: bool) ->
     if compiled is None:
         return
     assert outcome(by_closure) == outcome(by_evaluator)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("(nth (vec 1 2.5) 1)", ("value", "float:2.5")),
+        ("(nth (vec 1 2.5) 0)", ("value", "float:1.0")),
+        ("(nth (vec 1) 1)", ("error", "eval/index")),
+        ("(nth (vec) 0)", ("error", "eval/index")),
+        ("(nth (list 1 ?p) 1)", ("value", "Part:#<peg green>")),
+        ("(nth (list 1 2) 2)", ("error", "eval/index")),
+        ("(nth [?p position] 2)", ("value", "float:0.0")),
+        ("(nth [?p height] 0)", ("error", "eval/type")),
+        ("(nth ?missing 0)", ("error", "eval/unbound")),
+    ],
+)
+def test_nth_at_a_constant_index_is_the_builtins_answer(
+    text: str, expected: tuple[str, str]
+) -> None:
+    part = world().part("peg", "green")
+    form = read_one(text)
+    compiled = compile_expression(form)
+    assert compiled is not None
+    ev = Evaluator()
+
+    def by_closure() -> Value:
+        bindings: dict[str, Value] = {"p": part}
+        try:
+            return compiled(bindings, ev)
+        except Fallback:
+            return ev.eval(form, Environment(bindings))
+
+    assert outcome(by_closure) == outcome(lambda: ev.eval(form, Environment({"p": part})))
+    assert outcome(by_closure) == expected
 
 
 def test_remembered_answers_are_forgotten_when_the_world_changes() -> None:

@@ -216,6 +216,8 @@ def _compile_call(form: List) -> Compiled | None:
         # (+ [?P z] 50.0): the literal is checked once, here.
         if literal is not None and type(literal[0]) in tb:  # type: ignore[operator]
             y0 = literal[0]
+            if head == "nth" and type(y0) is int and y0 >= 0:
+                return _nth_constant(first, y0, fn, ta)  # type: ignore[arg-type]
             remembered = _remembered_send(items[1])
             if remembered is not None:
                 return _call2k_remembered(remembered, first, ta, y0, fn, fop)  # type: ignore[arg-type]
@@ -258,6 +260,19 @@ def _compile_call(form: List) -> Compiled | None:
             raise _FALLBACK from None
 
     return call
+
+
+def _nth_constant(first: Compiled, index: int, fn: Callable[..., Value], ta: Any) -> Compiled:
+    """``(nth sequence 2)``: the element read in place when the index is in range."""
+
+    def nth(b: dict[str, Value], ev: Evaluator) -> Value:
+        x = first(b, ev)
+        kind = type(x)
+        if (kind is Vector or kind is tuple) and index < len(x):  # type: ignore[arg-type]
+            return x[index]  # type: ignore[index]
+        return _apply2(fn, x, index, ta, None)  # the builtin reports it
+
+    return nth
 
 
 def _remembered_send(form: Form) -> tuple[str, str] | None:
