@@ -9,15 +9,20 @@ Angles are in degrees (``sin``, ``cos``, ``tan``, ``asin``, ``acos``,
 ``atan``, ``atan2``); ``sinr``, ``cosr``, ``tanr`` take radians. Booleans
 are not numbers.
 
-Vectors (``vec``) are read-only float64 numpy arrays that only these
-builtins touch, of at most :data:`MAX_VECTOR` elements.
+Vectors (``vec``) are immutable tuples of floats
+(:class:`~vrteach.lang.values.Vector`) that only these builtins compute
+with, of at most :data:`MAX_VECTOR` elements. Their arithmetic is one IEEE
+operation per element, as numpy's was; ``dot`` and ``norm`` still sum with
+numpy, so that their results stay the ones they always were.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from decimal import ROUND_HALF_UP, Context, Decimal
 from itertools import pairwise
+from operator import add, mul, neg, sub
 
 import numpy as np
 
@@ -33,9 +38,10 @@ from vrteach.lang.registry import (
     VECTOR,
     Fail,
 )
-from vrteach.lang.values import Value, Vector, format_value, values_equal, vector
+from vrteach.lang.values import Value, Vector, format_value, new_vector, values_equal
 
 _INT_LIMIT = 2**63
+_FLOAT_INT = 2**1023  # an integer within it converts to a float without overflow
 MAX_VECTOR = 10_000
 """The longest vector ``vec`` builds."""
 
@@ -61,14 +67,17 @@ def _float(value: float) -> float:
 
 
 def _num(value: float) -> int | float:
+    if type(value) is float and value - value == 0.0:  # finite (inf - inf and nan are nan)
+        return value
     return _int(value) if type(value) is int else _float(value)
 
 
-def _vec(array: np.ndarray) -> Vector:
-    if not np.isfinite(array).all():
-        raise Fail("the result has a non-finite element", code="eval/overflow")
-    array.flags.writeable = False
-    return array
+def _vec(items: Iterable[float]) -> Vector:
+    result = new_vector(Vector, items)
+    for x in result:
+        if x - x != 0.0:  # inf - inf and nan - nan are nan
+            raise Fail("the result has a non-finite element", code="eval/overflow")
+    return result
 
 
 def _to_float(value: int | float, arg: int | None = None) -> float:
@@ -90,6 +99,12 @@ def _to_float(value: int | float, arg: int | None = None) -> float:
 def _add(*args: int | float) -> Value:
     # A left fold, not sum(): sum() turns -0.0 + -0.0 into 0.0 and, from Python 3.12 on,
     # compensates rounding, so the same rule would give other doubles on other Pythons.
+    if len(args) == 2:
+        x, y = args
+        if type(x) is float and type(y) is float:  # the commonest call: one IEEE addition
+            r = x + y
+            if r - r == 0.0:
+                return r
     if not args:
         return 0
     result = args[0]
@@ -106,6 +121,10 @@ def _add(*args: int | float) -> Value:
     doc="The first number minus the rest; `(- x)` is the negation.",
 )
 def _sub(first: int | float, *rest: int | float) -> Value:
+    if len(rest) == 1 and type(first) is float and type(rest[0]) is float:
+        r = first - rest[0]
+        if r - r == 0.0:
+            return r
     if not rest:
         return _num(-first)
     result = first
@@ -116,6 +135,12 @@ def _sub(first: int | float, *rest: int | float) -> Value:
 
 @CORE.builtin("*", rest=NUMBER, syntax="(* number…)", doc="The product; `(*)` is 1.")
 def _mul(*args: int | float) -> Value:
+    if len(args) == 2:
+        x, y = args
+        if type(x) is float and type(y) is float:  # 1 * x * y is x * y for a float x
+            r = x * y
+            if r - r == 0.0:
+                return r
     result: int | float = 1
     for value in args:
         result = result * value
@@ -133,6 +158,12 @@ def _mul(*args: int | float) -> Value:
     "by zero is an error.",
 )
 def _div(first: int | float, *rest: int | float) -> Value:
+    if len(rest) == 1 and type(first) is float:
+        y = rest[0]
+        if type(y) is float and y != 0.0:
+            r = first / y
+            if r - r == 0.0:
+                return r
     if not rest:
         first, rest = 1, (first,)
         offset = 0
@@ -444,10 +475,28 @@ def _ge(*args: int | float) -> Value:
     "elements to ?pos. At most 10000 elements.",
 )
 def _vec_builtin(*args: int | float | Vector) -> Value:
+    # The usual cases in one loop: floats, integers a float holds, vectors spliced in;
+    # anything else (and a result past the bound) is decided by the loop below.
     parts: list[float] = []
+    for value in args:
+        kind = type(value)
+        if kind is float:
+            parts.append(value)  # type: ignore[arg-type]
+        elif kind is Vector:
+            parts.extend(value)  # type: ignore[arg-type]
+            if len(parts) > MAX_VECTOR:
+                break
+        elif kind is int and -_FLOAT_INT <= value <= _FLOAT_INT:  # type: ignore[operator]
+            parts.append(float(value))  # type: ignore[arg-type]
+        else:
+            break
+    else:
+        if len(parts) <= MAX_VECTOR:
+            return new_vector(Vector, parts)
+    parts = []
     for index, value in enumerate(args):
-        if type(value) is np.ndarray:
-            parts.extend(value.tolist())
+        if type(value) is Vector:
+            parts.extend(value)
         else:
             parts.append(_to_float(value, index))  # type: ignore[arg-type]
         if len(parts) > MAX_VECTOR:
@@ -455,7 +504,7 @@ def _vec_builtin(*args: int | float | Vector) -> Value:
             raise Fail(
                 f"a vector of more than {MAX_VECTOR} elements", code="eval/overflow", arg=index
             )
-    return vector(parts)
+    return new_vector(Vector, parts)
 
 
 def _same_length(vectors: tuple[Vector, ...]) -> None:
@@ -477,10 +526,12 @@ def _same_length(vectors: tuple[Vector, ...]) -> None:
     doc="The element-wise sum of vectors of one length.",
 )
 def _vadd(*vectors: Vector) -> Value:
+    if len(vectors) == 2 and len(vectors[0]) == len(vectors[1]):
+        return _vec(list(map(add, vectors[0], vectors[1])))
     _same_length(vectors)
-    result = vectors[0].copy()
+    result: Iterable[float] = vectors[0]
     for value in vectors[1:]:
-        result += value
+        result = list(map(add, result, value))
     return _vec(result)
 
 
@@ -494,10 +545,10 @@ def _vadd(*vectors: Vector) -> Value:
 def _vsub(*vectors: Vector) -> Value:
     _same_length(vectors)
     if len(vectors) == 1:
-        return _vec(-vectors[0])
-    result = vectors[0].copy()
+        return _vec(map(neg, vectors[0]))
+    result: Iterable[float] = vectors[0]
     for value in vectors[1:]:
-        result -= value
+        result = list(map(sub, result, value))
     return _vec(result)
 
 
@@ -508,14 +559,19 @@ def _vsub(*vectors: Vector) -> Value:
     doc="A vector scaled by a number, or the element-wise product of two vectors of one length.",
 )
 def _vmul(a: int | float | Vector, b: int | float | Vector) -> Value:
-    if type(a) is not np.ndarray and type(b) is not np.ndarray:
+    if type(a) is Vector:
+        if type(b) is Vector:
+            _same_length((a, b))
+            return _vec(list(map(mul, a, b)))
+        # float() as numpy converts the scalar (OverflowError for a huge integer).
+        k = float(b)  # type: ignore[arg-type]
+        return _vec([x * k for x in a])
+    if type(b) is not Vector:
         raise Fail(
             "one argument must be a vector", code="eval/type", hint="multiply numbers with *"
         )
-    if type(a) is np.ndarray and type(b) is np.ndarray:
-        _same_length((a, b))
-    with np.errstate(all="ignore"):
-        return _vec(np.multiply(a, b, dtype=np.float64))
+    k = float(a)  # type: ignore[arg-type]
+    return _vec([k * x for x in b])
 
 
 @CORE.builtin(
@@ -527,7 +583,7 @@ def _vmul(a: int | float | Vector, b: int | float | Vector) -> Value:
 def _dot(a: Vector, b: Vector) -> Value:
     _same_length((a, b))
     with np.errstate(all="ignore"):
-        return _float(float(np.dot(a, b)))
+        return _float(float(np.dot(np.array(a), np.array(b))))
 
 
 @CORE.builtin(
@@ -544,8 +600,10 @@ def _cross(a: Vector, b: Vector) -> Value:
                 code="eval/length",
                 arg=index,
             )
-    with np.errstate(all="ignore"):
-        return _vec(np.cross(a, b).astype(np.float64))
+    # As numpy computes it: each element one product minus another.
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return _vec([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 @CORE.builtin(
@@ -556,7 +614,7 @@ def _cross(a: Vector, b: Vector) -> Value:
 )
 def _norm(value: Vector) -> Value:
     with np.errstate(all="ignore"):
-        return _float(float(np.linalg.norm(value)))
+        return _float(float(np.linalg.norm(np.array(value))))
 
 
 # --- sequences ---------------------------------------------------------------
@@ -578,8 +636,6 @@ def _nth(sequence: Vector | tuple[Value, ...], index: int) -> Value:
             code="eval/index",
             arg=1,
         )
-    if isinstance(sequence, np.ndarray):
-        return float(sequence[index])
     return sequence[index]
 
 

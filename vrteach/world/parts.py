@@ -51,7 +51,7 @@ from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback, Limit
 from vrteach.lang.forms import Form, Symbol
 from vrteach.lang.registry import CORE, Registry
 from vrteach.lang.span import Span
-from vrteach.lang.values import Value, describe, is_receiver, vector
+from vrteach.lang.values import Value, Vector, describe, is_receiver, new_vector, vector
 from vrteach.world.purity import is_quiet
 
 if TYPE_CHECKING:
@@ -452,6 +452,8 @@ class ClassRegistry:
 
 
 def _check_slot_value(name: str, value: object) -> Value:
+    if type(value) is Vector:
+        return value
     if isinstance(value, (list, tuple)) and all(isinstance(v, (int, float)) for v in value):
         return vector([float(v) for v in value])
     if isinstance(value, bool) or value is None or isinstance(value, (int, float, str, Symbol)):
@@ -589,8 +591,10 @@ class Part:
         """
         world = self.world
         version = world.version
-        if self._cache_version != version:
-            self._memory()
+        if self._cache_version != version:  # _memory(), inline: after a change, every time
+            self._cache = self._seed.copy()
+            self._cache_version = version
+            world.remembers(self)
         method = self.cls.methods.get(key)
         if method is None or method.arity:  # a slot or attribute, or an arity error
             return self._remember(key, key, (), call)
@@ -771,7 +775,7 @@ class _Super:
 
 
 def _vec3(p: Vec3) -> Value:
-    return vector(p)
+    return new_vector(Vector, (float(p[0]), float(p[1]), float(p[2])))
 
 
 def _part_arg(value: Value, what: str) -> Part:
@@ -809,7 +813,7 @@ def _o_is_a(p: Part, name: Value) -> Value:
 
 
 def _o_position(p: Part) -> Value:
-    return _vec3(p.robot_position())
+    return _vec3(p.world.table_to_robot(p.position))
 
 
 def _o_table_position(p: Part) -> Value:
@@ -842,11 +846,11 @@ def _o_yaw(p: Part) -> Value:
 
 
 def _o_bottom(p: Part) -> Value:
-    return p.robot_position()[2]
+    return p.world.table_to_robot(p.position)[2]
 
 
 def _o_top(p: Part) -> Value:
-    return p.top_z
+    return p.world.table_to_robot(p.position)[2] + p.size[2]
 
 
 def _o_held_p(p: Part) -> Value:
