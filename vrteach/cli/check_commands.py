@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -38,6 +39,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "repeatable (deflayout forms in FILE… count as well)",
     )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument(
+        "--show-compiled",
+        metavar="CLASS.METHOD",
+        help="print the Python source a DSL method's body is compiled to (e.g. peg.grasp-point; "
+        "an inherited method is found from the subclass) instead of checking",
+    )
     parser.set_defaults(handler=_check)
 
 
@@ -47,6 +54,50 @@ def _check(args: argparse.Namespace) -> int:
     from vrteach.rules.check import check_files
 
     files = resolve_all(args.files, "rules")
+    if args.show_compiled is not None:
+        return _show_compiled(args.show_compiled, files, base=args.base)
     report = check_files(files, base=args.base, worlds=resolve_all(args.world, "layout"))
     sys.stdout.write(report.dumps() if args.json else report.render())
     return report.exit_status
+
+
+def _show_compiled(target: str, files: list[Path], *, base: bool) -> int:
+    from vrteach.rules import default_ruleset, load_ruleset
+    from vrteach.rules.errors import RuleError
+    from vrteach.world.parts import DslMethod
+
+    if files:
+        ruleset = default_ruleset(*files, base_only=True) if base else load_ruleset(*files)
+    else:
+        ruleset = default_ruleset()
+    class_name, dot, message = target.partition(".")
+    cls = ruleset.classes.get(class_name)
+    if not dot or cls is None:
+        known = ", ".join(ruleset.classes.names())
+        raise RuleError(
+            f"--show-compiled {target}: no class '{class_name}'"
+            if dot
+            else f"--show-compiled {target}: write CLASS.METHOD",
+            code="cli/usage",
+            hint=f"the classes: {known}",
+        )
+    method = cls.methods.get(message.lower())
+    if type(method) is not DslMethod:
+        what = "a Python method" if method is not None else "no method"
+        raise RuleError(
+            f"--show-compiled {target}: class '{cls.name}' has {what} '{message}'",
+            code="cli/usage",
+            hint="its DSL methods: "
+            + (
+                ", ".join(sorted(k for k, m in cls.methods.items() if type(m) is DslMethod))
+                or "none"
+            ),
+        )
+    if method.code is None:
+        sys.stdout.write(
+            f"# method {method.name} of class {method.owner} is not compiled: the evaluator runs "
+            "it (its body has a form the compiler leaves to it, e.g. setq, cond or while)\n"
+        )
+    else:
+        sys.stdout.write(method.code.source + "\n" + method.code.legend())
+    return 0

@@ -208,6 +208,12 @@ class Evaluator:
     more builtins to offer a host's own functions.
     """
 
+    compiled = True
+    """Whether DSL methods may run as compiled code (``False``: here, the reference).
+
+    Set on one evaluator, or on the class for all (``vrteach.world.methodcode.interpreted``).
+    """
+
     def __init__(self, limits: Limits = Limits(), *, registry: Registry | None = None) -> None:
         self.limits = limits
         self.registry = registry if registry is not None else CORE
@@ -389,6 +395,20 @@ class Evaluator:
             )
         key = message.name.lower()
         args = [self.eval(arg, env) for arg in form.args]
+        return self.deliver(receiver, key, args, form, env)
+
+    def deliver(
+        self, receiver: Value, key: str, args: list[Value], form: Send, env: Environment
+    ) -> Value:
+        """Ask ``receiver`` for ``key`` with evaluated ``args``: the send ``form`` after its parts.
+
+        What :meth:`eval` does for a send once its receiver and arguments are
+        evaluated (and its message is a symbol): the receiver's checks, its
+        answer, the answer normalised. Compiled method bodies
+        (:mod:`vrteach.world.methodcode`) send through it, so that they answer
+        and fail exactly as the evaluator does.
+        """
+        message: Symbol = form.message  # type: ignore[assignment]  # checked by the caller
         if not is_receiver(receiver):
             raise EvalError(
                 f"{describe(receiver)} does not understand '{message.name}': "

@@ -36,6 +36,7 @@ from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
 from vrteach.rules.program import AXES, Mode
 from vrteach.rules.templates import Template, compile_template
+from vrteach.world.methodcode import compile_method
 from vrteach.world.parts import ClassRegistry, DslMethod, PartError
 
 __all__ = ["ClassDef", "Rule", "Ruleset", "Source", "load_ruleset", "read_sources"]
@@ -544,4 +545,5 @@ def _parse_method(clause: List, owner: str) -> DslMethod:
         clause.span,
         doc,
         fast=compile_body(tuple(body)),
+        code=compile_method(items[1].key, owner, params, body),
     )

@@ -49,6 +49,7 @@ import numpy as np
 from vrteach.lang.errors import EvalError, InternalError, LimitError, UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback, Limits
 from vrteach.lang.forms import Form, Symbol
+from vrteach.lang.registry import CORE
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, describe, is_receiver, vector
 from vrteach.world.purity import is_quiet
@@ -138,6 +139,8 @@ class DslMethod:
         default=None, compare=False, repr=False
     )
     """The body as a closure (``vrteach.rules.fastpath.compile_body``), if it compiles."""
+    code: Any = field(default=None, compare=False, repr=False)
+    """The body compiled to Python (a ``vrteach.world.methodcode.MethodCode``), if it compiles."""
 
     arity: int = field(init=False, compare=False, repr=False)
     """The number of arguments the method takes."""
@@ -688,7 +691,21 @@ class Part:
         self, method: DslMethod, cls: PartClass, args: Sequence[Value], call: Call | None
     ) -> Value:
         evaluator = call.evaluator if call is not None else self.world.evaluator
-        fast = method.fast
+        code = method.code
+        if code is not None and evaluator.compiled:
+            # Exactly the evaluator's answer, steps and errors (see methodcode), when the
+            # body's nesting stays under the depth limit and the language is the core one.
+            if evaluator.depth + code.reach < evaluator._max_depth and evaluator.registry is CORE:
+                try:
+                    return code.fn(evaluator, self, cls, *args)  # type: ignore[no-any-return]
+                except UserError as exc:
+                    exc.with_context(
+                        f"method '{method.name}' of class '{method.owner}'", method.span
+                    )
+                    raise
+            fast = None
+        else:
+            fast = method.fast if evaluator.compiled else None
         if fast is not None and evaluator.depth < evaluator.limits.max_depth:
             # The compiled body answers the usual cases; anything else (and every error,
             # so that it is reported with the evaluator's context) goes to the evaluator.

@@ -1,0 +1,625 @@
+"""DSL method bodies compiled once into Python functions, through generated source.
+
+:func:`compile_method` turns a method's body into the source of one Python
+function (see :func:`vrteach.lang.pysource.compile_function` for what may
+appear in it) that does what the evaluator does for the body, with the
+evaluator's bookkeeping kept exactly:
+
+* **steps** — the evaluator counts one step per form it evaluates; the
+  function adds the same counts in the same order (a local counter, written
+  back before each send that runs something), and past
+  :attr:`~vrteach.lang.evaluator.Limits.max_steps` it finds the very form the
+  evaluator would stop at and raises the evaluator's own error there;
+* **depth** — the body's deepest nesting is known, so :class:`Part` runs the
+  function only when that stays under ``max_depth`` (else the evaluator runs
+  the body and reports the limit); sends run at the depth the evaluator
+  would be at;
+* **errors** — a builtin that fails, or rejects its arguments, is applied
+  again by :meth:`Evaluator.apply <vrteach.lang.evaluator.Evaluator.apply>`
+  and a send that is not answered from the part's memory goes through
+  :meth:`Evaluator.deliver <vrteach.lang.evaluator.Evaluator.deliver>`; both
+  raise the evaluator's errors, and the enclosing forms are added to the
+  error's context as the evaluator adds them.
+
+What is compiled: literals, variables and symbols the body binds (``self``,
+``super``, parameters, ``let``), builtins of the core language with a fitting
+arity, sends, and ``if``, ``let``, ``and``, ``or``, ``not``, ``progn``. A body
+with anything else (``setq``, ``cond``, ``while``, a variable it does not
+bind, a malformed form) is not compiled: the evaluator runs it, as always.
+Inline: the answer a part remembers for a send without arguments (its
+memory is always of the world's current state, see ``Part._cache``), and
+``+``, ``-``, ``*`` of two floats with a finite result (exactly what the
+builtins compute then).
+
+``vrteach check --show-compiled CLASS.METHOD`` prints the source.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+from vrteach.lang.errors import InternalError, UserError
+from vrteach.lang.evaluator import Call, Environment, Evaluator, _add_context, _normalise
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
+from vrteach.lang.printer import to_text
+from vrteach.lang.pysource import Namespace, comment, compile_function, literal
+from vrteach.lang.registry import CORE, Builtin
+from vrteach.lang.values import Value
+from vrteach.world.parts import Part, PartClass, PyMethod, _Super
+
+__all__ = ["MethodCode", "compile_method", "interpreted"]
+
+_EMPTY = Environment()
+_MISSING: Any = object()
+_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, tuple, Part})
+"""Answer types the evaluator passes on as they are (vectors are checked on the slow way)."""
+_LITERALS = (Int, Float, Str, Bool)
+_NAMES = frozenset(
+    {"ev", "s", "cls", "st", "mx", "base", "sup", "steps", "depth", "get", "_cache", "_max_steps"}
+)
+"""The fixed names generated code writes: parameters, locals and the attributes it reads."""
+_SPECIALS = frozenset({"if", "let", "and", "or", "not", "progn"})
+_FLOAT2 = {"+": "+", "-": "-", "*": "*"}
+"""Builtins whose answer for two floats is the one IEEE operation when it is finite."""
+
+# A step the evaluator counts: the form, whether it checks the limit there (a literal
+# argument of a call is counted unchecked), and the enclosing forms, innermost first.
+Event = tuple[Form, bool, tuple[Form, ...]]
+
+
+@dataclass(frozen=True, slots=True)
+class MethodCode:
+    """A method body as a Python function ``fn(evaluator, part, cls, *arguments)``.
+
+    ``reach`` is the deepest nesting of a list or send in the body (0: a top
+    form); ``source`` is the generated text.
+    """
+
+    fn: Callable[..., Value]
+    source: str
+    reach: int
+    constants: dict[str, object]
+
+    def legend(self) -> str:
+        """The source's constants, one comment line each (for ``--show-compiled``)."""
+        lines = [comment(f"{name} = {_describe(value)}") for name, value in self.constants.items()]
+        return "\n".join(lines) + "\n"
+
+
+@contextmanager
+def interpreted() -> Iterator[None]:
+    """Within the block, every evaluator runs DSL methods itself (the reference), not compiled."""
+    before = Evaluator.__dict__["compiled"]
+    Evaluator.compiled = False
+    try:
+        yield
+    finally:
+        Evaluator.compiled = before
+
+
+class _NotCompiled(Exception):
+    """The body has a form this compiler leaves to the evaluator."""
+
+
+def compile_method(
+    name: str, owner: str, params: Sequence[str], body: Sequence[Form]
+) -> MethodCode | None:
+    """The compiled body of method ``name`` of class ``owner``; ``None``: the evaluator runs it."""
+    gen = _Generator()
+    try:
+        source = gen.function(name, owner, tuple(params), tuple(body))
+    except _NotCompiled:
+        return None
+    fn = compile_function(source, "method", gen.ns, _NAMES)
+    return MethodCode(fn, source, gen.reach, dict(gen.ns.values))
+
+
+class _Generator:
+    def __init__(self) -> None:
+        self.ns = Namespace()
+        self.lines: list[str] = []
+        self.indent = 1
+        self.pending: list[Event] = []
+        self.reach = 0
+        self.temps = 0
+        self.uses_super = False
+        self.known: dict[str, type] = {}  # the type of each literal or constant expression
+        for fixed, value in (
+            ("_part", Part),
+            ("_plain", _PLAIN),
+            ("_missing", _MISSING),
+            ("_send", _send),
+            ("_sendp", _sendp),
+            ("_apply", _apply),
+            ("_steps", _steps),
+            ("_super", _make_super),
+        ):
+            self.ns.fixed(fixed, value)
+
+    # --- emission ---------------------------------------------------------------
+
+    def emit(self, line: str) -> None:
+        self.lines.append("    " * self.indent + line)
+
+    def temp(self) -> str:
+        self.temps += 1
+        return f"v{self.temps}"
+
+    def event(self, form: Form, checked: bool, parents: tuple[Form, ...]) -> None:
+        self.pending.append((form, checked, parents))
+
+    def flush(self) -> None:
+        """Count the pending steps, stopping where the evaluator would (see :func:`_steps`)."""
+        if not self.pending:
+            return
+        events = tuple(self.pending)
+        self.pending = []
+        count = len(events)
+        self.emit(f"st += {count}")
+        if any(checked for _, checked, _ in events):
+            name = self.ns.constant(events, "e")
+            self.emit("if st > mx:")
+            self.emit(f"    _steps(ev, st - {count}, {name})")
+
+    def function(
+        self, name: str, owner: str, params: tuple[str, ...], body: tuple[Form, ...]
+    ) -> str:
+        scope: dict[str, str] = {"self": "s", "super": "sup"}
+        args = []
+        for index, param in enumerate(params):
+            local = f"p{index}"
+            scope[param] = local
+            args.append(local)
+        result = "None"
+        for form in body:
+            result = self.form(form, scope, 0, ())
+        self.flush()
+        self.emit("ev.steps = st")
+        self.emit(f"return {result}")
+        head = [
+            comment(f"method {name} of class {owner}"),
+            f"def method({', '.join(['ev', 's', 'cls', *args])}):",
+            "    st = ev.steps",
+            "    mx = ev._max_steps",
+            "    base = ev.depth",
+        ]
+        if self.uses_super:
+            head.append(f"    sup = _super(s, cls, {self.ns.constant(owner.lower())})")
+        return "\n".join([*head, *self.lines]) + "\n"
+
+    # --- forms --------------------------------------------------------------------
+
+    def form(self, form: Form, scope: dict[str, str], level: int, parents: tuple[Form, ...]) -> str:
+        """Emit ``form``'s evaluation; the Python expression (a name or constant) of its value."""
+        self.event(form, True, parents)
+        kind = type(form)
+        if kind is Var or kind is SegVar:
+            return self.lookup(form.name, scope)  # type: ignore[union-attr]
+        if kind in _LITERALS:
+            return self.value(form.value)  # type: ignore[union-attr]
+        if kind is Nil:
+            return "None"
+        if kind is Symbol:
+            key = form.name.lower()  # type: ignore[union-attr]
+            if key in scope:
+                return self.lookup(key, scope)
+            constant = CORE.constants.get(key)
+            if constant is not None:
+                return self.value(constant.value)
+            return self.ns.constant(form, "sym")
+        if kind is List:
+            return self.call(form, scope, level, parents)  # type: ignore[arg-type]
+        if kind is Send:
+            return self.send(form, scope, level, parents)  # type: ignore[arg-type]
+        raise _NotCompiled
+
+    def lookup(self, name: str, scope: dict[str, str]) -> str:
+        local = scope.get(name)
+        if local is None:
+            raise _NotCompiled  # unbound: the evaluator reports it
+        if local == "sup":
+            self.uses_super = True
+        return local
+
+    def value(self, value: Value) -> str:
+        finite = type(value) is not float or value - value == 0.0
+        if (value is None or type(value) in (bool, int, float)) and finite:
+            text = literal(value)
+        else:
+            text = self.ns.constant(value)
+        self.known[text] = type(value)
+        return text
+
+    def truth(self, expr: str) -> str:
+        """The DSL's truth of ``expr`` as a Python test (folded when ``expr`` is a constant)."""
+        if expr == "None":
+            return "False"
+        known = self.known.get(expr)
+        if known is None:
+            return f"({expr} is not None and {expr} is not False)"
+        return expr if known is bool else "True"
+
+    def is_float(self, expr: str) -> str:
+        """The test that ``expr`` is a float (``True``/``False`` when known now)."""
+        known = self.known.get(expr)
+        if known is None:
+            return f"type({expr}) is float"
+        return "True" if known is float else "False"
+
+    def type_test(self, expr: str, allowed: frozenset[type]) -> str | None:
+        """The test that ``expr``'s type is allowed: ``None`` when it always is."""
+        known = self.known.get(expr)
+        if known is None:
+            return f"type({expr}) in {self.ns.constant(allowed, 't')}"
+        return None if known in allowed else "False"
+
+    def call(self, form: List, scope: dict[str, str], level: int, parents: tuple[Form, ...]) -> str:
+        items = form.items
+        self.reach = max(self.reach, level)
+        if not items:
+            return "()"
+        head = items[0]
+        if type(head) is not Symbol:
+            raise _NotCompiled
+        builtin = CORE.builtins.get(head.name)
+        special = None
+        if builtin is None:
+            special = CORE.specials.get(head.name)
+            if special is None:
+                builtin = CORE.builtins.get(head.name.lower())
+                if builtin is None:
+                    special = CORE.specials.get(head.name.lower())
+        count = len(items) - 1
+        inner = (form, *parents)
+        if special is not None:
+            if count < special.min_args or count > special.max_count:
+                raise _NotCompiled
+            if special.name not in _SPECIALS:
+                raise _NotCompiled
+            return getattr(self, "special_" + special.name)(form, scope, level, inner)  # type: ignore[no-any-return]
+        if builtin is None or count < builtin.min_args or count > builtin.max_count:
+            raise _NotCompiled
+        args: list[str] = []
+        for item in items[1:]:
+            if type(item) in _LITERALS:
+                self.event(item, False, inner)
+                args.append(self.value(item.value))  # type: ignore[union-attr]
+            else:
+                args.append(self.form(item, scope, level + 1, inner))
+        self.flush()
+        return self.apply(builtin, args, form, inner)
+
+    def apply(self, builtin: Builtin, args: list[str], form: List, chain: tuple[Form, ...]) -> str:
+        out = self.temp()
+        fn = self.ns.constant(builtin.fn, "fn")
+        slow = (
+            f"{out} = _apply(ev, {self.ns.constant(builtin, 'b')}, [{', '.join(args)}], "
+            f"{self.ns.constant(form, 'f')}, {self.ns.constant(chain, 'c')})"
+        )
+        op = _FLOAT2.get(builtin.name) if len(args) == 2 else None
+        if op is None:
+            self.generic(builtin, args, out, fn, slow)
+            return out
+        a, b = args
+        test = " and ".join(t for t in (self.is_float(a), self.is_float(b)) if t != "True")
+        self.emit(f"if {test or 'True'}:")
+        self.emit(f"    {out} = {a} {op} {b}")
+        self.emit(f"    if {out} - {out} != 0.0:")  # not finite: the builtin says so
+        self.emit(f"        {slow}")
+        self.emit("else:")
+        self.indent += 1
+        self.generic(builtin, args, out, fn, slow)
+        self.indent -= 1
+        return out
+
+    def generic(self, builtin: Builtin, args: list[str], out: str, fn: str, slow: str) -> None:
+        """The builtin called directly after the evaluator's type checks; else the slow way."""
+        tests: list[str | None] = []
+        if builtin.uniform is not None:
+            tests = [self.type_test(a, builtin.uniform) for a in args]
+        elif not builtin.unchecked:
+            for index, a in enumerate(args):
+                declared = builtin.types[index] if index < len(builtin.types) else builtin.rest
+                if declared is not None:
+                    tests.append(self.type_test(a, declared.types))
+        present = [t for t in tests if t is not None]
+        if present:
+            self.emit(f"if {' and '.join(present)}:")
+            self.indent += 1
+        self.emit("try:")
+        self.emit(f"    {out} = {fn}({', '.join(args)})")
+        self.emit("except Exception:")  # applied again by the evaluator, which reports it
+        self.emit(f"    {slow}")
+        if present:
+            self.indent -= 1
+            self.emit("else:")
+            self.emit(f"    {slow}")
+
+    def send(self, form: Send, scope: dict[str, str], level: int, parents: tuple[Form, ...]) -> str:
+        if type(form.message) is not Symbol:
+            raise _NotCompiled
+        self.reach = max(self.reach, level)
+        inner = (form, *parents)
+        receiver = self.form(form.receiver, scope, level + 1, inner)
+        args = [self.form(arg, scope, level + 1, inner) for arg in form.args]
+        self.flush()
+        out = self.temp()
+        key = self.ns.constant(form.message.name.lower(), "m")
+        rest = (
+            f"{key}, [{', '.join(args)}], {self.ns.constant(form, 'f')}, "
+            f"{self.ns.constant(inner, 'c')}, base + {level + 1}); st = ev.steps"
+        )
+        to_part = f"ev.steps = st; {out} = _sendp(ev, {receiver}, {rest}"
+        slow = f"ev.steps = st; {out} = _send(ev, {receiver}, {rest}"
+        if receiver in self.known:  # a constant: no part
+            self.emit(slow)
+            return out
+        if receiver != "s":  # ``self`` is always a part; anything else is asked the slow way
+            self.emit(f"if type({receiver}) is _part:")
+            self.indent += 1
+        if args:
+            self.emit(to_part)
+        else:
+            self.emit(f"{out} = {receiver}._cache.get({key}, _missing)")
+            self.emit(f"if type({out}) not in _plain:")
+            self.emit(f"    {to_part}")
+        if receiver != "s":
+            self.indent -= 1
+            self.emit("else:")
+            self.emit(f"    {slow}")
+        return out
+
+    # --- special forms ---------------------------------------------------------------
+
+    def branch(
+        self, form: Form, scope: dict[str, str], level: int, parents: tuple[Form, ...], out: str
+    ) -> None:
+        """Emit ``form`` inside a branch, assigning its value to ``out``."""
+        self.indent += 1
+        value = self.form(form, scope, level, parents)
+        self.flush()
+        self.emit(f"{out} = {value}")
+        self.indent -= 1
+
+    def special_if(
+        self, form: List, scope: dict[str, str], level: int, inner: tuple[Form, ...]
+    ) -> str:
+        items = form.items
+        test = self.form(items[1], scope, level + 1, inner)
+        self.flush()
+        out = self.temp()
+        self.emit(f"if {self.truth(test)}:")
+        self.branch(items[2], scope, level + 1, inner, out)
+        self.emit("else:")
+        if len(items) > 3:
+            self.branch(items[3], scope, level + 1, inner, out)
+        else:
+            self.emit(f"    {out} = None")
+        return out
+
+    def special_let(
+        self, form: List, scope: dict[str, str], level: int, inner: tuple[Form, ...]
+    ) -> str:
+        bindings = form.items[1]
+        if type(bindings) is not List:
+            raise _NotCompiled
+        local_scope = dict(scope)
+        for binding in bindings.items:
+            if type(binding) is not List or len(binding.items) != 2:
+                raise _NotCompiled
+            target, value_form = binding.items
+            if type(target) is Var:
+                name = target.name
+            elif type(target) is Symbol:
+                name = target.key
+            else:
+                raise _NotCompiled
+            value = self.form(value_form, local_scope, level + 1, inner)
+            local = self.temp()
+            self.emit(f"{local} = {value}")
+            local_scope = {**local_scope, name: local}
+        result = "None"
+        for item in form.items[2:]:
+            result = self.form(item, local_scope, level + 1, inner)
+        return result
+
+    def special_progn(
+        self, form: List, scope: dict[str, str], level: int, inner: tuple[Form, ...]
+    ) -> str:
+        result = "None"
+        for item in form.items[1:]:
+            result = self.form(item, scope, level + 1, inner)
+        return result
+
+    def special_not(
+        self, form: List, scope: dict[str, str], level: int, inner: tuple[Form, ...]
+    ) -> str:
+        value = self.form(form.items[1], scope, level + 1, inner)
+        out = self.temp()
+        self.emit(f"{out} = not {self.truth(value)}")
+        return out
+
+    def special_and(
+        self, form: List, scope: dict[str, str], level: int, inner: tuple[Form, ...]
+    ) -> str:
+        return self.chain(form, scope, level, inner, stop_when_true=False)
+
+    def special_or(
+        self, form: List, scope: dict[str, str], level: int, inner: tuple[Form, ...]
+    ) -> str:
+        return self.chain(form, scope, level, inner, stop_when_true=True)
+
+    def chain(
+        self,
+        form: List,
+        scope: dict[str, str],
+        level: int,
+        inner: tuple[Form, ...],
+        *,
+        stop_when_true: bool,
+    ) -> str:
+        """``and``/``or``: each item in turn, stopping at the first false (true) value."""
+        out = self.temp()
+        self.emit(f"{out} = {'False' if stop_when_true else 'True'}")
+        opened = 0
+        for item in form.items[1:]:
+            value = self.form(item, scope, level + 1, inner)
+            self.flush()
+            self.emit(f"{out} = {value}")
+            test = "is None or" if stop_when_true else "is not None and"
+            joiner = "is False" if stop_when_true else "is not False"
+            self.emit(f"if {out} {test} {out} {joiner}:")
+            self.indent += 1
+            opened += 1
+        self.emit("pass")
+        self.indent -= opened
+        return out
+
+
+# --- run-time helpers (the slow ways, shared with the evaluator) ------------------------
+
+
+def _steps(ev: Evaluator, start: int, events: tuple[Event, ...]) -> None:
+    """Raise the evaluator's step-limit error at the first checked step past the limit."""
+    limit = ev._max_steps
+    for form, checked, parents in events:
+        start += 1
+        if checked and start > limit:
+            ev.steps = start
+            exc = ev._too_many_steps(form)
+            for outer in parents:
+                _add_context(exc, outer)
+            raise exc
+
+
+def _apply(
+    ev: Evaluator, builtin: Builtin, args: list[Value], form: List, chain: tuple[Form, ...]
+) -> Value:
+    """The builtin applied by the evaluator (its checks, its errors, their context)."""
+    try:
+        return ev.apply(builtin, args, form)
+    except UserError as exc:
+        for outer in chain:
+            _add_context(exc, outer)
+        raise
+
+
+def _send(
+    ev: Evaluator,
+    receiver: Value,
+    key: str,
+    args: list[Value],
+    form: Send,
+    chain: tuple[Form, ...],
+    depth: int,
+) -> Value:
+    """The send delivered by the evaluator at the depth it would be at."""
+    saved = ev.depth
+    ev.depth = depth
+    try:
+        return ev.deliver(receiver, key, args, form, _EMPTY)
+    except UserError as exc:
+        for outer in chain:
+            _add_context(exc, outer)
+        raise
+    except RecursionError:
+        error = ev._out_of_stack(form)
+        for outer in chain[1:]:
+            _add_context(error, outer)
+        raise error from None
+    finally:
+        ev.depth = saved
+
+
+def _sendp(
+    ev: Evaluator,
+    part: Part,
+    key: str,
+    args: list[Value],
+    form: Send,
+    chain: tuple[Form, ...],
+    depth: int,
+) -> Value:
+    """A send to a part not answered inline: :meth:`Evaluator.deliver` for a part, in short.
+
+    The same checks, answer, memory and normalisation as the evaluator's way
+    (``Part.vrteach_send``, ``Part.answer``), with the method of a send
+    without arguments called directly.
+    """
+    if key not in part._messages:
+        return _send(ev, part, key, args, form, chain, depth)  # the evaluator reports it
+    method = part.cls.methods.get(key)
+    saved = ev.depth
+    ev.depth = depth
+    try:
+        if args or method is None or method.arity:
+            result = part.vrteach_send(key, args, Call(ev, _EMPTY, form))
+        else:
+            value = part._cache.get(key, _MISSING)
+            if value is not _MISSING:
+                return _normalise(value, part, key)
+            # Part.answer, inline: remember the answer unless the world changed meanwhile
+            # or a volatile method answered on the way.
+            world = part.world
+            version = world.version
+            if part._cache_version != version:
+                part._memory()
+            volatile = world.volatile_answers
+            if type(method) is PyMethod:
+                if method.volatile:
+                    world.volatile_answers = volatile + 1
+                    return _normalise(method.fn(part), part, key)
+                result = method.fn(part)
+            else:
+                result = part._run_dsl(method, part.cls, (), Call(ev, _EMPTY, form))  # type: ignore[arg-type]
+            if version == world.version and volatile == world.volatile_answers:
+                part._cache[key] = result
+    except UserError as exc:
+        for outer in chain:
+            _add_context(exc, outer)
+        raise
+    except Exception as exc:  # as Evaluator.deliver reports a failing receiver
+        raise InternalError(f"Part failed to answer '{key}': {type(exc).__name__}: {exc}") from exc
+    finally:
+        ev.depth = saved
+    if type(result) in _PLAIN:
+        return result
+    return _normalise(result, part, key)
+
+
+def _describe(value: object) -> str:
+    """A constant of generated code, in words."""
+    if isinstance(value, Builtin):
+        return f"the builtin {value.name}"
+    if type(value) in (List, Send, Symbol, Var, SegVar, Int, Float, Str, Bool, Nil):
+        form: Form = value  # type: ignore[assignment]
+        where = f" at {form.span.location()}" if form.span is not None else ""
+        return f"{_text(form)}{where}"
+    if type(value) is tuple and value and type(value[0]) is tuple:
+        return f"{len(value)} steps, from {_text(value[0][0])}"
+    if type(value) is tuple:
+        return "enclosing forms " + " < ".join(_text(f) for f in value[:3])  # type: ignore[arg-type]
+    if type(value) is str:
+        return repr(value)
+    if isinstance(value, frozenset):
+        return "types " + ", ".join(sorted(t.__name__ for t in value))
+    return getattr(value, "__name__", type(value).__name__)
+
+
+def _text(form: Form) -> str:
+    try:
+        text = to_text(form)
+    except UserError:
+        return "(…)"
+    return text if len(text) <= 40 else text[:39] + "…"
+
+
+def _make_super(part: Part, cls: PartClass, owner: str) -> _Super:
+    """``super`` as the evaluator binds it: the class that defines the method, from ``cls``."""
+    start = cls
+    while start.key != owner and start.parent is not None:
+        start = start.parent
+    return _Super(part, start)
