@@ -196,7 +196,7 @@ def test_compiled_method_bodies_agree_with_the_evaluator(body: str, two_forms: b
         finally:
             probe.methods["m"] = compiled
 
-    assert answers(compiled) == answers(replace(compiled, fast=None))
+    assert answers(compiled) == answers(replace(compiled, code=None))
 
 
 def test_the_shipped_methods_are_compiled() -> None:
@@ -205,5 +205,5 @@ def test_the_shipped_methods_are_compiled() -> None:
     classes = default_ruleset().classes
     part = classes.get("part")
     assert part is not None
-    compiled = sorted(k for k, m in part.methods.items() if getattr(m, "fast", None) is not None)
+    compiled = sorted(k for k, m in part.methods.items() if getattr(m, "code", None) is not None)
     assert "approach-pose" in compiled and "grasp-point" in compiled

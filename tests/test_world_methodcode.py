@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -269,3 +270,46 @@ def test_cell_experiments_agree() -> None:
         reference = Engine(rules()).expand(commands, world.copy())
     assert compiled.to_json() == reference.to_json()
     assert compiled.explain() == reference.explain()
+
+
+# --- vrteach check --show-compiled -----------------------------------------------------------
+
+
+def test_show_compiled_prints_the_source_and_its_legend(capsys: pytest.CaptureFixture[str]) -> None:
+    from vrteach.cli.main import main
+
+    assert main(["check", "--show-compiled", "peg.grasp-point"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("# method grasp-point of class part\ndef method(ev, s, cls):\n")
+    assert "# _m11 = 'position'" in out.splitlines()
+    assert main(["check", "--show-compiled", "peg.grasp-point"]) == 0
+    assert capsys.readouterr().out == out  # deterministic
+
+
+@pytest.mark.parametrize(
+    ("target", "message"),
+    [
+        ("peg", "--show-compiled peg: write CLASS.METHOD"),
+        ("pig.x", "--show-compiled pig.x: no class 'pig'"),
+        ("peg.position", "--show-compiled peg.position: class 'peg' has a Python method"),
+        ("peg.frob", "--show-compiled peg.frob: class 'peg' has no method 'frob'"),
+    ],
+)
+def test_show_compiled_says_what_is_not_there(
+    target: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from vrteach.cli.main import main
+
+    assert main(["check", "--show-compiled", target]) == 1
+    assert capsys.readouterr().err.startswith(message)
+
+
+def test_show_compiled_says_when_the_evaluator_runs_a_method(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from vrteach.cli.main import main
+
+    rules = tmp_path / "w.vrl"
+    rules.write_text("(defclass w (object) (method m () (setq ?x 1) ?x))\n", encoding="utf-8")
+    assert main(["check", "--show-compiled", "w.m", str(rules)]) == 0
+    assert capsys.readouterr().out.startswith("# method m of class w is not compiled")

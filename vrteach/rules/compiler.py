@@ -31,7 +31,7 @@ from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
-from vrteach.rules.fastpath import Compiled, compile_body, compile_expression
+from vrteach.rules.fastpath import Compiled, compile_expression
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
 from vrteach.rules.program import AXES, Mode
@@ -544,6 +544,5 @@ def _parse_method(clause: List, owner: str) -> DslMethod:
         tuple(body),
         clause.span,
         doc,
-        fast=compile_body(tuple(body)),
         code=compile_method(items[1].key, owner, params, body),
     )

@@ -41,6 +41,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from vrteach.lang.errors import InternalError, UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, _add_context, _normalise
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
@@ -59,6 +61,7 @@ _PLAIN = frozenset({int, float, str, bool, type(None), Symbol, tuple, Part})
 _LITERALS = (Int, Float, Str, Bool)
 _NAMES = frozenset(
     {"ev", "s", "cls", "st", "mx", "base", "sup", "steps", "depth", "get", "_cache", "_max_steps"}
+    | {"ndim", "dtype", "flags", "writeable"}
 )
 """The fixed names generated code writes: parameters, locals and the attributes it reads."""
 _SPECIALS = frozenset({"if", "let", "and", "or", "not", "progn"})
@@ -129,6 +132,8 @@ class _Generator:
         self.known: dict[str, type] = {}  # the type of each literal or constant expression
         for fixed, value in (
             ("_part", Part),
+            ("_vector", np.ndarray),
+            ("_f64", np.dtype(np.float64)),
             ("_plain", _PLAIN),
             ("_missing", _MISSING),
             ("_send", _send),
@@ -363,8 +368,12 @@ class _Generator:
         if args:
             self.emit(to_part)
         else:
+            # A remembered answer is the evaluator's answer when it is plainly a value or a
+            # vector as the evaluator passes it on (one-dimensional, float64, read-only).
             self.emit(f"{out} = {receiver}._cache.get({key}, _missing)")
-            self.emit(f"if type({out}) not in _plain:")
+            self.emit(f"if type({out}) not in _plain and (type({out}) is not _vector")
+            self.emit(f"        or {out}.ndim != 1 or {out}.dtype is not _f64")
+            self.emit(f"        or {out}.flags.writeable):")
             self.emit(f"    {to_part}")
         if receiver != "s":
             self.indent -= 1
@@ -546,48 +555,76 @@ def _sendp(
     """A send to a part not answered inline: :meth:`Evaluator.deliver` for a part, in short.
 
     The same checks, answer, memory and normalisation as the evaluator's way
-    (``Part.vrteach_send``, ``Part.answer``), with the method of a send
-    without arguments called directly.
+    (``Part.vrteach_send``, ``Part.answer``, ``Part._run_dsl``), with the
+    method of a send without arguments called directly.
     """
     if key not in part._messages:
         return _send(ev, part, key, args, form, chain, depth)  # the evaluator reports it
     method = part.cls.methods.get(key)
-    saved = ev.depth
-    ev.depth = depth
     try:
         if args or method is None or method.arity:
-            result = part.vrteach_send(key, args, Call(ev, _EMPTY, form))
+            saved = ev.depth
+            ev.depth = depth
+            try:
+                result = part.vrteach_send(key, args, Call(ev, _EMPTY, form))
+            finally:
+                ev.depth = saved
         else:
-            value = part._cache.get(key, _MISSING)
-            if value is not _MISSING:
-                return _normalise(value, part, key)
-            # Part.answer, inline: remember the answer unless the world changed meanwhile
-            # or a volatile method answered on the way.
-            world = part.world
-            version = world.version
-            if part._cache_version != version:
-                part._memory()
-            volatile = world.volatile_answers
-            if type(method) is PyMethod:
-                if method.volatile:
-                    world.volatile_answers = volatile + 1
-                    return _normalise(method.fn(part), part, key)
-                result = method.fn(part)
-            else:
-                result = part._run_dsl(method, part.cls, (), Call(ev, _EMPTY, form))  # type: ignore[arg-type]
-            if version == world.version and volatile == world.volatile_answers:
-                part._cache[key] = result
+            result = part._cache.get(key, _MISSING)
+            if result is _MISSING:
+                result = _answer(ev, part, key, method, form, depth)
     except UserError as exc:
         for outer in chain:
             _add_context(exc, outer)
         raise
     except Exception as exc:  # as Evaluator.deliver reports a failing receiver
         raise InternalError(f"Part failed to answer '{key}': {type(exc).__name__}: {exc}") from exc
-    finally:
-        ev.depth = saved
     if type(result) in _PLAIN:
         return result
     return _normalise(result, part, key)
+
+
+def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth: int) -> Value:
+    """``Part.answer`` and ``Part._run_dsl`` in one, for a method without arguments.
+
+    The answer is remembered unless the world changed meanwhile or a volatile
+    method answered on the way; a compiled body runs as ``_run_dsl`` runs it.
+    """
+    world = part.world
+    version = world.version
+    if part._cache_version != version:
+        part._memory()
+    volatile = world.volatile_answers
+    if type(method) is PyMethod:
+        if method.volatile:
+            world.volatile_answers = volatile + 1
+            return method.fn(part)  # type: ignore[no-any-return]
+        result: Value = method.fn(part)
+    else:
+        saved = ev.depth
+        ev.depth = depth
+        try:
+            code = method.code
+            if (
+                code is not None
+                and ev.compiled
+                and depth + code.reach < ev._max_depth
+                and ev.registry is CORE
+            ):
+                try:
+                    result = code.fn(ev, part, part.cls)
+                except UserError as exc:
+                    exc.with_context(
+                        f"method '{method.name}' of class '{method.owner}'", method.span
+                    )
+                    raise
+            else:
+                result = part._run_dsl(method, part.cls, (), Call(ev, _EMPTY, form))
+        finally:
+            ev.depth = saved
+    if version == world.version and volatile == world.volatile_answers:
+        part._cache[key] = result
+    return result
 
 
 def _describe(value: object) -> str:
@@ -601,7 +638,7 @@ def _describe(value: object) -> str:
     if type(value) is tuple and value and type(value[0]) is tuple:
         return f"{len(value)} steps, from {_text(value[0][0])}"
     if type(value) is tuple:
-        return "enclosing forms " + " < ".join(_text(f) for f in value[:3])  # type: ignore[arg-type]
+        return "enclosing forms " + " < ".join(_text(f) for f in value[:3])
     if type(value) is str:
         return repr(value)
     if isinstance(value, frozenset):

@@ -46,8 +46,8 @@ from typing import TYPE_CHECKING, Any, Protocol, TypeVar, cast
 
 import numpy as np
 
-from vrteach.lang.errors import EvalError, InternalError, LimitError, UserError
-from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback, Limits
+from vrteach.lang.errors import EvalError, InternalError, UserError
+from vrteach.lang.evaluator import Call, Environment, Evaluator, Limits
 from vrteach.lang.forms import Form, Symbol
 from vrteach.lang.registry import CORE
 from vrteach.lang.span import Span
@@ -138,7 +138,7 @@ class DslMethod:
     fast: Callable[[dict[str, Value], Evaluator], Value] | None = field(
         default=None, compare=False, repr=False
     )
-    """The body as a closure (``vrteach.rules.fastpath.compile_body``), if it compiles."""
+    """Unused: bodies run as :attr:`code` or in the evaluator (kept for callers that set it)."""
     code: Any = field(default=None, compare=False, repr=False)
     """The body compiled to Python (a ``vrteach.world.methodcode.MethodCode``), if it compiles."""
 
@@ -692,38 +692,19 @@ class Part:
     ) -> Value:
         evaluator = call.evaluator if call is not None else self.world.evaluator
         code = method.code
-        if code is not None and evaluator.compiled:
+        if (
+            code is not None
+            and evaluator.compiled
+            and evaluator.depth + code.reach < evaluator._max_depth
+            and evaluator.registry is CORE
+        ):
             # Exactly the evaluator's answer, steps and errors (see methodcode), when the
             # body's nesting stays under the depth limit and the language is the core one.
-            if evaluator.depth + code.reach < evaluator._max_depth and evaluator.registry is CORE:
-                try:
-                    return code.fn(evaluator, self, cls, *args)  # type: ignore[no-any-return]
-                except UserError as exc:
-                    exc.with_context(
-                        f"method '{method.name}' of class '{method.owner}'", method.span
-                    )
-                    raise
-            fast = None
-        else:
-            fast = method.fast if evaluator.compiled else None
-        if fast is not None and evaluator.depth < evaluator.limits.max_depth:
-            # The compiled body answers the usual cases; anything else (and every error,
-            # so that it is reported with the evaluator's context) goes to the evaluator.
-            local: dict[str, Value] = {"self": self}
-            if args:
-                for param, value in zip(method.params, args, strict=True):
-                    local[param] = value
-            evaluator.depth += 1
             try:
-                return fast(local, evaluator)
-            except LimitError:
-                # Evaluated again, a body past a bound would only reach it again, once per
-                # enclosing send: the steps would grow with the square of the depth.
+                return code.fn(evaluator, self, cls, *args)  # type: ignore[no-any-return]
+            except UserError as exc:
+                exc.with_context(f"method '{method.name}' of class '{method.owner}'", method.span)
                 raise
-            except (Fallback, UserError, RecursionError):
-                pass
-            finally:
-                evaluator.depth -= 1
         owner = cls
         while owner.key != method.owner and owner.parent is not None:
             owner = owner.parent
