@@ -16,7 +16,7 @@ from vrteach.lang.pysource import Namespace, comment, compile_function, identifi
 from vrteach.lang.reader import read
 from vrteach.lang.span import Span
 from vrteach.lang.values import format_value
-from vrteach.rules import Engine, load_ruleset
+from vrteach.rules import Engine, ExpansionLimits, load_ruleset
 from vrteach.rules.compiler import Ruleset
 from vrteach.world.methodcode import compile_method, interpreted
 from vrteach.world.parts import Part
@@ -237,17 +237,21 @@ def test_bodies_the_compiler_leaves_to_the_evaluator() -> None:
 # --- agreement at the engine: the shipped rules with effects ---------------------------------
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.data())
 def test_expansions_with_effects_agree(data: st.DataObject) -> None:
     from vrteach.testing import scenarios
 
     ruleset = rules()
     world, commands = data.draw(scenarios(ruleset, max_commands=6))
+    # Tight evaluation limits too, so that the steps counted inside methods decide errors.
+    steps = data.draw(st.sampled_from([100_000, 400, 150, 60, 25]))
+    depth = data.draw(st.sampled_from([200, 12, 6, 3]))
+    limits = ExpansionLimits(eval=Limits(max_steps=steps, max_depth=depth))
 
     def run() -> tuple[object, ...]:
         try:
-            expansion = Engine(ruleset).expand(commands, world.copy())
+            expansion = Engine(ruleset, limits).expand(commands, world.copy())
         except UserError as exc:
             return ("error", exc.render())
         return (expansion.lines(), expansion.explain(), expansion.to_json())
@@ -313,3 +317,33 @@ def test_show_compiled_says_when_the_evaluator_runs_a_method(
     rules.write_text("(defclass w (object) (method m () (setq ?x 1) ?x))\n", encoding="utf-8")
     assert main(["check", "--show-compiled", "w.m", str(rules)]) == 0
     assert capsys.readouterr().out.startswith("# method m of class w is not compiled")
+
+
+@pytest.mark.parametrize(
+    ("steps", "depth", "first_line"),
+    [
+        (10, 4, "parts.vrl:45:14: evaluation took more than 10 steps (Limits.max_steps)"),
+        (20, 3, "parts.vrl:23:26: evaluation nested deeper than 3 levels (Limits.max_depth)"),
+        (60, 200, "assembly.vrl:29:13: evaluation took more than 60 steps (Limits.max_steps)"),
+    ],
+)
+def test_limits_reached_inside_methods_are_the_evaluators(
+    steps: int, depth: int, first_line: str
+) -> None:
+    commands = read(
+        "(pick_up peg green) (put peg green into hole red) (pick_up ring blue) "
+        "(put ring blue on pole green)",
+        "<cell>",
+    )
+    limits = ExpansionLimits(eval=Limits(max_steps=steps, max_depth=depth))
+
+    def error() -> str:
+        world = World.from_layout(layout(CELL), rules())
+        with pytest.raises(UserError) as caught:
+            Engine(rules(), limits).expand(commands, world)
+        return caught.value.render()
+
+    compiled = error()
+    assert compiled.splitlines()[0] == first_line
+    with interpreted():
+        assert error() == compiled
