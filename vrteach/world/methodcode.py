@@ -50,7 +50,7 @@ from vrteach.lang.printer import to_text
 from vrteach.lang.pysource import Namespace, comment, compile_function, literal
 from vrteach.lang.registry import CORE, Builtin
 from vrteach.lang.values import Value
-from vrteach.world.parts import DslMethod, Part, PartClass, PyMethod, _Super
+from vrteach.world.parts import Part, PartClass, PyMethod, _Super
 
 __all__ = ["MethodCode", "compile_method", "interpreted"]
 
@@ -562,13 +562,7 @@ def _sendp(
         return _send(ev, part, key, args, form, chain, depth)  # the evaluator reports it
     method = part.cls.methods.get(key)
     try:
-        if args and type(method) is DslMethod and _uncached(args, method):
-            # What Part.vrteach_send does with arguments it cannot remember answers by
-            # (numbers, vectors): the method runs (Part._dispatch, Part._run_dsl).
-            if part._cache_version != part.world.version:
-                part._memory()
-            result = _run_compiled(ev, part, method, args, depth, form)
-        elif args or method is None or method.arity:
+        if args or method is None or method.arity:
             saved = ev.depth
             ev.depth = depth
             try:
@@ -607,46 +601,30 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
             return method.fn(part)  # type: ignore[no-any-return]
         result: Value = method.fn(part)
     else:
-        result = _run_compiled(ev, part, method, (), depth, form)
+        saved = ev.depth
+        ev.depth = depth
+        try:
+            code = method.code
+            if (
+                code is not None
+                and ev.compiled
+                and depth + code.reach < ev._max_depth
+                and ev.registry is CORE
+            ):
+                try:
+                    result = code.fn(ev, part, part.cls)
+                except UserError as exc:
+                    exc.with_context(
+                        f"method '{method.name}' of class '{method.owner}'", method.span
+                    )
+                    raise
+            else:
+                result = part._run_dsl(method, part.cls, (), Call(ev, _EMPTY, form))
+        finally:
+            ev.depth = saved
     if version == world.version and volatile == world.volatile_answers:
         part._cache[key] = result
     return result
-
-
-def _uncached(args: list[Value], method: DslMethod) -> bool:
-    """Whether a send with ``args`` is answered without the part's memory, by ``method``."""
-    if len(args) != method.arity:
-        return False  # Part._dispatch reports the arity
-    return any(type(arg) is not Part and type(arg) is not Symbol for arg in args)
-
-
-def _run_compiled(
-    ev: Evaluator,
-    part: Part,
-    method: DslMethod,
-    args: Sequence[Value],
-    depth: int,
-    form: Send,
-) -> Value:
-    """``Part._run_dsl`` for a send the evaluator would make at ``depth``."""
-    saved = ev.depth
-    ev.depth = depth
-    try:
-        code = method.code
-        if (
-            code is not None
-            and ev.compiled
-            and depth + code.reach < ev._max_depth
-            and ev.registry is CORE
-        ):
-            try:
-                return code.fn(ev, part, part.cls, *args)  # type: ignore[no-any-return]
-            except UserError as exc:
-                exc.with_context(f"method '{method.name}' of class '{method.owner}'", method.span)
-                raise
-        return part._run_dsl(method, part.cls, args, Call(ev, _EMPTY, form))
-    finally:
-        ev.depth = saved
 
 
 def _describe(value: object) -> str:
