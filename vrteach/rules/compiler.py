@@ -33,13 +33,14 @@ from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
-from vrteach.rules.fastpath import Compiled, compile_body, compile_expression
+from vrteach.rules.fastpath import Compiled, compile_expression
 from vrteach.rules.functions import Function, compile_defun, function_registry, user_functions
 from vrteach.rules.modes import ModeExpr
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
 from vrteach.rules.program import AXES, Mode
 from vrteach.rules.templates import Template, compile_template
+from vrteach.world.methodcode import compile_method
 from vrteach.world.parts import ClassRegistry, DslMethod, PartError
 
 __all__ = ["ClassDef", "Rule", "Ruleset", "Source", "load_ruleset", "read_sources"]
@@ -846,5 +847,5 @@ def _parse_method(clause: List, owner: str) -> DslMethod:
         tuple(body),
         clause.span,
         doc,
-        fast=compile_body(tuple(body)),
+        code=compile_method(items[1].key, owner, params, body),
     )
