@@ -102,3 +102,15 @@ def test_nesting_reads_to_the_limit_and_no_deeper() -> None:
         assert caught.value.span is not None
         assert (caught.value.span.start, caught.value.span.end) == (depth, depth + 1)
         assert "opens level 101" in caught.value.message
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["[1.(1797879049355254e+293 ?A] ", "(1.(1e400)", "1.(1e400", "(a 1e400))", "(a " + "9" * 5000],
+)
+def test_a_number_out_of_range_before_a_bracket_error_is_reported_first(text: str) -> None:
+    # Found by hypothesis: the fast scanner reported the bracket, lark the number.
+    _check(text)
+    with pytest.raises(ReadError) as info:
+        read_source(Source("fuzz", text))
+    assert info.value.code == "read/number-range"

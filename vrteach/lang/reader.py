@@ -586,6 +586,11 @@ def _bad_word(source: Source, word: str, start: int, end: int) -> ReadError | No
         return None
     if _NUMBERISH.match(word):  # the grammar's NUMBER claims it
         if _INT.match(word) or _FLOAT.match(word):
+            # A literal out of range is the problem here, met before any bracket after it.
+            try:
+                _number(word, span)
+            except ReadError as error:
+                return error
             return None
         return ReadError(
             f"bad number {word!r}",
