@@ -38,7 +38,6 @@ __all__ = [
     "Compiled",
     "Fallback",
     "checked",
-    "compile_body",
     "compile_expression",
     "compile_where",
 ]
@@ -403,29 +402,6 @@ def compile_where(forms: tuple[Form, ...]) -> Compiled | None:
     if len(forms) != 1:
         return None
     return compile_expression(forms[0])
-
-
-def compile_body(forms: tuple[Form, ...]) -> Compiled | None:
-    """A method body (its forms in order, the last one's value) as one closure, or ``None``.
-
-    The closure reads ``self`` and the parameters from the bindings it gets;
-    it raises :class:`Fallback` as every compiled closure does, and the
-    method then runs in the evaluator.
-    """
-    compiled = [compile_expression(form) for form in forms]
-    if not compiled or any(c is None for c in compiled):
-        return None
-    if len(compiled) == 1:
-        return compiled[0]
-    every = tuple(compiled)
-
-    def body(b: dict[str, Value], ev: Evaluator) -> Value:
-        value: Value = None
-        for part in every:
-            value = part(b, ev)  # type: ignore[misc]
-        return value
-
-    return body
 
 
 def _compile_if(form: List) -> Compiled | None:

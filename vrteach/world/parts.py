@@ -135,10 +135,6 @@ class DslMethod:
     body: tuple[Form, ...]
     span: Span | None = None
     doc: str = ""
-    fast: Callable[[dict[str, Value], Evaluator], Value] | None = field(
-        default=None, compare=False, repr=False
-    )
-    """Unused: bodies run as :attr:`code` or in the evaluator (kept for callers that set it)."""
     code: Any = field(default=None, compare=False, repr=False)
     """The body compiled to Python (a ``vrteach.world.methodcode.MethodCode``), if it compiles."""
 
