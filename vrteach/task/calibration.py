@@ -245,7 +245,7 @@ class Calibration:
     @property
     def distorted(self) -> bool:
         """Whether the lens model has any distortion."""
-        return bool(np.any(self.distortion != 0.0))
+        return bool(self.distortion.any())
 
     def project(self, points: Any) -> FloatArray:
         """Pixels ``(N, 2)`` of table-frame points ``(N, 3)`` (through the lens model)."""

@@ -314,6 +314,10 @@ DEPTH_TOLERANCE = 10.0
 """mm: how far the depth image's table may lie from the calibration's before it is refused."""
 
 
+_Mask = npt.NDArray[np.uint8]
+_Geometry = tuple[tuple[int, int, int, int], _Mask | None, _Mask | None, _Mask | None]
+
+
 class HsvLocator:
     """The default locator: balance, HSV colour classes, connected blobs, two-plane footprint."""
 
@@ -350,6 +354,7 @@ class HsvLocator:
         if pose not in POSES:
             raise TaskError(f"pose {pose!r}: one of {', '.join(POSES)}", code="locate/pose")
         self.pose = pose
+        self._last_geometry: tuple[Calibration, object, _Geometry] | None = None
         """Where the camera's pose comes from: ``"auto"`` (the calibration's, or the
         fiducials' when the calibration has intrinsics only), ``"fiducials"`` (found in
         every image) or ``"calibration"``."""
@@ -397,13 +402,10 @@ class HsvLocator:
         self._tops: dict[tuple[str, tuple[int, int, int, int]], float | None] = {}
         self._planes: dict[tuple[int, float], npt.NDArray[np.float32]] = {}
         # Only the table (and what stands on it) can hold parts: classify just that window.
-        roi, search = (
-            self._table_window(calibration, base, parts) if self.table_only else (None, None)
-        )
-        x0, y0, x1, y1 = roi or (0, 0, image.shape[1], image.shape[0])
+        roi, search, table_mask, fid_mask = self._geometry(calibration, base, parts)
+        x0, y0, x1, y1 = roi
         view = image[y0:y1, x0:x1]
         src = cv2.GaussianBlur(view, (3, 3), 0) if self.blur else view
-        table_mask, fid_mask = _table_masks(calibration, base, (x0, y0, x1, y1))
         reference = calibration.table_color or DEFAULT_TABLE_BGR
         src = np.asarray(src, np.uint8)
         field_v = None
@@ -422,10 +424,11 @@ class HsvLocator:
         if fid_mask is not None:
             # A marker's checkers and border are black and white; a coloured part standing
             # in front of a marker keeps its colour.
-            grey = [self.palette.index(c.name) for c in self.palette if c.achromatic]
-            ys, xs = np.nonzero(fid_mask)
-            drop = np.isin(loose[ys, xs], grey)
-            loose[ys[drop], xs[drop]] = 0
+            grey = np.arange(256, dtype=np.uint8)
+            for c in self.palette:
+                if c.achromatic:
+                    grey[self.palette.index(c.name)] = 0
+            cv2.copyTo(cv2.LUT(loose, grey), fid_mask, loose)
         if search is not None:
             loose &= search
         cls = _with_cores(loose, self.palette.core(hsv, loose, table), self.palette)
@@ -453,9 +456,10 @@ class HsvLocator:
         # pole's lit top beyond the table's far edge); the floor beside the table holds none.
         for color, blobs in found.items():
             tops = [p.top for p in parts if p.color == color]
-            found[color] = [
-                b for b in blobs if b.grounded or _top_on_table(b, tops, calibration, base)
-            ]
+            lifted = iter(
+                _tops_on_table([b for b in blobs if not b.grounded], tops, calibration, base)
+            )
+            found[color] = [b for b in blobs if b.grounded or next(lifted)]
         bores = _drop_bores(found, self.palette, classes)
         unexpected = [
             b
@@ -576,6 +580,29 @@ class HsvLocator:
         return out
 
     # -- steps ------------------------------------------------------------------------------
+
+    def _geometry(
+        self, calibration: Calibration, layout: Layout, parts: Sequence[PartSpec]
+    ) -> _Geometry:
+        """The searched window, its search mask, and the table and fiducial masks in it.
+
+        They depend only on the calibration (frozen), the table and the tallest part, so
+        the last ones are kept: a fixed camera's frames reuse them (2 ms a frame)."""
+        key = (layout.table_size, max((p.top for p in parts), default=0.0), self.table_only)
+        last = self._last_geometry
+        if last is not None and last[0] is calibration and last[1] == key:
+            return last[2]
+        roi, search = (
+            self._table_window(calibration, layout, parts) if self.table_only else (None, None)
+        )
+        window = roi or (0, 0, *calibration.image_size)
+        table_mask, fid_mask = _table_masks(calibration, layout, window)
+        for mask in (search, table_mask, fid_mask):
+            if mask is not None:
+                mask.flags.writeable = False  # shared by later frames
+        geometry = (window, search, table_mask, fid_mask)
+        self._last_geometry = (calibration, key, geometry)
+        return geometry
 
     def _table_window(
         self, calibration: Calibration, layout: Layout, parts: Sequence[PartSpec]
@@ -971,8 +998,9 @@ def _with_cores(loose: Image, core: Image, palette: Palette) -> Image:
     retake = cv2.bitwise_and(retake, _cv.compare(hi, lo, cv2.CMP_EQ))
     retake = cv2.bitwise_and(retake, _cv.compare(hi, 0, cv2.CMP_GT))
     out = np.asarray(cls, np.uint8)
-    ys, xs = np.nonzero(retake)
-    if len(ys):
+    found = cv2.findNonZero(retake)
+    if found is not None:
+        xs, ys = found.reshape(-1, 2).T
         hi_u8 = np.asarray(hi, np.uint8)
         near = palette.adjacent[loose[ys, xs], hi_u8[ys, xs]]
         out[ys[near], xs[near]] = hi_u8[ys[near], xs[near]]
@@ -1033,16 +1061,20 @@ def _hidden_direction(
     return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
 
 
-def _top_on_table(
-    blob: Blob, tops: Sequence[float], calibration: Calibration, layout: Layout
-) -> bool:
-    """Whether the blob, seen as the top face of a part ``top`` mm high, lies on the table."""
+def _tops_on_table(
+    blobs: Sequence[Blob], tops: Sequence[float], calibration: Calibration, layout: Layout
+) -> list[bool]:
+    """Per blob, whether it, seen as the top face of a part ``top`` mm high, lies on the
+    table (for any of ``tops``)."""
+    if not blobs:
+        return []
     w, d = layout.table_size
+    on = np.zeros(len(blobs), bool)
+    centroids = [b.centroid for b in blobs]
     for z in tops:
-        x, y = calibration.to_plane([blob.centroid], z)[0]
-        if abs(x) <= w / 2 and 0.0 <= y <= d:
-            return True
-    return False
+        xy = calibration.to_plane(centroids, z)
+        on |= (np.abs(xy[:, 0]) <= w / 2) & (xy[:, 1] >= 0.0) & (xy[:, 1] <= d)
+    return [bool(v) for v in on]
 
 
 def _hull_gap(a: FloatArray, b: FloatArray) -> float:
@@ -1110,7 +1142,9 @@ def _blobs(
             continue
         own = np.zeros((h, w), np.uint8)
         cv2.drawContours(own, [region - (x, y)], -1, 1, -1)
-        grounded = seed is None or bool(np.any(seed[y : y + h, x : x + w][own > 0]))
+        grounded = seed is None or bool(
+            cv2.countNonZero(cv2.bitwise_and(seed[y : y + h, x : x + w], own))
+        )
         roi = cv2.bitwise_and(view[y : y + h, x : x + w], view[y : y + h, x : x + w], mask=own)
         counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
         for idx in np.nonzero(counts[1:] >= noise)[0]:
@@ -1119,15 +1153,17 @@ def _blobs(
                 mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x + wx0, y + wy0)
             )
             for c in contours:
-                blob = _blob(names[int(idx)], c, noise)
+                blob = _blob(names[int(idx)], c, noise, grounded)
                 if blob is not None:
-                    out.setdefault(blob.color, []).append(replace(blob, grounded=grounded))
+                    out.setdefault(blob.color, []).append(blob)
     for blobs in out.values():
         blobs.sort(key=lambda b: -b.area)
     return out
 
 
-def _blob(color: str, contour: npt.NDArray[np.int32], noise: int) -> Blob | None:
+def _blob(
+    color: str, contour: npt.NDArray[np.int32], noise: int, grounded: bool = True
+) -> Blob | None:
     # A blob's pixel count is its contour's area plus half its perimeter (the contour
     # runs through the boundary pixels' centres).
     area = round(cv2.contourArea(contour) + cv2.arcLength(contour, True) / 2.0 + 1.0)
@@ -1140,7 +1176,7 @@ def _blob(color: str, contour: npt.NDArray[np.int32], noise: int) -> Blob | None
     else:
         centroid = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
     hull = cv2.convexHull(contour).reshape(-1, 2).astype(np.float64)
-    return Blob(color, area, (x, y, w, h), centroid, hull)
+    return Blob(color, area, (x, y, w, h), centroid, hull, grounded=grounded)
 
 
 def _drop_bores(found: dict[str, list[Blob]], palette: Palette, classes: Image) -> list[Blob]:
