@@ -28,13 +28,21 @@ feasibility simulation) on random stacking tasks of 10 to 2000 operations
 and prints the time per operation, which stays near constant: growth is
 near-linear.
 
-    python -m benchmarks.bench_task [--quick]
+The frame time is printed beside its target (:data:`FRAME_TARGET_MS`) with
+whether it is met. ``--profile`` instead profiles the locator on the hostile
+frames (one OpenCV thread, CPU time) and prints where the time goes, by
+function, largest first.
+
+    python -m benchmarks.bench_task [--quick] [--profile]
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import os
+import pstats
 import statistics
 import sys
 import time
@@ -53,6 +61,9 @@ FULL = 0.97
 """A part at least this visible counts as fully visible."""
 HIDDEN = 0.6
 """Below this visible fraction a part is outside the targets (reported, not judged)."""
+
+FRAME_TARGET_MS = 10.0
+"""Issue 16's target per hostile 640×480 frame (8 parts, balancing and undistortion)."""
 
 CELLS, QUICK_CELLS = 20, 5
 HOSTILE_CELLS, QUICK_HOSTILE_CELLS = 6, 2
@@ -189,6 +200,46 @@ def frame_time(frames: Sequence[Any], repeat: int) -> dict[str, float]:
     return result
 
 
+def _met(ms: float) -> str:
+    return "met" if ms <= FRAME_TARGET_MS else "NOT met"
+
+
+def _frame_target(ms: float) -> str:
+    return f"≤ {FRAME_TARGET_MS:.0f} ms ({_met(ms)})"
+
+
+def frame_verdict(t: dict[str, float]) -> str:
+    """One line: the hostile frame's time on one thread against :data:`FRAME_TARGET_MS`."""
+    wall, cpu = t["one_thread_ms"], t["one_thread_cpu_ms"]
+    return (
+        f"hostile frame on one thread, target ≤ {FRAME_TARGET_MS:.0f} ms: "
+        f"{_met(wall)} on wall time ({wall:.1f} ms), {_met(cpu)} on CPU time ({cpu:.1f} ms)"
+    )
+
+
+def profile(cells: int, repeat: int, top: int = 30) -> str:
+    """cProfile's table (CPU time, cumulative) of locating ``cells`` hostile frames."""
+    frames = [hostile_cell(seed, "hostile", depth=False) for seed in range(cells)]
+    locator = HsvLocator()
+    default = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    prof = cProfile.Profile(time.process_time)
+    try:
+        for cell in frames:
+            r = cell.rendered
+            locator.locate(r.image, r.calibration, cell.expected)
+            prof.enable()
+            for _ in range(repeat):
+                locator.locate(r.image, r.calibration, cell.expected)
+            prof.disable()
+    finally:
+        cv2.setNumThreads(default)
+    out = io.StringIO()
+    stats = pstats.Stats(prof, stream=out)
+    stats.sort_stats("cumulative").print_stats(top)
+    return f"{cells * repeat} hostile frames, OpenCV on one thread, CPU time\n" + out.getvalue()
+
+
 def replanning(sizes: Sequence[int], repeat: int = 3) -> list[dict[str, float]]:
     """Per size: operations, edges, moved operations, ms per plan, µs per operation."""
     rows = []
@@ -299,7 +350,17 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
             "value": t["one_thread_ms"],
             "unit": "ms",
             "anchor": None,
-            "target": "≤ 10 ms",
+            "target": _frame_target(t["one_thread_ms"]),
+        }
+    )
+    rows.append(
+        {
+            "benchmark": "locate-robust",
+            "figure": "hostile 640x480 frame, 8 parts, balance + undistortion, one thread, CPU",
+            "value": t["one_thread_cpu_ms"],
+            "unit": "ms",
+            "anchor": None,
+            "target": _frame_target(t["one_thread_cpu_ms"]),
         }
     )
     for r in replanning(QUICK_SIZES if quick else SIZES):
@@ -321,7 +382,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Print both tables."""
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_task")
     parser.add_argument("--quick", action="store_true", help="fewer cells and sizes")
+    parser.add_argument(
+        "--profile", action="store_true", help="only profile the locator on hostile frames"
+    )
     a = parser.parse_args(argv)
+    if a.profile:
+        cells = QUICK_HOSTILE_CELLS if a.quick else HOSTILE_CELLS
+        print(profile(cells, QUICK_REPEAT if a.quick else REPEAT))
+        return 0
     loc = localisation(QUICK_CELLS if a.quick else CELLS, QUICK_REPEAT if a.quick else REPEAT)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"load average while measuring: {load:.2f} on {os.cpu_count()} CPUs")
@@ -359,6 +427,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"thread, {t['threads_ms']:.1f} ms wall / {t['threads_cpu_ms']:.1f} ms CPU on "
         f"OpenCV's default threads"
     )
+    print(frame_verdict(t))
     print()
     print("| operations | edges | moved | ms per plan | µs per operation | CPU µs per operation |")
     print("|---:|---:|---:|---:|---:|---:|")

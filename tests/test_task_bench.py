@@ -34,3 +34,11 @@ def test_robustness_figures() -> None:
         assert 0.0 <= m["full_mean_mm"] <= m["full_max_mm"]
     assert rob["all"]["parts"] == 16.0
     assert rob["time"]["one_thread_ms"] > 0.0
+
+
+def test_frame_time_is_judged_against_its_target() -> None:
+    assert bench_task.frame_verdict({"one_thread_ms": 12.34, "one_thread_cpu_ms": 10.0}) == (
+        "hostile frame on one thread, target ≤ 10 ms: NOT met on wall time (12.3 ms), "
+        "met on CPU time (10.0 ms)"
+    )
+    assert bench_task._frame_target(10.01) == "≤ 10 ms (NOT met)"
