@@ -15,6 +15,7 @@ vignetting of 30 % at the corners are taken out to within a few grey levels.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import cv2
@@ -62,11 +63,26 @@ def _design(u: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArr
     return np.column_stack([np.ones_like(u), u, v, u * u, u * v, v * v])
 
 
+@lru_cache(maxsize=8)
+def _sample_design(sh: int, sw: int, h: int, w: int) -> npt.NDArray[np.float64]:
+    """The fit's design matrix at the samples' centres (the same for every frame of a size)."""
+    vv, uu = np.mgrid[0:sh, 0:sw].astype(np.float64)
+    un, vn = (uu + 0.5) * _STEP / w - 0.5, (vv + 0.5) * _STEP / h - 0.5
+    design = _design(un.ravel(), vn.ravel())
+    design.flags.writeable = False
+    return design
+
+
 def _median_rows(rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    # Column by column on a contiguous copy: the same medians, twice as fast.
-    out: npt.NDArray[np.float64] = np.median(np.ascontiguousarray(rows.T), axis=1).astype(
-        np.float64, copy=False
-    )
+    """The median of each column of ``rows`` ``(N, k)``: what ``np.median(axis=0)`` gives,
+    bit for bit, by one partition of the middle element(s) (a third of its time)."""
+    n = len(rows)
+    mid = n // 2
+    if n % 2:
+        part = np.partition(np.ascontiguousarray(rows.T), mid, axis=1)
+        return np.ascontiguousarray(part[:, mid], np.float64)
+    part = np.partition(np.ascontiguousarray(rows.T), (mid - 1, mid), axis=1)
+    out: npt.NDArray[np.float64] = (part[:, mid - 1] + part[:, mid]) / 2.0
     return out
 
 
@@ -111,9 +127,7 @@ def balance(
     chroma = small / lum[..., None]
     med = _median_rows(chroma[keep])
     keep &= np.abs(chroma - med).max(axis=2) < 0.12
-    vv, uu = np.mgrid[0:sh, 0:sw].astype(np.float64)
-    un, vn = (uu + 0.5) * _STEP / w - 0.5, (vv + 0.5) * _STEP / h - 0.5
-    design = _design(un.ravel(), vn.ravel())
+    design = _sample_design(sh, sw, h, w)
     log_lum = np.log(lum).ravel()
     sel = keep.ravel()
     coef = np.zeros(6)
@@ -153,10 +167,5 @@ def _stats(small: npt.NDArray[Any], where: npt.NDArray[np.bool_], b: Balance) ->
     if px.size == 0:
         return b
     hsv = cv2.cvtColor(px, cv2.COLOR_BGR2HSV).reshape(-1, 3)
-    return Balance(
-        b.gains,
-        b.vignetting,
-        float(np.median(hsv[:, 1])),
-        float(np.median(hsv[:, 2])),
-        b.samples,
-    )
+    saturation, value = _median_rows(hsv[:, 1:].astype(np.float64))
+    return Balance(b.gains, b.vignetting, float(saturation), float(value), b.samples)

@@ -1,0 +1,54 @@
+"""The locator's shortcuts for speed give exactly what the plain computations give."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from vrteach.task import HsvLocator, Location
+from vrteach.task.balance import _least_squares, _median_rows, _sample_design
+from vrteach.task.cells import hostile_cell
+
+_rows = hnp.arrays(
+    np.float64,
+    st.tuples(st.integers(1, 60), st.integers(1, 3)),
+    elements=st.floats(-1e3, 1e3, allow_nan=False, width=64),
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(_rows)
+def test_median_rows_is_numpys_median_bit_for_bit(rows: np.ndarray) -> None:
+    assert np.array_equal(_median_rows(rows), np.median(rows, axis=0))
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(24, 400))
+def test_least_squares_is_the_svd_fit(seed: int, n: int) -> None:
+    rng = np.random.default_rng(seed)
+    design = _sample_design(60, 80, 480, 640)
+    rows = rng.choice(len(design), n, replace=False)
+    b = rng.normal(5.0, 0.3, n)
+    want = np.linalg.lstsq(design[rows], b, rcond=None)[0]
+    assert np.allclose(_least_squares(design[rows], b), want, rtol=0, atol=1e-9)
+
+
+def _summary(loc: Location) -> list[object]:
+    return [(r.part.position, r.part.size, r.part.yaw, r.warning) for r in loc.reports]
+
+
+def test_cached_geometry_serves_only_its_own_calibration() -> None:
+    a, b = (hostile_cell(seed, "hostile", depth=False) for seed in (0, 1))
+    shared = HsvLocator()
+    for cell in (a, a, b, a):
+        r = cell.rendered
+        again = shared.locate(r.image, r.calibration, cell.expected)
+        fresh = HsvLocator().locate(r.image, r.calibration, cell.expected)
+        assert _summary(again) == _summary(fresh)
+        assert [p.message for p in again.problems] == [p.message for p in fresh.problems]
+    assert shared._last_geometry is not None
+    _window, search, table, fiducials = shared._last_geometry[2]
+    for mask in (search, table, fiducials):
+        assert mask is not None and not mask.flags.writeable
