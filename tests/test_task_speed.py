@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -10,6 +11,8 @@ from hypothesis.extra import numpy as hnp
 from vrteach.task import HsvLocator, Location
 from vrteach.task.balance import _least_squares, _median_rows, _sample_design
 from vrteach.task.cells import hostile_cell
+from vrteach.task.locate import _with_cores
+from vrteach.task.palette import default_palette
 
 _rows = hnp.arrays(
     np.float64,
@@ -52,3 +55,32 @@ def test_cached_geometry_serves_only_its_own_calibration() -> None:
     _window, search, table, fiducials = shared._last_geometry[2]
     for mask in (search, table, fiducials):
         assert mask is not None and not mask.flags.writeable
+
+
+def _patch() -> tuple[np.ndarray, np.ndarray]:
+    """A 24×24 class image with white regions (one lit, one not), a red part and its edge."""
+    palette = default_palette()
+    white, red, orange = (palette.index(c) for c in ("white", "red", "orange"))
+    loose = np.zeros((24, 24), np.uint8)
+    core = np.zeros_like(loose)
+    loose[4:10, 4:10] = white  # lit: its core survives the opening
+    core[5:9, 5:9] = 255
+    loose[4:8, 14:20] = white  # a white-ish surface with no lit core
+    loose[13:20, 4:12] = red
+    core[14:19, 5:11] = 255
+    loose[13:20, 12] = orange  # a red part's edge read as orange
+    loose[14:20, 15:20] = white  # shaded white face joined to nothing lit
+    return loose, core
+
+
+def test_lit_white_regions_are_the_same_with_many_regions() -> None:
+    palette = default_palette()
+    loose, core = _patch()
+    white = palette.index("white")
+    one = _with_cores(loose, core, palette)
+    assert cv2.connectedComponents((loose == white).astype(np.uint8))[0] - 1 == 3
+    # 20 × 20 copies: 1200 white regions, past the look-up table's 255 labels.
+    many = _with_cores(np.tile(loose, (20, 20)), np.tile(core, (20, 20)), palette)
+    assert np.array_equal(many, np.tile(one, (20, 20)))
+    assert (one[4:10, 4:10] == white).all() and not (one[4:8, 14:20] == white).any()
+    assert (one[13:20, 12] == palette.index("red")).all()
