@@ -12,7 +12,7 @@ from vrteach.task import HsvLocator, Location
 from vrteach.task.balance import _least_squares, _median_rows, _sample_design
 from vrteach.task.cells import hostile_cell
 from vrteach.task.locate import _with_cores
-from vrteach.task.palette import default_palette
+from vrteach.task.palette import ColorRange, Palette, default_palette
 
 _rows = hnp.arrays(
     np.float64,
@@ -84,3 +84,13 @@ def test_lit_white_regions_are_the_same_with_many_regions() -> None:
     assert np.array_equal(many, np.tile(one, (20, 20)))
     assert (one[4:10, 4:10] == white).all() and not (one[4:8, 14:20] == white).any()
     assert (one[13:20, 12] == palette.index("red")).all()
+
+
+def test_a_value_ceiling_is_still_applied_when_one_colour_has_it() -> None:
+    hsv = np.array([[[2, 200, 230], [2, 200, 150], [60, 200, 230]]], np.uint8)
+    plain = default_palette()
+    capped = Palette(
+        [ColorRange("red", ((0, 6),), max_value=200), ColorRange("green", ((35, 80),))]
+    )
+    assert plain.classify(hsv).tolist() == [[1, 1, plain.index("green")]]
+    assert capped.classify(hsv).tolist() == [[0, 1, 2]]

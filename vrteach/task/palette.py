@@ -238,7 +238,8 @@ class Palette:
                 v_floor[i], v_ceil[i] = c.min_value, c.max_value
         ok = np.asarray(_cv.compare(s, cv2.LUT(classes, s_floor), cv2.CMP_GE), np.uint8)
         ok &= np.asarray(_cv.compare(v, cv2.LUT(classes, v_floor), cv2.CMP_GE), np.uint8)
-        ok &= np.asarray(_cv.compare(v, cv2.LUT(classes, v_ceil), cv2.CMP_LE), np.uint8)
+        if v_ceil.min() < 255:  # no colour has a ceiling by default: skip a full pass
+            ok &= np.asarray(_cv.compare(v, cv2.LUT(classes, v_ceil), cv2.CMP_LE), np.uint8)
         classes &= ok
         achromatic = [(i, c) for i, c in enumerate(self._colors.values(), 1) if c.achromatic]
         if achromatic:
