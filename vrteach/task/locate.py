@@ -913,10 +913,16 @@ def _join_pieces(
         a, b = out[i], out[j]
         hull = cv2.convexHull(np.vstack([a.hull, b.hull]).astype(np.float32)).reshape(-1, 2)
         # Only a part in front may split a part: the gap between the pieces must be
-        # another colour, not the table.
-        mask = np.zeros(classes.shape, np.uint8)
-        cv2.fillConvexPoly(mask, np.rint(hull).astype(np.int32), 1)
-        inside = classes[mask > 0]
+        # another colour, not the table (counted in the hull's box: the same pixels as a
+        # whole-image mask, at a fraction of its cost).
+        pts = np.rint(hull).astype(np.int32)
+        bx, by, bw, bh = cv2.boundingRect(pts)
+        rows, cols = classes.shape[:2]
+        x0, y0 = max(bx, 0), max(by, 0)
+        x1, y1 = min(bx + bw, cols), min(by + bh, rows)
+        mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        cv2.fillConvexPoly(mask, pts - (x0, y0), 1)
+        inside = classes[y0:y1, x0:x1][mask > 0]
         own = np.count_nonzero(inside == classes[int(a.centroid[1]), int(a.centroid[0])])
         other = np.count_nonzero(inside) - own
         between = max(len(inside) - a.area - b.area, 1)
