@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import InternalError, ReadError, UserError, VrteachError
 from vrteach.lang.evaluator import Environment, Evaluator
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
@@ -642,15 +643,17 @@ class Session(SessionLike):
             self.world = World.from_layout(self.layout, self.ruleset)
         return self.world.to_text().rstrip()
 
+    @paused()  # reading, compiling and the engine's tables: see vrteach.lang.collector
     def load(self, path: str) -> str:
         """Load a rule file (added to the rules, replacing an earlier load of it) or a layout."""
         forms = read_file(path)
         layouts = [f for f in forms if isinstance(f, List) and f.head_key == "deflayout"]
-        defs = [
-            f
+        defs = sum(
+            1
             for f in forms
             if isinstance(f, List) and f.head_key in ("defrule", "defclass", "defprimitive")
-        ]
+        )
+        del forms  # compiling reads the file again: a large file is not held twice
         messages = []
         if defs:
             before = self.files
@@ -662,7 +665,7 @@ class Session(SessionLike):
                 self.files = before  # a bad file leaves the session as it was
                 raise
             self.engine = Engine(self.ruleset, self.limits)
-            n = len(defs)
+            n = defs
             messages.append(f"loaded {n} definition{'s' if n != 1 else ''} from {path}")
         if layouts:
             self.layout = layout_from_form(layouts[0])
