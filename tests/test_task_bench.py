@@ -62,3 +62,11 @@ def test_targets_name_what_a_condition_misses() -> None:
 def test_robustness_takes_the_seeds_themselves() -> None:
     rob = bench_task.robustness([100], repeat=1, conditions=("ordinary",))
     assert rob["ordinary"]["cells"] == 1.0 and rob["ordinary"]["parts"] == 8.0
+
+
+def test_frame_time_is_judged_against_its_target() -> None:
+    assert bench_task.frame_verdict({"one_thread_ms": 12.34, "one_thread_cpu_ms": 10.0}) == (
+        "hostile frame on one thread, target ≤ 10 ms: NOT met on wall time (12.3 ms), "
+        "met on CPU time (10.0 ms)"
+    )
+    assert bench_task._frame_target(10.01) == "≤ 10 ms (NOT met)"

@@ -15,6 +15,7 @@ vignetting of 30 % at the corners are taken out to within a few grey levels.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import cv2
@@ -62,6 +63,38 @@ def _design(u: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArr
     return np.column_stack([np.ones_like(u), u, v, u * u, u * v, v * v])
 
 
+@lru_cache(maxsize=8)
+def _sample_design(sh: int, sw: int, h: int, w: int) -> npt.NDArray[np.float64]:
+    """The fit's design matrix at the samples' centres (the same for every frame of a size)."""
+    vv, uu = np.mgrid[0:sh, 0:sw].astype(np.float64)
+    un, vn = (uu + 0.5) * _STEP / w - 0.5, (vv + 0.5) * _STEP / h - 0.5
+    design = _design(un.ravel(), vn.ravel())
+    design.flags.writeable = False
+    return design
+
+
+def _median_rows(rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """The median of each column of ``rows`` ``(N, k)``: what ``np.median(axis=0)`` gives,
+    bit for bit, by one partition of the middle element(s) (a third of its time)."""
+    n = len(rows)
+    mid = n // 2
+    if n % 2:
+        part = np.partition(np.ascontiguousarray(rows.T), mid, axis=1)
+        return np.ascontiguousarray(part[:, mid], np.float64)
+    part = np.partition(np.ascontiguousarray(rows.T), (mid - 1, mid), axis=1)
+    out: npt.NDArray[np.float64] = (part[:, mid - 1] + part[:, mid]) / 2.0
+    return out
+
+
+def _least_squares(
+    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    # The normal equations of six well-conditioned columns (u, v in [-0.5, 0.5]): the
+    # same fit as an SVD to ~1e-15, without LAPACK's SVD and its threads (ms under load).
+    out: npt.NDArray[np.float64] = np.linalg.solve(a.T @ a, a.T @ b).astype(np.float64)
+    return out
+
+
 def balance(
     view: Image,
     table_mask: npt.NDArray[np.uint8] | None,
@@ -92,11 +125,9 @@ def balance(
         return view, _stats(small, mask, IDENTITY), None
     # Chromaticity first: the table is the dominant colour; saturated parts are not it.
     chroma = small / lum[..., None]
-    med = np.median(chroma[keep], axis=0)
+    med = _median_rows(chroma[keep])
     keep &= np.abs(chroma - med).max(axis=2) < 0.12
-    vv, uu = np.mgrid[0:sh, 0:sw].astype(np.float64)
-    un, vn = (uu + 0.5) * _STEP / w - 0.5, (vv + 0.5) * _STEP / h - 0.5
-    design = _design(un.ravel(), vn.ravel())
+    design = _sample_design(sh, sw, h, w)
     log_lum = np.log(lum).ravel()
     sel = keep.ravel()
     coef = np.zeros(6)
@@ -104,7 +135,7 @@ def balance(
     for tol in (0.5, 0.25, 0.12, 0.08):
         if sel.sum() < 24:
             break
-        coef = np.linalg.lstsq(design[sel], log_lum[sel], rcond=None)[0]
+        coef = _least_squares(design[sel], log_lum[sel])
         resid = log_lum - design @ coef
         sel = keep.ravel() & (np.abs(resid) < tol)
     if sel.sum() < 24:
@@ -113,7 +144,7 @@ def balance(
     centre = float(np.exp(coef[0]))
     field = (centre / fitted).astype(np.float32)
     inl = sel.reshape(sh, sw)
-    colour = np.median((small * field[..., None])[inl], axis=0)
+    colour = _median_rows((small * field[..., None])[inl])
     gains = np.asarray(reference, np.float64) / np.maximum(colour, 1e-3)
     corner_lum = np.exp(
         _design(np.array([-0.5, 0.5, -0.5, 0.5]), np.array([-0.5, -0.5, 0.5, 0.5])) @ coef
@@ -136,10 +167,5 @@ def _stats(small: npt.NDArray[Any], where: npt.NDArray[np.bool_], b: Balance) ->
     if px.size == 0:
         return b
     hsv = cv2.cvtColor(px, cv2.COLOR_BGR2HSV).reshape(-1, 3)
-    return Balance(
-        b.gains,
-        b.vignetting,
-        float(np.median(hsv[:, 1])),
-        float(np.median(hsv[:, 2])),
-        b.samples,
-    )
+    saturation, value = _median_rows(hsv[:, 1:].astype(np.float64))
+    return Balance(b.gains, b.vignetting, float(saturation), float(value), b.samples)
