@@ -452,7 +452,11 @@ class HsvLocator:
         # is the top face of an expected part of its colour standing on the table (a white
         # pole's lit top beyond the table's far edge); the floor beside the table holds none.
         for color, blobs in found.items():
-            tops = [p.top for p in parts if p.color == color]
+            # Only a light colour's sides can fail to classify (a white pole's shaded sides
+            # on a grey table); a dark or chromatic part's sides reach the table, so a lone
+            # dark patch beyond the far edge is the floor, not a top face.
+            light = color in self.palette and self.palette.get(color).achromatic == "light"
+            tops = [p.top for p in parts if p.color == color] if light else []
             found[color] = [
                 b for b in blobs if b.grounded or _top_on_table(b, tops, calibration, base)
             ]
