@@ -39,6 +39,7 @@ import statistics
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -56,6 +57,7 @@ HIDDEN = 0.6
 
 CELLS, QUICK_CELLS = 20, 5
 HOSTILE_CELLS, QUICK_HOSTILE_CELLS = 6, 2
+INDEPENDENT_CELLS, QUICK_INDEPENDENT_CELLS = 24, 4
 REPEAT, QUICK_REPEAT = 15, 5
 SIZES = (10, 30, 100, 300, 1000, 2000)
 QUICK_SIZES = (10, 100, 500)
@@ -164,6 +166,53 @@ def robustness(
     }
     out["time"] = frame_time(hostile_frames, repeat)
     return out
+
+
+_TESTS = Path(__file__).resolve().parent.parent / "tests"
+
+
+def independent(cells: int) -> dict[str, float]:
+    """The robustness columns on cells from the independent renderer (tests/indep_render.py,
+    which shares no code with the project's): parts under 60 % visible are counted apart."""
+    if str(_TESTS) not in sys.path:
+        sys.path.insert(0, str(_TESTS))
+    import indep_render
+
+    locator = HsvLocator()
+    c = {k: 0 for k in ("cells", "cells_complete", "parts", "misses", "false", "silent")}
+    c.update(flagged=0, partial_n=0, partial_flagged=0, hidden_n=0, hidden_found=0)
+    full: list[float] = []
+    partial: list[float] = []
+    for seed in range(cells):
+        cell = indep_render.render(seed)
+        loc = locator.locate(cell.image, cell.calibration, cell.layout)
+        verdicts = indep_render.judge(cell, loc)
+        c["cells"] += 1
+        c["cells_complete"] += int(all(v.found for v in verdicts if v.judged))
+        for v in verdicts:
+            if not v.judged:
+                c["hidden_n"] += 1
+                c["hidden_found"] += int(v.found)
+                continue
+            c["parts"] += 1
+            if not v.found:
+                c["misses"] += 1
+                continue
+            c["flagged"] += int(v.flagged)
+            c["false"] += int(v.false)
+            c["silent"] += int(v.silent)
+            if v.visible >= FULL:
+                full.append(v.error_mm)
+            else:
+                partial.append(v.error_mm)
+                c["partial_n"] += 1
+                c["partial_flagged"] += int(v.flagged)
+    return {
+        **{k: float(v) for k, v in c.items()},
+        "full_mean_mm": statistics.fmean(full) if full else 0.0,
+        "full_max_mm": max(full, default=0.0),
+        "partial_max_mm": max(partial, default=0.0),
+    }
 
 
 def frame_time(frames: Sequence[Any], repeat: int) -> dict[str, float]:
@@ -291,6 +340,33 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
                 "target": "0",
             },
         ]
+    ind = independent(QUICK_INDEPENDENT_CELLS if quick else INDEPENDENT_CELLS)
+    for figure, key, target in (
+        ("fully visible parts, mean error", "full_mean_mm", "≤ 0.5 mm"),
+        ("fully visible parts, max error", "full_max_mm", "≤ 2 mm"),
+        ("≥ 60 % visible parts, max error", "partial_max_mm", "≤ 5 mm"),
+    ):
+        rows.append(
+            {
+                "benchmark": "locate-independent",
+                "figure": f"independent renderer: {figure}",
+                "value": ind[key],
+                "unit": "mm",
+                "anchor": None,
+                "target": target,
+            }
+        )
+    rows.append(
+        {
+            "benchmark": "locate-independent",
+            "figure": f"independent renderer: misses + false parts + silent errors of "
+            f"{int(ind['parts'])} parts ≥ 60 % visible",
+            "value": ind["misses"] + ind["false"] + ind["silent"],
+            "unit": "parts",
+            "anchor": None,
+            "target": "0",
+        }
+    )
     t = rob["time"]
     rows.append(
         {
@@ -351,6 +427,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"| {int(m['partial_n'])} ({int(m['partial_flagged'])}) | {int(m['misses'])} "
             f"| {int(m['false'])} | {int(m['silent'])} | {int(m['flagged'])} |"
         )
+    m = independent(QUICK_INDEPENDENT_CELLS if a.quick else INDEPENDENT_CELLS)
+    print(
+        f"| independent renderer | {int(m['cells'])} ({int(m['cells_complete'])}) "
+        f"| {int(m['parts'])} | {m['full_mean_mm']:.2f} | {m['full_max_mm']:.2f} "
+        f"| {m['partial_max_mm']:.2f} | {int(m['partial_n'])} ({int(m['partial_flagged'])}) "
+        f"| {int(m['misses'])} | {int(m['false'])} | {int(m['silent'])} | {int(m['flagged'])} |"
+    )
+    print(
+        f"(independent renderer: parts ≥ 60 % visible; {int(m['hidden_n'])} more under 60 % "
+        f"visible, {int(m['hidden_found'])} of them located)"
+    )
     t = rob["time"]
     print()
     print(

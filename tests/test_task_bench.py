@@ -34,3 +34,12 @@ def test_robustness_figures() -> None:
         assert 0.0 <= m["full_mean_mm"] <= m["full_max_mm"]
     assert rob["all"]["parts"] == 16.0
     assert rob["time"]["one_thread_ms"] > 0.0
+
+
+def test_independent_renderer_figures() -> None:
+    m = bench_task.independent(1)
+    assert m["cells"] == 1.0
+    assert m["parts"] + m["hidden_n"] == 8.0
+    assert m["misses"] <= m["parts"]
+    assert m["partial_flagged"] <= m["partial_n"]
+    assert 0.0 <= m["full_mean_mm"] <= m["full_max_mm"]

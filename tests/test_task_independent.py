@@ -12,12 +12,14 @@ from __future__ import annotations
 import functools
 import hashlib
 
+import cv2
 import numpy as np
 import pytest
 from indep_render import FULL, Cell, judge, render
 
 from vrteach.task import locate
 from vrteach.task.calibration import Calibration
+from vrteach.task.fiducials import detect_markers, refine_corners, solve_pose
 
 SEEDS = range(6)
 
@@ -79,6 +81,46 @@ def test_a_dark_floor_beyond_the_far_edge_is_not_a_black_part() -> None:
     assert black.found
 
 
+def test_a_lone_thin_pole_keeps_its_centre_when_its_ends_are_worn() -> None:
+    # Nothing touches it, its silhouette is a few pixels short along the line of sight
+    # (blur, its shaded base): that used to be "hidden towards the camera", 2.1 mm off.
+    cell = _cell(2, "given")
+    verdict = next(v for v in judge(cell, _located(2, "given")) if v.name == "pole white")
+    assert verdict.visible == 1.0 and verdict.found
+    assert verdict.error_mm <= 1.5
+    assert verdict.flagged  # still short of its description: said, not silent
+
+
+def test_marker_corners_are_refined_to_a_fraction_of_a_pixel() -> None:
+    errors = {"detector": [], "refined": []}
+    for seed in SEEDS:
+        cell = _cell(seed, "given")
+        cal = cell.calibration
+        grey = cv2.cvtColor(cell.image, cv2.COLOR_BGR2GRAY)
+        seen = detect_markers(cell.image)
+        for f in cal.fiducials:
+            if f.id in seen:
+                truth = cal.undistort(cal.project(f.corners()))
+                found = {
+                    "detector": cal.undistort(seen[f.id]),
+                    "refined": refine_corners(grey, seen[f.id], cal),
+                }
+                for k, v in found.items():
+                    errors[k] += list(np.linalg.norm(v - truth, axis=1))
+    assert len(errors["refined"]) >= 4 * 4 * len(SEEDS) // 2
+    assert float(np.mean(errors["detector"])) > 0.6  # cv2.aruco's own sub-pixel corners
+    assert float(np.mean(errors["refined"])) < 0.25
+
+
+def test_the_pose_from_fiducials_puts_the_table_within_half_a_millimetre() -> None:
+    pts = np.array([[x, y, 0.0] for x in (-200, 0, 200) for y in (100, 300)])
+    for seed in (1, 4, 5):
+        cal = _cell(seed, "given").calibration
+        pose = solve_pose(_cell(seed, "given").image, cal.intrinsics_only())
+        back = cal.to_plane(pose.calibration.project(pts), 0.0)
+        assert np.linalg.norm(back - pts[:, :2], axis=1).max() < 0.5, seed
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_no_part_is_off_by_more_than_5_mm_without_a_warning(seed: int) -> None:
     verdicts = judge(_cell(seed), _located(seed))
@@ -105,12 +147,12 @@ def test_every_part_at_least_60_percent_visible_is_found(seed: int) -> None:
 
 
 FAR = {
-    0: "poles 2.6, 3.9 and 62 mm off (flagged)",
-    1: "poles 2.2 and 3.5 mm off (flagged)",
-    2: "pole white 2.1, peg black 4.3, ring green 2.6 mm off",
-    3: "pole purple 10.7, ring white 4.7 mm off (flagged)",
-    4: "poles 2.4 and 4.3 mm off (flagged)",
-    5: "poles 2.3 and 3.6 mm off (flagged)",
+    0: "round parts: pole yellow 2.6, pole white 3.9, pole black 62 mm off (its shadow)",
+    1: "pole blue 3.4 mm off",
+    2: "peg black 4.3, ring green 2.6 mm off",
+    3: "pole purple 13.3, ring white 4.4 mm off; hole black (partly hidden) 5.8 mm",
+    4: "pole blue 2.4 mm off",
+    5: "pole green 2.3, pole black 3.6 mm off",
 }
 
 

@@ -46,6 +46,58 @@ def detect_markers(image: Image) -> dict[int, FloatArray]:
     return out
 
 
+_LINEAR = (((np.arange(256, dtype=np.float32) / 255.0 + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
+def refine_corners(grey: Image, corners: FloatArray, calibration: Calibration) -> FloatArray:
+    """A marker's four corners ``(4, 2)`` as ideal (undistorted) pixels: each side's edge
+    found to a fraction of a pixel along its middle, a line fitted to it through the lens
+    model, and adjacent lines intersected."""
+    # In linear light, where a blurred edge's profile is symmetric about the true edge
+    # (through the camera's sRGB curve its middle moves towards the dark side).
+    img = cv2.LUT(np.asarray(grey, np.uint8), _LINEAR)
+    centre = corners.mean(axis=0)
+    across = np.linspace(-3.0, 3.0, 25)
+    mid = (across[:-1] + across[1:]) / 2.0
+    lines = []
+    for i in range(4):
+        a, b = corners[i], corners[(i + 1) % 4]
+        side = b - a
+        length = float(np.linalg.norm(side))
+        if length < 8.0:
+            return calibration.undistort(corners)
+        normal = np.array([-side[1], side[0]]) / length
+        if normal @ (a + side / 2 - centre) < 0:
+            normal = -normal  # outwards: from the black square to its white border
+        along = np.linspace(0.2, 0.8, max(6, int(length * 0.6)))
+        base = a[None, :] + along[:, None] * side[None, :]
+        pts = base[:, None, :] + across[None, :, None] * normal[None, None, :]
+        prof = cv2.remap(
+            img, pts[..., 0].astype(np.float32), pts[..., 1].astype(np.float32), cv2.INTER_LINEAR
+        )
+        grad = np.diff(prof, axis=1)
+        grad = np.maximum(grad - 0.2 * grad.max(axis=1, keepdims=True), 0.0)
+        weight = grad.sum(axis=1)
+        ok = weight > 1e-3
+        if int(ok.sum()) < 3:
+            return calibration.undistort(corners)
+        offset = (grad[ok] * mid).sum(axis=1) / weight[ok]
+        edge = calibration.undistort(base[ok] + offset[:, None] * normal)
+        m = edge.mean(axis=0)
+        direction = np.linalg.svd(edge - m)[2][0]
+        n = np.array([-direction[1], direction[0]])
+        lines.append((n, float(n @ m)))
+    out = []
+    for i in range(4):
+        (n1, c1), (n2, c2) = lines[(i - 1) % 4], lines[i]
+        out.append(np.linalg.solve(np.array([n1, n2]), np.array([c1, c2])))
+    refined = np.asarray(out, np.float64)
+    detected = calibration.undistort(corners)
+    if np.max(np.linalg.norm(refined - detected, axis=1)) > 3.0:
+        return detected  # an edge not straight (something on the marker): keep the detector's
+    return refined
+
+
 @dataclass(frozen=True)
 class Pose:
     """A camera pose solved from fiducials."""
@@ -77,23 +129,25 @@ def solve_pose(image: Image, calibration: Calibration) -> Pose:
             hint="are the markers in view, printed from OpenCV's 4x4_50 dictionary, unoccluded?",
         )
     obj = np.vstack([known[i].corners() for i in used])
-    img = np.vstack([seen[i] for i in used])
-    flags = cv2.SOLVEPNP_IPPE if len(used) == 1 else cv2.SOLVEPNP_ITERATIVE
-    ok, rvec, tvec = cv2.solvePnP(
-        obj, img, calibration.camera_matrix, calibration.distortion, flags=flags
+    grey: Image = np.asarray(
+        cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.ndim == 3 else image, np.uint8
     )
+    # Ideal (undistorted) corners from lines fitted along the markers' edges: the detector's
+    # corner refinement is off by about a pixel on small, foreshortened markers.
+    img = np.vstack([refine_corners(grey, seen[i], calibration) for i in used])
+    k, none = calibration.camera_matrix, np.zeros(5)
+    flags = cv2.SOLVEPNP_IPPE if len(used) == 1 else cv2.SOLVEPNP_ITERATIVE
+    ok, rvec, tvec = cv2.solvePnP(obj, img, k, none, flags=flags)
     if not ok:
         raise CalibrationError(
             "the camera's pose cannot be solved from the fiducials found",
             code="calibration/pose",
         )
     if len(used) > 1:
-        rvec, tvec = cv2.solvePnPRefineLM(
-            obj, img, calibration.camera_matrix, calibration.distortion, rvec, tvec
-        )
+        rvec, tvec = cv2.solvePnPRefineLM(obj, img, k, none, rvec, tvec)
     rot = cv2.Rodrigues(rvec)[0]
     posed = calibration.with_pose(rot, np.asarray(tvec, np.float64).ravel())
-    err = posed.project(obj) - img
+    err = posed.undistort(posed.project(obj)) - img
     return Pose(posed, tuple(used), float(np.sqrt(np.mean(np.sum(err**2, axis=1)))))
 
 

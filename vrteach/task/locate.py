@@ -807,7 +807,12 @@ class HsvLocator:
             elif w <= want_w + 3.0 and d <= want_d + 3.0 and seen_enough:
                 # Partly hidden: the sides that are seen are the part's own; the hidden
                 # ones lie towards what hides it (a neighbouring blob, else the camera).
-                away = _hidden_direction(blob, found, calibration, bottom, centre)
+                away = _hidden_direction(blob, found, calibration, bottom, centre, False)
+                if away is None:
+                    # Nothing seen touches it. A few pixels short along the line of sight
+                    # is the silhouette's two ends worn (blur, the shaded base, a thin tall
+                    # part), which keeps the centre; more is something unseen in front.
+                    away = _towards_camera(calibration, centre, bottom, (w, d), (want_w, want_d))
                 w_seen, d_seen = w, d
                 centre, w, d, sure = _complete(centre, yaw, (w, d), (want_w, want_d), away, poly)
                 visible = max(0.0, min(1.0, area_mm / max(want_w * want_d, 1e-6)))
@@ -1001,8 +1006,10 @@ def _hidden_direction(
     calibration: Calibration,
     z: float,
     centre: tuple[float, float],
-) -> tuple[float, float]:
-    """Unit table direction from the part towards what hides it."""
+    camera: bool = True,
+) -> tuple[float, float] | None:
+    """Unit table direction from the part towards what hides it: a touching blob, else
+    the camera (``None`` instead with ``camera=False``)."""
     bx, by, bw, bh = blob.bbox
     best: tuple[float, Blob] | None = None
     for blobs in found.values():
@@ -1029,12 +1036,38 @@ def _hidden_direction(
         v = ends[1] - ends[0]
         n = float(np.linalg.norm(v))
         return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
+    elif not camera:
+        return None
     else:
         c = calibration.centre
         target = np.array([c[0], c[1]])
     v = np.asarray(target, np.float64) - np.asarray(centre, np.float64)
     n = float(np.linalg.norm(v))
     return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
+
+
+WORN_PX = 4.0
+"""A footprint this many pixels short along the line of sight, with nothing touching it, has
+worn ends rather than a hidden side."""
+
+
+def _towards_camera(
+    calibration: Calibration,
+    centre: tuple[float, float],
+    z: float,
+    seen: tuple[float, float],
+    want: tuple[float, float],
+) -> tuple[float, float]:
+    """Unit direction towards the camera's foot, or none when the shortfall is worn ends."""
+    c = calibration.centre
+    v = np.array([c[0] - centre[0], c[1] - centre[1]])
+    v /= max(float(np.linalg.norm(v)), 1e-9)
+    ends = calibration.project([(centre[0], centre[1], z), (centre[0] + v[0], centre[1] + v[1], z)])
+    mm_px = 1.0 / max(float(np.linalg.norm(ends[1] - ends[0])), 1e-9)
+    short = max(want[0] - seen[0], want[1] - seen[1])
+    if short <= WORN_PX * mm_px:
+        return (0.0, 0.0)
+    return (float(v[0]), float(v[1]))
 
 
 def _top_on_table(
