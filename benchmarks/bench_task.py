@@ -23,6 +23,12 @@ frame (640×480, 8 parts, balancing and undistortion included) is measured on
 the hostile cells, wall and CPU, with OpenCV on one thread and on its
 default threads.
 
+The "independent renderer" row gives the same columns on cells drawn by
+``tests/indep_render.py``, a second renderer that shares no code with the
+project's (ray-cast cylinders, rings and bores, area-lamp shadows, a Bayer
+sensor, auto white balance, JPEG, fiducial or given pose); parts under 60 %
+visible are outside the targets and counted apart.
+
 Replanning runs the precedence replanner (network, stable order,
 feasibility simulation) on random stacking tasks of 10 to 2000 operations
 and prints the time per operation, which stays near constant: growth is

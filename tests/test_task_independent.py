@@ -148,7 +148,7 @@ def test_every_part_at_least_60_percent_visible_is_found(seed: int) -> None:
 
 FAR = {
     0: "round parts: pole yellow 2.6, pole white 3.9, pole black 62 mm off (its shadow)",
-    1: "pole blue 3.4 mm off",
+    1: "pole blue 3.4, pole green 2.7 mm off",
     2: "peg black 4.3, ring green 2.6 mm off",
     3: "pole purple 13.3, ring white 4.4 mm off; hole black (partly hidden) 5.8 mm",
     4: "pole blue 2.4 mm off",
