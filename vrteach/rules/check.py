@@ -21,7 +21,9 @@ code                            severity  finding
 ``check/unbound-variable``      error     a variable used in ``where``/``into``/
                                           ``effect`` (or a method) that nothing binds
 ``check/unknown-function``      error     ``(f …)`` in an expression where ``f`` is
-                                          no special form or builtin
+                                          no special form, builtin or ``defun``
+``check/function-arity``        error     a ``defun`` function called with the wrong
+                                          number of arguments
 ``check/unknown-message``       error     ``[?A msg]`` where no class ``?A`` can be
                                           (the pattern's class and its subclasses),
                                           or ``self``/``super`` can be, answers ``msg``
@@ -68,19 +70,22 @@ from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import ReadError, UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
-from vrteach.lang.registry import CORE
+from vrteach.lang.registry import CORE, Special
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, values_equal
-from vrteach.resources import ruleset_path, shipped_rulesets
+from vrteach.resources import shipped_rulesets
 from vrteach.rules import shipped_sources
 from vrteach.rules import templates as tpl
+from vrteach.rules.check_pairs import CoverIndex, OverlapIndex
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
 from vrteach.rules.compiler import Rule, Ruleset, Source, compile_forms, load_ruleset, read_sources
+from vrteach.rules.functions import user_functions
 from vrteach.rules.patterns import (
     LIT,
     PART,
@@ -160,10 +165,7 @@ def check_files(
     if not paths and not choice.files():
         inputs += [CheckInput(p.name, p.read_text(encoding="utf-8")) for p in shipped_rulesets()]
     elif base or choice.files() or bare:
-        # A shipped file named on the command line (`check --base assembly`) is checked
-        # as the user's file, not loaded twice (which would make every rule a duplicate).
-        given = {Path(p).resolve() for p in (*choice.files(), *paths)}
-        shipped = tuple(n for n in choice.shipped() if ruleset_path(n).resolve() not in given)
+        shipped = choice.shipped(paths)
         inputs += [CheckInput(n, t, report=False) for n, t in shipped_sources(shipped)]
     inputs += [CheckInput(str(p)) for p in (*choice.files(), *paths)]
     layouts: list[Layout] = []
@@ -194,6 +196,7 @@ def _duplicate_hint(finding: Finding) -> Finding:
     return dataclasses.replace(finding, hint=f"{finding.hint}; {note}" if finding.hint else note)
 
 
+@paused()  # the forms, rules and findings form no cycles: see vrteach.lang.collector
 def check_sources(
     inputs: Sequence[CheckInput | tuple[str, str]], layouts: Sequence[Layout] = ()
 ) -> Report:
@@ -248,16 +251,41 @@ def compile_collecting(
     """
     remaining = list(forms)
     findings: list[Finding] = []
+    skipped: set[int] = set()
+
+    def skip(form: List, exc: UserError) -> bool:
+        # A rule whose error lies inside it is left out in the same pass: what
+        # compiling again without it would do, without compiling all again
+        # (which made a file with many bad rules quadratic).
+        if not _inside(form, exc.span):
+            return False
+        findings.append(Finding.from_error(exc))
+        findings.extend(Finding.from_error(r) for r in exc.related)
+        skipped.add(id(form))
+        return True
+
     while True:
         try:
-            return compile_forms(remaining, sources=sources), findings
+            return compile_forms(remaining, sources=sources, skip=skip), findings
         except UserError as exc:
             findings.append(Finding.from_error(exc))
             findings += [Finding.from_error(r) for r in exc.related]  # the same rule's others
             culprit = _enclosing(remaining, exc.span)
             if culprit is None:
                 return None, findings
-            remaining = [f for f in remaining if f is not culprit]
+            remaining = [f for f in remaining if f is not culprit and id(f) not in skipped]
+            skipped.clear()
+
+
+def _inside(form: Form, span: Span | None) -> bool:
+    """Whether ``span`` lies in the top-level ``form`` (the one :func:`_enclosing` finds)."""
+    s = form.span
+    return (
+        span is not None
+        and s is not None
+        and s.source is span.source
+        and s.start <= span.start < s.end
+    )
 
 
 def load_ruleset_counting(*sources: Source) -> Ruleset:
@@ -304,12 +332,19 @@ def check_ruleset(
     class has (see :func:`layout_attributes`): messages those answer are known.
     """
     attrs = attributes if attributes is not None else {}
+    facts = _ClassFacts(ruleset.classes, attrs)
     findings: list[Finding] = []
     findings += _heads(ruleset)
     for rule in ruleset.rules:
-        findings += _rule_variables(rule, ruleset.classes, attrs)
+        findings += _rule_variables(rule, ruleset.classes, attrs, facts)
     for cdef in ruleset.class_defs:
-        findings += _method_variables(cdef.name, cdef.methods, ruleset.classes, attrs)
+        findings += _method_variables(cdef.name, cdef.methods, ruleset.classes, attrs, facts)
+    for fn in ruleset.functions:
+        context = ((f"function {fn.name}", fn.span),)
+        walker = _Walker(ruleset.classes, {}, context, fn.params, attrs, facts)
+        for form in fn.body:
+            walker.walk(form, [set(fn.params)])
+        findings += walker.findings
     findings += _class_words(ruleset)
     findings += _replacements(ruleset)
     findings += _shadowed(ruleset)
@@ -534,6 +569,80 @@ def _part_classes(elements: Iterable[Element]) -> dict[str, str]:
     return out
 
 
+class _ClassFacts:
+    """What the walkers of one check ask of the classes again and again, each found once.
+
+    In a large ruleset a rule's ``part ?B`` stands for every class, and each
+    send to ``?B`` would scan them all; here a class's subclasses, and which
+    of a receiver's classes answer a message with which argument counts, are
+    computed once per class and message.
+    """
+
+    def __init__(self, classes: ClassRegistry, attributes: Mapping[str, frozenset[str]]) -> None:
+        self.classes = classes
+        self.attributes = attributes
+        self._subclasses: dict[str, list[PartClass]] = {}
+        self._children: dict[str, list[PartClass]] | None = None
+        self._order: dict[str, int] = {}
+        # Keyed by the id of a candidates list this cache made (and keeps alive).
+        self._answering: dict[tuple[int, str], tuple[list[PartClass], list[PartClass]]] = {}
+        self._arities: dict[tuple[int, str], tuple[list[PartClass], set[int] | None]] = {}
+
+    def subclasses(self, name: str) -> list[PartClass]:
+        """:meth:`ClassRegistry.subclasses` (the same list), without scanning every class."""
+        key = name.lower()
+        found = self._subclasses.get(key)
+        if found is not None:
+            return found
+        if self._children is None:
+            self._children = {}
+            for number, cls in enumerate(self.classes.classes.values()):
+                self._order[cls.key] = number
+                if cls.parent is not None:
+                    self._children.setdefault(cls.parent.key, []).append(cls)
+        found = []
+        top = self.classes.classes.get(key)
+        todo = [top] if top is not None else []
+        while todo:
+            cls = todo.pop()
+            found.append(cls)
+            todo.extend(self._children.get(cls.key, ()))
+        found.sort(key=lambda c: self._order[c.key])
+        self._subclasses[key] = found
+        return found
+
+    def answering(self, candidates: list[PartClass], key: str) -> list[PartClass]:
+        """The candidates that answer message ``key`` (a method, a slot or an attribute)."""
+        memo = self._answering.get((id(candidates), key))
+        if memo is not None and memo[0] is candidates:
+            return memo[1]
+        attrs = self.attributes
+        answering = [
+            c for c in candidates if key in c.messages or key in attrs.get(c.key, frozenset())
+        ]
+        self._answering[(id(candidates), key)] = (candidates, answering)
+        return answering
+
+    def arities(self, answering: list[PartClass], key: str) -> set[int] | None:
+        """The argument counts the answering classes take for ``key``; ``None``: any."""
+        memo = self._arities.get((id(answering), key))
+        if memo is not None and memo[0] is answering:
+            return memo[1]
+        found: set[int] = set()
+        arities: set[int] | None = found
+        for cls in answering:
+            method = cls.methods.get(key)
+            if method is None:
+                found.add(0)  # a slot
+            elif method.arity is None:
+                arities = None  # takes any number
+                break
+            else:
+                found.add(method.arity)
+        self._arities[(id(answering), key)] = (answering, arities)
+        return arities
+
+
 class _Walker:
     """Walks expressions with the scopes the evaluator would have, collecting findings."""
 
@@ -544,7 +653,9 @@ class _Walker:
         context: tuple[tuple[str, Span | None], ...],
         hint_names: Sequence[str],
         attributes: Mapping[str, frozenset[str]],
+        facts: _ClassFacts | None = None,
     ) -> None:
+        self.facts = facts if facts is not None else _ClassFacts(classes, attributes)
         self.classes = classes
         self.receivers = receivers
         self.attributes = attributes
@@ -552,7 +663,8 @@ class _Walker:
         self.hint_names = list(hint_names)
         self.findings: list[Finding] = []
         self.reported: set[str] = set()
-        self.functions = set(CORE.names())
+        self.functions = set(classes.functions.names())
+        self.defuns = user_functions(classes.functions)
         self._covered: set[int] = set()  # ids of calls evaluated with an enclosing one
 
     def use(self, form: Var | SegVar, scopes: list[set[str]]) -> None:
@@ -634,7 +746,7 @@ class _Walker:
                 Finding(
                     "check/unknown-function",
                     ERROR,
-                    f"'{head.name}' is not a special form or builtin",
+                    f"'{head.name}' is not a special form, builtin or function",
                     head.span,
                     f"did you mean '{close[0]}'?" if close else "see docs/language.md",
                     self.context,
@@ -642,8 +754,26 @@ class _Walker:
             )
         elif isinstance(head, Symbol) and head.key in CORE.builtins:
             self.constant_call(form)
+        elif isinstance(head, Symbol) and head.key in self.defuns:
+            self.defun_arity(form, self.defuns[head.key])
         for item in items if key is None else items[1:]:
             self.walk(item, scopes)
+
+    def defun_arity(self, form: List, fn: Special) -> None:
+        """A call of a ``defun`` function with the wrong number of arguments."""
+        count = len(form.items) - 1
+        if count != fn.min_args:
+            self.findings.append(
+                Finding(
+                    "check/function-arity",
+                    ERROR,
+                    f"function {fn.name} takes {fn.min_args} argument"
+                    f"{'s' if fn.min_args != 1 else ''}, not {count}",
+                    form.span,
+                    f"write {fn.syntax}",
+                    self.context,
+                )
+            )
 
     def constant_call(self, form: List) -> None:
         """A builtin call whose arguments are all known (literals, or such calls) is
@@ -710,11 +840,9 @@ class _Walker:
             return
         key = message.key
         attrs = self.attributes
-        answering = [
-            c for c in candidates if key in c.messages or key in attrs.get(c.key, frozenset())
-        ]
-        names = ", ".join(c.name for c in candidates)
+        answering = self.facts.answering(candidates, key)
         if not answering:
+            names = ", ".join(c.name for c in candidates)
             known = sorted(
                 set().union(*(c.messages | attrs.get(c.key, frozenset()) for c in candidates))
             )
@@ -760,15 +888,9 @@ class _Walker:
 
     def arity(self, form: Send, key: str, answering: list[PartClass]) -> None:
         """Report a send whose argument count fits no answering class's method."""
-        arities: set[int] = set()
-        for cls in answering:
-            method = cls.methods.get(key)
-            if method is None:
-                arities.add(0)  # a slot
-            elif method.arity is None:
-                return  # takes any number
-            else:
-                arities.add(method.arity)
+        arities = self.facts.arities(answering, key)
+        if arities is None:
+            return
         given = len(form.args)
         if given in arities:
             return
@@ -803,19 +925,28 @@ def _constant_expression(form: Form) -> bool:
 
 
 def _rule_variables(
-    rule: Rule, classes: ClassRegistry, attributes: Mapping[str, frozenset[str]]
+    rule: Rule,
+    classes: ClassRegistry,
+    attributes: Mapping[str, frozenset[str]],
+    facts: _ClassFacts | None = None,
 ) -> list[Finding]:
+    facts = facts if facts is not None else _ClassFacts(classes, attributes)
     receivers = {
-        var: classes.subclasses(cls) for var, cls in _part_classes(rule.pattern.elements).items()
+        var: facts.subclasses(cls) for var, cls in _part_classes(rule.pattern.elements).items()
     }
     top = set(rule.pattern.variables)
-    walker = _Walker(classes, receivers, _rule_context(rule), rule.pattern.variables, attributes)
+    walker = _Walker(
+        classes, receivers, _rule_context(rule), rule.pattern.variables, attributes, facts
+    )
     scopes = [top]
     for expr in rule.where:
         walker.walk(expr, scopes)
     for t in rule.into:
         for item in t.form.items[1:]:
-            walker.walk_data(item, scopes)
+            if type(item) is List and item.items and _is_defun_call(item, walker):
+                walker.walk(item, scopes)  # a defun's call is an expression, not data
+            else:
+                walker.walk_data(item, scopes)
     if rule.mode_expr is not None:
         for bounds in rule.mode_expr.ranges:
             walker.walk(bounds.low, scopes)
@@ -825,12 +956,19 @@ def _rule_variables(
     return walker.findings
 
 
+def _is_defun_call(form: List, walker: _Walker) -> bool:
+    head = form.items[0]
+    return isinstance(head, Symbol) and head.key in walker.defuns
+
+
 def _method_variables(
     class_name: str,
     methods: Sequence[object],
     classes: ClassRegistry,
     attributes: Mapping[str, frozenset[str]],
+    facts: _ClassFacts | None = None,
 ) -> list[Finding]:
+    facts = facts if facts is not None else _ClassFacts(classes, attributes)
     findings: list[Finding] = []
     cls = classes.get(class_name)
     if cls is None:
@@ -839,11 +977,11 @@ def _method_variables(
         params = tuple(getattr(method, "params", ()))
         body = tuple(getattr(method, "body", ()))
         span = getattr(method, "span", None)
-        receivers: dict[str, list[PartClass]] = {"self": classes.subclasses(cls.name)}
+        receivers: dict[str, list[PartClass]] = {"self": facts.subclasses(cls.name)}
         if cls.parent is not None:
             receivers["super"] = [cls.parent]
         context = ((f"method {getattr(method, 'name', '?')} of class {cls.name}", span),)
-        walker = _Walker(classes, receivers, context, params, attributes)
+        walker = _Walker(classes, receivers, context, params, attributes, facts)
         scopes = [{"self", "super", *params}]
         for form in body:
             walker.walk(form, scopes)
@@ -882,20 +1020,24 @@ def _replacements(rs: Ruleset) -> Iterator[Finding]:
 def _class_words(rs: Ruleset) -> Iterator[Finding]:
     """A literal word before a variable that looks like a misspelt class word (``pol ?A``)."""
     names = [c.key for c in rs.classes.classes.values()]
+    close: dict[str, list[str]] = {}  # per word: a large ruleset repeats its few words
     for rule in rs.rules:
-        yield from _literal_before_var(rule, rule.pattern.elements, names)
+        yield from _literal_before_var(rule, rule.pattern.elements, names, close)
 
 
 def _literal_before_var(
-    rule: Rule, elements: Sequence[Element], names: list[str]
+    rule: Rule, elements: Sequence[Element], names: list[str], memo: dict[str, list[str]]
 ) -> Iterator[Finding]:
     for e in elements:
         if e.op == SUB and isinstance(e.value, Pattern):
-            yield from _literal_before_var(rule, e.value.elements, names)
+            yield from _literal_before_var(rule, e.value.elements, names, memo)
     for e, nxt in itertools.pairwise(elements):
         if e.op != LIT or nxt.op not in (VAR, SAME):
             continue
-        close = difflib.get_close_matches(str(e.value), names, n=1, cutoff=0.75)
+        word = str(e.value)
+        close = memo.get(word)
+        if close is None:
+            close = memo[word] = difflib.get_close_matches(word, names, n=1, cutoff=0.75)
         if close:
             yield Finding(
                 "check/not-a-class-word",
@@ -916,12 +1058,23 @@ def _unconditional(rule: Rule) -> bool:
     return all(type(e) is List and e.head_key == "setq" for e in rule.where)
 
 
-def _shadowed(rs: Ruleset) -> Iterator[Finding]:
+def _shadowed(rs: Ruleset, tests: list[int] | None = None) -> Iterator[Finding]:
+    """Shadowed and overlapping rules; ``tests`` (one number) counts the pairs tested.
+
+    Only the earlier unconditional rules that :mod:`vrteach.rules.check_pairs`
+    finds able to pass are tested, in order: the same findings as testing
+    every earlier rule, in time near-linear in a head's rules.
+    """
     for head in sorted(rs.index):
         rules = rs.index[head]
+        covers = CoverIndex(rs.classes)
+        overlaps = OverlapIndex(rs.classes)
         for k, later in enumerate(rules):
-            for earlier in rules[:k]:
-                if _unconditional(earlier) and subsumes(earlier.pattern, later.pattern, rs.classes):
+            for j in covers.candidates(later.pattern):
+                earlier = rules[j]
+                if tests is not None:
+                    tests[0] += 1
+                if subsumes(earlier.pattern, later.pattern, rs.classes):
                     yield Finding(
                         "check/shadowed-rule",
                         WARNING,
@@ -938,7 +1091,13 @@ def _shadowed(rs: Ruleset) -> Iterator[Finding]:
                     )
                     break
             else:
-                yield from _overlaps(rules[:k], later, rs.classes)
+                found = [rules[j] for j in overlaps.candidates(later.pattern)]
+                if tests is not None:
+                    tests[0] += len(found)
+                yield from _overlaps(found, later, rs.classes)
+            if _unconditional(later):
+                covers.add(k, later.pattern)
+                overlaps.add(k, later.pattern)
 
 
 def _overlaps(

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeVar, cast
 
+from vrteach.lang.collector import paused
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Float, Form, Int, List, Send, Str, Symbol, Var
@@ -33,6 +34,7 @@ from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import Compiled, compile_body, compile_expression
+from vrteach.rules.functions import Function, compile_defun, function_registry, user_functions
 from vrteach.rules.modes import ModeExpr
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
@@ -136,12 +138,15 @@ class Ruleset:
         class_defs: Sequence[ClassDef] = (),
         replaced: Sequence[tuple[Rule, Rule]] = (),
         extended: Sequence[tuple[str, Definition, Definition]] = (),
+        functions: Sequence[Function] = (),
     ) -> None:
         self.rules: tuple[Rule, ...] = tuple(rules)
         self.replaced: tuple[tuple[Rule, Rule], ...] = tuple(replaced)
         """``(replacement, replaced)`` for each rule a ``(replaces)`` rule took the place of."""
         self.extended: tuple[tuple[str, Definition, Definition], ...] = tuple(extended)
         """``(class, new, old)`` for each slot or method an ``extend-class`` redefined."""
+        self.functions: tuple[Function, ...] = tuple(functions)
+        """The ``defun`` functions, in file order (``classes.functions`` is their registry)."""
         self.primitives = primitives
         self.classes = classes
         self.sources: tuple[str, ...] = tuple(sources)
@@ -206,6 +211,7 @@ def _syntax(message: str, span: Span | None, hint: str | None = None) -> RuleSyn
     return RuleSyntaxError(message, span, code="rule/syntax", hint=hint)
 
 
+@paused()  # the rules form no cycles: see vrteach.lang.collector
 def load_ruleset(
     *sources: Source | Iterable[Source],
     classes: Iterable[type] = (),
@@ -240,16 +246,24 @@ def read_sources(sources: Sequence[Source]) -> tuple[list[str], list[Form]]:
     return names, forms
 
 
+@paused()
 def compile_forms(
     forms: Sequence[Form],
     *,
     classes: Iterable[type] = (),
     registry: ClassRegistry | None = None,
     sources: Sequence[str] = (),
+    skip: Callable[[List, UserError], bool] | None = None,
 ) -> Ruleset:
-    """Compile already-read top-level forms (see :func:`load_ruleset`)."""
+    """Compile already-read top-level forms (see :func:`load_ruleset`).
+
+    ``skip(form, error)`` is asked about a ``defrule`` form that fails to
+    compile; when it answers true the rule is left out and compiling goes on
+    (the checker collects every bad rule in one pass this way).
+    """
     class_forms: list[List] = []
     extend_forms: list[List] = []
+    defun_forms: list[List] = []
     prim_forms: list[List] = []
     rule_forms: list[List] = []
     for form in forms:
@@ -258,6 +272,8 @@ def compile_forms(
             class_forms.append(form)  # type: ignore[arg-type]
         elif head == "extend-class":
             extend_forms.append(form)  # type: ignore[arg-type]
+        elif head == "defun":
+            defun_forms.append(form)  # type: ignore[arg-type]
         elif head == "defprimitive":
             prim_forms.append(form)  # type: ignore[arg-type]
         elif head == "defrule":
@@ -266,11 +282,14 @@ def compile_forms(
             continue
         else:
             raise _syntax(
-                "a rule file holds defrule, defprimitive, defclass and extend-class forms",
+                "a rule file holds defrule, defprimitive, defclass, extend-class and defun forms",
                 form.span,
                 hint="is this form meant to be inside a rule?",
             )
     registry = registry.copy() if registry is not None else ClassRegistry()
+    functions = [compile_defun(f) for f in defun_forms]
+    if functions:
+        registry.functions = function_registry(functions, registry.functions)
     class_defs, extended = _define_classes(class_forms, registry, extend_forms)
     for pyclass in classes:
         registry.register_python(pyclass)
@@ -286,14 +305,20 @@ def compile_forms(
             )
         primitives[spec.key] = spec
     compiled: list[Rule] = []
-    for index, form in enumerate(rule_forms):
-        rule = compile_defrule(form, registry, index)
-        if rule.head in primitives:
-            raise _syntax(
-                f"rule {rule.name} rewrites {primitives[rule.head].name}, which is a primitive",
-                rule.pattern.span,
-                hint="primitives are final: rewriting stops at them",
-            )
+    for form in rule_forms:
+        try:
+            # Numbered among the rules kept, as if the skipped ones were not there.
+            rule = compile_defrule(form, registry, len(compiled))
+            if rule.head in primitives:
+                raise _syntax(
+                    f"rule {rule.name} rewrites {primitives[rule.head].name}, which is a primitive",
+                    rule.pattern.span,
+                    hint="primitives are final: rewriting stops at them",
+                )
+        except UserError as exc:
+            if skip is not None and skip(form, exc):
+                continue
+            raise
         compiled.append(rule)
     rules, replaced = _resolve_replacements(compiled)
     return Ruleset(
@@ -304,6 +329,7 @@ def compile_forms(
         class_defs=class_defs,
         replaced=replaced,
         extended=extended,
+        functions=functions,
     )
 
 
@@ -459,7 +485,8 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
         else:
             pattern = _collect(problems, compile_pattern, pattern_clause.items[1], classes, name)
     into_forms = clauses["into"].items[1:] if "into" in clauses else ()
-    into = tuple(_collect(problems, compile_template, f, name) for f in into_forms)
+    calls = frozenset(user_functions(classes.functions))
+    into = tuple(_collect(problems, compile_template, f, name, calls) for f in into_forms)
     where = tuple(clauses["where"].items[1:]) if "where" in clauses else ()
     for expr in where:
         _collect(problems, _check_where, expr, name)
@@ -514,42 +541,59 @@ def _check_where(form: Form, rule: str) -> None:
 
 
 def _compile_mode(clause: List, rule: str) -> Mode | ModeExpr | None:
-    """The mode clause: a :class:`Mode` when every bound is a number, else a ModeExpr."""
+    """The mode clause: a :class:`Mode` when every bound is a number, else a ModeExpr.
+
+    Every malformed range is reported: the first raised, the others ``related``.
+    """
     ranges: list[tuple[str, Form, Form, Span | None]] = []
     seen: set[str] = set()
+    found: list[UserError] = []
     for item in clause.items[1:]:
         ok = type(item) is List and len(item.items) == 3 and type(item.items[0]) is Symbol
         if not ok:
-            raise _syntax(
-                f"rule {rule}: a mode range is (axis low high), e.g. (fz -20 2) or "
-                "(fz (- ?Lim) ?Lim)",
-                item.span,
-                f"the axes are {' '.join(AXES)}",
+            found.append(
+                _syntax(
+                    f"rule {rule}: a mode range is (axis low high), e.g. (fz -20 2) or "
+                    "(fz (- ?Lim) ?Lim)",
+                    item.span,
+                    f"the axes are {' '.join(AXES)}",
+                )
             )
+            continue
         head, low, high = item.items  # type: ignore[union-attr]
         axis = head.key  # type: ignore[union-attr]
         if axis not in AXES:
-            raise _syntax(
-                f"rule {rule}: unknown force-torque axis '{head.name}'",  # type: ignore[union-attr]
-                head.span,
-                f"the axes are {' '.join(AXES)}",
+            found.append(
+                _syntax(
+                    f"rule {rule}: unknown force-torque axis '{head.name}'",  # type: ignore[union-attr]
+                    head.span,
+                    f"the axes are {' '.join(AXES)}",
+                )
             )
+            continue
         if axis in seen:
-            raise _syntax(f"rule {rule}: axis {axis} appears twice in mode", item.span)
+            found.append(_syntax(f"rule {rule}: axis {axis} appears twice in mode", item.span))
+            continue
         seen.add(axis)
-        for bound in (low, high):
-            if type(bound) is List and not bound.items:
-                raise _syntax(f"rule {rule}: an empty list is not a mode bound", bound.span)
-        ranges.append((axis, low, high, item.span))
+        empty = [b for b in (low, high) if type(b) is List and not b.items]
+        for bound in empty:
+            found.append(_syntax(f"rule {rule}: an empty list is not a mode bound", bound.span))
+        if not empty:
+            ranges.append((axis, low, high, item.span))
     if all(type(lo) in (Int, Float) and type(hi) in (Int, Float) for _, lo, hi, _ in ranges):
         constant: dict[str, tuple[float, float]] = {}
         for axis, lo, hi, span in ranges:
             low_v, high_v = float(cast(Int, lo).value), float(cast(Int, hi).value)
             if low_v > high_v:
-                raise _syntax(f"rule {rule}: mode range for {axis} has low > high", span)
+                found.append(_syntax(f"rule {rule}: mode range for {axis} has low > high", span))
             constant[axis] = (low_v, high_v)
-        return Mode.of(constant, rule=rule) if constant else None
-    return ModeExpr.of(ranges, rule, clause.span)
+        result: Mode | ModeExpr | None = Mode.of(constant, rule=rule) if constant else None
+    else:
+        result = ModeExpr.of(ranges, rule, clause.span)
+    if found:
+        found[0].related.extend(found[1:])
+        raise found[0]
+    return result
 
 
 # --- defclass ----------------------------------------------------------------------------

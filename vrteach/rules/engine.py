@@ -367,10 +367,11 @@ def _form_items(form: List) -> tuple[Value, ...]:
 class Engine:
     """Expands task-level commands with a :class:`Ruleset`; reusable, not thread-safe."""
 
+    @paused()  # the tables built here form no cycles (a large ruleset's: see collector)
     def __init__(self, ruleset: Ruleset, limits: ExpansionLimits | None = None) -> None:
         self.ruleset = ruleset
         self.limits = limits if limits is not None else ExpansionLimits()
-        self.evaluator = Evaluator(self.limits.eval)
+        self.evaluator = Evaluator(self.limits.eval, registry=ruleset.classes.functions)
         # Per head, in choice order: (min length, max length, matcher, the where clause as
         # one closure, the where clause, firing, matcher of words only), firing being (rule,
         # steps, has mode, mode, name, effects, number of steps): everything a firing reads,

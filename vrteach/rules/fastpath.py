@@ -26,13 +26,11 @@ import operator
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
 from vrteach.lang.registry import CORE, Fail
-from vrteach.lang.values import Value
+from vrteach.lang.values import Value, Vector
 from vrteach.world.parts import Part
 
 __all__ = [
@@ -166,7 +164,7 @@ def _send0(form: Send, name: str, key: str) -> Compiled:
 _MISSING: Any = object()
 """Marks an answer not remembered (its type is no DSL value's)."""
 
-_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, tuple, Part})
+_PLAIN = frozenset({int, float, str, bool, type(None), Symbol, Vector, tuple, Part})
 
 
 def checked(result: Value) -> Value:
@@ -175,13 +173,7 @@ def checked(result: Value) -> Value:
     The evaluator normalises what receivers answer (numpy scalars, lists);
     rather than copy that, anything not plainly a value goes back to it.
     """
-    kind = type(result)
-    if kind in _PLAIN:
-        return result
-    if kind is not np.ndarray:
-        raise _FALLBACK
-    array: np.ndarray = result  # type: ignore[assignment]
-    if array.ndim == 1 and array.dtype == np.float64 and not array.flags.writeable:
+    if type(result) in _PLAIN:
         return result
     raise _FALLBACK
 
@@ -224,6 +216,8 @@ def _compile_call(form: List) -> Compiled | None:
         # (+ [?P z] 50.0): the literal is checked once, here.
         if literal is not None and type(literal[0]) in tb:  # type: ignore[operator]
             y0 = literal[0]
+            if head == "nth" and type(y0) is int and y0 >= 0:
+                return _nth_constant(first, y0, fn, ta)  # type: ignore[arg-type]
             remembered = _remembered_send(items[1])
             if remembered is not None:
                 return _call2k_remembered(remembered, first, ta, y0, fn, fop)  # type: ignore[arg-type]
@@ -266,6 +260,19 @@ def _compile_call(form: List) -> Compiled | None:
             raise _FALLBACK from None
 
     return call
+
+
+def _nth_constant(first: Compiled, index: int, fn: Callable[..., Value], ta: Any) -> Compiled:
+    """``(nth sequence 2)``: the element read in place when the index is in range."""
+
+    def nth(b: dict[str, Value], ev: Evaluator) -> Value:
+        x = first(b, ev)
+        kind = type(x)
+        if (kind is Vector or kind is tuple) and index < len(x):  # type: ignore[arg-type]
+            return x[index]  # type: ignore[index]
+        return _apply2(fn, x, index, ta, None)  # the builtin reports it
+
+    return nth
 
 
 def _remembered_send(form: Form) -> tuple[str, str] | None:

@@ -23,12 +23,10 @@ from collections.abc import Callable, Sequence
 from operator import itemgetter
 from typing import TYPE_CHECKING, Any, cast
 
-import numpy as np
-
 from vrteach.lang.evaluator import Environment, Evaluator
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.span import Span
-from vrteach.lang.values import Value
+from vrteach.lang.values import Value, Vector
 from vrteach.rules.errors import ExpansionLimitError, RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import FALLBACK, Compiled, Fallback, compile_expression
 from vrteach.world.parts import Part
@@ -171,9 +169,7 @@ class Template:
         """The argument values with vectors and lists spliced in (for a primitive head)."""
         if self._single is not None and self._single in bindings:
             value = bindings[self._single]
-            if type(value) is np.ndarray:
-                return value.tolist()  # type: ignore[no-any-return]
-            if type(value) is tuple:
+            if type(value) is Vector or type(value) is tuple:
                 return list(value)
             return [value]
         if self.constant is not None:
@@ -181,7 +177,6 @@ class Template:
         out: list[Value] = []
         plan = self._plan
         if plan is not None:
-            ndarray = np.ndarray
             for code, payload in plan:
                 if code != CONST:
                     if code == SEND:
@@ -196,9 +191,7 @@ class Template:
                         except KeyError:
                             break  # the general path names the unbound variable
                     kind = type(value)
-                    if kind is ndarray:
-                        out.extend(value.tolist())  # type: ignore[union-attr]
-                    elif kind is tuple:
+                    if kind is Vector or kind is tuple:
                         out.extend(value)  # type: ignore[arg-type]
                     else:
                         out.append(value)
@@ -209,9 +202,7 @@ class Template:
             out = []
         for value in _values(self.args, bindings, evaluator, rule):
             kind = type(value)
-            if kind is np.ndarray:
-                out.extend(value.tolist())  # type: ignore[union-attr]
-            elif kind is tuple:
+            if kind is Vector or kind is tuple:
                 out.extend(value)  # type: ignore[arg-type]
             else:
                 out.append(value)
@@ -449,16 +440,15 @@ def _spliced(payload: tuple[Compiled | None, Send], spec: PrimitiveSpec) -> Fast
     if compiled is None or check is None:
         return None
     width = len(spec.params)
-    ndarray = np.ndarray
 
     def spliced(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
         try:
             value = compiled(b, ev)
         except Fallback:
             return None
-        if type(value) is not ndarray or len(value) != width:
+        if type(value) is not Vector or len(value) != width:
             return None
-        return check(tuple(value.tolist()))  # type: ignore[no-any-return]
+        return check(value)  # type: ignore[no-any-return]
 
     receiver = form.receiver
     if type(receiver) is not Var or form.args:
@@ -595,7 +585,7 @@ def _values(
     return out
 
 
-def _eval(form: Send, bindings: dict[str, Value], evaluator: Evaluator) -> Value:
+def _eval(form: Form, bindings: dict[str, Value], evaluator: Evaluator) -> Value:
     return evaluator.eval(form, Environment(bindings))
 
 
@@ -627,7 +617,9 @@ def _fast_send(form: Send) -> FastSend | None:
     return send
 
 
-def _compile_args(items: tuple[Form, ...], rule: str) -> tuple[tuple[int, object], ...]:
+def _compile_args(
+    items: tuple[Form, ...], rule: str, calls: frozenset[str] = frozenset()
+) -> tuple[tuple[int, object], ...]:
     out: list[tuple[int, object]] = []
     for item in items:
         kind = type(item)
@@ -643,13 +635,26 @@ def _compile_args(items: tuple[Form, ...], rule: str) -> tuple[tuple[int, object
             out.append((CONST, None))
         elif kind is Send:
             out.append((SEND, (item, _fast_send(item))))  # type: ignore[arg-type]
+        elif kind is List and _is_call(item, calls):  # type: ignore[arg-type]
+            # A defun's call is evaluated like a send (no fast closure: the evaluator's).
+            out.append((SEND, (item, None)))
         elif kind is List:
-            out.append((NEST, _compile_args(item.items, rule)))  # type: ignore[union-attr]
+            out.append((NEST, _compile_args(item.items, rule, calls)))  # type: ignore[union-attr]
     return tuple(out)
 
 
-def compile_template(form: Form, rule: str) -> Template:
-    """Compile one child command of an ``into`` clause."""
+def _is_call(form: List, calls: frozenset[str]) -> bool:
+    """Whether ``form`` in an ``into`` argument calls one of the ruleset's functions."""
+    head = form.items[0] if form.items else None
+    return type(head) is Symbol and head.key in calls
+
+
+def compile_template(form: Form, rule: str, calls: frozenset[str] = frozenset()) -> Template:
+    """Compile one child command of an ``into`` clause.
+
+    A list argument whose head is one of ``calls`` (the ruleset's ``defun``
+    names) is a call, evaluated when the rule fires; any other list is data.
+    """
     if type(form) is not List or not form.items or type(form.items[0]) is not Symbol:
         raise RuleSyntaxError(
             f"rule {rule}: each command in 'into' is a list (head argument…) with a symbol head",
@@ -657,4 +662,4 @@ def compile_template(form: Form, rule: str) -> Template:
             code="rule/syntax",
             hint="e.g. (into (MP ?X) (GC))",
         )
-    return Template(form.items[0], _compile_args(form.items[1:], rule), form)
+    return Template(form.items[0], _compile_args(form.items[1:], rule, calls), form)

@@ -29,11 +29,9 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from typing import Any, Protocol
 
-import numpy as np
-
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Evaluator, Limits
-from vrteach.lang.values import Value, describe
+from vrteach.lang.values import Value, Vector, describe
 from vrteach.world.layout import Layout, PartSpec
 from vrteach.world.parts import FORGOTTEN, ROOT, ClassRegistry, Part
 
@@ -56,6 +54,14 @@ class World:
 
     Build one with :meth:`from_layout`; :meth:`copy` gives an independent
     world with its own part objects.
+
+    A world lists its parts: ``iter(world)`` (``for part in world``) gives
+    every :class:`~vrteach.world.parts.Part`, the ``table`` first, then the
+    layout's parts in layout order; ``len(world)`` counts them, and
+    :meth:`part` finds one by kind and colour::
+
+        names = [p.name for p in world]          # ["table", "peg green", …]
+        standing = [p for p in world if p.inserted_in is not None]
     """
 
     def __init__(self, layout: Layout, classes: ClassRegistry) -> None:
@@ -164,7 +170,7 @@ class World:
     def evaluator(self) -> Evaluator:
         """The evaluator DSL methods use when sent from Python rather than from an expression."""
         if self._evaluator is None:
-            self._evaluator = Evaluator(Limits())
+            self._evaluator = Evaluator(Limits(), registry=self.classes.functions)
         return self._evaluator
 
     # --- effects ----------------------------------------------------------------
@@ -329,6 +335,6 @@ class World:
 
 
 def _point(value: Value, what: str) -> Vec3:
-    if type(value) is np.ndarray and len(value) >= 3:
+    if type(value) is Vector and len(value) >= 3:
         return (float(value[0]), float(value[1]), float(value[2]))
     raise WorldError(f"{what} must be a vector (x y z), not {describe(value)}", code="world/point")
