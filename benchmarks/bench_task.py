@@ -23,6 +23,12 @@ frame (640×480, 8 parts, balancing and undistortion included) is measured on
 the hostile cells, wall and CPU, with OpenCV on one thread and on its
 default threads.
 
+The "independent renderer" row gives the same columns on cells drawn by
+``tests/indep_render.py``, a second renderer that shares no code with the
+project's (ray-cast cylinders, rings and bores, area-lamp shadows, a Bayer
+sensor, auto white balance, JPEG, fiducial or given pose); parts under 60 %
+visible are outside the targets and counted apart.
+
 Replanning runs the precedence replanner (network, stable order,
 feasibility simulation) on random stacking tasks of 10 to 2000 operations
 and prints the time per operation, which stays near constant: growth is
@@ -52,6 +58,7 @@ import statistics
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import cv2
@@ -72,6 +79,7 @@ FRAME_TARGET_MS = 10.0
 
 CELLS, QUICK_CELLS = 20, 5
 HOSTILE_CELLS, QUICK_HOSTILE_CELLS = 6, 2
+INDEPENDENT_CELLS, QUICK_INDEPENDENT_CELLS = 24, 4
 HELD_OUT = tuple(range(100, 112))
 """Seeds the locator was never developed on (``--held-out``): development used 0..5."""
 REPEAT, QUICK_REPEAT = 15, 5
@@ -204,6 +212,53 @@ def robustness(
     }
     out["time"] = frame_time(hostile_frames, repeat)
     return out
+
+
+_TESTS = Path(__file__).resolve().parent.parent / "tests"
+
+
+def independent(cells: int) -> dict[str, float]:
+    """The robustness columns on cells from the independent renderer (tests/indep_render.py,
+    which shares no code with the project's): parts under 60 % visible are counted apart."""
+    if str(_TESTS) not in sys.path:
+        sys.path.insert(0, str(_TESTS))
+    import indep_render
+
+    locator = HsvLocator()
+    c = {k: 0 for k in ("cells", "cells_complete", "parts", "misses", "false", "silent")}
+    c.update(flagged=0, partial_n=0, partial_flagged=0, hidden_n=0, hidden_found=0)
+    full: list[float] = []
+    partial: list[float] = []
+    for seed in range(cells):
+        cell = indep_render.render(seed)
+        loc = locator.locate(cell.image, cell.calibration, cell.layout)
+        verdicts = indep_render.judge(cell, loc)
+        c["cells"] += 1
+        c["cells_complete"] += int(all(v.found for v in verdicts if v.judged))
+        for v in verdicts:
+            if not v.judged:
+                c["hidden_n"] += 1
+                c["hidden_found"] += int(v.found)
+                continue
+            c["parts"] += 1
+            if not v.found:
+                c["misses"] += 1
+                continue
+            c["flagged"] += int(v.flagged)
+            c["false"] += int(v.false)
+            c["silent"] += int(v.silent)
+            if v.visible >= FULL:
+                full.append(v.error_mm)
+            else:
+                partial.append(v.error_mm)
+                c["partial_n"] += 1
+                c["partial_flagged"] += int(v.flagged)
+    return {
+        **{k: float(v) for k, v in c.items()},
+        "full_mean_mm": statistics.fmean(full) if full else 0.0,
+        "full_max_mm": max(full, default=0.0),
+        "partial_max_mm": max(partial, default=0.0),
+    }
 
 
 def frame_time(frames: Sequence[Any], repeat: int) -> dict[str, float]:
@@ -371,6 +426,33 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
                 "target": "0",
             },
         ]
+    ind = independent(QUICK_INDEPENDENT_CELLS if quick else INDEPENDENT_CELLS)
+    for figure, key, target in (
+        ("fully visible parts, mean error", "full_mean_mm", "≤ 0.5 mm"),
+        ("fully visible parts, max error", "full_max_mm", "≤ 2 mm"),
+        ("≥ 60 % visible parts, max error", "partial_max_mm", "≤ 5 mm"),
+    ):
+        rows.append(
+            {
+                "benchmark": "locate-independent",
+                "figure": f"independent renderer: {figure}",
+                "value": ind[key],
+                "unit": "mm",
+                "anchor": None,
+                "target": target,
+            }
+        )
+    rows.append(
+        {
+            "benchmark": "locate-independent",
+            "figure": f"independent renderer: misses + false parts + silent errors of "
+            f"{int(ind['parts'])} parts ≥ 60 % visible",
+            "value": ind["misses"] + ind["false"] + ind["silent"],
+            "unit": "parts",
+            "anchor": None,
+            "target": "0",
+        }
+    )
     t = rob["time"]
     rows.append(
         {
@@ -464,6 +546,31 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"| {m['max_mm']:.2f} |"
         )
     print()
+    rob = robustness(QUICK_HOSTILE_CELLS if a.quick else HOSTILE_CELLS)
+    print(
+        "| condition | cells (all found) | parts | full mean mm | full max mm "
+        "| ≥60 % max mm | partly visible (flagged) | misses | false | silent >5 mm | flagged |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for cond in (*CONDITIONS, "all"):
+        m = rob[cond]
+        print(
+            f"| {cond} | {int(m['cells'])} ({int(m['cells_complete'])}) | {int(m['parts'])} "
+            f"| {m['full_mean_mm']:.2f} | {m['full_max_mm']:.2f} | {m['partial_max_mm']:.2f} "
+            f"| {int(m['partial_n'])} ({int(m['partial_flagged'])}) | {int(m['misses'])} "
+            f"| {int(m['false'])} | {int(m['silent'])} | {int(m['flagged'])} |"
+        )
+    m = independent(QUICK_INDEPENDENT_CELLS if a.quick else INDEPENDENT_CELLS)
+    print(
+        f"| independent renderer | {int(m['cells'])} ({int(m['cells_complete'])}) "
+        f"| {int(m['parts'])} | {m['full_mean_mm']:.2f} | {m['full_max_mm']:.2f} "
+        f"| {m['partial_max_mm']:.2f} | {int(m['partial_n'])} ({int(m['partial_flagged'])}) "
+        f"| {int(m['misses'])} | {int(m['false'])} | {int(m['silent'])} | {int(m['flagged'])} |"
+    )
+    print(
+        f"(independent renderer: parts ≥ 60 % visible; {int(m['hidden_n'])} more under 60 % "
+        f"visible, {int(m['hidden_found'])} of them located)"
+    )
     n = QUICK_HOSTILE_CELLS if a.quick else HOSTILE_CELLS
     rob = robustness(n)
     print_robustness(rob, f"seeds 0..{n - 1}")

@@ -36,6 +36,15 @@ def test_robustness_figures() -> None:
     assert rob["time"]["one_thread_ms"] > 0.0
 
 
+def test_independent_renderer_figures() -> None:
+    m = bench_task.independent(1)
+    assert m["cells"] == 1.0
+    assert m["parts"] + m["hidden_n"] == 8.0
+    assert m["misses"] <= m["parts"]
+    assert m["partial_flagged"] <= m["partial_n"]
+    assert 0.0 <= m["full_mean_mm"] <= m["full_max_mm"]
+
+
 def test_targets_name_what_a_condition_misses() -> None:
     met = {
         "misses": 0.0,
