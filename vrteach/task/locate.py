@@ -1024,15 +1024,23 @@ def _trusted_bodies(core: Image, hsv: Image, loose: Image, palette: Palette) -> 
     # Achromatic bodies are judged by value, not saturation, and kept whole; they must
     # not vouch for a chromatic one.
     chromatic = cv2.bitwise_and(core, cv2.bitwise_not(grey))
-    n, found = cv2.connectedComponents(chromatic, connectivity=8)
-    if n <= 1:
+    if cv2.countNonZero(chromatic) == 0:
         return core
-    trusted = cv2.erode(palette.trusted_core(hsv, loose, core), _KERNEL5)
+    # Only the chromatic bodies' box matters, with the reach of the 5×5 open and dilate
+    # below (6 px) around it: the same masks there as over the whole image, for less.
+    x, y, w, h = cv2.boundingRect(chromatic)
+    x0, y0 = max(x - _REACH, 0), max(y - _REACH, 0)
+    x1, y1 = min(x + w + _REACH, core.shape[1]), min(y + h + _REACH, core.shape[0])
+    box = (slice(y0, y1), slice(x0, x1))
+    chromatic, loose_b, core_b, grey = chromatic[box], loose[box], core[box], grey[box]
+    n, found = cv2.connectedComponents(chromatic, connectivity=8)
     # A look-alike's own body beside a component: pale pixels more than a rim (a 5×5
     # opening removes a part's anti-aliased edge), within 2 px.
-    pale = cv2.bitwise_and(_cv.compare(loose, 0, cv2.CMP_GT), cv2.bitwise_not(core))
+    pale = cv2.bitwise_and(_cv.compare(loose_b, 0, cv2.CMP_GT), cv2.bitwise_not(core_b))
     pale = cv2.bitwise_and(pale, cv2.bitwise_not(grey))
     near = cv2.dilate(cv2.morphologyEx(pale, cv2.MORPH_OPEN, _KERNEL5), _KERNEL5)
+    if not cv2.countNonZero(cv2.bitwise_and(near, chromatic)):
+        return core  # no look-alike beside any body: nothing to vouch for
     if n <= 256:
         # Few components (the usual case): 8-bit labels, so that OpenCV's histograms
         # and look-up tables do the counting.
@@ -1042,15 +1050,22 @@ def _trusted_bodies(core: Image, hsv: Image, loose: Image, palette: Palette) -> 
             h = cv2.calcHist([lab8], [0], mask, [256], [0, 256])
             return np.asarray(h, np.float64).ravel()[:n]
 
-        vouched = hist(trusted) > 0
         size, beside = hist(chromatic), hist(cv2.bitwise_and(near, chromatic))
-        drop = ~vouched & (beside >= 0.3 * np.maximum(size, 1.0))
+        drop = beside >= 0.3 * np.maximum(size, 1.0)
         drop[0] = False
+        if not drop.any():
+            return core
+        # Trust is asked only of the bodies beside a look-alike (a full-image pass else).
+        trusted = cv2.erode(palette.trusted_core(hsv[box], loose_b, core_b), _KERNEL5)
+        drop &= ~(hist(trusted) > 0)
         if not drop.any():
             return core
         table = np.zeros(256, np.uint8)
         table[:n][drop] = 255
-        return np.asarray(cv2.bitwise_and(core, cv2.bitwise_not(cv2.LUT(lab8, table))), np.uint8)
+        out = np.array(core, np.uint8)
+        out[box] = cv2.bitwise_and(core_b, cv2.bitwise_not(cv2.LUT(lab8, table)))
+        return out
+    trusted = cv2.erode(palette.trusted_core(hsv[box], loose_b, core_b), _KERNEL5)
     labels = np.asarray(found, np.int32)
     vouched = np.zeros(n, bool)
     vouched[labels[np.asarray(trusted) > 0]] = True
@@ -1058,7 +1073,13 @@ def _trusted_bodies(core: Image, hsv: Image, loose: Image, palette: Palette) -> 
     close = np.bincount(labels[np.asarray(cv2.bitwise_and(near, chromatic)) > 0], minlength=n)
     drop = ~vouched & (close >= 0.3 * np.maximum(counts, 1))
     drop[0] = False
-    return np.where(drop[labels], 0, core).astype(np.uint8)
+    out = np.array(core, np.uint8)
+    out[box] = np.where(drop[labels], 0, core_b)
+    return out
+
+
+_REACH = 8
+"""Pixels around the chromatic bodies' box that :func:`_trusted_bodies` looks at (≥ 6)."""
 
 
 def _unmix_edges(cls: Image, core: Image, src: Image, palette: Palette, passes: int = 2) -> None:
