@@ -1115,20 +1115,24 @@ def _unmix_edges(cls: Image, core: Image, src: Image, palette: Palette, passes: 
 
     pb, wb = sums(body)
     po, wo = sums(other)
-    chromatic = g == 0
+    # Which pixels' mixtures can be measured does not change between passes.
+    measurable = cv2.bitwise_and(_cv.compare(wb, 3, cv2.CMP_GE), _cv.compare(wo, 3, cv2.CMP_GE))
+    measurable = cv2.bitwise_and(measurable, cv2.bitwise_not(g))
+    # Flat views of the sums (new, contiguous arrays) gather faster than 2-D indexing.
+    pbf, pof, wbf, wof = pb.reshape(-1, 3), po.reshape(-1, 3), wb.ravel(), wo.ravel()
+    cols = view.shape[1]
     for _ in range(passes):
         # The outline: coloured pixels with a pixel of another class beside them.
         edge = _cv.compare(cv2.erode(view, _KERNEL), cv2.dilate(view, _KERNEL), cv2.CMP_NE)
-        ys, xs = np.nonzero((edge > 0) & (view > 0) & chromatic)
-        nb, no = wb[ys, xs], wo[ys, xs]
-        ok = (nb >= 3) & (no >= 3)
-        ys, xs, nb, no = ys[ok], xs[ok], nb[ok], no[ok]
-        if not len(ys):
+        edge = cv2.bitwise_and(cv2.bitwise_and(edge, measurable), _cv.compare(view, 0, cv2.CMP_GT))
+        at = np.flatnonzero(edge)
+        if not len(at):
             return
-        part = pb[ys, xs] / nb[:, None].astype(np.float64)
-        back = po[ys, xs] / no[:, None].astype(np.float64)
+        part = pbf[at] / wbf[at][:, None].astype(np.float64)
+        back = pof[at] / wof[at][:, None].astype(np.float64)
         d = part - back
         dd = (d * d).sum(axis=1)
+        ys, xs = np.divmod(at, cols)
         a = ((img[ys, xs] - back) * d).sum(axis=1) / np.maximum(dd, 1e-6)
         # Only where the part and what lies beyond differ clearly (20 levels) is the
         # mixture measurable.
