@@ -1055,13 +1055,21 @@ def _trusted_bodies(core: Image, hsv: Image, loose: Image, palette: Palette) -> 
         drop[0] = False
         if not drop.any():
             return core
-        # Trust is asked only of the bodies beside a look-alike (a full-image pass else).
-        trusted = cv2.erode(palette.trusted_core(hsv[box], loose_b, core_b), _KERNEL5)
-        drop &= ~(hist(trusted) > 0)
-        if not drop.any():
-            return core
+        # Trust is asked only of the bodies beside a look-alike, in their box (with the
+        # 5×5 erosion's reach): the rest of the image cannot vouch for them.
         table = np.zeros(256, np.uint8)
         table[:n][drop] = 255
+        bx, by, bw, bh = cv2.boundingRect(cv2.LUT(lab8, table))
+        bx0, by0 = max(bx - 2, 0), max(by - 2, 0)
+        bx1, by1 = min(bx + bw + 2, chromatic.shape[1]), min(by + bh + 2, chromatic.shape[0])
+        sub = (slice(by0 + y0, by1 + y0), slice(bx0 + x0, bx1 + x0))
+        inner = (slice(by0, by1), slice(bx0, bx1))
+        trusted = cv2.erode(palette.trusted_core(hsv[sub], loose[sub], core[sub]), _KERNEL5)
+        h_t = cv2.calcHist([np.ascontiguousarray(lab8[inner])], [0], trusted, [256], [0, 256])
+        drop &= ~(np.asarray(h_t, np.float64).ravel()[:n] > 0)
+        if not drop.any():
+            return core
+        table[:n][~drop] = 0
         out = np.array(core, np.uint8)
         out[box] = cv2.bitwise_and(core_b, cv2.bitwise_not(cv2.LUT(lab8, table)))
         return out
