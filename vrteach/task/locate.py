@@ -1183,8 +1183,10 @@ def _with_cores(loose: Image, core: Image, palette: Palette) -> Image:
         if cv2.countNonZero(mask):
             x, y, w, h = cv2.boundingRect(mask)
             sub = mask[y : y + h, x : x + w]
-            n, labels = cv2.connectedComponents(sub, connectivity=8, ltype=cv2.CV_16U)
             view = out[y : y + h, x : x + w]
+            if _paint_lit(sub, solid[y : y + h, x : x + w], view, light):
+                return out
+            n, labels = cv2.connectedComponents(sub, connectivity=8, ltype=cv2.CV_16U)
             if 1 < n <= 256:
                 # Few regions (the usual case): which are lit by a histogram, painted by a
                 # look-up table; the same as the general path below, five times faster.
@@ -1198,6 +1200,27 @@ def _with_cores(loose: Image, core: Image, palette: Palette) -> Image:
                 lit[0] = False
                 view[lit[labels]] = light
     return out
+
+
+def _paint_lit(mask: Any, solid: Any, view: Image, light: int, most: int = 16) -> bool:
+    """Paint (in place) ``light`` on the regions of ``mask`` that hold a ``solid`` pixel.
+
+    A flood fill from each lit region's first solid pixel: the same regions as
+    labelling every region of ``mask``, without labelling the thousands of lone bright
+    specks a hostile frame has. False (nothing painted) past ``most`` lit regions.
+    """
+    seeds: Any = cv2.findNonZero(cv2.bitwise_and(mask, solid))
+    if seeds is None:
+        return True
+    pts = np.asarray(seeds, np.intp).reshape(-1, 2)
+    fill = np.array(mask, np.uint8)
+    for _ in range(most):
+        cv2.floodFill(fill, None, (int(pts[0, 0]), int(pts[0, 1])), 128, 0, 0, 8)
+        pts = pts[fill[pts[:, 1], pts[:, 0]] == 255]
+        if not len(pts):
+            np.copyto(view, np.uint8(light), where=fill == 128)
+            return True
+    return False
 
 
 def _hidden_direction(
