@@ -448,3 +448,27 @@ def test_a_long_entry_is_read_once_its_brackets_balance() -> None:
         assert repl.push(f'  (b {i} "x)") #|(|# ; )')
     assert not repl.push(")")
     assert session.entered == [1] and out.getvalue() == "done\n" and err.getvalue() == ""
+
+
+def test_load_takes_a_file_of_only_defun_and_extend_class(tmp_path: Path) -> None:
+    from vrteach.repl import Session
+    from vrteach.rules import DEFAULT_RULESETS, shipped_sources
+    from vrteach.world.layout import read_layouts
+
+    layout = read_layouts("(deflayout t (part peg green (position 10 200 0) (size 20 20 60)))")[0]
+    session = Session(shipped_sources(DEFAULT_RULESETS), [], layout)
+    helpers = tmp_path / "helpers.vrl"
+    helpers.write_text("(defun twice (x) (* 2 x))\n(extend-class peg (slots (tag 7)))\n")
+    assert session.load(str(helpers)) == f"loaded 2 definitions from {helpers} (world reset)"
+    out, err = io.StringIO(), io.StringIO()
+    repl = Repl(session, stdout=out, stderr=err)
+    for line in ["(twice 4)", "[?peg_green tag]"]:
+        repl.push(line)
+    assert (out.getvalue().splitlines(), err.getvalue()) == (["8", "7"], "")
+    empty = tmp_path / "empty.vrl"
+    empty.write_text("; nothing\n")
+    with pytest.raises(UserError) as info:
+        session.load(str(empty))
+    assert info.value.message == (
+        f"{empty}: no defrule, defclass, extend-class, defprimitive, defun or deflayout here"
+    )

@@ -474,6 +474,9 @@ def _quit(repl: Repl, args: list[str]) -> None:
 # ---------------------------------------------------------------------------
 # The session: a ruleset, a world that follows the commands, the last expansion
 
+_DEFINITIONS = ("defrule", "defclass", "extend-class", "defprimitive", "defun")
+"""The heads of the forms a rule file defines things with (what ``:load`` compiles)."""
+
 WORKBENCH = """\
 (deflayout workbench
   (table (size 600 400))
@@ -648,11 +651,7 @@ class Session(SessionLike):
         """Load a rule file (added to the rules, replacing an earlier load of it) or a layout."""
         forms = read_file(path)
         layouts = [f for f in forms if isinstance(f, List) and f.head_key == "deflayout"]
-        defs = sum(
-            1
-            for f in forms
-            if isinstance(f, List) and f.head_key in ("defrule", "defclass", "defprimitive")
-        )
+        defs = sum(1 for f in forms if isinstance(f, List) and f.head_key in _DEFINITIONS)
         del forms  # compiling reads the file again: a large file is not held twice
         messages = []
         if defs:
@@ -672,7 +671,7 @@ class Session(SessionLike):
             messages.append(f"world {self.layout.name} from {path}")
         if not messages:
             raise ReplError(
-                f"{path}: no defrule, defclass, defprimitive or deflayout here",
+                f"{path}: no {', '.join(_DEFINITIONS)} or deflayout here",
                 code="repl/nothing-to-load",
             )
         self.world = World.from_layout(self.layout, self.ruleset)
