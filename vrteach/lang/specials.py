@@ -35,6 +35,29 @@ def _binding_name(form: Form, special: str, syntax: str) -> str:
     )
 
 
+def let_bindings(form: List) -> list[tuple[str, Form]] | None:
+    """A ``let``'s bindings as (name, value form) pairs, or ``None`` when they are malformed.
+
+    For the compilers of ``let``: a malformed ``let`` is left to the evaluator, which says
+    what is wrong with it.
+    """
+    items = form.items
+    if len(items) < 2 or type(items[1]) is not List:
+        return None
+    pairs: list[tuple[str, Form]] = []
+    for binding in items[1].items:
+        if type(binding) is not List or len(binding.items) != 2:
+            return None
+        target, value = binding.items
+        if type(target) is Var:
+            pairs.append((target.name, value))
+        elif type(target) is Symbol:
+            pairs.append((target.key, value))
+        else:
+            return None
+    return pairs
+
+
 _SETQ = "(setq ?x value [?y value …])"
 
 

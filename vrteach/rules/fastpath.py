@@ -30,6 +30,7 @@ from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, Fallback
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
 from vrteach.lang.registry import CORE, Fail
+from vrteach.lang.specials import let_bindings
 from vrteach.lang.values import Value, Vector
 from vrteach.world.parts import Part
 
@@ -430,19 +431,11 @@ def _compile_let(form: List) -> Compiled | None:
     a ``setq`` of an outer variable would change the outer scope there.
     """
     items = form.items
-    if len(items) < 2 or type(items[1]) is not List or _has_setq(form):
+    bindings = let_bindings(form)
+    if bindings is None or _has_setq(form):
         return None
     targets: list[tuple[str, Compiled]] = []
-    for binding in items[1].items:
-        if type(binding) is not List or len(binding.items) != 2:
-            return None
-        target, value_form = binding.items
-        if type(target) is Var:
-            name = target.name
-        elif type(target) is Symbol:
-            name = target.key
-        else:
-            return None
+    for name, value_form in bindings:
         value = compile_expression(value_form)
         if value is None:
             return None

@@ -49,6 +49,7 @@ from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, 
 from vrteach.lang.printer import to_text
 from vrteach.lang.pysource import Namespace, comment, compile_function, literal
 from vrteach.lang.registry import CORE, Builtin
+from vrteach.lang.specials import let_bindings
 from vrteach.lang.values import Value, Vector
 from vrteach.world.parts import Part, PartClass, PyMethod, _Super
 
@@ -412,20 +413,11 @@ class _Generator:
     def special_let(
         self, form: List, scope: dict[str, str], level: int, inner: tuple[Form, ...]
     ) -> str:
-        bindings = form.items[1]
-        if type(bindings) is not List:
+        pairs = let_bindings(form)
+        if pairs is None:
             raise _NotCompiled
         local_scope = dict(scope)
-        for binding in bindings.items:
-            if type(binding) is not List or len(binding.items) != 2:
-                raise _NotCompiled
-            target, value_form = binding.items
-            if type(target) is Var:
-                name = target.name
-            elif type(target) is Symbol:
-                name = target.key
-            else:
-                raise _NotCompiled
+        for name, value_form in pairs:
             value = self.form(value_form, local_scope, level + 1, inner)
             local = self.temp()
             self.emit(f"{local} = {value}")
