@@ -5,16 +5,13 @@ and a footprint larger than described taken for a hidden one."""
 from __future__ import annotations
 
 import functools
-import importlib
 
 import numpy as np
 import pytest
 
-from vrteach.task import HsvLocator, default_palette
+from vrteach.task import HsvLocator, default_palette, footprint, segment
 from vrteach.task.cells import Cell, hostile_cell
-from vrteach.task.locate import PartReport
-
-_locate = importlib.import_module("vrteach.task.locate")
+from vrteach.task.location import PartReport
 
 
 @functools.cache
@@ -76,7 +73,7 @@ def test_complete_keeps_the_middle_of_a_longer_side_and_moves_a_shorter_one() ->
     square = np.array([[-12.0, -10.0], [12.0, -10.0], [12.0, 10.0], [-12.0, 10.0]])
     # 24 x 20 measured, 20 x 30 described, hidden side towards +y: x keeps its middle,
     # y puts the described 30 mm against the visible low side (-10).
-    centre, w, d, sure = _locate._complete(
+    centre, w, d, sure = footprint.complete_hidden(
         (0.0, 0.0), 0.0, (24.0, 20.0), (20.0, 30.0), (0.0, 1.0), square
     )
     assert centre == (0.0, 5.0)
@@ -110,7 +107,7 @@ def test_outline_pixels_less_than_half_covered_are_not_the_part() -> None:
     cls[5:15, 4:16] = red
     core = np.zeros((20, 24), np.uint8)
     core[5:15, 5:15] = 255
-    _locate._unmix_edges(cls, core, src, palette)
+    segment.unmix_edges(cls, core, src, palette)
     assert (cls[5:15, 4] == red).all()
     assert (cls[5:15, 15] == 0).all()
     assert (cls[5:15, 5:15] == red).all()

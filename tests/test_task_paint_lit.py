@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import sys
-
 import cv2
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import vrteach.task.locate  # noqa: F401  (the module, not the function the package exports)
-
-_locate = sys.modules["vrteach.task.locate"]
+from vrteach.task import segment as _segment
 
 
 def _by_labels(mask: np.ndarray, solid: np.ndarray, view: np.ndarray, light: int) -> None:
@@ -30,7 +26,7 @@ def test_paint_lit_matches_labelling(seed: int, density: float, most: int) -> No
     base = rng.integers(0, 9, (40, 50)).astype(np.uint8)
     want, got = base.copy(), base.copy()
     _by_labels(mask, solid, want, 7)
-    if _locate._paint_lit(mask, solid, got, 7, most):
+    if _segment._paint_lit(mask, solid, got, 7, most):
         assert np.array_equal(got, want)
     else:
         assert np.array_equal(got, base)  # past `most` regions: nothing painted
@@ -43,5 +39,5 @@ def test_paint_lit_paints_only_regions_with_a_solid_pixel() -> None:
     solid = np.zeros_like(mask)
     solid[1, 1] = 255
     view = np.zeros_like(mask)
-    assert _locate._paint_lit(mask, solid, view, 3)
+    assert _segment._paint_lit(mask, solid, view, 3)
     assert view.tolist() == [[3, 3, 0, 0, 0, 0, 0], [3, 3, 0, 0, 0, 0, 0]] + [[0] * 7] * 3

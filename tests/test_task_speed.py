@@ -11,8 +11,8 @@ from hypothesis.extra import numpy as hnp
 from vrteach.task import HsvLocator, Location
 from vrteach.task.balance import _least_squares, _median_rows, _sample_design
 from vrteach.task.cells import hostile_cell
-from vrteach.task.locate import _with_cores
 from vrteach.task.palette import ColorRange, Palette, default_palette
+from vrteach.task.segment import with_cores as _with_cores
 
 _rows = hnp.arrays(
     np.float64,

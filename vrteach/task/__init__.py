@@ -24,14 +24,12 @@ from vrteach.task.errors import (
 from vrteach.task.locate import (
     LOCATORS,
     HsvLocator,
-    Location,
     Locator,
-    PartReport,
-    Problem,
     get_locator,
     locate,
     register_locator,
 )
+from vrteach.task.location import Location, PartReport, Problem
 from vrteach.task.network import (
     ROBOT_MODELS,
     ApproachModel,

@@ -38,8 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, replace
-from functools import cached_property
+from dataclasses import replace
 from itertools import permutations
 from typing import Any, Protocol, runtime_checkable
 
@@ -47,202 +46,38 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from vrteach.task.balance import DEFAULT_TABLE_BGR, Balance, balance
-from vrteach.task.calibration import Calibration, FloatArray
+from vrteach.task.balance import DEFAULT_TABLE_BGR, balance
+from vrteach.task.calibration import Calibration
 from vrteach.task.errors import CalibrationError, LocateError, TaskError
 from vrteach.task.fiducials import solve_pose
+from vrteach.task.footprint import (
+    FIT_MM,
+    FIT_RATIO,
+    complete_hidden,
+    hidden_direction,
+    is_short,
+    normal_yaw,
+    top_from_depth,
+    tops_on_table,
+    towards_camera,
+)
+from vrteach.task.location import Blob, Depth, Image, Location, PartReport, Problem, draw_overlay
 from vrteach.task.palette import Palette, default_palette
+from vrteach.task.segment import (
+    KERNEL,
+    KERNEL5,
+    coloured_darks,
+    drop_bores,
+    find_blobs,
+    join_pieces,
+    table_masks,
+    trusted_bodies,
+    unmix_edges,
+    with_cores,
+)
 from vrteach.world.layout import Layout, PartSpec
 
 _cv: Any = cv2  # OpenCV's stubs do not admit scalar operands
-
-Image = npt.NDArray[np.uint8]
-Depth = npt.NDArray[np.uint16]
-
-
-@dataclass(frozen=True, slots=True)
-class Blob:
-    """One connected region of a colour: its pixel statistics and silhouette hull."""
-
-    color: str
-    area: int
-    bbox: tuple[int, int, int, int]
-    """x, y, width, height in pixels."""
-    centroid: tuple[float, float]
-    hull: FloatArray
-    """The silhouette's convex hull in pixels (through the boundary pixels' centres)."""
-    why: str = "no expected part has this colour"
-    """Why it is not a part, when it is reported as unexpected."""
-    grounded: bool = True
-    """Whether its region reaches down onto the table in the image."""
-
-
-@dataclass(frozen=True, slots=True)
-class PartReport:
-    """What the locator found for one expected part."""
-
-    part: PartSpec
-    """The located part (task layout geometry), or the expected one when not found."""
-    found: bool
-    pixel: tuple[float, float] | None = None
-    area_px: int = 0
-    height_from: str = "description"
-    """Where the height came from: ``"depth"`` or ``"description"``."""
-    footprint: FloatArray | None = field(default=None, compare=False)
-    """The footprint polygon on the table, ``(N, 2)`` mm."""
-    warning: str | None = None
-    """Set when the result is uncertain: the footprint is far from the described one (the
-    wrong part?), the part is partly hidden, or its depth height disagrees with the
-    description."""
-    visible: float = 1.0
-    """The fraction of the described footprint that was seen (below 1: partly hidden)."""
-
-    def to_json(self) -> dict[str, object]:
-        """The report as a JSON-ready mapping."""
-        p = self.part
-        return {
-            "part": p.name,
-            "found": self.found,
-            "position": [round(v, 2) for v in p.position],
-            "size": [round(v, 2) for v in p.size],
-            "yaw": round(p.yaw, 2),
-            "pixel": None if self.pixel is None else [round(v, 2) for v in self.pixel],
-            "area_px": self.area_px,
-            "height_from": self.height_from,
-            "visible": round(self.visible, 3),
-            "warning": self.warning,
-        }
-
-
-@dataclass(frozen=True, slots=True)
-class Problem:
-    """One thing the locator could not do: its part (``None`` for the cell), code and reason."""
-
-    part: str | None
-    code: str
-    message: str
-
-    def to_json(self) -> dict[str, object]:
-        """The problem as a JSON-ready mapping."""
-        return {"part": self.part, "code": self.code, "message": self.message}
-
-
-class Location:
-    """The result of locating: the parts found, one report per part, problems, an overlay."""
-
-    def __init__(
-        self,
-        layout: Layout,
-        reports: Sequence[PartReport],
-        draw: Callable[[], Image],
-        unexpected: Sequence[Blob] = (),
-        problems: Sequence[Problem] = (),
-        balance: Balance | None = None,
-    ) -> None:
-        self.layout = layout
-        """The task layout of the parts that were located (missing ones are left out)."""
-        self.reports = list(reports)
-        """One report per expected part, in the expected order (``found`` says which)."""
-        self.unexpected = list(unexpected)
-        """Blobs no expected part has (other colours, look-alikes, extra blobs): never bound."""
-        self.problems = list(problems)
-        self.balance = balance
-        """The white balance and vignetting correction applied before classifying."""
-        self.calibration: Calibration | None = None
-        """The calibration used (with the pose solved from the fiducials, when it was)."""
-        self._draw = draw
-
-    @property
-    def complete(self) -> bool:
-        """Every expected part located and nothing refused."""
-        return not self.problems
-
-    @property
-    def missing(self) -> dict[tuple[str, str], str]:
-        """The (kind, colour) of every part not located → why."""
-        out: dict[tuple[str, str], str] = {}
-        for r in self.reports:
-            if not r.found:
-                why = [p.message for p in self.problems if p.part == r.part.name]
-                out[r.part.key] = "; ".join(why) or "not located"
-        return out
-
-    @cached_property
-    def overlay(self) -> Image:
-        """The image with masks, blobs, footprints and labels drawn on it (BGR)."""
-        return self._draw()
-
-    def check(self) -> Location:
-        """This location when complete; else :class:`LocateError` listing every problem."""
-        if not self.problems:
-            return self
-        lines = [p.message for p in self.problems]
-        n_bad = len({p.part for p in self.problems if p.part is not None})
-        if n_bad:
-            message = f"cannot locate {n_bad} of {len(self.reports)} parts: " + "; ".join(lines)
-        else:
-            message = "something unexpected is in the cell: " + "; ".join(lines)
-        raise LocateError(
-            message,
-            code=self.problems[0].code,
-            hint="look at the debug overlay (masks, blobs, labels): --overlay OUT.png",
-            overlay=self.overlay,
-            problems=lines,
-        )
-
-    def to_json(self) -> dict[str, object]:
-        """Every part's report (table and robot frame) and the located layout's text."""
-        parts = []
-        for r in self.reports:
-            data = r.to_json()
-            robot = self.layout.table_to_robot(r.part.position)
-            data["robot_position"] = [round(v, 2) for v in robot] if r.found else None
-            parts.append(data)
-        return {
-            "layout": self.layout.name,
-            "complete": self.complete,
-            "parts": parts,
-            "problems": [p.to_json() for p in self.problems],
-            "unexpected": [
-                {
-                    "color": b.color,
-                    "pixel": [round(c, 1) for c in b.centroid],
-                    "area_px": b.area,
-                    "why": b.why,
-                }
-                for b in self.unexpected
-            ],
-            "balance": None if self.balance is None else self.balance.to_json(),
-            "layout_text": self.layout.to_text(),
-        }
-
-    def __str__(self) -> str:
-        found = sum(r.found for r in self.reports)
-        head = f"located {found} parts of {self.layout.name!r}"
-        if found < len(self.reports):
-            head = f"located {found} of {len(self.reports)} parts of {self.layout.name!r}"
-        lines = [head + ":"]
-        for r in self.reports:
-            p = r.part
-            if not r.found:
-                lines.append(f"  {p.name:<14} NOT LOCATED")
-                continue
-            x, y, z = p.position
-            lines.append(
-                f"  {p.name:<14} at ({x:7.1f}, {y:7.1f}, {z:5.1f}) mm  "
-                f"size {p.size[0]:.1f} x {p.size[1]:.1f} x {p.size[2]:.1f}  "
-                f"yaw {p.yaw:6.1f}  height from {r.height_from}"
-            )
-            if r.warning:
-                lines.append(f"    warning: {r.warning}")
-        for b in self.unexpected:
-            lines.append(
-                f"  unexpected {b.color} blob at pixel ({b.centroid[0]:.0f}, "
-                f"{b.centroid[1]:.0f}), {b.area} px: {b.why}"
-            )
-        for pr in self.problems:
-            lines.append(f"  problem: {pr.message}")
-        return "\n".join(lines)
 
 
 @runtime_checkable
@@ -306,9 +141,6 @@ EXTRA_RATIO = 0.3
 MIN_FILL = 0.9
 """A footprint polygon filling less of its rectangle than this has a corner hidden."""
 
-FIT_MM, FIT_RATIO = 2.5, 0.06
-"""A measured footprint side within this (mm, or this fraction) of the described one fits;
-beyond it the part is treated as partly hidden (or not this part)."""
 
 DEPTH_TOLERANCE = 10.0
 """mm: how far the depth image's table may lie from the calibration's before it is refused."""
@@ -431,11 +263,11 @@ class HsvLocator:
             cv2.copyTo(cv2.LUT(loose, grey), fid_mask, loose)
         if search is not None:
             loose &= search
-        core = _trusted_bodies(
+        core = trusted_bodies(
             np.asarray(self.palette.core(hsv, loose, table), np.uint8), hsv, loose, self.palette
         )
-        cls = _with_cores(loose, core, self.palette)
-        _unmix_edges(cls, core, src, self.palette)
+        cls = with_cores(loose, core, self.palette)
+        unmix_edges(cls, core, src, self.palette)
         classes = np.zeros(image.shape[:2], np.uint8)
         classes[y0:y1, x0:x1] = cls
         if depth is not None:
@@ -454,7 +286,7 @@ class HsvLocator:
         seed = None
         if self.table_only and table_mask is not None:
             seed = table_mask if fid_mask is None else np.maximum(table_mask, fid_mask)
-        found = _blobs(classes, (x0, y0, x1, y1), self.palette.names, self.noise_area, seed)
+        found = find_blobs(classes, (x0, y0, x1, y1), self.palette.names, self.noise_area, seed)
         # A part stands on the table: a blob not reaching down onto it counts only when it
         # is the top face of an expected part of its colour standing on the table (a white
         # pole's lit top beyond the table's far edge); the floor beside the table holds none.
@@ -465,10 +297,10 @@ class HsvLocator:
             light = color in self.palette and self.palette.get(color).achromatic == "light"
             tops = [p.top for p in parts if p.color == color] if light else []
             lifted = iter(
-                _tops_on_table([b for b in blobs if not b.grounded], tops, calibration, base)
+                tops_on_table([b for b in blobs if not b.grounded], tops, calibration, base)
             )
             found[color] = [b for b in blobs if b.grounded or next(lifted)]
-        bores = _drop_bores(found, self.palette, classes)
+        bores = drop_bores(found, self.palette, classes)
         unexpected = [
             b
             for color, blobs in sorted(found.items())
@@ -477,11 +309,11 @@ class HsvLocator:
             if b.area >= self.min_area
         ]
         unexpected += self._lookalikes(loose, cls, (x0, y0))
-        unexpected += _coloured_darks(found, self.palette, src, (x0, y0), classes)
+        unexpected += coloured_darks(found, self.palette, src, (x0, y0), classes)
         pieces: dict[int, int] = {}
         for color, wanted in by_color.items():
             if len(found.get(color, [])) > len(wanted):
-                found[color] = _join_pieces(found[color], len(wanted), classes, pieces)
+                found[color] = join_pieces(found[color], len(wanted), classes, pieces)
         for color, wanted in by_color.items():
             blobs = [b for b in found.get(color, []) if b.area >= self.min_area]
             small = [b for b in found.get(color, []) if b.area < self.min_area]
@@ -568,7 +400,7 @@ class HsvLocator:
         problem_lines = [pr.message for pr in problems]
 
         def draw() -> Image:
-            return _overlay(
+            return draw_overlay(
                 image,
                 classes,
                 self.palette,
@@ -604,7 +436,7 @@ class HsvLocator:
             self._table_window(calibration, layout, parts) if self.table_only else (None, None)
         )
         window = roi or (0, 0, *calibration.image_size)
-        table_mask, fid_mask = _table_masks(calibration, layout, window)
+        table_mask, fid_mask = table_masks(calibration, layout, window)
         for mask in (search, table_mask, fid_mask):
             if mask is not None:
                 mask.flags.writeable = False  # shared by later frames
@@ -637,7 +469,7 @@ class HsvLocator:
         mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
         hull = cv2.convexHull(np.rint(uv - (x0, y0)).astype(np.int32).reshape(-1, 1, 2))
         cv2.fillConvexPoly(mask, hull, 255)
-        cv2.dilate(mask, _KERNEL5, dst=mask)
+        cv2.dilate(mask, KERNEL5, dst=mask)
         return (x0, y0, x1, y1), mask
 
     def _check_depth(
@@ -680,7 +512,7 @@ class HsvLocator:
         rest = _cv.compare(loose, cls, cv2.CMP_NE)
         if cv2.countNonZero(rest) < self.min_area:
             return []
-        rest = cv2.morphologyEx(rest, cv2.MORPH_OPEN, _KERNEL)
+        rest = cv2.morphologyEx(rest, cv2.MORPH_OPEN, KERNEL)
         contours, _ = cv2.findContours(rest, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         out = []
         for c in contours:
@@ -755,7 +587,7 @@ class HsvLocator:
         key = (blob.color, blob.bbox)
         if key not in self._tops:
             index = self.palette.index(blob.color)
-            self._tops[key] = _top_from_depth(blob, classes, index, depth, calibration)
+            self._tops[key] = top_from_depth(blob, classes, index, depth, calibration)
         return self._tops[key]
 
     def _on_plane(self, blob: Blob, z: float, calibration: Calibration) -> npt.NDArray[np.float32]:
@@ -804,7 +636,7 @@ class HsvLocator:
             (cx, cy), (w, d), angle = cv2.minAreaRect(poly)
             m = cv2.moments(poly)
             centre = (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else (cx, cy)
-            yaw, w, d = _yaw(float(angle), float(w), float(d), p.size)
+            yaw, w, d = normal_yaw(float(angle), float(w), float(d), p.size)
             return (float(centre[0]), float(centre[1])), yaw, w, d, float(m["m00"])
 
         def fits(w: float, d: float) -> bool:
@@ -838,21 +670,23 @@ class HsvLocator:
             elif w <= want_w + 3.0 and d <= want_d + 3.0 and seen_enough:
                 # Partly hidden: the sides that are seen are the part's own; the hidden
                 # ones lie towards what hides it (a neighbouring blob, else the camera).
-                away = _hidden_direction(blob, found, calibration, bottom, centre, False)
+                away = hidden_direction(blob, found, calibration, bottom, centre, False)
                 if away is None:
                     # Nothing seen touches it. A few pixels short along the line of sight
                     # is the silhouette's two ends worn (blur, the shaded base, a thin tall
                     # part), which keeps the centre; more is something unseen in front.
-                    away = _towards_camera(calibration, centre, bottom, (w, d), (want_w, want_d))
+                    away = towards_camera(calibration, centre, bottom, (w, d), (want_w, want_d))
                 w_seen, d_seen = w, d
-                centre, w, d, sure = _complete(centre, yaw, (w, d), (want_w, want_d), away, poly)
+                centre, w, d, sure = complete_hidden(
+                    centre, yaw, (w, d), (want_w, want_d), away, poly
+                )
                 visible = max(0.0, min(1.0, area_mm / max(want_w * want_d, 1e-6)))
                 seen = (
                     f"about {100 * visible:.0f} % of its footprint seen"
                     if visible < 0.95
                     else f"its footprint measured {w_seen:.1f} x {d_seen:.1f} mm"
                 )
-                if not fits(w_seen, d_seen) and not _short((w_seen, d_seen), (want_w, want_d)):
+                if not fits(w_seen, d_seen) and not is_short((w_seen, d_seen), (want_w, want_d)):
                     notes.append(
                         f"its footprint measured {w_seen:.1f} x {d_seen:.1f} mm, larger than "
                         f"described ({want_w:.1f} x {want_d:.1f} mm): placed at its middle "
@@ -870,7 +704,7 @@ class HsvLocator:
                 c = calibration.centre
                 v = np.array([c[0] - t_centre[0], c[1] - t_centre[1]])
                 v /= max(float(np.linalg.norm(v)), 1e-9)
-                centre, w, d, _sure = _complete(
+                centre, w, d, _sure = complete_hidden(
                     t_centre, t_yaw, (t_w, t_d), (want_w, want_d), (float(v[0]), float(v[1])), top
                 )
                 poly, yaw = top, t_yaw
@@ -912,593 +746,6 @@ def _blob_of(report: PartReport, blobs: Sequence[Blob]) -> Blob | None:
     return None
 
 
-def _join_pieces(
-    blobs: list[Blob], wanted: int, classes: Image, pieces: dict[int, int]
-) -> list[Blob]:
-    """Blobs of one colour with pieces of one part (split by a nearer part) joined."""
-    out = sorted(blobs, key=lambda b: -b.area)
-    count = {id(b): 1 for b in out}
-    while len(out) > wanted:
-        best: tuple[float, int, int] | None = None
-        for i in range(len(out)):
-            for j in range(i + 1, len(out)):
-                gap = float(
-                    np.min(np.linalg.norm(out[i].hull[:, None, :] - out[j].hull[None], axis=2))
-                )
-                if best is None or gap < best[0]:
-                    best = (gap, i, j)
-        if best is None or best[0] > 40.0:
-            break
-        _gap, i, j = best
-        a, b = out[i], out[j]
-        hull = cv2.convexHull(np.vstack([a.hull, b.hull]).astype(np.float32)).reshape(-1, 2)
-        # Only a part in front may split a part: the gap between the pieces must be
-        # another colour, not the table (counted in the hull's box: the same pixels as a
-        # whole-image mask, at a fraction of its cost).
-        pts = np.rint(hull).astype(np.int32)
-        bx, by, bw, bh = cv2.boundingRect(pts)
-        rows, cols = classes.shape[:2]
-        x0, y0 = max(bx, 0), max(by, 0)
-        x1, y1 = min(bx + bw, cols), min(by + bh, rows)
-        mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-        cv2.fillConvexPoly(mask, pts - (x0, y0), 1)
-        inside = classes[y0:y1, x0:x1][mask > 0]
-        own = np.count_nonzero(inside == classes[int(a.centroid[1]), int(a.centroid[0])])
-        other = np.count_nonzero(inside) - own
-        between = max(len(inside) - a.area - b.area, 1)
-        if other < 0.5 * between:
-            break
-        x, y, w, h = cv2.boundingRect(hull.astype(np.float32))
-        total = a.area + b.area
-        centroid = (
-            (a.centroid[0] * a.area + b.centroid[0] * b.area) / total,
-            (a.centroid[1] * a.area + b.centroid[1] * b.area) / total,
-        )
-        joined = Blob(a.color, total, (x, y, w, h), centroid, hull.astype(np.float64))
-        count[id(joined)] = count.pop(id(a)) + count.pop(id(b))
-        out = [o for k, o in enumerate(out) if k not in (i, j)] + [joined]
-        out.sort(key=lambda o: -o.area)
-    for o in out:
-        if count.get(id(o), 1) > 1:
-            pieces[id(o)] = count[id(o)]
-    return out
-
-
-def _coloured_darks(
-    found: dict[str, list[Blob]],
-    palette: Palette,
-    src: Image,
-    origin: tuple[int, int],
-    classes: Image,
-) -> list[Blob]:
-    """Take out dark blobs whose mean colour is not grey: a dark material's shaded face."""
-    out: list[Blob] = []
-    for c in palette:
-        if c.achromatic != "dark" or c.name not in found:
-            continue
-        index = palette.index(c.name)
-        keep: list[Blob] = []
-        for b in found[c.name]:
-            x, y, w, h = b.bbox
-            # The blob's own pixels, not its hull: the hull of a partly hidden black part
-            # takes in the coloured part in front of it.
-            mask = np.zeros((h, w), np.uint8)
-            hull = np.rint(b.hull - (x, y)).astype(np.int32)
-            cv2.fillConvexPoly(mask, hull, 1)
-            mask &= (classes[y : y + h, x : x + w] == index).view(np.uint8)
-            x, y = x - origin[0], y - origin[1]
-            sub = src[y : y + h, x : x + w]
-            if sub.shape[:2] != mask.shape:
-                keep.append(b)
-                continue
-            mean = np.asarray(cv2.mean(sub, mask)[:3])
-            sat = (mean.max() - mean.min()) / max(float(mean.max()), 1.0)
-            if sat > DARK_MAX_SATURATION and b.area >= 12:
-                out.append(
-                    replace(
-                        b, why=f"dark but not grey (mean saturation {sat:.2f}): another material"
-                    )
-                )
-            else:
-                keep.append(b)
-        found[c.name] = keep
-    return out
-
-
-DARK_MAX_SATURATION = 0.3
-"""A dark blob whose mean colour is more saturated than this is not a black part."""
-
-
-def _trusted_bodies(core: Image, hsv: Image, loose: Image, palette: Palette) -> Image:
-    """The core mask without the bodies beside a look-alike that no pixel vouches for.
-
-    A part's shaded face is dark, so its saturation is noisy, but it joins the part's lit
-    face. A look-alike's shaded face (an olive box beside a yellow part) may read as
-    saturated as a part, and so may the dark, two-pixel strip of a box's side seen edge
-    on (JPEG's coarse chroma overshoots there); but no pixel of them is both
-    trustworthy (:meth:`Palette.trusted_core`) and 2 px inside a body. Such a body is
-    dropped when it lies beside a look-alike's own body (coloured, not saturated, and
-    more than a rim); elsewhere (a small part far off) it stays.
-    """
-    grey = np.asarray(palette.achromatic_mask(loose), np.uint8)
-    # Achromatic bodies are judged by value, not saturation, and kept whole; they must
-    # not vouch for a chromatic one.
-    chromatic = cv2.bitwise_and(core, cv2.bitwise_not(grey))
-    if cv2.countNonZero(chromatic) == 0:
-        return core
-    # Only the chromatic bodies' box matters, with the reach of the 5×5 open and dilate
-    # below (6 px) around it: the same masks there as over the whole image, for less.
-    x, y, w, h = cv2.boundingRect(chromatic)
-    x0, y0 = max(x - _REACH, 0), max(y - _REACH, 0)
-    x1, y1 = min(x + w + _REACH, core.shape[1]), min(y + h + _REACH, core.shape[0])
-    box = (slice(y0, y1), slice(x0, x1))
-    chromatic, loose_b, core_b, grey = chromatic[box], loose[box], core[box], grey[box]
-    n, found = cv2.connectedComponents(chromatic, connectivity=8)
-    # A look-alike's own body beside a component: pale pixels more than a rim (a 5×5
-    # opening removes a part's anti-aliased edge), within 2 px.
-    pale = cv2.bitwise_and(_cv.compare(loose_b, 0, cv2.CMP_GT), cv2.bitwise_not(core_b))
-    pale = cv2.bitwise_and(pale, cv2.bitwise_not(grey))
-    near = cv2.dilate(cv2.morphologyEx(pale, cv2.MORPH_OPEN, _KERNEL5), _KERNEL5)
-    if not cv2.countNonZero(cv2.bitwise_and(near, chromatic)):
-        return core  # no look-alike beside any body: nothing to vouch for
-    if n <= 256:
-        # Few components (the usual case): 8-bit labels, so that OpenCV's histograms
-        # and look-up tables do the counting.
-        lab8 = np.asarray(found, np.int32).astype(np.uint8)
-
-        def hist(mask: Any) -> npt.NDArray[np.float64]:
-            h = cv2.calcHist([lab8], [0], mask, [256], [0, 256])
-            return np.asarray(h, np.float64).ravel()[:n]
-
-        size, beside = hist(chromatic), hist(cv2.bitwise_and(near, chromatic))
-        drop = beside >= 0.3 * np.maximum(size, 1.0)
-        drop[0] = False
-        if not drop.any():
-            return core
-        # Trust is asked only of the bodies beside a look-alike, in their box (with the
-        # 5×5 erosion's reach): the rest of the image cannot vouch for them.
-        table = np.zeros(256, np.uint8)
-        table[:n][drop] = 255
-        bx, by, bw, bh = cv2.boundingRect(cv2.LUT(lab8, table))
-        bx0, by0 = max(bx - 2, 0), max(by - 2, 0)
-        bx1, by1 = min(bx + bw + 2, chromatic.shape[1]), min(by + bh + 2, chromatic.shape[0])
-        sub = (slice(by0 + y0, by1 + y0), slice(bx0 + x0, bx1 + x0))
-        inner = (slice(by0, by1), slice(bx0, bx1))
-        trusted = cv2.erode(palette.trusted_core(hsv[sub], loose[sub], core[sub]), _KERNEL5)
-        h_t = cv2.calcHist([np.ascontiguousarray(lab8[inner])], [0], trusted, [256], [0, 256])
-        drop &= ~(np.asarray(h_t, np.float64).ravel()[:n] > 0)
-        if not drop.any():
-            return core
-        table[:n][~drop] = 0
-        out = np.array(core, np.uint8)
-        out[box] = cv2.bitwise_and(core_b, cv2.bitwise_not(cv2.LUT(lab8, table)))
-        return out
-    trusted = cv2.erode(palette.trusted_core(hsv[box], loose_b, core_b), _KERNEL5)
-    labels = np.asarray(found, np.int32)
-    vouched = np.zeros(n, bool)
-    vouched[labels[np.asarray(trusted) > 0]] = True
-    counts = np.bincount(labels.ravel(), minlength=n)
-    close = np.bincount(labels[np.asarray(cv2.bitwise_and(near, chromatic)) > 0], minlength=n)
-    drop = ~vouched & (close >= 0.3 * np.maximum(counts, 1))
-    drop[0] = False
-    out = np.array(core, np.uint8)
-    out[box] = np.where(drop[labels], 0, core_b)
-    return out
-
-
-_REACH = 8
-"""Pixels around the chromatic bodies' box that :func:`_trusted_bodies` looks at (≥ 6)."""
-
-
-def _unmix_edges(cls: Image, core: Image, src: Image, palette: Palette, passes: int = 2) -> None:
-    """Unclass (in place) a chromatic part's outline pixels less than half covered by it.
-
-    An outline pixel mixes the part with what lies beyond (the table, a shadow, a
-    look-alike box): its colour is ``a P + (1 - a) B`` for the body's colour ``P`` and
-    the background's ``B`` nearby (means over 7×7 of the body and of the unclassed
-    pixels). The part covers the pixel when ``a ≥ 1/2``. Keeping every coloured pixel
-    down to ``min_saturation`` (about a third covered, and less beside a saturated
-    look-alike) grew outlines by a pixel or more on some sides only, which an oblique
-    view turns into millimetres. Two passes peel the two pixels blur and JPEG mix.
-    """
-    grey = np.asarray(palette.achromatic_mask(cls), np.uint8)
-    coloured = cv2.bitwise_and(_cv.compare(cls, 0, cv2.CMP_GT), cv2.bitwise_not(grey))
-    if cv2.countNonZero(coloured) == 0:
-        return
-    x, y, w, h = cv2.boundingRect(coloured)
-    x0, y0 = max(x - 4, 0), max(y - 4, 0)
-    x1, y1 = min(x + w + 4, cls.shape[1]), min(y + h + 4, cls.shape[0])
-    view = cls[y0:y1, x0:x1]
-    img = src[y0:y1, x0:x1]
-    g = grey[y0:y1, x0:x1]
-    body = cv2.bitwise_and(core[y0:y1, x0:x1], cv2.bitwise_not(g))
-    other = cv2.bitwise_or(_cv.compare(view, 0, cv2.CMP_EQ), g)
-    # Sums over 7×7 (exact in 16 bits), divided only at the outline pixels below.
-    k = (7, 7)
-
-    def sums(mask: Any) -> tuple[Any, Any]:
-        colour = cv2.boxFilter(cv2.bitwise_and(img, img, mask=mask), cv2.CV_16U, k, normalize=False)
-        count = cv2.boxFilter((mask > 0).view(np.uint8), cv2.CV_16U, k, normalize=False)
-        return colour, count
-
-    pb, wb = sums(body)
-    po, wo = sums(other)
-    # Which pixels' mixtures can be measured does not change between passes.
-    measurable = cv2.bitwise_and(_cv.compare(wb, 3, cv2.CMP_GE), _cv.compare(wo, 3, cv2.CMP_GE))
-    measurable = cv2.bitwise_and(measurable, cv2.bitwise_not(g))
-    # Flat views of the sums (new, contiguous arrays) gather faster than 2-D indexing.
-    pbf, pof, wbf, wof = pb.reshape(-1, 3), po.reshape(-1, 3), wb.ravel(), wo.ravel()
-    cols = view.shape[1]
-    for _ in range(passes):
-        # The outline: coloured pixels with a pixel of another class beside them.
-        edge = _cv.compare(cv2.erode(view, _KERNEL), cv2.dilate(view, _KERNEL), cv2.CMP_NE)
-        edge = cv2.bitwise_and(cv2.bitwise_and(edge, measurable), _cv.compare(view, 0, cv2.CMP_GT))
-        at = np.flatnonzero(edge)
-        if not len(at):
-            return
-        part = pbf[at] / wbf[at][:, None].astype(np.float64)
-        back = pof[at] / wof[at][:, None].astype(np.float64)
-        d = part - back
-        dd = (d * d).sum(axis=1)
-        ys, xs = np.divmod(at, cols)
-        a = ((img[ys, xs] - back) * d).sum(axis=1) / np.maximum(dd, 1e-6)
-        # Only where the part and what lies beyond differ clearly (20 levels) is the
-        # mixture measurable.
-        drop = (dd > 400.0) & (a < 0.5)
-        view[ys[drop], xs[drop]] = 0
-
-
-def _with_cores(loose: Image, core: Image, palette: Palette) -> Image:
-    """The colour classes of part bodies and the edges next to them.
-
-    A part's body is saturated (``core``); its anti-aliased edges and shaded faces may
-    be less so and, mixed with the table, take a neighbouring hue (a red part's edge
-    reads orange). Every coloured pixel within 2 px of a body keeps its class when that
-    body has it, takes the body's class when only one body is near and the two hues are
-    neighbours, and is dropped otherwise: what is coloured but far from any body is a
-    look-alike. A white part's shaded faces are far from its lit top: they count when
-    connected to it.
-    """
-    solid = cv2.morphologyEx(core, cv2.MORPH_OPEN, _KERNEL)
-    core_cls = cv2.bitwise_and(loose, loose, mask=solid)
-    hi = cv2.dilate(core_cls, _KERNEL5)
-    lo = cv2.erode(cv2.bitwise_or(core_cls, cv2.bitwise_not(solid)), _KERNEL5)
-    coloured = _cv.compare(loose, 0, cv2.CMP_GT)
-    same = cv2.bitwise_or(_cv.compare(loose, hi, cv2.CMP_EQ), _cv.compare(loose, lo, cv2.CMP_EQ))
-    same = cv2.bitwise_and(same, coloured)
-    cls = cv2.bitwise_and(loose, loose, mask=same)
-    retake = cv2.bitwise_and(coloured, cv2.bitwise_not(same))
-    retake = cv2.bitwise_and(retake, _cv.compare(hi, lo, cv2.CMP_EQ))
-    retake = cv2.bitwise_and(retake, _cv.compare(hi, 0, cv2.CMP_GT))
-    out = np.asarray(cls, np.uint8)
-    found = cv2.findNonZero(retake)
-    if found is not None:
-        xs, ys = found.reshape(-1, 2).T
-        hi_u8 = np.asarray(hi, np.uint8)
-        near = palette.adjacent[loose[ys, xs], hi_u8[ys, xs]]
-        out[ys[near], xs[near]] = hi_u8[ys[near], xs[near]]
-    light = palette.light_index()
-    if light:
-        mask = _cv.compare(loose, light, cv2.CMP_EQ)
-        if cv2.countNonZero(mask):
-            x, y, w, h = cv2.boundingRect(mask)
-            sub = mask[y : y + h, x : x + w]
-            view = out[y : y + h, x : x + w]
-            if _paint_lit(sub, solid[y : y + h, x : x + w], view, light):
-                return out
-            n, labels = cv2.connectedComponents(sub, connectivity=8, ltype=cv2.CV_16U)
-            if 1 < n <= 256:
-                # Few regions (the usual case): which are lit by a histogram, painted by a
-                # look-up table; the same as the general path below, five times faster.
-                small = labels.astype(np.uint8)
-                hist = cv2.calcHist([small], [0], solid[y : y + h, x : x + w], [256], [0, 256])
-                lut = np.where(hist.ravel() > 0, 255, 0).astype(np.uint8)
-                lut[0] = 0
-                np.copyto(view, np.uint8(light), where=cv2.LUT(small, lut) > 0)
-            elif n > 256:
-                lit = np.bincount(labels[solid[y : y + h, x : x + w] > 0], minlength=n) > 0
-                lit[0] = False
-                view[lit[labels]] = light
-    return out
-
-
-def _paint_lit(mask: Any, solid: Any, view: Image, light: int, most: int = 16) -> bool:
-    """Paint (in place) ``light`` on the regions of ``mask`` that hold a ``solid`` pixel.
-
-    A flood fill from each lit region's first solid pixel: the same regions as
-    labelling every region of ``mask``, without labelling the thousands of lone bright
-    specks a hostile frame has. False (nothing painted) past ``most`` lit regions.
-    """
-    seeds: Any = cv2.findNonZero(cv2.bitwise_and(mask, solid))
-    if seeds is None:
-        return True
-    pts = np.asarray(seeds, np.intp).reshape(-1, 2)
-    fill = np.array(mask, np.uint8)
-    for _ in range(most):
-        cv2.floodFill(fill, None, (int(pts[0, 0]), int(pts[0, 1])), 128, 0, 0, 8)
-        pts = pts[fill[pts[:, 1], pts[:, 0]] == 255]
-        if not len(pts):
-            np.copyto(view, np.uint8(light), where=fill == 128)
-            return True
-    return False
-
-
-def _hidden_direction(
-    blob: Blob,
-    found: dict[str, list[Blob]],
-    calibration: Calibration,
-    z: float,
-    centre: tuple[float, float],
-    camera: bool = True,
-) -> tuple[float, float] | None:
-    """Unit table direction from the part towards what hides it: a touching blob, else
-    the camera (``None`` instead with ``camera=False``)."""
-    bx, by, bw, bh = blob.bbox
-    best: tuple[float, Blob] | None = None
-    for blobs in found.values():
-        for other in blobs:
-            if other is blob or other.area < 4 * 12:
-                continue
-            ox, oy, ow, oh = other.bbox
-            if ox > bx + bw + 2 or bx > ox + ow + 2 or oy > by + bh + 2 or by > oy + oh + 2:
-                continue
-            # Touching in the image: a corner of either hull within a few pixels of (or
-            # inside) the other.
-            gap = min(_hull_gap(other.hull, blob.hull), _hull_gap(blob.hull, other.hull))
-            if gap <= 3.0 and (best is None or other.area > best[1].area):
-                best = (gap, other)
-    if best is not None:
-        # Towards where the nearer part touches this one (its contact with this blob,
-        # mapped through this part's base plane; a tall occluder's centroid is far off).
-        corners = best[1].hull
-        d = np.linalg.norm(corners[:, None, :] - blob.hull[None, :, :], axis=2)
-        contact = corners[d.min(axis=1) <= d.min() + 2.0].mean(axis=0)
-        mine = np.asarray(blob.centroid)
-        step = (contact - mine) / max(float(np.linalg.norm(contact - mine)), 1e-9)
-        ends = calibration.to_plane([mine, mine + 5.0 * step], z)
-        v = ends[1] - ends[0]
-        n = float(np.linalg.norm(v))
-        return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
-    elif not camera:
-        return None
-    else:
-        c = calibration.centre
-        target = np.array([c[0], c[1]])
-    v = np.asarray(target, np.float64) - np.asarray(centre, np.float64)
-    n = float(np.linalg.norm(v))
-    return (0.0, 0.0) if n < 1e-9 else (float(v[0] / n), float(v[1] / n))
-
-
-WORN_PX = 4.0
-"""A footprint this many pixels short along the line of sight, with nothing touching it, has
-worn ends rather than a hidden side."""
-
-
-def _towards_camera(
-    calibration: Calibration,
-    centre: tuple[float, float],
-    z: float,
-    seen: tuple[float, float],
-    want: tuple[float, float],
-) -> tuple[float, float]:
-    """Unit direction towards the camera's foot, or none when the shortfall is worn ends."""
-    c = calibration.centre
-    v = np.array([c[0] - centre[0], c[1] - centre[1]])
-    v /= max(float(np.linalg.norm(v)), 1e-9)
-    ends = calibration.project([(centre[0], centre[1], z), (centre[0] + v[0], centre[1] + v[1], z)])
-    mm_px = 1.0 / max(float(np.linalg.norm(ends[1] - ends[0])), 1e-9)
-    short = max(want[0] - seen[0], want[1] - seen[1])
-    if short <= WORN_PX * mm_px:
-        return (0.0, 0.0)
-    return (float(v[0]), float(v[1]))
-
-
-def _tops_on_table(
-    blobs: Sequence[Blob], tops: Sequence[float], calibration: Calibration, layout: Layout
-) -> list[bool]:
-    """Per blob, whether it, seen as the top face of a part ``top`` mm high, lies on the
-    table (for any of ``tops``)."""
-    if not blobs:
-        return []
-    w, d = layout.table_size
-    on = np.zeros(len(blobs), bool)
-    centroids = [b.centroid for b in blobs]
-    for z in tops:
-        xy = calibration.to_plane(centroids, z)
-        on |= (np.abs(xy[:, 0]) <= w / 2) & (xy[:, 1] >= 0.0) & (xy[:, 1] <= d)
-    return [bool(v) for v in on]
-
-
-def _hull_gap(a: FloatArray, b: FloatArray) -> float:
-    """The smallest distance from a corner of ``a`` to polygon ``b`` (0 inside it)."""
-    poly = b.astype(np.float32).reshape(-1, 1, 2)
-    d = [cv2.pointPolygonTest(poly, (float(x), float(y)), True) for x, y in a]
-    return max(0.0, -max(d))
-
-
-def _short(seen: tuple[float, float], want: tuple[float, float]) -> bool:
-    """Whether a measured footprint side is shorter than described beyond the fit."""
-    return any(
-        full - got > max(FIT_MM, FIT_RATIO * full) for got, full in zip(seen, want, strict=True)
-    )
-
-
-def _complete(
-    centre: tuple[float, float],
-    yaw: float,
-    seen: tuple[float, float],
-    want: tuple[float, float],
-    away: tuple[float, float],
-    poly: npt.NDArray[Any],
-) -> tuple[tuple[float, float], float, float, bool]:
-    """The centre and size of a partly hidden footprint, kept on its visible sides."""
-    c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
-    axes = (np.array([c, s]), np.array([-s, c]))
-    rel = np.asarray(poly, np.float64).reshape(-1, 2)
-    cx, cy = centre
-    new = np.array([cx, cy])
-    sizes = []
-    sure = True
-    for axis, got, full in zip(axes, seen, want, strict=True):
-        proj = rel @ axis
-        lo, hi = float(proj.min()), float(proj.max())
-        if abs(got - full) <= max(FIT_MM, FIT_RATIO * full):
-            sizes.append(got)
-            continue
-        if got > full:
-            # Longer than described is no hiding: an outline grown at its edges (blur, a
-            # darker neighbour) grows both sides alike, so its middle stays.
-            sizes.append(full)
-            continue
-        toward = float(axis @ np.asarray(away))
-        if abs(toward) < 0.3:
-            sure = False
-            mid = (lo + hi) / 2.0
-        elif toward > 0:
-            mid = lo + full / 2.0  # the hidden side is +axis: keep the low side
-        else:
-            mid = hi - full / 2.0
-        cur = float(new @ axis)
-        new = new + axis * (mid - cur)
-        sizes.append(full)
-    return (float(new[0]), float(new[1])), sizes[0], sizes[1], sure
-
-
-def _blobs(
-    classes: Image,
-    window: tuple[int, int, int, int],
-    names: Sequence[str],
-    noise: int,
-    seed: npt.NDArray[np.uint8] | None = None,
-) -> dict[str, list[Blob]]:
-    """Every colour's blobs: one connected region of one colour each, each traced once."""
-    wx0, wy0, wx1, wy1 = window
-    view = classes[wy0:wy1, wx0:wx1]
-    coloured = cv2.threshold(view, 0, 255, cv2.THRESH_BINARY)[1]
-    # Regions of "any colour" first: outer contours never nest, so each pixel belongs to
-    # exactly one filled region and a part reaching into a neighbour's box is never traced
-    # again, clipped, there.
-    regions, _ = cv2.findContours(coloured, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    out: dict[str, list[Blob]] = {}
-    for region in regions:
-        x, y, w, h = cv2.boundingRect(region)
-        if w * h < noise or cv2.contourArea(region) + cv2.arcLength(region, True) < noise:
-            continue
-        own = np.zeros((h, w), np.uint8)
-        cv2.drawContours(own, [region - (x, y)], -1, 1, -1)
-        grounded = seed is None or bool(
-            cv2.countNonZero(cv2.bitwise_and(seed[y : y + h, x : x + w], own))
-        )
-        roi = cv2.bitwise_and(view[y : y + h, x : x + w], view[y : y + h, x : x + w], mask=own)
-        counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
-        for idx in np.nonzero(counts[1:] >= noise)[0]:
-            mask = (roi == idx + 1).view(np.uint8)
-            contours, _ = cv2.findContours(
-                mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x + wx0, y + wy0)
-            )
-            for c in contours:
-                blob = _blob(names[int(idx)], c, noise, grounded)
-                if blob is not None:
-                    out.setdefault(blob.color, []).append(blob)
-    for blobs in out.values():
-        blobs.sort(key=lambda b: -b.area)
-    return out
-
-
-def _blob(
-    color: str, contour: npt.NDArray[np.int32], noise: int, grounded: bool = True
-) -> Blob | None:
-    # A blob's pixel count is its contour's area plus half its perimeter (the contour
-    # runs through the boundary pixels' centres).
-    area = round(cv2.contourArea(contour) + cv2.arcLength(contour, True) / 2.0 + 1.0)
-    if area < noise:
-        return None
-    x, y, w, h = (int(v) for v in cv2.boundingRect(contour))
-    m = cv2.moments(contour)
-    if m["m00"] > 0:
-        centroid = (m["m10"] / m["m00"], m["m01"] / m["m00"])
-    else:
-        centroid = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
-    hull = cv2.convexHull(contour).reshape(-1, 2).astype(np.float64)
-    return Blob(color, area, (x, y, w, h), centroid, hull, grounded=grounded)
-
-
-def _drop_bores(found: dict[str, list[Blob]], palette: Palette, classes: Image) -> list[Blob]:
-    """Take out dark blobs ringed by another colour's blob: bores and rings' holes."""
-    dark = [(c.name, palette.index(c.name)) for c in palette if c.achromatic == "dark"]
-    dropped: list[Blob] = []
-    rows, cols = classes.shape[:2]
-    for name, index in dark:
-        keep: list[Blob] = []
-        for b in found.get(name, []):
-            x, y, w, h = b.bbox
-            x0, y0, x1, y1 = (
-                max(x - 3, 0),
-                max(y - 3, 0),
-                min(x + w + 3, cols),
-                min(y + h + 3, rows),
-            )
-            mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
-            cv2.fillConvexPoly(mask, np.rint(b.hull - (x0, y0)).astype(np.int32), 1)
-            ring = (cv2.dilate(mask, _KERNEL5) > 0) & (mask == 0)
-            around = classes[y0:y1, x0:x1][ring]
-            around = around[around != index]
-            counts = np.bincount(around, minlength=len(palette) + 1)
-            counts[0] = 0
-            inside = ring.sum() > 0 and counts.max() >= 0.6 * ring.sum()
-            (dropped if inside else keep).append(b)
-        if name in found:
-            found[name] = keep
-    return dropped
-
-
-def _table_polygon(
-    calibration: Calibration, layout: Layout, window: tuple[int, int, int, int], inset: float
-) -> npt.NDArray[np.uint8] | None:
-    """Window mask of the table top, shrunk by ``inset`` mm (grown when negative)."""
-    x0, y0, x1, y1 = window
-    w, d = layout.table_size
-    t = np.linspace(0.0, 1.0, 12)
-    xa, xb, ya, yb = -w / 2 + inset, w / 2 - inset, inset, d - inset
-    edge = np.concatenate(
-        [
-            np.column_stack([xa + (xb - xa) * t, np.full_like(t, ya)]),
-            np.column_stack([np.full_like(t, xb), ya + (yb - ya) * t]),
-            np.column_stack([xb - (xb - xa) * t, np.full_like(t, yb)]),
-            np.column_stack([np.full_like(t, xa), yb - (yb - ya) * t]),
-        ]
-    )
-    pts = np.column_stack([edge, np.zeros(len(edge))])
-    cam = pts @ calibration.rotation.T + calibration.translation
-    if np.any(cam[:, 2] <= 1.0):
-        return None
-    uv = calibration.project(pts) - (x0, y0)
-    table = np.zeros((y1 - y0, x1 - x0), np.uint8)
-    cv2.fillPoly(table, [np.rint(uv).astype(np.int32).reshape(-1, 1, 2)], 255)
-    return table
-
-
-def _table_masks(
-    calibration: Calibration, layout: Layout, window: tuple[int, int, int, int]
-) -> tuple[npt.NDArray[np.uint8] | None, npt.NDArray[np.uint8] | None]:
-    """Window masks of the table top (off the fiducials) and of the fiducials."""
-    x0, y0, _x1, _y1 = window
-    table = _table_polygon(calibration, layout, window, 4.0)
-    if table is None:
-        return None, None
-    if not calibration.fiducials:
-        return table, None
-    fid = np.zeros_like(table)
-    for f in calibration.fiducials:
-        # The black square and its white border (a quarter of the side all round), and a
-        # little more for blur.
-        grown = type(f)(f.id, f.center, f.size * 1.7, f.yaw)
-        quad = calibration.project(grown.corners()) - (x0, y0)
-        cv2.fillConvexPoly(fid, np.rint(quad).astype(np.int32).reshape(-1, 1, 2), 255)
-    table[fid > 0] = 0
-    return table, fid
-
-
 def _check_image(image: Any, calibration: Calibration, depth: Depth | None) -> Image:
     if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3:
         raise LocateError(
@@ -1521,124 +768,6 @@ def _check_image(image: Any, calibration: Calibration, depth: Depth | None) -> I
         )
     return image
 
-
-def _top_from_depth(
-    blob: Blob, classes: Image, index: int, depth: Depth, calibration: Calibration
-) -> float | None:
-    x, y, w, h = blob.bbox
-    # Every other pixel of the blob's box is plenty for one height, and four times cheaper.
-    rows, cols = slice(y, y + h, 2), slice(x, x + w, 2)
-    d = depth[rows, cols]
-    ok = (classes[rows, cols] == index) & (d > 0)
-    # Table z of a pixel is linear in its depth: z = Cz + dz(u, v) * depth.
-    z = calibration.ray_z_map()[rows, cols][ok] * d[ok] + np.float32(calibration.centre[2])
-    if z.size < 5:
-        return None
-    # The top face is the highest flat patch: the mean of what lies near the top
-    # (the 97th percentile, not the maximum, so that a few noisy readings do not count).
-    k = int(0.97 * (z.size - 1))
-    hi = float(np.partition(z, k)[k])
-    return float(z[z >= hi - 4.0].mean())
-
-
-def _yaw(
-    angle: float, w: float, d: float, described: tuple[float, float, float]
-) -> tuple[float, float, float]:
-    # minAreaRect's angle is that of its first side (length w); a box's yaw is only known
-    # modulo 180°, and modulo 90° when its footprint is square.
-    yaw = angle
-    dw, dd = described[0], described[1]
-    elongated = max(dw, dd) > 1.2 * min(dw, dd)
-    if elongated:
-        if (w >= d) != (dw >= dd):
-            yaw += 90.0
-            w, d = d, w
-        yaw = (yaw + 90.0) % 180.0 - 90.0
-    else:
-        while yaw > 45.0:
-            yaw -= 90.0
-            w, d = d, w
-        while yaw <= -45.0:
-            yaw += 90.0
-            w, d = d, w
-    if abs(yaw) < 1e-9:
-        yaw = 0.0
-    return yaw, w, d
-
-
-def _overlay(
-    image: Image,
-    classes: Image,
-    palette: Palette,
-    reports: list[PartReport],
-    blobs: list[Blob],
-    small: list[Blob],
-    extra: list[Blob],
-    calibration: Calibration,
-    problems: list[str],
-    bores: Sequence[Blob] = (),
-) -> Image:
-
-    out = (image.astype(np.uint16) * 3 // 5).astype(np.uint8)
-    for i, color in enumerate(palette, start=1):
-        sel = classes == i
-        if sel.any():
-            tint = np.array(color.display, np.uint16)
-            out[sel] = ((out[sel].astype(np.uint16) + tint) // 2).astype(np.uint8)
-    for b in blobs:
-        pts = np.rint(b.hull).astype(np.int32).reshape(-1, 1, 2)
-        colour = (0, 0, 255) if any(b is e for e in extra) else (255, 255, 255)
-        cv2.polylines(out, [pts], True, colour, 1, cv2.LINE_AA)
-    for r in reports:
-        if r.footprint is None:
-            continue
-        top = r.part.top
-        for z in (r.part.position[2], top):
-            fp = np.column_stack([r.footprint, np.full(len(r.footprint), z)])
-            uv = calibration.project(fp)
-            cv2.polylines(
-                out,
-                [np.rint(uv).astype(np.int32).reshape(-1, 1, 2)],
-                True,
-                (0, 255, 255),
-                1,
-                cv2.LINE_AA,
-            )
-        u, v = (round(c) for c in calibration.project([(*r.part.position[:2], top)])[0])
-        cv2.drawMarker(out, (u, v), (255, 255, 255), cv2.MARKER_CROSS, 8, 1)
-        x, y = r.part.position[:2]
-        _label(out, f"{r.part.name} ({x:.0f},{y:.0f})", (u + 6, v - 6), (255, 255, 255))
-    for b in extra:
-        _label(
-            out,
-            f"extra {b.color} blob",
-            (int(b.centroid[0]) + 6, int(b.centroid[1]) + 12),
-            (0, 0, 255),
-        )
-    for b in small:
-        x, y, w, h = b.bbox
-        cv2.rectangle(out, (x - 2, y - 2), (x + w + 1, y + h + 1), (0, 0, 255), 1)
-        _label(out, f"{b.color} {b.area}px: too small", (x + w + 4, y + h // 2), (0, 0, 255))
-    for b in bores:
-        pts = np.rint(b.hull).astype(np.int32).reshape(-1, 1, 2)
-        cv2.polylines(out, [pts], True, (128, 128, 128), 1, cv2.LINE_AA)
-    for k, text in enumerate(problems[:8]):
-        _label(out, text[:100], (6, 16 + 14 * k), (0, 0, 255), scale=0.38)
-    return out
-
-
-def _label(
-    img: Image, text: str, org: tuple[int, int], colour: tuple[int, int, int], scale: float = 0.4
-) -> None:
-    # A dark box behind the text keeps it readable on any background.
-    (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
-    x, y = org
-    cv2.rectangle(img, (x - 2, y - h - 2), (x + w + 2, y + base), (0, 0, 0), -1)
-    cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
-
-
-_KERNEL = np.ones((3, 3), np.uint8)
-_KERNEL5 = np.ones((5, 5), np.uint8)
 
 register_locator("hsv", HsvLocator)
 
