@@ -53,10 +53,14 @@ from vrteach.task.fiducials import solve_pose
 from vrteach.task.footprint import (
     FIT_MM,
     FIT_RATIO,
+    box_like,
     complete_hidden,
     hidden_direction,
+    is_round,
     is_short,
     normal_yaw,
+    prefer_disc,
+    round_footprint,
     top_from_depth,
     tops_on_table,
     towards_camera,
@@ -628,6 +632,17 @@ class HsvLocator:
         area, inter = cv2.intersectConvexConvex(top_poly, bottom_poly)
         if inter is None or area <= 0:
             inter = top_poly
+        disc = None
+        if is_round(p) and not box_like(inter, p.size):
+            disc = round_footprint(
+                blob.hull,
+                (inter, top_poly, bottom_poly),
+                (p.size[0] + p.size[1]) / 2,
+                calibration,
+                bottom,
+                bottom + height,
+            )
+        depth_notes = list(notes)
         want_w, want_d = p.size[0], p.size[1]
 
         def measure(
@@ -727,6 +742,17 @@ class HsvLocator:
                 f"measured footprint {part.size[0]:.1f} x {part.size[1]:.1f} mm, described "
                 f"{p.size[0]:.1f} x {p.size[1]:.1f} mm: is this blob really '{p.name}'?"
             )
+        if disc is not None and prefer_disc(
+            calibration, disc, (centre, yaw, w, d), bottom, bottom + height, blob.hull
+        ):
+            # A disc has no yaw to measure: the description's is kept.
+            part = replace(
+                p,
+                position=(round(disc.centre[0], 3), round(disc.centre[1], 3), bottom),
+                size=(disc.diameter, disc.diameter, round(float(height), 3)),
+            )
+            notes = depth_notes + ([disc.note] if disc.note else [])
+            poly, visible = disc.poly, disc.visible
         return PartReport(
             part,
             True,
