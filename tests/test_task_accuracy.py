@@ -60,12 +60,11 @@ def test_a_partly_hidden_black_part_is_not_taken_for_a_dark_material() -> None:
 
 def test_a_footprint_larger_than_described_keeps_its_middle() -> None:
     # A white peg's outline grown by its edges measured 22.4 x 21.9 mm (19.4 described):
-    # it was taken for a partly hidden part and shifted 3.2 mm towards one side. (A peg is
-    # measured as a disc: its outline's area is a disc 23.0 mm across.)
+    # it was taken for a partly hidden part and shifted 3.2 mm towards one side.
     rep, err, _problems = _report("lighting", 1, "peg white")
     assert err is not None and err < 1.0
     assert rep.warning == (
-        "its outline measured 23.0 mm across, larger than described (19.4 mm): "
+        "its footprint measured 22.4 x 21.9 mm, larger than described (19.4 x 19.4 mm): "
         "placed at its middle (uncertain)"
     )
 

@@ -86,9 +86,11 @@ def test_a_lone_thin_pole_keeps_its_centre_when_its_ends_are_worn() -> None:
     # (blur, its shaded base): that used to be "hidden towards the camera", 2.1 mm off.
     cell = _cell(2, "given")
     verdict = next(v for v in judge(cell, _located(2, "given")) if v.name == "pole white")
+    # Measured as a disc of its diameter (tests/test_task_round.py), its sides hold it and
+    # the worn ends do not pull it: 0.51 mm off, nothing to flag.
     assert verdict.visible == 1.0 and verdict.found
-    assert verdict.error_mm <= 1.5
-    assert verdict.flagged  # still short of its description: said, not silent
+    assert verdict.error_mm <= 0.6
+    assert not verdict.flagged
 
 
 def test_marker_corners_are_refined_to_a_fraction_of_a_pixel() -> None:
@@ -147,12 +149,9 @@ def test_every_part_at_least_60_percent_visible_is_found(seed: int) -> None:
 
 
 FAR = {
-    0: "round parts: pole yellow 2.6, pole white 3.9, pole black 62 mm off (its shadow)",
-    1: "pole blue 3.4, pole green 2.7 mm off",
-    2: "peg black 4.3, ring green 2.6 mm off",
-    3: "pole purple 13.3, ring white 4.4 mm off; hole black (partly hidden) 5.8 mm",
-    4: "pole blue 2.4 mm off",
-    5: "pole green 2.3, pole black 3.6 mm off",
+    0: "pole black 2.1 mm off (its top lost behind a fiducial's mask), pole white 2.0",
+    3: "ring white 2.2 mm off; hole black (partly hidden) 5.8 mm",
+    5: "ring white (62 % visible) 5.6 mm off",
 }
 
 

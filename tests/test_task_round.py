@@ -144,9 +144,9 @@ def test_a_lone_white_pole_is_placed_by_its_whole_outline() -> None:
     [
         # Its top stands in front of a fiducial, whose mask takes it away: the two-plane
         # footprint of the rest measured 14.2 x 69.1 mm, 62 mm off.
-        (0, "pole black", 62.11, 2.17, 52),
+        (0, "pole black", 62.11, 2.11, 52),
         # A tall pole whose two-plane footprint measured 99.0 x 16.2 mm, 51.5 mm off.
-        (3, "pole purple", 51.51, 1.06, 83),
+        (3, "pole purple", 51.51, 1.23, 84),
     ],
 )
 def test_a_pole_whose_top_is_lost_is_placed_by_its_base(

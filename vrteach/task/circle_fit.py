@@ -140,12 +140,16 @@ def _refine(
     """Least squares for centre and shrink over the agreeing directions, the shrink held
     towards its prior (weakly: it only decides when the arc seen cannot)."""
     weight = 0.02 * math.sqrt(len(units))
-    a = np.vstack([np.column_stack([units, -scale]), [0.0, 0.0, weight]])
-    b = np.concatenate([reach - radius, [weight * SHRINK_PRIOR]])
-    sol = np.linalg.lstsq(a, b, rcond=None)[0]
+    a = np.column_stack([units, -scale])
+    b = reach - radius
+    # The normal equations of a 3-unknown least squares (lstsq costs ten times as much).
+    ata = a.T @ a + np.diag([0.0, 0.0, weight * weight])
+    atb = a.T @ b + np.array([0.0, 0.0, weight * weight * SHRINK_PRIOR])
+    sol = np.linalg.solve(ata, atb)
     shrink = float(np.clip(sol[2], SHRINKS[0], SHRINKS[-1]))
     if shrink != sol[2]:
-        sol2 = np.linalg.lstsq(units, reach - radius + shrink * scale, rcond=None)[0]
+        rhs = b + shrink * scale
+        sol2 = np.linalg.solve(units.T @ units, units.T @ rhs)
         return np.asarray(sol2, np.float64), shrink
     return np.asarray(sol[:2], np.float64), shrink
 

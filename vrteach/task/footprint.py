@@ -286,20 +286,24 @@ def round_footprint(
     hull = np.asarray(blob_hull, np.float32).reshape(-1, 1, 2)
     hull_area = float(cv2.contourArea(hull))
     best: tuple[float, CircleFit, npt.NDArray[Any], float, int, float] | None = None
+    first = np.asarray(planes[0], np.float64).reshape(-1, 2)
+    middle = (float(first[:, 0].mean()), float(first[:, 1].mean()))
+    scales = {z: mm_per_px(calibration, middle, z) for z in (bottom, top_z)}
     for which, (poly, z) in enumerate(zip(planes, (bottom, top_z, bottom), strict=True)):
         pts = np.asarray(poly, np.float64).reshape(-1, 2)
         if len(pts) < 3:
             continue
-        middle = (float(pts[:, 0].mean()), float(pts[:, 1].mean()))
-        fit = fit_circle(pts, radius, mm_per_px(calibration, middle, z))
+        fit = fit_circle(pts, radius, scales[z])
         if fit is None:
             continue
         covered, outside = _in_image(calibration, fit, radius, bottom, top_z, hull, hull_area)
         score = covered - 3.0 * outside - (0.1 if which else 0.0)
         if best is None or score > best[0] + 1e-9:
             best = (score, fit, pts, covered, which, outside)
-        if covered >= 0.9 and outside <= 0.03:
-            break  # the blob is this cylinder's silhouette: no need of another outline
+        if which == 0 and covered >= 0.7 and outside <= 0.1:
+            # Most of the blob is this cylinder's silhouette: the other outlines are for
+            # a two-plane footprint that is not the disc's.
+            break
     if best is None:
         return None
     score, fit, pts, visible, which, outside = best
