@@ -18,11 +18,9 @@ through still could not reach ``__import__`` or ``open``.
 
 from __future__ import annotations
 
-import io
 import keyword
 import math
 import re
-import tokenize
 from collections.abc import Callable
 from typing import Any
 
@@ -33,8 +31,6 @@ __all__ = ["Namespace", "comment", "compile_function", "identifier", "literal"]
 _IDENTIFIER = re.compile(r"[a-z][a-z0-9_]*\Z", re.ASCII)
 _CONSTANT = re.compile(r"_[a-z]+[0-9]*\Z", re.ASCII)
 _TEMPORARY = re.compile(r"[a-z][0-9]+\Z", re.ASCII)
-
-_FSTRING_START = getattr(tokenize, "FSTRING_START", -1)  # Python 3.12 on
 
 ALLOWED_BUILTINS: dict[str, object] = {"type": type, "float": float, "Exception": Exception}
 """The only Python builtins generated code can name."""
@@ -93,20 +89,37 @@ class Namespace:
         return name
 
 
+# The words of a generated line's code part: numbers as repr writes them (before names, so
+# the exponent of 1e-05 is not read as a name), then names; operators and spaces lie between.
+_WORD = re.compile(
+    r"[0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?|([A-Za-z_][A-Za-z0-9_]*)"
+)
+
+
 def _check_tokens(source: str, namespace: Namespace, names: frozenset[str]) -> None:
-    """Every token is a keyword, an operator, a number, a comment or a generated name."""
+    """Every token is a keyword, an operator, a number, a comment or a generated name.
+
+    A scan by regular expression, not :mod:`tokenize` (which cost most of a large
+    ruleset's check): generated code holds no string, so a line's code ends at its
+    first ``#``, and any quote or non-ASCII character before it is refused. Lines
+    are split at every line break Python knows and more (``splitlines``), so no
+    comment can hide code from this scan.
+    """
     allowed = set(namespace.values) | set(ALLOWED_BUILTINS) | names
-    for token in tokenize.generate_tokens(io.StringIO(source).readline):
-        kind, text = token.type, token.string
-        if kind == tokenize.NAME:
+    for line in source.splitlines():
+        code = line.split("#", 1)[0]
+        if not code.isascii():
+            raise InternalError("generated source holds a non-ASCII character")
+        if "'" in code or '"' in code:
+            raise InternalError("generated source holds a string literal")
+        for match in _WORD.finditer(code):
+            text = match.group(1)
+            if text is None:
+                continue
             known = keyword.iskeyword(text) or text in allowed or _TEMPORARY.match(text)
             if known and "__" not in text:
                 continue
             raise InternalError(f"generated source names {text!r}")
-        if kind == tokenize.STRING:
-            raise InternalError("generated source holds a string literal")
-        if kind == _FSTRING_START:
-            raise InternalError("generated source holds an f-string")
 
 
 def compile_function(
