@@ -89,36 +89,33 @@ class Namespace:
         return name
 
 
-# The words of a generated line's code part: numbers as repr writes them (before names, so
-# the exponent of 1e-05 is not read as a name), then names; operators and spaces lie between.
+# The words of generated code: numbers as repr writes them (before names, so the
+# exponent of 1e-05 is not read as a name), then names; operators and spaces lie between.
 _WORD = re.compile(
     r"[0-9]+(?:\.[0-9]*)?(?:[eE][+-]?[0-9]+)?|\.[0-9]+(?:[eE][+-]?[0-9]+)?|([A-Za-z_][A-Za-z0-9_]*)"
 )
+# A comment runs to the next line break of any kind ``str.splitlines`` knows, a superset
+# of Python's, so no comment can hide code from the scan.
+_COMMENT = re.compile("#[^\n\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]*")
 
 
 def _check_tokens(source: str, namespace: Namespace, names: frozenset[str]) -> None:
     """Every token is a keyword, an operator, a number, a comment or a generated name.
 
     A scan by regular expression, not :mod:`tokenize` (which cost most of a large
-    ruleset's check): generated code holds no string, so a line's code ends at its
-    first ``#``, and any quote or non-ASCII character before it is refused. Lines
-    are split at every line break Python knows and more (``splitlines``), so no
-    comment can hide code from this scan.
+    ruleset's check): generated code holds no string, so a comment runs from any
+    ``#`` to the line's end, and any quote or non-ASCII character outside comments
+    is refused.
     """
+    code = _COMMENT.sub("", source)
+    if not code.isascii():
+        raise InternalError("generated source holds a non-ASCII character")
+    if "'" in code or '"' in code:
+        raise InternalError("generated source holds a string literal")
     allowed = set(namespace.values) | set(ALLOWED_BUILTINS) | names
-    for line in source.splitlines():
-        code = line.split("#", 1)[0]
-        if not code.isascii():
-            raise InternalError("generated source holds a non-ASCII character")
-        if "'" in code or '"' in code:
-            raise InternalError("generated source holds a string literal")
-        for match in _WORD.finditer(code):
-            text = match.group(1)
-            if text is None:
-                continue
-            known = keyword.iskeyword(text) or text in allowed or _TEMPORARY.match(text)
-            if known and "__" not in text:
-                continue
+    for text in sorted(set(_WORD.findall(code))):
+        known = text in allowed or keyword.iskeyword(text) or _TEMPORARY.match(text)
+        if text and (not known or "__" in text):
             raise InternalError(f"generated source names {text!r}")
 
 
