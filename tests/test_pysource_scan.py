@@ -18,7 +18,7 @@ from vrteach.rules import load_ruleset
 from vrteach.world.methodcode import _NAMES as METHOD_NAMES
 from vrteach.world.methodcode import compile_method
 
-NAMES = frozenset({"method", "ev", "s", "steps", "_max_steps"})
+NAMES = frozenset({"method", "ev", "s", "steps", "_max_steps", "ev__x"})
 
 
 def _tokenize_check(source: str, namespace: Namespace, names: frozenset[str]) -> None:
@@ -36,12 +36,15 @@ def _tokenize_check(source: str, namespace: Namespace, names: frozenset[str]) ->
             raise InternalError("generated source holds a string literal")
 
 
-def _accepts(check: object, source: str, namespace: Namespace) -> bool:
+def _refuses(check: object, source: str, namespace: Namespace) -> bool:
+    """Whether ``check`` refuses ``source`` as unsafe (tokenize's own troubles are not that)."""
     try:
         check(source, namespace, NAMES)  # type: ignore[operator]
-    except (InternalError, tokenize.TokenError, SyntaxError, IndentationError):
+    except InternalError:
+        return True
+    except (tokenize.TokenError, SyntaxError):
         return False
-    return True
+    return False
 
 
 def _compiles(source: str) -> bool:
@@ -67,6 +70,9 @@ FRAGMENTS = [
     "'",
     '"',
     "'a'",
+    "''",
+    "'ev'",
+    "ev__x",
     'b"x"',
     'f"{s}"',
     "v12",
@@ -104,8 +110,8 @@ def test_what_the_scan_accepts_tokenize_accepts_too(pieces: list[str]) -> None:
     namespace = Namespace()
     namespace.constant(1.5)  # _k0
     source = "".join(pieces)
-    if _accepts(_check_tokens, source, namespace) and _compiles(source):
-        assert _accepts(_tokenize_check, source, namespace), source
+    if not _refuses(_check_tokens, source, namespace) and _compiles(source):
+        assert not _refuses(_tokenize_check, source, namespace), source
 
 
 @pytest.mark.parametrize(
