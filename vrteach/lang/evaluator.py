@@ -527,7 +527,7 @@ class Evaluator:
 def _add_context(exc: UserError, form: Form) -> None:
     """Record an enclosing form on an error, innermost first, at most ``_MAX_CONTEXT``."""
     context = exc.context
-    if not context and exc.span is form.span:
+    if not context and exc.span == form.span:
         return  # the error is at this very form already
     if len(context) < _MAX_CONTEXT:
         exc.with_context(_describe_form(form), form.span)

@@ -46,6 +46,10 @@ from vrteach.lang.forms import (
     Str,
     Symbol,
     Var,
+    list_at,
+    send_at,
+    symbol_at,
+    var_at,
 )
 from vrteach.lang.span import Source, Span, span_of_offsets
 from vrteach.resources import grammar_path
@@ -320,21 +324,18 @@ def _scan(source: Source) -> list[Form]:
     # Each open bracket pushes (items of the parent, bracket, offset).
     stack: list[tuple[list[Form], int, int]] = []
     literals = _LITERALS
-    # tuple.__new__ skips the named tuple's Python-level __new__: a span per
-    # token is the reader's largest fixed cost.
-    new_span = tuple.__new__
+    var_name = _VAR_NAME.match
     try:
         for match in _scanner().finditer(text):
             group = match.lastindex
             if group == 6:
                 value = match.group(6)
-                span = new_span(Span, (source, *match.span(6)))
                 if value in literals:
-                    items.append(_symbol(value, span))
+                    items.append(_symbol(value, Span(source, *match.span(6))))
                 else:
                     # Interned: a command's words are looked up by the engine and the world,
                     # and equal keys that are one object compare without reading them.
-                    items.append(Symbol(intern(value), span))
+                    items.append(symbol_at(intern(value), source, *match.span(6)))
             elif group == 2 or group == 4:
                 stack.append((items, group, match.start(group)))
                 items = []
@@ -346,23 +347,24 @@ def _scan(source: Source) -> list[Form]:
                     raise _diagnose(source, end - 1)
                 parent, opener, open_at = stack.pop()
                 if group == 3 and opener == 2:
-                    form: Form = List(tuple(items), new_span(Span, (source, open_at, end)))
+                    form: Form = list_at(tuple(items), source, open_at, end)
                 elif group == 5 and opener == 4 and len(items) >= 2:
-                    span = new_span(Span, (source, open_at, end))
-                    form = Send(items[0], items[1], tuple(items[2:]), span)
+                    form = send_at(items, source, open_at, end)
                 else:
                     raise _diagnose(source, end - 1)
                 items = parent
                 items.append(form)
             elif group == 1:
-                span = new_span(Span, (source, *match.span(1)))
-                items.append(_number(match.group(1), span))
+                items.append(_number(match.group(1), Span(source, *match.span(1))))
             elif group == 7:
-                span = new_span(Span, (source, *match.span(7)))
-                items.append(_variable(match.group(7), span))
+                value = match.group(7)
+                if value[0] == "?" and var_name(value, 1):
+                    # Interned like symbols: a large file names few distinct variables.
+                    items.append(var_at(intern(value[1:]), source, *match.span(7)))
+                else:
+                    items.append(_variable(value, Span(source, *match.span(7))))
             elif group == 8:
-                span = new_span(Span, (source, *match.span(8)))
-                items.append(_string(match.group(8), span))
+                items.append(_string(match.group(8), Span(source, *match.span(8))))
             elif group != 9:
                 raise _diagnose(source, match.start(group or 0))
     except ReadError as exc:
