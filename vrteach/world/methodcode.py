@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -82,10 +82,25 @@ class MethodCode:
     form); ``source`` is the generated text.
     """
 
-    fn: Callable[..., Value]
     source: str
     reach: int
     constants: dict[str, object]
+    _fn: Callable[..., Value] | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def fn(self) -> Callable[..., Value]:
+        """The compiled function, compiled when first asked for.
+
+        Checking or loading a large ruleset runs few of its methods or none: its
+        Python code objects were most of what compiled methods cost.
+        """
+        fn = self._fn
+        if fn is None:
+            namespace = Namespace()
+            namespace.values.update(self.constants)
+            fn = compile_function(self.source, "method", namespace, _NAMES)
+            object.__setattr__(self, "_fn", fn)
+        return fn
 
     def legend(self) -> str:
         """The source's constants, one comment line each (for ``--show-compiled``)."""
@@ -117,8 +132,7 @@ def compile_method(
         source = gen.function(name, owner, tuple(params), tuple(body))
     except _NotCompiled:
         return None
-    fn = compile_function(source, "method", gen.ns, _NAMES)
-    return MethodCode(fn, source, gen.reach, dict(gen.ns.values))
+    return MethodCode(source, gen.reach, dict(gen.ns.values))
 
 
 class _Generator:
