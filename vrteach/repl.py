@@ -49,8 +49,8 @@ from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Sym
 from vrteach.lang.reader import read, read_file
 from vrteach.lang.values import format_value
 from vrteach.rules import shipped_sources
-from vrteach.rules.check import load_ruleset_counting
-from vrteach.rules.compiler import Ruleset
+from vrteach.rules.check import compile_counting, load_ruleset_counting
+from vrteach.rules.compiler import Ruleset, read_sources
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.engine import Engine, Expansion, ExpansionLimits
 from vrteach.rules.patterns import LIT, SUB, Element, Pattern
@@ -547,8 +547,12 @@ class Session(SessionLike):
         choice = RuleChoice.of(rules or (), with_files, bare=bare)
         return cls(shipped_sources(choice.shipped()), list(choice.files()), layout)
 
-    def _compile(self) -> Ruleset:
-        return load_ruleset_counting(*self.base, *(Path(f) for f in self.files))
+    def _compile(self, fresh: list[Form] | None = None) -> Ruleset:
+        """The ruleset of the base and the loaded files; ``fresh``: the last file's forms, read."""
+        if fresh is None:
+            return load_ruleset_counting(*self.base, *(Path(f) for f in self.files))
+        names, forms = read_sources([*self.base, *(Path(f) for f in self.files[:-1])])
+        return compile_counting([*forms, *fresh], [*names, str(Path(self.files[-1]))])
 
     def banner(self) -> str:
         """The greeting: what is loaded and how to get help."""
@@ -652,14 +656,13 @@ class Session(SessionLike):
         forms = read_file(path)
         layouts = [f for f in forms if isinstance(f, List) and f.head_key == "deflayout"]
         defs = sum(1 for f in forms if isinstance(f, List) and f.head_key in _DEFINITIONS)
-        del forms  # compiling reads the file again: a large file is not held twice
         messages = []
         if defs:
             before = self.files
             kept = [f for f in before if Path(f).resolve() != Path(path).resolve()]
             self.files = [*kept, str(path)]
             try:
-                self.ruleset = self._compile()
+                self.ruleset = self._compile(forms)  # the file is read once
             except Exception:
                 self.files = before  # a bad file leaves the session as it was
                 raise

@@ -84,7 +84,7 @@ from vrteach.rules import templates as tpl
 from vrteach.rules.check_pairs import CoverIndex, OverlapIndex
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
-from vrteach.rules.compiler import Rule, Ruleset, Source, compile_forms, load_ruleset, read_sources
+from vrteach.rules.compiler import Rule, Ruleset, Source, compile_forms, read_sources
 from vrteach.rules.functions import user_functions
 from vrteach.rules.patterns import (
     LIT,
@@ -116,6 +116,7 @@ __all__ = [
     "check_ruleset",
     "check_sources",
     "compile_collecting",
+    "compile_counting",
     "could_match",
     "layout_attributes",
     "load_ruleset_counting",
@@ -295,13 +296,15 @@ def load_ruleset_counting(*sources: Source) -> Ruleset:
     fix-and-rerun per mistake. When the files hold more compile errors, the
     first one's hint says how many and that ``vrteach check`` lists them all.
     """
+    names, forms = read_sources(sources)
+    return compile_counting(forms, names)
+
+
+def compile_counting(forms: Sequence[Form], names: Sequence[str]) -> Ruleset:
+    """:func:`load_ruleset_counting` of forms already read (``names``: their sources)."""
     try:
-        return load_ruleset(*sources)
+        return compile_forms(forms, sources=names)
     except UserError as exc:
-        try:
-            names, forms = read_sources(sources)
-        except UserError:
-            raise exc from None  # a read error is the first error: nothing more to count
         _, findings = compile_collecting(forms, names)
         more = sum(1 for f in findings if f.severity is ERROR) - 1 - len(exc.related)
         if more > 0:
