@@ -391,6 +391,7 @@ def _model(op: str, x: float, y: float) -> tuple[str, object]:
 @example("/", 1.0, -0.0)
 @example("*", 1e200, 1e200)
 @example("+", math.inf, -math.inf)
+@example("*", 2**63 + 1, 0.0)  # an argument beyond the integer range, a finite product
 def test_two_number_arithmetic_is_one_operation_or_an_error(op: str, x: float, y: float) -> None:
     expected = _model(op, x, y)
     env = Environment({"x": x, "y": y})

@@ -141,8 +141,10 @@ def _mul(*args: int | float) -> Value:
             r = x * y
             if r - r == 0.0:
                 return r
-    result: int | float = 1
-    for value in args:
+    if not args:
+        return 1
+    result: int | float = args[0]
+    for value in args[1:]:
         result = result * value
         if type(result) is int and not -_INT_LIMIT <= result <= _INT_LIMIT:
             return _int(result)  # stops a chain of huge products early
