@@ -81,16 +81,19 @@ class Pattern:
         "min_len",
         "ops",
         "simple",
-        "span",
         "specificity",
         "variables",
         "word_matcher",
     )
 
+    @property
+    def span(self) -> Span | None:
+        """The pattern's span in its rule (made from the form when asked, not kept)."""
+        return self.form.span
+
     def __init__(self, head: str, elements: tuple[Element, ...], form: Form) -> None:
         self.head = head
         self.form = form
-        self.span = form.span
         self.elements = elements
         self.ops: tuple[Op, ...] = tuple((e.op, e.value, e.var) for e in elements)
         self.simple = all(e.op not in (SEG, SEG_SAME, SUB) for e in elements)

@@ -55,16 +55,19 @@ class Template:
         "head",
         "key",
         "primitive",
-        "span",
         "variables",
     )
+
+    @property
+    def span(self) -> Span | None:
+        """The command's span in its rule (made from the form when asked, not kept)."""
+        return self.form.span
 
     def __init__(self, head: Symbol, args: tuple[tuple[int, object], ...], form: List) -> None:
         self.head = head
         self.key = head.name.lower()
         self.args = args
         self.form = form
-        self.span: Span | None = form.span
         self.primitive: PrimitiveSpec | None = None
         self.constant: tuple[Value, ...] | None = (
             cast("tuple[Value, ...]", (head, *(a[1] for a in args)))
