@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
 from collections.abc import Iterator
 
 from hypothesis import given, settings
@@ -118,3 +120,17 @@ def test_a_long_text_keeps_its_offsets() -> None:
         (100_011, 100_013),
     ]
     assert form.span is not None and form.span.location() == "<far>:100001:3"
+
+
+@settings(max_examples=100, deadline=None)
+@given(texts())
+def test_pickled_and_copied_forms_keep_their_spans(text: str) -> None:
+    forms = read(text, "<t>")
+    for again in (pickle.loads(pickle.dumps(forms)), copy.deepcopy(forms), copy.copy(forms)):
+        assert again == forms
+        spans = [(f.span.source.text, f.span.start, f.span.end) for f in _walk(again) if f.span]
+        assert spans == [(text, f.span.start, f.span.end) for f in _walk(forms) if f.span]
+        assert [type(f) for f in _walk(again)] == [type(f) for f in _walk(forms)]
+        assert [f.words for f in _walk(again) if isinstance(f, List)] == [
+            f.words for f in _walk(forms) if isinstance(f, List)
+        ]

@@ -19,7 +19,7 @@ as are strings. The literals ``true``, ``false`` and ``nil`` are lower-case.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import TypeAlias
 
 from vrteach.lang.span import Source, Span
@@ -51,6 +51,11 @@ class Located:
             start = at >> _LENGTH_BITS
             return _new_span(Span, (self._src, start, start + (at & _LENGTH_MASK)))
         return at  # type: ignore[return-value]
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        """Pickled and copied as the constructor call, span included."""
+        values = [getattr(self, f.name) for f in fields(self) if f.init]  # type: ignore[arg-type]
+        return type(self), (*values, self.span)
 
 
 def _locate(form: Located, span: Span | None) -> None:
@@ -160,7 +165,7 @@ class List(Located):
     """A parenthesised list ``(a b c)``."""
 
     items: tuple[Form, ...]
-    words: bool = field(compare=False, hash=False, repr=False)
+    words: bool = field(init=False, compare=False, hash=False, repr=False)
     """Whether there are items and every one is a :class:`Symbol` (a command as typed)."""
 
     def __init__(self, items: tuple[Form, ...], span: Span | None = None) -> None:
