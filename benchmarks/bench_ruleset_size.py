@@ -6,9 +6,10 @@ The rulesets come from :mod:`benchmarks.ruleset_gen` (seeded, valid, check
 clean), at 0.1, 1 and 10 MB (``--quick``: 0.1 and 1 MB). Each stage runs in a
 fresh Python process, twice: once timed in CPU seconds (``time.process_time``)
 with the peak resident set size (``ru_maxrss``) beside the resident size before
-the stage; once under ``tracemalloc`` for the peak of the memory the stage
-allocates. Issue 19's target: time linear in the size, at least 1 MB/s for
-``read`` and ``check``, and a peak of at most 20× the file.
+the stage, without ``tracemalloc`` (which slows Python several-fold); once under
+``tracemalloc`` for the peak of the memory the stage allocates. Issue 19's
+target: time linear in the size, at least 1 MB/s for ``read`` and ``check``,
+and a peak of at most 20× the file.
 
 The stages, as a user meets them:
 
@@ -45,6 +46,8 @@ STAGES = ("read", "print", "check", "expand", "repl")
 TARGET_MB_S = 1.0
 TARGET_PEAK = 20.0
 SPEED_TARGETS = ("read", "check")
+CHILD_TIMEOUT_S = 1800
+"""The longest one stage may run (wall clock, a loaded machine) before the benchmark gives up."""
 
 
 def _stage(name: str, path: str) -> Callable[[], object]:
@@ -119,7 +122,12 @@ def _child(stage: str, path: str, traced: bool) -> dict[str, float]:
     command = [sys.executable, "-m", "benchmarks.bench_ruleset_size", "--one", stage, path]
     if traced:
         command.append("--traced")
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    try:
+        done = subprocess.run(
+            command, capture_output=True, text=True, check=False, timeout=CHILD_TIMEOUT_S
+        )
+    except subprocess.TimeoutExpired:
+        raise RuntimeError(f"{stage} on {path} took over {CHILD_TIMEOUT_S} s") from None
     if done.returncode != 0:
         raise RuntimeError(f"{stage} on {path} failed:\n{done.stderr}")
     result: dict[str, float] = json.loads(done.stdout)
