@@ -61,6 +61,7 @@ from vrteach.task.footprint import (
     tops_on_table,
     towards_camera,
 )
+from vrteach.task.heap import settle
 from vrteach.task.location import Blob, Depth, Image, Location, PartReport, Problem, draw_overlay
 from vrteach.task.palette import Palette, default_palette
 from vrteach.task.segment import (
@@ -202,6 +203,7 @@ class HsvLocator:
 
         _name, parts, base = _expected_parts(expected)
         image = _check_image(image, calibration, depth)
+        settle(image.shape[0] * image.shape[1])  # temporaries in reused pages
         problems: list[Problem] = []
         if self.pose == "fiducials" or (self.pose == "auto" and not calibration.posed):
             try:
