@@ -42,9 +42,10 @@ max, ≥ 60 % visible ≤ 5 mm max, no silent error). ``--held-out`` prints that
 table alone on seeds 100..111, which the locator was not developed on.
 
 The frame time is printed beside its target (:data:`FRAME_TARGET_MS`) with
-whether it is met. ``--profile`` instead profiles the locator on the hostile
-frames (one OpenCV thread, CPU time) and prints where the time goes, by
-function, largest first.
+whether it is met, and with its spread over the frames (10th to 90th
+percentile of the CPU time), the minor page faults a frame and the load.
+``--profile`` instead profiles the locator on the hostile frames (one OpenCV
+thread, CPU time) and prints where the time goes, by function, largest first.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ import cProfile
 import io
 import os
 import pstats
+import resource
 import statistics
 import sys
 import time
@@ -261,8 +263,18 @@ def independent(cells: int) -> dict[str, float]:
     }
 
 
+def _spread(values: Sequence[float]) -> tuple[float, float]:
+    """The 10th and 90th percentiles (both the value itself when there is one)."""
+    if len(values) < 2:
+        return (values[0], values[0]) if values else (0.0, 0.0)
+    deciles = statistics.quantiles(values, n=10, method="inclusive")
+    return deciles[0], deciles[-1]
+
+
 def frame_time(frames: Sequence[Any], repeat: int) -> dict[str, float]:
-    """Median wall and CPU ms per frame, OpenCV on one thread and on its default threads."""
+    """Median wall and CPU ms per frame, OpenCV on one thread and on its default threads;
+    the CPU time's spread over the frames (10th and 90th percentiles, ``_cpu_lo_ms`` and
+    ``_cpu_hi_ms``) and the median minor page faults a frame (``_faults``)."""
     locator = HsvLocator()
     result: dict[str, float] = {}
     default = cv2.getNumThreads()
@@ -270,16 +282,22 @@ def frame_time(frames: Sequence[Any], repeat: int) -> dict[str, float]:
         cv2.setNumThreads(threads)
         wall: list[float] = []
         cpu: list[float] = []
+        faults: list[float] = []
         for cell in frames:
             r = cell.rendered
             locator.locate(r.image, r.calibration, cell.expected)
             for _ in range(repeat):
+                f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
                 t0, c0 = time.perf_counter(), time.process_time()
                 locator.locate(r.image, r.calibration, cell.expected)
                 wall.append(time.perf_counter() - t0)
                 cpu.append(time.process_time() - c0)
+                faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
         result[f"{label}_ms"] = statistics.median(wall) * 1e3 if wall else 0.0
         result[f"{label}_cpu_ms"] = statistics.median(cpu) * 1e3 if cpu else 0.0
+        lo, hi = _spread(cpu)
+        result[f"{label}_cpu_lo_ms"], result[f"{label}_cpu_hi_ms"] = lo * 1e3, hi * 1e3
+        result[f"{label}_faults"] = statistics.median(faults) if faults else 0.0
     cv2.setNumThreads(default)
     return result
 
@@ -298,6 +316,17 @@ def frame_verdict(t: dict[str, float]) -> str:
     return (
         f"hostile frame on one thread, target ≤ {FRAME_TARGET_MS:.0f} ms: "
         f"{_met(wall)} on wall time ({wall:.1f} ms), {_met(cpu)} on CPU time ({cpu:.1f} ms)"
+    )
+
+
+def frame_spread(t: dict[str, float]) -> str:
+    """One line: the one-thread CPU time's median and spread, page faults and the load."""
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (
+        f"one thread, CPU ms a frame: median {t['one_thread_cpu_ms']:.1f}, 10-90 % "
+        f"{t['one_thread_cpu_lo_ms']:.1f}-{t['one_thread_cpu_hi_ms']:.1f}; "
+        f"{t['one_thread_faults']:.0f} minor page faults a frame (median); "
+        f"load average {load:.2f} on {os.cpu_count()} CPUs"
     )
 
 
@@ -474,6 +503,16 @@ def run(quick: bool = False) -> list[dict[str, Any]]:
             "target": _frame_target(t["one_thread_cpu_ms"]),
         }
     )
+    rows.append(
+        {
+            "benchmark": "locate-robust",
+            "figure": "hostile 640x480 frame, one thread, CPU, 90th percentile of the frames",
+            "value": t["one_thread_cpu_hi_ms"],
+            "unit": "ms",
+            "anchor": None,
+            "target": _frame_target(t["one_thread_cpu_hi_ms"]),
+        }
+    )
     for r in replanning(QUICK_SIZES if quick else SIZES):
         rows.append(
             {
@@ -582,6 +621,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"thread, {t['threads_ms']:.1f} ms wall / {t['threads_cpu_ms']:.1f} ms CPU on "
         f"OpenCV's default threads"
     )
+    print(frame_spread(t))
     print(frame_verdict(t))
     print()
     print("| operations | edges | moved | ms per plan | µs per operation | CPU µs per operation |")

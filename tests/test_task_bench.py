@@ -33,7 +33,10 @@ def test_robustness_figures() -> None:
         assert m["misses"] + m["false"] + m["silent"] == 0.0
         assert 0.0 <= m["full_mean_mm"] <= m["full_max_mm"]
     assert rob["all"]["parts"] == 16.0
-    assert rob["time"]["one_thread_ms"] > 0.0
+    t = rob["time"]
+    assert t["one_thread_ms"] > 0.0
+    assert t["one_thread_cpu_lo_ms"] <= t["one_thread_cpu_ms"] <= t["one_thread_cpu_hi_ms"]
+    assert t["one_thread_faults"] >= 0.0
 
 
 def test_independent_renderer_figures() -> None:
@@ -79,3 +82,21 @@ def test_frame_time_is_judged_against_its_target() -> None:
         "met on CPU time (10.0 ms)"
     )
     assert bench_task._frame_target(10.01) == "≤ 10 ms (NOT met)"
+
+
+def test_frame_spread_gives_deciles_faults_and_load() -> None:
+    assert bench_task._spread([5.0]) == (5.0, 5.0)
+    lo, hi = bench_task._spread([float(v) for v in range(11)])
+    assert (lo, hi) == pytest.approx((1.0, 9.0))
+    line = bench_task.frame_spread(
+        {
+            "one_thread_cpu_ms": 9.04,
+            "one_thread_cpu_lo_ms": 8.0,
+            "one_thread_cpu_hi_ms": 12.96,
+            "one_thread_faults": 2021.0,
+        }
+    )
+    assert line.startswith(
+        "one thread, CPU ms a frame: median 9.0, 10-90 % 8.0-13.0; "
+        "2021 minor page faults a frame (median); load average "
+    )
