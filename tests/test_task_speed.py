@@ -9,7 +9,13 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from vrteach.task import HsvLocator, Location
-from vrteach.task.balance import _least_squares, _median_rows, _sample_design
+from vrteach.task.balance import (
+    _channel_max,
+    _channel_mean,
+    _least_squares,
+    _median_rows,
+    _sample_design,
+)
 from vrteach.task.cells import hostile_cell
 from vrteach.task.palette import ColorRange, Palette, default_palette
 from vrteach.task.segment import with_cores as _with_cores
@@ -25,6 +31,20 @@ _rows = hnp.arrays(
 @given(_rows)
 def test_median_rows_is_numpys_median_bit_for_bit(rows: np.ndarray) -> None:
     assert np.array_equal(_median_rows(rows), np.median(rows, axis=0))
+
+
+_pixels = hnp.arrays(
+    np.float64,
+    st.tuples(st.integers(1, 6), st.integers(1, 6), st.just(3)),
+    elements=st.floats(-1e3, 1e3, allow_nan=False, width=64),
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(_pixels)
+def test_channel_mean_and_max_are_numpys_bit_for_bit(px: np.ndarray) -> None:
+    assert np.array_equal(_channel_mean(px), px.mean(axis=2))
+    assert np.array_equal(_channel_max(px), px.max(axis=2))
 
 
 @settings(max_examples=50, deadline=None)

@@ -63,6 +63,10 @@ def _design(u: npt.NDArray[np.float64], v: npt.NDArray[np.float64]) -> npt.NDArr
     return np.column_stack([np.ones_like(u), u, v, u * u, u * v, v * v])
 
 
+_CORNERS = _design(np.array([-0.5, 0.5, -0.5, 0.5]), np.array([-0.5, -0.5, 0.5, 0.5]))
+_CORNERS.flags.writeable = False
+
+
 @lru_cache(maxsize=8)
 def _sample_design(sh: int, sw: int, h: int, w: int) -> npt.NDArray[np.float64]:
     """The fit's design matrix at the samples' centres (the same for every frame of a size)."""
@@ -71,6 +75,19 @@ def _sample_design(sh: int, sw: int, h: int, w: int) -> npt.NDArray[np.float64]:
     design = _design(un.ravel(), vn.ravel())
     design.flags.writeable = False
     return design
+
+
+def _channel_mean(px: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """``px.mean(axis=2)`` of three channels, bit for bit: the same sum and division,
+    written out (numpy's reduction over a length-3 axis costs eight times as much)."""
+    out: npt.NDArray[np.float64] = (px[..., 0] + px[..., 1] + px[..., 2]) / 3.0
+    return out
+
+
+def _channel_max(px: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """``px.max(axis=2)`` of three channels, written out as :func:`_channel_mean`."""
+    out: npt.NDArray[np.float64] = np.maximum(np.maximum(px[..., 0], px[..., 1]), px[..., 2])
+    return out
 
 
 def _median_rows(rows: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -117,38 +134,39 @@ def balance(
     block = view[: sh * _STEP, : sw * _STEP]
     small = np.asarray(cv2.resize(block, (sw, sh), interpolation=cv2.INTER_AREA), np.float64)
     if table_mask is None:
-        return view, _stats(small, np.ones((sh, sw), bool), IDENTITY), None
+        return view, _stats(small.reshape(-1, 3), IDENTITY), None
     mask = table_mask[_STEP // 2 : sh * _STEP : _STEP, _STEP // 2 : sw * _STEP : _STEP] > 0
-    lum = small.mean(axis=2) + 1.0
+    lum = _channel_mean(small) + 1.0
     keep = mask & (lum > 8.0)
-    if keep.sum() < 24:
-        return view, _stats(small, mask, IDENTITY), None
+    if np.count_nonzero(keep) < 24:
+        return view, _stats(small[mask], IDENTITY), None
     # Chromaticity first: the table is the dominant colour; saturated parts are not it.
     chroma = small / lum[..., None]
     med = _median_rows(chroma[keep])
-    keep &= np.abs(chroma - med).max(axis=2) < 0.12
+    keep &= _channel_max(np.abs(chroma - med)) < 0.12
     design = _sample_design(sh, sw, h, w)
     log_lum = np.log(lum).ravel()
-    sel = keep.ravel()
+    kept = keep.ravel()
+    sel = kept
     coef = np.zeros(6)
     # Robust re-fitting: shadows (darker) and light parts of the table's hue fall away.
     for tol in (0.5, 0.25, 0.12, 0.08):
-        if sel.sum() < 24:
+        if np.count_nonzero(sel) < 24:
             break
         coef = _least_squares(design[sel], log_lum[sel])
         resid = log_lum - design @ coef
-        sel = keep.ravel() & (np.abs(resid) < tol)
-    if sel.sum() < 24:
-        return view, _stats(small, mask, IDENTITY), None
+        sel = kept & (np.abs(resid) < tol)
+    if np.count_nonzero(sel) < 24:
+        return view, _stats(small[mask], IDENTITY), None
     fitted = np.exp(design @ coef).reshape(sh, sw)
     centre = float(np.exp(coef[0]))
     field = (centre / fitted).astype(np.float32)
     inl = sel.reshape(sh, sw)
-    colour = _median_rows((small * field[..., None])[inl])
+    # Only the inliers' corrected colours are used: the same products, on their rows.
+    lit = small[inl] * field[inl][:, None]
+    colour = _median_rows(lit)
     gains = np.asarray(reference, np.float64) / np.maximum(colour, 1e-3)
-    corner_lum = np.exp(
-        _design(np.array([-0.5, 0.5, -0.5, 0.5]), np.array([-0.5, -0.5, 0.5, 0.5])) @ coef
-    )
+    corner_lum = np.exp(_CORNERS @ coef)
     field_full = np.asarray(cv2.resize(field, (w, h), interpolation=cv2.INTER_LINEAR), np.float32)
     out = cv2.transform(view, np.diag(gains).astype(np.float32))
     applied = Balance(
@@ -156,14 +174,14 @@ def balance(
         float(corner_lum.min() / centre),
         0.0,
         0.0,
-        int(sel.sum()),
+        int(np.count_nonzero(sel)),
     )
-    corrected = small * field[..., None] * gains[None, None, :]
-    return np.asarray(out, np.uint8), _stats(corrected, inl, applied), field_full
+    return np.asarray(out, np.uint8), _stats(lit * gains, applied), field_full
 
 
-def _stats(small: npt.NDArray[Any], where: npt.NDArray[np.bool_], b: Balance) -> Balance:
-    px = np.clip(small[where], 0, 255).astype(np.uint8).reshape(-1, 1, 3)
+def _stats(rows: npt.NDArray[Any], b: Balance) -> Balance:
+    """``b`` with the median saturation and value of the table samples ``rows`` (BGR)."""
+    px = np.clip(rows, 0, 255).astype(np.uint8).reshape(-1, 1, 3)
     if px.size == 0:
         return b
     hsv = cv2.cvtColor(px, cv2.COLOR_BGR2HSV).reshape(-1, 3)
