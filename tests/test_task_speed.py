@@ -18,6 +18,7 @@ from vrteach.task.balance import (
 )
 from vrteach.task.cells import hostile_cell
 from vrteach.task.palette import ColorRange, Palette, default_palette
+from vrteach.task.segment import _blob, find_blobs
 from vrteach.task.segment import with_cores as _with_cores
 
 _rows = hnp.arrays(
@@ -114,3 +115,62 @@ def test_a_value_ceiling_is_still_applied_when_one_colour_has_it() -> None:
     )
     assert plain.classify(hsv).tolist() == [[1, 1, plain.index("green")]]
     assert capped.classify(hsv).tolist() == [[0, 1, 2]]
+
+
+def _traced_per_colour(
+    classes: np.ndarray, names: list[str], noise: int, seed: np.ndarray, origin: tuple[int, int]
+) -> dict[str, list[object]]:
+    """find_blobs without its one-colour shortcut: every colour of a region traced anew."""
+    coloured = cv2.threshold(classes, 0, 255, cv2.THRESH_BINARY)[1]
+    regions, _ = cv2.findContours(coloured, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    out: dict[str, list[object]] = {}
+    for region in regions:
+        x, y, w, h = cv2.boundingRect(region)
+        if w * h < noise or cv2.contourArea(region) + cv2.arcLength(region, True) < noise:
+            continue
+        own = np.zeros((h, w), np.uint8)
+        cv2.drawContours(own, [region - (x, y)], -1, 1, -1)
+        grounded = bool(cv2.countNonZero(cv2.bitwise_and(seed[y : y + h, x : x + w], own)))
+        sub = classes[y : y + h, x : x + w]
+        roi = cv2.bitwise_and(sub, sub, mask=own)
+        counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
+        for idx in np.nonzero(counts[1:] >= noise)[0]:
+            mask = (roi == idx + 1).view(np.uint8)
+            contours, _ = cv2.findContours(
+                mask,
+                cv2.RETR_EXTERNAL,
+                cv2.CHAIN_APPROX_SIMPLE,
+                offset=(x + origin[0], y + origin[1]),
+            )
+            for c in contours:
+                blob = _blob(names[int(idx)], c, noise, grounded)
+                if blob is not None:
+                    out.setdefault(blob.color, []).append(blob)
+    for blobs in out.values():
+        blobs.sort(key=lambda b: -b.area)  # type: ignore[attr-defined]
+    return out
+
+
+def _blob_key(b: object) -> tuple[object, ...]:
+    return (b.color, b.area, b.bbox, b.centroid, b.hull.tobytes(), b.grounded)  # type: ignore[attr-defined]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(3, 12))
+def test_find_blobs_one_colour_shortcut_traces_the_same_blobs(seed: int, cell: int) -> None:
+    # Blocky classes (regions of one colour, of several, with holes and specks inside).
+    rng = np.random.default_rng(seed)
+    coarse = rng.choice(4, (90 // cell + 1, 120 // cell + 1), p=[0.55, 0.15, 0.15, 0.15])
+    classes = np.kron(coarse, np.ones((cell, cell), np.int64))[:90, :120].astype(np.uint8)
+    specks = rng.random(classes.shape) < 0.02
+    classes[specks] = rng.integers(0, 4, int(specks.sum()))
+    ground = np.zeros_like(classes)
+    ground[45:] = 1
+    names = ["red", "green", "blue"]
+    image = np.zeros((100, 135), np.uint8)
+    image[5:95, 7:127] = classes  # the window, not at the image's origin
+    got = find_blobs(image, (7, 5, 127, 95), names, 12, ground)
+    want = _traced_per_colour(classes, names, 12, ground, (7, 5))
+    assert {k: [_blob_key(b) for b in v] for k, v in got.items()} == {
+        k: [_blob_key(b) for b in v] for k, v in want.items()
+    }

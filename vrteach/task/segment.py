@@ -345,17 +345,28 @@ def find_blobs(
     # again, clipped, there.
     regions, _ = cv2.findContours(coloured, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     out: dict[str, list[Blob]] = {}
+    shift = np.array([wx0, wy0], np.int32)
     for region in regions:
         x, y, w, h = cv2.boundingRect(region)
         if w * h < noise or cv2.contourArea(region) + cv2.arcLength(region, True) < noise:
             continue
         own = np.zeros((h, w), np.uint8)
-        cv2.drawContours(own, [region - (x, y)], -1, 1, -1)
+        cv2.drawContours(own, [region], -1, 1, -1, offset=(-x, -y))
         grounded = seed is None or bool(
             cv2.countNonZero(cv2.bitwise_and(seed[y : y + h, x : x + w], own))
         )
         roi = cv2.bitwise_and(view[y : y + h, x : x + w], view[y : y + h, x : x + w], mask=own)
         counts = np.bincount(roi.ravel(), minlength=len(names) + 1)
+        colours = counts[1:].nonzero()[0]
+        if len(colours) == 1:
+            # One colour only (most regions): its outer contour is the region's own, the
+            # same points as tracing it again (what lies in the region's holes is inside).
+            if counts[colours[0] + 1] >= noise:
+                contour = np.asarray(region + shift, np.int32)
+                blob = _blob(names[int(colours[0])], contour, noise, grounded)
+                if blob is not None:
+                    out.setdefault(blob.color, []).append(blob)
+            continue
         for idx in np.nonzero(counts[1:] >= noise)[0]:
             mask = (roi == idx + 1).view(np.uint8)
             contours, _ = cv2.findContours(
@@ -378,7 +389,7 @@ def _blob(
     area = round(cv2.contourArea(contour) + cv2.arcLength(contour, True) / 2.0 + 1.0)
     if area < noise:
         return None
-    x, y, w, h = (int(v) for v in cv2.boundingRect(contour))
+    x, y, w, h = cv2.boundingRect(contour)
     m = cv2.moments(contour)
     if m["m00"] > 0:
         centroid = (m["m10"] / m["m00"], m["m01"] / m["m00"])
