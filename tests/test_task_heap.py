@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import platform
 import subprocess
 import sys
@@ -35,8 +36,10 @@ glibc = pytest.mark.skipif(
 
 
 def _faults(mode: str) -> int:
+    # glibc's defaults, whatever the test run's environment tunes.
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("MALLOC_", "GLIBC_TUNABLES"))}
     out = subprocess.run(
-        [sys.executable, "-c", _FRAME, mode], capture_output=True, text=True, check=True
+        [sys.executable, "-c", _FRAME, mode], capture_output=True, text=True, check=True, env=env
     )
     return int(out.stdout)
 
