@@ -43,7 +43,7 @@ from vrteach.teach.operator import OperatorParams, ScriptedOperator, simulate
 from vrteach.teach.recogniser import get_recogniser
 from vrteach.teach.session import CASES, load_case, recognise
 from vrteach.world.layout import Layout
-from vrteach.world.scene import Scene, SceneConfig
+from vrteach.world.scene import Scene, SceneConfig, equivalent_noise
 
 # Table spots the long demonstration shuttles the bridge's blocks between.
 _SPOTS = [
@@ -221,19 +221,36 @@ def _independent() -> Any:
     return indep_glove
 
 
-def score_independent(base: Any, seeds: Sequence[int]) -> tuple[Score, Score]:
+def drift_tolerance(cond: Any) -> float:
+    """The exact tolerance of an open-loop recording whose tracker drifts: 2 mm + 1.5 σ as in
+    :func:`position_tolerance`, with σ the white noise equivalent to its jitter and drift
+    (:func:`vrteach.world.scene.equivalent_noise`): the drift between a grasp and a release
+    is an error no estimate removes."""
+    share = cond.drift_share
+    sigma = cond.tracker_mm
+    return position_tolerance(
+        equivalent_noise(sigma * math.sqrt(1.0 - share), sigma * math.sqrt(share))
+    )
+
+
+def score_independent(
+    base: Any, seeds: Sequence[int], tolerance: Any = None
+) -> tuple[Score, Score, int]:
     """The independent generator's recordings under conditions ``base`` (an
     ``indep_glove.Conditions``; each seed at one of 30/60/90/120 Hz and a speed of
     0.6–1.8): the four paper cases, and a random pick-and-place sequence over a random
-    layout, per seed; each compared with what its operator really did."""
+    layout, per seed; each compared with what its operator really did, table positions
+    within ``tolerance(cond)`` mm (default :func:`position_tolerance` of the tracker's σ).
+    The third value counts the demonstrations exact within :func:`drift_tolerance`."""
     g = _independent()
     out = []
+    within_drift = 0
     for group in ("cases", "random"):
         demos = exact = structure = 0
         errors: list[float] = []
         for seed in seeds:
             cond = g.varied(base, seed)
-            tolerance = position_tolerance(cond.tracker_mm)
+            limit = position_tolerance(cond.tracker_mm) if tolerance is None else tolerance(cond)
             if group == "cases":
                 tasks = [(load_case(n).layout, load_case(n).script.commands) for n in CASES]
             else:
@@ -242,7 +259,8 @@ def score_independent(base: Any, seeds: Sequence[int]) -> tuple[Score, Score]:
                 rec = g.record(layout, script, seed, cond)
                 result = recognise(rec.stream, layout)
                 demos += 1
-                exact += same_commands(result.commands, rec.truth, tolerance)
+                exact += same_commands(result.commands, rec.truth, limit)
+                within_drift += same_commands(result.commands, rec.truth, drift_tolerance(cond))
                 right = same_commands(result.commands, rec.truth, 1e9)
                 structure += right
                 if right:
@@ -251,27 +269,48 @@ def score_independent(base: Any, seeds: Sequence[int]) -> tuple[Score, Score]:
                         if a.xy is not None and b.xy is not None:
                             errors.append(math.hypot(a.xy[0] - b.xy[0], a.xy[1] - b.xy[1]))
         out.append(Score(demos, exact, structure, tuple(errors)))
-    return out[0], out[1]
+    return out[0], out[1], within_drift
 
 
 def independent_rows(seeds: Sequence[int]) -> list[dict[str, Any]]:
-    """The "independent generator" rows: exact share at the realistic and the hard end
-    (and with a tracker whose noise is all white, as the tolerance assumes), and the
-    table position error."""
+    """The "independent generator" rows: exact share with visual feedback (the VR
+    workspace: the operator steers the tracked hand, so what counts is where the virtual
+    scene had the part) and open loop (no display: the tracker's drift is an error), at
+    the realistic and the hard end, and with a tracker whose noise is all white; and the
+    table position error. Open-loop rows also count exact within :func:`drift_tolerance`."""
     g = _independent()
+    visual = {"feedback": "visual"}
     conditions = (
-        ("realistic (tracker 1.2 mm, half of it slow drift, fingers 2.5°)", g.REALISTIC, "100%"),
-        ("hard (tracker 2 mm, half of it slow drift, fingers 4°)", g.HARD, ">= 98%"),
         (
-            "realistic, tracker noise all white (no drift)",
+            "realistic, visual feedback (tracker 1.2 mm, half of it slow drift, fingers 2.5°)",
+            dataclasses.replace(g.REALISTIC, **visual),
+            "100%",
+        ),
+        (
+            "hard, visual feedback (tracker 2 mm, half of it slow drift, fingers 4°)",
+            dataclasses.replace(g.HARD, **visual),
+            ">= 98%",
+        ),
+        (
+            "realistic, open loop (tracker 1.2 mm, half of it slow drift, fingers 2.5°)",
+            g.REALISTIC,
+            None,
+        ),
+        ("hard, open loop (tracker 2 mm, half of it slow drift, fingers 4°)", g.HARD, None),
+        (
+            "realistic, open loop, tracker noise all white (no drift)",
             dataclasses.replace(g.REALISTIC, drift_share=0.0),
             None,
         ),
-        ("hard, tracker noise all white", dataclasses.replace(g.HARD, drift_share=0.0), None),
+        (
+            "hard, open loop, tracker noise all white",
+            dataclasses.replace(g.HARD, drift_share=0.0),
+            None,
+        ),
     )
     rows = []
     for what, base, target in conditions:
-        cases, sequences = score_independent(base, seeds)
+        cases, sequences, within_drift = score_independent(base, seeds)
         demos = cases.demos + sequences.demos
         exact = cases.exact + sequences.exact
         structure = cases.structure + sequences.structure
@@ -285,11 +324,21 @@ def independent_rows(seeds: Sequence[int]) -> list[dict[str, Any]]:
                 target,
             )
         )
+        short = what.split(" (")[0]
+        if "open loop (" in what:
+            rows.append(
+                _row(
+                    f"exactly recognised: independent generator, {short}, table positions "
+                    f"within the drift's tolerance ({drift_tolerance(base):.1f} mm)",
+                    100 * within_drift / demos,
+                    "%",
+                )
+            )
         if "white" not in what:
             e = np.array(cases.errors + sequences.errors)
             rows.append(
                 _row(
-                    f"table position error, independent generator, {what.split(' (')[0]}: p99 "
+                    f"table position error, independent generator, {short}: p99 "
                     f"(max {e.max():.1f} mm over {e.size} placements; counted exact within "
                     f"{position_tolerance(base.tracker_mm):.1f} mm)",
                     float(np.percentile(e, 99)),

@@ -24,6 +24,16 @@ The model, from what hands and trackers do rather than from the recogniser:
   brought in low from the front;
 * the tracker: slow correlated drift (Ornstein–Uhlenbeck, τ 0.5–3 s) plus white jitter,
   together ``tracker_mm`` σ per axis; orientation noise; 0.01 mm / 0.1° quantisation;
+* feedback (``Conditions.feedback``): ``"none"`` is an open-loop recording (a glove over
+  real parts, no display): the hand goes where the parts really are, the tracker's drift
+  is an error, and the truth is where the part really was let go. ``"visual"`` is the VR
+  teaching workspace: the operator sees the virtual hand and part where the *tracker* puts
+  them and steers them onto the virtual targets, so the hand cancels the drift it sees,
+  late and partly — a visuomotor delay of 0.15–0.25 s, a first-order lag of 0.15–0.3 s
+  and a gain of 0.85–1.0 per operator, drawn from the seed; the truth is where the part
+  was in the virtual scene when let go (the tracker's slow position: what the operator
+  saw and accepted), its white jitter excluded. Both share every other draw of a seed, so
+  the two are paired;
 * the glove: finger noise (white plus a slow bias), a header calibration off by
   ``calibration_deg`` per sensor; 30/60/90/120 Hz with timestamp jitter and runs of
   dropped samples (never longer than 0.4 s).
@@ -71,7 +81,12 @@ class Conditions:
     tremor_mm: float = 0.8
     aim_mm: float = 1.0
     speed: float = 1.0
+    feedback: str = "none"
+    """``"none"`` (open loop, no display) or ``"visual"`` (the operator sees the tracked
+    hand and closes the loop on it): see the module documentation."""
 
+
+FEEDBACK = ("none", "visual")
 
 REALISTIC = Conditions()
 HARD = Conditions(
@@ -109,7 +124,14 @@ class Recording:
     truth: list[List]
     regrasps: int
     hand: np.ndarray
-    """The true tool-tip path at 1 kHz (row i is t = i ms), to diagnose a miss."""
+    """The planned tool-tip path at 1 kHz (row i is t = i ms), to diagnose a miss: where
+    the hand really went (open loop), or where the operator meant the tracked hand to go
+    (visual feedback)."""
+    slow: np.ndarray
+    """The tracker's slow error at each sample as it shows in the stream: the drift (open
+    loop) or what the operator's correction left of it (visual feedback)."""
+    moves: tuple[tuple[int, Key, float, float, str, tuple[float, float]], ...] = ()
+    """Each put: (truth index, part, grasp time, release time, kind, planned xy)."""
 
 
 @dataclass(slots=True)
@@ -242,6 +264,11 @@ class _Operator:
         self.tl = _Timeline(rng, p=np.array(start, dtype=float))
         self.truth: list[List] = []
         self.regrasps = 0
+        self.grasped_at = self.released_at = 0.0
+        self.moves: list[tuple[int, Key, float, float, str, tuple[float, float]]] = []
+        """(truth index, part, grasp time, release time, "table" / "on" / "snap" (into a
+        bore, onto a pole), planned xy) of each put: what the visual loop's residual
+        shifts in the virtual scene."""
 
     def u(self, lo: float, hi: float) -> float:
         return float(self.rng.uniform(lo, hi))
@@ -309,7 +336,9 @@ class _Operator:
         self.tl.move((b.x + ax, b.y + ay, gz), self.u(0.3, 0.5) / c.speed)
         self.tl.wait(self.u(0.05, 0.2) / c.speed)
         grip = self.u(0.8, 0.97)
-        self.tl.grip(grip, self.u(0.15, 0.35) / c.speed)
+        closing = self.u(0.15, 0.35) / c.speed
+        self.grasped_at = self.tl.now + closing / 2
+        self.tl.grip(grip, closing)
         self.tl.wait(self.u(0.1, 0.25) / c.speed)
         if self.rng.random() < c.regrasp:
             self.regrasps += 1
@@ -320,11 +349,14 @@ class _Operator:
                 out = self.u(0.1, 0.25) / c.speed
                 to = self.tl.p + np.array([shift[0], shift[1], self.u(-2.0, 2.0)])
                 self.tl.move(to, out + 0.1, None, 0.0, (self.u(0.0, 0.2), 0.0, 0.1))
-                self.tl.grip(grip, self.u(0.15, 0.3) / c.speed)
+                closing = self.u(0.15, 0.3) / c.speed
+                self.grasped_at = self.tl.now + closing / 2
+                self.tl.grip(grip, closing)
             else:
                 # Relaxed: into the hysteresis band and back.
                 self.tl.grip(self.u(0.47, 0.57), self.u(0.1, 0.2))
                 self.tl.wait(self.u(0.0, 0.1))
+                # The hand never opened: the virtual part stays attached as it was.
                 self.tl.grip(grip, self.u(0.1, 0.2))
             self.tl.wait(self.u(0.05, 0.2) / c.speed)
         off = np.array([b.x, b.y, b.z]) - self.tl.p
@@ -349,6 +381,7 @@ class _Operator:
             speed = self.u(20.0, 60.0) * c.speed
             run = (start - (hz - below)) / speed
             self.tl.move((hx, hy, hz - below), run, None, 0.0)
+            self.released_at = self.tl.now
             self.tl.move(
                 (hx, hy, hz - below - speed * 0.15),
                 0.3,
@@ -369,7 +402,9 @@ class _Operator:
             self.tl.move((hx, hy, near), self.u(0.3, 0.5) / c.speed)
             self.tl.move((hx, hy, hz + drop), self.u(0.3, 0.5) / c.speed)
         self.tl.wait(self.u(0.05, 0.15) / c.speed)
-        self.tl.grip(self.u(0.0, 0.12), self.u(0.15, 0.3) / c.speed)
+        level, opening = self.u(0.0, 0.12), self.u(0.15, 0.3) / c.speed
+        self.released_at = self.tl.now + opening / 2
+        self.tl.grip(level, opening)
         self.tl.wait(self.u(0.1, 0.2) / c.speed)
         return x, y
 
@@ -417,6 +452,9 @@ class _Operator:
                     z = max(s.top for s in sups)
                 on = tuple((s.kind, s.color) for s in sups)
             got = self.carry_to(held, off, x, y, z, ring)
+            snaps = ring or cmd.relation == "into"
+            kind = "snap" if snaps else cmd.relation
+            self.moves.append((len(self.truth), held, self.grasped_at, self.released_at, kind, got))
             # Where it settles: table, supports, the bore floor, down the pole.
             b.x, b.y = got
             if cmd.relation == "table":
@@ -540,9 +578,23 @@ def record(
     pos = fine_pos[idx] + _tremor(t, cond.tremor_mm, rng)
     dt = np.diff(t)
     share = cond.drift_share
+    drift = np.empty((t.size, 3))
     for axis in range(3):
         tau = rng.uniform(0.5, 3.0)
-        pos[:, axis] += _ou(t.size, dt, cond.tracker_mm * math.sqrt(share), tau, rng)
+        drift[:, axis] = _ou(t.size, dt, cond.tracker_mm * math.sqrt(share), tau, rng)
+    truth = list(op.truth)
+    slow = drift
+    if cond.feedback == "visual":
+        # The hand cancels what the operator sees of the drift, late and partly; the part
+        # lands in the virtual scene where the residual left it.
+        residual = drift - _correction(t, drift, np.random.default_rng([seed, 17]))
+        truth = _virtual_truth(op, truth, t, residual)
+        pos += residual
+        slow = residual
+    elif cond.feedback == "none":
+        pos += drift
+    else:
+        raise ValueError(f"feedback must be one of {FEEDBACK}, not {cond.feedback!r}")
     pos += rng.normal(0.0, cond.tracker_mm * math.sqrt(1.0 - share), pos.shape)
     yaw = np.radians(fine_yaw[idx] + rng.normal(0.0, cond.rot_deg, t.size))
     tilt_x = np.radians(3.0 * np.sin(2 * np.pi * 0.2 * t + rng.uniform(0, 6.3)))
@@ -575,7 +627,43 @@ def record(
         )
     text = "\n".join(lines) + "\n"
     stream = read_glove_text(text, f"indep-{seed}.glove.jsonl")
-    return Recording(text, stream, op.truth, op.regrasps, fine_pos)
+    return Recording(text, stream, truth, op.regrasps, fine_pos, slow, tuple(op.moves))
+
+
+def _correction(t: np.ndarray, drift: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """What a visually guided hand takes off the drift it sees: the drift ``delay`` s ago,
+    through a first-order lag, times a gain below 1 (one operator's values)."""
+    delay, lag, gain = rng.uniform(0.15, 0.25), rng.uniform(0.15, 0.3), rng.uniform(0.85, 1.0)
+    seen = np.stack([np.interp(t - delay, t, drift[:, a]) for a in range(3)], 1)
+    out = np.empty_like(drift)
+    acc = gain * seen[0]
+    out[0] = acc
+    for i in range(1, t.size):
+        acc = acc + (1.0 - math.exp(-(t[i] - t[i - 1]) / lag)) * (gain * seen[i] - acc)
+        out[i] = acc
+    return out
+
+
+def _virtual_truth(
+    op: _Operator, truth: list[List], t: np.ndarray, residual: np.ndarray
+) -> list[List]:
+    """The table placements where the virtual scene had the parts: the plan moved by the
+    loop's residual between each (re)grasp and release, added up over a part's moves
+    (a part snapped into a bore or onto a pole starts afresh)."""
+    out = list(truth)
+    shift: dict[Key, np.ndarray] = {}
+    for index, key, grasped, released, kind, xy in op.moves:
+        at = [np.interp([grasped, released], t, residual[:, a]) for a in (0, 1)]
+        moved = np.array([at[0][1] - at[0][0], at[1][1] - at[1][0]])
+        if kind == "snap":
+            shift[key] = np.zeros(2)
+            continue
+        shift[key] = shift.get(key, np.zeros(2)) + moved
+        if kind == "table":
+            cmd = parse_command(truth[index])
+            x, y = xy[0] + shift[key][0], xy[1] + shift[key][1]
+            out[index] = replace(cmd, xy=(round(float(x), 1), round(float(y), 1))).to_form()
+    return out
 
 
 def _quaternions(yaw: np.ndarray, rx: np.ndarray, ry: np.ndarray) -> np.ndarray:

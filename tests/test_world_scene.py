@@ -20,7 +20,15 @@ from vrteach.world.geometry import (
     polygon_area,
 )
 from vrteach.world.layout import read_layouts
-from vrteach.world.scene import TABLE, Scene, SceneConfig, SceneError, Support, SupportKind
+from vrteach.world.scene import (
+    TABLE,
+    Scene,
+    SceneConfig,
+    SceneError,
+    Support,
+    SupportKind,
+    equivalent_noise,
+)
 
 LAYOUTS = {
     lay.name: lay
@@ -271,6 +279,39 @@ def test_the_default_tolerances_are_those_of_a_2_mm_tracker() -> None:
     )
     with pytest.raises(SceneError, match="the tracker noise must be a non-negative number"):
         SceneConfig.from_tracker_noise(-1.0)
+
+
+def test_drift_widens_the_tolerances_as_an_equivalent_white_noise() -> None:
+    # Six samples a pose: white jitter averages down, drift between grasp and release
+    # does not; √(σ² + 6 d²) is the white σ with the same displacement error.
+    assert equivalent_noise(1.2) == 1.2
+    assert equivalent_noise(1.0, 1.0) == pytest.approx(7**0.5)
+    assert SceneConfig.from_tracker_noise(2.0, drift=0.0) == SceneConfig.from_tracker_noise(2.0)
+    drifting = SceneConfig.from_tracker_noise(1.0, drift=1.0)
+    sigma = 7**0.5
+    assert drifting.position_tolerance == pytest.approx(1.5 * sigma)
+    assert drifting.still_distance == pytest.approx(3.0 * sigma)
+    assert drifting.settle_tolerance == pytest.approx(2.5 * sigma)
+    # Small drift under the floors changes nothing.
+    assert SceneConfig.from_tracker_noise(0.3, drift=0.1) == SceneConfig.from_tracker_noise(0.3)
+    with pytest.raises(SceneError, match="the tracker drift must be a non-negative number"):
+        SceneConfig.from_tracker_noise(1.0, drift=float("nan"))
+
+
+@pytest.mark.parametrize(
+    ("dx", "kind"),
+    # jitter 1 mm, drift 0.5 mm: σ √2.5 = 1.58 mm, position tolerance 2.37 mm.
+    [(14.27, SupportKind.AROUND), (14.47, SupportKind.TABLE)],
+)
+def test_a_ring_threads_on_within_the_drift_tolerance(dx: float, kind: SupportKind) -> None:
+    config = SceneConfig.from_tracker_noise(1.0, drift=0.5)
+    assert config.position_tolerance == pytest.approx(1.5 * 2.5**0.5)
+    scene = Scene.from_layout(LAYOUTS["rings"], config)
+    st = scene.part("ring blue")
+    scene.move_gripper((st.position[0], st.position[1], st.position[2] + 5.0))
+    scene.grasp("ring blue")
+    scene.move_gripper((dx, 300.0, 115.0))
+    assert scene.predict_release().kind is kind
 
 
 @pytest.mark.parametrize(

@@ -13,6 +13,7 @@ from vrteach.resources import resolve
 from vrteach.teach.automaton import automaton_names
 from vrteach.teach.errors import AutomatonError, TeachError
 from vrteach.teach.glove import Limits, read_glove
+from vrteach.teach.noise import estimate_noise
 from vrteach.teach.operator import OperatorParams, Script, load_script, simulate
 from vrteach.teach.recogniser import recogniser_names
 from vrteach.teach.session import CASES, load_case, recognise
@@ -85,6 +86,21 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         metavar="MM",
         help="the tracker's position noise (σ of one sample); the scene's geometric "
         "tolerances follow from it (default: those of 2 mm)",
+    )
+    rec.add_argument(
+        "--tracker-drift",
+        type=float,
+        default=0.0,
+        metavar="MM",
+        help="σ of the tracker's slow drift, on top of --tracker-noise (default 0): it does "
+        "not average out between a grasp and a release, so it widens the tolerances more; "
+        "--estimate-noise measures both",
+    )
+    rec.add_argument(
+        "--estimate-noise",
+        action="store_true",
+        help="also estimate the tracker's jitter and drift from the stream's still periods "
+        "(a note on stderr; 'noise' in --json)",
     )
     rec.add_argument(
         "--allow-incomplete",
@@ -174,18 +190,22 @@ def _recognise(args: argparse.Namespace) -> int:
     )
     if len(stream) == 0:
         raise TeachError(f"{args.demo}: the stream has no samples", code="teach/empty")
-    config = (
-        None if args.tracker_noise is None else SceneConfig.from_tracker_noise(args.tracker_noise)
-    )
+    config = None
+    if args.tracker_noise is not None or args.tracker_drift:
+        jitter = 2.0 if args.tracker_noise is None else args.tracker_noise
+        config = SceneConfig.from_tracker_noise(jitter, drift=args.tracker_drift)
     result = recognise(
         stream, layout, args.automaton, args.recogniser, scene_config=config, grid=args.grid
     )
     if args.storyboard:
         result.storyboard(args.storyboard)
+    noise = estimate_noise(stream) if args.estimate_noise else None
     if args.json:
         report = result.to_json()
         report["dropped"] = stream.dropped
         report["issues"] = [i.to_json() for i in stream.issues]
+        if noise is not None:
+            report["noise"] = noise.to_json()
         print(json.dumps(report, indent=2))
     else:
         for line in result.texts():
@@ -194,6 +214,8 @@ def _recognise(args: argparse.Namespace) -> int:
             print(f"note: dropped {stream.dropped} malformed line(s)", file=sys.stderr)
         for warning in result.warnings():
             print(f"note: {args.demo}: {warning}", file=sys.stderr)
+        if noise is not None:
+            print(f"note: {args.demo}: {noise.text()}", file=sys.stderr)
     if result.problem is not None and not args.allow_incomplete:
         raise AutomatonError(f"{args.demo}: {result.problem}", code="automaton/incomplete")
     return 0

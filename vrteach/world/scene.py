@@ -259,20 +259,27 @@ class SceneConfig:
     did not move (:meth:`Scene.unmoved`): a re-grip, not a placement."""
 
     @classmethod
-    def from_tracker_noise(cls, sigma: float, **overrides: float) -> SceneConfig:
-        """The tolerances for a tracker whose single-sample position noise is ``sigma`` mm.
+    def from_tracker_noise(
+        cls, sigma: float, drift: float = 0.0, **overrides: float
+    ) -> SceneConfig:
+        """The tolerances for a tracker whose single-sample position noise is ``sigma`` mm of
+        white jitter and ``drift`` mm of slow drift (σ per axis of each; see
+        :func:`equivalent_noise`).
 
         An event's pose is a mean over a 0.1 s window (six samples at 60 Hz), so its
         error is about σ/2.4 plus what tremor leaves; ``position_tolerance`` is 1.5 σ
         (≥ 1 mm) — over 3σ of a pose — and ``still_distance`` 3 σ (≥ 3 mm) and
         ``settle_tolerance`` 2.5 σ (≥ 5 mm) — over 3σ and 4σ of the difference of two
-        poses (grasp and release). ``overrides`` set any field directly.
+        poses (grasp and release); with drift, σ is :func:`equivalent_noise`.
+        ``overrides`` set any field directly.
         """
-        if not (math.isfinite(sigma) and sigma >= 0):
-            raise SceneError(
-                f"the tracker noise must be a non-negative number of mm, not {sigma!r}",
-                code="scene/tolerance",
-            )
+        for what, value in (("tracker noise", sigma), ("tracker drift", drift)):
+            if not (math.isfinite(value) and value >= 0):
+                raise SceneError(
+                    f"the {what} must be a non-negative number of mm, not {value!r}",
+                    code="scene/tolerance",
+                )
+        sigma = equivalent_noise(sigma, drift)
         config = cls(
             settle_tolerance=max(5.0, 2.5 * sigma),
             position_tolerance=max(1.0, 1.5 * sigma),
@@ -281,6 +288,21 @@ class SceneConfig:
         for name, value in overrides.items():
             setattr(config, name, float(value))
         return config
+
+
+POSE_SAMPLES = 6
+"""Samples an event's pose averages at 60 Hz (0.1 s): what white jitter is divided by."""
+
+
+def equivalent_noise(jitter: float, drift: float = 0.0) -> float:
+    """The white single-sample noise σ (mm) that puts a grasp-to-release displacement as far
+    off as ``jitter`` mm of white jitter plus ``drift`` mm of slow drift do.
+
+    A displacement is the difference of two pose means of :data:`POSE_SAMPLES` samples:
+    white jitter averages down in each (2 σ²/6 per axis), drift slower than the window does
+    not, and between a grasp and a release seconds apart it is independent at the two
+    ends (2 d²). So √(σ² + 6 d²): with drift 0 it is ``jitter`` itself."""
+    return math.sqrt(jitter * jitter + POSE_SAMPLES * drift * drift)
 
 
 @dataclass(slots=True)
