@@ -9,6 +9,7 @@ from the ones these tests and the fixes were made on.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -68,6 +69,41 @@ def test_hard_independent_recordings_give_the_right_commands() -> None:
     assert wrong == []
     assert off == [("random", 4)]
     assert 5.0 < worst < 6.5
+
+
+def test_with_visual_feedback_independent_recordings_are_recognised_exactly() -> None:
+    # The VR workspace: the operator steers the tracked hand, so the drift is (largely)
+    # cancelled and the truth is where the virtual scene had the part.
+    wrong, off, worst = _run(dataclasses.replace(g.REALISTIC, feedback="visual"))
+    assert (wrong, off) == ([], [])
+    assert worst <= 2.7
+
+
+def test_with_visual_feedback_the_hard_end_misses_only_in_the_tail() -> None:
+    # One bridge at 30 Hz, a fast operator: three samples a pose, tremor not averaged out;
+    # 5.1 mm against the 5 mm of the exact tolerance.
+    wrong, off, worst = _run(dataclasses.replace(g.HARD, feedback="visual"))
+    assert (wrong, off) == ([], [("bridge", 4)])
+    assert 5.0 < worst < 5.2
+
+
+def test_the_visual_loop_cancels_drift_and_moves_only_table_truths() -> None:
+    case = load_case("bridge")
+    cond = g.varied(g.HARD, 2)
+    blind = g.record(case.layout, case.script.commands, 2, cond)
+    seen = g.record(
+        case.layout, case.script.commands, 2, dataclasses.replace(cond, feedback="visual")
+    )
+    # Paired: the same samples at the same times; the slow error shrinks to the loop's lag.
+    assert np.array_equal(blind.stream.t, seen.stream.t)
+    assert float(np.std(seen.slow)) < 0.8 * float(np.std(blind.slow))
+    for a, b in zip(blind.truth, seen.truth, strict=True):
+        ca, cb = parse_command(a), parse_command(b)
+        assert (ca.relation, ca.part, ca.targets) == (cb.relation, cb.part, cb.targets)
+        if ca.xy is not None and cb.xy is not None:
+            assert math.dist(ca.xy, cb.xy) < 4.0
+    with pytest.raises(ValueError, match="feedback must be one of"):
+        g.record(case.layout, case.script.commands, 2, dataclasses.replace(cond, feedback="x"))
 
 
 def test_the_generator_is_deterministic_and_writes_the_documented_format() -> None:

@@ -241,3 +241,20 @@ def test_a_hand_at_rest_reads_at_rest_through_tracker_noise() -> None:
     stream = make_stream(stream.t, noisy, stream.rot, stream.fingers)
     close = _close(stream)
     assert close.pos[0] == pytest.approx(float(noisy[24:30, 0].mean()))
+
+
+@pytest.mark.parametrize("after", [2, 4])
+def test_a_grip_change_a_few_samples_after_a_gap_averages_only_after_it(after: int) -> None:
+    # The hand came down 40 mm in a 0.4 s gap and closed `after` samples later: the six
+    # samples ending at the onset reach back over the gap to the hand still on its way
+    # down; only those after the gap (0.03-0.07 s, at rest) are the grasp.
+    rate = 60.0
+    t = np.concatenate([np.arange(30) / rate, 0.9 + np.arange(30) / rate])
+    z = np.concatenate([80.0 - np.arange(30), np.full(30, 10.0)])
+    x = np.concatenate([np.zeros(30), 3.0 + 0.1 * np.arange(30)])
+    pos = np.stack([x, np.full(60, 250.0), z], axis=1)
+    fingers = np.full((60, 10), 8.0)
+    fingers[30 + after :] = 75.0
+    close = _close(make_stream(t, pos, np.tile([1.0, 0, 0, 0], (60, 1)), fingers))
+    assert close.index == 30 + after
+    assert close.pos == pytest.approx((3.0 + 0.05 * after, 250.0, 10.0))

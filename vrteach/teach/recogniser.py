@@ -297,7 +297,8 @@ def pose_rows(
     ``rest_speed`` mm/s, the motion detector's start speed), else the quieter side.
     When the side so chosen is not at rest either, the hand went down and up through
     the event inside the gap, and a window smears along its path: the one sample next
-    to the gap on the lower side, nearest the bottom, is the pose."""
+    to the gap on the lower side, nearest the bottom, is the pose. When the onset comes a
+    few samples after such a gap, the window starts after the gap."""
     before, after = pose_span(k)
     prev = [r for r in rows if r[0] < onset]
     t_on = next(r[1] for r in rows if r[0] == onset)
@@ -313,7 +314,13 @@ def pose_rows(
         if _side_speed(side) < rest_speed:
             return side
         return [pre[-1]] if pre[-1][2][2] <= post[0][2][2] else [post[0]]
-    return [r for r in rows if onset - before <= r[0] <= onset + after]
+    window = [r for r in rows if onset - before <= r[0] <= onset + after]
+    # A gap inside the window: the samples before it are older than the window's time and
+    # show the hand on its way (a hand that came down, or slid in, during the gap).
+    for j in range(len(window) - 1, 0, -1):
+        if window[j][1] - window[j - 1][1] > gap and window[j][0] <= onset:
+            return window[j:]
+    return window
 
 
 def _height(rows: Sequence[PoseRow]) -> float:
