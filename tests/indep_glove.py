@@ -764,7 +764,7 @@ def random_task(seed: int) -> tuple[Layout, list[List]]:
                 and size[b][0] >= size[part][0]
                 and size[b][1] >= size[part][1]
             ]
-            old = where[part]
+            old, was_on = where[part], on[part]
             if bases and rng.random() < 0.4:
                 base = bases[int(rng.integers(0, len(bases)))]
                 script.append(Command("on", part, (base,)).to_form())
@@ -776,6 +776,7 @@ def random_task(seed: int) -> tuple[Layout, list[List]]:
                 script.append(Command("table", part, (), (round(xy[0]), round(xy[1]))).to_form())
                 on[part] = ()
                 where[part] = spot
-            if on.get(part) == () and old not in table_free and old in spots:
+            # A part that was on another part leaves that part's spot taken, not free.
+            if on.get(part) == () and was_on == () and old not in table_free and old in spots:
                 table_free.append(old)
     return layout, script
