@@ -14,7 +14,12 @@
   for a careful, a realistic and a hard operator (re-grips, dropped samples,
   timestamp jitter, calibration error, hesitations, fidgeting; fast and slow), and
   the table position error; ``--curve`` prints the grid over tracker noise and
-  tremor (:func:`accuracy_curve`).
+  tremor (:func:`accuracy_curve`);
+* the same on recordings of ``tests/indep_glove.py``, a generator that shares no code
+  with the scripted operator, on held-out seeds: with visual feedback (the VR workspace:
+  the operator steers the tracked hand, the truth is where the virtual scene had the
+  part) and open loop (the tracker's drift is an error; also counted within
+  :func:`drift_tolerance`), and with a tracker whose noise is all white.
 
     python -m benchmarks.bench_teach [--quick] [--curve]
 """

@@ -298,7 +298,8 @@ def pose_rows(
     When the side so chosen is not at rest either, the hand went down and up through
     the event inside the gap, and a window smears along its path: the one sample next
     to the gap on the lower side, nearest the bottom, is the pose. When the onset comes a
-    few samples after such a gap, the window starts after the gap."""
+    few samples after such a gap, the window holds only the samples of its own span (k
+    sample periods), not those before the gap."""
     before, after = pose_span(k)
     prev = [r for r in rows if r[0] < onset]
     t_on = next(r[1] for r in rows if r[0] == onset)
@@ -314,22 +315,23 @@ def pose_rows(
         if _side_speed(side) < rest_speed:
             return side
         return [pre[-1]] if pre[-1][2][2] <= post[0][2][2] else [post[0]]
-    window = [r for r in rows if onset - before <= r[0] <= onset + after]
-    # A gap inside the window: the samples before it are older than the window's time and
-    # show the hand on its way (a hand that came down, or slid in, during the gap).
-    for j in range(len(window) - 1, 0, -1):
-        if window[j][1] - window[j - 1][1] > gap and window[j][0] <= onset:
-            return window[j:]
-    return window
+    # The window is k samples ending at the onset, and no older than k sample periods (half
+    # a period of slack for timestamp jitter): after a gap inside it, samples from before
+    # the gap show the hand on its way (one that came down, or slid in, during the gap).
+    oldest = t_on - (k - 0.5) * gap / GAP_PERIODS
+    return [r for r in rows if onset - before <= r[0] <= onset + after and r[1] >= oldest]
 
 
 def _height(rows: Sequence[PoseRow]) -> float:
     return sum(r[2][2] for r in rows) / len(rows)
 
 
+GAP_PERIODS = 3.0
+"""Sample periods between two samples that make a gap: timestamp jitter never makes one."""
+
+
 def _gap(rate: float) -> float:
-    # Three sample periods: timestamp jitter never makes one.
-    return 3.0 / rate
+    return GAP_PERIODS / rate
 
 
 def _pose(
