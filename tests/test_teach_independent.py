@@ -2,7 +2,9 @@
 
 A bounded sample — the four paper cases and a random pick-and-place sequence per seed, at
 the four glove rates, slow and fast operators — recognised by the default recogniser and
-automaton, compared with what the independent operator really did. The benchmark
+automaton, compared with what the independent operator really did, open loop (no display:
+the tracker's drift is an error) and with visual feedback (the VR workspace: the operator
+steers the tracked hand; the truth is where the virtual scene had the part). The benchmark
 (``benchmarks/bench_teach.py``, "independent generator" rows) runs more seeds, held out
 from the ones these tests and the fixes were made on.
 """
