@@ -279,7 +279,7 @@ class SceneReceiver:
                     (
                         "teach/let-go-in-place",
                         f"{_name(self.let_go)} let go where it was grasped (within "
-                        f"{s.config.still_distance:g} mm): no command",
+                        f"{round(s.config.still_distance, 1):g} mm): no command",
                     )
                 )
                 return PartRef(s, self.let_go)

@@ -562,12 +562,12 @@ class Scene:
                         note = (
                             f"{st.name} let go {dist:.1f} mm from the axis of {pole.name}, "
                             f"beyond its hole's {inner[0] / 2.0:g} mm but within the "
-                            f"{tol:g} mm tolerance: threaded on"
+                            f"{_mm(tol)} mm tolerance: threaded on"
                         )
                     elif z0 < pole.position[2]:
                         note = (
                             f"{st.name} let go {pole.position[2] - z0:.1f} mm below the foot "
-                            f"of {pole.name}, within the {tol:g} mm tolerance: threaded on"
+                            f"of {pole.name}, within the {_mm(tol)} mm tolerance: threaded on"
                         )
                     # With nothing on the pole yet it rests on what the pole stands on.
                     return Support(
@@ -599,7 +599,7 @@ class Scene:
                 if dist > bore[0] / 2.0:
                     note = (
                         f"{st.name} let go {dist:.1f} mm from the axis of {hole.name}'s bore, "
-                        f"beyond its {bore[0] / 2.0:g} mm radius but within the {tol:g} mm "
+                        f"beyond its {bore[0] / 2.0:g} mm radius but within the {_mm(tol)} mm "
                         "tolerance: inserted"
                     )
                 return Support(
@@ -619,7 +619,7 @@ class Scene:
         if deep:
             note = (
                 f"{st.name} let go {deep[0].top - z0:.1f} mm into {deep[0].name}, beyond the "
-                f"{cfg.settle_tolerance:g} mm tolerance but over it and in its upper half: "
+                f"{_mm(cfg.settle_tolerance)} mm tolerance but over it and in its upper half: "
                 "put on it"
             )
         return Support(SupportKind.PARTS, k, resting, resting, (x, y, rest), st.yaw, note)
@@ -821,3 +821,8 @@ def part_name(k: Key) -> str:
 
 def _r(v: float) -> float:
     return round(float(v), 3) + 0.0
+
+
+def _mm(v: float) -> str:
+    # Tolerances derived from a noise figure are long decimals; notes show 0.1 mm.
+    return f"{round(v, 1):g}"
