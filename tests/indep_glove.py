@@ -39,7 +39,8 @@ The model, from what hands and trackers do rather than from the recogniser:
   dropped samples (never longer than 0.4 s).
 
 Ground truth is the script as performed: each table placement where the part really was
-let go (open loop), or where the virtual scene had it when let go (visual feedback). Everything is drawn from one seed: the same arguments give the same text.
+let go (open loop), or where the virtual scene had it when let go (visual feedback).
+Everything is drawn from one seed: the same arguments give the same text.
 """
 
 from __future__ import annotations
