@@ -258,3 +258,24 @@ def test_a_grip_change_a_few_samples_after_a_gap_averages_only_after_it(after: i
     close = _close(make_stream(t, pos, np.tile([1.0, 0, 0, 0], (60, 1)), fingers))
     assert close.index == 30 + after
     assert close.pos == pytest.approx((3.0 + 0.05 * after, 250.0, 10.0))
+
+
+@pytest.mark.parametrize(
+    ("open_samples", "events"), [(4, ["close", "open", "close"]), (2, ["close"])]
+)
+def test_a_re_grip_cut_short_by_a_gap_counts_half_the_gap(
+    open_samples: int, events: list[str]
+) -> None:
+    # Closed, then open for a few samples (0.05 s at 60 Hz, under the 80 ms dwell) until a
+    # 0.3 s gap, then closed again: four samples and half the gap make a re-grip; two
+    # samples are a blip, whatever the gap.
+    rate = 60.0
+    n1, n2 = 30 + open_samples, 30
+    t = np.concatenate([np.arange(n1) / rate, n1 / rate + 0.3 + np.arange(n2) / rate])
+    fingers = np.full((n1 + n2, 10), 75.0)
+    fingers[30:n1] = 8.0
+    pos = np.tile([0.0, 250.0, 50.0], (n1 + n2, 1))
+    stream = make_stream(t, pos, np.tile([1.0, 0, 0, 0], (n1 + n2, 1)), fingers)
+    got = ThresholdRecogniser().recognise(stream)
+    assert [str(e.symbol) for e in got if e.symbol is not Sigma.MOVING] == events
+    assert online_events(ThresholdRecogniser(), stream) == got

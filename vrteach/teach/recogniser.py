@@ -190,9 +190,20 @@ def hysteresis(high: NDArray[np.bool_], low: NDArray[np.bool_]) -> NDArray[np.bo
     return out
 
 
-def dwell_changes(state: NDArray[np.bool_], t: Array, dwell: float) -> list[tuple[int, bool]]:
+CUT_RUN = 3
+"""Samples a run cut short by a gap must have for the gap to count (:func:`dwell_changes`)."""
+
+
+def dwell_changes(
+    state: NDArray[np.bool_], t: Array, dwell: float, gap: float | None = None
+) -> list[tuple[int, bool]]:
     """The confirmed changes of a boolean state (off at the start): ``(onset index, new
-    state)`` for every run that differs from the confirmed state and lasts ``dwell``."""
+    state)`` for every run that differs from the confirmed state and lasts ``dwell``.
+
+    With ``gap``, a run of :data:`CUT_RUN` samples or more that a gap longer than ``gap``
+    s ends counts half the gap too: the state may have lasted into it (a hand opened for
+    a re-grip whose end fell into a dropped run), and a blip of noise is one or two
+    samples."""
     n = state.shape[0]
     if n == 0:
         return []
@@ -203,7 +214,10 @@ def dwell_changes(state: NDArray[np.bool_], t: Array, dwell: float) -> list[tupl
     confirmed = False
     for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
         value = bool(state[s])
-        if value != confirmed and t[e - 1] - t[s] >= dwell:
+        lasted = t[e - 1] - t[s]
+        if gap is not None and e < n and e - s >= CUT_RUN and t[e] - t[e - 1] > gap:
+            lasted = lasted + 0.5 * (t[e] - t[e - 1])
+        if value != confirmed and lasted >= dwell:
             out.append((s, value))
             confirmed = value
     return out
@@ -364,7 +378,7 @@ def _events(
     t = stream.t
     kp = _samples(pose_window, rate)
     out: list[Event] = []
-    for i, closed in dwell_changes(hand_closed, t, dwell):
+    for i, closed in dwell_changes(hand_closed, t, dwell, _gap(rate)):
         pos, y = _pose(stream, i, kp, motion.start_speed)
         out.append(Event(Sigma.CLOSE if closed else Sigma.OPEN, float(t[i]), i, pos, y))
     speed = hand_speed(t, stream.pos, _samples(motion.window, rate))
@@ -378,25 +392,44 @@ def _events(
 class _Dwell:
     """Streaming form of :func:`dwell_changes` over a raw boolean state."""
 
-    __slots__ = ("candidate", "confirmed", "dwell", "onset_t")
+    __slots__ = ("candidate", "confirmed", "dwell", "gap", "last_i", "last_t", "onset_t")
 
-    def __init__(self, dwell: float) -> None:
+    def __init__(self, dwell: float, gap: float | None = None) -> None:
         self.dwell = dwell
+        self.gap = gap
         self.confirmed = False
         self.candidate: int | None = None
         self.onset_t = 0.0
+        self.last_i, self.last_t = -1, 0.0
 
     def push(self, i: int, t: float, raw: bool) -> int | None:
         """Feed sample ``i``; the onset index of a change confirmed now, else ``None``."""
+        last_i, last_t = self.last_i, self.last_t
+        self.last_i, self.last_t = i, t
         if raw == self.confirmed:
+            cut = self._cut(last_i, last_t, t)
             self.candidate = None
-            return None
+            if cut is not None:
+                # The candidate ran into a gap long enough to count; this sample, back
+                # in the old state, is a change of its own.
+                self.confirmed = not raw
+                self.candidate, self.onset_t = i, t
+            return cut
         if self.candidate is None:
             self.candidate, self.onset_t = i, t
         if t - self.onset_t >= self.dwell:
             onset = self.candidate
             self.confirmed, self.candidate = raw, None
             return onset
+        return None
+
+    def _cut(self, last_i: int, last_t: float, t: float) -> int | None:
+        # As dwell_changes: a run of CUT_RUN samples ended by a gap counts half the gap.
+        c, gap = self.candidate, self.gap
+        if c is None or gap is None or last_i - c + 1 < CUT_RUN or t - last_t <= gap:
+            return None
+        if last_t - self.onset_t + 0.5 * (t - last_t) >= self.dwell:
+            return c
         return None
 
 
@@ -414,7 +447,7 @@ class _Online:
         rate = header.rate_hz
         self.classify = classify
         self.motion = motion
-        self.hand = _Dwell(dwell)
+        self.hand = _Dwell(dwell, _gap(rate))
         self.move = _Dwell(motion.dwell)
         self.k = _samples(motion.window, rate)
         self.kp = _samples(pose_window, rate)
