@@ -10,7 +10,7 @@ from rules_cases import world
 from vrteach.lang.evaluator import Call, Environment
 from vrteach.lang.values import vector
 from vrteach.world.parts import FORGOTTEN
-from vrteach.world.state import WorldError
+from vrteach.world.state import WorldError, forgetting_everything
 
 
 def test_lookup_by_kind_and_colour_and_the_table() -> None:
@@ -111,28 +111,67 @@ def test_copy_is_independent_and_keeps_relations() -> None:
 
 
 @pytest.mark.parametrize(
-    "change",
+    ("change", "forgets_pole"),
     [
-        lambda w, ring, pole: w.hold(ring),
-        lambda w, ring, pole: (w.hold(ring), w.release()),
-        lambda w, ring, pole: (w.hold(ring), w.rest(ring, [pole])),
-        lambda w, ring, pole: w.touch(),
+        (lambda w, ring, pole: w.hold(ring), False),
+        (lambda w, ring, pole: (w.hold(ring), w.release()), False),
+        # rest asks the pole's rest-position, which reads the parts resting on it.
+        (lambda w, ring, pole: (w.hold(ring), w.rest(ring, [pole])), True),
+        (lambda w, ring, pole: w.touch(), True),
+        (lambda w, ring, pole: w.touch(ring), False),
+        (lambda w, ring, pole: w.touch(pole), True),
     ],
-    ids=["hold", "release", "rest", "touch"],
+    ids=["hold", "release", "rest", "touch", "touch-ring", "touch-pole"],
 )
-def test_a_change_forgets_every_remembered_answer(change: Any) -> None:
-    """Answers are read from a part's memory without a version check: a change empties it."""
+def test_a_change_forgets_what_it_may_make_untrue(change: Any, forgets_pole: bool) -> None:
+    """A moved part's memory is emptied; another part's answers from its own state stay."""
     w = world()
     ring, pole = w.part("ring", "blue"), w.part("pole", "green")
     assert ring._cache is FORGOTTEN and pole._cache is FORGOTTEN  # nothing asked yet
-    top = pole.send("top", call=Call(w.evaluator, Environment(), None))
+    call = Call(w.evaluator, Environment(), None)
+    top = pole.send("top", call=call)
+    ring.send("height", call=call)
     assert pole._cache["top"] == top and pole._cache is not FORGOTTEN
     assert pole._memory() is pole._cache  # the same memory while nothing changes
     change(w, ring, pole)
-    assert pole._cache is FORGOTTEN and ring._cache is FORGOTTEN
-    assert pole._memory() is not FORGOTTEN and "top" not in pole._cache
+    assert ring._cache is FORGOTTEN or "height" in ring._cache
+    assert (pole._cache is FORGOTTEN) is forgets_pole
+    if forgets_pole:
+        assert pole._memory() is not FORGOTTEN and "top" not in pole._cache
+    else:
+        assert pole._cache["top"] == top
     copy = w.copy()
     assert all(p._cache is FORGOTTEN for p in copy.parts)  # a copy's parts remember nothing
+
+
+def test_a_moved_part_forgets_its_answers() -> None:
+    w = world()
+    ring = w.part("ring", "blue")
+    call = Call(w.evaluator, Environment(), None)
+    ring.send("top", call=call)
+    w.hold(ring)
+    assert ring._cache is FORGOTTEN
+
+
+def test_an_answer_that_reads_other_parts_is_forgotten_at_any_change() -> None:
+    """stack-top reads the parts resting on the pole: any change may move one of them."""
+    w = world()
+    ring, pole, peg = w.part("ring", "blue"), w.part("pole", "green"), w.part("peg", "green")
+    call = Call(w.evaluator, Environment(), None)
+    pole.send("stack-top", call=call)
+    peg.send("top", call=call)
+    w.hold(ring)
+    assert pole._cache is FORGOTTEN  # its memory held an answer about other parts
+    assert "top" in peg._cache  # the peg's own answers stay
+
+
+def test_forgetting_everything_is_the_reference() -> None:
+    w = world()
+    peg, ring = w.part("peg", "green"), w.part("ring", "blue")
+    peg.send("top", call=Call(w.evaluator, Environment(), None))
+    with forgetting_everything():
+        w.hold(ring)
+    assert peg._cache is FORGOTTEN
 
 
 def test_the_forgotten_memory_cannot_be_written() -> None:

@@ -601,6 +601,7 @@ class Engine:
                 if by_second is None:
                     by_second = memory[key] = {}
                 by_second[y] = fired
+                y._readers.add(x)  # forgotten with y's answers, which it was computed from
             else:
                 memory[key] = fired
             return fired
@@ -808,7 +809,7 @@ class Engine:
         fired: Made = (spec, values, rule, span, spec.line(values), mode, x, y, local)
         if world.version != version or world.volatile_answers != volatile:
             return fired
-        memory: dict[object, Any] = x._cache if x._cache_version == version else x._memory()
+        memory: dict[object, Any] = x._memory()
         if y is _MISSING:
             memory[key] = fired
         else:
@@ -816,6 +817,7 @@ class Engine:
             if by_second is None:
                 by_second = memory[key] = {}
             by_second[y] = fired
+            y._readers.add(x)  # forgotten with y's answers, which it was computed from
         return fired
 
     def _fire_many(

@@ -29,7 +29,7 @@ from vrteach.lang.span import Span
 from vrteach.lang.values import Value, Vector
 from vrteach.rules.errors import ExpansionLimitError, RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import FALLBACK, Compiled, Fallback, compile_expression
-from vrteach.world.parts import Part
+from vrteach.world.parts import FORGOTTEN, Part
 
 if TYPE_CHECKING:
     from vrteach.rules.primitives import PrimitiveSpec
@@ -363,7 +363,7 @@ def _remembered(
         values: tuple[Value, ...] = ()
         for name, pick, key, bounds in groups:
             part = b.get(name)
-            if type(part) is not Part or part._cache_version != part.world.version:
+            if type(part) is not Part or part._cache is FORGOTTEN:
                 return None
             cache = part._cache
             got: tuple[Value, ...] | None = cache.get(key)  # type: ignore[assignment]
@@ -402,7 +402,7 @@ def _remembered(
 
         def one_group(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
             part = b.get(name)
-            if type(part) is Part and part._cache_version == part.world.version:
+            if type(part) is Part and part._cache is not FORGOTTEN:
                 got: tuple[float, ...] | None = part._cache.get(key)  # type: ignore[assignment]
                 if got is not None:
                     return got if identity else order(got)
@@ -416,7 +416,7 @@ def _remembered(
 
     def one_receiver(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
         part = b.get(name)
-        if type(part) is Part and part._cache_version == part.world.version:
+        if type(part) is Part and part._cache is not FORGOTTEN:
             got: tuple[Value, ...] | None = part._cache.get(key)  # type: ignore[assignment]
             if got is not None:
                 z = b.get(var)
@@ -458,12 +458,12 @@ def _spliced(payload: tuple[Compiled | None, Send], spec: PrimitiveSpec) -> Fast
 
     def remembered(b: dict[str, Value], ev: Evaluator) -> tuple[float, ...] | None:
         part = b.get(name)
-        if type(part) is Part and part._cache_version == part.world.version:
+        if type(part) is Part and part._cache is not FORGOTTEN:
             got: tuple[float, ...] | None = part._cache.get(key)  # type: ignore[assignment]
             if got is not None:
                 return got
             args = spliced(b, ev)
-            if args is not None and part._cache_version == part.world.version:
+            if args is not None and part._cache is not FORGOTTEN:
                 part._cache[key] = args
             return args
         return spliced(b, ev)

@@ -51,7 +51,7 @@ from vrteach.lang.pysource import Namespace, comment, compile_function, literal
 from vrteach.lang.registry import CORE, Builtin
 from vrteach.lang.specials import let_bindings
 from vrteach.lang.values import Value, Vector
-from vrteach.world.parts import Part, PartClass, PyMethod, _Super
+from vrteach.world.parts import FORGOTTEN, Part, PartClass, PyMethod, _Super
 
 __all__ = ["MethodCode", "compile_method", "interpreted"]
 
@@ -584,8 +584,10 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
     """
     world = part.world
     version = world.version
-    if part._cache_version != version:
+    if part._cache is FORGOTTEN:
         part._memory()
+    if not part._global and not part.cls.local(key):
+        part._reads_more()
     volatile = world.volatile_answers
     if type(method) is PyMethod:
         if method.volatile:

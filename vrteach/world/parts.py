@@ -52,7 +52,7 @@ from vrteach.lang.forms import Form, Symbol
 from vrteach.lang.registry import CORE, Registry
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, Vector, describe, is_receiver, new_vector, vector
-from vrteach.world.purity import is_quiet
+from vrteach.world.purity import is_local, is_quiet
 
 if TYPE_CHECKING:
     from vrteach.world.layout import PartSpec
@@ -116,11 +116,14 @@ class WorldView(Protocol):
     """How many answers volatile methods have given (grows; compared, never reset)."""
 
     def remembers(self, part: Part) -> None:
-        """``part``'s memory holds answers of the current state: forget them when it changes.
+        """``part``'s memory holds answers that read more than its own state: forget it at a change.
 
-        The world gives every such part the :data:`FORGOTTEN` memory again when
-        its ``version`` changes, so a memory read without checking the version
-        holds only answers that are still true.
+        A memory of answers from the part's own state alone is forgotten only
+        when the part changes (or a part it is a reader of, see
+        ``Part._readers``); one that holds any other answer is forgotten at the
+        next change of anything. Forgotten: the part gets the :data:`FORGOTTEN`
+        memory again, so a memory read without a check holds only answers that
+        are still true.
         """
         ...
 
@@ -166,6 +169,7 @@ class PartClass:
     """One class of parts: its name, parent, own slots and methods, and the resolved tables."""
 
     __slots__ = (
+        "_local",
         "_quiet",
         "ancestors",
         "depth",
@@ -212,6 +216,7 @@ class PartClass:
         self.slots.update(self.own_slots)
         self.messages: frozenset[str] = frozenset(self.methods) | frozenset(self.slots)
         self._quiet: dict[str, bool] = {}
+        self._local: dict[str, bool] = {}
 
     def quiet(self, message: str) -> bool:
         """Whether asking a part of this class for ``message`` has no effect but the answer.
@@ -224,6 +229,18 @@ class PartClass:
         if quiet is None:
             quiet = self._quiet[message] = is_quiet(self, message, ROOT)
         return quiet
+
+    def local(self, message: str) -> bool:
+        """Whether a part of this class answers ``message`` from its own state alone.
+
+        Its answer then stays true while that part does not change, whatever
+        happens to the others (see :mod:`vrteach.world.purity`); ``message``
+        is lower-case.
+        """
+        local = self._local.get(message)
+        if local is None:
+            local = self._local[message] = is_local(self, message, ROOT)
+        return local
 
     def is_a(self, other: str) -> bool:
         """Whether this class is ``other`` (a lower-case name) or inherits from it."""
@@ -489,8 +506,9 @@ class Part:
 
     __slots__ = (
         "_cache",
-        "_cache_version",
+        "_global",
         "_messages",
+        "_readers",
         "_seed",
         "attrs",
         "cls",
@@ -529,7 +547,10 @@ class Part:
         }
         self._messages = cls.messages | frozenset(self.attrs)
         self._cache: dict[object, Value] = FORGOTTEN
-        self._cache_version = -1
+        self._global = False
+        """The memory holds an answer that read more than this part: the world forgets it next."""
+        self._readers: set[Part] = set()
+        """Parts whose memories hold what was computed from this one's answers (a rule of two)."""
         # Slots no method or layout attribute hides answer the same in every state: the
         # memory starts from them, so that sending one never needs a dispatch.
         self._seed: dict[object, Value] = {
@@ -562,14 +583,18 @@ class Part:
     def vrteach_send(self, message: str, args: Sequence[Value], call: Call) -> Value:
         """Answer ``message`` with ``args`` (called by the evaluator).
 
-        Answers are remembered until the world changes (its ``version``):
-        messages are queries of the part's and the world's state, which only
-        the world's effects change, so the same send gives the same answer.
+        Answers are remembered until the world's effects change what they
+        read: messages are queries of the part's and the world's state, so the
+        same send gives the same answer until then. An answer from the part's
+        own state alone (:meth:`PartClass.local`) is forgotten when this part
+        changes; any other when anything does.
         Sends with arguments other than parts and symbols are not remembered
         (``1`` and ``1.0`` or ``0.0`` and ``-0.0`` are equal keys but may
         give answers that print differently).
         """
-        cache = self._cache if self._cache_version == self.world.version else self._memory()
+        cache = self._cache
+        if cache is FORGOTTEN:
+            cache = self._memory()
         if args:
             for arg in args:
                 if type(arg) is not Part and type(arg) is not Symbol:
@@ -589,13 +614,14 @@ class Part:
         """
         world = self.world
         version = world.version
-        if self._cache_version != version:  # _memory(), inline: after a change, every time
+        if self._cache is FORGOTTEN:  # _memory(), inline: after a change, every time
             self._cache = self._seed.copy()
-            self._cache_version = version
-            world.remembers(self)
-        method = self.cls.methods.get(key)
+        cls = self.cls
+        method = cls.methods.get(key)
         if method is None or method.arity:  # a slot or attribute, or an arity error
             return self._remember(key, key, (), call)
+        if not self._global and not cls.local(key):
+            self._reads_more()
         # _remember and _dispatch in one, for the commonest send: answers of parts' geometry
         # and of DSL methods computed from them are most of what a firing on new parts asks.
         volatile = world.volatile_answers
@@ -611,18 +637,19 @@ class Part:
         return value
 
     def _memory(self) -> dict[object, Value]:
-        """The remembered answers, to read and write, forgotten first if the world changed."""
-        world = self.world
-        version = world.version
-        if self._cache_version != version:
+        """The remembered answers, to read and write, started afresh if they were forgotten."""
+        if self._cache is FORGOTTEN:
             self._cache = self._seed.copy()
-            self._cache_version = version
-            world.remembers(self)
         return self._cache
+
+    def _reads_more(self) -> None:
+        """The memory is to hold an answer that read more than this part: forget it at a change."""
+        self._global = True
+        self.world.remembers(self)
 
     def _remember(self, key: object, message: str, args: Sequence[Value], call: Call) -> Value:
         world = self.world
-        version = self._cache_version
+        version = world.version
         volatile = world.volatile_answers
         value = self._dispatch(self.cls, message, args, call)
         # Not when the world changed while answering (the answer may be the old state's); nor
@@ -662,6 +689,15 @@ class Part:
     def _dispatch(
         self, cls: PartClass, key: str, args: Sequence[Value], call: Call | None
     ) -> Value:
+        # Whatever is remembered from here on may have read more than this part (a send
+        # from Python or to super answers without being remembered, but its caller may be).
+        # (A layout attribute not hidden by a method is the part's own.)
+        if (
+            not self._global
+            and not cls.local(key)
+            and (key in cls.methods or key not in self.attrs)
+        ):
+            self._reads_more()
         method = cls.methods.get(key)
         if method is None:
             if key in self.attrs:

@@ -26,8 +26,9 @@ messages in the robot frame.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
-from typing import Any, Protocol
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, ClassVar, Protocol
 
 from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Evaluator, Limits
@@ -35,7 +36,7 @@ from vrteach.lang.values import Value, Vector, describe
 from vrteach.world.layout import Layout, PartSpec
 from vrteach.world.parts import FORGOTTEN, ROOT, ClassRegistry, Part
 
-__all__ = ["World", "WorldError"]
+__all__ = ["World", "WorldError", "forgetting_everything"]
 
 Vec3 = tuple[float, float, float]
 
@@ -62,7 +63,16 @@ class World:
 
         names = [p.name for p in world]          # ["table", "peg green", …]
         standing = [p for p in world if p.inserted_in is not None]
+
+    A change forgets only the remembered answers it may make untrue: those of
+    the parts it moved (and of parts whose memories were computed from theirs),
+    and every answer that read more than its own part's state (the gripper, the
+    parts resting on one, another part's answers). :func:`forgetting_everything`
+    turns that off: every change forgets every part's answers (the reference).
     """
+
+    precise: ClassVar[bool] = True
+    """Forget only what a change may make untrue (``False``: everything, at every change)."""
 
     def __init__(self, layout: Layout, classes: ClassRegistry) -> None:
         self.layout = layout
@@ -71,7 +81,7 @@ class World:
         self._evaluator: Evaluator | None = None
         self.version = 0
         self.volatile_answers = 0
-        self._remembering: list[Part] = []  # parts whose memory holds answers of this version
+        self._remembering: list[Part] = []  # parts whose memories read more than their own state
         self.held: Part | None = None
         self.parts: list[Part] = []
         self._by_key: dict[tuple[str, str], Part] = {}
@@ -189,7 +199,7 @@ class World:
         self.held = part
         part.supports = ()
         part.inserted_in = None
-        self._changed()
+        self._changed((part,))
 
     def release(self) -> None:
         """``(release)``: the gripper lets go; the part stays where it is."""
@@ -218,7 +228,7 @@ class World:
         part.supports = tuple(supports)
         part.inserted_in = None
         self.held = None
-        self._changed()
+        self._changed((part,))
 
     def insert(self, part: Part, hole: Part, at: Value = None) -> None:
         """``(insert ?A into ?B)``: ``part`` leaves the gripper and stands in ``hole``."""
@@ -237,7 +247,7 @@ class World:
         part.supports = (hole,)
         part.inserted_in = hole
         self.held = None
-        self._changed()
+        self._changed((part,))
 
     def _check_held(self, part: Part, verb: str) -> None:
         if self.held is not part:
@@ -248,20 +258,37 @@ class World:
                 hint=f"pick up {part.name} first",
             )
 
-    def touch(self) -> None:
-        """Say that the state changed outside the effects (forgets remembered answers)."""
-        self._changed()
+    def touch(self, *parts: Part) -> None:
+        """Say that ``parts`` changed outside the effects (none named: anything may have).
+
+        Forgets the answers the change may make untrue, as an effect does;
+        with no parts, every part's.
+        """
+        for part in parts:
+            self._own(part)
+        self._changed(parts if parts else self.parts)
 
     def remembers(self, part: Part) -> None:
-        """``part`` remembers answers of this state (see :meth:`WorldView.remembers`)."""
+        """``part``'s memory read more than its state (see :meth:`WorldView.remembers`)."""
         self._remembering.append(part)
 
-    def _changed(self) -> None:
-        """The state changed: a new version, and every part's remembered answers forgotten."""
+    def _changed(self, moved: Iterable[Part] = ()) -> None:
+        """The state changed (``moved``: the parts whose own state did): a new version.
+
+        Forgotten: the memories of the moved parts, of every part whose memory
+        read more than its own state, and of their readers (``Part._readers``).
+        """
         self.version += 1
-        for part in self._remembering:
-            part._cache = FORGOTTEN
+        stack = self._remembering
         self._remembering = []
+        stack.extend(moved if World.precise else self.parts)
+        while stack:
+            part = stack.pop()
+            part._cache = FORGOTTEN
+            part._global = False
+            if part._readers:
+                stack.extend(part._readers)
+                part._readers = set()
 
     def _own(self, part: Part) -> None:
         if part.world is not self:
@@ -290,7 +317,8 @@ class World:
                 setattr(q, slot, getattr(p, slot))
             q.world = other
             q._cache = FORGOTTEN
-            q._cache_version = -1
+            q._global = False
+            q._readers = set()
             mapping[id(p)] = q
             other.parts.append(q)
             other._by_key[q.key] = q
@@ -338,3 +366,18 @@ def _point(value: Value, what: str) -> Vec3:
     if type(value) is Vector and len(value) >= 3:
         return (float(value[0]), float(value[1]), float(value[2]))
     raise WorldError(f"{what} must be a vector (x y z), not {describe(value)}", code="world/point")
+
+
+@contextmanager
+def forgetting_everything() -> Iterator[None]:
+    """Within the block, every change forgets every part's answers (the reference behaviour).
+
+    For tests: what a world remembers must not change any answer, so a run
+    within the block and one outside it agree byte for byte.
+    """
+    before = World.precise
+    World.precise = False
+    try:
+        yield
+    finally:
+        World.precise = before
