@@ -165,6 +165,23 @@ def test_an_answer_that_reads_other_parts_is_forgotten_at_any_change() -> None:
     assert "top" in peg._cache  # the peg's own answers stay
 
 
+def test_a_moved_part_starts_afresh_from_its_shape() -> None:
+    """Answers of the part's shape alone (slots, size, methods of them) survive a move."""
+    w = world()
+    peg = w.part("peg", "green")
+    call = Call(w.evaluator, Environment(), None)
+    offset = peg.send(
+        "grasp-offset", call=call
+    )  # (vec 0 0 (* [self height] [self grasp-fraction]))
+    peg.send("grasp-point", call=call)  # from its position: not its shape
+    w.hold(peg)
+    assert peg._cache is FORGOTTEN
+    memory = peg._memory()
+    assert memory["grasp-offset"] == offset and "grasp-point" not in memory
+    w.touch()  # anything may have changed, the parts' shapes too
+    assert "grasp-offset" not in peg._memory()
+
+
 def test_forgetting_everything_is_the_reference() -> None:
     w = world()
     peg, ring = w.part("peg", "green"), w.part("ring", "blue")

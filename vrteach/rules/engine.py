@@ -601,7 +601,7 @@ class Engine:
                 if by_second is None:
                     by_second = memory[key] = {}
                 by_second[y] = fired
-                y._readers.add(x)  # forgotten with y's answers, which it was computed from
+                y._readers.append((x, memory, key))  # forgotten with y's answers
             else:
                 memory[key] = fired
             return fired
@@ -817,7 +817,7 @@ class Engine:
             if by_second is None:
                 by_second = memory[key] = {}
             by_second[y] = fired
-            y._readers.add(x)  # forgotten with y's answers, which it was computed from
+            y._readers.append((x, memory, key))  # forgotten with y's answers
         return fired
 
     def _fire_many(

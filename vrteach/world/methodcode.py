@@ -51,7 +51,7 @@ from vrteach.lang.pysource import Namespace, comment, compile_function, literal
 from vrteach.lang.registry import CORE, Builtin
 from vrteach.lang.specials import let_bindings
 from vrteach.lang.values import Value, Vector
-from vrteach.world.parts import FORGOTTEN, Part, PartClass, PyMethod, _Super
+from vrteach.world.parts import FORGOTTEN, SHAPE, Part, PartClass, PyMethod, _Super
 
 __all__ = ["MethodCode", "compile_method", "interpreted"]
 
@@ -586,7 +586,8 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
     version = world.version
     if part._cache is FORGOTTEN:
         part._memory()
-    if not part._global and not part.cls.local(key):
+    reads = part.cls.reads(key)
+    if not reads and not part._global:
         part._reads_more()
     volatile = world.volatile_answers
     if type(method) is PyMethod:
@@ -618,6 +619,8 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
             ev.depth = saved
     if version == world.version and volatile == world.volatile_answers:
         part._cache[key] = result
+        if reads == SHAPE:  # no move changes it: kept when the part's memory starts afresh
+            part._seed[key] = result
     return result
 
 

@@ -52,7 +52,7 @@ from vrteach.lang.forms import Form, Symbol
 from vrteach.lang.registry import CORE, Registry
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, Vector, describe, is_receiver, new_vector, vector
-from vrteach.world.purity import is_local, is_quiet
+from vrteach.world.purity import SHAPE_ROOT, is_local, is_quiet
 
 if TYPE_CHECKING:
     from vrteach.world.layout import PartSpec
@@ -71,6 +71,10 @@ __all__ = [
 
 ROOT = "object"
 """The name of the built-in root class."""
+
+READS_MORE, OWN_STATE, SHAPE = 0, 1, 2
+"""What an answer is computed from (:meth:`PartClass.reads`): more than its part's state;
+the part's own state; its shape alone (size, yaw, slots, layout attributes: no move changes it)."""
 
 Vec3 = tuple[float, float, float]
 
@@ -171,6 +175,7 @@ class PartClass:
     __slots__ = (
         "_local",
         "_quiet",
+        "_reads",
         "ancestors",
         "depth",
         "doc",
@@ -217,6 +222,7 @@ class PartClass:
         self.messages: frozenset[str] = frozenset(self.methods) | frozenset(self.slots)
         self._quiet: dict[str, bool] = {}
         self._local: dict[str, bool] = {}
+        self._reads: dict[object, int] = {}
 
     def quiet(self, message: str) -> bool:
         """Whether asking a part of this class for ``message`` has no effect but the answer.
@@ -241,6 +247,21 @@ class PartClass:
         if local is None:
             local = self._local[message] = is_local(self, message, ROOT)
         return local
+
+    def reads(self, message: str) -> int:
+        """What a part of this class computes its answer to ``message`` from.
+
+        :data:`SHAPE` (no move changes it), :data:`OWN_STATE` (it changes only
+        when the part moves) or :data:`READS_MORE`; ``message`` is lower-case.
+        """
+        kind = self._reads.get(message)
+        if kind is None:
+            if is_local(self, message, ROOT, SHAPE_ROOT):
+                kind = SHAPE
+            else:
+                kind = OWN_STATE if self.local(message) else READS_MORE
+            self._reads[message] = kind
+        return kind
 
     def is_a(self, other: str) -> bool:
         """Whether this class is ``other`` (a lower-case name) or inherits from it."""
@@ -549,13 +570,24 @@ class Part:
         self._cache: dict[object, Value] = FORGOTTEN
         self._global = False
         """The memory holds an answer that read more than this part: the world forgets it next."""
-        self._readers: set[Part] = set()
-        """Parts whose memories hold what was computed from this one's answers (a rule of two)."""
+        self._readers: list[tuple[Part, dict[object, Any], object]] = []
+        """Where firings computed from this part's answers are kept: ``(x, x's memory, key)``.
+
+        A leaf rule's firing on ``x`` and this part is kept in ``x``'s memory at
+        ``memory[key][this part]``; it is forgotten with this part's answers."""
         # Slots no method or layout attribute hides answer the same in every state: the
         # memory starts from them, so that sending one never needs a dispatch.
-        self._seed: dict[object, Value] = {
-            k: v for k, v in cls.slots.items() if k not in cls.methods and k not in self.attrs
-        }
+        self._seed: dict[object, Value] = self._slot_seed()
+
+    def _slot_seed(self) -> dict[object, Value]:
+        """The memory a part starts from: its slots that no method or attribute hides.
+
+        Answers of its shape alone (:data:`SHAPE`) are added as they are asked:
+        no move changes them, so a memory started afresh after one starts with
+        them too.
+        """
+        cls = self.cls
+        return {k: v for k, v in cls.slots.items() if k not in cls.methods and k not in self.attrs}
 
     @property
     def name(self) -> str:
@@ -620,7 +652,10 @@ class Part:
         method = cls.methods.get(key)
         if method is None or method.arity:  # a slot or attribute, or an arity error
             return self._remember(key, key, (), call)
-        if not self._global and not cls.local(key):
+        reads = cls._reads.get(key)
+        if reads is None:
+            reads = cls.reads(key)
+        if not reads and not self._global:
             self._reads_more()
         # _remember and _dispatch in one, for the commonest send: answers of parts' geometry
         # and of DSL methods computed from them are most of what a firing on new parts asks.
@@ -634,6 +669,8 @@ class Part:
             value = self._run_dsl(method, self.cls, (), call)  # type: ignore[arg-type]
         if version == world.version and volatile == world.volatile_answers:
             self._cache[key] = value
+            if reads == SHAPE:
+                self._seed[key] = value
         return value
 
     def _memory(self) -> dict[object, Value]:
@@ -656,7 +693,16 @@ class Part:
         # when a volatile method answered on the way (this one or one it sent to).
         if version == world.version and volatile == world.volatile_answers:
             self._cache[key] = value
+            if self._shape(message):
+                self._seed[key] = value
         return value
+
+    def _shape(self, message: str) -> bool:
+        """Whether this part's answer to ``message`` is one of its shape alone (:data:`SHAPE`)."""
+        cls = self.cls
+        if message in self.attrs and message not in cls.methods:
+            return True
+        return cls.reads(message) == SHAPE
 
     # --- Python-side sends -----------------------------------------------------
 
@@ -694,7 +740,7 @@ class Part:
         # (A layout attribute not hidden by a method is the part's own.)
         if (
             not self._global
-            and not cls.local(key)
+            and not cls.reads(key)
             and (key in cls.methods or key not in self.attrs)
         ):
             self._reads_more()

@@ -23,7 +23,7 @@ from vrteach.lang.registry import CORE
 if TYPE_CHECKING:
     from vrteach.world.parts import PartClass
 
-__all__ = ["LOCAL_ROOT", "is_local", "is_quiet"]
+__all__ = ["LOCAL_ROOT", "SHAPE_ROOT", "is_local", "is_quiet"]
 
 _LITERALS = (Int, Float, Str, Bool, Nil, Var, Symbol)
 LOCAL_ROOT = frozenset(
@@ -36,6 +36,10 @@ Not ``supports`` and ``inserted-in`` (they answer other parts, whose state a
 caller may go on to read), nor the world's relations (``resting``,
 ``contents``, ``stack-top``, ``rest-position``), ``held?``,
 ``gripper-part`` or ``distance``."""
+SHAPE_ROOT = frozenset(
+    {"kind", "color", "name", "class", "is-a?", "size", "width", "depth", "height", "yaw"}
+)
+"""The root class's messages whose answer does not change when the part moves."""
 _CHOOSING = frozenset({"if", "and", "or", "not", "cond", "progn"})
 
 
@@ -91,19 +95,21 @@ def _form(form: Form, cls: PartClass, root: str, seen: set[str]) -> bool:
     return kind in _LITERALS
 
 
-def is_local(cls: PartClass, key: str, root: str) -> bool:
+def is_local(cls: PartClass, key: str, root: str, base: frozenset[str] = LOCAL_ROOT) -> bool:
     """Whether a part of ``cls`` answers ``key`` from its own state alone (and its arguments).
 
     True for slots, the root's :data:`LOCAL_ROOT` messages, and DSL methods
     whose bodies are literals, their parameters, builtins, the choosing forms,
     ``let``, and sends to ``self`` of such messages. Such an answer stays true
     until this part changes, whatever happens to the others; a Python method
-    of a user's class is not known to be local.
+    of a user's class is not known to be local. With ``base`` =
+    :data:`SHAPE_ROOT`: whether the answer is one of the part's shape alone,
+    which no move changes.
     """
-    return _local(cls, key, root, set())
+    return _local(cls, key, root, base, set())
 
 
-def _local(cls: PartClass, key: str, root: str, seen: set[str]) -> bool:
+def _local(cls: PartClass, key: str, root: str, base: frozenset[str], seen: set[str]) -> bool:
     method = cls.methods.get(key)
     if method is None:
         return key in cls.slots
@@ -111,18 +117,20 @@ def _local(cls: PartClass, key: str, root: str, seen: set[str]) -> bool:
         return False
     body = getattr(method, "body", None)
     if body is None:
-        return method.owner == root and key in LOCAL_ROOT
+        return method.owner == root and key in base
     # A parameter called self hides the part: its sends go to another receiver.
     if any(param.lower() == "self" for param in getattr(method, "params", ())):
         return False
     seen.add(key)
     try:
-        return all(_local_form(form, cls, root, seen) for form in body)
+        return all(_local_form(form, cls, root, base, seen) for form in body)
     finally:
         seen.discard(key)
 
 
-def _local_form(form: Form, cls: PartClass, root: str, seen: set[str]) -> bool:
+def _local_form(
+    form: Form, cls: PartClass, root: str, base: frozenset[str], seen: set[str]
+) -> bool:
     kind = type(form)
     if kind is Send:
         send: Send = form  # type: ignore[assignment]
@@ -130,8 +138,8 @@ def _local_form(form: Form, cls: PartClass, root: str, seen: set[str]) -> bool:
             type(send.receiver) is Symbol
             and send.receiver.name.lower() == "self"
             and type(send.message) is Symbol
-            and all(_local_form(arg, cls, root, seen) for arg in send.args)
-            and _local(cls, send.message.name.lower(), root, seen)
+            and all(_local_form(arg, cls, root, base, seen) for arg in send.args)
+            and _local(cls, send.message.name.lower(), root, base, seen)
         )
     if kind is List:
         items = form.items  # type: ignore[union-attr]
@@ -140,7 +148,8 @@ def _local_form(form: Form, cls: PartClass, root: str, seen: set[str]) -> bool:
         head = items[0].name.lower()
         if head == "cond":
             return all(
-                type(clause) is List and all(_local_form(f, cls, root, seen) for f in clause.items)
+                type(clause) is List
+                and all(_local_form(f, cls, root, base, seen) for f in clause.items)
                 for clause in items[1:]
             )
         if head == "let":  # (let ((?v expr) …) body…): the expressions and the body
@@ -152,11 +161,11 @@ def _local_form(form: Form, cls: PartClass, root: str, seen: set[str]) -> bool:
                     or len(binding.items) != 2
                     or type(binding.items[0]) not in (Var, Symbol)
                     or binding.items[0].name.lower() == "self"  # type: ignore[union-attr]
-                    or not _local_form(binding.items[1], cls, root, seen)
+                    or not _local_form(binding.items[1], cls, root, base, seen)
                 ):
                     return False
-            return all(_local_form(item, cls, root, seen) for item in items[2:])
+            return all(_local_form(item, cls, root, base, seen) for item in items[2:])
         if head not in CORE.builtins and head not in _CHOOSING:
             return False
-        return all(_local_form(item, cls, root, seen) for item in items[1:])
+        return all(_local_form(item, cls, root, base, seen) for item in items[1:])
     return kind in _LITERALS

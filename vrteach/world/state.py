@@ -259,13 +259,18 @@ class World:
             )
 
     def touch(self, *parts: Part) -> None:
-        """Say that ``parts`` changed outside the effects (none named: anything may have).
+        """Say that ``parts`` moved outside the effects (none named: anything may have changed).
 
-        Forgets the answers the change may make untrue, as an effect does;
-        with no parts, every part's.
+        A move is what effects change: a part's position, what it rests on and
+        what it stands in. Forgets the answers that may make untrue, as an
+        effect does; with no parts, every answer of every part, those of its
+        shape (size, yaw, slots and attributes, which no move changes) too.
         """
         for part in parts:
             self._own(part)
+        if not parts:  # anything: the parts' shapes too
+            for part in self.parts:
+                part._seed = part._slot_seed()
         self._changed(parts if parts else self.parts)
 
     def remembers(self, part: Part) -> None:
@@ -275,20 +280,22 @@ class World:
     def _changed(self, moved: Iterable[Part] = ()) -> None:
         """The state changed (``moved``: the parts whose own state did): a new version.
 
-        Forgotten: the memories of the moved parts, of every part whose memory
-        read more than its own state, and of their readers (``Part._readers``).
+        Forgotten: the memories of the moved parts and of every part whose
+        memory read more than its own state, and the firings of rules of two
+        parts computed from their answers (``Part._readers``).
         """
         self.version += 1
-        stack = self._remembering
+        forget = self._remembering
         self._remembering = []
-        stack.extend(moved if World.precise else self.parts)
-        while stack:
-            part = stack.pop()
+        forget.extend(moved if World.precise else self.parts)
+        for part in forget:
             part._cache = FORGOTTEN
             part._global = False
             if part._readers:
-                stack.extend(part._readers)
-                part._readers = set()
+                for x, memory, key in part._readers:
+                    if x._cache is memory:  # else that memory is forgotten already
+                        memory[key].pop(part, None)
+                part._readers = []
 
     def _own(self, part: Part) -> None:
         if part.world is not self:
@@ -318,7 +325,8 @@ class World:
             q.world = other
             q._cache = FORGOTTEN
             q._global = False
-            q._readers = set()
+            q._readers = []
+            q._seed = q._slot_seed()
             mapping[id(p)] = q
             other.parts.append(q)
             other._by_key[q.key] = q
