@@ -7,7 +7,8 @@ command moved, so a loop that runs beside such a world keeps what vrteach's
 changing world keeps: mutable part records, a world version bumped per
 command, the moved parts' positions written (here with the values they had,
 so the output stays the benchmark's, as ``rest`` writes ``part.position``),
-and each command's parts looked up by kind and colour *after* the change.
+and each command's parts looked up by kind and colour *after* the change (the change:
+the last command's parts moved, as its effect moves them).
 The arithmetic and text are the reference's, inline.
 """
 
@@ -56,14 +57,18 @@ class ChangingReference:
         methods = METHODS
         parts = {key: Record(p) for key, p in self.parts.items()}  # the given world stays
         firings = 0
-        for verb, pk, qk in self.steps:
-            # The effect's bookkeeping: a new version, the moved parts' positions written.
-            self.version += 1
-            old = parts[pk]
-            old.x, old.y, old.z = old.x, old.y, old.z
-            if qk is not None:
-                old = parts[qk]
+        last: Step | None = None
+        for step in self.steps:
+            verb, pk, qk = step
+            if last is not None:
+                # The last command's effect: a new version, its parts' positions written.
+                self.version += 1
+                old = parts[last[1]]
                 old.x, old.y, old.z = old.x, old.y, old.z
+                if last[2] is not None:
+                    old = parts[last[2]]
+                    old.x, old.y, old.z = old.x, old.y, old.z
+            last = step
             p = parts[pk]
             mp = methods[p.kind]
             if qk is None:

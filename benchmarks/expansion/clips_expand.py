@@ -208,12 +208,13 @@ CHANGING_CONSTRUCTS = (
 class ClipsChangingWorld(ClipsExpansion):
     """The same rules, with the command's part facts modified before each command.
 
-    An assembly effect moves the parts its command names; here each of them
-    gets ``(modify ?part (version i))`` before command ``i`` is asserted and
-    run, so CLIPS re-matches those facts against every rule's patterns as it
-    would after a real move (the rules do not test ``version``, so the output
-    stays the benchmark's). Commands are asserted and run one at a time, as
-    the world must change between them: ``load`` only parses.
+    An assembly effect moves the parts its command names, after the command;
+    here each part command ``i - 1`` named gets ``(modify ?part (version i))``
+    before command ``i`` is asserted and run, so CLIPS re-matches those facts
+    against every rule's patterns as it would after a real move (the rules do
+    not test ``version``, so the output stays the benchmark's). Commands are
+    asserted and run one at a time, as the world must change between them:
+    ``load`` only parses.
     """
 
     def __init__(self, parts: Sequence[Part]) -> None:
@@ -235,7 +236,8 @@ class ClipsChangingWorld(ClipsExpansion):
                 touched = (facts[w[1], w[2]], facts[w[4], w[5]])
                 args = (i, sym(w[0]), sym(w[1]), sym(w[2]), sym(w[4]), sym(w[5]))
             steps.append((touched, args))
-        self.steps = steps
+        # What is modified before a command: the parts the one before it named.
+        self.steps = [(steps[i - 1][0] if i else (), args) for i, (_, args) in enumerate(steps)]
 
     def expand(self) -> tuple[list[str], int]:
         """Per command: modify its parts, assert it, run; then read the primitives back."""

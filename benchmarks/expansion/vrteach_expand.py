@@ -64,18 +64,35 @@ class VrteachChangingWorld(VrteachExpansion):
     """The same, with the world changed before every command, as assembly rules' effects do.
 
     The benchmark's rules have no effects, so the parts' remembered answers
-    stay valid for the whole run; real assembly commands move parts, and
-    every answer is computed again after each one. ``World.touch`` before
-    each command costs exactly that, without changing the output.
+    stay valid for the whole run; real assembly commands move the parts they
+    name, after their expansion. Here, before every command, the parts the
+    previous command named are said to have changed (``World.touch``): every
+    answer that may depend on them is forgotten and computed again when
+    asked, as after a real move, without changing the output.
     """
+
+    def __init__(self, parts: Sequence[Part], rules: Ruleset | None = None) -> None:
+        super().__init__(parts, rules)
+        self.named: list[tuple[tuple[str, str], ...]] = []
+
+    def load(self, commands: Sequence[str]) -> None:
+        """Read the command texts into forms, and which parts each one names."""
+        super().load(commands)
+        named: list[tuple[tuple[str, str], ...]] = []
+        for text in commands:
+            w = text.strip("()").split()
+            named.append(((w[1], w[2]),) if w[0] == "pick_up" else ((w[1], w[2]), (w[4], w[5])))
+        self.named = named
 
     def expand(self) -> tuple[list[str], int]:
         """Expand every command over a world that changes in between."""
         world = self.world.copy()
+        moved = [tuple(world.part(*key) for key in keys) for keys in self.named]
 
         def commands() -> Iterator[Form]:
-            for command in self.commands:
-                world.touch()
+            for i, command in enumerate(self.commands):
+                if i:
+                    world.touch(*moved[i - 1])
                 yield command
 
         self.expansion = self.engine.expand(commands(), world, in_place=True)
