@@ -29,6 +29,8 @@ from vrteach.lang.forms import Form
 from vrteach.lang.reader import read
 from vrteach.lang.values import Value, format_value
 from vrteach.rules import Engine, ExpansionLimits, Ruleset, default_ruleset
+from vrteach.testing import layouts
+from vrteach.world.layout import Layout
 from vrteach.world.parts import Part
 from vrteach.world.state import World, forgetting_everything
 
@@ -107,8 +109,10 @@ def _check(world: World, queries: list[tuple[int, str, int | None]]) -> None:
         assert got == want, (part.name, message, [a.name for a in args])  # type: ignore[union-attr]
 
 
+_HOLD = st.tuples(st.just("hold"), st.integers(0, 5))
 _OPS = st.one_of(
-    st.tuples(st.just("hold"), st.integers(0, 5)),
+    _HOLD,
+    _HOLD,  # twice: most effects need a part held
     st.tuples(
         st.just("rest"), st.integers(0, 5), st.lists(st.integers(0, 5), min_size=1, max_size=2)
     ),
@@ -157,6 +161,7 @@ def _apply(world: World, op: tuple[object, ...]) -> None:
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     st.integers(0, len(EXTENSIONS) - 1),
+    st.none() | layouts(min_parts=2, max_parts=6),
     st.lists(_OPS, min_size=1, max_size=25),
     st.lists(
         st.tuples(
@@ -169,9 +174,13 @@ def _apply(world: World, op: tuple[object, ...]) -> None:
     ),
 )
 def test_every_answer_is_the_answer_of_a_world_that_remembers_nothing(
-    extension: int, ops: list[tuple[object, ...]], asked: list[tuple[int, str, int]]
+    extension: int,
+    generated: Layout | None,
+    ops: list[tuple[object, ...]],
+    asked: list[tuple[int, str, int]],
 ) -> None:
-    world = World.from_layout(layout(), _ruleset(extension))
+    """On the paper's cell or a generated layout (parts by index, modulo their number)."""
+    world = World.from_layout(generated or layout(), _ruleset(extension))
     queries = [(i, m, o if m in WITH_PART else None) for i, m, o in asked]
     # And every part's answers from its own state (asking them marks no memory as reading more).
     queries += [(i, m, None) for i in range(len(world.parts)) for m in ("position", "grasp-pose")]
