@@ -63,7 +63,7 @@ def test_changing_loop_gives_the_reference_output(expected: tuple[list[str], int
     wl = workload(M)
     runner = ChangingReference(wl.parts)
     assert _run(runner, wl.commands) == expected
-    assert runner.version == M  # one change per command
+    assert runner.version == M - 1  # one change between commands (the last one's effect)
     assert runner.parts == {(p.kind, p.color): p for p in wl.parts}  # its world left as given
 
 
@@ -77,7 +77,7 @@ def test_clips_changing_world_gives_the_reference_output(
     runner = ClipsChangingWorld(wl.parts)
     assert _run(runner, wl.commands) == expected
     versions = {dict(f)["version"] for f in runner.env.facts() if f.template.name == "part"}
-    assert max(v for v in versions if v != "nil") == M - 1  # the last command's parts
+    assert max(v for v in versions if v != "nil") == M - 1  # before the last command
 
 
 ASSEMBLY_SHA256 = "6a05ce821098dcd15a5d3541a59c5d89218a12dcfc7a32fd43d7862b5928f507"
