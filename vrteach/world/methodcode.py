@@ -586,7 +586,9 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
     version = world.version
     if part._cache is FORGOTTEN:
         part._memory()
-    reads = part.cls.reads(key)
+    reads = part.cls._reads.get(key)
+    if reads is None:
+        reads = part.cls.reads(key)
     if not reads and not part._global:
         part._reads_more()
     volatile = world.volatile_answers

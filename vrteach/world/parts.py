@@ -693,16 +693,12 @@ class Part:
         # when a volatile method answered on the way (this one or one it sent to).
         if version == world.version and volatile == world.volatile_answers:
             self._cache[key] = value
-            if self._shape(message):
+            cls = self.cls
+            if (cls._reads.get(message) or cls.reads(message)) == SHAPE or (
+                message in self.attrs and message not in cls.methods
+            ):
                 self._seed[key] = value
         return value
-
-    def _shape(self, message: str) -> bool:
-        """Whether this part's answer to ``message`` is one of its shape alone (:data:`SHAPE`)."""
-        cls = self.cls
-        if message in self.attrs and message not in cls.methods:
-            return True
-        return cls.reads(message) == SHAPE
 
     # --- Python-side sends -----------------------------------------------------
 
@@ -740,7 +736,7 @@ class Part:
         # (A layout attribute not hidden by a method is the part's own.)
         if (
             not self._global
-            and not cls.reads(key)
+            and not (cls._reads.get(key) or cls.reads(key))
             and (key in cls.methods or key not in self.attrs)
         ):
             self._reads_more()
