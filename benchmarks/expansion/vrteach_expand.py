@@ -73,26 +73,29 @@ class VrteachChangingWorld(VrteachExpansion):
 
     def __init__(self, parts: Sequence[Part], rules: Ruleset | None = None) -> None:
         super().__init__(parts, rules)
-        self.named: list[tuple[tuple[str, str], ...]] = []
+        self.named: list[tuple[int, ...]] = []
 
     def load(self, commands: Sequence[str]) -> None:
-        """Read the command texts into forms, and which parts each one names."""
+        """Read the command texts into forms, and which parts (their indices) each one names."""
         super().load(commands)
-        named: list[tuple[tuple[str, str], ...]] = []
+        part = self.world.part
+        named: list[tuple[int, ...]] = []
         for text in commands:
             w = text.strip("()").split()
-            named.append(((w[1], w[2]),) if w[0] == "pick_up" else ((w[1], w[2]), (w[4], w[5])))
+            keys = ((w[1], w[2]),) if w[0] == "pick_up" else ((w[1], w[2]), (w[4], w[5]))
+            named.append(tuple(part(*key).index for key in keys))
         self.named = named
 
     def expand(self) -> tuple[list[str], int]:
         """Expand every command over a world that changes in between."""
         world = self.world.copy()
-        moved = [tuple(world.part(*key) for key in keys) for keys in self.named]
+        parts = world.parts
+        named = self.named
 
         def commands() -> Iterator[Form]:
             for i, command in enumerate(self.commands):
                 if i:
-                    world.touch(*moved[i - 1])
+                    world.touch(*[parts[j] for j in named[i - 1]])
                 yield command
 
         self.expansion = self.engine.expand(commands(), world, in_place=True)
