@@ -6,7 +6,7 @@ import pytest
 
 from vrteach.lang.values import Value
 from vrteach.rules import load_ruleset
-from vrteach.world.parts import Part, message
+from vrteach.world.parts import OWN_STATE, READS_MORE, SHAPE, Part, message
 
 CLASSES = """
 (defclass part (object) (slots (grip 0.5)))
@@ -100,3 +100,53 @@ def test_a_message_is_quiet_per_class(classes: object) -> None:
     assert classes["probe"].quiet("low") is True  # type: ignore[index]
     assert classes["part"].quiet("low") is False  # type: ignore[index]
     assert classes["part"].quiet("grip") is True  # type: ignore[index]
+
+
+# --- what an answer reads: its shape, its part's own state, or more ---------------------
+
+
+@pytest.mark.parametrize(
+    ("cls", "key", "reads"),
+    [
+        ("part", "grip", SHAPE),  # a slot
+        ("probe", "low", SHAPE),  # height and a slot
+        ("probe", "mid", OWN_STATE),  # the position: changed by a move
+        ("probe", "choice", OWN_STATE),
+        ("probe", "logic", READS_MORE),  # held? reads the gripper
+        ("probe", "scaled", SHAPE),  # a parameter, used by builtins only
+        ("probe", "via-arg", SHAPE),
+        ("probe", "other", READS_MORE),  # a send to another part
+        ("probe", "bound", SHAPE),  # let, of local expressions
+        ("probe", "setting", READS_MORE),
+        ("probe", "looping", READS_MORE),
+        ("probe", "parent", READS_MORE),  # super is not self
+        ("probe", "again", READS_MORE),
+        ("probe", "unknown", READS_MORE),
+        ("probe", "height", SHAPE),
+        ("probe", "position", OWN_STATE),
+        ("probe", "supports", READS_MORE),  # other parts, which a caller may go on to ask
+        ("probe", "stack-top", READS_MORE),
+    ],
+)
+def test_what_an_answer_reads(cls: str, key: str, reads: int) -> None:
+    classes = load_ruleset(CLASSES).classes
+    assert classes[cls].reads(key) == reads
+
+
+def test_a_parameter_called_self_hides_the_part() -> None:
+    classes = load_ruleset(
+        "(defclass part (object))\n(defclass odd (part) (method m (self) [self height]))"
+    ).classes
+    assert classes["odd"].reads("m") == READS_MORE
+    assert classes["odd"].local("height") and not classes["odd"].local("m")
+
+
+def test_the_shipped_methods() -> None:
+    from vrteach.rules import default_ruleset
+
+    classes = default_ruleset().classes
+    assert classes["peg"].reads("grasp-offset") == SHAPE
+    assert classes["peg"].reads("place-pose") == SHAPE  # of its argument and its shape
+    assert classes["peg"].reads("approach-pose") == OWN_STATE
+    assert classes["hole"].reads("insert-position") == OWN_STATE
+    assert classes["pole"].reads("rest-position") == READS_MORE  # the rings on it
