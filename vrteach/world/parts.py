@@ -531,6 +531,7 @@ class Part:
         "_messages",
         "_readers",
         "_seed",
+        "_seed_size",
         "attrs",
         "cls",
         "color",
@@ -578,6 +579,7 @@ class Part:
         # Slots no method or layout attribute hides answer the same in every state: the
         # memory starts from them, so that sending one never needs a dispatch.
         self._seed: dict[object, Value] = self._slot_seed()
+        self._seed_size = len(self._seed)  # larger once answers of the part's shape are added
 
     def _slot_seed(self) -> dict[object, Value]:
         """The memory a part starts from: its slots that no method or attribute hides.

@@ -270,7 +270,8 @@ class World:
             self._own(part)
         if not parts:  # anything: the parts' shapes too
             for part in self.parts:
-                part._seed = part._slot_seed()
+                if len(part._seed) != part._seed_size:
+                    part._seed = part._slot_seed()
         self._changed(parts if parts else self.parts)
 
     def remembers(self, part: Part) -> None:
@@ -326,7 +327,7 @@ class World:
             q._cache = FORGOTTEN
             q._global = False
             q._readers = []
-            q._seed = q._slot_seed()
+            q._seed = q._slot_seed()  # its own: the other world's may grow
             mapping[id(p)] = q
             other.parts.append(q)
             other._by_key[q.key] = q
