@@ -267,7 +267,8 @@ class World:
         shape (size, yaw, slots and attributes, which no move changes) too.
         """
         for part in parts:
-            self._own(part)
+            if part.world is not self:
+                self._own(part)  # says whose it is
         if not parts:  # anything: the parts' shapes too
             for part in self.parts:
                 if len(part._seed) != part._seed_size:
