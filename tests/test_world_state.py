@@ -108,6 +108,8 @@ def test_copy_is_independent_and_keeps_relations() -> None:
     assert w.held is None and ring.supports == (pole,)
     with pytest.raises(WorldError, match="belongs to another world"):
         other.hold(ring)
+    with pytest.raises(WorldError, match="ring blue belongs to another world"):
+        other.touch(other_ring, ring)
 
 
 @pytest.mark.parametrize(
