@@ -51,7 +51,7 @@ from vrteach.lang.pysource import Namespace, comment, compile_function, literal
 from vrteach.lang.registry import CORE, Builtin
 from vrteach.lang.specials import let_bindings
 from vrteach.lang.values import Value, Vector
-from vrteach.world.parts import Part, PartClass, PyMethod, _Super
+from vrteach.world.parts import FORGOTTEN, SHAPE, Part, PartClass, PyMethod, _Super
 
 __all__ = ["MethodCode", "compile_method", "interpreted"]
 
@@ -598,8 +598,13 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
     """
     world = part.world
     version = world.version
-    if part._cache_version != version:
+    if part._cache is FORGOTTEN:
         part._memory()
+    reads = part.cls._reads.get(key)
+    if reads is None:
+        reads = part.cls.reads(key)
+    if not reads and not part._global:
+        part._reads_more()
     volatile = world.volatile_answers
     if type(method) is PyMethod:
         if method.volatile:
@@ -630,6 +635,8 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
             ev.depth = saved
     if version == world.version and volatile == world.volatile_answers:
         part._cache[key] = result
+        if reads == SHAPE:  # no move changes it: kept when the part's memory starts afresh
+            part._seed[key] = result
     return result
 
 

@@ -259,20 +259,27 @@ class SceneConfig:
     did not move (:meth:`Scene.unmoved`): a re-grip, not a placement."""
 
     @classmethod
-    def from_tracker_noise(cls, sigma: float, **overrides: float) -> SceneConfig:
-        """The tolerances for a tracker whose single-sample position noise is ``sigma`` mm.
+    def from_tracker_noise(
+        cls, sigma: float, drift: float = 0.0, **overrides: float
+    ) -> SceneConfig:
+        """The tolerances for a tracker whose single-sample position noise is ``sigma`` mm of
+        white jitter and ``drift`` mm of slow drift (σ per axis of each; see
+        :func:`equivalent_noise`).
 
         An event's pose is a mean over a 0.1 s window (six samples at 60 Hz), so its
         error is about σ/2.4 plus what tremor leaves; ``position_tolerance`` is 1.5 σ
         (≥ 1 mm) — over 3σ of a pose — and ``still_distance`` 3 σ (≥ 3 mm) and
         ``settle_tolerance`` 2.5 σ (≥ 5 mm) — over 3σ and 4σ of the difference of two
-        poses (grasp and release). ``overrides`` set any field directly.
+        poses (grasp and release); with drift, σ is :func:`equivalent_noise`.
+        ``overrides`` set any field directly.
         """
-        if not (math.isfinite(sigma) and sigma >= 0):
-            raise SceneError(
-                f"the tracker noise must be a non-negative number of mm, not {sigma!r}",
-                code="scene/tolerance",
-            )
+        for what, value in (("tracker noise", sigma), ("tracker drift", drift)):
+            if not (math.isfinite(value) and value >= 0):
+                raise SceneError(
+                    f"the {what} must be a non-negative number of mm, not {value!r}",
+                    code="scene/tolerance",
+                )
+        sigma = equivalent_noise(sigma, drift)
         config = cls(
             settle_tolerance=max(5.0, 2.5 * sigma),
             position_tolerance=max(1.0, 1.5 * sigma),
@@ -281,6 +288,21 @@ class SceneConfig:
         for name, value in overrides.items():
             setattr(config, name, float(value))
         return config
+
+
+POSE_SAMPLES = 6
+"""Samples an event's pose averages at 60 Hz (0.1 s): what white jitter is divided by."""
+
+
+def equivalent_noise(jitter: float, drift: float = 0.0) -> float:
+    """The white single-sample noise σ (mm) that puts a grasp-to-release displacement as far
+    off as ``jitter`` mm of white jitter plus ``drift`` mm of slow drift do.
+
+    A displacement is the difference of two pose means of :data:`POSE_SAMPLES` samples:
+    white jitter averages down in each (2 σ²/6 per axis), drift slower than the window does
+    not, and between a grasp and a release seconds apart it is independent at the two
+    ends (2 d²). So √(σ² + 6 d²): with drift 0 it is ``jitter`` itself."""
+    return math.sqrt(jitter * jitter + POSE_SAMPLES * drift * drift)
 
 
 @dataclass(slots=True)
@@ -540,12 +562,12 @@ class Scene:
                         note = (
                             f"{st.name} let go {dist:.1f} mm from the axis of {pole.name}, "
                             f"beyond its hole's {inner[0] / 2.0:g} mm but within the "
-                            f"{tol:g} mm tolerance: threaded on"
+                            f"{_mm(tol)} mm tolerance: threaded on"
                         )
                     elif z0 < pole.position[2]:
                         note = (
                             f"{st.name} let go {pole.position[2] - z0:.1f} mm below the foot "
-                            f"of {pole.name}, within the {tol:g} mm tolerance: threaded on"
+                            f"of {pole.name}, within the {_mm(tol)} mm tolerance: threaded on"
                         )
                     # With nothing on the pole yet it rests on what the pole stands on.
                     return Support(
@@ -577,7 +599,7 @@ class Scene:
                 if dist > bore[0] / 2.0:
                     note = (
                         f"{st.name} let go {dist:.1f} mm from the axis of {hole.name}'s bore, "
-                        f"beyond its {bore[0] / 2.0:g} mm radius but within the {tol:g} mm "
+                        f"beyond its {bore[0] / 2.0:g} mm radius but within the {_mm(tol)} mm "
                         "tolerance: inserted"
                     )
                 return Support(
@@ -597,7 +619,7 @@ class Scene:
         if deep:
             note = (
                 f"{st.name} let go {deep[0].top - z0:.1f} mm into {deep[0].name}, beyond the "
-                f"{cfg.settle_tolerance:g} mm tolerance but over it and in its upper half: "
+                f"{_mm(cfg.settle_tolerance)} mm tolerance but over it and in its upper half: "
                 "put on it"
             )
         return Support(SupportKind.PARTS, k, resting, resting, (x, y, rest), st.yaw, note)
@@ -799,3 +821,8 @@ def part_name(k: Key) -> str:
 
 def _r(v: float) -> float:
     return round(float(v), 3) + 0.0
+
+
+def _mm(v: float) -> str:
+    # Tolerances derived from a noise figure are long decimals; notes show 0.1 mm.
+    return f"{round(v, 1):g}"
