@@ -548,6 +548,78 @@ def test_a_function_call_in_into_is_evaluated_and_checked() -> None:
     ]
 
 
+def test_a_function_call_nested_in_a_data_list_of_into_is_checked_as_at_the_top() -> None:
+    text = FUNCTIONS + (
+        "(defun half (x) (/ x 2))\n"
+        "(defrule tag (pattern (tag $?X)) (into (SP 2)))\n"
+        '(defrule n1 (pattern (n1 ?F)) (into (tag (1 (clamp ?F 2)) ((half "a")) (nope ?F))))\n'
+        "(defrule n2 (pattern (n2 ?F)) (into (tag (1 (clamp ?F 0 (half 8))))))\n"
+    )
+    engine, world = _setup(text)
+    # The nested call runs when the rule fires (n2), and fails there (n1) …
+    assert engine.expand(["(n2 30)"], world).derivations[0].children[0].command_text() == (
+        "(tag (1 4.0))"
+    )
+    with pytest.raises(UserError) as info:
+        engine.expand(["(n1 3)"], world)
+    assert str(info.value) == "press.vrl:13:45: 'clamp' takes 3 arguments, got 2"
+    # … and check sees both problems, where they are.
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("f.vrl", text)])
+    assert [(f.code, f.location(), f.message) for f in report.errors] == [
+        ("check/function-arity", "f.vrl:13:45", "function clamp takes 3 arguments, not 2"),
+        (
+            "check/constant-error",
+            "f.vrl:13:60",
+            "this always fails: '/': argument 1 must be a number, not a string (\"a\")",
+        ),
+    ]
+    (constant,) = [f for f in report.errors if f.code == "check/constant-error"]
+    assert constant.render().splitlines()[1:5] == [
+        '    (defrule n1 (pattern (n1 ?F)) (into (tag (1 (clamp ?F 2)) ((half "a")) (nope ?F))))',
+        "                                                               ^~~~~~~~~~",
+        "  in the function body that fails at f.vrl:11:20",
+        "  in rule n1 at f.vrl:13:1",
+    ]
+
+
+def test_a_slot_default_may_call_a_function() -> None:
+    text = (
+        "(defun twice (x) (* 2 x))\n"
+        "(defclass widget (part) (slots (grip (twice 0.25)) (reach (twice (twice 3)))))\n"
+    )
+    rules = load_ruleset(*shipped_sources(BASE_RULESETS), ("w.vrl", text))
+    assert rules.classes["widget"].own_slots == {"grip": 0.5, "reach": 12}
+    with pytest.raises(UserError) as info:
+        load_ruleset(("w.vrl", text + '(defclass bad (object) (slots (s (twice "a"))))'))
+    assert info.value.render().splitlines() == [
+        "w.vrl:1:23: '*': argument 2 must be a number, not a string (\"a\")",
+        "    (defun twice (x) (* 2 x))",
+        "                          ^",
+        "  in (* 2 x) at w.vrl:1:18",
+        '  in (twice "a") at w.vrl:3:34',
+        "  in the default of slot 's' of bad at w.vrl:3:31",
+        "hint: write (* number…)",
+    ]
+    with pytest.raises(UserError) as info:
+        load_ruleset(("w.vrl", "(defun f (x) (f x))\n(defclass c (object) (slots (s (f 1))))"))
+    assert (info.value.code, str(info.value).split(": ")[0]) == ("eval/too-deep", "w.vrl:1:14")
+
+
+def test_methods_sent_from_python_know_the_rulesets_functions() -> None:
+    from vrteach.lang.evaluator import Environment
+    from vrteach.lang.reader import read
+    from vrteach.world.parts import default_evaluator
+
+    engine, world = _fn_setup()
+    peg = world.part("peg", "green")
+    assert peg.send("safe-force") == 20
+    evaluator = default_evaluator(engine.ruleset.classes)
+    assert evaluator.eval(read("(clamp 30 1 [?p safe-force])")[0], Environment({"p": peg})) == 20
+    with pytest.raises(UserError) as info:
+        default_evaluator().eval(read("(clamp 1 2 3)")[0], Environment())
+    assert info.value.code == "eval/unknown-function"
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     st.permutations(

@@ -136,6 +136,9 @@ SHAPES = (
     "(progn {0} {1})",
     "[self m1 {0}]",
     "[{0} height]",
+    "(k {0})",
+    "(h {0} {1})",
+    "(tall {0})",
 )
 
 
@@ -147,9 +150,18 @@ def _expression(draw: st.DrawFn, depth: int = 3) -> str:
     return shape.format(*(draw(_expression(depth - 1)) for _ in range(3)))
 
 
-def _ruleset(body1: str, body2: str) -> Ruleset:
+FUNCTIONS = """
+(defun k (a) (+ a 1))
+(defun h (x ?y) (if (<= x 0) ?y (h (- x 1) (+ ?y x))))
+(defun tall (p) (* 2 [p height]))
+"""
+"""Functions the bodies call (recursive, sending): their calls are compiled too."""
+
+
+def _ruleset(body1: str, body2: str, functions: bool = True) -> Ruleset:
     return load_ruleset(
-        f"""
+        (FUNCTIONS if functions else "")
+        + f"""
 (defclass widget (object)
   (slots (f 0.25))
   (method m1 (?a) {body1})
@@ -169,7 +181,7 @@ def _where(span: Span | None) -> tuple[str, int, int] | None:
 
 def _outcome(ruleset: Ruleset, send: str, limits: Limits) -> tuple[object, ...]:
     world = World.from_layout(layout(WORLD), ruleset)
-    evaluator = Evaluator(limits)
+    evaluator = Evaluator(limits, registry=ruleset.classes.functions)
     env = Environment({"w": _part(world, "gadget")})
     try:
         value = evaluator.eval(read(send, "<send>")[0], env)
@@ -188,12 +200,13 @@ def _outcome(ruleset: Ruleset, send: str, limits: Limits) -> tuple[object, ...]:
     st.sampled_from(["[?w m1 2.5]", "[?w m2 ?w]", "[?w g]", "[?w m1 nil]", "[?w top]"]),
     st.integers(min_value=3, max_value=120),
     st.integers(min_value=2, max_value=40),
+    st.booleans(),
 )
 def test_compiled_methods_agree_with_the_evaluator(
-    body1: str, body2: str, send: str, steps: int, depth: int
+    body1: str, body2: str, send: str, steps: int, depth: int, functions: bool
 ) -> None:
     try:
-        ruleset = _ruleset(body1, body2)
+        ruleset = _ruleset(body1, body2, functions)
     except UserError:
         return
     limits = Limits(max_depth=depth, max_steps=steps)
@@ -216,6 +229,29 @@ def test_the_agreement_test_reaches_compiled_code_and_every_kind_of_outcome() ->
     assert [c[0] for c in wrong[4]][-2] == "method 'm1' of class 'widget'"  # type: ignore[index]
     with interpreted():
         assert _outcome(ruleset, '[?w m1 "x"]', Limits()) == wrong
+
+
+def test_calls_of_functions_are_compiled_and_fail_as_the_evaluator_does() -> None:
+    """With functions, the property above reaches compiled calls, their limits and errors."""
+    ruleset = _ruleset("(h (k ?a) (tall self))", "(+ (tall self) 1)")
+    methods = ruleset.classes["widget"].own_methods
+    code = [m.code for m in methods.values()]  # type: ignore[union-attr]
+    assert all(c is not None and not c.core for c in code[:2])  # they call functions
+    assert code[2] is not None and code[2].core  # m2 calls none: it runs in the core too
+    ok = _outcome(ruleset, "[?w m1 2.5]", Limits())
+    assert ok[:2] == ("value", "88.0")  # (tall self) = 80, then + 3.5 + 2.5 + 1.5 + 0.5
+    outcomes = {
+        _outcome(ruleset, "[?w m1 2.5]", Limits(max_depth=7))[1],  # h recurses too deep
+        _outcome(ruleset, "[?w m1 2.5]", Limits(max_steps=30))[1],
+        _outcome(ruleset, '[?w m1 "x"]', Limits())[1],
+    }
+    assert outcomes == {"eval/too-deep", "eval/too-many-steps", "eval/type"}
+    deep = _outcome(ruleset, "[?w m1 2.5]", Limits(max_depth=7))
+    assert str(deep[2]).startswith("<rules 1>:3:33: function h: evaluation nested deeper than 7")
+    for send, limits in (("[?w m1 2.5]", Limits(max_depth=7)), ("[?w g]", Limits(max_steps=9))):
+        compiled = _outcome(ruleset, send, limits)
+        with interpreted():
+            assert _outcome(ruleset, send, limits) == compiled
 
 
 def test_show_the_generated_source_is_deterministic() -> None:

@@ -701,11 +701,15 @@ class _Walker:
         elif isinstance(form, List):
             self.call(form, scopes)
 
-    def walk_data(self, form: Form, scopes: list[set[str]]) -> None:
-        """Walk a command template: its lists are data, only sends are evaluated."""
+    def walk_data(self, form: Form, scopes: list[set[str]], *, calls: bool = False) -> None:
+        """Walk a command template: its lists are data, only sends are evaluated (and,
+        with ``calls``, a list headed by a ``defun`` at any depth: ``into`` calls it)."""
         if isinstance(form, List):
+            if calls and form.items and _is_defun_call(form, self):
+                self.walk(form, scopes)
+                return
             for item in form.items:
-                self.walk_data(item, scopes)
+                self.walk_data(item, scopes, calls=calls)
         else:
             self.walk(form, scopes)
 
@@ -752,15 +756,16 @@ class _Walker:
                     self.context,
                 )
             )
-        elif isinstance(head, Symbol) and head.key in CORE.builtins:
+        elif isinstance(head, Symbol) and (
+            head.key in CORE.builtins
+            or (head.key in self.defuns and self.defun_arity(form, self.defuns[head.key]))
+        ):
             self.constant_call(form)
-        elif isinstance(head, Symbol) and head.key in self.defuns:
-            self.defun_arity(form, self.defuns[head.key])
         for item in items if key is None else items[1:]:
             self.walk(item, scopes)
 
-    def defun_arity(self, form: List, fn: Special) -> None:
-        """A call of a ``defun`` function with the wrong number of arguments."""
+    def defun_arity(self, form: List, fn: Special) -> bool:
+        """A call of a ``defun`` function with the wrong number of arguments (``False``)."""
         count = len(form.items) - 1
         if count != fn.min_args:
             self.findings.append(
@@ -774,12 +779,15 @@ class _Walker:
                     self.context,
                 )
             )
+            return False
+        return True
 
     def constant_call(self, form: List) -> None:
-        """A builtin call whose arguments are all known (literals, or such calls) is
-        evaluated here, so that what must fail at run time (an arity, a type, a domain:
-        ``(sqrt 1 2)``, ``(+ 1 "a")``, ``(nth (list 1 2) 5)``) is reported now."""
-        if id(form) in self._covered or not _constant_expression(form):
+        """A builtin or ``defun`` call whose arguments are all known (literals, or such
+        calls) is evaluated here, so that what must fail at run time (an arity, a type, a
+        domain: ``(sqrt 1 2)``, ``(+ 1 "a")``, ``(nth (list 1 2) 5)``) is reported now.
+        A function is pure: on constants it answers, or fails, the same every time."""
+        if id(form) in self._covered or not _constant_expression(form, self.defuns):
             return
         # The calls inside are evaluated with this one: their failure is reported once.
         stack: list[Form] = [form]
@@ -789,18 +797,25 @@ class _Walker:
                 self._covered.add(id(sub))
                 stack.extend(sub.items)
         try:
-            Evaluator(Limits(max_steps=10_000)).eval(form, Environment())
+            Evaluator(Limits(max_steps=10_000), registry=self.classes.functions).eval(
+                form, Environment()
+            )
         except UserError as exc:
             if exc.code in ("eval/too-many-steps", "eval/too-deep", "eval/overflow"):
                 return
+            context = self.context
+            span = exc.span
+            if not _inside(form, span):  # in a function's body: shown there, reported here
+                context = (("the function body that fails", span), *context)
+                span = form.span
             self.findings.append(
                 Finding(
                     "check/constant-error",
                     ERROR,
                     f"this always fails: {exc.message}",
-                    exc.span or form.span,
+                    span,
                     exc.hint,
-                    self.context,
+                    context,
                 )
             )
 
@@ -908,8 +923,9 @@ class _Walker:
         )
 
 
-def _constant_expression(form: Form) -> bool:
-    """Whether ``form`` is a literal, or a call of a core builtin (not ``error``) on such."""
+def _constant_expression(form: Form, defuns: Mapping[str, Special]) -> bool:
+    """Whether ``form`` is a literal, or a call on such of a core builtin (not ``error``)
+    or of a ``defun`` with the number of arguments it takes."""
     kind = type(form)
     if kind in (Int, Float, Str, Bool, Nil):
         return True
@@ -919,9 +935,13 @@ def _constant_expression(form: Form) -> bool:
     if not items or type(items[0]) is not Symbol:
         return False
     key = items[0].key
-    if key not in CORE.builtins or key == "error":
+    fn = defuns.get(key)
+    if fn is not None:
+        if len(items) - 1 != fn.min_args:
+            return False
+    elif key not in CORE.builtins or key == "error":
         return False
-    return all(_constant_expression(item) for item in items[1:])
+    return all(_constant_expression(item, defuns) for item in items[1:])
 
 
 def _rule_variables(
@@ -943,10 +963,7 @@ def _rule_variables(
         walker.walk(expr, scopes)
     for t in rule.into:
         for item in t.form.items[1:]:
-            if type(item) is List and item.items and _is_defun_call(item, walker):
-                walker.walk(item, scopes)  # a defun's call is an expression, not data
-            else:
-                walker.walk_data(item, scopes)
+            walker.walk_data(item, scopes, calls=True)
     if rule.mode_expr is not None:
         for bounds in rule.mode_expr.ranges:
             walker.walk(bounds.low, scopes)

@@ -29,6 +29,7 @@ from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Float, Form, Int, List, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
+from vrteach.lang.registry import Registry
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
@@ -291,7 +292,7 @@ def compile_forms(
     functions = [compile_defun(f) for f in defun_forms]
     if functions:
         registry.functions = function_registry(functions, registry.functions)
-    class_defs, extended = _define_classes(class_forms, registry, extend_forms)
+    class_defs, extended = _define_classes(class_forms, registry, extend_forms, functions)
     for pyclass in classes:
         registry.register_python(pyclass)
     primitives: dict[str, PrimitiveSpec] = {}
@@ -606,7 +607,10 @@ _CLASS_HINT = (
 
 
 def _define_classes(
-    forms: list[List], registry: ClassRegistry, extend_forms: Sequence[List] = ()
+    forms: list[List],
+    registry: ClassRegistry,
+    extend_forms: Sequence[List] = (),
+    functions: Sequence[Function] = (),
 ) -> tuple[list[ClassDef], list[tuple[str, Definition, Definition]]]:
     """Define DSL classes, parents before children whatever the text order.
 
@@ -614,8 +618,11 @@ def _define_classes(
     before it is defined, so its subclasses inherit them too. Answers the
     classes and the slots and methods an extension redefined.
     """
-    pending = [_parse_defclass(f) for f in forms]
-    extended = _apply_extensions(pending, [_parse_extension(f) for f in extend_forms], registry)
+    language = _Language.of(registry.functions, functions)
+    pending = [_parse_defclass(f, language) for f in forms]
+    extended = _apply_extensions(
+        pending, [_parse_extension(f, language) for f in extend_forms], registry
+    )
     defs: list[ClassDef] = []
     while pending:
         progress = False
@@ -722,7 +729,19 @@ class _ClassForm:
     slot_spans: dict[str, Span | None] = field(default_factory=dict)
 
 
-def _parse_extension(form: List) -> _ClassForm:
+@dataclass(frozen=True)
+class _Language:
+    """What slot defaults and method bodies may call: the registry and its ``defun``s."""
+
+    registry: Registry
+    functions: dict[str, Function]
+
+    @classmethod
+    def of(cls, registry: Registry, functions: Sequence[Function]) -> _Language:
+        return cls(registry, {f.key: f for f in functions})
+
+
+def _parse_extension(form: List, language: _Language) -> _ClassForm:
     """``(extend-class NAME ["doc"] (slots …) (method …) …)``: what it adds (no parent)."""
     items = form.items
     if len(items) < 2 or type(items[1]) is not Symbol:
@@ -736,11 +755,11 @@ def _parse_extension(form: List) -> _ClassForm:
     rest = list(items[2:])
     if rest and type(rest[0]) is Str:
         rest.pop(0)
-    slots, slot_spans, methods = _parse_class_body(f"extend-class {name}", name, rest)
+    slots, slot_spans, methods = _parse_class_body(f"extend-class {name}", name, rest, language)
     return _ClassForm(name, "", slots, methods, form.span, "", slot_spans)
 
 
-def _parse_defclass(form: List) -> _ClassForm:
+def _parse_defclass(form: List, language: _Language) -> _ClassForm:
     items = form.items
     if len(items) < 3 or type(items[1]) is not Symbol or type(items[2]) is not List:
         raise PartError("malformed defclass", form.span, code="rule/syntax", hint=_CLASS_HINT)
@@ -757,18 +776,22 @@ def _parse_defclass(form: List) -> _ClassForm:
     doc = ""
     if rest and type(rest[0]) is Str:
         doc = cast(Str, rest.pop(0)).value
-    slots, slot_spans, methods = _parse_class_body(f"defclass {name}", name, rest)
+    slots, slot_spans, methods = _parse_class_body(f"defclass {name}", name, rest, language)
     return _ClassForm(name, parent, slots, methods, form.span, doc, slot_spans)
 
 
 def _parse_class_body(
-    what: str, name: str, rest: list[Form]
+    what: str, name: str, rest: list[Form], language: _Language
 ) -> tuple[dict[str, Value], dict[str, Span | None], list[DslMethod]]:
-    """The slots (with their spans) and methods of a defclass or extend-class."""
+    """The slots (with their spans) and methods of a defclass or extend-class.
+
+    A slot default is evaluated once, here, and may call the ruleset's
+    functions (pure: the same answer every time), within the same limits.
+    """
     slots: dict[str, Value] = {}
     slot_spans: dict[str, Span | None] = {}
     methods: list[DslMethod] = []
-    evaluator = Evaluator(Limits(max_steps=10_000))
+    evaluator = Evaluator(Limits(max_steps=10_000), registry=language.registry)
     for clause in rest:
         key = clause.head_key if type(clause) is List else None
         if key == "slots":
@@ -796,7 +819,7 @@ def _parse_class_body(
                 slots[slot_name] = default
                 slot_spans[slot_name] = slot.span
         elif key == "method":
-            methods.append(_parse_method(clause, name))  # type: ignore[arg-type]
+            methods.append(_parse_method(clause, name, language))  # type: ignore[arg-type]
         else:
             raise PartError(
                 f"{what}: expected (slots …) or (method …)",
@@ -807,7 +830,7 @@ def _parse_class_body(
     return slots, slot_spans, methods
 
 
-def _parse_method(clause: List, owner: str) -> DslMethod:
+def _parse_method(clause: List, owner: str, language: _Language) -> DslMethod:
     items = clause.items
     if len(items) < 3 or type(items[1]) is not Symbol or type(items[2]) is not List:
         raise PartError(
@@ -847,5 +870,7 @@ def _parse_method(clause: List, owner: str) -> DslMethod:
         tuple(body),
         clause.span,
         doc,
-        code=compile_method(items[1].key, owner, params, body),
+        code=compile_method(
+            items[1].key, owner, params, body, language.registry, language.functions
+        ),
     )

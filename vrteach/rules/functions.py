@@ -57,6 +57,27 @@ class Function:
         """``(name param …)``, as arity errors show it."""
         return "(" + " ".join([self.name, *self.params]) + ")"
 
+    def enter(self, evaluator: Evaluator, form: List) -> None:
+        """Refuse the call ``form`` when its body would nest too deep (before its arguments)."""
+        # The call's own list is one level already: a nested argument or body form would
+        # be the next, so say here that it is this function that went too deep.
+        if evaluator.depth + 1 >= evaluator.limits.max_depth:
+            raise LimitError(
+                f"function {self.name}: evaluation nested deeper than "
+                f"{evaluator.limits.max_depth} levels (Limits.max_depth)",
+                form.span,
+                code="eval/too-deep",
+                hint=f"a recursive function needs a case that answers without calling itself; "
+                f"does {self.name} reach it? (deeper is allowed with Limits(max_depth=…))",
+            )
+
+    def run(self, evaluator: Evaluator, args: Sequence[Value]) -> Value:
+        """The body's value for evaluated ``args``, in a scope of the parameters alone."""
+        # A fresh scope: a function sees nothing of its caller.
+        return evaluator.eval_body(
+            self.body, Environment(dict(zip(self.params, args, strict=True)))
+        )
+
 
 def compile_defun(form: List) -> Function:
     """Compile one ``(defun NAME (param …) ["doc"] body…)`` form."""
@@ -128,23 +149,8 @@ def user_functions(registry: Registry) -> dict[str, Special]:
 
 
 def _caller(fn: Function) -> SpecialFn:
-    params = fn.params
-    body = fn.body
-
     def call(evaluator: Evaluator, form: List, env: Environment) -> Value:
-        # The call's own list is one level already: a nested argument or body form would
-        # be the next, so say here that it is this function that went too deep.
-        if evaluator.depth + 1 >= evaluator.limits.max_depth:
-            raise LimitError(
-                f"function {fn.name}: evaluation nested deeper than "
-                f"{evaluator.limits.max_depth} levels (Limits.max_depth)",
-                form.span,
-                code="eval/too-deep",
-                hint=f"a recursive function needs a case that answers without calling itself; "
-                f"does {fn.name} reach it? (deeper is allowed with Limits(max_depth=…))",
-            )
-        args = [evaluator.eval(arg, env) for arg in form.items[1:]]
-        # A fresh scope of the parameters alone: a function sees nothing of its caller.
-        return evaluator.eval_body(body, Environment(dict(zip(params, args, strict=True))))
+        fn.enter(evaluator, form)
+        return fn.run(evaluator, [evaluator.eval(arg, env) for arg in form.items[1:]])
 
     return call

@@ -36,10 +36,10 @@ builtins compute then).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -48,12 +48,12 @@ from vrteach.lang.evaluator import Call, Environment, Evaluator, _add_context, _
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.printer import to_text
 from vrteach.lang.pysource import Namespace, comment, compile_function, literal
-from vrteach.lang.registry import CORE, Builtin
+from vrteach.lang.registry import CORE, Builtin, Registry
 from vrteach.lang.specials import let_bindings
 from vrteach.lang.values import Value, Vector
 from vrteach.world.parts import Part, PartClass, PyMethod, _Super
 
-__all__ = ["MethodCode", "compile_method", "interpreted"]
+__all__ = ["Callee", "MethodCode", "compile_method", "interpreted"]
 
 _EMPTY = Environment()
 _MISSING: Any = object()
@@ -62,6 +62,7 @@ _PLAIN = frozenset({int, float, str, bool, type(None), Symbol, Vector, tuple, Pa
 _LITERALS = (Int, Float, Str, Bool)
 _NAMES = frozenset(
     {"ev", "s", "cls", "st", "mx", "base", "sup", "steps", "depth", "get", "_cache", "_max_steps"}
+    | {"_max_depth"}
     | {"ndim", "dtype", "flags", "writeable"}
 )
 """The fixed names generated code writes: parameters, locals and the attributes it reads."""
@@ -74,18 +75,49 @@ _FLOAT2 = {"+": "+", "-": "-", "*": "*"}
 Event = tuple[Form, bool, tuple[Form, ...]]
 
 
+class Callee(Protocol):
+    """A function of the language written in a rule file (a ``defun``), called by compiled code.
+
+    ``enter`` raises the evaluator's error when a call would nest too deep
+    (before its arguments are evaluated); ``run`` answers the body's value
+    for evaluated arguments, as the evaluator does for the call.
+    """
+
+    @property
+    def params(self) -> tuple[str, ...]:
+        """The parameter names: how many arguments a call takes."""
+        ...
+
+    def enter(self, evaluator: Evaluator, form: List) -> None:
+        """Refuse the call ``form`` at the evaluator's depth, as the evaluator does."""
+        ...
+
+    def run(self, evaluator: Evaluator, args: Sequence[Value]) -> Value:
+        """The value of a call with evaluated ``args``."""
+        ...
+
+
 @dataclass(frozen=True, slots=True)
 class MethodCode:
     """A method body as a Python function ``fn(evaluator, part, cls, *arguments)``.
 
     ``reach`` is the deepest nesting of a list or send in the body (0: a top
-    form); ``source`` is the generated text.
+    form); ``source`` is the generated text. The function does what an
+    evaluator whose registry is ``registry`` does (or the core's, when
+    ``core``: the body calls no ``defun``).
     """
 
     fn: Callable[..., Value]
     source: str
     reach: int
     constants: dict[str, object]
+    registry: Registry = CORE
+    core: bool = True
+
+    def runs_in(self, evaluator: Evaluator) -> bool:
+        """Whether ``evaluator``'s language is the one this code was compiled for."""
+        registry = evaluator.registry
+        return registry is self.registry or (self.core and registry is CORE)
 
     def legend(self) -> str:
         """The source's constants, one comment line each (for ``--show-compiled``)."""
@@ -109,20 +141,35 @@ class _NotCompiled(Exception):
 
 
 def compile_method(
-    name: str, owner: str, params: Sequence[str], body: Sequence[Form]
+    name: str,
+    owner: str,
+    params: Sequence[str],
+    body: Sequence[Form],
+    registry: Registry = CORE,
+    functions: Mapping[str, Callee] | None = None,
 ) -> MethodCode | None:
-    """The compiled body of method ``name`` of class ``owner``; ``None``: the evaluator runs it."""
-    gen = _Generator()
+    """The compiled body of method ``name`` of class ``owner``; ``None``: the evaluator runs it.
+
+    ``registry`` is the language the body is meant for: the core, or the core
+    extended with a ruleset's ``functions`` (by lower-case name), whose calls
+    are compiled too. The code runs only in evaluators of that registry.
+    """
+    gen = _Generator(registry, functions or {})
     try:
         source = gen.function(name, owner, tuple(params), tuple(body))
     except _NotCompiled:
         return None
     fn = compile_function(source, "method", gen.ns, _NAMES)
-    return MethodCode(fn, source, gen.reach, dict(gen.ns.values))
+    return MethodCode(fn, source, gen.reach, dict(gen.ns.values), registry, not gen.calls)
 
 
 class _Generator:
-    def __init__(self) -> None:
+    def __init__(self, registry: Registry, functions: Mapping[str, Callee]) -> None:
+        # A function counts only when it is the one the registry calls by that name.
+        self.functions = {
+            k: f for k, f in functions.items() if k in registry.specials and k not in CORE.specials
+        }
+        self.calls = False  # whether the body calls a function
         self.ns = Namespace()
         self.lines: list[str] = []
         self.indent = 1
@@ -280,6 +327,11 @@ class _Generator:
                     special = CORE.specials.get(head.name.lower())
         count = len(items) - 1
         inner = (form, *parents)
+        if builtin is None and special is None:
+            callee = self.functions.get(head.name.lower())
+            if callee is None or count != len(callee.params):
+                raise _NotCompiled  # the evaluator reports it
+            return self.function_call(callee, form, scope, level, inner)
         if special is not None:
             if count < special.min_args or count > special.max_count:
                 raise _NotCompiled
@@ -297,6 +349,27 @@ class _Generator:
                 args.append(self.form(item, scope, level + 1, inner))
         self.flush()
         return self.apply(builtin, args, form, inner)
+
+    def function_call(
+        self, callee: Callee, form: List, scope: dict[str, str], level: int, inner: tuple[Form, ...]
+    ) -> str:
+        """A ``defun``'s call, as the evaluator makes it: the depth test, the arguments (each
+        a step of its own), then the body run by the evaluator at the call's depth."""
+        if not self.calls:  # only then: the other bodies' constants keep their names
+            self.ns.fixed("_fdeep", _fdeep)
+            self.ns.fixed("_fcall", _fcall)
+        self.calls = True
+        self.flush()
+        fn = self.ns.constant(callee, "fun")
+        where = f"{self.ns.constant(form, 'f')}, {self.ns.constant(inner, 'c')}, base + {level + 1}"
+        self.emit(f"if base + {level + 2} >= ev._max_depth:")
+        self.emit(f"    ev.steps = st; _fdeep(ev, {fn}, {where})")
+        args = [self.form(item, scope, level + 1, inner) for item in form.items[1:]]
+        self.flush()
+        out = self.temp()
+        self.emit(f"ev.steps = st; {out} = _fcall(ev, {fn}, [{', '.join(args)}], {where})")
+        self.emit("st = ev.steps")
+        return out
 
     def apply(self, builtin: Builtin, args: list[str], form: List, chain: tuple[Form, ...]) -> str:
         out = self.temp()
@@ -508,6 +581,46 @@ def _apply(
         raise
 
 
+def _fdeep(ev: Evaluator, callee: Callee, form: List, chain: tuple[Form, ...], depth: int) -> None:
+    """The evaluator's error for a function's call that nests too deep (``Callee.enter``)."""
+    saved = ev.depth
+    ev.depth = depth
+    try:
+        callee.enter(ev, form)
+    except UserError as exc:
+        for outer in chain:
+            _add_context(exc, outer)
+        raise
+    finally:
+        ev.depth = saved
+
+
+def _fcall(
+    ev: Evaluator,
+    callee: Callee,
+    args: list[Value],
+    form: List,
+    chain: tuple[Form, ...],
+    depth: int,
+) -> Value:
+    """A function's body run by the evaluator at the depth of its call (``Callee.run``)."""
+    saved = ev.depth
+    ev.depth = depth
+    try:
+        return callee.run(ev, args)
+    except UserError as exc:
+        for outer in chain:
+            _add_context(exc, outer)
+        raise
+    except RecursionError:
+        error = ev._out_of_stack(form)
+        for outer in chain[1:]:
+            _add_context(error, outer)
+        raise error from None
+    finally:
+        ev.depth = saved
+
+
 def _send(
     ev: Evaluator,
     receiver: Value,
@@ -601,7 +714,7 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
                 code is not None
                 and ev.compiled
                 and depth + code.reach < ev._max_depth
-                and ev.registry is CORE
+                and code.runs_in(ev)
             ):
                 try:
                     result = code.fn(ev, part, part.cls)
@@ -623,6 +736,8 @@ def _describe(value: object) -> str:
     """A constant of generated code, in words."""
     if isinstance(value, Builtin):
         return f"the builtin {value.name}"
+    if callable(getattr(value, "run", None)) and isinstance(getattr(value, "name", None), str):
+        return f"the function {value.name}"  # type: ignore[attr-defined]
     if type(value) in (List, Send, Symbol, Var, SegVar, Int, Float, Str, Bool, Nil):
         form: Form = value  # type: ignore[assignment]
         where = f" at {form.span.location()}" if form.span is not None else ""

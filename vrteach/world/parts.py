@@ -699,10 +699,10 @@ class Part:
             code is not None
             and evaluator.compiled
             and evaluator.depth + code.reach < evaluator._max_depth
-            and evaluator.registry is CORE
+            and code.runs_in(evaluator)
         ):
             # Exactly the evaluator's answer, steps and errors (see methodcode), when the
-            # body's nesting stays under the depth limit and the language is the core one.
+            # body's nesting stays under the depth limit and the language is the code's.
             try:
                 return code.fn(evaluator, self, cls, *args)  # type: ignore[no-any-return]
             except UserError as exc:
@@ -940,9 +940,10 @@ ROOT_MESSAGES: tuple[str, ...] = tuple(_ROOT_METHODS)
 """The messages of the root class, in documentation order."""
 
 
-def default_evaluator() -> Evaluator:
-    """A fresh evaluator for DSL methods sent from Python."""
-    return Evaluator(Limits())
+def default_evaluator(classes: ClassRegistry | None = None) -> Evaluator:
+    """A fresh evaluator for DSL methods sent from Python, in the language of ``classes``:
+    the core and the ``defun`` functions of the ruleset that defined them (none: the core)."""
+    return Evaluator(Limits(), registry=classes.functions if classes is not None else None)
 
 
 _ = is_receiver
