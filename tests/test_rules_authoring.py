@@ -155,6 +155,80 @@ def test_structural_problems_are_collected_too() -> None:
     ]
 
 
+def test_constant_bounds_are_computed_when_the_rule_is_compiled() -> None:
+    text = (
+        "(defun half (x) (/ x 2))\n"
+        "(defrule c (pattern (c ?L)) (into (GO)) (mode (fz (- 5) (half 9)) (tz (- ?L) ?L)))\n"
+        "(defrule d (pattern (d)) (into (GO)) (mode (fz (- 5) 2)))"
+    )
+    engine, world = _setup(text)
+    assert engine.ruleset.rule("d").mode == Mode.of({"fz": (-5.0, 2.0)}, rule="d")
+    assert engine.ruleset.rule("d").mode_expr is None  # nothing left to do at firing
+    program = engine.expand(["(c 2)"], world).program
+    assert program.to_text().splitlines()[1:] == ["GO  @mode fz=-5.0..4.5 tz=-2.0..2.0"]
+
+
+@pytest.mark.parametrize(
+    ("mode", "code", "lines"),
+    [
+        (
+            '(fz (- 1 "a") 2)',
+            "eval/type",
+            [
+                "r.vrl:1:56: '-': argument 2 must be a number, not a string (\"a\")",
+                '    (defrule r (pattern (r ?F)) (into (GO)) (mode (fz (- 1 "a") 2)))',
+                "                                                           ^~~",
+                '  in (- 1 "a") at r.vrl:1:51',
+                "  in the fz mode range of rule r at r.vrl:1:47",
+                "hint: write (- number number…)",
+            ],
+        ),
+        (
+            "(fz 1 (- 5))",
+            "rule/mode",
+            [
+                "r.vrl:1:47: rule r: mode range for fz has low 1.0 > high -5.0",
+                "    (defrule r (pattern (r ?F)) (into (GO)) (mode (fz 1 (- 5))))",
+                "                                                  ^~~~~~~~~~~~",
+                "hint: the first bound is the lower one",
+            ],
+        ),
+        (
+            "(fz ?F (list 1 2))",
+            "rule/mode",
+            [
+                "r.vrl:1:54: rule r: a bound of the fz mode range is a list ((1 2)), not a "
+                "finite number",
+                "    (defrule r (pattern (r ?F)) (into (GO)) (mode (fz ?F (list 1 2))))",
+                "                                                         ^~~~~~~~~~",
+                "hint: a mode bound is a finite number of N (forces) or N·m (torques)",
+            ],
+        ),
+    ],
+)
+def test_a_bad_constant_bound_is_an_error_at_compile_time_and_in_check(
+    mode: str, code: str, lines: list[str]
+) -> None:
+    text = f"(defrule r (pattern (r ?F)) (into (GO)) (mode {mode}))"
+    with pytest.raises(UserError) as info:
+        load_ruleset(*shipped_sources(BASE_RULESETS), ("r.vrl", text))
+    assert (info.value.code, info.value.render().splitlines()) == (code, lines)
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("r.vrl", text)])
+    assert [(f.code, f.location()) for f in report.errors] == [(code, lines[0].split(": ")[0])]
+
+
+def test_a_bound_too_costly_to_compute_now_is_left_to_the_firing() -> None:
+    text = (
+        "(defun spin (n) (if (<= n 0) 1 (+ (spin (- n 1)) (spin (- n 1)))))\n"
+        "(defrule r (pattern (r)) (into (GO)) (mode (fz 0 (spin 30))))"
+    )
+    engine, world = _setup(text)
+    assert engine.ruleset.rule("r").mode_expr is not None
+    with pytest.raises(UserError) as info:
+        engine.expand(["(r)"], world)
+    assert info.value.code == "eval/too-many-steps"
+
+
 def test_check_walks_mode_expressions() -> None:
     text = "(defrule s (pattern (q ?B)) (into (GO)) (mode (fz (foo ?B) ?C)))"
     report = check_sources([*shipped_sources(BASE_RULESETS[1:]), ("s.vrl", text)])

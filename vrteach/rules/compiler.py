@@ -29,14 +29,14 @@ from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Float, Form, Int, List, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
-from vrteach.lang.registry import Registry
+from vrteach.lang.registry import CORE, Registry
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import Compiled, compile_expression
 from vrteach.rules.functions import Function, compile_defun, function_registry, user_functions
-from vrteach.rules.modes import ModeExpr
+from vrteach.rules.modes import ModeExpr, fold_bound
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
 from vrteach.rules.program import AXES, Mode
@@ -496,7 +496,7 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
     mode_expr: ModeExpr | None = None
     has_mode = "mode" in clauses
     if has_mode:
-        compiled_mode = _collect(problems, _compile_mode, clauses["mode"], name)
+        compiled_mode = _collect(problems, _compile_mode, clauses["mode"], name, classes.functions)
         if isinstance(compiled_mode, ModeExpr):
             mode_expr = compiled_mode
         else:
@@ -542,14 +542,16 @@ def _check_where(form: Form, rule: str) -> None:
         raise _syntax(f"rule {rule}: an empty list is not a where expression", form.span)
 
 
-def _compile_mode(clause: List, rule: str) -> Mode | ModeExpr | None:
+def _compile_mode(clause: List, rule: str, registry: Registry = CORE) -> Mode | ModeExpr | None:
     """The mode clause: a :class:`Mode` when every bound is a number, else a ModeExpr.
 
+    Bounds that depend on no binding are computed now (:func:`fold_bound`).
     Every malformed range is reported: the first raised, the others ``related``.
     """
     ranges: list[tuple[str, Form, Form, Span | None]] = []
     seen: set[str] = set()
     found: list[UserError] = []
+    apart: list[UserError] = []  # ranges of numbers with low > high, said last
     for item in clause.items[1:]:
         ok = type(item) is List and len(item.items) == 3 and type(item.items[0]) is Symbol
         if not ok:
@@ -580,22 +582,49 @@ def _compile_mode(clause: List, rule: str) -> Mode | ModeExpr | None:
         empty = [b for b in (low, high) if type(b) is List and not b.items]
         for bound in empty:
             found.append(_syntax(f"rule {rule}: an empty list is not a mode bound", bound.span))
-        if not empty:
-            ranges.append((axis, low, high, item.span))
+        if empty:
+            continue
+        low_f = _collect(found, _fold, low, registry, axis, rule, item.span)
+        high_f = _collect(found, _fold, high, registry, axis, rule, item.span)
+        if low_f is None or high_f is None:
+            continue
+        if type(low_f) in (Int, Float) and type(high_f) in (Int, Float):
+            low_v, high_v = cast(Float, low_f).value, cast(Float, high_f).value
+            if low_v > high_v and low_f is low and high_f is high:
+                apart.append(
+                    _syntax(f"rule {rule}: mode range for {axis} has low > high", item.span)
+                )
+            elif low_v > high_v:
+                apart.append(
+                    RuleError(
+                        f"rule {rule}: mode range for {axis} has low {float(low_v)!r} > high "
+                        f"{float(high_v)!r}",
+                        item.span,
+                        code="rule/mode",
+                        hint="the first bound is the lower one",
+                    )
+                )
+        ranges.append((axis, low_f, high_f, item.span))
     if all(type(lo) in (Int, Float) and type(hi) in (Int, Float) for _, lo, hi, _ in ranges):
         constant: dict[str, tuple[float, float]] = {}
-        for axis, lo, hi, span in ranges:
-            low_v, high_v = float(cast(Int, lo).value), float(cast(Int, hi).value)
-            if low_v > high_v:
-                found.append(_syntax(f"rule {rule}: mode range for {axis} has low > high", span))
-            constant[axis] = (low_v, high_v)
+        for axis, lo, hi, _ in ranges:
+            constant[axis] = (float(cast(Int, lo).value), float(cast(Int, hi).value))
         result: Mode | ModeExpr | None = Mode.of(constant, rule=rule) if constant else None
     else:
         result = ModeExpr.of(ranges, rule, clause.span)
+    found += apart
     if found:
         found[0].related.extend(found[1:])
         raise found[0]
     return result
+
+
+def _fold(bound: Form, registry: Registry, axis: str, rule: str, span: Span | None) -> Form:
+    """The bound, a number literal at its place when it depends on no binding."""
+    if type(bound) in (Int, Float):
+        return bound
+    value = fold_bound(bound, registry, axis, rule, span)
+    return bound if value is None else Float(value, bound.span)
 
 
 # --- defclass ----------------------------------------------------------------------------

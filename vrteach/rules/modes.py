@@ -2,9 +2,12 @@
 
 ``(mode (fz (- ?Lim) ?Lim))``: a bound that is not a number literal is an
 expression over the rule's bindings (after ``where``), evaluated by the
-DSL's evaluator each time the rule fires. A mode whose bounds are all
-literals is compiled once into a :class:`~vrteach.rules.program.Mode` and
-costs nothing at firing; only rules with an expression pay for it.
+DSL's evaluator each time the rule fires. A bound that depends on no
+binding (``(- 5)``, ``(* 2 (clamp 9 0 5))``: literals and calls of builtins
+and functions on them) is computed once when the rule is compiled
+(:func:`fold_bound`), so its mistakes are found then; a mode whose bounds
+are all constant is compiled into a :class:`~vrteach.rules.program.Mode`
+and costs nothing at firing; only rules with an expression pay for it.
 """
 
 from __future__ import annotations
@@ -13,18 +16,76 @@ import math
 from dataclasses import dataclass
 
 from vrteach.lang.errors import UserError
-from vrteach.lang.evaluator import Environment, Evaluator
-from vrteach.lang.forms import Form
+from vrteach.lang.evaluator import Environment, Evaluator, Limits
+from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Str, Symbol
+from vrteach.lang.registry import Registry
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value, describe
 from vrteach.rules.errors import RuleError
 from vrteach.rules.fastpath import Compiled, Fallback, compile_expression
+from vrteach.rules.functions import user_functions
 from vrteach.rules.program import Mode
 
-__all__ = ["MODE_KEY", "ModeExpr", "ModeRange"]
+__all__ = ["MODE_KEY", "ModeExpr", "ModeRange", "fold_bound"]
 
 MODE_KEY = "(mode)"
 """Where a firing keeps its evaluated mode in its bindings (no variable has this name)."""
+
+
+_FOLD_LIMITS = Limits(max_steps=10_000)
+"""What computing a constant bound may take; past it the bound is left to the firing."""
+
+_LIMIT_CODES = ("eval/too-many-steps", "eval/too-deep")
+
+
+def fold_bound(
+    form: Form, registry: Registry, axis: str, rule: str, span: Span | None = None
+) -> float | None:
+    """The value of a bound that depends on no binding, computed now (``None``: it does).
+
+    Raises the evaluator's error (at its span, the range at ``span`` as context) when the
+    bound always fails, and a ``rule/mode`` :class:`RuleError` when it comes
+    out no finite number: what firing the rule would raise, found before.
+    """
+    if not _constant(form, registry):
+        return None
+    try:
+        value = Evaluator(_FOLD_LIMITS, registry=registry).eval(form, Environment())
+    except UserError as exc:
+        if exc.code in _LIMIT_CODES:
+            return None  # too much work to compute now: at firing, with the rule's limits
+        exc.with_context(f"the {axis} mode range of rule {rule}", span or form.span)
+        raise
+    return _number(value, form, axis, rule)
+
+
+def _constant(form: Form, registry: Registry) -> bool:
+    """A literal, or a call of a builtin (not ``error``) or a function on constants.
+
+    Symbols are not: a ``setq`` in ``where`` may bind one, even ``pi``."""
+    kind = type(form)
+    if kind in (Int, Float, Str, Bool, Nil):
+        return True
+    if kind is not List or not form.items:  # type: ignore[union-attr]
+        return False
+    head, *args = form.items  # type: ignore[union-attr]
+    if type(head) is not Symbol or head.key == "error":
+        return False
+    if head.key not in registry.builtins and head.key not in user_functions(registry):
+        return False
+    return all(_constant(arg, registry) for arg in args)
+
+
+def _number(value: Value, form: Form, axis: str, rule: str) -> float:
+    if type(value) not in (int, float) or not math.isfinite(value):  # type: ignore[arg-type]
+        raise RuleError(
+            f"rule {rule}: a bound of the {axis} mode range is {describe(value)}, "
+            "not a finite number",
+            form.span,
+            code="rule/mode",
+            hint="a mode bound is a finite number of N (forces) or N·m (torques)",
+        )
+    return float(value)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,12 +158,4 @@ class ModeExpr:
             if exc.span is None:
                 exc.span = form.span
             raise
-        if type(value) not in (int, float) or not math.isfinite(value):  # type: ignore[arg-type]
-            raise RuleError(
-                f"rule {self.rule}: a bound of the {axis} mode range is {describe(value)}, "
-                "not a finite number",
-                form.span,
-                code="rule/mode",
-                hint="a mode bound is a finite number of N (forces) or N·m (torques)",
-            )
-        return float(value)  # type: ignore[arg-type]
+        return _number(value, form, axis, self.rule)
