@@ -11,9 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from vrteach.lang.errors import UserError
+from vrteach.lang.evaluator import Evaluator
 from vrteach.lang.forms import List as FList
 from vrteach.lang.reader import read
-from vrteach.rules import load_ruleset
+from vrteach.rules import BASE_RULESETS, Engine, load_ruleset, shipped_sources
 from vrteach.rules.check import CheckInput, check_files, check_sources, could_match
 from vrteach.rules.check_report import Finding, Report, Severity
 from vrteach.rules.check_subsume import subsumes
@@ -22,6 +24,7 @@ from vrteach.rules.patterns import compile_pattern
 from vrteach.world.layout import read_layouts
 from vrteach.world.state import World
 
+CELL = "(deflayout cell (part peg green (position 100 250 0) (size 20 20 60)))"
 DATA = Path(__file__).parent / "data" / "check"
 BASE = DATA / "base.vrl"
 
@@ -371,7 +374,7 @@ def test_could_match_never_misses_a_constant_command_that_matches(
 
 
 BORE_RULE = (
-    "(defrule reach (pattern (reach hole ?H)) (where (setq ?D [?H chamfer])) (into (MT 0 0 ?D)))\n"
+    "(defrule reach (pattern (reach hole ?H)) (where (setq ?D [?H chamfer])) (into (MT 1 ?D)))\n"
 )
 BORE_LAYOUT = "(deflayout cell (part hole red (position 0 300 0) (size 60 60 30) (chamfer 2)))\n"
 
@@ -402,3 +405,113 @@ def test_a_layout_attribute_answers_a_message(tmp_path: Path) -> None:
     bad = vrteach("check", "--base", "--world", str(broken), str(rules))
     assert bad.returncode == 1
     assert f"{broken}:1:" in bad.stdout
+
+
+# --- what always fails, seen before anything runs -------------------------------------------
+
+ALWAYS_FAILS = """\
+(defrule a (pattern (a part ?A ?R ?n))
+  (where (setq ?X (- m 1) ?Y (nth ?R e) ?Z (nth ?R [?A position-get] 1))
+         (setq ?W [(sin 90) top] ?V [?A (+ 1 2)] ?U (- n 1) ?T (let ((m 2)) (- m 1))))
+  (into (SP [EB top]) (GC))
+  (mode (fx --0 10)))
+"""
+
+
+def test_what_always_fails_is_reported_where_it_is() -> None:
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("f.vrl", ALWAYS_FAILS)])
+    assert [(f.code, f.location(), f.message) for f in report.findings] == [
+        (
+            "check/constant-error",
+            "f.vrl:2:22",
+            "this always fails: '-': argument 1 must be a number, not a symbol (m)",
+        ),
+        (
+            "check/constant-error",
+            "f.vrl:2:38",
+            "this always fails: 'nth': argument 2 must be an integer, not a symbol (e)",
+        ),
+        ("check/function-arity", "f.vrl:2:44", "'nth' takes 2 arguments, got 3"),
+        (
+            "check/constant-error",
+            "f.vrl:3:20",
+            "this always fails: a float (1.0) does not understand 'top': it answers no messages",
+        ),
+        (
+            "check/constant-error",
+            "f.vrl:3:41",
+            "this always fails: the message of a send must be a symbol, not a list ((+ 1 2))",
+        ),
+        (
+            "check/constant-error",
+            "f.vrl:4:14",
+            "this always fails: a symbol (EB) does not understand 'top': it answers no messages",
+        ),
+        (
+            "check/constant-error",
+            "f.vrl:5:13",
+            "this always fails: a bound of the fx mode range is a symbol (--0), not a finite "
+            "number",
+        ),
+    ]  # n is the pattern's ?n, m in the let is bound: neither is reported
+    engine = Engine(load_ruleset(*shipped_sources(BASE_RULESETS), ("f.vrl", ALWAYS_FAILS)))
+    world = World.from_layout(read_layouts(CELL)[0], engine.ruleset)
+    with pytest.raises(UserError) as info:
+        engine.expand(["(a peg green (1 2) 3)"], world)
+    assert str(info.value) == "f.vrl:2:22: '-': argument 1 must be a number, not a symbol (m)"
+
+
+def test_a_part_is_one_element_and_no_word() -> None:
+    text = (
+        "(defrule pick (pattern (pick part ?A))\n"
+        "  (into (grasp ?A) (place ?A red at 3) (place peg (1 2) at 3)))\n"
+        "(defrule grasp (pattern (grasp pA)) (into (GC)))\n"
+        "(defrule place (pattern (place part ?B at ?P)) (into (GO)))\n"
+    )
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("f.vrl", text)])
+    assert [(f.code, f.location(), f.message) for f in report.findings] == [
+        ("check/no-matching-rule", "f.vrl:2:9", "no rule for 'grasp' can match this command"),
+        ("check/no-matching-rule", "f.vrl:2:20", "no rule for 'place' can match this command"),
+        ("check/no-matching-rule", "f.vrl:2:40", "no rule for 'place' can match this command"),
+    ]
+    # A variable assigned again in where may be anything: a word, a kind and colour; but a
+    # list is never the colour of a part.
+    again = text.replace("(into (grasp ?A)", "(where (setq ?A 1)) (into (grasp ?A)")
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("f.vrl", again)])
+    assert [(f.code, f.location()) for f in report.findings] == [
+        ("check/no-matching-rule", "f.vrl:2:60")
+    ]
+
+
+def test_a_primitives_first_arguments_are_checked_when_the_rest_is_open() -> None:
+    text = "(defrule r (pattern (r part ?A)) (into (MS (round 1 2) [?A approach-pose])))"
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("f.vrl", text)])
+    assert [(f.code, f.location(), f.message) for f in report.findings] == [
+        (
+            "check/primitive-args",
+            "f.vrl:1:40",
+            "MS argument x must be a number, not a symbol (round)",
+        )
+    ]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(st.sampled_from(_ELEMENTS), max_size=4),
+    st.lists(st.sampled_from([*_ITEMS, "?A", "?A"]), max_size=5),
+    st.sampled_from([("part", "pole green"), ("pole", "pole green"), ("ring", "ring blue")]),
+)
+def test_could_match_never_misses_a_command_with_a_part_in_it(
+    elements: list[str], words: list[str], bound: tuple[str, str]
+) -> None:
+    cls, name = bound
+    text = CLASSES + f"(defrule p (pattern (h {' '.join(elements)})) (into (GO)))"
+    text += f"(defrule q (pattern (q {cls} ?A)) (into (h {' '.join(words)})))"
+    rs = load_ruleset(("t.vrl", text))
+    template = rs.rule("q").into[0]
+    kind, colour = name.split()
+    items = template.instantiate({"A": _WORLD.part(kind, colour)}, Evaluator(), "q")
+    if rs.rule("p").pattern.match(items, _WORLD) is not None:
+        assert could_match(rs.rule("p").pattern, template, rs.classes, {"A": cls})
+        findings = check_sources([("t.vrl", text)]).findings
+        assert "check/no-matching-rule" not in {f.code for f in findings}

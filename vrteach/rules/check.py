@@ -66,18 +66,19 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import itertools
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+import math
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from vrteach.lang.collector import paused
 from vrteach.lang.errors import ReadError, UserError
-from vrteach.lang.evaluator import Environment, Evaluator, Limits
+from vrteach.lang.evaluator import Environment, Evaluator, Limits, describe_form_value
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
-from vrteach.lang.registry import CORE, Special
+from vrteach.lang.registry import CORE, Builtin, Special, arity_text
 from vrteach.lang.span import Span
-from vrteach.lang.values import Value, values_equal
+from vrteach.lang.values import Value, describe, is_receiver, values_equal
 from vrteach.resources import shipped_rulesets
 from vrteach.rules import shipped_sources
 from vrteach.rules import templates as tpl
@@ -379,11 +380,14 @@ def _rule_context(rule: Rule) -> tuple[tuple[str, Span | None], ...]:
 def _heads(rs: Ruleset) -> Iterator[Finding]:
     known = rs.heads()
     for rule in rs.rules:
+        parts: dict[str, str] | None = None
         for t in rule.into:
             if t.primitive is not None:
                 yield from _primitive_args(rule, t)
                 continue
             rules = rs.rules_for(t.key)
+            if parts is None:
+                parts = _part_variables(rule)
             if not rules:
                 close = difflib.get_close_matches(t.key, known, n=1)
                 hint = (
@@ -402,7 +406,7 @@ def _heads(rs: Ruleset) -> Iterator[Finding]:
                     _rule_context(rule),
                 )
                 continue
-            if not any(could_match(r.pattern, t, rs.classes) for r in rules):
+            if not any(could_match(r.pattern, t, rs.classes, parts) for r in rules):
                 shown = "; ".join(_pattern_text(r) for r in rules[:3])
                 more = f" (and {len(rules) - 3} more)" if len(rules) > 3 else ""
                 yield Finding(
@@ -426,10 +430,11 @@ def _primitive_args(rule: Rule, t: tpl.Template) -> Iterator[Finding]:
     if t.primitive is None:
         return
     values = _constant_values(t.args)
-    if values is None:
-        return
     try:
-        t.primitive.build(values)
+        if values is None:
+            t.primitive.check_first(_first_values(t.args))
+        else:
+            t.primitive.build(values)
     except ArgProblem as problem:
         yield Finding(
             "check/primitive-args",
@@ -460,6 +465,19 @@ def _constant_values(args: tuple[tuple[int, object], ...]) -> list[Value] | None
     return out
 
 
+def _first_values(args: tuple[tuple[int, object], ...]) -> list[Value]:
+    """The argument values a primitive's template fixes before the first open one."""
+    out: list[Value] = []
+    for kind, payload in args:
+        if kind == tpl.CONST:
+            out.append(payload)  # type: ignore[arg-type]
+        elif kind == tpl.NEST and (nested := _nested_constant(payload)) is not None:  # type: ignore[arg-type]
+            out.extend(nested)
+        else:
+            break
+    return out
+
+
 def _nested_constant(args: tuple[tuple[int, object], ...]) -> tuple[Value, ...] | None:
     out: list[Value] = []
     for kind, payload in args:
@@ -475,16 +493,52 @@ def _nested_constant(args: tuple[tuple[int, object], ...]) -> tuple[Value, ...] 
     return tuple(out)
 
 
-def could_match(pattern: Pattern, template: tpl.Template, classes: ClassRegistry) -> bool:
+def could_match(
+    pattern: Pattern,
+    template: tpl.Template,
+    classes: ClassRegistry,
+    parts: Mapping[str, str] | None = None,
+) -> bool:
     """Whether some instance of ``template`` may match ``pattern`` (``False`` only when it cannot).
 
     Values unknown before the rule fires (variables, sends, spliced
     segments) may be anything; literal words, numbers and nested lists must
-    fit, and the number of elements must too.
+    fit, and the number of elements must too. ``parts`` maps the variables
+    known to hold a part (of that class or a subclass) to the class's key:
+    such a value is one element, and no word, number or list.
     """
     if pattern.head != template.key:
         return False
-    return _fits(pattern.elements, 0, template.args, 0, classes)
+    return _fits(pattern.elements, 0, template.args, 0, classes, parts or {})
+
+
+def _part_variables(rule: Rule) -> dict[str, str]:
+    """The rule's variables that hold a part when its ``into`` is instantiated: bound by a
+    class word of the pattern and not assigned again in ``where``."""
+    found = _part_classes(rule.pattern.elements)
+    if found:
+        stack: list[Form] = list(rule.where)
+        while stack:
+            form = stack.pop()
+            if type(form) is List:
+                if form.head_key == "setq":
+                    for target in form.items[1::2]:
+                        if type(target) in (Var, Symbol):
+                            found.pop(target.name if type(target) is Var else target.key, None)  # type: ignore[union-attr]
+                stack.extend(form.items)
+            elif type(form) is Send:
+                stack.extend((form.receiver, *form.args))
+    return found
+
+
+def _may_be_word(arg: tuple[int, object], parts: Mapping[str, str]) -> bool:
+    """Whether a template argument may be a symbol (the colour of ``kind colour``)."""
+    kind, payload = arg
+    if kind == tpl.CONST:
+        return isinstance(payload, Symbol)
+    if kind == tpl.VAR:
+        return payload[0] not in parts  # type: ignore[index]
+    return kind != tpl.NEST
 
 
 def _fits(
@@ -493,6 +547,7 @@ def _fits(
     args: tuple[tuple[int, object], ...],
     j: int,
     classes: ClassRegistry,
+    parts: Mapping[str, str],
 ) -> bool:
     # A search over (element, argument) positions, each visited once: without
     # recursion over the elements, and linear, not exponential, in the segments.
@@ -529,18 +584,31 @@ def _fits(
                 cls = classes.get(payload.key)
                 if cls is not None and not cls.is_a(str(e.value)):
                     continue
+            held = parts.get(payload[0]) if kind == tpl.VAR else None  # type: ignore[index]
+            if held is not None:
+                # A part of class ``held`` or below: of the pattern's class when one of the
+                # two classes is the other's.
+                have, want = classes.get(held), classes.get(str(e.value))
+                if have is None or want is None or have.is_a(want.key) or want.is_a(have.key):
+                    reach((i + 1, j + 1))
+                continue
             reach((i + 1, j + 1))
-            reach((i + 1, j + 2))
+            if j + 1 < count and _may_be_word(args[j + 1], parts):
+                reach((i + 1, j + 2))
             continue
-        if _fits_one(e, kind, payload, classes):
+        if _fits_one(e, kind, payload, classes, parts):
             reach((i + 1, j + 1))
     return False
 
 
-def _fits_one(e: Element, kind: int, payload: object, classes: ClassRegistry) -> bool:
-    if kind in (tpl.VAR, tpl.SEND):
-        return True
+def _fits_one(
+    e: Element, kind: int, payload: object, classes: ClassRegistry, parts: Mapping[str, str]
+) -> bool:
     if e.op in (VAR, SAME):
+        return True
+    if kind == tpl.VAR:
+        return e.op not in (LIT, VAL, SUB) or payload[0] not in parts  # type: ignore[index]
+    if kind == tpl.SEND:
         return True
     if e.op == LIT:
         return kind == tpl.CONST and isinstance(payload, Symbol) and payload.key == e.value
@@ -551,7 +619,7 @@ def _fits_one(e: Element, kind: int, payload: object, classes: ClassRegistry) ->
     if e.op == SUB:
         if kind != tpl.NEST or not isinstance(e.value, Pattern):
             return False
-        return _fits(e.value.elements, 0, payload, 0, classes)  # type: ignore[arg-type]
+        return _fits(e.value.elements, 0, payload, 0, classes, parts)  # type: ignore[arg-type]
     return True
 
 
@@ -666,6 +734,48 @@ class _Walker:
         self.functions = set(classes.functions.names())
         self.defuns = user_functions(classes.functions)
         self._covered: set[int] = set()  # ids of calls evaluated with an enclosing one
+        self.constants = {k: c.value for k, c in classes.functions.constants.items()}
+        self.scopes: list[set[str]] = []  # the scopes of the form being walked
+
+    def free(self, symbol: Symbol) -> bool:
+        """Whether ``symbol`` names no variable here: its value is a constant or itself."""
+        key = symbol.key
+        return not any(key in scope for scope in self.scopes)
+
+    def constant_value(self, form: Form) -> tuple[bool, Value]:
+        """``(True, value)`` when ``form``'s value is known now (a literal, a symbol naming no
+        variable, a constant call that answers); else ``(False, None)``."""
+        kind = type(form)
+        if kind in (Int, Float, Str, Bool):
+            return True, form.value  # type: ignore[union-attr]
+        if kind is Nil:
+            return True, None
+        if kind is Symbol:
+            if not self.free(form):  # type: ignore[arg-type]
+                return False, None
+            return True, self.constants.get(form.key, form)  # type: ignore[union-attr,arg-type]
+        if kind is List and _constant_expression(form, self.defuns, self.free):
+            try:
+                value = Evaluator(Limits(max_steps=10_000), registry=self.classes.functions).eval(
+                    form, Environment()
+                )
+            except UserError:
+                return False, None  # reported where the call is walked
+            return True, value
+        return False, None
+
+    def always_fails(self, message: str, span: Span | None, hint: str | None = None) -> None:
+        """Report what must fail whenever it is evaluated."""
+        self.findings.append(
+            Finding(
+                "check/constant-error",
+                ERROR,
+                f"this always fails: {message}",
+                span,
+                hint,
+                self.context,
+            )
+        )
 
     def use(self, form: Var | SegVar, scopes: list[set[str]]) -> None:
         name = form.name
@@ -694,6 +804,7 @@ class _Walker:
         )
 
     def walk(self, form: Form, scopes: list[set[str]]) -> None:
+        self.scopes = scopes
         if isinstance(form, (Var, SegVar)):
             self.use(form, scopes)
         elif isinstance(form, Send):
@@ -714,6 +825,7 @@ class _Walker:
             self.walk(form, scopes)
 
     def call(self, form: List, scopes: list[set[str]]) -> None:
+        self.scopes = scopes
         items = form.items
         if not items:
             return
@@ -743,7 +855,9 @@ class _Walker:
                 else:
                     self.walk(clause, scopes)
             return
-        if isinstance(head, Symbol) and head.key not in self.functions:
+        if isinstance(head, Symbol) and not self.shape(form, head.key):
+            pass  # the call has the wrong number of arguments: said once, not evaluated
+        elif isinstance(head, Symbol) and head.key not in self.functions:
             key = head.key
             close = difflib.get_close_matches(key, sorted(self.functions), n=1)
             self.findings.append(
@@ -763,6 +877,45 @@ class _Walker:
             self.constant_call(form)
         for item in items if key is None else items[1:]:
             self.walk(item, scopes)
+
+    def shape(self, form: List, key: str) -> bool:
+        """A call of a core builtin or special form: its argument count, and the types of
+        its arguments known now (``False``: the count is wrong, said here)."""
+        builtin = CORE.builtins.get(key)
+        known: Builtin | Special | None = builtin or CORE.specials.get(key)
+        if known is None:
+            return True
+        count = len(form.items) - 1
+        if count < known.min_args or count > known.max_count:
+            self.findings.append(
+                Finding(
+                    "check/function-arity",
+                    ERROR,
+                    f"'{known.name}' takes {arity_text(known.min_args, known.max_args)}, "
+                    f"got {count}",
+                    form.span,
+                    f"write {known.syntax}",
+                    self.context,
+                )
+            )
+            return False
+        if builtin is None or builtin.unchecked:
+            return True
+        for index, arg in enumerate(form.items[1:]):
+            declared = builtin.types[index] if index < len(builtin.types) else builtin.rest
+            if declared is None or isinstance(arg, List):  # a constant call: evaluated below
+                continue
+            ok, value = self.constant_value(arg)
+            if ok and type(value) not in declared.types:
+                self._covered.add(id(form))  # said here: not evaluated again
+                self.always_fails(
+                    f"'{builtin.name}': argument {index + 1} must be {declared.name}, "
+                    f"not {describe(value)}",
+                    arg.span,
+                    f"write {builtin.syntax}",
+                )
+                break
+        return True
 
     def defun_arity(self, form: List, fn: Special) -> bool:
         """A call of a ``defun`` function with the wrong number of arguments (``False``)."""
@@ -787,7 +940,7 @@ class _Walker:
         calls) is evaluated here, so that what must fail at run time (an arity, a type, a
         domain: ``(sqrt 1 2)``, ``(+ 1 "a")``, ``(nth (list 1 2) 5)``) is reported now.
         A function is pure: on constants it answers, or fails, the same every time."""
-        if id(form) in self._covered or not _constant_expression(form, self.defuns):
+        if id(form) in self._covered or not _constant_expression(form, self.defuns, self.free):
             return
         # The calls inside are evaluated with this one: their failure is reported once.
         stack: list[Form] = [form]
@@ -841,8 +994,23 @@ class _Walker:
         message = form.message
         if type(message) is not Symbol:
             self.walk(message, scopes)
+            self.always_fails(
+                f"the message of a send must be a symbol, not {describe_form_value(message)}",
+                message.span,
+                "write [receiver message argument…], e.g. [?A position-get]",
+            )
             return
         receiver = form.receiver
+        self.scopes = scopes
+        ok, value = self.constant_value(receiver)
+        if ok and not is_receiver(value):
+            self.always_fails(
+                f"{describe(value)} does not understand '{message.name}': it answers no messages",
+                receiver.span,
+                "only parts and other objects answer messages; is the receiver the variable "
+                "you meant?",
+            )
+            return
         if type(receiver) is Var:
             who = f"?{receiver.name}"
             candidates = self.receivers.get(receiver.name)
@@ -923,12 +1091,17 @@ class _Walker:
         )
 
 
-def _constant_expression(form: Form, defuns: Mapping[str, Special]) -> bool:
-    """Whether ``form`` is a literal, or a call on such of a core builtin (not ``error``)
-    or of a ``defun`` with the number of arguments it takes."""
+def _constant_expression(
+    form: Form, defuns: Mapping[str, Special], free: Callable[[Symbol], bool]
+) -> bool:
+    """Whether ``form`` is a literal, a symbol that is ``free`` (no variable: its value is a
+    constant or itself), or a call on such of a core builtin (not ``error``) or of a
+    ``defun`` with the number of arguments it takes."""
     kind = type(form)
     if kind in (Int, Float, Str, Bool, Nil):
         return True
+    if kind is Symbol:
+        return free(form)  # type: ignore[arg-type]
     if kind is not List:
         return False
     items = form.items  # type: ignore[union-attr]
@@ -941,7 +1114,7 @@ def _constant_expression(form: Form, defuns: Mapping[str, Special]) -> bool:
             return False
     elif key not in CORE.builtins or key == "error":
         return False
-    return all(_constant_expression(item, defuns) for item in items[1:])
+    return all(_constant_expression(item, defuns, free) for item in items[1:])
 
 
 def _rule_variables(
@@ -966,8 +1139,17 @@ def _rule_variables(
             walker.walk_data(item, scopes, calls=True)
     if rule.mode_expr is not None:
         for bounds in rule.mode_expr.ranges:
-            walker.walk(bounds.low, scopes)
-            walker.walk(bounds.high, scopes)
+            for bound in (bounds.low, bounds.high):
+                walker.walk(bound, scopes)
+                walker.scopes = scopes
+                ok, value = walker.constant_value(bound)
+                if ok and (type(value) not in (int, float) or not math.isfinite(value)):  # type: ignore[arg-type]
+                    walker.always_fails(
+                        f"a bound of the {bounds.axis} mode range is {describe(value)}, "
+                        "not a finite number",
+                        bound.span,
+                        "a mode bound is a finite number of N (forces) or N·m (torques)",
+                    )
     for effect in rule.effects:
         walker.walk_data(effect.form, scopes)
     return walker.findings

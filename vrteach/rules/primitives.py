@@ -205,42 +205,51 @@ class PrimitiveSpec:
                 f"{self.name} takes {want} argument{'s' if want != '1' else ''} "
                 f"({self.signature()}), got {len(values)}",
             )
-        out: list[Arg] = []
+        convert = self._convert
+        return tuple([convert(param, value) for param, value in zip(params, values, strict=False)])
+
+    def check_first(self, values: Sequence[Value]) -> None:
+        """Check the first arguments of a call whose others are not known yet (``vrteach
+        check``): :class:`ArgProblem` when they already cannot fit."""
+        if len(values) > len(self.params):
+            self.build(values)  # the arity error
+        for param, value in zip(self.params, values, strict=False):
+            self._convert(param, value)
+
+    def _convert(self, param: ParamSpec, value: Value) -> Arg:
+        """One argument checked, rounded and converted."""
         step = self.resolution
-        for param, value in zip(params, values, strict=False):
-            kind = param.kind
-            tv = type(value)
-            if kind == "number":
-                if tv is not float and tv is not int:
-                    raise self._type(param, value, "a number")
-                v = float(value)  # type: ignore[arg-type]
-                if not math.isfinite(v):
-                    raise self._type(param, value, "a finite number")
-                if step == 0.1:
-                    v = round(v, 1)
-                elif step > 0:
-                    v = round(v / step) * step
-                if not (param.low <= v <= param.high):  # type: ignore[operator]
-                    raise self._range(param, v)
-                out.append(v)
-            elif kind == "int":
-                if tv is float and value.is_integer():  # type: ignore[union-attr]
-                    value = int(value)  # type: ignore[arg-type]
-                elif tv is not int:
-                    raise self._type(param, value, "an integer")
-                if not (param.low <= value <= param.high):  # type: ignore[operator]
-                    raise self._range(param, value)  # type: ignore[arg-type]
-                out.append(value)  # type: ignore[arg-type]
-            else:
-                name = value.name.upper() if tv is Symbol else value if tv is str else None  # type: ignore[union-attr]
-                if name is None or name.upper() not in param.flags:  # type: ignore[union-attr]
-                    raise ArgProblem(
-                        "rule/primitive-type",
-                        f"{self.name} argument {param.name} must be one of "
-                        f"{', '.join(param.flags)}, not {describe(value)}",
-                    )
-                out.append(name.upper())  # type: ignore[union-attr]
-        return tuple(out)
+        kind = param.kind
+        tv = type(value)
+        if kind == "number":
+            if tv is not float and tv is not int:
+                raise self._type(param, value, "a number")
+            v = float(value)  # type: ignore[arg-type]
+            if not math.isfinite(v):
+                raise self._type(param, value, "a finite number")
+            if step == 0.1:
+                v = round(v, 1)
+            elif step > 0:
+                v = round(v / step) * step
+            if not (param.low <= v <= param.high):  # type: ignore[operator]
+                raise self._range(param, v)
+            return v
+        if kind == "int":
+            if tv is float and value.is_integer():  # type: ignore[union-attr]
+                value = int(value)  # type: ignore[arg-type]
+            elif tv is not int:
+                raise self._type(param, value, "an integer")
+            if not (param.low <= value <= param.high):  # type: ignore[operator]
+                raise self._range(param, value)  # type: ignore[arg-type]
+            return value  # type: ignore[return-value]
+        name = value.name.upper() if tv is Symbol else value if tv is str else None  # type: ignore[union-attr]
+        if name is None or name.upper() not in param.flags:  # type: ignore[union-attr]
+            raise ArgProblem(
+                "rule/primitive-type",
+                f"{self.name} argument {param.name} must be one of "
+                f"{', '.join(param.flags)}, not {describe(value)}",
+            )
+        return name.upper()  # type: ignore[union-attr]
 
     def _type(self, param: ParamSpec, value: Value, want: str) -> ArgProblem:
         return ArgProblem(
