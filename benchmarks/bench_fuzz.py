@@ -1,9 +1,11 @@
 """The long fuzzing run: mutated inputs through read, check, expand, eval and the REPL.
 
-    python -m benchmarks.bench_fuzz [--quick] [--tries N] [--seed S]
+    python -m benchmarks.bench_fuzz [--quick] [--tries N] [--seed S] [--stage STAGE]
 
 Reports tries, clean errors, answers, tracebacks and hangs (time or memory
 guard), and prints the first bad inputs; see :mod:`benchmarks.fuzzer`.
+``--stage check`` runs only rule files through ``check`` (and those it passes
+through ``expand``): the share that check passes and expand then fails.
 """
 
 from __future__ import annotations
@@ -20,10 +22,10 @@ TRIES = 10_000
 QUICK_TRIES = 500
 
 
-def fuzz(tries: int, seed: int = 19) -> tuple[Outcomes, float]:
+def fuzz(tries: int, seed: int = 19, stages: Sequence[str] = STAGES) -> tuple[Outcomes, float]:
     """Run ``tries`` inputs; the outcomes and the seconds taken."""
     start = time.perf_counter()
-    outcomes = Fuzzer(seed).tries(tries)
+    outcomes = Fuzzer(seed).tries(tries, stages)
     return outcomes, time.perf_counter() - start
 
 
@@ -67,9 +69,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_TRIES} tries")
     parser.add_argument("--tries", type=int, default=None, help=f"tries (default {TRIES})")
     parser.add_argument("--seed", type=int, default=19, help="the seed (default 19)")
+    parser.add_argument("--stage", choices=STAGES, default=None, help="this stage only")
     args = parser.parse_args(argv)
     tries = args.tries if args.tries is not None else QUICK_TRIES if args.quick else TRIES
-    outcomes, seconds = fuzz(tries, args.seed)
+    outcomes, seconds = fuzz(tries, args.seed, [args.stage] if args.stage else STAGES)
     print(f"{outcomes.tries} tries in {seconds:.1f} s (seed {args.seed})")
     print("| stage | ok | error | traceback | hang |")
     print("|---|---:|---:|---:|---:|")

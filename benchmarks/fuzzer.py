@@ -25,7 +25,7 @@ import random
 import resource
 import signal
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
@@ -267,9 +267,9 @@ class Fuzzer:
             self.outcomes.bad.append((stage, kind, what, text[:2000]))
         return kind
 
-    def tries(self, count: int) -> Outcomes:
-        """``count`` inputs, the stages taking turns."""
+    def tries(self, count: int, stages: Sequence[str] = STAGES) -> Outcomes:
+        """``count`` inputs, the ``stages`` taking turns."""
         for number in range(count):
-            stage = STAGES[number % len(STAGES)]
+            stage = stages[number % len(stages)]
             self.run(stage, self.input_for(stage))
         return self.outcomes

@@ -22,8 +22,14 @@ code                            severity  finding
                                           ``effect`` (or a method) that nothing binds
 ``check/unknown-function``      error     ``(f …)`` in an expression where ``f`` is
                                           no special form, builtin or ``defun``
-``check/function-arity``        error     a ``defun`` function called with the wrong
-                                          number of arguments
+``check/function-arity``        error     a ``defun`` function, builtin or special
+                                          form called with the wrong number of
+                                          arguments
+``check/constant-error``        error     what fails whenever it runs: a call on
+                                          constants (evaluated here), an argument
+                                          of a type its builtin refuses, a send to
+                                          a value that answers nothing, a mode
+                                          bound that is no number
 ``check/unknown-message``       error     ``[?A msg]`` where no class ``?A`` can be
                                           (the pattern's class and its subclasses),
                                           or ``self``/``super`` can be, answers ``msg``
