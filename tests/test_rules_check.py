@@ -515,3 +515,34 @@ def test_could_match_never_misses_a_command_with_a_part_in_it(
         assert could_match(rs.rule("p").pattern, template, rs.classes, {"A": cls})
         findings = check_sources([("t.vrl", text)]).findings
         assert "check/no-matching-rule" not in {f.code for f in findings}
+
+
+_LEAVES = ["1", "2.5", '"s"', "n", "e", "?x", "pi", "nil", "true", "(list 1 2)"]
+_SHAPES = ["(+ {0} {1})", "(- {0})", "(nth {0} {1})", "(max {0} {1} {2})", "(list {0} {1})"]
+# No if, and, or: what check says always fails, fails whenever it is evaluated, and a branch
+# not taken is not (check still reports it: a mistake either way).
+_SHAPES += ["[{0} top]", "(sqrt {0} {1})", "(let ((n {0})) (- n {1}))", "(progn {0} {1})"]
+
+
+@st.composite
+def _where_expression(draw: st.DrawFn, depth: int = 2) -> str:
+    if depth == 0 or draw(st.integers(0, 2)) == 0:
+        return draw(st.sampled_from(_LEAVES))
+    shape = draw(st.sampled_from(_SHAPES))
+    return shape.format(*(draw(_where_expression(depth - 1)) for _ in range(3)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(_where_expression())
+def test_what_check_says_always_fails_does_fail_for_every_command(expression: str) -> None:
+    text = f"(defrule r (pattern (r ?x)) (where (setq ?y {expression})) (into (GO)))"
+    sources = [*shipped_sources(BASE_RULESETS), ("f.vrl", text)]
+    report = check_sources(sources)
+    codes = {f.code for f in report.errors}
+    if not codes & {"check/constant-error", "check/function-arity"}:
+        return
+    engine = Engine(load_ruleset(*sources))
+    for command in ("(r 1)", "(r 2.5)", "(r (1 2))", "(r peg)", '(r "s")'):
+        world = World.from_layout(read_layouts(CELL)[0], engine.ruleset)
+        with pytest.raises(UserError):
+            engine.expand([command], world)

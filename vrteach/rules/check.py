@@ -893,6 +893,8 @@ class _Walker:
             return True
         count = len(form.items) - 1
         if count < known.min_args or count > known.max_count:
+            if id(form) in self._covered or _constant_expression(form, self.defuns, self.free):
+                return True  # evaluated as a whole (constant_call): its failure is said there
             self.findings.append(
                 Finding(
                     "check/function-arity",
