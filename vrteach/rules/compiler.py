@@ -29,13 +29,14 @@ from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Environment, Evaluator, Limits
 from vrteach.lang.forms import Float, Form, Int, List, Send, Str, Symbol, Var
 from vrteach.lang.reader import read, read_file
+from vrteach.lang.registry import CORE, Registry
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value
 from vrteach.rules.effects import Effect, compile_effect
 from vrteach.rules.errors import RuleError, RuleSyntaxError
 from vrteach.rules.fastpath import Compiled, compile_expression
 from vrteach.rules.functions import Function, compile_defun, function_registry, user_functions
-from vrteach.rules.modes import ModeExpr
+from vrteach.rules.modes import ModeExpr, fold_bound
 from vrteach.rules.patterns import Pattern, compile_pattern
 from vrteach.rules.primitives import PrimitiveSpec, compile_defprimitive
 from vrteach.rules.program import AXES, Mode
@@ -291,7 +292,7 @@ def compile_forms(
     functions = [compile_defun(f) for f in defun_forms]
     if functions:
         registry.functions = function_registry(functions, registry.functions)
-    class_defs, extended = _define_classes(class_forms, registry, extend_forms)
+    class_defs, extended = _define_classes(class_forms, registry, extend_forms, functions)
     for pyclass in classes:
         registry.register_python(pyclass)
     primitives: dict[str, PrimitiveSpec] = {}
@@ -495,7 +496,7 @@ def compile_defrule(form: List, classes: ClassRegistry, index: int = 0) -> Rule:
     mode_expr: ModeExpr | None = None
     has_mode = "mode" in clauses
     if has_mode:
-        compiled_mode = _collect(problems, _compile_mode, clauses["mode"], name)
+        compiled_mode = _collect(problems, _compile_mode, clauses["mode"], name, classes.functions)
         if isinstance(compiled_mode, ModeExpr):
             mode_expr = compiled_mode
         else:
@@ -541,14 +542,16 @@ def _check_where(form: Form, rule: str) -> None:
         raise _syntax(f"rule {rule}: an empty list is not a where expression", form.span)
 
 
-def _compile_mode(clause: List, rule: str) -> Mode | ModeExpr | None:
+def _compile_mode(clause: List, rule: str, registry: Registry = CORE) -> Mode | ModeExpr | None:
     """The mode clause: a :class:`Mode` when every bound is a number, else a ModeExpr.
 
+    Bounds that depend on no binding are computed now (:func:`fold_bound`).
     Every malformed range is reported: the first raised, the others ``related``.
     """
     ranges: list[tuple[str, Form, Form, Span | None]] = []
     seen: set[str] = set()
     found: list[UserError] = []
+    apart: list[UserError] = []  # ranges of numbers with low > high, said last
     for item in clause.items[1:]:
         ok = type(item) is List and len(item.items) == 3 and type(item.items[0]) is Symbol
         if not ok:
@@ -579,22 +582,49 @@ def _compile_mode(clause: List, rule: str) -> Mode | ModeExpr | None:
         empty = [b for b in (low, high) if type(b) is List and not b.items]
         for bound in empty:
             found.append(_syntax(f"rule {rule}: an empty list is not a mode bound", bound.span))
-        if not empty:
-            ranges.append((axis, low, high, item.span))
+        if empty:
+            continue
+        low_f = _collect(found, _fold, low, registry, axis, rule, item.span)
+        high_f = _collect(found, _fold, high, registry, axis, rule, item.span)
+        if low_f is None or high_f is None:
+            continue
+        if type(low_f) in (Int, Float) and type(high_f) in (Int, Float):
+            low_v, high_v = cast(Float, low_f).value, cast(Float, high_f).value
+            if low_v > high_v and low_f is low and high_f is high:
+                apart.append(
+                    _syntax(f"rule {rule}: mode range for {axis} has low > high", item.span)
+                )
+            elif low_v > high_v:
+                apart.append(
+                    RuleError(
+                        f"rule {rule}: mode range for {axis} has low {float(low_v)!r} > high "
+                        f"{float(high_v)!r}",
+                        item.span,
+                        code="rule/mode",
+                        hint="the first bound is the lower one",
+                    )
+                )
+        ranges.append((axis, low_f, high_f, item.span))
     if all(type(lo) in (Int, Float) and type(hi) in (Int, Float) for _, lo, hi, _ in ranges):
         constant: dict[str, tuple[float, float]] = {}
-        for axis, lo, hi, span in ranges:
-            low_v, high_v = float(cast(Int, lo).value), float(cast(Int, hi).value)
-            if low_v > high_v:
-                found.append(_syntax(f"rule {rule}: mode range for {axis} has low > high", span))
-            constant[axis] = (low_v, high_v)
+        for axis, lo, hi, _ in ranges:
+            constant[axis] = (float(cast(Int, lo).value), float(cast(Int, hi).value))
         result: Mode | ModeExpr | None = Mode.of(constant, rule=rule) if constant else None
     else:
         result = ModeExpr.of(ranges, rule, clause.span)
+    found += apart
     if found:
         found[0].related.extend(found[1:])
         raise found[0]
     return result
+
+
+def _fold(bound: Form, registry: Registry, axis: str, rule: str, span: Span | None) -> Form:
+    """The bound, a number literal at its place when it depends on no binding."""
+    if type(bound) in (Int, Float):
+        return bound
+    value = fold_bound(bound, registry, axis, rule, span)
+    return bound if value is None else Float(value, bound.span)
 
 
 # --- defclass ----------------------------------------------------------------------------
@@ -606,7 +636,10 @@ _CLASS_HINT = (
 
 
 def _define_classes(
-    forms: list[List], registry: ClassRegistry, extend_forms: Sequence[List] = ()
+    forms: list[List],
+    registry: ClassRegistry,
+    extend_forms: Sequence[List] = (),
+    functions: Sequence[Function] = (),
 ) -> tuple[list[ClassDef], list[tuple[str, Definition, Definition]]]:
     """Define DSL classes, parents before children whatever the text order.
 
@@ -614,8 +647,11 @@ def _define_classes(
     before it is defined, so its subclasses inherit them too. Answers the
     classes and the slots and methods an extension redefined.
     """
-    pending = [_parse_defclass(f) for f in forms]
-    extended = _apply_extensions(pending, [_parse_extension(f) for f in extend_forms], registry)
+    language = _Language.of(registry.functions, functions)
+    pending = [_parse_defclass(f, language) for f in forms]
+    extended = _apply_extensions(
+        pending, [_parse_extension(f, language) for f in extend_forms], registry
+    )
     defs: list[ClassDef] = []
     while pending:
         progress = False
@@ -722,7 +758,19 @@ class _ClassForm:
     slot_spans: dict[str, Span | None] = field(default_factory=dict)
 
 
-def _parse_extension(form: List) -> _ClassForm:
+@dataclass(frozen=True)
+class _Language:
+    """What slot defaults and method bodies may call: the registry and its ``defun``s."""
+
+    registry: Registry
+    functions: dict[str, Function]
+
+    @classmethod
+    def of(cls, registry: Registry, functions: Sequence[Function]) -> _Language:
+        return cls(registry, {f.key: f for f in functions})
+
+
+def _parse_extension(form: List, language: _Language) -> _ClassForm:
     """``(extend-class NAME ["doc"] (slots …) (method …) …)``: what it adds (no parent)."""
     items = form.items
     if len(items) < 2 or type(items[1]) is not Symbol:
@@ -736,11 +784,11 @@ def _parse_extension(form: List) -> _ClassForm:
     rest = list(items[2:])
     if rest and type(rest[0]) is Str:
         rest.pop(0)
-    slots, slot_spans, methods = _parse_class_body(f"extend-class {name}", name, rest)
+    slots, slot_spans, methods = _parse_class_body(f"extend-class {name}", name, rest, language)
     return _ClassForm(name, "", slots, methods, form.span, "", slot_spans)
 
 
-def _parse_defclass(form: List) -> _ClassForm:
+def _parse_defclass(form: List, language: _Language) -> _ClassForm:
     items = form.items
     if len(items) < 3 or type(items[1]) is not Symbol or type(items[2]) is not List:
         raise PartError("malformed defclass", form.span, code="rule/syntax", hint=_CLASS_HINT)
@@ -757,18 +805,22 @@ def _parse_defclass(form: List) -> _ClassForm:
     doc = ""
     if rest and type(rest[0]) is Str:
         doc = cast(Str, rest.pop(0)).value
-    slots, slot_spans, methods = _parse_class_body(f"defclass {name}", name, rest)
+    slots, slot_spans, methods = _parse_class_body(f"defclass {name}", name, rest, language)
     return _ClassForm(name, parent, slots, methods, form.span, doc, slot_spans)
 
 
 def _parse_class_body(
-    what: str, name: str, rest: list[Form]
+    what: str, name: str, rest: list[Form], language: _Language
 ) -> tuple[dict[str, Value], dict[str, Span | None], list[DslMethod]]:
-    """The slots (with their spans) and methods of a defclass or extend-class."""
+    """The slots (with their spans) and methods of a defclass or extend-class.
+
+    A slot default is evaluated once, here, and may call the ruleset's
+    functions (pure: the same answer every time), within the same limits.
+    """
     slots: dict[str, Value] = {}
     slot_spans: dict[str, Span | None] = {}
     methods: list[DslMethod] = []
-    evaluator = Evaluator(Limits(max_steps=10_000))
+    evaluator = Evaluator(Limits(max_steps=10_000), registry=language.registry)
     for clause in rest:
         key = clause.head_key if type(clause) is List else None
         if key == "slots":
@@ -796,7 +848,7 @@ def _parse_class_body(
                 slots[slot_name] = default
                 slot_spans[slot_name] = slot.span
         elif key == "method":
-            methods.append(_parse_method(clause, name))  # type: ignore[arg-type]
+            methods.append(_parse_method(clause, name, language))  # type: ignore[arg-type]
         else:
             raise PartError(
                 f"{what}: expected (slots …) or (method …)",
@@ -807,7 +859,7 @@ def _parse_class_body(
     return slots, slot_spans, methods
 
 
-def _parse_method(clause: List, owner: str) -> DslMethod:
+def _parse_method(clause: List, owner: str, language: _Language) -> DslMethod:
     items = clause.items
     if len(items) < 3 or type(items[1]) is not Symbol or type(items[2]) is not List:
         raise PartError(
@@ -847,5 +899,7 @@ def _parse_method(clause: List, owner: str) -> DslMethod:
         tuple(body),
         clause.span,
         doc,
-        code=compile_method(items[1].key, owner, params, body),
+        code=compile_method(
+            items[1].key, owner, params, body, language.registry, language.functions
+        ),
     )
