@@ -98,6 +98,17 @@ def refine_corners(grey: Image, corners: FloatArray, calibration: Calibration) -
     return refined
 
 
+CORNER_PX = 0.25
+"""Assumed 1-sigma error of a refined corner (pixels): the floor of the pose's uncertainty."""
+
+WEAK_MM = 1.5
+"""A pose whose 1-sigma uncertainty at a table point exceeds this (mm) is weak there."""
+
+OUTLIER_PX = 1.0
+"""A corner whose reprojection error exceeds this (pixels) is dropped and the pose solved again
+(a part lying on the marker's edge, a reflection)."""
+
+
 @dataclass(frozen=True)
 class Pose:
     """A camera pose solved from fiducials."""
@@ -107,6 +118,36 @@ class Pose:
     """The marker ids the pose rests on."""
     rms_px: float
     """Root-mean-square reprojection error of their corners (pixels)."""
+    covariance: FloatArray | None = None
+    """6×6 covariance of the pose (OpenCV's rotation vector, then translation)."""
+    dropped: int = 0
+    """Corners left out as outliers (:data:`OUTLIER_PX`)."""
+
+    def spread_mm(self, points: Any) -> FloatArray:
+        """The pose's 1-sigma uncertainty (mm, on the table) at table points ``(N, 2)``:
+        how far the point a pixel shows may lie from where this pose puts it."""
+        xy = np.asarray(points, np.float64).reshape(-1, 2)
+        if self.covariance is None or not len(xy):
+            return np.zeros(len(xy))
+        cal = self.calibration
+        rvec = cv2.Rodrigues(cal.rotation)[0]
+        tvec = np.asarray(cal.translation, np.float64).reshape(3, 1)
+        k = cal.camera_matrix
+        out = np.empty(len(xy))
+        for n, (x, y) in enumerate(xy):
+            obj = np.array([[x, y, 0.0], [x + 1.0, y, 0.0], [x, y + 1.0, 0.0]])
+            uv, jac = cv2.projectPoints(obj, rvec, tvec, k, np.zeros(5))
+            uv = uv.reshape(3, 2)
+            # Pixels per mm along x and y at the point, and pixels per pose parameter.
+            per_mm = np.column_stack([uv[1] - uv[0], uv[2] - uv[0]])
+            move = np.linalg.solve(per_mm, jac[:2, :6])
+            cov = move @ self.covariance @ move.T
+            out[n] = float(np.sqrt(max(float(np.trace(cov)), 0.0)))
+        return out
+
+    def weak_at(self, points: Any) -> FloatArray:
+        """Per table point, whether the pose is weak there (:data:`WEAK_MM`)."""
+        return np.asarray(self.spread_mm(points) > WEAK_MM)
 
 
 def solve_pose(image: Image, calibration: Calibration) -> Pose:
@@ -136,19 +177,42 @@ def solve_pose(image: Image, calibration: Calibration) -> Pose:
     # corner refinement is off by about a pixel on small, foreshortened markers.
     img = np.vstack([refine_corners(grey, seen[i], calibration) for i in used])
     k, none = calibration.camera_matrix, np.zeros(5)
-    flags = cv2.SOLVEPNP_IPPE if len(used) == 1 else cv2.SOLVEPNP_ITERATIVE
-    ok, rvec, tvec = cv2.solvePnP(obj, img, k, none, flags=flags)
-    if not ok:
-        raise CalibrationError(
-            "the camera's pose cannot be solved from the fiducials found",
-            code="calibration/pose",
+    keep = np.ones(len(obj), bool)
+    while True:
+        o, i = obj[keep], img[keep]
+        # The corners are coplanar (the table's z = 0): IPPE's closed form, then
+        # Levenberg–Marquardt on all of them.
+        ok, rvec, tvec = cv2.solvePnP(o, i, k, none, flags=cv2.SOLVEPNP_IPPE)
+        if not ok:
+            raise CalibrationError(
+                "the camera's pose cannot be solved from the fiducials found",
+                code="calibration/pose",
+            )
+        if len(o) > 4:
+            rvec, tvec = cv2.solvePnPRefineLM(o, i, k, none, rvec, tvec)
+        res = np.linalg.norm(
+            cv2.projectPoints(obj, rvec, tvec, k, none)[0].reshape(-1, 2) - img, axis=1
         )
-    if len(used) > 1:
-        rvec, tvec = cv2.solvePnPRefineLM(obj, img, k, none, rvec, tvec)
+        worst = int(np.argmax(np.where(keep, res, -1.0)))
+        # One corner at a time, and never below six corners (a lone marker keeps its four).
+        if res[worst] <= OUTLIER_PX or keep.sum() <= (6 if len(used) > 1 else 4):
+            break
+        keep[worst] = False
     rot = cv2.Rodrigues(rvec)[0]
     posed = calibration.with_pose(rot, np.asarray(tvec, np.float64).ravel())
-    err = posed.undistort(posed.project(obj)) - img
-    return Pose(posed, tuple(used), float(np.sqrt(np.mean(np.sum(err**2, axis=1)))))
+    err = posed.undistort(posed.project(obj[keep])) - img[keep]
+    rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    # The pose's covariance from the corners' Jacobian, with the larger of the fit's own
+    # residual and the corners' assumed error.
+    _uv, jac = cv2.projectPoints(obj[keep], rvec, tvec, k, none)
+    j = np.asarray(jac, np.float64)[:, :6]
+    n = 2 * int(keep.sum())
+    sigma = max(CORNER_PX, rms * float(np.sqrt(n / max(n - 6, 1))))
+    try:
+        covariance = np.linalg.inv(j.T @ j) * sigma**2
+    except np.linalg.LinAlgError:
+        covariance = None
+    return Pose(posed, tuple(used), rms, covariance, int((~keep).sum()))
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ import numpy.typing as npt
 from vrteach.task.balance import DEFAULT_TABLE_BGR, balance
 from vrteach.task.calibration import Calibration
 from vrteach.task.errors import CalibrationError, LocateError, TaskError
-from vrteach.task.fiducials import solve_pose
+from vrteach.task.fiducials import WEAK_MM, Pose, solve_pose
 from vrteach.task.footprint import (
     FIT_MM,
     FIT_RATIO,
@@ -66,6 +66,8 @@ from vrteach.task.palette import Palette, default_palette
 from vrteach.task.segment import (
     KERNEL,
     KERNEL5,
+    MARKER_EDGE,
+    MARKER_INK,
     coloured_darks,
     drop_bores,
     find_blobs,
@@ -203,9 +205,11 @@ class HsvLocator:
         _name, parts, base = _expected_parts(expected)
         image = _check_image(image, calibration, depth)
         problems: list[Problem] = []
+        pose: Pose | None = None
         if self.pose == "fiducials" or (self.pose == "auto" and not calibration.posed):
             try:
-                calibration = solve_pose(image, calibration).calibration
+                pose = solve_pose(image, calibration)
+                calibration = pose.calibration
             except CalibrationError as exc:
                 if not calibration.posed:
                     raise LocateError(
@@ -256,11 +260,15 @@ class HsvLocator:
         if fid_mask is not None:
             # A marker's checkers and border are black and white; a coloured part standing
             # in front of a marker keeps its colour.
-            grey = np.arange(256, dtype=np.uint8)
-            for c in self.palette:
-                if c.achromatic:
-                    grey[self.palette.index(c.name)] = 0
-            cv2.copyTo(cv2.LUT(loose, grey), fid_mask, loose)
+            # The printed pattern says which: no black part where it is black, no white
+            # one where it is white (a black pole in front of the white border stays).
+            for kind, lo, hi in (("dark", MARKER_EDGE, MARKER_INK), ("light", 1, MARKER_EDGE)):
+                grey = np.arange(256, dtype=np.uint8)
+                for c in self.palette:
+                    if c.achromatic == kind:
+                        grey[self.palette.index(c.name)] = 0
+                printed = cv2.inRange(fid_mask, lo, hi)
+                cv2.copyTo(cv2.LUT(loose, grey), printed, loose)
         if search is not None:
             loose &= search
         core = trusted_bodies(
@@ -286,7 +294,10 @@ class HsvLocator:
         seed = None
         if self.table_only and table_mask is not None:
             seed = table_mask if fid_mask is None else np.maximum(table_mask, fid_mask)
-        found = find_blobs(classes, (x0, y0, x1, y1), self.palette.names, self.noise_area, seed)
+        darks = [c.name for c in self.palette if c.achromatic == "dark"]
+        found = find_blobs(
+            classes, (x0, y0, x1, y1), self.palette.names, self.noise_area, seed, darks
+        )
         # A part stands on the table: a blob not reaching down onto it counts only when it
         # is the top face of an expected part of its colour standing on the table (a white
         # pole's lit top beyond the table's far edge); the floor beside the table holds none.
@@ -337,6 +348,20 @@ class HsvLocator:
                         all_blobs[-len(blobs) :] = big
                         reports.update(trial)
                         continue
+                picked = self._pick_fitting(wanted, blobs, classes, calibration, depth, found)
+                if picked is not None:
+                    trial, chosen, rest = picked
+                    unexpected += [
+                        replace(
+                            e,
+                            why=f"a {color} blob that fits no {color} part's description "
+                            "(another object?)",
+                        )
+                        for e in rest
+                    ]
+                    all_blobs[-len(blobs) :] = chosen
+                    reports.update(trial)
+                    continue
                 extra_blobs.extend(extras)
                 where = ", ".join(f"({b.centroid[0]:.0f}, {b.centroid[1]:.0f})" for b in blobs)
                 for p in wanted:
@@ -413,6 +438,8 @@ class HsvLocator:
                 bores,
             )
 
+        if pose is not None and reports:
+            _weak_pose(pose, reports)
         ordered = [reports.get(p.key) or PartReport(p, False) for p in parts]
         layout = base.with_parts(r.part for r in ordered if r.found)
         out = Location(layout, ordered, draw, unexpected + extra_blobs, problems, bal)
@@ -581,6 +608,41 @@ class HsvLocator:
             return {}
         return {wanted[i].key: trial[i, j] for i, j in enumerate(best[1])}
 
+    def _pick_fitting(
+        self,
+        wanted: list[PartSpec],
+        blobs: list[Blob],
+        classes: Image,
+        calibration: Calibration,
+        depth: Depth | None,
+        found: dict[str, list[Blob]],
+    ) -> tuple[dict[tuple[str, str], PartReport], list[Blob], list[Blob]] | None:
+        """More blobs of a colour than parts: the parts when exactly as many blobs could
+        be one of them (a footprint no larger than described) as there are parts.
+
+        A dark object's shaded face (a grey box's) has a part's colour but, measured as
+        that part, a footprint larger than the part: it cannot be the part, whereas a
+        part may be partly hidden. ``None`` when that does not decide.
+        """
+
+        def could_be(p: PartSpec, b: Blob) -> bool:
+            r = self._measure(p, b, classes, calibration, depth, found)
+            if r.footprint is None or len(r.footprint) < 3:
+                return False
+            _c, size, _a = cv2.minAreaRect(r.footprint.astype(np.float32))
+            return all(
+                got <= want + max(FIT_MM, FIT_RATIO * want)
+                for got, want in zip(sorted(size), sorted(p.size[:2]), strict=True)
+            )
+
+        fitting = [b for b in blobs if any(could_be(p, b) for p in wanted)]
+        if len(fitting) != len(wanted):
+            return None
+        trial = self._assign(wanted, fitting, classes, calibration, depth, found)
+        if len(trial) != len(wanted):
+            return None
+        return trial, fitting, [b for b in blobs if not any(b is f for f in fitting)]
+
     def _depth_top(
         self, blob: Blob, classes: Image, depth: Depth, calibration: Calibration
     ) -> float | None:
@@ -737,6 +799,22 @@ class HsvLocator:
             "; ".join(notes) or None,
             visible,
         )
+
+
+def _weak_pose(pose: Pose, reports: dict[tuple[str, str], PartReport]) -> None:
+    """Warn (in place) on every part where the pose from fiducials is weak (few markers,
+    close together): its position is as uncertain as the pose there."""
+    keys = list(reports)
+    spread = pose.spread_mm([reports[k].part.position[:2] for k in keys])
+    for key, mm in zip(keys, spread, strict=True):
+        if mm > WEAK_MM:
+            r = reports[key]
+            note = (
+                f"the camera's pose rests on {len(pose.used)} fiducial"
+                f"{'s' if len(pose.used) != 1 else ''} (ids {', '.join(map(str, pose.used))}): "
+                f"about ±{mm:.1f} mm here (uncertain); show more markers or give the pose"
+            )
+            reports[key] = replace(r, warning="; ".join(x for x in (r.warning, note) if x))
 
 
 def _blob_of(report: PartReport, blobs: Sequence[Blob]) -> Blob | None:

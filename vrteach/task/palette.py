@@ -258,10 +258,16 @@ class Palette:
             sm = cv2.blur(s, (3, 3)) if smooth is None else cv2.extractChannel(smooth, 1)
             free = _cv.compare(classes, 0, cv2.CMP_EQ)
             for i, c in achromatic:
-                grey = _cv.compare(sm, c.max_saturation, cv2.CMP_LE)
                 if c.achromatic == "dark":
+                    # A deep black's ``max - min`` is mostly noise (a few levels of a value
+                    # of ten read as full saturation): allow ``dark_noise`` levels of chroma
+                    # on top of the ratio, as a brown's shaded face still exceeds.
+                    value = cv2.extractChannel(smooth, 2) if smooth is not None else v
+                    limit = _cv.add(cv2.LUT(value, self._noise_lut), c.max_saturation)
+                    grey = _cv.compare(sm, limit, cv2.CMP_LE)
                     sel = cv2.bitwise_and(_cv.compare(v, c.value_ratio * tv, cv2.CMP_LE), grey)
                 else:
+                    grey = _cv.compare(sm, c.max_saturation, cv2.CMP_LE)
                     sel = cv2.bitwise_and(_cv.compare(v, c.value_ratio * tv, cv2.CMP_GE), grey)
                     if c.saturation_ratio > 0 and ts * c.saturation_ratio >= 8.0:
                         pale = cv2.bitwise_and(

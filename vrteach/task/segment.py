@@ -98,7 +98,10 @@ def coloured_darks(
                 keep.append(b)
                 continue
             mean = np.asarray(cv2.mean(sub, mask)[:3])
-            sat = (mean.max() - mean.min()) / max(float(mean.max()), 1.0)
+            # Less the noise's few levels of ``max - min``, which a deep black's mean
+            # keeps (JPEG's coarse chroma, a cast the balance left).
+            chroma = max(float(mean.max() - mean.min()) - palette.dark_noise, 0.0)
+            sat = chroma / max(float(mean.max()), 1.0)
             if sat > DARK_MAX_SATURATION and b.area >= 12:
                 out.append(
                     replace(
@@ -335,8 +338,13 @@ def find_blobs(
     names: Sequence[str],
     noise: int,
     seed: npt.NDArray[np.uint8] | None = None,
+    own_ground: Sequence[str] = (),
 ) -> dict[str, list[Blob]]:
-    """Every colour's blobs: one connected region of one colour each, each traced once."""
+    """Every colour's blobs: one connected region of one colour each, each traced once.
+
+    A blob is grounded when its region of any colour reaches the ``seed`` (the table);
+    a blob of a colour in ``own_ground`` (the dark floor's) only when it does itself.
+    """
     wx0, wy0, wx1, wy1 = window
     view = classes[wy0:wy1, wx0:wx1]
     coloured = cv2.threshold(view, 0, 255, cv2.THRESH_BINARY)[1]
@@ -362,7 +370,15 @@ def find_blobs(
                 mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=(x + wx0, y + wy0)
             )
             for c in contours:
-                blob = _blob(names[int(idx)], c, noise, grounded)
+                on = grounded
+                if on and seed is not None and names[int(idx)] in own_ground:
+                    # The dark floor beyond the table's edge joins a part standing at
+                    # the edge: it must reach the table with its own pixels.
+                    mine = np.zeros((h, w), np.uint8)
+                    cv2.drawContours(mine, [c - (x + wx0, y + wy0)], -1, 1, -1)
+                    mine &= mask
+                    on = bool(cv2.countNonZero(cv2.bitwise_and(seed[y : y + h, x : x + w], mine)))
+                blob = _blob(names[int(idx)], c, noise, on)
                 if blob is not None:
                     out.setdefault(blob.color, []).append(blob)
     for blobs in out.values():
@@ -398,19 +414,23 @@ def drop_bores(found: dict[str, list[Blob]], palette: Palette, classes: Image) -
         for b in found.get(name, []):
             x, y, w, h = b.bbox
             x0, y0, x1, y1 = (
-                max(x - 3, 0),
-                max(y - 3, 0),
-                min(x + w + 3, cols),
-                min(y + h + 3, rows),
+                max(x - 6, 0),
+                max(y - 6, 0),
+                min(x + w + 6, cols),
+                min(y + h + 6, rows),
             )
             mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
             cv2.fillConvexPoly(mask, np.rint(b.hull - (x0, y0)).astype(np.int32), 1)
-            ring = (cv2.dilate(mask, KERNEL5) > 0) & (mask == 0)
-            around = classes[y0:y1, x0:x1][ring]
-            around = around[around != index]
-            counts = np.bincount(around, minlength=len(palette) + 1)
-            counts[0] = 0
-            inside = ring.sum() > 0 and counts.max() >= 0.6 * ring.sum()
+            near = cv2.dilate(mask, KERNEL5)
+            # The ring just outside, and one 3-5 px out: a bore's rim is shaded (mixed,
+            # often no colour at all); the part's face lies beyond it.
+            inside = False
+            for ring in ((near > 0) & (mask == 0), (cv2.dilate(mask, _KERNEL11) > 0) & (near == 0)):
+                around = classes[y0:y1, x0:x1][ring]
+                around = around[around != index]
+                counts = np.bincount(around, minlength=len(palette) + 1)
+                counts[0] = 0
+                inside = inside or (ring.sum() > 0 and counts.max() >= 0.6 * ring.sum())
             (dropped if inside else keep).append(b)
         if name in found:
             found[name] = keep
@@ -459,12 +479,55 @@ def table_masks(
         # little more for blur.
         grown = type(f)(f.id, f.center, f.size * 1.7, f.yaw)
         quad = calibration.project(grown.corners()) - (x0, y0)
-        cv2.fillConvexPoly(fid, np.rint(quad).astype(np.int32).reshape(-1, 1, 2), 255)
+        ink, paper = _marker_print(f.id, quad, fid.shape)
+        # Printed black (and the blurred edges of both): no black part there; printed
+        # white: no white one. A black part in front of the white, and a white part in
+        # front of the black, keep their colour.
+        fid[ink > 0] = MARKER_INK
+        fid[paper > 0] = MARKER_PAPER
+        fid[(ink > 0) & (paper > 0)] = MARKER_EDGE
+    # A marker at the table's corner, grown for blur, reaches the floor beyond the edge:
+    # kept to the table, so that the dark floor is not taken for a part standing there.
+    edge = _table_polygon(calibration, layout, window, 0.0)
+    if edge is not None:
+        cv2.bitwise_and(fid, edge, dst=fid)
     table[fid > 0] = 0
     return table, fid
+
+
+MARKER_INK, MARKER_EDGE, MARKER_PAPER = 255, 192, 128
+"""Values of :func:`table_masks`' fiducial mask: printed black, the two's blurred edge, white
+(and the table just around it)."""
+
+_CELL = 10
+"""Template pixels per marker cell (6 cells: 4×4 bits and the black border)."""
+
+
+def _marker_print(
+    marker_id: int, quad: npt.NDArray[np.float64], shape: tuple[int, ...]
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]:
+    """Window masks of a marker's printed black and white (grown by 2 px for blur and
+    pose error), ``quad`` being the image corners of its square grown 1.7 times."""
+    side = 6 * _CELL
+    full = round(side * 1.7)
+    dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+    template = np.full((full, full), 255, np.uint8)
+    at = (full - side) // 2
+    marker = cv2.aruco.generateImageMarker(dictionary, marker_id, side, borderBits=1)
+    template[at : at + side, at : at + side] = marker
+    src = np.array([(0, 0), (full, 0), (full, full), (0, full)], np.float32)
+    warp = cv2.getPerspectiveTransform(src, np.asarray(quad, np.float32))
+    size = (int(shape[1]), int(shape[0]))
+    black = np.asarray(255 - template, np.uint8)
+    ink = cv2.warpPerspective(black, warp, size, flags=cv2.INTER_NEAREST)
+    paper = cv2.warpPerspective(template, warp, size, flags=cv2.INTER_NEAREST)
+    grown = (cv2.dilate(ink, KERNEL5), cv2.dilate(paper, KERNEL5))
+    return np.asarray(grown[0], np.uint8), np.asarray(grown[1], np.uint8)
 
 
 KERNEL = np.ones((3, 3), np.uint8)
 
 
 KERNEL5 = np.ones((5, 5), np.uint8)
+
+_KERNEL11 = np.ones((11, 11), np.uint8)
