@@ -128,7 +128,10 @@ def test_no_part_is_off_by_more_than_5_mm_without_a_warning(seed: int) -> None:
     assert not silent, silent
 
 
-MISSED = {1: "peg black and peg orange (100 % visible) not found, pose from fiducials"}
+MISSED = {
+    1: "peg orange (100 % visible) not found: a dark brown box's shaded face reads as "
+    "saturated orange, a second orange blob"
+}
 
 
 @pytest.mark.parametrize(
@@ -147,7 +150,8 @@ def test_every_part_at_least_60_percent_visible_is_found(seed: int) -> None:
 
 
 FAR = {
-    0: "round parts: pole yellow 2.6, pole white 3.9, pole black 62 mm off (its shadow)",
+    0: "round parts: pole yellow 2.6, pole white 3.9; pole black 52 mm off (its top crosses a "
+    "marker's printed black, so its top face is short)",
     1: "pole blue 3.4, pole green 2.7 mm off",
     2: "peg black 4.3, ring green 2.6 mm off",
     3: "pole purple 13.3, ring white 4.4 mm off; hole black (partly hidden) 5.8 mm",
