@@ -119,3 +119,23 @@ def test_a_pose_on_two_markers_is_weak_and_says_so_per_part() -> None:
     four = solve_pose(_cell(1).image, _cell(1).calibration)
     assert len(four.used) == 4
     assert float(four.spread_mm([(0.0, 200.0)])[0]) < WEAK_MM
+
+
+def test_a_white_top_a_little_brighter_than_a_pale_table_is_a_body() -> None:
+    pal = default_palette()
+    white = pal.index("white")
+    table = (87.0, 170.0)  # a pale wood table's (saturation, value) after balancing
+    # Value 190 (1.12 times the table, under the bright rule's 1.18) and saturation 20:
+    # a white peg's lit top; value 175 (1.03 times): not a body; saturation 60: the table.
+    hsv = np.array([[[0, 20, 190], [0, 20, 175], [0, 60, 190]]], np.uint8)
+    classes = np.array([[white, white, white]], np.uint8)
+    assert (pal.core(hsv, classes, table, hsv) > 0).tolist() == [[True, False, False]]
+    assert not (pal.core(hsv, classes, table) > 0).any()  # the bright rule alone
+
+
+def test_a_white_peg_on_a_pale_wood_table_is_found() -> None:
+    # Its lit top is 1.15-1.25 times the table's value: under the bright rule's 1.18 for
+    # most of its pixels, so no body and no white blob ("not found").
+    verdict = {v.name: v for v in judge(_cell(10), _located(10))}["peg white"]
+    assert verdict.found and verdict.flagged
+    assert round(verdict.error_mm, 2) == 3.86

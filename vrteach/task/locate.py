@@ -272,7 +272,10 @@ class HsvLocator:
         if search is not None:
             loose &= search
         core = trusted_bodies(
-            np.asarray(self.palette.core(hsv, loose, table), np.uint8), hsv, loose, self.palette
+            np.asarray(self.palette.core(hsv, loose, table, smooth), np.uint8),
+            hsv,
+            loose,
+            self.palette,
         )
         cls = with_cores(loose, core, self.palette)
         unmix_edges(cls, core, src, self.palette)

@@ -129,6 +129,10 @@ class Palette:
     table_margin: float = 20.0
     """Chromatic floors stay this far above the table's saturation (a tinted table)."""
 
+    pale_core_ratio: float = 1.06
+    """On a tinted table, a light pixel this much brighter than the table (and unsaturated)
+    can be a white part's body (:meth:`core`)."""
+
     dark_noise: float = 5.0
     """Grey levels of noise assumed in ``max - min`` when judging a dark pixel's saturation
     (:meth:`trusted_core`)."""
@@ -285,13 +289,17 @@ class Palette:
         hsv: npt.NDArray[np.uint8],
         classes: npt.NDArray[np.uint8],
         table: tuple[float, float] | None = None,
+        smooth: npt.NDArray[np.uint8] | None = None,
     ) -> Any:
         """Mask (255 = yes) of the pixels that can be a part's body, not only its edge.
 
         Chromatic: at least ``core_saturation``; light: the bright rule (a lit white
-        face, not a grey surface); dark: every pixel of the colour.
+        face, not a grey surface) or, on a tinted table, brighter than the table by
+        :attr:`pale_core_ratio` and as unsaturated as the tinted-table rule asks (a white
+        top on a pale table is only a little brighter than it); dark: every pixel of the
+        colour. ``smooth`` is :meth:`classify`'s.
         """
-        _ts, tv = table or NEUTRAL_TABLE
+        ts, tv = table or NEUTRAL_TABLE
         s = cv2.extractChannel(hsv, 1)
         ok = np.asarray(_cv.compare(s, cv2.LUT(classes, self._core_lut), cv2.CMP_GE), np.uint8)
         ok &= np.asarray(_cv.compare(classes, 0, cv2.CMP_GT), np.uint8)
@@ -300,6 +308,13 @@ class Palette:
                 v = cv2.extractChannel(hsv, 2)
                 sel = _cv.compare(classes, i, cv2.CMP_EQ)
                 dim = cv2.bitwise_and(sel, _cv.compare(v, c.value_ratio * tv, cv2.CMP_LT))
+                if smooth is not None and c.saturation_ratio > 0 and ts * c.saturation_ratio >= 8:
+                    sm = cv2.extractChannel(smooth, 1)
+                    pale = cv2.bitwise_and(
+                        _cv.compare(v, self.pale_core_ratio * tv, cv2.CMP_GE),
+                        _cv.compare(sm, c.saturation_ratio * ts, cv2.CMP_LE),
+                    )
+                    dim = cv2.bitwise_and(dim, cv2.bitwise_not(pale))
                 ok = np.asarray(cv2.bitwise_and(ok, cv2.bitwise_not(dim)), np.uint8)
         return ok
 
