@@ -58,7 +58,8 @@ def test_a_marker_is_cleared_by_its_printed_pattern() -> None:
     # Marker 0 drawn straight onto a 102 px square (the marker's 60 px and its border,
     # grown 1.7 times): black where OpenCV prints black, white where it prints white.
     quad = np.array([(0, 0), (102, 0), (102, 102), (0, 102)], np.float64)
-    ink, paper = _marker_print(0, quad, (102, 102))
+    (x0, y0), ink, paper = _marker_print(0, quad, (102, 102))
+    assert (x0, y0) == (0, 0) and ink.shape == paper.shape == (102, 102)
     bits = cv2.aruco.generateImageMarker(
         cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50), 0, 6, borderBits=1
     )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
@@ -479,13 +480,14 @@ def table_masks(
         # little more for blur.
         grown = type(f)(f.id, f.center, f.size * 1.7, f.yaw)
         quad = calibration.project(grown.corners()) - (x0, y0)
-        ink, paper = _marker_print(f.id, quad, fid.shape)
+        (mx, my), ink, paper = _marker_print(f.id, quad, fid.shape)
         # Printed black (and the blurred edges of both): no black part there; printed
         # white: no white one. A black part in front of the white, and a white part in
         # front of the black, keep their colour.
-        fid[ink > 0] = MARKER_INK
-        fid[paper > 0] = MARKER_PAPER
-        fid[(ink > 0) & (paper > 0)] = MARKER_EDGE
+        box = fid[my : my + ink.shape[0], mx : mx + ink.shape[1]]
+        box[ink > 0] = MARKER_INK
+        box[paper > 0] = MARKER_PAPER
+        box[(ink > 0) & (paper > 0)] = MARKER_EDGE
     # A marker at the table's corner, grown for blur, reaches the floor beyond the edge:
     # kept to the table, so that the dark floor is not taken for a part standing there.
     edge = _table_polygon(calibration, layout, window, 0.0)
@@ -503,26 +505,45 @@ _CELL = 10
 """Template pixels per marker cell (6 cells: 4×4 bits and the black border)."""
 
 
-def _marker_print(
-    marker_id: int, quad: npt.NDArray[np.float64], shape: tuple[int, ...]
-) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]:
-    """Window masks of a marker's printed black and white (grown by 2 px for blur and
-    pose error), ``quad`` being the image corners of its square grown 1.7 times."""
+@functools.cache
+def _marker_template(marker_id: int) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]:
+    """A marker's printed black and white (255 = yes), its square grown 1.7 times."""
     side = 6 * _CELL
     full = round(side * 1.7)
     dictionary = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
-    template = np.full((full, full), 255, np.uint8)
+    paper = np.full((full, full), 255, np.uint8)
     at = (full - side) // 2
-    marker = cv2.aruco.generateImageMarker(dictionary, marker_id, side, borderBits=1)
-    template[at : at + side, at : at + side] = marker
+    paper[at : at + side, at : at + side] = cv2.aruco.generateImageMarker(
+        dictionary, marker_id, side, borderBits=1
+    )
+    return np.asarray(255 - paper, np.uint8), paper
+
+
+def _marker_print(
+    marker_id: int, quad: npt.NDArray[np.float64], shape: tuple[int, ...]
+) -> tuple[tuple[int, int], npt.NDArray[np.uint8], npt.NDArray[np.uint8]]:
+    """A marker's printed black and white (grown by 2 px for blur and pose error), ``quad``
+    being the image corners of its square grown 1.7 times: the top-left corner of the box
+    they fill in a window of ``shape``, and the two masks of that box."""
+    ink_t, paper_t = _marker_template(marker_id)
+    full = ink_t.shape[0]
+    # Only the quad's box (and the dilation's reach) is drawn: warping the whole window
+    # for every marker cost milliseconds a frame when the pose is solved in every frame.
+    x0 = max(int(np.floor(quad[:, 0].min())) - 3, 0)
+    y0 = max(int(np.floor(quad[:, 1].min())) - 3, 0)
+    x1 = min(int(np.ceil(quad[:, 0].max())) + 4, int(shape[1]))
+    y1 = min(int(np.ceil(quad[:, 1].max())) + 4, int(shape[0]))
+    if x1 <= x0 or y1 <= y0:
+        empty = np.zeros((0, 0), np.uint8)
+        return (0, 0), empty, empty
     src = np.array([(0, 0), (full, 0), (full, full), (0, full)], np.float32)
-    warp = cv2.getPerspectiveTransform(src, np.asarray(quad, np.float32))
-    size = (int(shape[1]), int(shape[0]))
-    black = np.asarray(255 - template, np.uint8)
-    ink = cv2.warpPerspective(black, warp, size, flags=cv2.INTER_NEAREST)
-    paper = cv2.warpPerspective(template, warp, size, flags=cv2.INTER_NEAREST)
+    dst = np.asarray(quad - (x0, y0), np.float32)
+    warp = cv2.getPerspectiveTransform(src, dst)
+    size = (x1 - x0, y1 - y0)
+    ink = cv2.warpPerspective(ink_t, warp, size, flags=cv2.INTER_NEAREST)
+    paper = cv2.warpPerspective(paper_t, warp, size, flags=cv2.INTER_NEAREST)
     grown = (cv2.dilate(ink, KERNEL5), cv2.dilate(paper, KERNEL5))
-    return np.asarray(grown[0], np.uint8), np.asarray(grown[1], np.uint8)
+    return (x0, y0), np.asarray(grown[0], np.uint8), np.asarray(grown[1], np.uint8)
 
 
 KERNEL = np.ones((3, 3), np.uint8)
