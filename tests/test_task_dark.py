@@ -51,7 +51,13 @@ def test_a_glossy_black_peg_before_a_brown_box_is_one_blob_and_found() -> None:
     assert round(verdict.error_mm, 2) == 4.37
     assert not [p for p in loc.problems if p.part == "peg black"]
     darks = [(b.area, b.why) for b in loc.unexpected if b.color == "black"]
-    assert darks == [(237, "a black blob that fits no black part's description (another object?)")]
+    assert darks == [
+        (
+            237,
+            "a black blob that is not the black part: smaller than half of it, or larger "
+            "(another object?)",
+        )
+    ]
 
 
 def test_a_marker_is_cleared_by_its_printed_pattern() -> None:
@@ -126,9 +132,9 @@ def test_a_white_top_a_little_brighter_than_a_pale_table_is_a_body() -> None:
     pal = default_palette()
     white = pal.index("white")
     table = (87.0, 170.0)  # a pale wood table's (saturation, value) after balancing
-    # Value 190 (1.12 times the table, under the bright rule's 1.18) and saturation 20:
-    # a white peg's lit top; value 175 (1.03 times): not a body; saturation 60: the table.
-    hsv = np.array([[[0, 20, 190], [0, 20, 175], [0, 60, 190]]], np.uint8)
+    # Value 197 (1.16 times the table, under the bright rule's 1.18) and saturation 20:
+    # a white peg's lit top; value 185 (1.09 times): not a body; saturation 60: the table.
+    hsv = np.array([[[0, 20, 197], [0, 20, 185], [0, 60, 197]]], np.uint8)
     classes = np.array([[white, white, white]], np.uint8)
     assert (pal.core(hsv, classes, table, hsv) > 0).tolist() == [[True, False, False]]
     assert not (pal.core(hsv, classes, table) > 0).any()  # the bright rule alone

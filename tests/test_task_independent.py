@@ -128,10 +128,7 @@ def test_no_part_is_off_by_more_than_5_mm_without_a_warning(seed: int) -> None:
     assert not silent, silent
 
 
-MISSED = {
-    1: "peg orange (100 % visible) not found: a dark brown box's shaded face reads as "
-    "saturated orange, a second orange blob"
-}
+MISSED: dict[int, str] = {}
 
 
 @pytest.mark.parametrize(

@@ -166,13 +166,37 @@ def _fail(expected: Layout) -> LocateError:
     return exc
 
 
+TWO_RED = read_layouts(
+    """(deflayout c
+ (part block red (position -100 250 0) (size 40 40 40))
+ (part hole red (position 120 300 0) (size 40 40 40))
+ (part block blue (position 60 200 0) (size 40 40 30)))"""
+)[0]
+
+
 def test_two_blobs_for_one_colour() -> None:
-    exc = _fail(ERRORS_CELL.with_parts([ERRORS_CELL.parts[0], ERRORS_CELL.parts[3]]))
-    assert exc.code == "locate/two-blobs"
-    assert str(exc) == (
+    # Two red boxes of the described size: either could be the block.
+    r = render_cell(TWO_RED, seed=2)
+    loc = locate(r.image, r.calibration, TWO_RED.with_parts([TWO_RED.parts[0], TWO_RED.parts[2]]))
+    with pytest.raises(LocateError) as info:
+        loc.check()
+    assert info.value.code == "locate/two-blobs"
+    assert str(info.value) == (
         "cannot locate 1 of 2 parts: part 'block red': 2 red blobs for 1 red part "
-        "(blobs at pixels (242, 244), (411, 208))"
+        "(blobs at pixels (242, 244), (410, 212))"
     )
+
+
+def test_a_smaller_blob_of_the_colour_beside_a_part_that_fits_is_not_bound() -> None:
+    # The red peg (20 x 20 mm) shows a quarter of the 40 mm block at most; the block's
+    # own blob shows all of it: bound, the peg reported as another object.
+    r = render_cell(ERRORS_CELL, seed=2)
+    loc = locate(r.image, r.calibration, ERRORS_CELL.with_parts([ERRORS_CELL.parts[0]]))
+    assert loc.complete
+    assert max(_errors(loc.layout, ERRORS_CELL.with_parts([ERRORS_CELL.parts[0]]))) < 1.0
+    assert [b.why for b in loc.unexpected if b.color == "red"] == [
+        "a red blob that is not the red part: smaller than half of it, or larger (another object?)"
+    ]
 
 
 def test_blob_too_small() -> None:

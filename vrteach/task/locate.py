@@ -357,8 +357,8 @@ class HsvLocator:
                     unexpected += [
                         replace(
                             e,
-                            why=f"a {color} blob that fits no {color} part's description "
-                            "(another object?)",
+                            why=f"a {color} blob that is not the {color} part: smaller than "
+                            "half of it, or larger (another object?)",
                         )
                         for e in rest
                     ]
@@ -628,17 +628,27 @@ class HsvLocator:
         part may be partly hidden. ``None`` when that does not decide.
         """
 
-        def could_be(p: PartSpec, b: Blob) -> bool:
+        def seen(p: PartSpec, b: Blob) -> float:
+            # The fraction of the part's footprint the blob shows when it could be the
+            # part (no larger than described), else 0.
             r = self._measure(p, b, classes, calibration, depth, found)
             if r.footprint is None or len(r.footprint) < 3:
-                return False
-            _c, size, _a = cv2.minAreaRect(r.footprint.astype(np.float32))
-            return all(
-                got <= want + max(FIT_MM, FIT_RATIO * want)
+                return 0.0
+            poly = r.footprint.astype(np.float32)
+            _c, size, _a = cv2.minAreaRect(poly)
+            if any(
+                got > want + max(FIT_MM, FIT_RATIO * want)
                 for got, want in zip(sorted(size), sorted(p.size[:2]), strict=True)
-            )
+            ):
+                return 0.0
+            return max(float(cv2.contourArea(poly)) / max(p.size[0] * p.size[1], 1e-6), 1e-6)
 
-        fitting = [b for b in blobs if any(could_be(p, b) for p in wanted)]
+        share = {id(b): max(seen(p, b) for p in wanted) for b in blobs}
+        # Blobs showing at least half a part first (a stray bright patch beside a part
+        # could be a sliver of it, but is not the part), then any that could be one.
+        fitting = [b for b in blobs if share[id(b)] >= 0.5]
+        if len(fitting) != len(wanted):
+            fitting = [b for b in blobs if share[id(b)] > 0.0]
         if len(fitting) != len(wanted):
             return None
         trial = self._assign(wanted, fitting, classes, calibration, depth, found)

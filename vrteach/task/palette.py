@@ -129,7 +129,7 @@ class Palette:
     table_margin: float = 20.0
     """Chromatic floors stay this far above the table's saturation (a tinted table)."""
 
-    pale_core_ratio: float = 1.06
+    pale_core_ratio: float = 1.13
     """On a tinted table, a light pixel this much brighter than the table (and unsaturated)
     can be a white part's body (:meth:`core`)."""
 
