@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -51,7 +51,7 @@ from vrteach.lang.pysource import Namespace, comment, compile_function, literal
 from vrteach.lang.registry import CORE, Builtin
 from vrteach.lang.specials import let_bindings
 from vrteach.lang.values import Value, Vector
-from vrteach.world.parts import Part, PartClass, PyMethod, _Super
+from vrteach.world.parts import FORGOTTEN, SHAPE, Part, PartClass, PyMethod, _Super
 
 __all__ = ["MethodCode", "compile_method", "interpreted"]
 
@@ -82,10 +82,25 @@ class MethodCode:
     form); ``source`` is the generated text.
     """
 
-    fn: Callable[..., Value]
     source: str
     reach: int
     constants: dict[str, object]
+    _fn: Callable[..., Value] | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def fn(self) -> Callable[..., Value]:
+        """The compiled function, compiled when first asked for.
+
+        Checking or loading a large ruleset runs few of its methods or none: its
+        Python code objects were most of what compiled methods cost.
+        """
+        fn = self._fn
+        if fn is None:
+            namespace = Namespace()
+            namespace.values.update(self.constants)
+            fn = compile_function(self.source, "method", namespace, _NAMES)
+            object.__setattr__(self, "_fn", fn)
+        return fn
 
     def legend(self) -> str:
         """The source's constants, one comment line each (for ``--show-compiled``)."""
@@ -117,8 +132,7 @@ def compile_method(
         source = gen.function(name, owner, tuple(params), tuple(body))
     except _NotCompiled:
         return None
-    fn = compile_function(source, "method", gen.ns, _NAMES)
-    return MethodCode(fn, source, gen.reach, dict(gen.ns.values))
+    return MethodCode(source, gen.reach, dict(gen.ns.values))
 
 
 class _Generator:
@@ -584,8 +598,13 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
     """
     world = part.world
     version = world.version
-    if part._cache_version != version:
+    if part._cache is FORGOTTEN:
         part._memory()
+    reads = part.cls._reads.get(key)
+    if reads is None:
+        reads = part.cls.reads(key)
+    if not reads and not part._global:
+        part._reads_more()
     volatile = world.volatile_answers
     if type(method) is PyMethod:
         if method.volatile:
@@ -616,6 +635,8 @@ def _answer(ev: Evaluator, part: Part, key: str, method: Any, form: Send, depth:
             ev.depth = saved
     if version == world.version and volatile == world.volatile_answers:
         part._cache[key] = result
+        if reads == SHAPE:  # no move changes it: kept when the part's memory starts afresh
+            part._seed[key] = result
     return result
 
 
