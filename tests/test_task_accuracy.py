@@ -64,8 +64,8 @@ def test_a_footprint_larger_than_described_keeps_its_middle() -> None:
     rep, err, _problems = _report("lighting", 1, "peg white")
     assert err is not None and err < 1.0
     assert rep.warning == (
-        "its footprint measured 22.4 x 21.9 mm, larger than described (19.4 x 19.4 mm): "
-        "placed at its middle (uncertain)"
+        "measured footprint 23.3 x 21.9 mm, described 19.4 x 19.4 mm: is this blob really "
+        "'peg white'?"
     )
 
 

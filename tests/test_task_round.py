@@ -127,7 +127,7 @@ def test_a_whole_pole_is_a_disc_not_a_box_with_a_corner_hidden() -> None:
     # Its outline fills 77 % of its rectangle: the box model placed it from its extreme
     # sides, 1.23 mm off, and flagged it partly hidden.
     err, warning, visible = _verdict(2, "pole orange")
-    assert err == pytest.approx(0.38, abs=0.01)
+    assert err == pytest.approx(0.28, abs=0.01)
     assert warning is None
     assert visible > 0.9
 
@@ -144,9 +144,9 @@ def test_a_lone_white_pole_is_placed_by_its_whole_outline() -> None:
     [
         # Its top stands in front of a fiducial, whose mask takes it away: the two-plane
         # footprint of the rest measured 14.2 x 69.1 mm, 62 mm off.
-        (0, "pole black", 62.11, 2.11, 52),
+        (0, "pole black", 62.11, 2.15, 67),
         # A tall pole whose two-plane footprint measured 99.0 x 16.2 mm, 51.5 mm off.
-        (3, "pole purple", 51.51, 1.23, 84),
+        (3, "pole purple", 51.51, 1.19, 83),
     ],
 )
 def test_a_pole_whose_top_is_lost_is_placed_by_its_base(
