@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -61,9 +62,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.add_argument(
         "--show-compiled",
-        metavar="CLASS.METHOD",
+        metavar="CLASS.METHOD|RULE",
         help="print the Python source a DSL method's body is compiled to (e.g. peg.grasp-point; "
-        "an inherited method is found from the subclass) instead of checking",
+        "an inherited method is found from the subclass), or a leaf rule's firing (e.g. "
+        "approach), instead of checking",
     )
     parser.set_defaults(handler=_check)
 
@@ -88,6 +90,24 @@ def _check(args: argparse.Namespace) -> int:
     return report.exit_status
 
 
+def _show_rule(ruleset: Any, name: str) -> int:
+    """Print the source a leaf rule's firing is compiled to (or why it is not compiled)."""
+    from vrteach.rules.engine import leaf_code
+
+    rule = ruleset.rule(name)
+    code = leaf_code(rule, ruleset)
+    if code is None:
+        sys.stdout.write(
+            f"# rule {rule.name} is not compiled: it is not a leaf rule of parts the engine "
+            "fires in place (its into has a command that is no primitive, a mode, an effect, "
+            "an argument or where expression the closures leave to the evaluator), so the "
+            "engine fires it through the closures and the evaluator\n"
+        )
+    else:
+        sys.stdout.write(code.source + "\n" + code.legend())
+    return 0
+
+
 def _show_compiled(target: str, files: list[Path], *, base: bool) -> int:
     from vrteach.rules import default_ruleset, load_ruleset
     from vrteach.rules.errors import RuleError
@@ -98,15 +118,19 @@ def _show_compiled(target: str, files: list[Path], *, base: bool) -> int:
     else:
         ruleset = default_ruleset()
     class_name, dot, message = target.partition(".")
+    if not dot and target.lower() in ruleset.by_name:
+        return _show_rule(ruleset, target)
     cls = ruleset.classes.get(class_name)
     if not dot or cls is None:
         known = ", ".join(ruleset.classes.names())
         raise RuleError(
             f"--show-compiled {target}: no class '{class_name}'"
             if dot
-            else f"--show-compiled {target}: write CLASS.METHOD",
+            else f"--show-compiled {target}: write CLASS.METHOD or the name of a rule",
             code="cli/usage",
-            hint=f"the classes: {known}",
+            hint=f"the classes: {known}"
+            if dot
+            else f"the classes: {known}; the rules: {', '.join(r.name for r in ruleset.rules)}",
         )
     method = cls.methods.get(message.lower())
     if type(method) is not DslMethod:

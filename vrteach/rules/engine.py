@@ -31,15 +31,17 @@ from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value
+from vrteach.rules import rulecode
 from vrteach.rules.compiler import Rule, Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
 from vrteach.rules.fastpath import Fallback, compile_where
 from vrteach.rules.leafprogram import LeafProgram, compile_leaf
 from vrteach.rules.modes import MODE_KEY, ModeExpr
-from vrteach.rules.patterns import bind_items, items_text
+from vrteach.rules.patterns import PART, VAR, bind_items, items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec, rounded
 from vrteach.rules.program import Arg, Mode, Primitive, Program
+from vrteach.rules.rulecode import RuleCode, compile_leaf_rule
 from vrteach.rules.templates import Template
 from vrteach.world.parts import Part
 from vrteach.world.state import World
@@ -409,6 +411,9 @@ class Engine:
         self._by_words: dict[tuple[str, int], tuple[str, tuple[Candidate, ...]]] = {}
         self._by_class = classes
         self._programs: dict[int, LeafProgram | None] = {}
+        # Leaf rules' firings as generated code (rulecode), per rule and variable names.
+        self._compile_rules = rulecode.enabled()
+        self._codes: dict[tuple[int, tuple[str, ...]], RuleCode | None] = {}
         self._primitives = ruleset.primitives
         self._max_depth = self.limits.max_depth
         self._max_steps = self.limits.max_steps
@@ -541,6 +546,10 @@ class Engine:
             _, where_fast, where, firing = found[0]
             rule, plan, has_mode, mode, _, effects, _ = firing
             fire = _leaf(where_fast, where, plan) if not effects else None
+            if fire is not None and self._compile_rules:
+                code = self._rule_code(rule, plan, first_names)
+                if code is not None:
+                    fire = code.fn
             if fire is not None:
                 steps = tuple((spec, rest[3]) for _, spec, _, rest in plan)
                 names = (*first_names, "")[:2]
@@ -561,6 +570,15 @@ class Engine:
         entry: ClassEntry = (tuple(found), leaf)
         table[kinds[0] if len(kinds) == 1 else kinds] = entry
         return entry
+
+    def _rule_code(
+        self, rule: Rule, plan: tuple[Step, ...], names: tuple[str, ...]
+    ) -> RuleCode | None:
+        """A leaf rule's firing compiled to Python source, once per rule and pattern names."""
+        key = (id(rule), names)  # the ruleset, which the engine keeps, keeps the rule
+        if key not in self._codes:
+            self._codes[key] = compile_leaf_rule(rule.name, rule.where, plan, names)
+        return self._codes[key]
 
     def _program(self, rule: Rule, names: tuple[str, ...]) -> LeafProgram | None:
         """The leaf program of a rule of one primitive, compiled once per rule."""
@@ -1109,6 +1127,23 @@ class Engine:
             hint=f"the last rules were {' → '.join(names)}; if this nesting is meant, "
             "raise the limit",
         )
+
+
+def leaf_code(rule: Rule, ruleset: Ruleset) -> RuleCode | None:
+    """The compiled firing of ``rule`` as the engine fires it in place, or ``None`` (not a leaf).
+
+    For ``vrteach check --show-compiled RULE``: a rule the engine fires in place
+    (see :func:`_leaf`) whose pattern is class words and variables.
+    """
+    names = tuple(str(var) for op, _, var in rule.pattern.ops if op in (PART, VAR))
+    distinct = len(set(names)) == len(names) == len(rule.pattern.ops)
+    if rule.effects or not distinct or not 1 <= len(names) <= 2:
+        return None
+    plan = _plan(rule, {})
+    where_fast = compile_where(rule.where) if rule.where else None
+    if _leaf(where_fast, tuple(zip(rule.where, rule.fast_where, strict=True)), plan) is None:
+        return None
+    return compile_leaf_rule(rule.name, rule.where, plan, names)
 
 
 def _length_gap(rule: Rule, n: int) -> int:
