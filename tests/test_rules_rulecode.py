@@ -40,6 +40,8 @@ COMMANDS = (
     "(trio pole blue peg green pole red)",
     "(trio pole red pole blue peg green)",
     "(trio pole red pole blue pole red)",
+    "(pair peg green with pole blue)",
+    "(pair pole blue with pole red)",
 )
 
 
@@ -49,6 +51,8 @@ def between(where: str, into: str) -> str:
     (defrule between (pattern (between part ?A part ?B)) {where} (into {into}))
     (defrule trio (pattern (trio part ?A part ?B part ?C))
       (into (between ?A ?B) (between ?A ?C) (between ?A ?B)))
+    (defrule pair (pattern (pair $?A with $?B))
+      (into (between $?A $?B) (between $?B $?A)))
     """
 
 
@@ -172,9 +176,19 @@ def test_the_agreement_test_reaches_compiled_code_and_every_kind_of_outcome(
         return code
 
     monkeypatch.setattr(engine_module, "compile_leaf_rule", counting)
+    matched: list[bool] = []
+    fire_matched = engine_module.Engine._fire_matched
+
+    def recording(self: Engine, *args: object) -> bool:
+        fired = fire_matched(self, *args)  # type: ignore[arg-type]
+        matched.append(fired)
+        return fired
+
+    monkeypatch.setattr(engine_module.Engine, "_fire_matched", recording)
     ok = both(between("(where (setq ?Y (+ [?A f] [?B height])))", "(MP ?Y 250.0 ?Y -90.0 0.0)"))
     assert [o[0] for o in ok] == ["ok"] * len(COMMANDS)
     assert len(made) == 1 and made[0] is not None  # compiled once per rule and its names
+    assert matched == [True] * 4  # the children of (pair …) are matched, then fired compiled
     failing = both(between("(where (setq ?Y [?A mid]))", "(MP 0.0 250.0 ?Y -90.0 0.0)"))
     assert failing[0][0] == "error" and failing[1][0] == "ok"
     out_of_range = both(between("", "(MP [?B far])"))

@@ -414,6 +414,7 @@ class Engine:
         # Leaf rules' firings as generated code (rulecode), per rule and variable names.
         self._compile_rules = rulecode.enabled()
         self._codes: dict[tuple[int, tuple[str, ...]], RuleCode | None] = {}
+        self._matched: dict[int, RuleCode | None] = {}  # by rule, for children matched
         self._primitives = ruleset.primitives
         self._max_depth = self.limits.max_depth
         self._max_steps = self.limits.max_steps
@@ -546,16 +547,22 @@ class Engine:
             _, where_fast, where, firing = found[0]
             rule, plan, has_mode, mode, _, effects, _ = firing
             fire = _leaf(where_fast, where, plan) if not effects else None
+            compiled_fire = False
             if fire is not None and self._compile_rules:
                 code = self._rule_code(rule, plan, first_names)
                 if code is not None:
-                    fire = code.fn
+                    fire, compiled_fire = code.fn, True
             if fire is not None:
                 steps = tuple((spec, rest[3]) for _, spec, _, rest in plan)
                 names = (*first_names, "")[:2]
                 one = steps[0] if len(steps) == 1 else (None, None)
                 own_mode = mode if has_mode else _INHERIT
-                program = self._program(rule, first_names) if len(steps) == 1 else None
+                # Compiled, the firing is faster than the leaf program's (measured).
+                program = (
+                    self._program(rule, first_names)
+                    if len(steps) == 1 and not compiled_fire
+                    else None
+                )
                 firing_program = (
                     self._program_firing(
                         program, spec, rule, one[1], own_mode, table, len(first_names) == 2
@@ -885,7 +892,58 @@ class Engine:
         found = self._by_length.get((key, len(items)))
         if found is None:
             found = self._length_candidates(key, len(items))
+        if self._compile_rules and steps + 1 < self._max_steps and depth + 2 < self._max_depth:
+            fired = self._fire_matched(items, found, parent, source)
+            if fired:
+                return steps + 1
         return self._expand(items, found, key, depth + 1, mode, parent, source, steps)
+
+    def _fire_matched(
+        self, items: tuple[Value, ...], cands: tuple[Candidate, ...], parent: Node, source: Any
+    ) -> bool:
+        """Fire the rule ``items`` match by its compiled code, if it is a leaf rule; else ``False``.
+
+        A child made by instantiating a template (``(approach $?P)``) is matched as
+        usual; when the rule matched is a leaf rule of parts with compiled code, its
+        firing is that code, recorded as the long way records it (a node of its own,
+        the command as matched). Anything else, or anything unusual, is left to the
+        long way, which matches again and decides and reports as always.
+        """
+        world = self._world
+        for match, _, _, firing in cands:
+            bindings: dict[str, Value] | None = match(items, world)
+            if bindings is None:
+                continue
+            rule, plan = firing[0], firing[1]
+            code = self._matched_code(rule, plan, firing[5])
+            if code is None:
+                return False
+            out = self._out
+            if len(out) + len(plan) > self._limit_out:
+                return False
+            values = code.fn(bindings, self.evaluator)
+            if values is None:
+                return False
+            parent.append([items, rule, bindings, source, parent, len(out)])
+            for (_, spec, _, rest), args in zip(
+                plan, (values,) if len(plan) == 1 else values, strict=True
+            ):
+                out.append((spec, args, rule, rest[3], spec.line(args), _INHERIT))
+            return True
+        return False
+
+    def _matched_code(self, rule: Rule, plan: tuple[Step, ...], effects: Any) -> RuleCode | None:
+        """The compiled firing of a leaf rule whose pattern's variables are bound to parts."""
+        known = self._matched.get(id(rule), _MISSING)
+        if known is not _MISSING:
+            return known  # type: ignore[no-any-return]
+        names = tuple(str(var) for op, _, var in rule.pattern.ops if op == PART)
+        code = None
+        where = tuple(zip(rule.where, rule.fast_where, strict=True))
+        if not effects and _leaf(compile_where(rule.where) if rule.where else None, where, plan):
+            code = self._rule_code(rule, plan, names)
+        self._matched[id(rule)] = code
+        return code
 
     def _bad_primitive(
         self,
