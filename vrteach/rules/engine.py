@@ -415,6 +415,7 @@ class Engine:
         self._compile_rules = rulecode.enabled()
         self._codes: dict[tuple[int, tuple[str, ...]], RuleCode | None] = {}
         self._matched: dict[int, RuleCode | None] = {}  # by rule, for children matched
+        self._matchable: dict[int, bool] = {}  # by candidates (kept in _by_length): any code?
         self._primitives = ruleset.primitives
         self._max_depth = self.limits.max_depth
         self._max_steps = self.limits.max_steps
@@ -909,6 +910,13 @@ class Engine:
         the command as matched). Anything else, or anything unusual, is left to the
         long way, which matches again and decides and reports as always.
         """
+        some = self._matchable.get(id(cands))
+        if some is None:  # whether any candidate has compiled code (else: no match twice)
+            some = self._matchable[id(cands)] = any(
+                self._matched_code(f[0], f[1], f[5]) is not None for _, _, _, f in cands
+            )
+        if not some:
+            return False
         world = self._world
         for match, _, _, firing in cands:
             bindings: dict[str, Value] | None = match(items, world)
@@ -936,7 +944,7 @@ class Engine:
         """The compiled firing of a leaf rule whose pattern's variables are bound to parts."""
         known = self._matched.get(id(rule), _MISSING)
         if known is not _MISSING:
-            return known  # type: ignore[no-any-return]
+            return known
         names = tuple(str(var) for op, _, var in rule.pattern.ops if op == PART)
         code = None
         where = tuple(zip(rule.where, rule.fast_where, strict=True))

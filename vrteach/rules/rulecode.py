@@ -53,6 +53,7 @@ from vrteach.lang.registry import CORE, Fail
 from vrteach.lang.values import Value, Vector
 from vrteach.rules.fastpath import FALLBACK, Fallback, _apply2, _has_setq, compile_expression
 from vrteach.rules.templates import CONST, SEND, VAR, Template
+from vrteach.world.methodcode import _answer
 from vrteach.world.parts import Part
 
 __all__ = ["RuleCode", "compile_leaf_rule", "enabled", "interpreted"]
@@ -408,10 +409,14 @@ def _ask(part: Part, key: str, value: Value, ev: Evaluator, site: _Site) -> Valu
     if ev.steps > ev._max_steps:
         raise FALLBACK
     try:
-        call = site.call
-        if call is None or call.evaluator is not ev:
-            call = site.call = Call(ev, _EMPTY, site.form)
-        result = part.answer(key, call)
+        method = part.cls.methods.get(key)
+        if method is None or method.arity:  # a slot or attribute, or an arity error
+            call = site.call
+            if call is None or call.evaluator is not ev:
+                call = site.call = Call(ev, _EMPTY, site.form)
+            result = part.answer(key, call)
+        else:  # Part.answer for a method, as a compiled method's send asks it
+            result = _answer(ev, part, key, method, site.form, ev.depth)
     except UserError:
         raise
     except Exception:  # the evaluator reports a failing receiver as a bug
