@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import ClassVar
 
 import pytest
@@ -15,6 +16,7 @@ from vrteach.lang.values import Value
 from vrteach.resources import ruleset_path
 from vrteach.rules import Engine, Ruleset, load_ruleset
 from vrteach.rules.leafprogram import LeafProgram, compile_leaf
+from vrteach.rules.rulecode import interpreted
 from vrteach.world.layout import read_layouts
 from vrteach.world.parts import Part, message
 from vrteach.world.state import World
@@ -31,6 +33,13 @@ LAYOUT = read_layouts(
     " (part pole red (position -20 300 0) (size 20 20 120))"
     " (part pole blue (position 0 250 5) (size 50 50 10)))"
 )[0]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _leaf_programs() -> Iterator[None]:
+    """Engines fire leaf programs only where leaf rules are not compiled (rulecode)."""
+    with interpreted():
+        yield
 
 
 def between(where: str, into: str) -> str:
