@@ -188,7 +188,7 @@ def test_the_agreement_test_reaches_compiled_code_and_every_kind_of_outcome(
     ok = both(between("(where (setq ?Y (+ [?A f] [?B height])))", "(MP ?Y 250.0 ?Y -90.0 0.0)"))
     assert [o[0] for o in ok] == ["ok"] * len(COMMANDS)
     assert len(made) == 1 and made[0] is not None  # compiled once per rule and its names
-    assert matched == [True] * 4  # the children of (pair …) are matched, then fired compiled
+    assert matched == [True] * 8  # the children of (pair …), matched and fired in place, twice
     failing = both(between("(where (setq ?Y [?A mid]))", "(MP 0.0 250.0 ?Y -90.0 0.0)"))
     assert failing[0][0] == "error" and failing[1][0] == "ok"
     out_of_range = both(between("", "(MP [?B far])"))

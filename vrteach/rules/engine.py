@@ -414,7 +414,7 @@ class Engine:
         # Leaf rules' firings as generated code (rulecode), per rule and variable names.
         self._compile_rules = rulecode.enabled()
         self._codes: dict[tuple[int, tuple[str, ...]], RuleCode | None] = {}
-        self._matched: dict[int, RuleCode | None] = {}  # by rule, for children matched
+        self._matched: dict[int, Any] = {}  # by rule: its in-place firing for children matched
         self._matchable: dict[int, bool] = {}  # by candidates (kept in _by_length): any code?
         self._primitives = ruleset.primitives
         self._max_depth = self.limits.max_depth
@@ -893,7 +893,7 @@ class Engine:
         found = self._by_length.get((key, len(items)))
         if found is None:
             found = self._length_candidates(key, len(items))
-        if self._compile_rules and steps + 1 < self._max_steps and depth + 2 < self._max_depth:
+        if steps + 1 < self._max_steps and depth + 2 < self._max_depth:
             fired = self._fire_matched(items, found, parent, source)
             if fired:
                 return steps + 1
@@ -902,18 +902,19 @@ class Engine:
     def _fire_matched(
         self, items: tuple[Value, ...], cands: tuple[Candidate, ...], parent: Node, source: Any
     ) -> bool:
-        """Fire the rule ``items`` match by its compiled code, if it is a leaf rule; else ``False``.
+        """Fire the leaf rule ``items`` match in place, as a parent fires one; else ``False``.
 
         A child made by instantiating a template (``(approach $?P)``) is matched as
-        usual; when the rule matched is a leaf rule of parts with compiled code, its
-        firing is that code, recorded as the long way records it (a node of its own,
-        the command as matched). Anything else, or anything unusual, is left to the
-        long way, which matches again and decides and reports as always.
+        usual; when the rule matched is a leaf rule (see :func:`_leaf`), its firing
+        is its compiled code (or its closures, interpreted), recorded as the long way
+        records it (a node of its own, the command as matched). Anything else, or
+        anything unusual, is left to the long way, which matches again and decides
+        and reports as always (the same in both modes, so steps count alike).
         """
         some = self._matchable.get(id(cands))
-        if some is None:  # whether any candidate has compiled code (else: no match twice)
+        if some is None:  # whether any candidate is a leaf rule (else: no match twice)
             some = self._matchable[id(cands)] = any(
-                self._matched_code(f[0], f[1], f[5]) is not None for _, _, _, f in cands
+                self._matched_fire(f[0], f[1], f[5]) is not None for _, _, _, f in cands
             )
         if not some:
             return False
@@ -923,13 +924,13 @@ class Engine:
             if bindings is None:
                 continue
             rule, plan = firing[0], firing[1]
-            code = self._matched_code(rule, plan, firing[5])
-            if code is None:
+            fire = self._matched_fire(rule, plan, firing[5])
+            if fire is None:
                 return False
             out = self._out
             if len(out) + len(plan) > self._limit_out:
                 return False
-            values = code.fn(bindings, self.evaluator)
+            values = fire(bindings, self.evaluator)
             if values is None:
                 return False
             parent.append([items, rule, bindings, source, parent, len(out)])
@@ -940,18 +941,23 @@ class Engine:
             return True
         return False
 
-    def _matched_code(self, rule: Rule, plan: tuple[Step, ...], effects: Any) -> RuleCode | None:
-        """The compiled firing of a leaf rule whose pattern's variables are bound to parts."""
+    def _matched_fire(self, rule: Rule, plan: tuple[Step, ...], effects: Any) -> Any:
+        """The in-place firing of a leaf rule for a matched child (``None``: not a leaf rule)."""
         known = self._matched.get(id(rule), _MISSING)
         if known is not _MISSING:
             return known
-        names = tuple(str(var) for op, _, var in rule.pattern.ops if op == PART)
-        code = None
-        where = tuple(zip(rule.where, rule.fast_where, strict=True))
-        if not effects and _leaf(compile_where(rule.where) if rule.where else None, where, plan):
+        fire = None
+        if not effects:
+            where = tuple(zip(rule.where, rule.fast_where, strict=True))
+            fire = _leaf(compile_where(rule.where) if rule.where else None, where, plan)
+        if fire is not None and self._compile_rules:
+            # The code's parts are the pattern's part variables (bound to parts by matching).
+            names = tuple(str(var) for op, _, var in rule.pattern.ops if op == PART)
             code = self._rule_code(rule, plan, names)
-        self._matched[id(rule)] = code
-        return code
+            if code is not None:
+                fire = code.fn
+        self._matched[id(rule)] = fire
+        return fire
 
     def _bad_primitive(
         self,
