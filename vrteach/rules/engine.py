@@ -17,6 +17,7 @@ reported as a cycle with its path instead of hitting the depth bound.
 from __future__ import annotations
 
 import difflib
+import weakref
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import islice
@@ -413,7 +414,15 @@ class Engine:
         self._programs: dict[int, LeafProgram | None] = {}
         # Leaf rules' firings as generated code (rulecode), per rule and variable names.
         self._compile_rules = rulecode.enabled()
-        self._codes: dict[tuple[int, tuple[str, ...]], RuleCode | None] = {}
+        # Shared by the engines of one ruleset (which keeps the rules the keys name), and made
+        # here, so that compiling is part of building an engine, not of its first expansion.
+        self._codes: dict[tuple[int, tuple[str, ...]], RuleCode | None] = _CODES.setdefault(
+            ruleset, {}
+        )
+        if self._compile_rules:
+            for entries in self._index.values():
+                for _, _, _, where_fast, where, firing, _ in entries:
+                    self._precompile(firing[0], firing[1], where_fast, where, firing[5])
         self._matched: dict[int, Any] = {}  # by rule: its in-place firing for children matched
         self._matchable: dict[int, bool] = {}  # by candidates (kept in _by_length): any code?
         self._primitives = ruleset.primitives
@@ -578,6 +587,18 @@ class Engine:
         entry: ClassEntry = (tuple(found), leaf)
         table[kinds[0] if len(kinds) == 1 else kinds] = entry
         return entry
+
+    def _precompile(
+        self, rule: Rule, plan: tuple[Step, ...], where_fast: Any, where: Any, effects: Any
+    ) -> None:
+        """Compile a leaf rule's firing for the names the engine will ask it by."""
+        if effects or _leaf(where_fast, where, plan) is None:
+            return
+        ops = rule.pattern.ops
+        names = tuple(str(var) for op, _, var in ops if op in (PART, VAR))
+        if len(names) == len(ops) and len(set(names)) == len(names) and len(names) <= 2:
+            self._rule_code(rule, plan, names)  # fired in place by a parent (class_fit's names)
+        self._rule_code(rule, plan, tuple(str(var) for op, _, var in ops if op == PART))
 
     def _rule_code(
         self, rule: Rule, plan: tuple[Step, ...], names: tuple[str, ...]
@@ -1201,6 +1222,12 @@ class Engine:
             hint=f"the last rules were {' → '.join(names)}; if this nesting is meant, "
             "raise the limit",
         )
+
+
+_CODES: weakref.WeakKeyDictionary[Ruleset, dict[tuple[int, tuple[str, ...]], RuleCode | None]] = (
+    weakref.WeakKeyDictionary()
+)
+"""Compiled leaf rules per ruleset, by rule and the names its parts are bound to."""
 
 
 def leaf_code(rule: Rule, ruleset: Ruleset) -> RuleCode | None:
