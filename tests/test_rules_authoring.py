@@ -155,6 +155,80 @@ def test_structural_problems_are_collected_too() -> None:
     ]
 
 
+def test_constant_bounds_are_computed_when_the_rule_is_compiled() -> None:
+    text = (
+        "(defun half (x) (/ x 2))\n"
+        "(defrule c (pattern (c ?L)) (into (GO)) (mode (fz (- 5) (half 9)) (tz (- ?L) ?L)))\n"
+        "(defrule d (pattern (d)) (into (GO)) (mode (fz (- 5) 2)))"
+    )
+    engine, world = _setup(text)
+    assert engine.ruleset.rule("d").mode == Mode.of({"fz": (-5.0, 2.0)}, rule="d")
+    assert engine.ruleset.rule("d").mode_expr is None  # nothing left to do at firing
+    program = engine.expand(["(c 2)"], world).program
+    assert program.to_text().splitlines()[1:] == ["GO  @mode fz=-5.0..4.5 tz=-2.0..2.0"]
+
+
+@pytest.mark.parametrize(
+    ("mode", "code", "lines"),
+    [
+        (
+            '(fz (- 1 "a") 2)',
+            "eval/type",
+            [
+                "r.vrl:1:56: '-': argument 2 must be a number, not a string (\"a\")",
+                '    (defrule r (pattern (r ?F)) (into (GO)) (mode (fz (- 1 "a") 2)))',
+                "                                                           ^~~",
+                '  in (- 1 "a") at r.vrl:1:51',
+                "  in the fz mode range of rule r at r.vrl:1:47",
+                "hint: write (- number number…)",
+            ],
+        ),
+        (
+            "(fz 1 (- 5))",
+            "rule/mode",
+            [
+                "r.vrl:1:47: rule r: mode range for fz has low 1.0 > high -5.0",
+                "    (defrule r (pattern (r ?F)) (into (GO)) (mode (fz 1 (- 5))))",
+                "                                                  ^~~~~~~~~~~~",
+                "hint: the first bound is the lower one",
+            ],
+        ),
+        (
+            "(fz ?F (list 1 2))",
+            "rule/mode",
+            [
+                "r.vrl:1:54: rule r: a bound of the fz mode range is a list ((1 2)), not a "
+                "finite number",
+                "    (defrule r (pattern (r ?F)) (into (GO)) (mode (fz ?F (list 1 2))))",
+                "                                                         ^~~~~~~~~~",
+                "hint: a mode bound is a finite number of N (forces) or N·m (torques)",
+            ],
+        ),
+    ],
+)
+def test_a_bad_constant_bound_is_an_error_at_compile_time_and_in_check(
+    mode: str, code: str, lines: list[str]
+) -> None:
+    text = f"(defrule r (pattern (r ?F)) (into (GO)) (mode {mode}))"
+    with pytest.raises(UserError) as info:
+        load_ruleset(*shipped_sources(BASE_RULESETS), ("r.vrl", text))
+    assert (info.value.code, info.value.render().splitlines()) == (code, lines)
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("r.vrl", text)])
+    assert [(f.code, f.location()) for f in report.errors] == [(code, lines[0].split(": ")[0])]
+
+
+def test_a_bound_too_costly_to_compute_now_is_left_to_the_firing() -> None:
+    text = (
+        "(defun spin (n) (if (<= n 0) 1 (+ (spin (- n 1)) (spin (- n 1)))))\n"
+        "(defrule r (pattern (r)) (into (GO)) (mode (fz 0 (spin 30))))"
+    )
+    engine, world = _setup(text)
+    assert engine.ruleset.rule("r").mode_expr is not None
+    with pytest.raises(UserError) as info:
+        engine.expand(["(r)"], world)
+    assert info.value.code == "eval/too-many-steps"
+
+
 def test_check_walks_mode_expressions() -> None:
     text = "(defrule s (pattern (q ?B)) (into (GO)) (mode (fz (foo ?B) ?C)))"
     report = check_sources([*shipped_sources(BASE_RULESETS[1:]), ("s.vrl", text)])
@@ -546,6 +620,78 @@ def test_a_function_call_in_into_is_evaluated_and_checked() -> None:
     assert [(f.code, f.location()) for f in report.errors] == [
         ("check/function-arity", "f.vrl:13:40")
     ]
+
+
+def test_a_function_call_nested_in_a_data_list_of_into_is_checked_as_at_the_top() -> None:
+    text = FUNCTIONS + (
+        "(defun half (x) (/ x 2))\n"
+        "(defrule tag (pattern (tag $?X)) (into (SP 2)))\n"
+        '(defrule n1 (pattern (n1 ?F)) (into (tag (1 (clamp ?F 2)) ((half "a")) (nope ?F))))\n'
+        "(defrule n2 (pattern (n2 ?F)) (into (tag (1 (clamp ?F 0 (half 8))))))\n"
+    )
+    engine, world = _setup(text)
+    # The nested call runs when the rule fires (n2), and fails there (n1) …
+    assert engine.expand(["(n2 30)"], world).derivations[0].children[0].command_text() == (
+        "(tag (1 4.0))"
+    )
+    with pytest.raises(UserError) as info:
+        engine.expand(["(n1 3)"], world)
+    assert str(info.value) == "press.vrl:13:45: 'clamp' takes 3 arguments, got 2"
+    # … and check sees both problems, where they are.
+    report = check_sources([*shipped_sources(BASE_RULESETS), ("f.vrl", text)])
+    assert [(f.code, f.location(), f.message) for f in report.errors] == [
+        ("check/function-arity", "f.vrl:13:45", "function clamp takes 3 arguments, not 2"),
+        (
+            "check/constant-error",
+            "f.vrl:13:60",
+            "this always fails: '/': argument 1 must be a number, not a string (\"a\")",
+        ),
+    ]
+    (constant,) = [f for f in report.errors if f.code == "check/constant-error"]
+    assert constant.render().splitlines()[1:5] == [
+        '    (defrule n1 (pattern (n1 ?F)) (into (tag (1 (clamp ?F 2)) ((half "a")) (nope ?F))))',
+        "                                                               ^~~~~~~~~~",
+        "  in the function body that fails at f.vrl:11:20",
+        "  in rule n1 at f.vrl:13:1",
+    ]
+
+
+def test_a_slot_default_may_call_a_function() -> None:
+    text = (
+        "(defun twice (x) (* 2 x))\n"
+        "(defclass widget (part) (slots (grip (twice 0.25)) (reach (twice (twice 3)))))\n"
+    )
+    rules = load_ruleset(*shipped_sources(BASE_RULESETS), ("w.vrl", text))
+    assert rules.classes["widget"].own_slots == {"grip": 0.5, "reach": 12}
+    with pytest.raises(UserError) as info:
+        load_ruleset(("w.vrl", text + '(defclass bad (object) (slots (s (twice "a"))))'))
+    assert info.value.render().splitlines() == [
+        "w.vrl:1:23: '*': argument 2 must be a number, not a string (\"a\")",
+        "    (defun twice (x) (* 2 x))",
+        "                          ^",
+        "  in (* 2 x) at w.vrl:1:18",
+        '  in (twice "a") at w.vrl:3:34',
+        "  in the default of slot 's' of bad at w.vrl:3:31",
+        "hint: write (* number…)",
+    ]
+    with pytest.raises(UserError) as info:
+        load_ruleset(("w.vrl", "(defun f (x) (f x))\n(defclass c (object) (slots (s (f 1))))"))
+    assert (info.value.code, str(info.value).split(": ")[0]) == ("eval/too-deep", "w.vrl:1:14")
+
+
+def test_methods_sent_from_python_know_the_rulesets_functions() -> None:
+    from vrteach.lang.evaluator import Environment
+    from vrteach.lang.reader import read
+    from vrteach.world.parts import default_evaluator
+
+    engine, world = _fn_setup()
+    peg = world.part("peg", "green")
+    assert peg.send("safe-force") == 20
+    evaluator = default_evaluator(engine.ruleset.classes)
+    assert evaluator.eval(read("(clamp 30 1 [?p safe-force])")[0], Environment({"p": peg})) == 20
+    with pytest.raises(UserError) as info:
+        default_evaluator().eval(read("(clamp 1 2 3)")[0], Environment())
+    assert info.value.code == "eval/unknown-function"
 
 
 @settings(max_examples=25, deadline=None)
