@@ -17,6 +17,7 @@ reported as a cycle with its path instead of hitting the depth bound.
 from __future__ import annotations
 
 import difflib
+import weakref
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from itertools import islice
@@ -31,15 +32,17 @@ from vrteach.lang.printer import to_text
 from vrteach.lang.reader import read
 from vrteach.lang.span import Span
 from vrteach.lang.values import Value
+from vrteach.rules import rulecode
 from vrteach.rules.compiler import Rule, Ruleset
 from vrteach.rules.derivation import Derivation
 from vrteach.rules.errors import ExpansionLimitError, NoRuleError, PrimitiveError, RuleError
 from vrteach.rules.fastpath import Fallback, compile_where
 from vrteach.rules.leafprogram import LeafProgram, compile_leaf
 from vrteach.rules.modes import MODE_KEY, ModeExpr
-from vrteach.rules.patterns import bind_items, items_text
+from vrteach.rules.patterns import PART, VAR, bind_items, items_text
 from vrteach.rules.primitives import ArgProblem, PrimitiveSpec, rounded
 from vrteach.rules.program import Arg, Mode, Primitive, Program
+from vrteach.rules.rulecode import RuleCode, compile_leaf_rule
 from vrteach.rules.templates import Template
 from vrteach.world.parts import Part
 from vrteach.world.state import World
@@ -409,6 +412,19 @@ class Engine:
         self._by_words: dict[tuple[str, int], tuple[str, tuple[Candidate, ...]]] = {}
         self._by_class = classes
         self._programs: dict[int, LeafProgram | None] = {}
+        # Leaf rules' firings as generated code (rulecode), per rule and variable names.
+        self._compile_rules = rulecode.enabled()
+        # Shared by the engines of one ruleset (which keeps the rules the keys name), and made
+        # here, so that compiling is part of building an engine, not of its first expansion.
+        self._codes: dict[tuple[int, tuple[str, ...]], RuleCode | None] = _CODES.setdefault(
+            ruleset, {}
+        )
+        if self._compile_rules:
+            for entries in self._index.values():
+                for _, _, _, where_fast, where, firing, _ in entries:
+                    self._precompile(firing[0], firing[1], where_fast, where, firing[5])
+        self._matched: dict[int, Any] = {}  # by rule: its in-place firing for children matched
+        self._matchable: dict[int, bool] = {}  # by candidates (kept in _by_length): any code?
         self._primitives = ruleset.primitives
         self._max_depth = self.limits.max_depth
         self._max_steps = self.limits.max_steps
@@ -541,12 +557,22 @@ class Engine:
             _, where_fast, where, firing = found[0]
             rule, plan, has_mode, mode, _, effects, _ = firing
             fire = _leaf(where_fast, where, plan) if not effects else None
+            compiled_fire = False
+            if fire is not None and self._compile_rules:
+                code = self._rule_code(rule, plan, first_names)
+                if code is not None:
+                    fire, compiled_fire = code.fn, True
             if fire is not None:
                 steps = tuple((spec, rest[3]) for _, spec, _, rest in plan)
                 names = (*first_names, "")[:2]
                 one = steps[0] if len(steps) == 1 else (None, None)
                 own_mode = mode if has_mode else _INHERIT
-                program = self._program(rule, first_names) if len(steps) == 1 else None
+                # Compiled, the firing is faster than the leaf program's (measured).
+                program = (
+                    self._program(rule, first_names)
+                    if len(steps) == 1 and not compiled_fire
+                    else None
+                )
                 firing_program = (
                     self._program_firing(
                         program, spec, rule, one[1], own_mode, table, len(first_names) == 2
@@ -561,6 +587,27 @@ class Engine:
         entry: ClassEntry = (tuple(found), leaf)
         table[kinds[0] if len(kinds) == 1 else kinds] = entry
         return entry
+
+    def _precompile(
+        self, rule: Rule, plan: tuple[Step, ...], where_fast: Any, where: Any, effects: Any
+    ) -> None:
+        """Compile a leaf rule's firing for the names the engine will ask it by."""
+        if effects or _leaf(where_fast, where, plan) is None:
+            return
+        ops = rule.pattern.ops
+        names = tuple(str(var) for op, _, var in ops if op in (PART, VAR))
+        if len(names) == len(ops) and len(set(names)) == len(names) and len(names) <= 2:
+            self._rule_code(rule, plan, names)  # fired in place by a parent (class_fit's names)
+        self._rule_code(rule, plan, tuple(str(var) for op, _, var in ops if op == PART))
+
+    def _rule_code(
+        self, rule: Rule, plan: tuple[Step, ...], names: tuple[str, ...]
+    ) -> RuleCode | None:
+        """A leaf rule's firing compiled to Python source, once per rule and pattern names."""
+        key = (id(rule), names)  # the ruleset, which the engine keeps, keeps the rule
+        if key not in self._codes:
+            self._codes[key] = compile_leaf_rule(rule.name, rule.where, plan, names)
+        return self._codes[key]
 
     def _program(self, rule: Rule, names: tuple[str, ...]) -> LeafProgram | None:
         """The leaf program of a rule of one primitive, compiled once per rule."""
@@ -869,7 +916,71 @@ class Engine:
         found = self._by_length.get((key, len(items)))
         if found is None:
             found = self._length_candidates(key, len(items))
+        if steps + 1 < self._max_steps and depth + 2 < self._max_depth:
+            fired = self._fire_matched(items, found, parent, source)
+            if fired:
+                return steps + 1
         return self._expand(items, found, key, depth + 1, mode, parent, source, steps)
+
+    def _fire_matched(
+        self, items: tuple[Value, ...], cands: tuple[Candidate, ...], parent: Node, source: Any
+    ) -> bool:
+        """Fire the leaf rule ``items`` match in place, as a parent fires one; else ``False``.
+
+        A child made by instantiating a template (``(approach $?P)``) is matched as
+        usual; when the rule matched is a leaf rule (see :func:`_leaf`), its firing
+        is its compiled code (or its closures, interpreted), recorded as the long way
+        records it (a node of its own, the command as matched). Anything else, or
+        anything unusual, is left to the long way, which matches again and decides
+        and reports as always (the same in both modes, so steps count alike).
+        """
+        some = self._matchable.get(id(cands))
+        if some is None:  # whether any candidate is a leaf rule (else: no match twice)
+            some = self._matchable[id(cands)] = any(
+                self._matched_fire(f[0], f[1], f[5]) is not None for _, _, _, f in cands
+            )
+        if not some:
+            return False
+        world = self._world
+        for match, _, _, firing in cands:
+            bindings: dict[str, Value] | None = match(items, world)
+            if bindings is None:
+                continue
+            rule, plan = firing[0], firing[1]
+            fire = self._matched_fire(rule, plan, firing[5])
+            if fire is None:
+                return False
+            out = self._out
+            if len(out) + len(plan) > self._limit_out:
+                return False
+            values = fire(bindings, self.evaluator)
+            if values is None:
+                return False
+            parent.append([items, rule, bindings, source, parent, len(out)])
+            for (_, spec, _, rest), args in zip(
+                plan, (values,) if len(plan) == 1 else values, strict=True
+            ):
+                out.append((spec, args, rule, rest[3], spec.line(args), _INHERIT))
+            return True
+        return False
+
+    def _matched_fire(self, rule: Rule, plan: tuple[Step, ...], effects: Any) -> Any:
+        """The in-place firing of a leaf rule for a matched child (``None``: not a leaf rule)."""
+        known = self._matched.get(id(rule), _MISSING)
+        if known is not _MISSING:
+            return known
+        fire = None
+        if not effects:
+            where = tuple(zip(rule.where, rule.fast_where, strict=True))
+            fire = _leaf(compile_where(rule.where) if rule.where else None, where, plan)
+        if fire is not None and self._compile_rules:
+            # The code's parts are the pattern's part variables (bound to parts by matching).
+            names = tuple(str(var) for op, _, var in rule.pattern.ops if op == PART)
+            code = self._rule_code(rule, plan, names)
+            if code is not None:
+                fire = code.fn
+        self._matched[id(rule)] = fire
+        return fire
 
     def _bad_primitive(
         self,
@@ -1111,6 +1222,29 @@ class Engine:
             hint=f"the last rules were {' → '.join(names)}; if this nesting is meant, "
             "raise the limit",
         )
+
+
+_CODES: weakref.WeakKeyDictionary[Ruleset, dict[tuple[int, tuple[str, ...]], RuleCode | None]] = (
+    weakref.WeakKeyDictionary()
+)
+"""Compiled leaf rules per ruleset, by rule and the names its parts are bound to."""
+
+
+def leaf_code(rule: Rule, ruleset: Ruleset) -> RuleCode | None:
+    """The compiled firing of ``rule`` as the engine fires it in place, or ``None`` (not a leaf).
+
+    For ``vrteach check --show-compiled RULE``: a rule the engine fires in place
+    (see :func:`_leaf`) whose pattern is class words and variables.
+    """
+    names = tuple(str(var) for op, _, var in rule.pattern.ops if op in (PART, VAR))
+    distinct = len(set(names)) == len(names) == len(rule.pattern.ops)
+    if rule.effects or not distinct or not 1 <= len(names) <= 2:
+        return None
+    plan = _plan(rule, {})
+    where_fast = compile_where(rule.where) if rule.where else None
+    if _leaf(where_fast, tuple(zip(rule.where, rule.fast_where, strict=True)), plan) is None:
+        return None
+    return compile_leaf_rule(rule.name, rule.where, plan, names)
 
 
 def _length_gap(rule: Rule, n: int) -> int:
