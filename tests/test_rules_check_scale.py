@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import random
+import re
 from collections.abc import Iterator
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -12,7 +14,7 @@ from benchmarks.ruleset_gen import family, ruleset_text
 from vrteach.lang.errors import UserError
 from vrteach.lang.forms import Form
 from vrteach.lang.reader import read
-from vrteach.rules import BASE_RULESETS, load_ruleset, shipped_sources
+from vrteach.rules import BASE_RULESETS, check, load_ruleset, shipped_sources
 from vrteach.rules.check import (
     _enclosing,
     _overlaps,
@@ -210,3 +212,47 @@ def test_one_pass_compile_collects_what_recompiling_collects(pieces: list[str]) 
         assert [(r.name, r.index) for r in fast_rules.rules] == [
             (r.name, r.index) for r in slow_rules.rules
         ]
+
+
+def _planted(text: str) -> str:
+    # Every ninth put "onn" instead of "on", every eleventh pick_up of a fixed other part:
+    # commands that no rule can match, among many families' rules for the same verbs.
+    count = [0, 0]
+
+    def put(m: re.Match[str]) -> str:
+        count[0] += 1
+        return m.group(0).replace(" on ", " onn ") if count[0] % 9 == 0 else m.group(0)
+
+    def pick(m: re.Match[str]) -> str:
+        count[1] += 1
+        return "(pick_up widget3 ?B)" if count[1] % 11 == 0 else m.group(0)
+
+    return re.sub(r"\(pick_up \?A\)", pick, re.sub(r"\(put \?A on \?B\)", put, text))
+
+
+def test_the_rule_index_finds_what_every_rule_finds(monkeypatch: pytest.MonkeyPatch) -> None:
+    inputs = [*shipped_sources(BASE_RULESETS), ("gen.vrl", _planted(ruleset_text(120_000)))]
+    indexed = [f.to_json() for f in check_sources(inputs).findings]
+    assert len([f for f in indexed if f["code"] == "check/no-matching-rule"]) > 10
+    monkeypatch.setattr(
+        check._RuleIndex, "candidates", lambda self, t, parts: list(self._rs.rules_for(t.key))
+    )
+    assert [f.to_json() for f in check_sources(inputs).findings] == indexed
+
+
+def test_commands_are_tried_against_linearly_many_rules(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls = [0]
+    real = check.could_match
+
+    def counted(*args: object) -> bool:
+        calls[0] += 1
+        return real(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(check, "could_match", counted)
+    work = []
+    for size in (40_000, 160_000):
+        calls[0] = 0
+        check_sources([*shipped_sources(BASE_RULESETS), ("gen.vrl", ruleset_text(size))])
+        work.append(calls[0])
+    # Four times the families: about four times the tries (every rule of a verb: sixteen).
+    assert work[1] <= 5 * work[0], work

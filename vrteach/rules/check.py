@@ -386,8 +386,94 @@ def _rule_context(rule: Rule) -> tuple[tuple[str, Span | None], ...]:
     return ((f"rule {rule.name}", rule.span),)
 
 
+_Groups = dict[frozenset[str], list[Rule]]
+
+
+class _RuleIndex:
+    """The rules of each head grouped by what :func:`_fits` refuses at once, for
+    :func:`_heads`: the class a pattern's first element names (a part of an unrelated
+    class never fits it) and the literal words of the pattern (each must stand in a
+    command that holds only words and parts). Without it a ruleset of many families, each
+    with its own rules for the same verbs, tried every family's rules for every command:
+    quadratic in the families. The candidates are a superset of the rules that may match,
+    so the findings are the same.
+    """
+
+    def __init__(self, rs: Ruleset) -> None:
+        self._rs = rs
+        self._heads: dict[str, tuple[_Groups, dict[str, _Groups], _Groups]] = {}
+        below: dict[str, set[str]] = {}
+        for name in rs.classes.names():
+            for a in rs.classes[name].ancestors:
+                below.setdefault(a, set()).add(name)
+        self._below = below
+
+    def candidates(self, template: tpl.Template, parts: Mapping[str, str]) -> list[Rule]:
+        """The rules of the template's head that :func:`could_match` may accept."""
+        rules = self._rs.rules_for(template.key)
+        if len(rules) < 8:
+            return list(rules)
+        generic, by_class, unknown = self._head(template.key, rules)
+        words: frozenset[str] | None = frozenset()
+        for kind, payload in template.args:
+            if kind == tpl.CONST:
+                if isinstance(payload, Symbol) and words is not None:
+                    words = words | {payload.key}
+            elif kind == tpl.VAR and payload[0] in parts:  # type: ignore[index]
+                continue  # a part: never a literal word
+            elif kind != tpl.NEST:
+                words = None  # a value unknown now may be any word
+        groups: list[_Groups] = [generic, unknown]
+        cls = None
+        if template.args:
+            kind, payload = template.args[0]
+            if kind == tpl.VAR:
+                held = parts.get(payload[0])  # type: ignore[index]
+                cls = None if held is None else self._rs.classes.get(held)
+                related = None if cls is None else set(cls.ancestors) | self._below.get(held, set())  # type: ignore[arg-type]
+            elif kind == tpl.CONST and isinstance(payload, Symbol):
+                cls = self._rs.classes.get(payload.key)
+                related = None if cls is None else set(cls.ancestors)
+                groups = [generic]  # a kind word of no known class fits no first part
+                if cls is None:
+                    groups.append(unknown)
+        if cls is None:
+            groups.extend(by_class.values())
+        else:
+            groups.extend(by_class[c] for c in sorted(related or ()) if c in by_class)
+        out: list[Rule] = []
+        for group in groups:
+            for lits, members in group.items():
+                if words is None or lits <= words:
+                    out.extend(members)
+        return out
+
+    def _head(
+        self, head: str, rules: Sequence[Rule]
+    ) -> tuple[_Groups, dict[str, _Groups], _Groups]:
+        known = self._heads.get(head)
+        if known is None:
+            generic: _Groups = {}
+            by_class: dict[str, _Groups] = {}
+            unknown: _Groups = {}
+            for r in rules:
+                els = r.pattern.elements
+                lits = frozenset(str(e.value) for e in els if e.op == LIT)
+                if els and els[0].op == PART:
+                    c = str(els[0].value)
+                    group = (
+                        unknown if self._rs.classes.get(c) is None else by_class.setdefault(c, {})
+                    )
+                else:
+                    group = generic
+                group.setdefault(lits, []).append(r)
+            known = self._heads[head] = (generic, by_class, unknown)
+        return known
+
+
 def _heads(rs: Ruleset) -> Iterator[Finding]:
     known = rs.heads()
+    index = _RuleIndex(rs)
     for rule in rs.rules:
         parts: dict[str, str] | None = None
         for t in rule.into:
@@ -415,7 +501,9 @@ def _heads(rs: Ruleset) -> Iterator[Finding]:
                     _rule_context(rule),
                 )
                 continue
-            if not any(could_match(r.pattern, t, rs.classes, parts) for r in rules):
+            if not any(
+                could_match(r.pattern, t, rs.classes, parts) for r in index.candidates(t, parts)
+            ):
                 shown = "; ".join(_pattern_text(r) for r in rules[:3])
                 more = f" (and {len(rules) - 3} more)" if len(rules) > 3 else ""
                 yield Finding(
