@@ -423,30 +423,41 @@ class _RuleIndex:
                 continue  # a part: never a literal word
             elif kind != tpl.NEST:
                 words = None  # a value unknown now may be any word
-        groups: list[_Groups] = [generic, unknown]
-        cls = None
-        if template.args:
-            kind, payload = template.args[0]
-            if kind == tpl.VAR:
-                held = parts.get(payload[0])  # type: ignore[index]
-                cls = None if held is None else self._rs.classes.get(held)
-                related = None if cls is None else set(cls.ancestors) | self._below.get(held, set())  # type: ignore[arg-type]
-            elif kind == tpl.CONST and isinstance(payload, Symbol):
-                cls = self._rs.classes.get(payload.key)
-                related = None if cls is None else set(cls.ancestors)
-                groups = [generic]  # a kind word of no known class fits no first part
-                if cls is None:
-                    groups.append(unknown)
-        if cls is None:
-            groups.extend(by_class.values())
+        first = self._first_classes(template.args[0] if template.args else None, parts)
+        groups: list[_Groups] = [generic]
+        if first is None:
+            groups += [unknown, *by_class.values()]
         else:
-            groups.extend(by_class[c] for c in sorted(related or ()) if c in by_class)
+            related, unknown_too = first
+            if unknown_too:
+                groups.append(unknown)
+            groups += [by_class[c] for c in sorted(related) if c in by_class]
         out: list[Rule] = []
         for group in groups:
             for lits, members in group.items():
                 if words is None or lits <= words:
                     out.extend(members)
         return out
+
+    def _first_classes(
+        self, arg: tuple[int, object] | None, parts: Mapping[str, str]
+    ) -> tuple[set[str], bool] | None:
+        """The classes a pattern's first part element may name to fit ``arg`` (the
+        command's first argument), and whether a class unknown to the ruleset may; ``None``
+        when any may (as :func:`_fits` decides)."""
+        if arg is None:
+            return None
+        kind, payload = arg
+        if kind == tpl.VAR:  # a part of a known class fits a part of a related one
+            held = parts.get(payload[0])  # type: ignore[index]
+            cls = None if held is None else self._rs.classes.get(held)
+            if cls is None:
+                return None
+            return set(cls.ancestors) | self._below.get(cls.key, set()), True
+        if kind == tpl.CONST and isinstance(payload, Symbol):  # a kind word: its class or above
+            cls = self._rs.classes.get(payload.key)
+            return None if cls is None else (set(cls.ancestors), False)
+        return None
 
     def _head(
         self, head: str, rules: Sequence[Rule]
