@@ -89,6 +89,29 @@ class Namespace:
         return name
 
 
+class SourceWriter:
+    """What every generator of a function's source keeps: its namespace, its lines at an
+    indent, numbered temporaries and the type known of each literal or constant."""
+
+    def __init__(self, fixed: tuple[tuple[str, object], ...]) -> None:
+        self.ns = Namespace()
+        self.lines: list[str] = []
+        self.indent = 1
+        self.temps = 0
+        self.known: dict[str, type] = {}
+        for name, value in fixed:
+            self.ns.fixed(name, value)
+
+    def emit(self, line: str) -> None:
+        """Add ``line`` at the current indent."""
+        self.lines.append("    " * self.indent + line)
+
+    def temp(self) -> str:
+        """A new temporary's name."""
+        self.temps += 1
+        return f"v{self.temps}"
+
+
 # The words of generated code: numbers as repr writes them (before names, so the
 # exponent of 1e-05 is not read as a name), then names; operators and spaces lie between.
 _WORD = re.compile(

@@ -48,7 +48,7 @@ from vrteach.lang.errors import UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, Send, Str, Symbol, Var
 from vrteach.lang.printer import to_text
-from vrteach.lang.pysource import Namespace, comment, compile_function, literal
+from vrteach.lang.pysource import SourceWriter, comment, compile_function, literal
 from vrteach.lang.registry import CORE, Fail
 from vrteach.lang.values import Value, Vector
 from vrteach.rules.fastpath import FALLBACK, Fallback, _apply2, _has_setq, compile_expression
@@ -125,34 +125,23 @@ def compile_leaf_rule(
     return RuleCode(fn, source, dict(gen.ns.values))
 
 
-class _Generator:
+class _Generator(SourceWriter):
     def __init__(self) -> None:
-        self.ns = Namespace()
-        self.lines: list[str] = []
-        self.indent = 1
-        self.temps = 0
+        super().__init__(
+            (
+                ("_plain", _PLAIN),
+                ("_missing", _MISSING),
+                ("_fallback", Fallback),
+                ("_errors", (Fallback, UserError)),
+                ("_vector", Vector),
+                ("_ask", _ask),
+                ("_apply", _apply2),
+                ("_call", _call),
+                ("_nth", _nth),
+                ("_len", len),
+            )
+        )
         self.parts: set[str] = set()  # locals known to hold a part (the pattern's)
-        self.known: dict[str, type] = {}
-        for fixed, value in (
-            ("_plain", _PLAIN),
-            ("_missing", _MISSING),
-            ("_fallback", Fallback),
-            ("_errors", (Fallback, UserError)),
-            ("_vector", Vector),
-            ("_ask", _ask),
-            ("_apply", _apply2),
-            ("_call", _call),
-            ("_nth", _nth),
-            ("_len", len),
-        ):
-            self.ns.fixed(fixed, value)
-
-    def emit(self, line: str) -> None:
-        self.lines.append("    " * self.indent + line)
-
-    def temp(self) -> str:
-        self.temps += 1
-        return f"v{self.temps}"
 
     def function(
         self, name: str, where: tuple[Form, ...], steps: tuple[Step, ...], names: tuple[str, ...]

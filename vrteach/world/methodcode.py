@@ -47,7 +47,7 @@ from vrteach.lang.errors import InternalError, UserError
 from vrteach.lang.evaluator import Call, Environment, Evaluator, _add_context, _normalise
 from vrteach.lang.forms import Bool, Float, Form, Int, List, Nil, SegVar, Send, Str, Symbol, Var
 from vrteach.lang.printer import to_text
-from vrteach.lang.pysource import Namespace, comment, compile_function, literal
+from vrteach.lang.pysource import Namespace, SourceWriter, comment, compile_function, literal
 from vrteach.lang.registry import CORE, Builtin, Registry
 from vrteach.lang.specials import let_bindings
 from vrteach.lang.values import Value, Vector
@@ -177,43 +177,32 @@ def compile_method(
     return MethodCode(source, gen.reach, dict(gen.ns.values), registry, not gen.calls)
 
 
-class _Generator:
+class _Generator(SourceWriter):
     def __init__(self, registry: Registry, functions: Mapping[str, Callee]) -> None:
+        super().__init__(
+            (
+                ("_part", Part),
+                ("_vector", np.ndarray),
+                ("_f64", np.dtype(np.float64)),
+                ("_plain", _PLAIN),
+                ("_missing", _MISSING),
+                ("_send", _send),
+                ("_sendp", _sendp),
+                ("_apply", _apply),
+                ("_steps", _steps),
+                ("_super", _make_super),
+            )
+        )
         # A function counts only when it is the one the registry calls by that name.
         self.functions = {
             k: f for k, f in functions.items() if k in registry.specials and k not in CORE.specials
         }
         self.calls = False  # whether the body calls a function
-        self.ns = Namespace()
-        self.lines: list[str] = []
-        self.indent = 1
         self.pending: list[Event] = []
         self.reach = 0
-        self.temps = 0
         self.uses_super = False
-        self.known: dict[str, type] = {}  # the type of each literal or constant expression
-        for fixed, value in (
-            ("_part", Part),
-            ("_vector", np.ndarray),
-            ("_f64", np.dtype(np.float64)),
-            ("_plain", _PLAIN),
-            ("_missing", _MISSING),
-            ("_send", _send),
-            ("_sendp", _sendp),
-            ("_apply", _apply),
-            ("_steps", _steps),
-            ("_super", _make_super),
-        ):
-            self.ns.fixed(fixed, value)
 
     # --- emission ---------------------------------------------------------------
-
-    def emit(self, line: str) -> None:
-        self.lines.append("    " * self.indent + line)
-
-    def temp(self) -> str:
-        self.temps += 1
-        return f"v{self.temps}"
 
     def event(self, form: Form, checked: bool, parents: tuple[Form, ...]) -> None:
         self.pending.append((form, checked, parents))
@@ -618,21 +607,7 @@ def _fcall(
     depth: int,
 ) -> Value:
     """A function's body run by the evaluator at the depth of its call (``Callee.run``)."""
-    saved = ev.depth
-    ev.depth = depth
-    try:
-        return callee.run(ev, args)
-    except UserError as exc:
-        for outer in chain:
-            _add_context(exc, outer)
-        raise
-    except RecursionError:
-        error = ev._out_of_stack(form)
-        for outer in chain[1:]:
-            _add_context(error, outer)
-        raise error from None
-    finally:
-        ev.depth = saved
+    return _at_depth(ev, depth, form, chain, callee.run, ev, args)
 
 
 def _send(
@@ -645,10 +620,23 @@ def _send(
     depth: int,
 ) -> Value:
     """The send delivered by the evaluator at the depth it would be at."""
+    return _at_depth(ev, depth, form, chain, ev.deliver, receiver, key, args, form, _EMPTY)
+
+
+def _at_depth(
+    ev: Evaluator,
+    depth: int,
+    form: Form,
+    chain: tuple[Form, ...],
+    run: Callable[..., Value],
+    *args: Any,
+) -> Value:
+    """``run(*args)`` with the evaluator at ``depth``, its errors given the context of the
+    enclosing forms, and Python's stack running out reported as the evaluator does."""
     saved = ev.depth
     ev.depth = depth
     try:
-        return ev.deliver(receiver, key, args, form, _EMPTY)
+        return run(*args)
     except UserError as exc:
         for outer in chain:
             _add_context(exc, outer)
